@@ -1,0 +1,209 @@
+//! The zenoh key-expression scheme, built and parsed in one place.
+//!
+//! ```text
+//! halo/<mission>/plant/<id>/sensors     dynamics → deputy      (plant bus)
+//! halo/<mission>/plant/<id>/actuator    deputy → dynamics      (plant bus)
+//! halo/<mission>/plant/<id>/alive       deputy liveliness      (plant bus)
+//! halo/<mission>/sim/status             dynamics → observers   (plant bus)
+//! halo/<mission>/sim/end                dynamics → everyone    (plant bus)
+//! halo/<mission>/deputy/<id>/telemetry  deputy → ground        (radio)
+//! halo/<mission>/deputy/<id>/command    ground → deputy        (radio)
+//! halo/<mission>/deputy/<id>/alive      deputy liveliness      (radio)
+//! halo/<mission>/fleet/<id>             deputy → other deputies (radio)
+//! ```
+//!
+//! The mission name is a per-run namespace, so parallel runs (and parallel
+//! tests) on one machine never hear each other.
+
+use serde::{Deserialize, Serialize};
+use std::fmt;
+
+/// A deputy's identifier: a small positive integer, unique in a mission.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
+pub struct DeputyId(pub u32);
+
+impl fmt::Display for DeputyId {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{}", self.0)
+    }
+}
+
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum KeyError {
+    #[error("mission name {0:?} is invalid: use 1-64 characters from A-Z a-z 0-9 _ -")]
+    BadMission(String),
+    #[error("key {0:?} is not a halo key (expected halo/<mission>/...)")]
+    NotHalo(String),
+    #[error("key {key:?} belongs to mission {found:?}, not {expected:?}")]
+    OtherMission {
+        key: String,
+        found: String,
+        expected: String,
+    },
+    #[error("key {0:?} has an unknown topic layout")]
+    UnknownTopic(String),
+    #[error("key {key:?} has a bad deputy id {id:?}")]
+    BadDeputy { key: String, id: String },
+}
+
+/// The topics of the scheme, as parsed from a key.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Topic {
+    Sensors(DeputyId),
+    Actuator(DeputyId),
+    PlantAlive(DeputyId),
+    SimStatus,
+    SimEnd,
+    Telemetry(DeputyId),
+    Command(DeputyId),
+    RadioAlive(DeputyId),
+    Fleet(DeputyId),
+}
+
+/// Key builder/parser bound to one mission namespace.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Keys {
+    mission: String,
+    prefix: String,
+}
+
+fn valid_mission(m: &str) -> bool {
+    (1..=64).contains(&m.len())
+        && m.bytes()
+            .all(|b| b.is_ascii_alphanumeric() || b == b'_' || b == b'-')
+}
+
+impl Keys {
+    pub fn new(mission: &str) -> Result<Self, KeyError> {
+        if !valid_mission(mission) {
+            return Err(KeyError::BadMission(mission.to_string()));
+        }
+        Ok(Self {
+            mission: mission.to_string(),
+            prefix: format!("halo/{mission}"),
+        })
+    }
+
+    pub fn mission(&self) -> &str {
+        &self.mission
+    }
+
+    pub fn sensors(&self, id: DeputyId) -> String {
+        format!("{}/plant/{id}/sensors", self.prefix)
+    }
+    pub fn actuator(&self, id: DeputyId) -> String {
+        format!("{}/plant/{id}/actuator", self.prefix)
+    }
+    pub fn actuator_all(&self) -> String {
+        format!("{}/plant/*/actuator", self.prefix)
+    }
+    pub fn plant_alive(&self, id: DeputyId) -> String {
+        format!("{}/plant/{id}/alive", self.prefix)
+    }
+    pub fn plant_alive_all(&self) -> String {
+        format!("{}/plant/*/alive", self.prefix)
+    }
+    pub fn sim_status(&self) -> String {
+        format!("{}/sim/status", self.prefix)
+    }
+    pub fn sim_end(&self) -> String {
+        format!("{}/sim/end", self.prefix)
+    }
+    pub fn telemetry(&self, id: DeputyId) -> String {
+        format!("{}/deputy/{id}/telemetry", self.prefix)
+    }
+    pub fn telemetry_all(&self) -> String {
+        format!("{}/deputy/*/telemetry", self.prefix)
+    }
+    pub fn command(&self, id: DeputyId) -> String {
+        format!("{}/deputy/{id}/command", self.prefix)
+    }
+    pub fn radio_alive(&self, id: DeputyId) -> String {
+        format!("{}/deputy/{id}/alive", self.prefix)
+    }
+    pub fn radio_alive_all(&self) -> String {
+        format!("{}/deputy/*/alive", self.prefix)
+    }
+    pub fn fleet(&self, id: DeputyId) -> String {
+        format!("{}/fleet/{id}", self.prefix)
+    }
+    pub fn fleet_all(&self) -> String {
+        format!("{}/fleet/*", self.prefix)
+    }
+
+    /// Parse a concrete key of this mission.
+    pub fn parse(&self, key: &str) -> Result<Topic, KeyError> {
+        let parts: Vec<&str> = key.split('/').collect();
+        if parts.len() < 3 || parts[0] != "halo" {
+            return Err(KeyError::NotHalo(key.to_string()));
+        }
+        if parts[1] != self.mission {
+            return Err(KeyError::OtherMission {
+                key: key.to_string(),
+                found: parts[1].to_string(),
+                expected: self.mission.clone(),
+            });
+        }
+        let id = |s: &str| -> Result<DeputyId, KeyError> {
+            s.parse::<u32>()
+                .map(DeputyId)
+                .map_err(|_| KeyError::BadDeputy {
+                    key: key.to_string(),
+                    id: s.to_string(),
+                })
+        };
+        match &parts[2..] {
+            ["plant", d, "sensors"] => Ok(Topic::Sensors(id(d)?)),
+            ["plant", d, "actuator"] => Ok(Topic::Actuator(id(d)?)),
+            ["plant", d, "alive"] => Ok(Topic::PlantAlive(id(d)?)),
+            ["sim", "status"] => Ok(Topic::SimStatus),
+            ["sim", "end"] => Ok(Topic::SimEnd),
+            ["deputy", d, "telemetry"] => Ok(Topic::Telemetry(id(d)?)),
+            ["deputy", d, "command"] => Ok(Topic::Command(id(d)?)),
+            ["deputy", d, "alive"] => Ok(Topic::RadioAlive(id(d)?)),
+            ["fleet", d] => Ok(Topic::Fleet(id(d)?)),
+            _ => Err(KeyError::UnknownTopic(key.to_string())),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_built_key_parses_back() {
+        let k = Keys::new("test-1").unwrap();
+        let d = DeputyId(7);
+        assert_eq!(k.parse(&k.sensors(d)), Ok(Topic::Sensors(d)));
+        assert_eq!(k.parse(&k.actuator(d)), Ok(Topic::Actuator(d)));
+        assert_eq!(k.parse(&k.plant_alive(d)), Ok(Topic::PlantAlive(d)));
+        assert_eq!(k.parse(&k.sim_status()), Ok(Topic::SimStatus));
+        assert_eq!(k.parse(&k.sim_end()), Ok(Topic::SimEnd));
+        assert_eq!(k.parse(&k.telemetry(d)), Ok(Topic::Telemetry(d)));
+        assert_eq!(k.parse(&k.command(d)), Ok(Topic::Command(d)));
+        assert_eq!(k.parse(&k.radio_alive(d)), Ok(Topic::RadioAlive(d)));
+        assert_eq!(k.parse(&k.fleet(d)), Ok(Topic::Fleet(d)));
+    }
+
+    #[test]
+    fn bad_keys_and_missions_are_rejected() {
+        assert!(Keys::new("").is_err());
+        assert!(Keys::new("a/b").is_err());
+        assert!(Keys::new("a*").is_err());
+        let k = Keys::new("m").unwrap();
+        assert!(matches!(k.parse("foo/m/sim/end"), Err(KeyError::NotHalo(_))));
+        assert!(matches!(
+            k.parse("halo/other/sim/end"),
+            Err(KeyError::OtherMission { .. })
+        ));
+        assert!(matches!(
+            k.parse("halo/m/plant/x/sensors"),
+            Err(KeyError::BadDeputy { .. })
+        ));
+        assert!(matches!(
+            k.parse("halo/m/plant/1/nothing"),
+            Err(KeyError::UnknownTopic(_))
+        ));
+    }
+}

@@ -1,0 +1,82 @@
+//! # halo wire protocol
+//!
+//! Every message that crosses a process boundary is defined here, one module
+//! per direction of traffic, so the file list shows who talks to whom:
+//!
+//! | module        | direction                          | network     |
+//! |---------------|------------------------------------|-------------|
+//! | [`sensors`]   | dynamics server → one deputy       | plant bus   |
+//! | [`actuator`]  | one deputy → dynamics server       | plant bus   |
+//! | [`sim`]       | dynamics server → launcher/observers | plant bus (simulation harness) |
+//! | [`telemetry`] | deputy → ground                    | radio       |
+//! | [`command`]   | ground → deputy                    | radio       |
+//! | [`fleet`]     | deputy ↔ deputy                    | radio       |
+//!
+//! [`keys`] builds and parses every zenoh key expression, [`wire`] frames
+//! each message with a magic, a protocol version and a kind byte, and
+//! [`link`] turns the shared command-line connection flags into zenoh
+//! configurations.
+//!
+//! The **plant bus** stands for the wiring inside one satellite (its own
+//! sensors and actuators); the **radio network** is the link between
+//! spacecraft and to the ground, which may fail. They are separate zenoh
+//! networks with separate routers, so cutting the radio can never cut a
+//! deputy off from its own sensors.
+
+pub mod actuator;
+pub mod command;
+pub mod fleet;
+pub mod keys;
+pub mod link;
+pub mod sensors;
+pub mod sim;
+pub mod telemetry;
+pub mod wire;
+
+pub use keys::{DeputyId, Keys};
+pub use wire::{decode, encode, DecodeError, MalformedCounter, Message, PROTOCOL_VERSION};
+
+/// Which primary controller a deputy flies with. On the wire because the
+/// ground can switch it and telemetry reports it.
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize, clap::ValueEnum,
+)]
+#[serde(rename_all = "kebab-case")]
+pub enum ControllerKind {
+    /// Classical waypoint guidance: CW two-impulse hops between viewpoints.
+    Baseline,
+    /// Free drift: zero thrust and zero torque.
+    None,
+    /// Deliberately unsafe: full thrust toward the chief or the nearest deputy.
+    Adversarial,
+}
+
+impl ControllerKind {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            ControllerKind::Baseline => "baseline",
+            ControllerKind::None => "none",
+            ControllerKind::Adversarial => "adversarial",
+        }
+    }
+}
+
+impl std::fmt::Display for ControllerKind {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
+impl std::str::FromStr for ControllerKind {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        match s {
+            "baseline" => Ok(Self::Baseline),
+            "none" => Ok(Self::None),
+            "adversarial" => Ok(Self::Adversarial),
+            other => Err(format!(
+                "unknown controller {other:?}; expected one of baseline, none, adversarial"
+            )),
+        }
+    }
+}

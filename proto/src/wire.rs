@@ -1,0 +1,141 @@
+//! Framing shared by every message: `b"HL"`, protocol version (u16 LE),
+//! message kind (u8), then the bincode body.
+//!
+//! Decoding never panics on untrusted bytes: every failure is a typed
+//! [`DecodeError`], which receivers count with a [`MalformedCounter`].
+
+use serde::{de::DeserializeOwned, Serialize};
+use std::sync::atomic::{AtomicU64, Ordering};
+
+/// Bumped whenever any message layout changes.
+pub const PROTOCOL_VERSION: u16 = 1;
+
+const MAGIC: [u8; 2] = *b"HL";
+/// Magic (2) + version (2) + kind (1).
+pub const HEADER_LEN: usize = 5;
+/// Upper bound on a body, so a forged length prefix cannot make the decoder
+/// allocate gigabytes.
+pub const MAX_BODY_BYTES: usize = 1 << 20;
+
+/// A message type that can travel on a halo link.
+pub trait Message: Serialize + DeserializeOwned {
+    /// Unique kind byte, checked on decode so one topic's bytes are never
+    /// read as another message.
+    const KIND: u8;
+    /// Human name used in errors and logs.
+    const NAME: &'static str;
+}
+
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum DecodeError {
+    #[error("message too short: {len} bytes, a halo message starts with a {HEADER_LEN}-byte header")]
+    Truncated { len: usize },
+    #[error("not a halo message: magic bytes {found:02x?}, expected {MAGIC:02x?}")]
+    BadMagic { found: [u8; 2] },
+    #[error("protocol version mismatch: peer sent v{theirs}, this build speaks v{ours}; run the same halo release on every node")]
+    VersionMismatch { ours: u16, theirs: u16 },
+    #[error("wrong message kind on this topic: expected {expected} (kind {expected_kind}), got kind {found}")]
+    WrongKind {
+        expected: &'static str,
+        expected_kind: u8,
+        found: u8,
+    },
+    #[error("body of {len} bytes exceeds the {MAX_BODY_BYTES}-byte limit")]
+    TooLarge { len: usize },
+    #[error("malformed {kind} body: {reason}")]
+    Body { kind: &'static str, reason: String },
+    #[error("{kind} body has {extra} trailing bytes")]
+    Trailing { kind: &'static str, extra: usize },
+}
+
+#[derive(Debug, thiserror::Error)]
+#[error("cannot encode {kind}: {reason}")]
+pub struct EncodeError {
+    pub kind: &'static str,
+    pub reason: String,
+}
+
+fn config() -> impl bincode::config::Config {
+    bincode::config::standard().with_limit::<MAX_BODY_BYTES>()
+}
+
+/// Frame and encode one message.
+pub fn encode<M: Message>(msg: &M) -> Result<Vec<u8>, EncodeError> {
+    let mut out = Vec::with_capacity(64);
+    out.extend_from_slice(&MAGIC);
+    out.extend_from_slice(&PROTOCOL_VERSION.to_le_bytes());
+    out.push(M::KIND);
+    bincode::serde::encode_into_std_write(msg, &mut out, config()).map_err(|e| EncodeError {
+        kind: M::NAME,
+        reason: e.to_string(),
+    })?;
+    Ok(out)
+}
+
+/// Check the header and decode one message of type `M`.
+pub fn decode<M: Message>(bytes: &[u8]) -> Result<M, DecodeError> {
+    if bytes.len() < HEADER_LEN {
+        return Err(DecodeError::Truncated { len: bytes.len() });
+    }
+    let found = [bytes[0], bytes[1]];
+    if found != MAGIC {
+        return Err(DecodeError::BadMagic { found });
+    }
+    let theirs = u16::from_le_bytes([bytes[2], bytes[3]]);
+    if theirs != PROTOCOL_VERSION {
+        return Err(DecodeError::VersionMismatch {
+            ours: PROTOCOL_VERSION,
+            theirs,
+        });
+    }
+    if bytes[4] != M::KIND {
+        return Err(DecodeError::WrongKind {
+            expected: M::NAME,
+            expected_kind: M::KIND,
+            found: bytes[4],
+        });
+    }
+    let body = &bytes[HEADER_LEN..];
+    if body.len() > MAX_BODY_BYTES {
+        return Err(DecodeError::TooLarge { len: body.len() });
+    }
+    let (msg, used): (M, usize) =
+        bincode::serde::decode_from_slice(body, config()).map_err(|e| DecodeError::Body {
+            kind: M::NAME,
+            reason: e.to_string(),
+        })?;
+    if used != body.len() {
+        return Err(DecodeError::Trailing {
+            kind: M::NAME,
+            extra: body.len() - used,
+        });
+    }
+    Ok(msg)
+}
+
+/// Counts malformed messages on one receiver and logs them without
+/// flooding: the first ten, then every hundredth.
+#[derive(Debug, Default)]
+pub struct MalformedCounter {
+    count: AtomicU64,
+}
+
+impl MalformedCounter {
+    pub const fn new() -> Self {
+        Self {
+            count: AtomicU64::new(0),
+        }
+    }
+
+    /// Record one bad message received on `key`.
+    pub fn record(&self, key: &str, err: &DecodeError) {
+        let n = self.count.fetch_add(1, Ordering::Relaxed) + 1;
+        if n <= 10 || n % 100 == 0 {
+            tracing::warn!(key, count = n, error = %err, "dropped malformed message");
+        }
+    }
+
+    pub fn count(&self) -> u64 {
+        self.count.load(Ordering::Relaxed)
+    }
+}

@@ -1,0 +1,177 @@
+//! Property tests of the wire format: every message round-trips, and no
+//! byte string (random, truncated, or with a flipped header) can panic the
+//! decoder.
+
+use halo_proto::actuator::ActuatorCommand;
+use halo_proto::command::{Command, CommandBody};
+use halo_proto::fleet::{FleetMessage, Intent};
+use halo_proto::sensors::{NeighborState, Sensors};
+use halo_proto::sim::{DeputyLink, DeputyProgress, EndReason, SimEnd, SimStatus};
+use halo_proto::telemetry::Telemetry;
+use halo_proto::{decode, encode, ControllerKind, DecodeError, DeputyId, Message};
+use proptest::prelude::*;
+
+fn f() -> impl Strategy<Value = f64> {
+    -1e6f64..1e6
+}
+fn v3() -> impl Strategy<Value = [f64; 3]> {
+    [f(), f(), f()]
+}
+fn v4() -> impl Strategy<Value = [f64; 4]> {
+    [f(), f(), f(), f()]
+}
+fn id() -> impl Strategy<Value = DeputyId> {
+    any::<u32>().prop_map(DeputyId)
+}
+fn controller() -> impl Strategy<Value = ControllerKind> {
+    prop_oneof![
+        Just(ControllerKind::Baseline),
+        Just(ControllerKind::None),
+        Just(ControllerKind::Adversarial)
+    ]
+}
+
+prop_compose! {
+    fn sensors()(deputy in id(), tick in any::<u64>(), t_s in f(), dt_s in f(),
+        r in v3(), v in v3(), q in v4(), w in v3(), wheel in v3(), qc in v4(), wc in v3(), sun in v3(),
+        new_points in prop::collection::vec(any::<u16>(), 0..120),
+        neighbors in prop::collection::vec((id(), v3(), v3()), 0..6),
+        dv in f()) -> Sensors {
+        Sensors { deputy, tick, t_s, dt_s, r_hill_m: r, v_hill_mps: v, q_body_to_hill: q,
+            w_body_radps: w, wheel_speed_radps: wheel, q_chief_to_hill: qc, w_chief_body_radps: wc,
+            sun_hill: sun, new_points,
+            neighbors: neighbors.into_iter().map(|(id, r_hill_m, v_hill_mps)| NeighborState { id, r_hill_m, v_hill_mps }).collect(),
+            delta_v_used_mps: dv }
+    }
+}
+prop_compose! {
+    fn actuator()(deputy in id(), tick in any::<u64>(), u in v3(), tau in v3()) -> ActuatorCommand {
+        ActuatorCommand { deputy, tick, thrust_hill_n: u, torque_body_nm: tau }
+    }
+}
+prop_compose! {
+    fn telemetry()(deputy in id(), tick in any::<u64>(), t_s in f(), r in v3(), v in v3(), dv in f(),
+        own in any::<u32>(), cov in 0.0f64..1.0, controller in controller(),
+        target in prop::option::of(any::<u16>()), late in any::<u64>(), bad in any::<u64>()) -> Telemetry {
+        Telemetry { deputy, tick, t_s, r_hill_m: r, v_hill_mps: v, delta_v_used_mps: dv,
+            points_seen_own: own, coverage_known: cov, controller, target_viewpoint: target,
+            late_fleet_messages: late, malformed_messages: bad }
+    }
+}
+prop_compose! {
+    fn command()(seq in any::<u64>(), c in controller()) -> Command {
+        Command { seq, body: CommandBody::SetController(c) }
+    }
+}
+prop_compose! {
+    fn fleet()(from in id(), tick in any::<u64>(),
+        intent in prop::option::of((any::<u16>(), v3(), f())),
+        seen in prop::collection::vec(any::<u16>(), 0..120)) -> FleetMessage {
+        FleetMessage { from, tick,
+            intent: intent.map(|(viewpoint, r_target_hill_m, arrival_t_s)| Intent { viewpoint, r_target_hill_m, arrival_t_s }),
+            seen_points: seen }
+    }
+}
+prop_compose! {
+    fn status()(tick in any::<u64>(), t_s in f(), max in f(), cov in 0.0f64..1.0, col in any::<u32>(),
+        deps in prop::collection::vec((id(), 0u8..3, f(), any::<u32>()), 0..8)) -> SimStatus {
+        SimStatus { tick, t_s, max_time_s: max, coverage_fraction: cov, collisions: col,
+            deputies: deps.into_iter().map(|(id, l, dv, p)| DeputyProgress { id,
+                link: [DeputyLink::Live, DeputyLink::Late, DeputyLink::Lost][l as usize],
+                delta_v_mps: dv, points_inspected: p }).collect() }
+    }
+}
+prop_compose! {
+    fn end()(r in 0u8..4, tick in any::<u64>(), t_s in f()) -> SimEnd {
+        SimEnd { reason: [EndReason::CoverageReached, EndReason::MaxTime, EndReason::Stopped, EndReason::NoDeputies][r as usize], tick, t_s }
+    }
+}
+
+fn roundtrip<M: Message + PartialEq + std::fmt::Debug>(m: &M) {
+    let bytes = encode(m).expect("encode");
+    let back: M = decode(&bytes).expect("decode");
+    assert_eq!(&back, m);
+    // Every strict prefix is an error, never a panic and never a message.
+    for cut in 0..bytes.len() {
+        assert!(decode::<M>(&bytes[..cut]).is_err(), "prefix {cut} decoded");
+    }
+}
+
+/// Decode `bytes` as every message type; none may panic.
+fn decode_all(bytes: &[u8]) {
+    let _ = decode::<Sensors>(bytes);
+    let _ = decode::<ActuatorCommand>(bytes);
+    let _ = decode::<Telemetry>(bytes);
+    let _ = decode::<Command>(bytes);
+    let _ = decode::<FleetMessage>(bytes);
+    let _ = decode::<SimStatus>(bytes);
+    let _ = decode::<SimEnd>(bytes);
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(200))]
+    #[test] fn sensors_roundtrip(m in sensors()) { roundtrip(&m) }
+    #[test] fn actuator_roundtrip(m in actuator()) { roundtrip(&m) }
+    #[test] fn telemetry_roundtrip(m in telemetry()) { roundtrip(&m) }
+    #[test] fn command_roundtrip(m in command()) { roundtrip(&m) }
+    #[test] fn fleet_roundtrip(m in fleet()) { roundtrip(&m) }
+    #[test] fn status_roundtrip(m in status()) { roundtrip(&m) }
+    #[test] fn end_roundtrip(m in end()) { roundtrip(&m) }
+
+    #[test]
+    fn random_bytes_never_panic(bytes in prop::collection::vec(any::<u8>(), 0..512)) {
+        decode_all(&bytes);
+    }
+
+    #[test]
+    fn random_bodies_behind_a_valid_header_never_panic(kind in 0u8..10, body in prop::collection::vec(any::<u8>(), 0..512)) {
+        let mut bytes = vec![b'H', b'L'];
+        bytes.extend_from_slice(&halo_proto::PROTOCOL_VERSION.to_le_bytes());
+        bytes.push(kind);
+        bytes.extend_from_slice(&body);
+        decode_all(&bytes);
+    }
+
+    #[test]
+    fn mutated_messages_never_panic(m in sensors(), pos in any::<prop::sample::Index>(), byte in any::<u8>()) {
+        let mut bytes = encode(&m).unwrap();
+        let i = pos.index(bytes.len());
+        bytes[i] = byte;
+        decode_all(&bytes);
+    }
+}
+
+#[test]
+fn header_errors_are_specific() {
+    let m = SimEnd { reason: EndReason::MaxTime, tick: 3, t_s: 3.0 };
+    let good = encode(&m).unwrap();
+    let mut v = good.clone();
+    v[2] = 99;
+    assert!(matches!(decode::<SimEnd>(&v), Err(DecodeError::VersionMismatch { theirs: 99, .. })));
+    let mut v = good.clone();
+    v[0] = b'X';
+    assert!(matches!(decode::<SimEnd>(&v), Err(DecodeError::BadMagic { .. })));
+    assert!(matches!(decode::<Sensors>(&good), Err(DecodeError::WrongKind { .. })));
+    let mut v = good.clone();
+    v.push(0);
+    assert!(matches!(decode::<SimEnd>(&v), Err(DecodeError::Trailing { extra: 1, .. })));
+    assert!(matches!(decode::<SimEnd>(&good[..3]), Err(DecodeError::Truncated { len: 3 })));
+    // A version mismatch message tells the operator what to do.
+    let err = DecodeError::VersionMismatch { ours: 1, theirs: 2 }.to_string();
+    assert!(err.contains("v2") && err.contains("v1"), "{err}");
+}
+
+#[test]
+fn huge_length_prefix_is_refused_without_allocating() {
+    // Sensors starts with deputy (u32 varint), tick, floats...; a fleet message
+    // with a forged 2^60 element vector must fail cleanly.
+    let mut bytes = vec![b'H', b'L'];
+    bytes.extend_from_slice(&halo_proto::PROTOCOL_VERSION.to_le_bytes());
+    bytes.push(FleetMessage::KIND);
+    bytes.push(1); // from
+    bytes.push(1); // tick
+    bytes.push(0); // intent: None
+    bytes.push(0xFF); // u64 varint marker
+    bytes.extend_from_slice(&(1u64 << 60).to_le_bytes());
+    assert!(decode::<FleetMessage>(&bytes).is_err());
+}
