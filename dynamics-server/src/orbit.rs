@@ -1,0 +1,192 @@
+//! High-fidelity translation: two-body gravity with J2, integrated in an
+//! Earth-centred inertial (ECI) frame and resolved into the chief's Hill
+//! frame — what the STARS LINCS lab does.
+
+use crate::constants::{J2_EARTH, MU_EARTH_M3PS2, R_EARTH_M};
+use crate::cwh::State6;
+use nalgebra::{Matrix3, Vector3, Vector6};
+
+/// Position and velocity in ECI, m and m/s.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct EciState {
+    pub r_eci_m: Vector3<f64>,
+    pub v_eci_mps: Vector3<f64>,
+}
+
+/// Gravitational acceleration, point mass plus J2.
+// J2 acceleration: Curtis, Orbital Mechanics for Engineering Students, eq. 12.30 (Vallado eq. 8-28).
+pub fn gravity(r: &Vector3<f64>, j2: bool) -> Vector3<f64> {
+    let r2 = r.norm_squared();
+    let rn = r2.sqrt();
+    let a = -MU_EARTH_M3PS2 / (r2 * rn) * r;
+    if !j2 {
+        return a;
+    }
+    let z2_r2 = r[2] * r[2] / r2;
+    let k = -1.5 * J2_EARTH * MU_EARTH_M3PS2 * R_EARTH_M * R_EARTH_M / (r2 * r2 * rn);
+    a + k * Vector3::new(
+        r[0] * (1.0 - 5.0 * z2_r2),
+        r[1] * (1.0 - 5.0 * z2_r2),
+        r[2] * (3.0 - 5.0 * z2_r2),
+    )
+}
+
+/// One classical RK4 step under gravity plus a constant extra acceleration.
+// Runge–Kutta 4th order (Butcher 2008).
+pub fn rk4_step(s: &EciState, a_extra_eci: &Vector3<f64>, dt: f64, j2: bool) -> EciState {
+    let f = |r: &Vector3<f64>, v: &Vector3<f64>| (*v, gravity(r, j2) + a_extra_eci);
+    let (k1r, k1v) = f(&s.r_eci_m, &s.v_eci_mps);
+    let (k2r, k2v) = f(&(s.r_eci_m + k1r * (dt / 2.0)), &(s.v_eci_mps + k1v * (dt / 2.0)));
+    let (k3r, k3v) = f(&(s.r_eci_m + k2r * (dt / 2.0)), &(s.v_eci_mps + k2v * (dt / 2.0)));
+    let (k4r, k4v) = f(&(s.r_eci_m + k3r * dt), &(s.v_eci_mps + k3v * dt));
+    EciState {
+        r_eci_m: s.r_eci_m + (k1r + 2.0 * k2r + 2.0 * k3r + k4r) * (dt / 6.0),
+        v_eci_mps: s.v_eci_mps + (k1v + 2.0 * k2v + 2.0 * k3v + k4v) * (dt / 6.0),
+    }
+}
+
+/// Semi-major axis of the circular orbit with mean motion `n`.
+// Kepler's third law: n² a³ = μ.
+pub fn circular_radius(n: f64) -> f64 {
+    (MU_EARTH_M3PS2 / (n * n)).cbrt()
+}
+
+/// Chief on a circular orbit of mean motion `n` and inclination `incl_rad`,
+/// starting on the x axis (ascending node).
+pub fn circular_chief(n: f64, incl_rad: f64) -> EciState {
+    let a = circular_radius(n);
+    let v = (MU_EARTH_M3PS2 / a).sqrt();
+    EciState {
+        r_eci_m: Vector3::new(a, 0.0, 0.0),
+        v_eci_mps: Vector3::new(0.0, v * incl_rad.cos(), v * incl_rad.sin()),
+    }
+}
+
+/// The chief's Hill frame at one instant.
+#[derive(Debug, Clone, Copy)]
+pub struct HillFrame {
+    /// Rows are x̂ (radial), ŷ (along-track), ẑ (orbit normal) in ECI.
+    pub r_eci_to_hill: Matrix3<f64>,
+    /// Angular velocity of the Hill frame w.r.t. ECI, in Hill axes.
+    pub w_hill_radps: Vector3<f64>,
+}
+
+impl HillFrame {
+    /// Frame of `chief` with perturbing (non-Keplerian) acceleration `a_pert_eci`.
+    // LVLH angular velocity ω = (r a_h / h) x̂ + (h / r²) ẑ, a_h the orbit-normal perturbing
+    // acceleration (Schaub & Junkins, Analytical Mechanics of Space Systems, §14.2).
+    pub fn of(chief: &EciState, a_pert_eci: &Vector3<f64>) -> Self {
+        let r = chief.r_eci_m;
+        let h_vec = r.cross(&chief.v_eci_mps);
+        let h = h_vec.norm();
+        let x = r.normalize();
+        let z = h_vec / h;
+        let y = z.cross(&x);
+        let r_eci_to_hill = Matrix3::from_rows(&[x.transpose(), y.transpose(), z.transpose()]);
+        let a_h = a_pert_eci.dot(&z);
+        let w = Vector3::new(r.norm() * a_h / h, 0.0, h / r.norm_squared());
+        Self {
+            r_eci_to_hill,
+            w_hill_radps: w,
+        }
+    }
+
+    /// Relative state of `deputy` in this frame (transport theorem).
+    pub fn to_hill(&self, chief: &EciState, deputy: &EciState) -> State6 {
+        let rho = self.r_eci_to_hill * (deputy.r_eci_m - chief.r_eci_m);
+        let rho_dot =
+            self.r_eci_to_hill * (deputy.v_eci_mps - chief.v_eci_mps) - self.w_hill_radps.cross(&rho);
+        Vector6::new(rho[0], rho[1], rho[2], rho_dot[0], rho_dot[1], rho_dot[2])
+    }
+
+    /// ECI state of a deputy at relative state `x_hill`.
+    pub fn from_hill(&self, chief: &EciState, x_hill: &State6) -> EciState {
+        let rho = x_hill.fixed_rows::<3>(0).into_owned();
+        let rho_dot = x_hill.fixed_rows::<3>(3).into_owned();
+        let r_hill_to_eci = self.r_eci_to_hill.transpose();
+        EciState {
+            r_eci_m: chief.r_eci_m + r_hill_to_eci * rho,
+            v_eci_mps: chief.v_eci_mps + r_hill_to_eci * (rho_dot + self.w_hill_radps.cross(&rho)),
+        }
+    }
+}
+
+/// Perturbing acceleration on `s`: everything but the point-mass term.
+pub fn perturbation(s: &EciState, j2: bool) -> Vector3<f64> {
+    gravity(&s.r_eci_m, j2) - gravity(&s.r_eci_m, false)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::constants::{MEAN_MOTION_RADPS, ORBIT_PERIOD_S};
+    use crate::cwh::free_drift;
+
+    /// Propagate chief and one deputy (starting at `x0` in Hill) for `t` s.
+    fn propagate(x0: &State6, t: f64, j2: bool, incl: f64) -> State6 {
+        let n = MEAN_MOTION_RADPS;
+        let mut chief = circular_chief(n, incl);
+        let f0 = HillFrame::of(&chief, &perturbation(&chief, j2));
+        let mut dep = f0.from_hill(&chief, x0);
+        let steps = t.round() as usize;
+        for _ in 0..steps {
+            chief = rk4_step(&chief, &Vector3::zeros(), 1.0, j2);
+            dep = rk4_step(&dep, &Vector3::zeros(), 1.0, j2);
+        }
+        HillFrame::of(&chief, &perturbation(&chief, j2)).to_hill(&chief, &dep)
+    }
+
+    #[test]
+    fn hill_round_trip_is_exact() {
+        let chief = circular_chief(MEAN_MOTION_RADPS, 0.7);
+        let f = HillFrame::of(&chief, &perturbation(&chief, true));
+        let x = Vector6::new(80.0, -20.0, 10.0, 0.1, 0.02, -0.05);
+        let back = f.to_hill(&chief, &f.from_hill(&chief, &x));
+        assert!((back - x).norm() < 1e-9);
+        // Frame is orthonormal.
+        assert!((f.r_eci_to_hill * f.r_eci_to_hill.transpose() - Matrix3::identity()).norm() < 1e-12);
+    }
+
+    #[test]
+    fn two_body_circular_orbit_closes_and_matches_cwh_at_100m() {
+        // Natural-motion ellipse of size 100 m: CWH is exact to first order in ρ/a,
+        // so two-body truth must agree to well under a metre after one orbit.
+        let n = MEAN_MOTION_RADPS;
+        let rho = 100.0;
+        let x0 = Vector6::new(0.0, rho, 0.0, rho * n / 2.0, 0.0, 0.0);
+        let truth = propagate(&x0, ORBIT_PERIOD_S, false, 0.0);
+        let lin = free_drift(n, &x0, ORBIT_PERIOD_S.round());
+        let err = (truth - lin).fixed_rows::<3>(0).norm();
+        assert!(err < 0.1, "two-body vs CWH after one orbit: {err} m");
+    }
+
+    #[test]
+    fn j2_vs_cwh_divergence_over_one_orbit_at_100m_is_bounded() {
+        // Documented bound (README, "Models"): at 100 m separation on an
+        // inclined (51.6°) orbit, J2 truth departs from CWH by less than 2 m
+        // of position after one orbit (measured 0.40 m), and by more than the
+        // two-body nonlinearity (measured 0.016 m).
+        let n = MEAN_MOTION_RADPS;
+        let x0 = Vector6::new(0.0, 100.0, 0.0, 100.0 * n / 2.0, 0.0, 0.0);
+        let incl = 51.6f64.to_radians();
+        let j2 = propagate(&x0, ORBIT_PERIOD_S, true, incl);
+        let two_body = propagate(&x0, ORBIT_PERIOD_S, false, incl);
+        let lin = free_drift(n, &x0, ORBIT_PERIOD_S.round());
+        let e_j2 = (j2 - lin).fixed_rows::<3>(0).norm();
+        let e_2b = (two_body - lin).fixed_rows::<3>(0).norm();
+        eprintln!("J2 divergence {e_j2} m, two-body {e_2b} m");
+        assert!(e_j2 < 2.0, "J2 vs CWH after one orbit: {e_j2} m");
+        assert!(e_j2 > e_2b, "J2 should perturb more than two-body nonlinearity");
+    }
+
+    #[test]
+    fn energy_is_conserved_without_j2() {
+        let mut s = circular_chief(MEAN_MOTION_RADPS, 0.3);
+        let e = |s: &EciState| 0.5 * s.v_eci_mps.norm_squared() - MU_EARTH_M3PS2 / s.r_eci_m.norm();
+        let e0 = e(&s);
+        for _ in 0..6118 {
+            s = rk4_step(&s, &Vector3::zeros(), 1.0, false);
+        }
+        assert!(((e(&s) - e0) / e0).abs() < 1e-10);
+    }
+}

@@ -1,0 +1,392 @@
+//! The dynamics server process: a zenoh router for the plant bus, the
+//! world, and the clock that paces it.
+//!
+//! * **lockstep**: at each tick the server publishes every live deputy's
+//!   sensors and waits until each has answered with an actuator command for
+//!   that tick, or until `clock.lockstep_timeout_ms`; a silent deputy gets
+//!   zero thrust for the tick and is marked late. Same seed ⇒ same
+//!   trajectory, bit for bit.
+//! * **realtime[:FACTOR]**: ticks follow the wall clock × factor; a deputy
+//!   that has not answered keeps its previous command (held).
+//!
+//! Deputies join and leave at any time: each declares a liveliness token on
+//! `halo/<mission>/plant/<id>/alive`. A new id gets a spacecraft; when the
+//! token goes away (process exit, SIGKILL, or lease expiry) the deputy is
+//! marked lost and its spacecraft drifts on.
+
+use crate::scenario::{ClockMode, Scenario};
+use crate::world::{Actuation, DeputyReport, Event, World};
+use halo_proto::actuator::ActuatorCommand;
+use halo_proto::keys::Topic;
+use halo_proto::link::{self, LinkError, NetArgs, Role};
+use halo_proto::sim::{DeputyProgress, EndReason, SimEnd, SimStatus};
+use halo_proto::{decode, encode, DeputyId, Keys, MalformedCounter};
+use serde::{Deserialize, Serialize};
+use std::collections::{BTreeMap, BTreeSet, HashMap};
+use std::future::Future;
+use std::path::Path;
+use std::time::{Duration, Instant};
+use zenoh::qos::CongestionControl;
+use zenoh::sample::SampleKind;
+
+#[derive(Debug, thiserror::Error)]
+pub enum ServerError {
+    #[error(transparent)]
+    Link(#[from] LinkError),
+    #[error(transparent)]
+    Keys(#[from] halo_proto::keys::KeyError),
+    #[error("cannot encode {0}")]
+    Encode(#[from] halo_proto::wire::EncodeError),
+    #[error("cannot write report {path}: {reason}")]
+    Report { path: String, reason: String },
+}
+
+/// Latency statistics, µs.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct LatencyStats {
+    pub count: usize,
+    pub median_us: f64,
+    pub p99_us: f64,
+    pub max_us: f64,
+}
+
+impl LatencyStats {
+    pub fn from_samples(mut v: Vec<f64>) -> Self {
+        if v.is_empty() {
+            return Self::default();
+        }
+        v.sort_by(|a, b| a.total_cmp(b));
+        let q = |p: f64| v[((v.len() - 1) as f64 * p).round() as usize];
+        Self {
+            count: v.len(),
+            median_us: q(0.5),
+            p99_us: q(0.99),
+            max_us: v[v.len() - 1],
+        }
+    }
+}
+
+/// Wall-clock measurements of the loop (not deterministic).
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct Timing {
+    /// Sensor publish → actuator command received, per deputy and tick.
+    pub sensor_to_command: LatencyStats,
+    /// Ticks per wall second over the run.
+    pub tick_rate_hz: f64,
+    pub loop_wall_time_s: f64,
+    /// Actuator commands that arrived after their tick had been stepped.
+    pub stale_commands: u64,
+    pub malformed_messages: u64,
+}
+
+/// What the dynamics server knows at the end of a mission.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct WorldReport {
+    pub seed: u64,
+    pub clock: String,
+    pub model: String,
+    pub tumble: String,
+    pub sun_theta0_rad: f64,
+    pub end_reason: EndReason,
+    pub sim_time_s: f64,
+    pub steps: u64,
+    pub coverage_fraction: f64,
+    pub points_total: usize,
+    pub collisions: u32,
+    pub events: Vec<Event>,
+    pub agents: Vec<DeputyReport>,
+    pub timing: Timing,
+}
+
+fn clock_label(sc: &Scenario) -> String {
+    match sc.clock.mode {
+        ClockMode::Lockstep => "lockstep".to_string(),
+        ClockMode::Realtime => format!("realtime:{}", sc.clock.factor),
+    }
+}
+
+struct Bus {
+    session: zenoh::Session,
+    keys: Keys,
+    sensors: HashMap<DeputyId, zenoh::pubsub::Publisher<'static>>,
+    status: zenoh::pubsub::Publisher<'static>,
+    end: zenoh::pubsub::Publisher<'static>,
+}
+
+impl Bus {
+    async fn publisher(session: &zenoh::Session, key: String) -> Result<zenoh::pubsub::Publisher<'static>, LinkError> {
+        session
+            .declare_publisher(key)
+            .congestion_control(CongestionControl::Block)
+            .express(true)
+            .await
+            .map_err(|e| LinkError::zenoh("declare publisher", e))
+    }
+
+    async fn send_sensors(&mut self, world: &mut World, id: DeputyId) -> Result<(), ServerError> {
+        let Some(msg) = world.sensors(id) else { return Ok(()) };
+        if !self.sensors.contains_key(&id) {
+            let p = Self::publisher(&self.session, self.keys.sensors(id)).await?;
+            self.sensors.insert(id, p);
+        }
+        let bytes = encode(&msg)?;
+        if let Some(p) = self.sensors.get(&id) {
+            p.put(bytes).await.map_err(|e| LinkError::zenoh("put sensors", e))?;
+        }
+        Ok(())
+    }
+
+    async fn send_status(&self, world: &World, max_time_s: f64) -> Result<(), ServerError> {
+        let msg = SimStatus {
+            tick: world.tick,
+            t_s: world.t_s,
+            max_time_s,
+            coverage_fraction: world.coverage_fraction(),
+            collisions: world.collisions,
+            deputies: world
+                .deputies()
+                .map(|d| DeputyProgress {
+                    id: d.id,
+                    link: d.link,
+                    delta_v_mps: d.delta_v_mps,
+                    points_inspected: d.points_inspected,
+                })
+                .collect(),
+        };
+        self.status
+            .put(encode(&msg)?)
+            .await
+            .map_err(|e| LinkError::zenoh("put status", e))?;
+        Ok(())
+    }
+}
+
+enum Wake {
+    Command(zenoh::sample::Sample),
+    Liveliness(zenoh::sample::Sample),
+    Deadline,
+    Shutdown,
+    Closed,
+}
+
+/// Run one mission until it ends; writes `out/world.json` when `out` is set.
+pub async fn run(
+    sc: Scenario,
+    net: &NetArgs,
+    out: Option<&Path>,
+    shutdown: impl Future<Output = ()>,
+) -> Result<WorldReport, ServerError> {
+    let keys = Keys::new(&net.mission)?;
+    let session = link::open("plant bus", Role::Router, &net.plant, net, Duration::ZERO).await?;
+    tracing::info!(endpoint = %net.plant, mission = %net.mission, "plant bus router up");
+    let act_sub = session
+        .declare_subscriber(keys.actuator_all())
+        .await
+        .map_err(|e| LinkError::zenoh("declare actuator subscriber", e))?;
+    let live_sub = session
+        .liveliness()
+        .declare_subscriber(keys.plant_alive_all())
+        .history(true)
+        .await
+        .map_err(|e| LinkError::zenoh("declare liveliness subscriber", e))?;
+    let mut bus = Bus {
+        status: Bus::publisher(&session, keys.sim_status()).await?,
+        end: Bus::publisher(&session, keys.sim_end()).await?,
+        sensors: HashMap::new(),
+        session,
+        keys: keys.clone(),
+    };
+    let malformed = MalformedCounter::new();
+    let mut world = World::new(sc.clone());
+    tokio::pin!(shutdown);
+
+    let handle_live = |world: &mut World, s: &zenoh::sample::Sample| -> Option<(DeputyId, bool)> {
+        match keys.parse(s.key_expr().as_str()) {
+            Ok(Topic::PlantAlive(id)) => {
+                let alive = s.kind() == SampleKind::Put;
+                if alive {
+                    match world.join(id) {
+                        Ok(()) => tracing::info!(deputy = %id, t_s = world.t_s, "deputy joined"),
+                        Err(e) => tracing::warn!(deputy = %id, "{e}"),
+                    }
+                } else {
+                    world.lose(id);
+                    tracing::warn!(deputy = %id, t_s = world.t_s, "deputy lost");
+                }
+                Some((id, alive))
+            }
+            other => {
+                tracing::warn!(key = %s.key_expr(), ?other, "unexpected liveliness key");
+                None
+            }
+        }
+    };
+
+    // Wait for the expected deputies so that tick 0 is the same in every run.
+    let expected = sc.agents.count as usize;
+    let join_deadline = tokio::time::Instant::now() + Duration::from_secs_f64(sc.clock.join_timeout_s);
+    let mut stopped = false;
+    while world.live_ids().len() < expected {
+        tokio::select! {
+            s = live_sub.recv_async() => match s {
+                Ok(s) => { handle_live(&mut world, &s); }
+                Err(_) => break,
+            },
+            _ = tokio::time::sleep_until(join_deadline) => {
+                tracing::warn!(joined = world.live_ids().len(), expected, "join timeout; starting with the deputies present");
+                break;
+            }
+            _ = &mut shutdown => { stopped = true; break; }
+        }
+    }
+
+    let max_ticks = sc.max_ticks();
+    let status_every = ((sc.mission.status_period_s / sc.mission.dt_s).round() as u64).max(1);
+    let timeout = Duration::from_millis(sc.clock.lockstep_timeout_ms);
+    let period = Duration::from_secs_f64(sc.mission.dt_s / sc.clock.factor);
+    let mut latencies: Vec<f64> = Vec::with_capacity((max_ticks as usize).min(1 << 22) * expected.max(1));
+    let mut stale = 0u64;
+    let mut held: BTreeMap<DeputyId, Actuation> = BTreeMap::new();
+    let loop_start = Instant::now();
+    let mut ever_had_deputies = !world.live_ids().is_empty();
+
+    let end_reason = loop {
+        if stopped {
+            break EndReason::Stopped;
+        }
+        if world.tick >= max_ticks {
+            break EndReason::MaxTime;
+        }
+        if world.coverage_fraction() >= sc.mission.coverage_target {
+            break EndReason::CoverageReached;
+        }
+        let live = world.live_ids();
+        ever_had_deputies |= !live.is_empty();
+        if live.is_empty() && ever_had_deputies {
+            break EndReason::NoDeputies;
+        }
+        if world.tick % status_every == 0 {
+            bus.send_status(&world, sc.mission.max_time_s).await?;
+        }
+        let tick = world.tick;
+        let published = Instant::now();
+        for id in &live {
+            bus.send_sensors(&mut world, *id).await?;
+        }
+        let mut waiting: BTreeSet<DeputyId> = live.iter().copied().collect();
+        let mut answered: BTreeSet<DeputyId> = BTreeSet::new();
+        let deadline = tokio::time::Instant::now()
+            + match sc.clock.mode {
+                ClockMode::Lockstep => timeout,
+                ClockMode::Realtime => period,
+            };
+        let lockstep = sc.clock.mode == ClockMode::Lockstep;
+        if lockstep {
+            held.clear();
+        }
+        while !(lockstep && waiting.is_empty()) {
+            let wake = tokio::select! {
+                biased;
+                _ = &mut shutdown => Wake::Shutdown,
+                s = live_sub.recv_async() => s.map(Wake::Liveliness).unwrap_or(Wake::Closed),
+                s = act_sub.recv_async() => s.map(Wake::Command).unwrap_or(Wake::Closed),
+                _ = tokio::time::sleep_until(deadline) => Wake::Deadline,
+            };
+            match wake {
+                Wake::Shutdown => {
+                    stopped = true;
+                    break;
+                }
+                Wake::Closed | Wake::Deadline => break,
+                Wake::Liveliness(s) => {
+                    if let Some((id, false)) = handle_live(&mut world, &s) {
+                        waiting.remove(&id);
+                        held.remove(&id);
+                    }
+                }
+                Wake::Command(s) => {
+                    let key = s.key_expr().as_str().to_string();
+                    let cmd = match decode::<ActuatorCommand>(&s.payload().to_bytes()) {
+                        Ok(c) => c,
+                        Err(e) => {
+                            malformed.record(&key, &e);
+                            continue;
+                        }
+                    };
+                    if keys.parse(&key) != Ok(Topic::Actuator(cmd.deputy)) {
+                        tracing::warn!(key, deputy = %cmd.deputy, "actuator command on another deputy's key; dropped");
+                        continue;
+                    }
+                    if cmd.tick != tick || !live.contains(&cmd.deputy) {
+                        stale += 1;
+                        continue;
+                    }
+                    if answered.insert(cmd.deputy) {
+                        latencies.push(published.elapsed().as_secs_f64() * 1e6);
+                    }
+                    waiting.remove(&cmd.deputy);
+                    held.insert(cmd.deputy, world.saturate(cmd.deputy, cmd.thrust_hill_n, cmd.torque_body_nm));
+                }
+            }
+        }
+        if stopped {
+            break EndReason::Stopped;
+        }
+        for id in &live {
+            world.mark(*id, answered.contains(id));
+            if lockstep && !answered.contains(id) && world.deputy(*id).map(|d| d.link) != Some(halo_proto::sim::DeputyLink::Lost) {
+                tracing::warn!(deputy = %id, tick, "no command before the lockstep timeout; zero thrust this tick");
+            }
+        }
+        world.step(&held);
+    };
+    let loop_wall = loop_start.elapsed().as_secs_f64();
+    bus.send_status(&world, sc.mission.max_time_s).await?;
+    let end = SimEnd {
+        reason: end_reason,
+        tick: world.tick,
+        t_s: world.t_s,
+    };
+    bus.end.put(encode(&end)?).await.map_err(|e| LinkError::zenoh("put end", e))?;
+    tracing::info!(reason = end_reason.as_str(), t_s = world.t_s, coverage = world.coverage_fraction(), "mission ended");
+
+    let report = WorldReport {
+        seed: sc.mission.seed,
+        clock: clock_label(&sc),
+        model: format!("{:?}", sc.dynamics.model).to_lowercase(),
+        tumble: sc.chief.tumble.as_str().to_string(),
+        sun_theta0_rad: world.sun_theta0_rad(),
+        end_reason,
+        sim_time_s: world.t_s,
+        steps: world.tick,
+        coverage_fraction: world.coverage_fraction(),
+        points_total: sc.inspection.points,
+        collisions: world.collisions,
+        events: world.events.clone(),
+        agents: world.deputy_reports(),
+        timing: Timing {
+            tick_rate_hz: if loop_wall > 0.0 { world.tick as f64 / loop_wall } else { 0.0 },
+            loop_wall_time_s: loop_wall,
+            sensor_to_command: LatencyStats::from_samples(latencies),
+            stale_commands: stale,
+            malformed_messages: malformed.count(),
+        },
+    };
+    if let Some(dir) = out {
+        let path = dir.join("world.json");
+        let text = serde_json::to_string_pretty(&report).map_err(|e| ServerError::Report {
+            path: path.display().to_string(),
+            reason: e.to_string(),
+        })?;
+        std::fs::write(&path, text).map_err(|e| ServerError::Report {
+            path: path.display().to_string(),
+            reason: e.to_string(),
+        })?;
+    }
+    // Let the end message drain to the deputies before the router goes away.
+    tokio::time::sleep(Duration::from_millis(100)).await;
+    let Bus { session, sensors, status, end, .. } = bus;
+    drop((sensors, status, end, act_sub, live_sub));
+    let _ = session.close().await;
+    Ok(report)
+}
