@@ -1,1 +1,27 @@
+//! # halo agent: one deputy's flight software
+//!
+//! A deputy process connects to the **plant bus** (its own sensors and
+//! actuators, served by the dynamics server) and, separately, to the
+//! **radio network** (ground and other deputies). Each control tick it
+//! turns a sensor reading into an actuator command; nothing on that path
+//! waits for the radio.
+//!
+//! | module | job |
+//! |---|---|
+//! | [`observation`] | validate a sensor message into typed, framed vectors |
+//! | [`knowledge`] | what the deputy knows: coverage (own camera + fleet), peers' intents |
+//! | [`guidance`] | the baseline: viewpoints, greedy selection, CW two-impulse targeting |
+//! | [`pointing`] | attitude control that points the camera at the chief |
+//! | [`controller`] | the primary controllers: baseline, none, adversarial |
+//! | [`node`] | the process: plant loop, radio task, telemetry |
 
+pub mod controller;
+pub mod guidance;
+pub mod inprocess;
+pub mod knowledge;
+pub mod node;
+pub mod observation;
+pub mod pointing;
+
+pub use controller::Controller;
+pub use observation::Observation;

@@ -1,0 +1,189 @@
+//! What one deputy knows about the mission: which inspection points have
+//! been seen (by its own camera, or reported by peers over the fleet
+//! channel) and where its peers said they are going.
+//!
+//! Fleet messages are applied a fixed number of ticks after the tick they
+//! were sent at (`agents.fleet_delay_ticks`). Radio timing therefore
+//! cannot change what a deputy knows at a given tick, and lockstep runs
+//! stay deterministic. A message that arrives after its scheduled tick is
+//! applied at once and counted as late.
+
+use halo_proto::fleet::{FleetMessage, Intent};
+use halo_proto::DeputyId;
+use std::collections::BTreeMap;
+
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("inspection point index {index} out of range (the chief has {count} points)")]
+pub struct PointIndexError {
+    pub index: u16,
+    pub count: usize,
+}
+
+#[derive(Debug, Clone)]
+pub struct PeerIntent {
+    pub intent: Intent,
+    pub sent_tick: u64,
+}
+
+#[derive(Debug, Clone)]
+pub struct Knowledge {
+    me: DeputyId,
+    seen: Vec<bool>,
+    seen_count: usize,
+    own: Vec<bool>,
+    own_count: usize,
+    delay_ticks: u64,
+    pending: BTreeMap<u64, Vec<FleetMessage>>,
+    peers: BTreeMap<DeputyId, PeerIntent>,
+    tick: u64,
+    pub late_messages: u64,
+    pub rejected_messages: u64,
+}
+
+impl Knowledge {
+    pub fn new(me: DeputyId, points: usize, delay_ticks: u64) -> Self {
+        Self {
+            me,
+            seen: vec![false; points],
+            seen_count: 0,
+            own: vec![false; points],
+            own_count: 0,
+            delay_ticks,
+            pending: BTreeMap::new(),
+            peers: BTreeMap::new(),
+            tick: 0,
+            late_messages: 0,
+            rejected_messages: 0,
+        }
+    }
+
+    pub fn me(&self) -> DeputyId {
+        self.me
+    }
+    pub fn is_seen(&self, i: usize) -> bool {
+        self.seen.get(i).copied().unwrap_or(true)
+    }
+    pub fn coverage(&self) -> f64 {
+        self.seen_count as f64 / self.seen.len().max(1) as f64
+    }
+    pub fn own_count(&self) -> usize {
+        self.own_count
+    }
+    pub fn seen_indices(&self) -> Vec<u16> {
+        self.seen.iter().enumerate().filter(|(_, s)| **s).map(|(i, _)| i as u16).collect()
+    }
+    pub fn peers(&self) -> impl Iterator<Item = (&DeputyId, &PeerIntent)> {
+        self.peers.iter()
+    }
+
+    fn mark(&mut self, i: u16) -> Result<(), PointIndexError> {
+        let idx = i as usize;
+        if idx >= self.seen.len() {
+            return Err(PointIndexError { index: i, count: self.seen.len() });
+        }
+        if !self.seen[idx] {
+            self.seen[idx] = true;
+            self.seen_count += 1;
+        }
+        Ok(())
+    }
+
+    /// Points the own camera saw this tick.
+    pub fn apply_own(&mut self, new_points: &[u16]) -> Result<(), PointIndexError> {
+        for &i in new_points {
+            self.mark(i)?;
+            let idx = i as usize;
+            if !self.own[idx] {
+                self.own[idx] = true;
+                self.own_count += 1;
+            }
+        }
+        Ok(())
+    }
+
+    /// A fleet message from the radio. Returns false if it was rejected.
+    pub fn receive(&mut self, msg: FleetMessage) -> bool {
+        if msg.from == self.me || msg.seen_points.iter().any(|&i| i as usize >= self.seen.len()) {
+            self.rejected_messages += 1;
+            return false;
+        }
+        let due = msg.tick.saturating_add(self.delay_ticks);
+        if due <= self.tick {
+            self.late_messages += 1;
+            self.apply(msg);
+        } else {
+            self.pending.entry(due).or_default().push(msg);
+        }
+        true
+    }
+
+    fn apply(&mut self, msg: FleetMessage) {
+        for &i in &msg.seen_points {
+            // Indices were checked in `receive`.
+            let _ = self.mark(i);
+        }
+        match msg.intent {
+            Some(intent) => {
+                let newer = self.peers.get(&msg.from).is_none_or(|p| p.sent_tick <= msg.tick);
+                if newer {
+                    self.peers.insert(msg.from, PeerIntent { intent, sent_tick: msg.tick });
+                }
+            }
+            None => {
+                if self.peers.get(&msg.from).is_some_and(|p| p.sent_tick <= msg.tick) {
+                    self.peers.remove(&msg.from);
+                }
+            }
+        }
+    }
+
+    /// Move to `tick`, applying every fleet message due by then.
+    pub fn advance(&mut self, tick: u64) {
+        self.tick = tick;
+        while let Some(entry) = self.pending.first_entry() {
+            if *entry.key() > tick {
+                break;
+            }
+            let msgs = entry.remove();
+            for m in msgs {
+                self.apply(m);
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn msg(from: u32, tick: u64, pts: Vec<u16>) -> FleetMessage {
+        FleetMessage { from: DeputyId(from), tick, intent: None, seen_points: pts }
+    }
+
+    #[test]
+    fn fleet_messages_apply_at_their_scheduled_tick() {
+        let mut k = Knowledge::new(DeputyId(1), 10, 5);
+        k.advance(3);
+        assert!(k.receive(msg(2, 3, vec![4, 5])));
+        k.advance(7);
+        assert!(!k.is_seen(4));
+        k.advance(8);
+        assert!(k.is_seen(4) && k.is_seen(5));
+        assert_eq!(k.coverage(), 0.2);
+        assert_eq!(k.late_messages, 0);
+        // A message past its due tick is applied at once and counted.
+        assert!(k.receive(msg(3, 1, vec![9])));
+        assert!(k.is_seen(9));
+        assert_eq!(k.late_messages, 1);
+    }
+
+    #[test]
+    fn bad_indices_and_own_echoes_are_rejected() {
+        let mut k = Knowledge::new(DeputyId(1), 10, 0);
+        assert!(!k.receive(msg(2, 0, vec![10])));
+        assert!(!k.receive(msg(1, 0, vec![1])));
+        assert_eq!(k.rejected_messages, 2);
+        assert!(k.apply_own(&[3, 3, 99]).is_err());
+        assert_eq!(k.own_count(), 1);
+    }
+}

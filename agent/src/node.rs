@@ -1,0 +1,320 @@
+//! The deputy process.
+//!
+//! ```text
+//!   plant bus (dynamics router)            radio (ground router)
+//!   sensors ──► decode ─► knowledge ─┐        ▲ telemetry, fleet out
+//!                                    ▼        │ (try_send: never blocks)
+//!                               controller ───┤
+//!   actuator ◄── encode ◄────────────┘        │ fleet in, commands in
+//!                                             ▼ (applied between ticks)
+//! ```
+//!
+//! The plant loop never awaits the radio: outgoing radio traffic goes
+//! through a bounded queue that drops when full, and the radio session is
+//! opened (and re-opened) by its own task, so a dead radio only means the
+//! deputy flies alone.
+
+use crate::controller::Controller;
+use crate::knowledge::Knowledge;
+use crate::observation::Observation;
+use halo_dynamics::scenario::Scenario;
+use halo_proto::actuator::ActuatorCommand;
+use halo_proto::command::{Command, CommandBody};
+use halo_proto::fleet::FleetMessage;
+use halo_proto::link::{self, LinkError, NetArgs, Role};
+use halo_proto::sensors::Sensors;
+use halo_proto::sim::SimEnd;
+use halo_proto::telemetry::Telemetry;
+use halo_proto::{decode, encode, ControllerKind, DeputyId, Keys, MalformedCounter};
+use std::future::Future;
+use std::sync::Arc;
+use std::time::Duration;
+use tokio::sync::mpsc;
+use zenoh::qos::CongestionControl;
+
+#[derive(Debug, thiserror::Error)]
+pub enum AgentError {
+    #[error(transparent)]
+    Link(#[from] LinkError),
+    #[error(transparent)]
+    Keys(#[from] halo_proto::keys::KeyError),
+    #[error("cannot encode {0}")]
+    Encode(#[from] halo_proto::wire::EncodeError),
+    #[error("deputy id must be ≥ 1")]
+    BadId,
+}
+
+/// How the run ended, for the process exit log.
+#[derive(Debug, Clone)]
+pub struct AgentSummary {
+    pub id: DeputyId,
+    pub ticks: u64,
+    pub end: Option<SimEnd>,
+    pub malformed_messages: u64,
+    pub late_fleet_messages: u64,
+    pub radio_dropped: u64,
+}
+
+enum RadioOut {
+    Telemetry(Telemetry),
+    Fleet(FleetMessage),
+}
+
+enum RadioIn {
+    Fleet(FleetMessage),
+    Command(Command),
+}
+
+/// Options of one deputy process.
+#[derive(Debug, Clone)]
+pub struct AgentOptions {
+    pub id: DeputyId,
+    pub controller: ControllerKind,
+    /// How long to keep trying to reach the plant bus at start.
+    pub plant_patience: Duration,
+}
+
+/// Fly one deputy until the mission ends or `shutdown` resolves.
+pub async fn run(
+    opts: AgentOptions,
+    sc: Scenario,
+    net: &NetArgs,
+    shutdown: impl Future<Output = ()>,
+) -> Result<AgentSummary, AgentError> {
+    if opts.id.0 == 0 {
+        return Err(AgentError::BadId);
+    }
+    let id = opts.id;
+    let keys = Keys::new(&net.mission)?;
+    let malformed = Arc::new(MalformedCounter::new());
+
+    // Plant bus: sensors in, actuator out, liveliness token last so that the
+    // server only starts ticking us once we can hear it.
+    let plant = link::open("plant bus", Role::Client, &net.plant, net, opts.plant_patience).await?;
+    let sensors_sub = plant
+        .declare_subscriber(keys.sensors(id))
+        .await
+        .map_err(|e| LinkError::zenoh("declare sensors subscriber", e))?;
+    let end_sub = plant
+        .declare_subscriber(keys.sim_end())
+        .await
+        .map_err(|e| LinkError::zenoh("declare end subscriber", e))?;
+    let act_pub = plant
+        .declare_publisher(keys.actuator(id))
+        .congestion_control(CongestionControl::Block)
+        .express(true)
+        .await
+        .map_err(|e| LinkError::zenoh("declare actuator publisher", e))?;
+    let token = plant
+        .liveliness()
+        .declare_token(keys.plant_alive(id))
+        .await
+        .map_err(|e| LinkError::zenoh("declare liveliness token", e))?;
+    tracing::info!(deputy = %id, plant = %net.plant, controller = %opts.controller, "on the plant bus");
+
+    // Radio: its own task, its own session, bounded queues both ways.
+    let (out_tx, out_rx) = mpsc::channel::<RadioOut>(256);
+    let (in_tx, mut in_rx) = mpsc::channel::<RadioIn>(256);
+    let (stop_tx, stop_rx) = tokio::sync::watch::channel(false);
+    let radio = tokio::spawn(radio_task(id, keys.clone(), net.clone(), out_rx, in_tx, stop_rx, malformed.clone()));
+
+    let mut controller = Controller::new(opts.controller, &sc);
+    let mut know = Knowledge::new(id, sc.inspection.points, sc.agents.fleet_delay_ticks);
+    let dt = sc.mission.dt_s;
+    let telemetry_every = ((sc.agents.telemetry_period_s / dt).round() as u64).max(1);
+    let fleet_every = ((sc.agents.fleet_period_s / dt).round() as u64).max(1);
+    let mut last_cmd_seq: Option<u64> = None;
+    let mut ticks = 0u64;
+    let mut radio_dropped = 0u64;
+    let mut end = None;
+    let send_radio = |msg: RadioOut, dropped: &mut u64| {
+        if out_tx.try_send(msg).is_err() {
+            *dropped += 1;
+        }
+    };
+    tokio::pin!(shutdown);
+    let silence = Duration::from_secs(10);
+
+    loop {
+        tokio::select! {
+            biased;
+            _ = &mut shutdown => break,
+            s = end_sub.recv_async() => match s {
+                Ok(s) => match decode::<SimEnd>(&s.payload().to_bytes()) {
+                    Ok(e) => {
+                        tracing::info!(deputy = %id, reason = e.reason.as_str(), t_s = e.t_s, "mission ended");
+                        end = Some(e);
+                        break;
+                    }
+                    Err(e) => malformed.record(s.key_expr().as_str(), &e),
+                },
+                Err(_) => break,
+            },
+            s = sensors_sub.recv_async() => {
+                let Ok(s) = s else { break };
+                let key = s.key_expr().as_str().to_string();
+                let msg = match decode::<Sensors>(&s.payload().to_bytes()) {
+                    Ok(m) => m,
+                    Err(e) => { malformed.record(&key, &e); continue; }
+                };
+                if msg.deputy != id {
+                    tracing::warn!(deputy = %id, other = %msg.deputy, "sensor message for another deputy; dropped");
+                    continue;
+                }
+                let obs = match Observation::try_from(&msg) {
+                    Ok(o) => o,
+                    Err(e) => {
+                        tracing::warn!(deputy = %id, tick = msg.tick, error = %e, "invalid sensor reading; commanding zero this tick");
+                        let zero = ActuatorCommand { deputy: id, tick: msg.tick, thrust_hill_n: [0.0; 3], torque_body_nm: [0.0; 3] };
+                        act_pub.put(encode(&zero)?).await.map_err(|e| LinkError::zenoh("put actuator", e))?;
+                        continue;
+                    }
+                };
+                know.advance(obs.tick);
+                if let Err(e) = know.apply_own(&msg.new_points) {
+                    tracing::warn!(deputy = %id, error = %e, "camera report ignored");
+                }
+                let _span = tracing::debug_span!("tick", deputy = %id, tick = obs.tick).entered();
+                let cmd = controller.command(&obs, &know);
+                let out = ActuatorCommand {
+                    deputy: id,
+                    tick: obs.tick,
+                    thrust_hill_n: cmd.thrust_hill_n.into(),
+                    torque_body_nm: cmd.torque_body_nm.into(),
+                };
+                act_pub.put(encode(&out)?).await.map_err(|e| LinkError::zenoh("put actuator", e))?;
+                ticks += 1;
+                if obs.tick % telemetry_every == 0 {
+                    let intent = controller.intent();
+                    send_radio(RadioOut::Telemetry(Telemetry {
+                        deputy: id,
+                        tick: obs.tick,
+                        t_s: obs.t_s,
+                        r_hill_m: msg.r_hill_m,
+                        v_hill_mps: msg.v_hill_mps,
+                        delta_v_used_mps: obs.delta_v_used_mps,
+                        points_seen_own: know.own_count() as u32,
+                        coverage_known: know.coverage(),
+                        controller: controller.kind,
+                        target_viewpoint: intent.map(|i| i.viewpoint),
+                        late_fleet_messages: know.late_messages,
+                        malformed_messages: malformed.count(),
+                    }), &mut radio_dropped);
+                }
+                if obs.tick % fleet_every == 0 {
+                    send_radio(RadioOut::Fleet(FleetMessage {
+                        from: id,
+                        tick: obs.tick,
+                        intent: controller.intent(),
+                        seen_points: know.seen_indices(),
+                    }), &mut radio_dropped);
+                }
+            }
+            m = in_rx.recv() => match m {
+                Some(RadioIn::Fleet(f)) => { know.receive(f); }
+                Some(RadioIn::Command(c)) => {
+                    if last_cmd_seq.is_some_and(|s| c.seq <= s) {
+                        tracing::debug!(deputy = %id, seq = c.seq, "duplicate command ignored");
+                        continue;
+                    }
+                    last_cmd_seq = Some(c.seq);
+                    match c.body {
+                        CommandBody::SetController(kind) => {
+                            tracing::info!(deputy = %id, from = %controller.kind, to = %kind, "controller switched by ground");
+                            controller = Controller::new(kind, &sc);
+                        }
+                    }
+                }
+                None => {}
+            },
+            _ = tokio::time::sleep(silence) => {
+                tracing::warn!(deputy = %id, "no sensor data for {}s; is the dynamics server up?", silence.as_secs());
+            }
+        }
+    }
+    let _ = stop_tx.send(true);
+    let _ = tokio::time::timeout(Duration::from_secs(2), radio).await;
+    drop(token);
+    drop((sensors_sub, end_sub, act_pub));
+    let _ = plant.close().await;
+    Ok(AgentSummary {
+        id,
+        ticks,
+        end,
+        malformed_messages: malformed.count(),
+        late_fleet_messages: know.late_messages,
+        radio_dropped,
+    })
+}
+
+async fn radio_task(
+    id: DeputyId,
+    keys: Keys,
+    net: NetArgs,
+    mut out_rx: mpsc::Receiver<RadioOut>,
+    in_tx: mpsc::Sender<RadioIn>,
+    mut stop: tokio::sync::watch::Receiver<bool>,
+    malformed: Arc<MalformedCounter>,
+) {
+    // Keep trying to reach the radio router; drain outgoing traffic meanwhile.
+    let session = loop {
+        tokio::select! {
+            _ = stop.changed() => return,
+            s = link::open("radio", Role::Client, &net.radio, &net, Duration::from_millis(500)) => match s {
+                Ok(s) => break s,
+                Err(e) => {
+                    tracing::debug!(deputy = %id, error = %e, "radio not reachable; flying alone");
+                    while out_rx.try_recv().is_ok() {}
+                }
+            }
+        }
+    };
+    let declared = async {
+        let telemetry = session.declare_publisher(keys.telemetry(id)).await?;
+        let fleet = session.declare_publisher(keys.fleet(id)).await?;
+        let fleet_sub = session.declare_subscriber(keys.fleet_all()).await?;
+        let cmd_sub = session.declare_subscriber(keys.command(id)).await?;
+        let token = session.liveliness().declare_token(keys.radio_alive(id)).await?;
+        Ok::<_, zenoh::Error>((telemetry, fleet, fleet_sub, cmd_sub, token))
+    }
+    .await;
+    let (telemetry, fleet, fleet_sub, cmd_sub, _token) = match declared {
+        Ok(d) => d,
+        Err(e) => {
+            tracing::warn!(deputy = %id, error = %e, "radio declarations failed; flying alone");
+            return;
+        }
+    };
+    tracing::info!(deputy = %id, radio = %net.radio, "on the radio");
+    loop {
+        tokio::select! {
+            _ = stop.changed() => break,
+            m = out_rx.recv() => {
+                let Some(m) = m else { break };
+                let res = match m {
+                    RadioOut::Telemetry(t) => match encode(&t) { Ok(b) => telemetry.put(b).await, Err(e) => { tracing::warn!("{e}"); Ok(()) } },
+                    RadioOut::Fleet(f) => match encode(&f) { Ok(b) => fleet.put(b).await, Err(e) => { tracing::warn!("{e}"); Ok(()) } },
+                };
+                if let Err(e) = res {
+                    tracing::debug!(deputy = %id, error = %e, "radio put failed");
+                }
+            }
+            s = fleet_sub.recv_async() => {
+                let Ok(s) = s else { break };
+                match decode::<FleetMessage>(&s.payload().to_bytes()) {
+                    Ok(f) if f.from == id => {}
+                    Ok(f) => { let _ = in_tx.try_send(RadioIn::Fleet(f)); }
+                    Err(e) => malformed.record(s.key_expr().as_str(), &e),
+                }
+            }
+            s = cmd_sub.recv_async() => {
+                let Ok(s) = s else { break };
+                match decode::<Command>(&s.payload().to_bytes()) {
+                    Ok(c) => { let _ = in_tx.try_send(RadioIn::Command(c)); }
+                    Err(e) => malformed.record(s.key_expr().as_str(), &e),
+                }
+            }
+        }
+    }
+    let _ = session.close().await;
+}
