@@ -1,1 +1,32 @@
-fn main() {}
+//! `halo`: one binary, one subcommand per role. See `halo --help`.
+
+mod bench;
+mod children;
+mod cli;
+mod roles;
+mod up;
+
+use clap::Parser;
+
+fn main() -> std::process::ExitCode {
+    let cli = cli::Cli::parse();
+    let default_filter = match &cli.command {
+        // The launcher shows a progress bar; keep its own log quiet.
+        cli::Command::Up(_) | cli::Command::Bench(_) => "warn",
+        _ => "info",
+    };
+    let filter = tracing_subscriber::EnvFilter::try_from_default_env()
+        .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new(default_filter));
+    tracing_subscriber::fmt()
+        .with_env_filter(filter)
+        .with_writer(std::io::stderr)
+        .with_ansi(std::io::IsTerminal::is_terminal(&std::io::stderr()))
+        .init();
+    match roles::dispatch(cli) {
+        Ok(code) => code,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            std::process::ExitCode::FAILURE
+        }
+    }
+}

@@ -1,0 +1,96 @@
+//! `halo bench`: measurements that print one JSON object on stdout.
+
+use crate::cli::{BenchArgs, BenchCommand};
+use crate::up::{launch_mission, Launch};
+use halo_dynamics::bench::{cwh_only, full_world};
+use halo_dynamics::scenario::{ClockMode, Scenario, TranslationModel};
+use halo_proto::ControllerKind;
+use serde_json::json;
+use std::process::ExitCode;
+
+fn machine() -> serde_json::Value {
+    let cpu = std::fs::read_to_string("/proc/cpuinfo")
+        .ok()
+        .and_then(|t| t.lines().find(|l| l.starts_with("model name")).map(|l| l.split(':').nth(1).unwrap_or("").trim().to_string()))
+        .unwrap_or_default();
+    json!({
+        "cpu": cpu,
+        "cores": std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1),
+        "release_build": !cfg!(debug_assertions),
+    })
+}
+
+fn emit(value: serde_json::Value, json_out: bool) {
+    if json_out {
+        println!("{value}");
+    } else {
+        println!("{}", serde_json::to_string_pretty(&value).unwrap_or_default());
+    }
+}
+
+pub async fn bench(args: BenchArgs) -> anyhow::Result<ExitCode> {
+    match args.command {
+        BenchCommand::Dynamics { deputies, ticks, json } => {
+            anyhow::ensure!(deputies >= 1 && ticks >= 1, "--deputies and --ticks must be ≥ 1");
+            if cfg!(debug_assertions) {
+                eprintln!("warning: debug build; benchmark with `cargo run --release -- bench ...`");
+            }
+            // CWH-only gets many more ticks: it is ~1000× cheaper.
+            let cwh = cwh_only(deputies, ticks * 50);
+            let six = full_world(TranslationModel::Cwh, deputies, ticks);
+            let j2 = full_world(TranslationModel::J2, deputies, ticks / 4 + 1);
+            emit(
+                json!({
+                    "bench": "dynamics",
+                    "deputies": deputies,
+                    "cwh_deputy_steps_per_s": cwh.deputy_steps_per_s,
+                    "cwh_6dof_inspection_deputy_steps_per_s": six.deputy_steps_per_s,
+                    "j2_6dof_inspection_deputy_steps_per_s": j2.deputy_steps_per_s,
+                    "runs": [cwh, six, j2],
+                    "machine": machine(),
+                }),
+                json,
+            );
+            Ok(ExitCode::SUCCESS)
+        }
+        BenchCommand::Loop { agents, ticks, json } => {
+            anyhow::ensure!(!agents.is_empty() && agents.iter().all(|&n| (1..=256).contains(&n)), "--agents must list counts in [1, 256]");
+            anyhow::ensure!(ticks >= 10, "--ticks must be ≥ 10");
+            if cfg!(debug_assertions) {
+                eprintln!("warning: debug build; benchmark with `cargo run --release -- bench ...`");
+            }
+            let mut runs = Vec::new();
+            for n in agents {
+                let mut sc = Scenario::default();
+                sc.agents.count = n;
+                sc.agents.controller = ControllerKind::None;
+                sc.clock.mode = ClockMode::Lockstep;
+                sc.mission.max_time_s = ticks as f64 * sc.mission.dt_s;
+                sc.mission.coverage_target = 1.0;
+                let dir = std::env::temp_dir().join(format!("halo-bench-loop-{}-{n}", std::process::id()));
+                let launch = Launch {
+                    scenario: sc,
+                    out: dir.clone(),
+                    mission: format!("bench-{}-{n}", std::process::id()),
+                    lease_ms: 10_000,
+                    progress: false,
+                };
+                let s = launch_mission(&launch).await?;
+                anyhow::ensure!(s.ok, "benchmark run with {n} deputies failed; logs in {}", dir.display());
+                let lat = &s.timing.sensor_to_command;
+                runs.push(json!({
+                    "agents": n,
+                    "ticks": s.steps,
+                    "latency_median_us": lat.median_us,
+                    "latency_p99_us": lat.p99_us,
+                    "latency_max_us": lat.max_us,
+                    "samples": lat.count,
+                    "lockstep_tick_rate_hz": s.timing.tick_rate_hz,
+                }));
+                let _ = std::fs::remove_dir_all(&dir);
+            }
+            emit(json!({ "bench": "loop", "runs": runs, "machine": machine() }), json);
+            Ok(ExitCode::SUCCESS)
+        }
+    }
+}

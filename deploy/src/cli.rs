@@ -1,0 +1,223 @@
+//! Command-line interface of the `halo` binary.
+
+use clap::{Args, Parser, Subcommand};
+use halo_dynamics::chief::TumbleMode;
+use halo_dynamics::scenario::{ClockMode, Scenario};
+use halo_proto::link::NetArgs;
+use halo_proto::ControllerKind;
+use std::path::PathBuf;
+
+#[derive(Debug, Parser)]
+#[command(
+    name = "halo",
+    version,
+    about = "Safe, supervised multi-satellite proximity operations",
+    long_about = "halo runs deputy spacecraft around a chief: a dynamics server owns the physics, each deputy is its own \
+process, and a ground station supervises them, all over zenoh.\n\n\
+Start here:\n  halo up                      fly the default mission (3 deputies, lockstep) and print a summary\n  \
+halo up --agents 5 --tumble chaotic\n  halo scenario default        print the commented default scenario\n\n\
+Set RUST_LOG (e.g. RUST_LOG=halo_agent=debug) for more detail."
+)]
+pub struct Cli {
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// Launch a whole mission on this machine: dynamics server, ground station and N deputies as separate processes.
+    Up(UpArgs),
+    /// Run the dynamics server (plant-bus router, world, clock).
+    Dynamics(DynamicsArgs),
+    /// Run one deputy's flight software.
+    Agent(AgentArgs),
+    /// Ground station.
+    Ground(GroundArgs),
+    /// Benchmarks; each prints one JSON object on stdout with --json.
+    Bench(BenchArgs),
+    /// Print or check scenario files.
+    Scenario(ScenarioCmd),
+}
+
+/// Scenario file plus the overrides every role accepts.
+#[derive(Debug, Clone, Args)]
+pub struct ScenarioArgs {
+    /// Scenario TOML file (default: the built-in reference scenario; see `halo scenario default`).
+    #[arg(long, value_name = "FILE")]
+    pub scenario: Option<PathBuf>,
+    /// Number of deputies.
+    #[arg(long, value_name = "N")]
+    pub agents: Option<u32>,
+    /// Clock: `lockstep` (deterministic) or `realtime[:FACTOR]` (wall clock × FACTOR).
+    #[arg(long, value_name = "MODE", value_parser = parse_clock)]
+    pub clock: Option<(ClockMode, f64)>,
+    /// Primary controller of every deputy.
+    #[arg(long, value_enum)]
+    pub controller: Option<ControllerKind>,
+    /// Stop after this much simulated time, seconds.
+    #[arg(long, value_name = "SECONDS")]
+    pub max_time: Option<f64>,
+    /// Master random seed.
+    #[arg(long, value_name = "S")]
+    pub seed: Option<u64>,
+    /// Chief attitude mode.
+    #[arg(long, value_enum, value_name = "MODE")]
+    pub tumble: Option<TumbleMode>,
+}
+
+pub fn parse_clock(s: &str) -> Result<(ClockMode, f64), String> {
+    match s.split_once(':') {
+        None if s == "lockstep" => Ok((ClockMode::Lockstep, 1.0)),
+        None if s == "realtime" => Ok((ClockMode::Realtime, 1.0)),
+        Some(("realtime", f)) => {
+            let factor: f64 = f.parse().map_err(|_| format!("realtime factor {f:?} is not a number"))?;
+            if factor > 0.0 && factor.is_finite() {
+                Ok((ClockMode::Realtime, factor))
+            } else {
+                Err(format!("realtime factor must be > 0, got {factor}"))
+            }
+        }
+        _ => Err(format!("unknown clock {s:?}; expected lockstep, realtime or realtime:FACTOR")),
+    }
+}
+
+impl ScenarioArgs {
+    /// Load the scenario and apply the overrides, then validate.
+    pub fn resolve(&self) -> anyhow::Result<Scenario> {
+        let mut sc = match &self.scenario {
+            Some(p) => Scenario::load(p)?,
+            None => Scenario::default(),
+        };
+        if let Some(n) = self.agents {
+            sc.agents.count = n;
+        }
+        if let Some((mode, factor)) = self.clock {
+            sc.clock.mode = mode;
+            sc.clock.factor = factor;
+        }
+        if let Some(c) = self.controller {
+            sc.agents.controller = c;
+        }
+        if let Some(t) = self.max_time {
+            sc.mission.max_time_s = t;
+        }
+        if let Some(s) = self.seed {
+            sc.mission.seed = s;
+        }
+        if let Some(t) = self.tumble {
+            sc.chief.tumble = t;
+        }
+        sc.validate()?;
+        Ok(sc)
+    }
+}
+
+#[derive(Debug, Args)]
+pub struct UpArgs {
+    #[command(flatten)]
+    pub scenario: ScenarioArgs,
+    /// Output folder for summary.json, world.json, telemetry and logs (default: runs/<UTC timestamp>).
+    #[arg(long, value_name = "DIR")]
+    pub out: Option<PathBuf>,
+    /// Print summary.json on stdout instead of the human summary.
+    #[arg(long)]
+    pub json: bool,
+    /// Zenoh namespace of this run (default: unique per run).
+    #[arg(long)]
+    pub mission: Option<String>,
+    /// Zenoh lease, ms, for every process of the run.
+    #[arg(long, default_value_t = 10_000)]
+    pub lease_ms: u64,
+}
+
+#[derive(Debug, Args)]
+pub struct DynamicsArgs {
+    #[command(flatten)]
+    pub scenario: ScenarioArgs,
+    #[command(flatten)]
+    pub net: NetArgs,
+    /// Write world.json here when the mission ends.
+    #[arg(long, value_name = "DIR")]
+    pub out: Option<PathBuf>,
+}
+
+#[derive(Debug, Args)]
+pub struct AgentArgs {
+    /// Deputy id (≥ 1), unique in the mission.
+    #[arg(long)]
+    pub id: u32,
+    #[command(flatten)]
+    pub scenario: ScenarioArgs,
+    #[command(flatten)]
+    pub net: NetArgs,
+    /// Seconds to keep trying to reach the plant bus at start.
+    #[arg(long, default_value_t = 30.0)]
+    pub plant_patience_s: f64,
+}
+
+#[derive(Debug, Args)]
+pub struct GroundArgs {
+    #[command(subcommand)]
+    pub command: GroundCommand,
+}
+
+#[derive(Debug, Subcommand)]
+pub enum GroundCommand {
+    /// Serve as the radio router and telemetry sink until stopped.
+    Serve {
+        #[command(flatten)]
+        net: NetArgs,
+        /// Write telemetry.jsonl and ground.json here.
+        #[arg(long, value_name = "DIR")]
+        out: Option<PathBuf>,
+    },
+}
+
+#[derive(Debug, Args)]
+pub struct BenchArgs {
+    #[command(subcommand)]
+    pub command: BenchCommand,
+}
+
+#[derive(Debug, Subcommand)]
+pub enum BenchCommand {
+    /// Deputy-steps per second of the world models on one core (in process).
+    Dynamics {
+        /// Deputies in the world.
+        #[arg(long, default_value_t = 16)]
+        deputies: usize,
+        /// Ticks per model.
+        #[arg(long, default_value_t = 20_000)]
+        ticks: u64,
+        /// Print one JSON object on stdout.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Sensor-publish → actuator-command latency across processes over zenoh, and the lockstep tick rate.
+    Loop {
+        /// Deputy counts to measure, comma separated.
+        #[arg(long, value_delimiter = ',', default_value = "1,4,16")]
+        agents: Vec<u32>,
+        /// Lockstep ticks per run.
+        #[arg(long, default_value_t = 5_000)]
+        ticks: u64,
+        #[arg(long)]
+        json: bool,
+    },
+}
+
+#[derive(Debug, Args)]
+pub struct ScenarioCmd {
+    #[command(subcommand)]
+    pub command: ScenarioCommand,
+}
+
+#[derive(Debug, Subcommand)]
+pub enum ScenarioCommand {
+    /// Print the commented default scenario (every field, unit and default).
+    Default,
+    /// Check a scenario file and print it fully resolved.
+    Check {
+        file: PathBuf,
+    },
+}

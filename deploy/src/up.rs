@@ -1,0 +1,306 @@
+//! `halo up`: the local launcher.
+//!
+//! ```text
+//!            plant bus (tcp/127.0.0.1:P)            radio (tcp/127.0.0.1:R)
+//!   ┌──────────────────────────────┐           ┌──────────────────────────┐
+//!   │ halo dynamics  (router)      │           │ halo ground serve (router)│
+//!   └──┬─────────┬─────────┬───────┘           └───┬─────────┬──────────┬─┘
+//!      │sensors/ │         │                       │telemetry│ fleet    │
+//!      │actuator │         │                       │         │          │
+//!   halo agent 1  halo agent 2  …  (each a client of both networks)
+//! ```
+//!
+//! Order: dynamics, ground, agents; the dynamics server waits for all N
+//! deputies before tick 0. At the end: the dynamics server announces the
+//! end and writes world.json; agents exit on the announcement; the ground
+//! station is stopped last. summary.json combines the world report with
+//! the processes' exit states.
+
+use crate::children::{free_port, wait_listening, Child, Outcome};
+use crate::cli::UpArgs;
+use anyhow::Context;
+use halo_dynamics::scenario::Scenario;
+use halo_dynamics::server::WorldReport;
+use halo_dynamics::world::{DeputyReport, Event};
+use halo_proto::link::{self, NetArgs, Role};
+use halo_proto::sim::{EndReason, SimStatus};
+use halo_proto::{decode, Keys};
+use indicatif::{ProgressBar, ProgressStyle};
+use serde::Serialize;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::time::{Duration, Instant};
+
+/// What one run of the launcher needs.
+pub struct Launch {
+    pub scenario: Scenario,
+    pub out: PathBuf,
+    pub mission: String,
+    pub lease_ms: u64,
+    pub progress: bool,
+}
+
+#[derive(Debug, Serialize)]
+pub struct ProcessRecord {
+    pub role: &'static str,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub id: Option<u32>,
+    pub pid: u32,
+    pub outcome: Outcome,
+    pub log: String,
+}
+
+#[derive(Debug, Serialize)]
+pub struct Summary {
+    pub seed: u64,
+    pub clock: String,
+    pub model: String,
+    pub tumble: String,
+    pub controller: String,
+    pub end_reason: EndReason,
+    pub sim_time_s: f64,
+    pub steps: u64,
+    pub wall_time_s: f64,
+    pub coverage_fraction: f64,
+    pub collisions: u32,
+    pub agents: Vec<DeputyReport>,
+    pub events: Vec<Event>,
+    pub timing: halo_dynamics::server::Timing,
+    pub processes: Vec<ProcessRecord>,
+    /// True when every process started by the launcher exited cleanly.
+    pub ok: bool,
+}
+
+#[derive(Serialize)]
+struct ProcessesFile<'a> {
+    mission: &'a str,
+    plant: &'a str,
+    radio: &'a str,
+    processes: Vec<ProcessEntry>,
+}
+
+#[derive(Serialize)]
+struct ProcessEntry {
+    role: &'static str,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    id: Option<u32>,
+    pid: u32,
+}
+
+fn default_out() -> PathBuf {
+    let secs = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map(|d| d.as_secs())
+        .unwrap_or(0);
+    // UTC calendar date from the Unix day number (Howard Hinnant's civil_from_days).
+    let (days, rem) = ((secs / 86_400) as i64, secs % 86_400);
+    let z = days + 719_468;
+    let era = z.div_euclid(146_097);
+    let doe = z - era * 146_097;
+    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
+    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
+    let mp = (5 * doy + 2) / 153;
+    let d = doy - (153 * mp + 2) / 5 + 1;
+    let m = if mp < 10 { mp + 3 } else { mp - 9 };
+    let y = yoe + era * 400 + i64::from(m <= 2);
+    PathBuf::from("runs").join(format!(
+        "{y:04}{m:02}{d:02}T{:02}{:02}{:02}Z-{}",
+        rem / 3600,
+        (rem / 60) % 60,
+        rem % 60,
+        std::process::id()
+    ))
+}
+
+pub async fn up(args: UpArgs) -> anyhow::Result<ExitCode> {
+    let scenario = args.scenario.resolve()?;
+    let launch = Launch {
+        scenario,
+        out: args.out.clone().unwrap_or_else(default_out),
+        mission: args.mission.clone().unwrap_or_else(|| format!("up-{}", std::process::id())),
+        lease_ms: args.lease_ms,
+        progress: true,
+    };
+    let summary = launch_mission(&launch).await?;
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&summary)?);
+    } else {
+        print_human(&summary, &launch.out);
+    }
+    Ok(if summary.ok { ExitCode::SUCCESS } else { ExitCode::FAILURE })
+}
+
+fn print_human(s: &Summary, out: &Path) {
+    println!(
+        "mission ended ({}) at t = {:.0} s after {} steps, {:.1} s wall ({})",
+        s.end_reason.as_str(),
+        s.sim_time_s,
+        s.steps,
+        s.wall_time_s,
+        s.clock
+    );
+    println!("coverage {:.1} %   collisions {}", 100.0 * s.coverage_fraction, s.collisions);
+    println!("{:>6}  {:>6}  {:>9}  {:>6}  {:>13}  {:>14}", "deputy", "status", "Δv [m/s]", "points", "min chief [m]", "min deputy [m]");
+    for a in &s.agents {
+        let status = serde_json::to_value(a.status).ok().and_then(|v| v.as_str().map(str::to_string)).unwrap_or_default();
+        let md = a.min_deputy_distance_m.map(|d| format!("{d:.1}")).unwrap_or_else(|| "-".into());
+        println!("{:>6}  {:>6}  {:>9.3}  {:>6}  {:>13.1}  {:>14}", a.id, status, a.delta_v_mps, a.points_inspected, a.min_chief_distance_m, md);
+    }
+    for p in s.processes.iter().filter(|p| p.outcome.failed()) {
+        println!("process {}{} failed: {:?} (log: {})", p.role, p.id.map(|i| format!(" {i}")).unwrap_or_default(), p.outcome, p.log);
+    }
+    println!("summary: {}", out.join("summary.json").display());
+}
+
+/// Run a whole mission and write `out/summary.json`.
+pub async fn launch_mission(l: &Launch) -> anyhow::Result<Summary> {
+    let started = Instant::now();
+    let out = &l.out;
+    let logs = out.join("logs");
+    std::fs::create_dir_all(&logs).with_context(|| format!("cannot create {}", logs.display()))?;
+    let scenario_path = out.join("scenario.toml");
+    std::fs::write(&scenario_path, l.scenario.to_toml()).with_context(|| format!("cannot write {}", scenario_path.display()))?;
+    let (plant_port, radio_port) = (free_port()?, free_port()?);
+    let net = NetArgs {
+        mission: l.mission.clone(),
+        plant: format!("tcp/127.0.0.1:{plant_port}"),
+        radio: format!("tcp/127.0.0.1:{radio_port}"),
+        lease_ms: l.lease_ms,
+        zenoh_cfg: Vec::new(),
+    };
+    let sc_arg = vec!["--scenario".to_string(), scenario_path.display().to_string()];
+    let mut dyn_args = vec!["dynamics".to_string()];
+    dyn_args.extend(sc_arg.clone());
+    dyn_args.extend(net.to_args());
+    dyn_args.extend(["--out".to_string(), out.display().to_string()]);
+    let mut dynamics = Child::spawn("dynamics", None, &dyn_args, &logs.join("dynamics.log"))?;
+    wait_listening(&mut dynamics, plant_port, Duration::from_secs(20)).await?;
+
+    let mut ground_args = vec!["ground".to_string(), "serve".to_string()];
+    ground_args.extend(net.to_args());
+    ground_args.extend(["--out".to_string(), out.display().to_string()]);
+    let mut ground = Child::spawn("ground", None, &ground_args, &logs.join("ground.log"))?;
+    wait_listening(&mut ground, radio_port, Duration::from_secs(20)).await?;
+
+    let mut agents = Vec::new();
+    for i in 1..=l.scenario.agents.count {
+        let mut a = vec!["agent".to_string(), "--id".to_string(), i.to_string()];
+        a.extend(sc_arg.clone());
+        a.extend(net.to_args());
+        agents.push(Child::spawn("agent", Some(i), &a, &logs.join(format!("agent-{i}.log")))?);
+    }
+    let procs = ProcessesFile {
+        mission: &net.mission,
+        plant: &net.plant,
+        radio: &net.radio,
+        processes: std::iter::once(&dynamics)
+            .chain(std::iter::once(&ground))
+            .chain(agents.iter())
+            .map(|c| ProcessEntry { role: c.role, id: c.id, pid: c.pid })
+            .collect(),
+    };
+    std::fs::write(out.join("processes.json"), serde_json::to_string_pretty(&procs)?)?;
+
+    // Progress from the plant bus (harness traffic, not the radio).
+    let keys = Keys::new(&net.mission)?;
+    let observer = link::open("plant bus", Role::Client, &net.plant, &net, Duration::from_secs(10)).await?;
+    let status_sub = observer
+        .declare_subscriber(keys.sim_status())
+        .await
+        .map_err(|e| anyhow::anyhow!("cannot subscribe to status: {e}"))?;
+    let bar = if l.progress {
+        let b = ProgressBar::new(l.scenario.mission.max_time_s.ceil() as u64);
+        b.set_style(
+            ProgressStyle::with_template("{spinner} [{elapsed_precise}] {bar:30} t={pos}/{len} s  {msg}")
+                .unwrap_or_else(|_| ProgressStyle::default_bar()),
+        );
+        b
+    } else {
+        ProgressBar::hidden()
+    };
+    let mut interrupted = false;
+    let mut poll = tokio::time::interval(Duration::from_millis(250));
+    let ctrl_c = crate::roles::shutdown_signal();
+    tokio::pin!(ctrl_c);
+    loop {
+        tokio::select! {
+            s = status_sub.recv_async() => {
+                if let Ok(s) = s {
+                    if let Ok(st) = decode::<SimStatus>(&s.payload().to_bytes()) {
+                        let dv: f64 = st.deputies.iter().map(|d| d.delta_v_mps).sum();
+                        let live = st.deputies.iter().filter(|d| d.link != halo_proto::sim::DeputyLink::Lost).count();
+                        bar.set_position(st.t_s as u64);
+                        bar.set_message(format!("coverage {:.1}%  Δv {:.2} m/s  deputies {live}/{}  collisions {}", 100.0 * st.coverage_fraction, dv, st.deputies.len(), st.collisions));
+                    }
+                }
+            }
+            _ = poll.tick() => {
+                if dynamics.poll() {
+                    break;
+                }
+                for a in agents.iter_mut() {
+                    if a.outcome == Outcome::Running && a.poll() && a.outcome.failed() {
+                        bar.println(format!("warning: {} exited early: {:?} (log: {})", a.name(), a.outcome, a.log.display()));
+                    }
+                }
+            }
+            _ = &mut ctrl_c, if !interrupted => {
+                interrupted = true;
+                bar.println("stopping: asking the dynamics server to end the mission (Ctrl-C again is ignored; wait)");
+                dynamics.terminate();
+            }
+        }
+    }
+    bar.finish_and_clear();
+    drop(status_sub);
+    let _ = observer.close().await;
+    let dyn_outcome = dynamics.wait().await;
+
+    // Agents leave on the end announcement; stop stragglers.
+    let deadline = tokio::time::Instant::now() + Duration::from_secs(5);
+    for a in agents.iter_mut() {
+        let left = deadline.saturating_duration_since(tokio::time::Instant::now());
+        if tokio::time::timeout(left, a.wait()).await.is_err() {
+            a.stop(Duration::from_secs(2)).await;
+        }
+    }
+    ground.stop(Duration::from_secs(5)).await;
+
+    let world_path = out.join("world.json");
+    let world: WorldReport = std::fs::read_to_string(&world_path)
+        .ok()
+        .and_then(|t| serde_json::from_str(&t).ok())
+        .with_context(|| format!("the dynamics server ({dyn_outcome:?}) left no readable {}:\n{}", world_path.display(), dynamics.log_tail(20)))?;
+    let processes: Vec<ProcessRecord> = std::iter::once(&dynamics)
+        .chain(std::iter::once(&ground))
+        .chain(agents.iter())
+        .map(|c| ProcessRecord {
+            role: c.role,
+            id: c.id,
+            pid: c.pid,
+            outcome: c.outcome.clone(),
+            log: c.log.display().to_string(),
+        })
+        .collect();
+    let ok = processes.iter().all(|p| !p.outcome.failed());
+    let summary = Summary {
+        seed: world.seed,
+        clock: world.clock,
+        model: world.model,
+        tumble: world.tumble,
+        controller: l.scenario.agents.controller.to_string(),
+        end_reason: world.end_reason,
+        sim_time_s: world.sim_time_s,
+        steps: world.steps,
+        wall_time_s: started.elapsed().as_secs_f64(),
+        coverage_fraction: world.coverage_fraction,
+        collisions: world.collisions,
+        agents: world.agents,
+        events: world.events,
+        timing: world.timing,
+        processes,
+        ok,
+    };
+    std::fs::write(out.join("summary.json"), serde_json::to_string_pretty(&summary)?)?;
+    Ok(summary)
+}
