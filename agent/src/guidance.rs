@@ -98,7 +98,9 @@ impl Baseline {
     /// Hill frame turning at n about ẑ (so inertially fixed things turn −n).
     fn predict(&self, obs: &Observation, dt: f64) -> (UnitQuaternion<f64>, Vector3<f64>) {
         let frame = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), -self.n * dt);
-        let q = frame * obs.q_chief_to_hill * UnitQuaternion::from_scaled_axis(obs.w_chief_body_radps * dt);
+        let q = frame
+            * obs.q_chief_to_hill
+            * UnitQuaternion::from_scaled_axis(obs.w_chief_body_radps * dt);
         (q, frame * obs.sun_hill)
     }
 
@@ -126,7 +128,12 @@ impl Baseline {
     /// Does the free-drift transfer from (r, v) stay clear of the chief?
     fn clear_path(&self, r: &Vector3<f64>, v: &Vector3<f64>, t: f64) -> bool {
         let x0 = Vector6::new(r[0], r[1], r[2], v[0], v[1], v[2]);
-        (1..=30).all(|k| free_drift(self.n, &x0, t * k as f64 / 30.0).fixed_rows::<3>(0).norm() >= self.min_pass_m)
+        (1..=30).all(|k| {
+            free_drift(self.n, &x0, t * k as f64 / 30.0)
+                .fixed_rows::<3>(0)
+                .norm()
+                >= self.min_pass_m
+        })
     }
 
     /// Does the transfer stay `keep_clear_m` from every sensed neighbour,
@@ -135,10 +142,20 @@ impl Baseline {
         let r = obs.r_hill_m;
         let me = Vector6::new(r[0], r[1], r[2], v_req[0], v_req[1], v_req[2]);
         obs.neighbors.iter().all(|nb| {
-            let x = Vector6::new(nb.r_hill_m[0], nb.r_hill_m[1], nb.r_hill_m[2], nb.v_hill_mps[0], nb.v_hill_mps[1], nb.v_hill_mps[2]);
+            let x = Vector6::new(
+                nb.r_hill_m[0],
+                nb.r_hill_m[1],
+                nb.r_hill_m[2],
+                nb.v_hill_mps[0],
+                nb.v_hill_mps[1],
+                nb.v_hill_mps[2],
+            );
             (1..=30).all(|k| {
                 let t = self.hop_time_s * k as f64 / 30.0;
-                (free_drift(self.n, &me, t) - free_drift(self.n, &x, t)).fixed_rows::<3>(0).norm() >= self.keep_clear_m
+                (free_drift(self.n, &me, t) - free_drift(self.n, &x, t))
+                    .fixed_rows::<3>(0)
+                    .norm()
+                    >= self.keep_clear_m
             })
         })
     }
@@ -173,15 +190,27 @@ impl Baseline {
                 if !mine {
                     continue;
                 }
-                let Some(v_req) = transfer_velocity(self.n, &r, vp, self.hop_time_s) else { continue };
-                if !self.clear_path(&r, &v_req, self.hop_time_s) || !self.clear_of_neighbors(obs, &v_req) {
+                let Some(v_req) = transfer_velocity(self.n, &r, vp, self.hop_time_s) else {
+                    continue;
+                };
+                if !self.clear_path(&r, &v_req, self.hop_time_s)
+                    || !self.clear_of_neighbors(obs, &v_req)
+                {
                     continue;
                 }
                 let dv = (v_req - obs.v_hill_mps).norm();
-                let score = self.gain(know, obs, vp, self.hop_time_s) - DV_PENALTY_POINTS_PER_MPS * dv;
+                let score =
+                    self.gain(know, obs, vp, self.hop_time_s) - DV_PENALTY_POINTS_PER_MPS * dv;
                 let better = best.as_ref().is_none_or(|(s, _)| score > *s);
                 if better {
-                    best = Some((score, Target { viewpoint: i16, r_hill_m: *vp, arrival_t_s: t_arr }));
+                    best = Some((
+                        score,
+                        Target {
+                            viewpoint: i16,
+                            r_hill_m: *vp,
+                            arrival_t_s: t_arr,
+                        },
+                    ));
                 }
             }
             if best.is_some() {
@@ -194,7 +223,10 @@ impl Baseline {
     /// Thrust (Hill axes, N) for this tick.
     pub fn thrust(&mut self, obs: &Observation, know: &Knowledge, me: DeputyId) -> Vector3<f64> {
         let dt = obs.dt_s;
-        let arrived = self.target.as_ref().is_none_or(|t| obs.t_s >= t.arrival_t_s - 0.5 * dt);
+        let arrived = self
+            .target
+            .as_ref()
+            .is_none_or(|t| obs.t_s >= t.arrival_t_s - 0.5 * dt);
         if arrived {
             if let Some(t) = self.choose(obs, know, me) {
                 self.target = Some(t);
@@ -204,7 +236,9 @@ impl Baseline {
                 t.r_hill_m = obs.r_hill_m.normalize() * t.r_hill_m.norm();
             }
         }
-        let Some(target) = self.target.as_ref() else { return Vector3::zeros() };
+        let Some(target) = self.target.as_ref() else {
+            return Vector3::zeros();
+        };
         let t_go = target.arrival_t_s - obs.t_s;
         // Close to arrival the CW inverse grows like 1/t_go: coast the last part.
         if t_go < (0.05 * self.hop_time_s).max(5.0 * dt) {
@@ -240,7 +274,10 @@ mod tests {
         // Edge angle of the dodecahedron: 41.81°.
         let edge = 41.81f64.to_radians();
         for a in &v {
-            let k = v.iter().filter(|b| (a.angle(b) - edge).abs() < 1e-3).count();
+            let k = v
+                .iter()
+                .filter(|b| (a.angle(b) - edge).abs() < 1e-3)
+                .count();
             assert_eq!(k, 3);
         }
     }

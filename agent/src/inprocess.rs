@@ -39,17 +39,26 @@ pub fn fly(sc: &Scenario) -> InProcessRun {
     }
     let fleet_every = ((sc.agents.fleet_period_s / sc.mission.dt_s).round() as u64).max(1);
     let max_ticks = sc.max_ticks();
-    while world.tick < max_ticks && world.coverage_fraction() < sc.mission.coverage_target {
+    while world.tick < max_ticks
+        && !(sc.mission.end_on_coverage && world.coverage_fraction() >= sc.mission.coverage_target)
+    {
         let mut act = BTreeMap::new();
         let mut outbox = Vec::new();
         for id in &ids {
-            let Some(msg) = world.sensors(*id) else { continue };
-            let Ok(obs) = Observation::try_from(&msg) else { continue };
-            let Some((ctl, know)) = crew.get_mut(id) else { continue };
+            let Some(msg) = world.sensors(*id) else {
+                continue;
+            };
+            let Ok(obs) = Observation::try_from(&msg) else {
+                continue;
+            };
+            let Some((ctl, know)) = crew.get_mut(id) else {
+                continue;
+            };
             know.advance(obs.tick);
             let _ = know.apply_own(&msg.new_points);
             let cmd = ctl.command(&obs, know);
-            let a: Actuation = world.saturate(*id, cmd.thrust_hill_n.into(), cmd.torque_body_nm.into());
+            let a: Actuation =
+                world.saturate(*id, cmd.thrust_hill_n.into(), cmd.torque_body_nm.into());
             act.insert(*id, a);
             world.mark(*id, true);
             if obs.tick % fleet_every == 0 {

@@ -70,7 +70,12 @@ impl Knowledge {
         self.own_count
     }
     pub fn seen_indices(&self) -> Vec<u16> {
-        self.seen.iter().enumerate().filter(|(_, s)| **s).map(|(i, _)| i as u16).collect()
+        self.seen
+            .iter()
+            .enumerate()
+            .filter(|(_, s)| **s)
+            .map(|(i, _)| i as u16)
+            .collect()
     }
     pub fn peers(&self) -> impl Iterator<Item = (&DeputyId, &PeerIntent)> {
         self.peers.iter()
@@ -79,7 +84,10 @@ impl Knowledge {
     fn mark(&mut self, i: u16) -> Result<(), PointIndexError> {
         let idx = i as usize;
         if idx >= self.seen.len() {
-            return Err(PointIndexError { index: i, count: self.seen.len() });
+            return Err(PointIndexError {
+                index: i,
+                count: self.seen.len(),
+            });
         }
         if !self.seen[idx] {
             self.seen[idx] = true;
@@ -103,7 +111,12 @@ impl Knowledge {
 
     /// A fleet message from the radio. Returns false if it was rejected.
     pub fn receive(&mut self, msg: FleetMessage) -> bool {
-        if msg.from == self.me || msg.seen_points.iter().any(|&i| i as usize >= self.seen.len()) {
+        if msg.from == self.me
+            || msg
+                .seen_points
+                .iter()
+                .any(|&i| i as usize >= self.seen.len())
+        {
             self.rejected_messages += 1;
             return false;
         }
@@ -124,13 +137,26 @@ impl Knowledge {
         }
         match msg.intent {
             Some(intent) => {
-                let newer = self.peers.get(&msg.from).is_none_or(|p| p.sent_tick <= msg.tick);
+                let newer = self
+                    .peers
+                    .get(&msg.from)
+                    .is_none_or(|p| p.sent_tick <= msg.tick);
                 if newer {
-                    self.peers.insert(msg.from, PeerIntent { intent, sent_tick: msg.tick });
+                    self.peers.insert(
+                        msg.from,
+                        PeerIntent {
+                            intent,
+                            sent_tick: msg.tick,
+                        },
+                    );
                 }
             }
             None => {
-                if self.peers.get(&msg.from).is_some_and(|p| p.sent_tick <= msg.tick) {
+                if self
+                    .peers
+                    .get(&msg.from)
+                    .is_some_and(|p| p.sent_tick <= msg.tick)
+                {
                     self.peers.remove(&msg.from);
                 }
             }
@@ -157,7 +183,12 @@ mod tests {
     use super::*;
 
     fn msg(from: u32, tick: u64, pts: Vec<u16>) -> FleetMessage {
-        FleetMessage { from: DeputyId(from), tick, intent: None, seen_points: pts }
+        FleetMessage {
+            from: DeputyId(from),
+            tick,
+            intent: None,
+            seen_points: pts,
+        }
     }
 
     #[test]

@@ -90,7 +90,14 @@ pub async fn run(
 
     // Plant bus: sensors in, actuator out, liveliness token last so that the
     // server only starts ticking us once we can hear it.
-    let plant = link::open("plant bus", Role::Client, &net.plant, net, opts.plant_patience).await?;
+    let plant = link::open(
+        "plant bus",
+        Role::Client,
+        &net.plant,
+        net,
+        opts.plant_patience,
+    )
+    .await?;
     let sensors_sub = plant
         .declare_subscriber(keys.sensors(id))
         .await
@@ -116,7 +123,15 @@ pub async fn run(
     let (out_tx, out_rx) = mpsc::channel::<RadioOut>(256);
     let (in_tx, mut in_rx) = mpsc::channel::<RadioIn>(256);
     let (stop_tx, stop_rx) = tokio::sync::watch::channel(false);
-    let radio = tokio::spawn(radio_task(id, keys.clone(), net.clone(), out_rx, in_tx, stop_rx, malformed.clone()));
+    let radio = tokio::spawn(radio_task(
+        id,
+        keys.clone(),
+        net.clone(),
+        out_rx,
+        in_tx,
+        stop_rx,
+        malformed.clone(),
+    ));
 
     let mut controller = Controller::new(opts.controller, &sc);
     let mut know = Knowledge::new(id, sc.inspection.points, sc.agents.fleet_delay_ticks);
@@ -274,7 +289,10 @@ async fn radio_task(
         let fleet = session.declare_publisher(keys.fleet(id)).await?;
         let fleet_sub = session.declare_subscriber(keys.fleet_all()).await?;
         let cmd_sub = session.declare_subscriber(keys.command(id)).await?;
-        let token = session.liveliness().declare_token(keys.radio_alive(id)).await?;
+        let token = session
+            .liveliness()
+            .declare_token(keys.radio_alive(id))
+            .await?;
         Ok::<_, zenoh::Error>((telemetry, fleet, fleet_sub, cmd_sub, token))
     }
     .await;

@@ -87,10 +87,12 @@ impl TryFrom<&Sensors> for Observation {
             dt_s,
             r_hill_m: v3("r_hill_m", &s.r_hill_m)?,
             v_hill_mps: v3("v_hill_mps", &s.v_hill_mps)?,
-            q_body_to_hill: q_from_wire(&s.q_body_to_hill).ok_or(ObservationError::BadQuaternion("q_body_to_hill"))?,
+            q_body_to_hill: q_from_wire(&s.q_body_to_hill)
+                .ok_or(ObservationError::BadQuaternion("q_body_to_hill"))?,
             w_body_radps: v3("w_body_radps", &s.w_body_radps)?,
             wheel_speed_radps: v3("wheel_speed_radps", &s.wheel_speed_radps)?,
-            q_chief_to_hill: q_from_wire(&s.q_chief_to_hill).ok_or(ObservationError::BadQuaternion("q_chief_to_hill"))?,
+            q_chief_to_hill: q_from_wire(&s.q_chief_to_hill)
+                .ok_or(ObservationError::BadQuaternion("q_chief_to_hill"))?,
             w_chief_body_radps: v3("w_chief_body_radps", &s.w_chief_body_radps)?,
             sun_hill: sun.normalize(),
             neighbors,

@@ -58,7 +58,8 @@ impl Pointing {
         let h_w = obs.wheel_speed_radps * self.wheel_inertia_kgm2;
         let jw = self.inertia_kgm2.component_mul(&w);
         // J k (ω_des − ω) + ω × (Jω + h_w): rate loop with gyroscopic compensation.
-        let tau = self.inertia_kgm2.component_mul(&(w_des - w)) * self.rate_gain_per_s + w.cross(&(jw + h_w));
+        let tau = self.inertia_kgm2.component_mul(&(w_des - w)) * self.rate_gain_per_s
+            + w.cross(&(jw + h_w));
         tau.map(|t| t.clamp(-self.torque_max_nm, self.torque_max_nm))
     }
 }

@@ -9,11 +9,18 @@ use halo_dynamics::Scenario;
 fn baseline_inspects_the_chief_in_the_default_scenario() {
     let sc = Scenario::default();
     let run = fly(&sc);
-    eprintln!("coverage {} at t={} s, collisions {}", run.coverage_fraction, run.sim_time_s, run.collisions);
+    eprintln!(
+        "coverage {} at t={} s, collisions {}",
+        run.coverage_fraction, run.sim_time_s, run.collisions
+    );
     for a in &run.agents {
         eprintln!("  deputy {}: dv {:.3} m/s, points {}, min chief {:.1} m, min deputy {:?}, rate exceedances {}", a.id, a.delta_v_mps, a.points_inspected, a.min_chief_distance_m, a.min_deputy_distance_m, a.body_rate_exceedances);
     }
-    assert!(run.coverage_fraction >= sc.mission.coverage_target, "coverage {}", run.coverage_fraction);
+    assert!(
+        run.coverage_fraction >= sc.mission.coverage_target,
+        "coverage {}",
+        run.coverage_fraction
+    );
     assert_eq!(run.collisions, 0);
 }
 
@@ -22,7 +29,10 @@ fn baseline_with_chief_pointing_camera() {
     let mut sc = Scenario::default();
     sc.inspection.camera = CameraPointing::ChiefPointing;
     let run = fly(&sc);
-    eprintln!("coverage {} at t={} s", run.coverage_fraction, run.sim_time_s);
+    eprintln!(
+        "coverage {} at t={} s",
+        run.coverage_fraction, run.sim_time_s
+    );
     assert!(run.coverage_fraction >= sc.mission.coverage_target);
 }
 
@@ -38,12 +48,19 @@ fn baseline_across_seeds_and_tumble_modes() {
             sc.chief.tumble = tumble;
             let run = fly(&sc);
             let dv: f64 = run.agents.iter().map(|a| a.delta_v_mps).sum();
-            eprintln!("{tumble:?} seed {seed}: coverage {:.2} t {} dv {dv:.2} collisions {}", run.coverage_fraction, run.sim_time_s, run.collisions);
+            eprintln!(
+                "{tumble:?} seed {seed}: coverage {:.2} t {} dv {dv:.2} collisions {}",
+                run.coverage_fraction, run.sim_time_s, run.collisions
+            );
             if tumble == StaticInertial {
                 // Chief and sun both fixed inertially: the same hemisphere is
                 // lit for the whole mission, so half the points is the
                 // physical maximum.
-                assert!(run.coverage_fraction >= 0.48, "{tumble:?} seed {seed}: {}", run.coverage_fraction);
+                assert!(
+                    run.coverage_fraction >= 0.48,
+                    "{tumble:?} seed {seed}: {}",
+                    run.coverage_fraction
+                );
             } else {
                 worst = worst.min(run.coverage_fraction);
             }

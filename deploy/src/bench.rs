@@ -11,7 +11,11 @@ use std::process::ExitCode;
 fn machine() -> serde_json::Value {
     let cpu = std::fs::read_to_string("/proc/cpuinfo")
         .ok()
-        .and_then(|t| t.lines().find(|l| l.starts_with("model name")).map(|l| l.split(':').nth(1).unwrap_or("").trim().to_string()))
+        .and_then(|t| {
+            t.lines()
+                .find(|l| l.starts_with("model name"))
+                .map(|l| l.split(':').nth(1).unwrap_or("").trim().to_string())
+        })
         .unwrap_or_default();
     json!({
         "cpu": cpu,
@@ -24,16 +28,28 @@ fn emit(value: serde_json::Value, json_out: bool) {
     if json_out {
         println!("{value}");
     } else {
-        println!("{}", serde_json::to_string_pretty(&value).unwrap_or_default());
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&value).unwrap_or_default()
+        );
     }
 }
 
 pub async fn bench(args: BenchArgs) -> anyhow::Result<ExitCode> {
     match args.command {
-        BenchCommand::Dynamics { deputies, ticks, json } => {
-            anyhow::ensure!(deputies >= 1 && ticks >= 1, "--deputies and --ticks must be ≥ 1");
+        BenchCommand::Dynamics {
+            deputies,
+            ticks,
+            json,
+        } => {
+            anyhow::ensure!(
+                deputies >= 1 && ticks >= 1,
+                "--deputies and --ticks must be ≥ 1"
+            );
             if cfg!(debug_assertions) {
-                eprintln!("warning: debug build; benchmark with `cargo run --release -- bench ...`");
+                eprintln!(
+                    "warning: debug build; benchmark with `cargo run --release -- bench ...`"
+                );
             }
             // CWH-only gets many more ticks: it is ~1000× cheaper.
             let cwh = cwh_only(deputies, ticks * 50);
@@ -53,11 +69,20 @@ pub async fn bench(args: BenchArgs) -> anyhow::Result<ExitCode> {
             );
             Ok(ExitCode::SUCCESS)
         }
-        BenchCommand::Loop { agents, ticks, json } => {
-            anyhow::ensure!(!agents.is_empty() && agents.iter().all(|&n| (1..=256).contains(&n)), "--agents must list counts in [1, 256]");
+        BenchCommand::Loop {
+            agents,
+            ticks,
+            json,
+        } => {
+            anyhow::ensure!(
+                !agents.is_empty() && agents.iter().all(|&n| (1..=256).contains(&n)),
+                "--agents must list counts in [1, 256]"
+            );
             anyhow::ensure!(ticks >= 10, "--ticks must be ≥ 10");
             if cfg!(debug_assertions) {
-                eprintln!("warning: debug build; benchmark with `cargo run --release -- bench ...`");
+                eprintln!(
+                    "warning: debug build; benchmark with `cargo run --release -- bench ...`"
+                );
             }
             let mut runs = Vec::new();
             for n in agents {
@@ -66,8 +91,9 @@ pub async fn bench(args: BenchArgs) -> anyhow::Result<ExitCode> {
                 sc.agents.controller = ControllerKind::None;
                 sc.clock.mode = ClockMode::Lockstep;
                 sc.mission.max_time_s = ticks as f64 * sc.mission.dt_s;
-                sc.mission.coverage_target = 1.0;
-                let dir = std::env::temp_dir().join(format!("halo-bench-loop-{}-{n}", std::process::id()));
+                sc.mission.end_on_coverage = false;
+                let dir = std::env::temp_dir()
+                    .join(format!("halo-bench-loop-{}-{n}", std::process::id()));
                 let launch = Launch {
                     scenario: sc,
                     out: dir.clone(),
@@ -76,7 +102,11 @@ pub async fn bench(args: BenchArgs) -> anyhow::Result<ExitCode> {
                     progress: false,
                 };
                 let s = launch_mission(&launch).await?;
-                anyhow::ensure!(s.ok, "benchmark run with {n} deputies failed; logs in {}", dir.display());
+                anyhow::ensure!(
+                    s.ok,
+                    "benchmark run with {n} deputies failed; logs in {}",
+                    dir.display()
+                );
                 let lat = &s.timing.sensor_to_command;
                 runs.push(json!({
                     "agents": n,
@@ -89,7 +119,10 @@ pub async fn bench(args: BenchArgs) -> anyhow::Result<ExitCode> {
                 }));
                 let _ = std::fs::remove_dir_all(&dir);
             }
-            emit(json!({ "bench": "loop", "runs": runs, "machine": machine() }), json);
+            emit(
+                json!({ "bench": "loop", "runs": runs, "machine": machine() }),
+                json,
+            );
             Ok(ExitCode::SUCCESS)
         }
     }

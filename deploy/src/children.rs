@@ -13,8 +13,12 @@ use std::time::Duration;
 #[serde(rename_all = "kebab-case", tag = "kind")]
 pub enum Outcome {
     Running,
-    Exited { code: i32 },
-    Signaled { signal: i32 },
+    Exited {
+        code: i32,
+    },
+    Signaled {
+        signal: i32,
+    },
     /// Did not stop when asked; the launcher killed it.
     KilledByLauncher,
 }
@@ -44,9 +48,15 @@ fn outcome_of(status: std::process::ExitStatus) -> Outcome {
 }
 
 impl Child {
-    pub fn spawn(role: &'static str, id: Option<u32>, args: &[String], log: &Path) -> anyhow::Result<Self> {
+    pub fn spawn(
+        role: &'static str,
+        id: Option<u32>,
+        args: &[String],
+        log: &Path,
+    ) -> anyhow::Result<Self> {
         let exe = std::env::current_exe().context("cannot find the halo executable")?;
-        let file = std::fs::File::create(log).with_context(|| format!("cannot create {}", log.display()))?;
+        let file = std::fs::File::create(log)
+            .with_context(|| format!("cannot create {}", log.display()))?;
         let err = file.try_clone()?;
         let mut cmd = tokio::process::Command::new(exe);
         cmd.args(args)
@@ -65,7 +75,9 @@ impl Child {
                 Ok(())
             });
         }
-        let proc = cmd.spawn().with_context(|| format!("cannot start {role}"))?;
+        let proc = cmd
+            .spawn()
+            .with_context(|| format!("cannot start {role}"))?;
         let pid = proc.id().unwrap_or(0);
         Ok(Self {
             role,
@@ -149,17 +161,34 @@ pub fn free_port() -> anyhow::Result<u16> {
 }
 
 /// Wait until something listens on 127.0.0.1:`port`, or the child exits.
-pub async fn wait_listening(child: &mut Child, port: u16, patience: Duration) -> anyhow::Result<()> {
+pub async fn wait_listening(
+    child: &mut Child,
+    port: u16,
+    patience: Duration,
+) -> anyhow::Result<()> {
     let deadline = tokio::time::Instant::now() + patience;
     loop {
-        if tokio::net::TcpStream::connect(("127.0.0.1", port)).await.is_ok() {
+        if tokio::net::TcpStream::connect(("127.0.0.1", port))
+            .await
+            .is_ok()
+        {
             return Ok(());
         }
         if child.poll() {
-            anyhow::bail!("{} exited ({:?}) before listening on port {port}:\n{}", child.name(), child.outcome, child.log_tail(20));
+            anyhow::bail!(
+                "{} exited ({:?}) before listening on port {port}:\n{}",
+                child.name(),
+                child.outcome,
+                child.log_tail(20)
+            );
         }
         if tokio::time::Instant::now() >= deadline {
-            anyhow::bail!("{} did not listen on port {port} within {:?}:\n{}", child.name(), patience, child.log_tail(20));
+            anyhow::bail!(
+                "{} did not listen on port {port} within {:?}:\n{}",
+                child.name(),
+                patience,
+                child.log_tail(20)
+            );
         }
         tokio::time::sleep(Duration::from_millis(20)).await;
     }

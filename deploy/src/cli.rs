@@ -70,14 +70,18 @@ pub fn parse_clock(s: &str) -> Result<(ClockMode, f64), String> {
         None if s == "lockstep" => Ok((ClockMode::Lockstep, 1.0)),
         None if s == "realtime" => Ok((ClockMode::Realtime, 1.0)),
         Some(("realtime", f)) => {
-            let factor: f64 = f.parse().map_err(|_| format!("realtime factor {f:?} is not a number"))?;
+            let factor: f64 = f
+                .parse()
+                .map_err(|_| format!("realtime factor {f:?} is not a number"))?;
             if factor > 0.0 && factor.is_finite() {
                 Ok((ClockMode::Realtime, factor))
             } else {
                 Err(format!("realtime factor must be > 0, got {factor}"))
             }
         }
-        _ => Err(format!("unknown clock {s:?}; expected lockstep, realtime or realtime:FACTOR")),
+        _ => Err(format!(
+            "unknown clock {s:?}; expected lockstep, realtime or realtime:FACTOR"
+        )),
     }
 }
 
@@ -217,7 +221,5 @@ pub enum ScenarioCommand {
     /// Print the commented default scenario (every field, unit and default).
     Default,
     /// Check a scenario file and print it fully resolved.
-    Check {
-        file: PathBuf,
-    },
+    Check { file: PathBuf },
 }

@@ -39,10 +39,16 @@ pub fn dispatch(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Ground(g) => match g.command {
             GroundCommand::Serve { net, out } => runtime()?.block_on(async move {
                 if let Some(dir) = &out {
-                    std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+                    std::fs::create_dir_all(dir)
+                        .with_context(|| format!("cannot create {}", dir.display()))?;
                 }
-                let report = halo_ground::station::run(&net, out.as_deref(), shutdown_signal()).await?;
-                tracing::info!(deputies = report.deputies.len(), malformed = report.malformed_messages, "ground station stopped");
+                let report =
+                    halo_ground::station::run(&net, out.as_deref(), shutdown_signal()).await?;
+                tracing::info!(
+                    deputies = report.deputies.len(),
+                    malformed = report.malformed_messages,
+                    "ground station stopped"
+                );
                 Ok(ExitCode::SUCCESS)
             }),
         },
@@ -67,7 +73,8 @@ async fn dynamics(args: DynamicsArgs) -> anyhow::Result<ExitCode> {
     if let Some(dir) = &args.out {
         std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
     }
-    let report = halo_dynamics::server::run(sc, &args.net, args.out.as_deref(), shutdown_signal()).await?;
+    let report =
+        halo_dynamics::server::run(sc, &args.net, args.out.as_deref(), shutdown_signal()).await?;
     tracing::info!(
         reason = report.end_reason.as_str(),
         sim_time_s = report.sim_time_s,

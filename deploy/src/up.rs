@@ -117,7 +117,10 @@ pub async fn up(args: UpArgs) -> anyhow::Result<ExitCode> {
     let launch = Launch {
         scenario,
         out: args.out.clone().unwrap_or_else(default_out),
-        mission: args.mission.clone().unwrap_or_else(|| format!("up-{}", std::process::id())),
+        mission: args
+            .mission
+            .clone()
+            .unwrap_or_else(|| format!("up-{}", std::process::id())),
         lease_ms: args.lease_ms,
         progress: true,
     };
@@ -127,7 +130,11 @@ pub async fn up(args: UpArgs) -> anyhow::Result<ExitCode> {
     } else {
         print_human(&summary, &launch.out);
     }
-    Ok(if summary.ok { ExitCode::SUCCESS } else { ExitCode::FAILURE })
+    Ok(if summary.ok {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::FAILURE
+    })
 }
 
 fn print_human(s: &Summary, out: &Path) {
@@ -139,15 +146,37 @@ fn print_human(s: &Summary, out: &Path) {
         s.wall_time_s,
         s.clock
     );
-    println!("coverage {:.1} %   collisions {}", 100.0 * s.coverage_fraction, s.collisions);
-    println!("{:>6}  {:>6}  {:>9}  {:>6}  {:>13}  {:>14}", "deputy", "status", "Δv [m/s]", "points", "min chief [m]", "min deputy [m]");
+    println!(
+        "coverage {:.1} %   collisions {}",
+        100.0 * s.coverage_fraction,
+        s.collisions
+    );
+    println!(
+        "{:>6}  {:>6}  {:>9}  {:>6}  {:>13}  {:>14}",
+        "deputy", "status", "Δv [m/s]", "points", "min chief [m]", "min deputy [m]"
+    );
     for a in &s.agents {
-        let status = serde_json::to_value(a.status).ok().and_then(|v| v.as_str().map(str::to_string)).unwrap_or_default();
-        let md = a.min_deputy_distance_m.map(|d| format!("{d:.1}")).unwrap_or_else(|| "-".into());
-        println!("{:>6}  {:>6}  {:>9.3}  {:>6}  {:>13.1}  {:>14}", a.id, status, a.delta_v_mps, a.points_inspected, a.min_chief_distance_m, md);
+        let status = serde_json::to_value(a.status)
+            .ok()
+            .and_then(|v| v.as_str().map(str::to_string))
+            .unwrap_or_default();
+        let md = a
+            .min_deputy_distance_m
+            .map(|d| format!("{d:.1}"))
+            .unwrap_or_else(|| "-".into());
+        println!(
+            "{:>6}  {:>6}  {:>9.3}  {:>6}  {:>13.1}  {:>14}",
+            a.id, status, a.delta_v_mps, a.points_inspected, a.min_chief_distance_m, md
+        );
     }
     for p in s.processes.iter().filter(|p| p.outcome.failed()) {
-        println!("process {}{} failed: {:?} (log: {})", p.role, p.id.map(|i| format!(" {i}")).unwrap_or_default(), p.outcome, p.log);
+        println!(
+            "process {}{} failed: {:?} (log: {})",
+            p.role,
+            p.id.map(|i| format!(" {i}")).unwrap_or_default(),
+            p.outcome,
+            p.log
+        );
     }
     println!("summary: {}", out.join("summary.json").display());
 }
@@ -159,7 +188,8 @@ pub async fn launch_mission(l: &Launch) -> anyhow::Result<Summary> {
     let logs = out.join("logs");
     std::fs::create_dir_all(&logs).with_context(|| format!("cannot create {}", logs.display()))?;
     let scenario_path = out.join("scenario.toml");
-    std::fs::write(&scenario_path, l.scenario.to_toml()).with_context(|| format!("cannot write {}", scenario_path.display()))?;
+    std::fs::write(&scenario_path, l.scenario.to_toml())
+        .with_context(|| format!("cannot write {}", scenario_path.display()))?;
     let (plant_port, radio_port) = (free_port()?, free_port()?);
     let net = NetArgs {
         mission: l.mission.clone(),
@@ -168,7 +198,10 @@ pub async fn launch_mission(l: &Launch) -> anyhow::Result<Summary> {
         lease_ms: l.lease_ms,
         zenoh_cfg: Vec::new(),
     };
-    let sc_arg = vec!["--scenario".to_string(), scenario_path.display().to_string()];
+    let sc_arg = vec![
+        "--scenario".to_string(),
+        scenario_path.display().to_string(),
+    ];
     let mut dyn_args = vec!["dynamics".to_string()];
     dyn_args.extend(sc_arg.clone());
     dyn_args.extend(net.to_args());
@@ -187,7 +220,12 @@ pub async fn launch_mission(l: &Launch) -> anyhow::Result<Summary> {
         let mut a = vec!["agent".to_string(), "--id".to_string(), i.to_string()];
         a.extend(sc_arg.clone());
         a.extend(net.to_args());
-        agents.push(Child::spawn("agent", Some(i), &a, &logs.join(format!("agent-{i}.log")))?);
+        agents.push(Child::spawn(
+            "agent",
+            Some(i),
+            &a,
+            &logs.join(format!("agent-{i}.log")),
+        )?);
     }
     let procs = ProcessesFile {
         mission: &net.mission,
@@ -196,14 +234,28 @@ pub async fn launch_mission(l: &Launch) -> anyhow::Result<Summary> {
         processes: std::iter::once(&dynamics)
             .chain(std::iter::once(&ground))
             .chain(agents.iter())
-            .map(|c| ProcessEntry { role: c.role, id: c.id, pid: c.pid })
+            .map(|c| ProcessEntry {
+                role: c.role,
+                id: c.id,
+                pid: c.pid,
+            })
             .collect(),
     };
-    std::fs::write(out.join("processes.json"), serde_json::to_string_pretty(&procs)?)?;
+    std::fs::write(
+        out.join("processes.json"),
+        serde_json::to_string_pretty(&procs)?,
+    )?;
 
     // Progress from the plant bus (harness traffic, not the radio).
     let keys = Keys::new(&net.mission)?;
-    let observer = link::open("plant bus", Role::Client, &net.plant, &net, Duration::from_secs(10)).await?;
+    let observer = link::open(
+        "plant bus",
+        Role::Client,
+        &net.plant,
+        &net,
+        Duration::from_secs(10),
+    )
+    .await?;
     let status_sub = observer
         .declare_subscriber(keys.sim_status())
         .await
@@ -211,8 +263,10 @@ pub async fn launch_mission(l: &Launch) -> anyhow::Result<Summary> {
     let bar = if l.progress {
         let b = ProgressBar::new(l.scenario.mission.max_time_s.ceil() as u64);
         b.set_style(
-            ProgressStyle::with_template("{spinner} [{elapsed_precise}] {bar:30} t={pos}/{len} s  {msg}")
-                .unwrap_or_else(|_| ProgressStyle::default_bar()),
+            ProgressStyle::with_template(
+                "{spinner} [{elapsed_precise}] {bar:30} t={pos}/{len} s  {msg}",
+            )
+            .unwrap_or_else(|_| ProgressStyle::default_bar()),
         );
         b
     } else {
@@ -270,7 +324,13 @@ pub async fn launch_mission(l: &Launch) -> anyhow::Result<Summary> {
     let world: WorldReport = std::fs::read_to_string(&world_path)
         .ok()
         .and_then(|t| serde_json::from_str(&t).ok())
-        .with_context(|| format!("the dynamics server ({dyn_outcome:?}) left no readable {}:\n{}", world_path.display(), dynamics.log_tail(20)))?;
+        .with_context(|| {
+            format!(
+                "the dynamics server ({dyn_outcome:?}) left no readable {}:\n{}",
+                world_path.display(),
+                dynamics.log_tail(20)
+            )
+        })?;
     let processes: Vec<ProcessRecord> = std::iter::once(&dynamics)
         .chain(std::iter::once(&ground))
         .chain(agents.iter())
@@ -301,6 +361,9 @@ pub async fn launch_mission(l: &Launch) -> anyhow::Result<Summary> {
         processes,
         ok,
     };
-    std::fs::write(out.join("summary.json"), serde_json::to_string_pretty(&summary)?)?;
+    std::fs::write(
+        out.join("summary.json"),
+        serde_json::to_string_pretty(&summary)?,
+    )?;
     Ok(summary)
 }

@@ -40,7 +40,9 @@ impl Wheels {
     /// clamp per axis to the torque and wheel-acceleration limits, and give
     /// nothing on an axis whose wheel is saturated in the direction asked.
     pub fn achievable(&self, lim: &WheelLimits, tau_body_nm: &Vector3<f64>) -> Vector3<f64> {
-        let t_max = lim.torque_max_nm.min(lim.wheel_accel_max_radps2 * lim.wheel_inertia_kgm2);
+        let t_max = lim
+            .torque_max_nm
+            .min(lim.wheel_accel_max_radps2 * lim.wheel_inertia_kgm2);
         let speed = self.speed_radps(lim);
         Vector3::from_fn(|k, _| {
             let t = tau_body_nm[k].clamp(-t_max, t_max);
@@ -65,13 +67,22 @@ fn q_dot(q: &Quaternion<f64>, w: &Vector3<f64>) -> Quaternion<f64> {
 
 /// J ω̇ = τ − ω × (Jω + h_w); ḣ_w = −τ.
 // Euler's equations with reaction wheels, Markley & Crassidis 2014 eq. 3.147.
-fn w_dot(j: &Vector3<f64>, w: &Vector3<f64>, h_w: &Vector3<f64>, tau: &Vector3<f64>) -> Vector3<f64> {
+fn w_dot(
+    j: &Vector3<f64>,
+    w: &Vector3<f64>,
+    h_w: &Vector3<f64>,
+    tau: &Vector3<f64>,
+) -> Vector3<f64> {
     let jw = j.component_mul(w);
     (tau - w.cross(&(jw + h_w))).component_div(j)
 }
 
 impl RigidBody {
-    pub fn new(q_body_to_inertial: UnitQuaternion<f64>, w_body_radps: Vector3<f64>, inertia_kgm2: Vector3<f64>) -> Self {
+    pub fn new(
+        q_body_to_inertial: UnitQuaternion<f64>,
+        w_body_radps: Vector3<f64>,
+        inertia_kgm2: Vector3<f64>,
+    ) -> Self {
         Self {
             q_body_to_inertial,
             w_body_radps,
@@ -88,11 +99,21 @@ impl RigidBody {
         let w0 = self.w_body_radps;
         let h0 = wheels.h_wheel_nms;
         let tau = *tau_body_nm;
-        let f = |q: &Quaternion<f64>, w: &Vector3<f64>, h: &Vector3<f64>| (q_dot(q, w), w_dot(&j, w, h, &tau));
+        let f = |q: &Quaternion<f64>, w: &Vector3<f64>, h: &Vector3<f64>| {
+            (q_dot(q, w), w_dot(&j, w, h, &tau))
+        };
         let dh = -tau;
         let (k1q, k1w) = f(&q0, &w0, &h0);
-        let (k2q, k2w) = f(&(q0 + k1q * (dt / 2.0)), &(w0 + k1w * (dt / 2.0)), &(h0 + dh * (dt / 2.0)));
-        let (k3q, k3w) = f(&(q0 + k2q * (dt / 2.0)), &(w0 + k2w * (dt / 2.0)), &(h0 + dh * (dt / 2.0)));
+        let (k2q, k2w) = f(
+            &(q0 + k1q * (dt / 2.0)),
+            &(w0 + k1w * (dt / 2.0)),
+            &(h0 + dh * (dt / 2.0)),
+        );
+        let (k3q, k3w) = f(
+            &(q0 + k2q * (dt / 2.0)),
+            &(w0 + k2w * (dt / 2.0)),
+            &(h0 + dh * (dt / 2.0)),
+        );
         let (k4q, k4w) = f(&(q0 + k3q * dt), &(w0 + k3w * dt), &(h0 + dh * dt));
         let q = q0 + (k1q + k2q * 2.0 + k3q * 2.0 + k4q) * (dt / 6.0);
         self.w_body_radps = w0 + (k1w + k2w * 2.0 + k3w * 2.0 + k4w) * (dt / 6.0);
@@ -102,12 +123,15 @@ impl RigidBody {
 
     /// Rotational kinetic energy ½ ωᵀJω, J.
     pub fn energy_j(&self) -> f64 {
-        0.5 * self.w_body_radps.dot(&self.inertia_kgm2.component_mul(&self.w_body_radps))
+        0.5 * self
+            .w_body_radps
+            .dot(&self.inertia_kgm2.component_mul(&self.w_body_radps))
     }
 
     /// Body angular momentum resolved in the inertial frame, N·m·s.
     pub fn momentum_inertial(&self, wheels: &Wheels) -> Vector3<f64> {
-        self.q_body_to_inertial * (self.inertia_kgm2.component_mul(&self.w_body_radps) + wheels.h_wheel_nms)
+        self.q_body_to_inertial
+            * (self.inertia_kgm2.component_mul(&self.w_body_radps) + wheels.h_wheel_nms)
     }
 }
 
@@ -146,7 +170,11 @@ mod tests {
         // Symmetric body, no torque: ω stays constant, q(t) = q0 ⊗ exp(ωt/2).
         let axis = Vector3::new(1.0, 2.0, -0.5).normalize();
         let w = axis * 0.03;
-        let mut b = RigidBody::new(UnitQuaternion::identity(), w, Vector3::repeat(DEPUTY_INERTIA_KGM2));
+        let mut b = RigidBody::new(
+            UnitQuaternion::identity(),
+            w,
+            Vector3::repeat(DEPUTY_INERTIA_KGM2),
+        );
         let mut wheels = Wheels::default();
         for _ in 0..1000 {
             b.step(&mut wheels, &Vector3::zeros(), 0.1);
@@ -162,7 +190,11 @@ mod tests {
     fn torque_free_tumble_conserves_momentum_and_energy() {
         let j = Vector3::from(CHIEF_INERTIA_KGM2);
         // Near the intermediate axis: chaotic (Dzhanibekov) motion.
-        let mut b = RigidBody::new(UnitQuaternion::identity(), Vector3::new(0.001, 0.02, 0.001), j);
+        let mut b = RigidBody::new(
+            UnitQuaternion::identity(),
+            Vector3::new(0.001, 0.02, 0.001),
+            j,
+        );
         let mut wheels = Wheels::default();
         let (e0, h0) = (b.energy_j(), b.momentum_inertial(&wheels));
         let mut flipped = false;
@@ -171,14 +203,21 @@ mod tests {
             flipped |= b.w_body_radps[1] < 0.0;
         }
         assert!(((b.energy_j() - e0) / e0).abs() < 1e-8, "energy drift");
-        assert!((b.momentum_inertial(&wheels) - h0).norm() / h0.norm() < 1e-8, "momentum drift");
+        assert!(
+            (b.momentum_inertial(&wheels) - h0).norm() / h0.norm() < 1e-8,
+            "momentum drift"
+        );
         assert!(flipped, "intermediate-axis spin should flip");
     }
 
     #[test]
     fn wheel_torque_conserves_total_momentum_and_respects_limits() {
         let lim = limits();
-        let mut b = RigidBody::new(UnitQuaternion::identity(), Vector3::zeros(), Vector3::repeat(DEPUTY_INERTIA_KGM2));
+        let mut b = RigidBody::new(
+            UnitQuaternion::identity(),
+            Vector3::zeros(),
+            Vector3::repeat(DEPUTY_INERTIA_KGM2),
+        );
         let mut wheels = Wheels::default();
         let tau = wheels.achievable(&lim, &Vector3::new(1.0, -1.0, 5e-4));
         assert_eq!(tau, Vector3::new(TORQUE_MAX_NM, -TORQUE_MAX_NM, 5e-4));
@@ -186,13 +225,25 @@ mod tests {
             b.step(&mut wheels, &tau, 0.1);
         }
         // Angular acceleration 1e-3 / 0.0573 = 0.017453 rad/s² for 10 s.
-        assert!((b.w_body_radps[0] - 0.17453).abs() < 1e-4, "{}", b.w_body_radps[0]);
+        assert!(
+            (b.w_body_radps[0] - 0.17453).abs() < 1e-4,
+            "{}",
+            b.w_body_radps[0]
+        );
         assert!(b.momentum_inertial(&wheels).norm() < 1e-12);
         // A saturated wheel gives no more torque in its direction.
-        let sat = Wheels { h_wheel_nms: Vector3::new(-WHEEL_SPEED_MAX_RADPS * WHEEL_INERTIA_KGM2, 0.0, 0.0) };
+        let sat = Wheels {
+            h_wheel_nms: Vector3::new(-WHEEL_SPEED_MAX_RADPS * WHEEL_INERTIA_KGM2, 0.0, 0.0),
+        };
         assert_eq!(sat.achievable(&lim, &Vector3::new(1.0, 0.0, 0.0))[0], 0.0);
-        assert_eq!(sat.achievable(&lim, &Vector3::new(-1.0, 0.0, 0.0))[0], -TORQUE_MAX_NM);
-        assert_eq!(wheels.achievable(&lim, &Vector3::new(f64::NAN, 0.0, 0.0))[0], 0.0);
+        assert_eq!(
+            sat.achievable(&lim, &Vector3::new(-1.0, 0.0, 0.0))[0],
+            -TORQUE_MAX_NM
+        );
+        assert_eq!(
+            wheels.achievable(&lim, &Vector3::new(f64::NAN, 0.0, 0.0))[0],
+            0.0
+        );
     }
 
     #[test]

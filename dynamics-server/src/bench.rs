@@ -31,7 +31,11 @@ fn rate(model: &'static str, deputies: usize, steps: u64, secs: f64) -> ModelRat
 /// CWH translation only: the exact discrete STM on `deputies` states.
 pub fn cwh_only(deputies: usize, ticks: u64) -> ModelRate {
     let sc = Scenario::default();
-    let step = CwhStep::new(sc.dynamics.mean_motion_radps, sc.mission.dt_s, sc.deputy.mass_kg);
+    let step = CwhStep::new(
+        sc.dynamics.mean_motion_radps,
+        sc.mission.dt_s,
+        sc.deputy.mass_kg,
+    );
     let mut xs: Vec<State6> = (0..deputies)
         .map(|i| Vector6::new(50.0 + i as f64, 10.0, -5.0, 0.01, -0.1, 0.02))
         .collect();
@@ -60,7 +64,12 @@ pub fn full_world(model: TranslationModel, deputies: usize, ticks: u64) -> Model
         let _ = w.join(DeputyId(i));
     }
     let act: BTreeMap<DeputyId, _> = (1..=deputies as u32)
-        .map(|i| (DeputyId(i), w.saturate(DeputyId(i), [0.001, 0.0, -0.001], [1e-5, 0.0, 0.0])))
+        .map(|i| {
+            (
+                DeputyId(i),
+                w.saturate(DeputyId(i), [0.001, 0.0, -0.001], [1e-5, 0.0, 0.0]),
+            )
+        })
         .collect();
     let t0 = Instant::now();
     for _ in 0..ticks {

@@ -96,7 +96,12 @@ impl CwhStep {
 /// (the first burn of a CW two-impulse transfer). `None` where Φ_rv(t) is
 /// singular (t near kπ/n for the cross-track part, or nt near 2πk).
 // CW targeting: r(t) = Φ_rr r0 + Φ_rv v0 ⇒ v0 = Φ_rv⁻¹ (r1 − Φ_rr r0) (Vallado §6.8).
-pub fn transfer_velocity(n: f64, r0: &Vector3<f64>, r1: &Vector3<f64>, t: f64) -> Option<Vector3<f64>> {
+pub fn transfer_velocity(
+    n: f64,
+    r0: &Vector3<f64>,
+    r1: &Vector3<f64>,
+    t: f64,
+) -> Option<Vector3<f64>> {
     let p = phi(n, t);
     let phi_rr = p.fixed_view::<3, 3>(0, 0).into_owned();
     let phi_rv = p.fixed_view::<3, 3>(0, 3).into_owned();
@@ -142,7 +147,11 @@ mod tests {
             x = step.step(&x, &Vector3::zeros());
         }
         let closed = free_drift(n, &x0, steps as f64);
-        assert!((x - closed).fixed_rows::<3>(0).norm() < 1e-6, "{}", (x - closed).norm());
+        assert!(
+            (x - closed).fixed_rows::<3>(0).norm() < 1e-6,
+            "{}",
+            (x - closed).norm()
+        );
         assert!((x - closed).fixed_rows::<3>(3).norm() < 1e-9);
         // One STM over the whole span equals the formula too.
         assert!((phi(n, 5000.0) * x0 - free_drift(n, &x0, 5000.0)).norm() < 1e-9);
@@ -170,7 +179,11 @@ mod tests {
         for &dt in &[1.0, 10.0, 600.0] {
             let exact = phi(n, dt) * x0 + gamma(n, dt, DEPUTY_MASS_KG) * u;
             let num = rk4(n, &x0, &u, dt, 2000);
-            assert!((exact - num).norm() < 1e-6 * (1.0 + dt), "dt={dt}: {}", (exact - num).norm());
+            assert!(
+                (exact - num).norm() < 1e-6 * (1.0 + dt),
+                "dt={dt}: {}",
+                (exact - num).norm()
+            );
         }
     }
 

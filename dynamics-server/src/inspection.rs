@@ -42,7 +42,13 @@ impl Camera {
     /// with the sun along unit `sun_hill`?
     // Reference inspection test (§4): field of view, visible cap p·r̂ ≥ R²/‖r‖, lit p·ŝ > 0.
     #[inline]
-    pub fn sees(&self, p_hill: &Vector3<f64>, r_hill: &Vector3<f64>, boresight_hill: &Vector3<f64>, sun_hill: &Vector3<f64>) -> bool {
+    pub fn sees(
+        &self,
+        p_hill: &Vector3<f64>,
+        r_hill: &Vector3<f64>,
+        boresight_hill: &Vector3<f64>,
+        sun_hill: &Vector3<f64>,
+    ) -> bool {
         if p_hill.dot(sun_hill) <= 0.0 {
             return false;
         }
@@ -57,7 +63,11 @@ impl Camera {
 }
 
 /// Rotate body-frame points into Hill's frame into `out` (reused buffer).
-pub fn points_in_hill(points_body: &[Vector3<f64>], q_chief_to_hill: &UnitQuaternion<f64>, out: &mut Vec<Vector3<f64>>) {
+pub fn points_in_hill(
+    points_body: &[Vector3<f64>],
+    q_chief_to_hill: &UnitQuaternion<f64>,
+    out: &mut Vec<Vector3<f64>>,
+) {
     let r = q_chief_to_hill.to_rotation_matrix();
     out.clear();
     out.extend(points_body.iter().map(|p| r * p));
@@ -73,7 +83,10 @@ mod tests {
         assert_eq!(pts.len(), 100);
         assert!(pts.iter().all(|p| (p.norm() - 10.0).abs() < 1e-12));
         let centroid: Vector3<f64> = pts.iter().sum::<Vector3<f64>>() / 100.0;
-        assert!(centroid.norm() < 0.2, "lattice should be balanced: {centroid}");
+        assert!(
+            centroid.norm() < 0.2,
+            "lattice should be balanced: {centroid}"
+        );
         // No two points closer than ~1/2 the mean spacing.
         let mut min = f64::MAX;
         for i in 0..100 {
@@ -86,7 +99,10 @@ mod tests {
 
     #[test]
     fn visibility_tests_each_condition() {
-        let cam = Camera { half_fov_rad: 30f64.to_radians(), sphere_radius_m: 10.0 };
+        let cam = Camera {
+            half_fov_rad: 30f64.to_radians(),
+            sphere_radius_m: 10.0,
+        };
         let r = Vector3::new(50.0, 0.0, 0.0);
         let at_chief = -r.normalize();
         let sun = Vector3::new(1.0, 0.0, 0.0);
@@ -95,7 +111,12 @@ mod tests {
         // Unlit.
         assert!(!cam.sees(&front, &r, &at_chief, &-sun));
         // Behind the horizon: the far side.
-        assert!(!cam.sees(&Vector3::new(-10.0, 0.0, 0.0), &r, &at_chief, &Vector3::new(-1.0, 0.0, 0.0)));
+        assert!(!cam.sees(
+            &Vector3::new(-10.0, 0.0, 0.0),
+            &r,
+            &at_chief,
+            &Vector3::new(-1.0, 0.0, 0.0)
+        ));
         // Limb point just outside the visible cap (p·r̂ < R²/‖r‖ = 2).
         let limb = Vector3::new(1.9, (100.0f64 - 1.9 * 1.9).sqrt(), 0.0);
         assert!(!cam.sees(&limb, &r, &at_chief, &Vector3::new(0.0, 1.0, 0.0)));

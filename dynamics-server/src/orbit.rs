@@ -36,8 +36,14 @@ pub fn gravity(r: &Vector3<f64>, j2: bool) -> Vector3<f64> {
 pub fn rk4_step(s: &EciState, a_extra_eci: &Vector3<f64>, dt: f64, j2: bool) -> EciState {
     let f = |r: &Vector3<f64>, v: &Vector3<f64>| (*v, gravity(r, j2) + a_extra_eci);
     let (k1r, k1v) = f(&s.r_eci_m, &s.v_eci_mps);
-    let (k2r, k2v) = f(&(s.r_eci_m + k1r * (dt / 2.0)), &(s.v_eci_mps + k1v * (dt / 2.0)));
-    let (k3r, k3v) = f(&(s.r_eci_m + k2r * (dt / 2.0)), &(s.v_eci_mps + k2v * (dt / 2.0)));
+    let (k2r, k2v) = f(
+        &(s.r_eci_m + k1r * (dt / 2.0)),
+        &(s.v_eci_mps + k1v * (dt / 2.0)),
+    );
+    let (k3r, k3v) = f(
+        &(s.r_eci_m + k2r * (dt / 2.0)),
+        &(s.v_eci_mps + k2v * (dt / 2.0)),
+    );
     let (k4r, k4v) = f(&(s.r_eci_m + k3r * dt), &(s.v_eci_mps + k3v * dt));
     EciState {
         r_eci_m: s.r_eci_m + (k1r + 2.0 * k2r + 2.0 * k3r + k4r) * (dt / 6.0),
@@ -94,8 +100,8 @@ impl HillFrame {
     /// Relative state of `deputy` in this frame (transport theorem).
     pub fn to_hill(&self, chief: &EciState, deputy: &EciState) -> State6 {
         let rho = self.r_eci_to_hill * (deputy.r_eci_m - chief.r_eci_m);
-        let rho_dot =
-            self.r_eci_to_hill * (deputy.v_eci_mps - chief.v_eci_mps) - self.w_hill_radps.cross(&rho);
+        let rho_dot = self.r_eci_to_hill * (deputy.v_eci_mps - chief.v_eci_mps)
+            - self.w_hill_radps.cross(&rho);
         Vector6::new(rho[0], rho[1], rho[2], rho_dot[0], rho_dot[1], rho_dot[2])
     }
 
@@ -144,7 +150,9 @@ mod tests {
         let back = f.to_hill(&chief, &f.from_hill(&chief, &x));
         assert!((back - x).norm() < 1e-9);
         // Frame is orthonormal.
-        assert!((f.r_eci_to_hill * f.r_eci_to_hill.transpose() - Matrix3::identity()).norm() < 1e-12);
+        assert!(
+            (f.r_eci_to_hill * f.r_eci_to_hill.transpose() - Matrix3::identity()).norm() < 1e-12
+        );
     }
 
     #[test]
@@ -176,7 +184,10 @@ mod tests {
         let e_2b = (two_body - lin).fixed_rows::<3>(0).norm();
         eprintln!("J2 divergence {e_j2} m, two-body {e_2b} m");
         assert!(e_j2 < 2.0, "J2 vs CWH after one orbit: {e_j2} m");
-        assert!(e_j2 > e_2b, "J2 should perturb more than two-body nonlinearity");
+        assert!(
+            e_j2 > e_2b,
+            "J2 should perturb more than two-body nonlinearity"
+        );
     }
 
     #[test]

@@ -62,6 +62,7 @@ pub struct Mission {
     pub max_time_s: f64,
     pub dt_s: f64,
     pub coverage_target: f64,
+    pub end_on_coverage: bool,
     pub status_period_s: f64,
 }
 
@@ -105,7 +106,7 @@ pub struct Chief {
     pub inertia_kgm2: [f64; 3],
 }
 
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
 #[serde(deny_unknown_fields, default)]
 pub struct Sun {
     /// `None` draws θ0 uniformly from [0, 2π) with the mission seed.
@@ -206,6 +207,7 @@ impl Default for Mission {
             max_time_s: 2.0 * ORBIT_PERIOD_S.round(),
             dt_s: 1.0,
             coverage_target: 0.99,
+            end_on_coverage: true,
             status_period_s: 60.0,
         }
     }
@@ -252,11 +254,6 @@ impl Default for Chief {
             rate_radps: 0.005,
             inertia_kgm2: CHIEF_INERTIA_KGM2,
         }
-    }
-}
-impl Default for Sun {
-    fn default() -> Self {
-        Self { theta0_rad: None }
     }
 }
 impl Default for Inspection {
@@ -378,19 +375,64 @@ impl Scenario {
     /// Reject values outside their physical or useful range.
     pub fn validate(&self) -> Result<(), ScenarioError> {
         let m = &self.mission;
-        check("mission.max_time_s", m.max_time_s, m.max_time_s > 0.0 && m.max_time_s <= 1e7, "must be in (0, 1e7] s")?;
-        check("mission.dt_s", m.dt_s, m.dt_s > 0.0 && m.dt_s <= 100.0, "must be in (0, 100] s")?;
-        check("mission.coverage_target", m.coverage_target, m.coverage_target > 0.0 && m.coverage_target <= 1.0, "must be a fraction in (0, 1]")?;
+        check(
+            "mission.max_time_s",
+            m.max_time_s,
+            m.max_time_s > 0.0 && m.max_time_s <= 1e7,
+            "must be in (0, 1e7] s",
+        )?;
+        check(
+            "mission.dt_s",
+            m.dt_s,
+            m.dt_s > 0.0 && m.dt_s <= 100.0,
+            "must be in (0, 100] s",
+        )?;
+        check(
+            "mission.coverage_target",
+            m.coverage_target,
+            m.coverage_target > 0.0 && m.coverage_target <= 1.0,
+            "must be a fraction in (0, 1]",
+        )?;
         positive!("mission.status_period_s", m.status_period_s);
         let c = &self.clock;
-        check("clock.factor", c.factor, c.factor > 0.0 && c.factor <= 1e6, "must be in (0, 1e6]")?;
-        check("clock.lockstep_timeout_ms", c.lockstep_timeout_ms as f64, (1..=600_000).contains(&c.lockstep_timeout_ms), "must be in [1, 600000] ms")?;
+        check(
+            "clock.factor",
+            c.factor,
+            c.factor > 0.0 && c.factor <= 1e6,
+            "must be in (0, 1e6]",
+        )?;
+        check(
+            "clock.lockstep_timeout_ms",
+            c.lockstep_timeout_ms as f64,
+            (1..=600_000).contains(&c.lockstep_timeout_ms),
+            "must be in [1, 600000] ms",
+        )?;
         non_negative!("clock.join_timeout_s", c.join_timeout_s);
         let d = &self.dynamics;
-        check("dynamics.mean_motion_radps", d.mean_motion_radps, d.mean_motion_radps > 1e-5 && d.mean_motion_radps < 1.2e-3, "must be in (1e-5, 1.2e-3) rad/s (an orbit above Earth's surface)")?;
-        check("dynamics.inclination_deg", d.inclination_deg, (0.0..=180.0).contains(&d.inclination_deg), "must be in [0, 180] deg")?;
-        check("dynamics.integrator_step_s", d.integrator_step_s, d.integrator_step_s > 0.0 && d.integrator_step_s <= 1.0, "must be in (0, 1] s (RK4 for J2)")?;
-        check("dynamics.attitude_step_s", d.attitude_step_s, d.attitude_step_s > 0.0 && d.attitude_step_s <= 1.0, "must be in (0, 1] s")?;
+        check(
+            "dynamics.mean_motion_radps",
+            d.mean_motion_radps,
+            d.mean_motion_radps > 1e-5 && d.mean_motion_radps < 1.2e-3,
+            "must be in (1e-5, 1.2e-3) rad/s (an orbit above Earth's surface)",
+        )?;
+        check(
+            "dynamics.inclination_deg",
+            d.inclination_deg,
+            (0.0..=180.0).contains(&d.inclination_deg),
+            "must be in [0, 180] deg",
+        )?;
+        check(
+            "dynamics.integrator_step_s",
+            d.integrator_step_s,
+            d.integrator_step_s > 0.0 && d.integrator_step_s <= 1.0,
+            "must be in (0, 1] s (RK4 for J2)",
+        )?;
+        check(
+            "dynamics.attitude_step_s",
+            d.attitude_step_s,
+            d.attitude_step_s > 0.0 && d.attitude_step_s <= 1.0,
+            "must be in (0, 1] s",
+        )?;
         let s = &self.deputy;
         positive!("deputy.mass_kg", s.mass_kg);
         positive!("deputy.thrust_max_n", s.thrust_max_n);
@@ -403,17 +445,37 @@ impl Scenario {
         positive!("deputy.wheel_accel_max_radps2", s.wheel_accel_max_radps2);
         positive!("deputy.body_rate_max_radps", s.body_rate_max_radps);
         let ch = &self.chief;
-        check("chief.rate_radps", ch.rate_radps, (0.0..=0.5).contains(&ch.rate_radps), "must be in [0, 0.5] rad/s")?;
+        check(
+            "chief.rate_radps",
+            ch.rate_radps,
+            (0.0..=0.5).contains(&ch.rate_radps),
+            "must be in [0, 0.5] rad/s",
+        )?;
         for v in ch.inertia_kgm2 {
             positive!("chief.inertia_kgm2", v);
         }
         if let Some(t) = self.sun.theta0_rad {
-            check("sun.theta0_rad", t, (0.0..std::f64::consts::TAU).contains(&t), "must be in [0, 2π) rad")?;
+            check(
+                "sun.theta0_rad",
+                t,
+                (0.0..std::f64::consts::TAU).contains(&t),
+                "must be in [0, 2π) rad",
+            )?;
         }
         let i = &self.inspection;
-        check("inspection.points", i.points as f64, (1..=u16::MAX as usize).contains(&i.points), "must be in [1, 65535]")?;
+        check(
+            "inspection.points",
+            i.points as f64,
+            (1..=u16::MAX as usize).contains(&i.points),
+            "must be in [1, 65535]",
+        )?;
         positive!("inspection.sphere_radius_m", i.sphere_radius_m);
-        check("inspection.fov_deg", i.fov_deg, i.fov_deg > 0.0 && i.fov_deg < 180.0, "must be in (0, 180) deg")?;
+        check(
+            "inspection.fov_deg",
+            i.fov_deg,
+            i.fov_deg > 0.0 && i.fov_deg < 180.0,
+            "must be in (0, 180) deg",
+        )?;
         let se = &self.sensors;
         non_negative!("sensors.position_sigma_m", se.position_sigma_m);
         non_negative!("sensors.velocity_sigma_mps", se.velocity_sigma_mps);
@@ -421,30 +483,77 @@ impl Scenario {
         non_negative!("sensors.rate_sigma_radps", se.rate_sigma_radps);
         non_negative!("sensors.sun_sigma_rad", se.sun_sigma_rad);
         non_negative!("sensors.neighbor_range_m", se.neighbor_range_m);
-        non_negative!("sensors.neighbor_position_sigma_m", se.neighbor_position_sigma_m);
-        non_negative!("sensors.neighbor_velocity_sigma_mps", se.neighbor_velocity_sigma_mps);
+        non_negative!(
+            "sensors.neighbor_position_sigma_m",
+            se.neighbor_position_sigma_m
+        );
+        non_negative!(
+            "sensors.neighbor_velocity_sigma_mps",
+            se.neighbor_velocity_sigma_mps
+        );
         positive!("safety.chief_collision_m", self.safety.chief_collision_m);
         positive!("safety.deputy_collision_m", self.safety.deputy_collision_m);
         let ini = &self.initial;
         positive!("initial.radius_min_m", ini.radius_min_m);
-        check("initial.radius_max_m", ini.radius_max_m, ini.radius_max_m >= ini.radius_min_m && ini.radius_max_m <= 1e5, "must be ≥ initial.radius_min_m and ≤ 1e5 m")?;
+        check(
+            "initial.radius_max_m",
+            ini.radius_max_m,
+            ini.radius_max_m >= ini.radius_min_m && ini.radius_max_m <= 1e5,
+            "must be ≥ initial.radius_min_m and ≤ 1e5 m",
+        )?;
         non_negative!("initial.speed_max_mps", ini.speed_max_mps);
         let mut ids = std::collections::BTreeSet::new();
         for d in &ini.deputy {
-            check("initial.deputy.id", d.id as f64, d.id >= 1 && ids.insert(d.id), "must be ≥ 1 and unique")?;
+            check(
+                "initial.deputy.id",
+                d.id as f64,
+                d.id >= 1 && ids.insert(d.id),
+                "must be ≥ 1 and unique",
+            )?;
             for v in d.state {
-                check("initial.deputy.state", v, v.is_finite(), "must be six finite numbers [x,y,z,vx,vy,vz]")?;
+                check(
+                    "initial.deputy.state",
+                    v,
+                    v.is_finite(),
+                    "must be six finite numbers [x,y,z,vx,vy,vz]",
+                )?;
             }
         }
         let a = &self.agents;
-        check("agents.count", a.count as f64, a.count <= 256, "must be in [0, 256]")?;
+        check(
+            "agents.count",
+            a.count as f64,
+            a.count <= 256,
+            "must be in [0, 256]",
+        )?;
         positive!("agents.telemetry_period_s", a.telemetry_period_s);
         positive!("agents.fleet_period_s", a.fleet_period_s);
-        check("agents.fleet_delay_ticks", a.fleet_delay_ticks as f64, a.fleet_delay_ticks <= 100_000, "must be ≤ 100000")?;
+        check(
+            "agents.fleet_delay_ticks",
+            a.fleet_delay_ticks as f64,
+            a.fleet_delay_ticks <= 100_000,
+            "must be ≤ 100000",
+        )?;
         let g = &self.guidance;
-        check("guidance.viewpoint_radius_m", g.viewpoint_radius_m, g.viewpoint_radius_m > self.safety.chief_collision_m, "must exceed safety.chief_collision_m")?;
-        check("guidance.hop_time_s", g.hop_time_s, g.hop_time_s >= 10.0 && g.hop_time_s * self.dynamics.mean_motion_radps < std::f64::consts::PI * 0.9, "must be ≥ 10 s and below 0.9·π/n (the cross-track CW transfer is singular at π/n)")?;
-        check("guidance.max_hop_angle_deg", g.max_hop_angle_deg, g.max_hop_angle_deg > 0.0 && g.max_hop_angle_deg <= 180.0, "must be in (0, 180] deg")?;
+        check(
+            "guidance.viewpoint_radius_m",
+            g.viewpoint_radius_m,
+            g.viewpoint_radius_m > self.safety.chief_collision_m,
+            "must exceed safety.chief_collision_m",
+        )?;
+        check(
+            "guidance.hop_time_s",
+            g.hop_time_s,
+            g.hop_time_s >= 10.0
+                && g.hop_time_s * self.dynamics.mean_motion_radps < std::f64::consts::PI * 0.9,
+            "must be ≥ 10 s and below 0.9·π/n (the cross-track CW transfer is singular at π/n)",
+        )?;
+        check(
+            "guidance.max_hop_angle_deg",
+            g.max_hop_angle_deg,
+            g.max_hop_angle_deg > 0.0 && g.max_hop_angle_deg <= 180.0,
+            "must be in (0, 180] deg",
+        )?;
         non_negative!("guidance.min_pass_distance_m", g.min_pass_distance_m);
         non_negative!("guidance.deadband_mps", g.deadband_mps);
         positive!("guidance.pointing_gain_per_s", g.pointing_gain_per_s);
@@ -472,16 +581,23 @@ mod tests {
     fn serialised_scenario_parses_back() {
         let mut s = Scenario::default();
         s.sun.theta0_rad = Some(1.0);
-        s.initial.deputy.push(InitialDeputy { id: 2, state: [60.0, 0.0, 0.0, 0.0, 0.1, 0.0] });
+        s.initial.deputy.push(InitialDeputy {
+            id: 2,
+            state: [60.0, 0.0, 0.0, 0.0, 0.1, 0.0],
+        });
         let back = Scenario::from_toml(&s.to_toml(), "x").unwrap();
         assert_eq!(back, s);
     }
 
     #[test]
     fn unknown_keys_are_rejected_with_their_name() {
-        let e = Scenario::from_toml("[mission]\nsed = 3\n", "x.toml").unwrap_err().to_string();
+        let e = Scenario::from_toml("[mission]\nsed = 3\n", "x.toml")
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("sed"), "{e}");
-        let e = Scenario::from_toml("[mision]\n", "x.toml").unwrap_err().to_string();
+        let e = Scenario::from_toml("[mision]\n", "x.toml")
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("mision"), "{e}");
     }
 
@@ -489,16 +605,24 @@ mod tests {
     fn out_of_range_values_name_the_field() {
         for (text, field) in [
             ("[mission]\ndt_s = -1.0\n", "mission.dt_s"),
-            ("[mission]\ncoverage_target = 1.5\n", "mission.coverage_target"),
+            (
+                "[mission]\ncoverage_target = 1.5\n",
+                "mission.coverage_target",
+            ),
             ("[guidance]\nhop_time_s = 3059.0\n", "guidance.hop_time_s"),
-            ("[initial]\nradius_min_m = 80.0\nradius_max_m = 50.0\n", "initial.radius_max_m"),
+            (
+                "[initial]\nradius_min_m = 80.0\nradius_max_m = 50.0\n",
+                "initial.radius_max_m",
+            ),
             ("[clock]\nfactor = 0.0\n", "clock.factor"),
             ("[inspection]\nfov_deg = 200.0\n", "inspection.fov_deg"),
         ] {
             let e = Scenario::from_toml(text, "x.toml").unwrap_err().to_string();
             assert!(e.contains(field), "{text}: {e}");
         }
-        let e = Scenario::from_toml("[chief]\ntumble = \"wobbly\"\n", "x.toml").unwrap_err().to_string();
+        let e = Scenario::from_toml("[chief]\ntumble = \"wobbly\"\n", "x.toml")
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("wobbly") || e.contains("tumble"), "{e}");
     }
 }

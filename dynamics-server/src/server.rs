@@ -114,7 +114,10 @@ struct Bus {
 }
 
 impl Bus {
-    async fn publisher(session: &zenoh::Session, key: String) -> Result<zenoh::pubsub::Publisher<'static>, LinkError> {
+    async fn publisher(
+        session: &zenoh::Session,
+        key: String,
+    ) -> Result<zenoh::pubsub::Publisher<'static>, LinkError> {
         session
             .declare_publisher(key)
             .congestion_control(CongestionControl::Block)
@@ -124,14 +127,18 @@ impl Bus {
     }
 
     async fn send_sensors(&mut self, world: &mut World, id: DeputyId) -> Result<(), ServerError> {
-        let Some(msg) = world.sensors(id) else { return Ok(()) };
+        let Some(msg) = world.sensors(id) else {
+            return Ok(());
+        };
         if !self.sensors.contains_key(&id) {
             let p = Self::publisher(&self.session, self.keys.sensors(id)).await?;
             self.sensors.insert(id, p);
         }
         let bytes = encode(&msg)?;
         if let Some(p) = self.sensors.get(&id) {
-            p.put(bytes).await.map_err(|e| LinkError::zenoh("put sensors", e))?;
+            p.put(bytes)
+                .await
+                .map_err(|e| LinkError::zenoh("put sensors", e))?;
         }
         Ok(())
     }
@@ -200,51 +207,67 @@ pub async fn run(
     let mut world = World::new(sc.clone());
     tokio::pin!(shutdown);
 
-    let handle_live = |world: &mut World, s: &zenoh::sample::Sample| -> Option<(DeputyId, bool)> {
+    /// A liveliness change on the plant bus.
+    enum Live {
+        Up(DeputyId),
+        Down(DeputyId),
+    }
+    let parse_live = |s: &zenoh::sample::Sample| -> Option<Live> {
         match keys.parse(s.key_expr().as_str()) {
-            Ok(Topic::PlantAlive(id)) => {
-                let alive = s.kind() == SampleKind::Put;
-                if alive {
-                    match world.join(id) {
-                        Ok(()) => tracing::info!(deputy = %id, t_s = world.t_s, "deputy joined"),
-                        Err(e) => tracing::warn!(deputy = %id, "{e}"),
-                    }
-                } else {
-                    world.lose(id);
-                    tracing::warn!(deputy = %id, t_s = world.t_s, "deputy lost");
-                }
-                Some((id, alive))
-            }
+            Ok(Topic::PlantAlive(id)) if s.kind() == SampleKind::Put => Some(Live::Up(id)),
+            Ok(Topic::PlantAlive(id)) => Some(Live::Down(id)),
             other => {
                 tracing::warn!(key = %s.key_expr(), ?other, "unexpected liveliness key");
                 None
             }
         }
     };
+    // Joins are applied between ticks, in id order, so that initial states
+    // and event order do not depend on which process connected first.
+    let apply_joins = |world: &mut World, pending: &mut BTreeSet<DeputyId>| {
+        for id in std::mem::take(pending) {
+            match world.join(id) {
+                Ok(()) => tracing::info!(deputy = %id, t_s = world.t_s, "deputy joined"),
+                Err(e) => tracing::warn!(deputy = %id, "{e}"),
+            }
+        }
+    };
+    let lose = |world: &mut World, id: DeputyId| {
+        world.lose(id);
+        tracing::warn!(deputy = %id, t_s = world.t_s, "deputy lost");
+    };
+    let mut pending_joins: BTreeSet<DeputyId> = BTreeSet::new();
 
     // Wait for the expected deputies so that tick 0 is the same in every run.
     let expected = sc.agents.count as usize;
-    let join_deadline = tokio::time::Instant::now() + Duration::from_secs_f64(sc.clock.join_timeout_s);
+    let join_deadline =
+        tokio::time::Instant::now() + Duration::from_secs_f64(sc.clock.join_timeout_s);
     let mut stopped = false;
-    while world.live_ids().len() < expected {
+    while pending_joins.len() < expected {
         tokio::select! {
             s = live_sub.recv_async() => match s {
-                Ok(s) => { handle_live(&mut world, &s); }
+                Ok(s) => match parse_live(&s) {
+                    Some(Live::Up(id)) => { pending_joins.insert(id); }
+                    Some(Live::Down(id)) => { pending_joins.remove(&id); }
+                    None => {}
+                },
                 Err(_) => break,
             },
             _ = tokio::time::sleep_until(join_deadline) => {
-                tracing::warn!(joined = world.live_ids().len(), expected, "join timeout; starting with the deputies present");
+                tracing::warn!(joined = pending_joins.len(), expected, "join timeout; starting with the deputies present");
                 break;
             }
             _ = &mut shutdown => { stopped = true; break; }
         }
     }
+    apply_joins(&mut world, &mut pending_joins);
 
     let max_ticks = sc.max_ticks();
     let status_every = ((sc.mission.status_period_s / sc.mission.dt_s).round() as u64).max(1);
     let timeout = Duration::from_millis(sc.clock.lockstep_timeout_ms);
     let period = Duration::from_secs_f64(sc.mission.dt_s / sc.clock.factor);
-    let mut latencies: Vec<f64> = Vec::with_capacity((max_ticks as usize).min(1 << 22) * expected.max(1));
+    let mut latencies: Vec<f64> =
+        Vec::with_capacity((max_ticks as usize).min(1 << 22) * expected.max(1));
     let mut stale = 0u64;
     let mut held: BTreeMap<DeputyId, Actuation> = BTreeMap::new();
     let loop_start = Instant::now();
@@ -257,7 +280,7 @@ pub async fn run(
         if world.tick >= max_ticks {
             break EndReason::MaxTime;
         }
-        if world.coverage_fraction() >= sc.mission.coverage_target {
+        if sc.mission.end_on_coverage && world.coverage_fraction() >= sc.mission.coverage_target {
             break EndReason::CoverageReached;
         }
         let live = world.live_ids();
@@ -265,7 +288,7 @@ pub async fn run(
         if live.is_empty() && ever_had_deputies {
             break EndReason::NoDeputies;
         }
-        if world.tick % status_every == 0 {
+        if world.tick.is_multiple_of(status_every) {
             bus.send_status(&world, sc.mission.max_time_s).await?;
         }
         let tick = world.tick;
@@ -298,12 +321,19 @@ pub async fn run(
                     break;
                 }
                 Wake::Closed | Wake::Deadline => break,
-                Wake::Liveliness(s) => {
-                    if let Some((id, false)) = handle_live(&mut world, &s) {
+                Wake::Liveliness(s) => match parse_live(&s) {
+                    Some(Live::Up(id)) => {
+                        pending_joins.insert(id);
+                    }
+                    // A deputy that left before its first tick never flew.
+                    Some(Live::Down(id)) if pending_joins.remove(&id) => {}
+                    Some(Live::Down(id)) => {
+                        lose(&mut world, id);
                         waiting.remove(&id);
                         held.remove(&id);
                     }
-                }
+                    None => {}
+                },
                 Wake::Command(s) => {
                     let key = s.key_expr().as_str().to_string();
                     let cmd = match decode::<ActuatorCommand>(&s.payload().to_bytes()) {
@@ -325,7 +355,10 @@ pub async fn run(
                         latencies.push(published.elapsed().as_secs_f64() * 1e6);
                     }
                     waiting.remove(&cmd.deputy);
-                    held.insert(cmd.deputy, world.saturate(cmd.deputy, cmd.thrust_hill_n, cmd.torque_body_nm));
+                    held.insert(
+                        cmd.deputy,
+                        world.saturate(cmd.deputy, cmd.thrust_hill_n, cmd.torque_body_nm),
+                    );
                 }
             }
         }
@@ -334,11 +367,15 @@ pub async fn run(
         }
         for id in &live {
             world.mark(*id, answered.contains(id));
-            if lockstep && !answered.contains(id) && world.deputy(*id).map(|d| d.link) != Some(halo_proto::sim::DeputyLink::Lost) {
+            if lockstep
+                && !answered.contains(id)
+                && world.deputy(*id).map(|d| d.link) != Some(halo_proto::sim::DeputyLink::Lost)
+            {
                 tracing::warn!(deputy = %id, tick, "no command before the lockstep timeout; zero thrust this tick");
             }
         }
         world.step(&held);
+        apply_joins(&mut world, &mut pending_joins);
     };
     let loop_wall = loop_start.elapsed().as_secs_f64();
     bus.send_status(&world, sc.mission.max_time_s).await?;
@@ -347,8 +384,16 @@ pub async fn run(
         tick: world.tick,
         t_s: world.t_s,
     };
-    bus.end.put(encode(&end)?).await.map_err(|e| LinkError::zenoh("put end", e))?;
-    tracing::info!(reason = end_reason.as_str(), t_s = world.t_s, coverage = world.coverage_fraction(), "mission ended");
+    bus.end
+        .put(encode(&end)?)
+        .await
+        .map_err(|e| LinkError::zenoh("put end", e))?;
+    tracing::info!(
+        reason = end_reason.as_str(),
+        t_s = world.t_s,
+        coverage = world.coverage_fraction(),
+        "mission ended"
+    );
 
     let report = WorldReport {
         seed: sc.mission.seed,
@@ -365,7 +410,11 @@ pub async fn run(
         events: world.events.clone(),
         agents: world.deputy_reports(),
         timing: Timing {
-            tick_rate_hz: if loop_wall > 0.0 { world.tick as f64 / loop_wall } else { 0.0 },
+            tick_rate_hz: if loop_wall > 0.0 {
+                world.tick as f64 / loop_wall
+            } else {
+                0.0
+            },
             loop_wall_time_s: loop_wall,
             sensor_to_command: LatencyStats::from_samples(latencies),
             stale_commands: stale,
@@ -385,7 +434,13 @@ pub async fn run(
     }
     // Let the end message drain to the deputies before the router goes away.
     tokio::time::sleep(Duration::from_millis(100)).await;
-    let Bus { session, sensors, status, end, .. } = bus;
+    let Bus {
+        session,
+        sensors,
+        status,
+        end,
+        ..
+    } = bus;
     drop((sensors, status, end, act_sub, live_sub));
     let _ = session.close().await;
     Ok(report)

@@ -142,13 +142,21 @@ fn to_arr6(x: &State6) -> [f64; 6] {
 fn segment_min_norm(a: &Vector3<f64>, b: &Vector3<f64>) -> f64 {
     let d = b - a;
     let dd = d.norm_squared();
-    let s = if dd > 0.0 { (-a.dot(&d) / dd).clamp(0.0, 1.0) } else { 0.0 };
+    let s = if dd > 0.0 {
+        (-a.dot(&d) / dd).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
     (a + d * s).norm()
 }
 
 fn random_unit(rng: &mut ChaCha8Rng) -> Vector3<f64> {
     loop {
-        let v = Vector3::new(rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0));
+        let v = Vector3::new(
+            rng.random_range(-1.0..1.0),
+            rng.random_range(-1.0..1.0),
+            rng.random_range(-1.0..1.0),
+        );
         let n = v.norm();
         if n > 1e-3 && n <= 1.0 {
             return v / n;
@@ -192,7 +200,8 @@ impl World {
             sc.chief.rate_radps,
         );
         let theta0 = sc.sun.theta0_rad.unwrap_or_else(|| {
-            ChaCha8Rng::seed_from_u64(stream_seed(sc.mission.seed, 0)).random_range(0.0..std::f64::consts::TAU)
+            ChaCha8Rng::seed_from_u64(stream_seed(sc.mission.seed, 0))
+                .random_range(0.0..std::f64::consts::TAU)
         });
         let points_body = fibonacci_points(sc.inspection.points, sc.inspection.sphere_radius_m);
         let camera = Camera {
@@ -256,7 +265,11 @@ impl World {
         self.deputies.values()
     }
     pub fn live_ids(&self) -> Vec<DeputyId> {
-        self.deputies.values().filter(|d| d.link != DeputyLink::Lost).map(|d| d.id).collect()
+        self.deputies
+            .values()
+            .filter(|d| d.link != DeputyLink::Lost)
+            .map(|d| d.id)
+            .collect()
     }
 
     fn refresh_points(&mut self) {
@@ -264,7 +277,13 @@ impl World {
         points_in_hill(&self.points_body, &q, &mut self.points_hill);
     }
 
-    fn push_event(&mut self, kind: EventKind, deputy: DeputyId, other: Option<DeputyId>, distance_m: Option<f64>) {
+    fn push_event(
+        &mut self,
+        kind: EventKind,
+        deputy: DeputyId,
+        other: Option<DeputyId>,
+        distance_m: Option<f64>,
+    ) {
         self.events.push(Event {
             t_s: self.t_s,
             tick: self.tick,
@@ -288,10 +307,9 @@ impl World {
             let r = random_unit(rng) * rng.random_range(ini.radius_min_m..=ini.radius_max_m);
             let v = random_unit(rng) * rng.random_range(0.0..=ini.speed_max_mps);
             best = Vector6::new(r[0], r[1], r[2], v[0], v[1], v[2]);
-            let clear = self
-                .deputies
-                .values()
-                .all(|d| (d.x_hill.fixed_rows::<3>(0) - r).norm() > 2.0 * self.sc.safety.deputy_collision_m);
+            let clear = self.deputies.values().all(|d| {
+                (d.x_hill.fixed_rows::<3>(0) - r).norm() > 2.0 * self.sc.safety.deputy_collision_m
+            });
             if clear {
                 break;
             }
@@ -317,9 +335,14 @@ impl World {
         // Start pointing the camera (body +x) at the chief, at rest in Hill's frame.
         let to_chief = -r.normalize();
         let q_body_to_hill = UnitQuaternion::rotation_between(&Vector3::x(), &to_chief)
-            .unwrap_or_else(|| UnitQuaternion::from_axis_angle(&Vector3::z_axis(), std::f64::consts::PI));
+            .unwrap_or_else(|| {
+                UnitQuaternion::from_axis_angle(&Vector3::z_axis(), std::f64::consts::PI)
+            });
         let q_body_to_inertial = self.q_hill_to_inertial * q_body_to_hill;
-        let w_hill_inertial = self.frame.map(|f| f.w_hill_radps).unwrap_or(Vector3::new(0.0, 0.0, self.n));
+        let w_hill_inertial = self
+            .frame
+            .map(|f| f.w_hill_radps)
+            .unwrap_or(Vector3::new(0.0, 0.0, self.n));
         let w_body = q_body_to_hill.inverse() * w_hill_inertial;
         let eci = match (&self.chief_eci, &self.frame) {
             (Some(c), Some(f)) => Some(f.from_hill(c, &x)),
@@ -330,7 +353,11 @@ impl World {
             id,
             x_hill: x,
             eci,
-            body: RigidBody::new(q_body_to_inertial, w_body, Vector3::from(self.sc.deputy.inertia_kgm2)),
+            body: RigidBody::new(
+                q_body_to_inertial,
+                w_body,
+                Vector3::from(self.sc.deputy.inertia_kgm2),
+            ),
             wheels: Wheels::default(),
             delta_v_mps: 0.0,
             seen: vec![false; np],
@@ -346,7 +373,10 @@ impl World {
             commands_received: 0,
             body_rate_exceedances: 0,
             in_chief_collision: false,
-            noise: ChaCha8Rng::seed_from_u64(stream_seed(self.sc.mission.seed ^ 0xA5A5, id.0 as u64 + 1)),
+            noise: ChaCha8Rng::seed_from_u64(stream_seed(
+                self.sc.mission.seed ^ 0xA5A5,
+                id.0 as u64 + 1,
+            )),
         };
         self.deputies.insert(id, dep);
         self.push_event(EventKind::Joined, id, None, None);
@@ -385,7 +415,12 @@ impl World {
     }
 
     /// Saturate a raw command: per-axis thrust clamp, torque the wheels can give.
-    pub fn saturate(&self, id: DeputyId, thrust_hill_n: [f64; 3], torque_body_nm: [f64; 3]) -> Actuation {
+    pub fn saturate(
+        &self,
+        id: DeputyId,
+        thrust_hill_n: [f64; 3],
+        torque_body_nm: [f64; 3],
+    ) -> Actuation {
         let u_max = self.sc.deputy.thrust_max_n;
         let clamp = |v: f64, m: f64| if v.is_finite() { v.clamp(-m, m) } else { 0.0 };
         let thrust = Vector3::from_fn(|k, _| clamp(thrust_hill_n[k], u_max));
@@ -406,7 +441,8 @@ impl World {
         let mass = self.sc.deputy.mass_kg;
         self.r_before.clear();
         for d in self.deputies.values() {
-            self.r_before.push((d.id, d.x_hill.fixed_rows::<3>(0).into_owned()));
+            self.r_before
+                .push((d.id, d.x_hill.fixed_rows::<3>(0).into_owned()));
         }
         // Translation.
         match (self.chief_eci, self.frame) {
@@ -424,7 +460,15 @@ impl World {
                 let mut deps: Vec<(DeputyId, EciState, Vector3<f64>)> = self
                     .deputies
                     .values()
-                    .filter_map(|d| d.eci.map(|e| (d.id, e, act.get(&d.id).copied().unwrap_or_default().thrust_hill_n)))
+                    .filter_map(|d| {
+                        d.eci.map(|e| {
+                            (
+                                d.id,
+                                e,
+                                act.get(&d.id).copied().unwrap_or_default().thrust_hill_n,
+                            )
+                        })
+                    })
                     .collect();
                 for _ in 0..sub {
                     let f = HillFrame::of(&chief, &perturbation(&chief, true));
@@ -473,7 +517,10 @@ impl World {
     }
 
     fn check_rates(&mut self) {
-        let w_hill = self.frame.map(|f| f.w_hill_radps).unwrap_or(Vector3::new(0.0, 0.0, self.n));
+        let w_hill = self
+            .frame
+            .map(|f| f.w_hill_radps)
+            .unwrap_or(Vector3::new(0.0, 0.0, self.n));
         let lim = self.sc.deputy.body_rate_max_radps;
         for d in self.deputies.values_mut() {
             let q_body_to_hill = self.q_hill_to_inertial.inverse() * d.body.q_body_to_inertial;
@@ -555,7 +602,9 @@ impl World {
             let r = d.x_hill.fixed_rows::<3>(0).into_owned();
             let boresight = match self.sc.inspection.camera {
                 CameraPointing::ChiefPointing => -r.normalize(),
-                CameraPointing::Body => (q_inertial_to_hill * d.body.q_body_to_inertial) * Vector3::x(),
+                CameraPointing::Body => {
+                    (q_inertial_to_hill * d.body.q_body_to_inertial) * Vector3::x()
+                }
             };
             for (i, p) in self.points_hill.iter().enumerate() {
                 if !d.seen[i] && self.camera.sees(p, &r, &boresight, &sun) {
@@ -590,9 +639,11 @@ impl World {
         let r = d.x_hill.fixed_rows::<3>(0) + gauss3(rng, se.position_sigma_m);
         let v = d.x_hill.fixed_rows::<3>(3) + gauss3(rng, se.velocity_sigma_mps);
         let q_body_to_hill = q_inertial_to_hill * d.body.q_body_to_inertial;
-        let q_meas = UnitQuaternion::from_scaled_axis(gauss3(rng, se.attitude_sigma_rad)) * q_body_to_hill;
+        let q_meas =
+            UnitQuaternion::from_scaled_axis(gauss3(rng, se.attitude_sigma_rad)) * q_body_to_hill;
         let w = d.body.w_body_radps + gauss3(rng, se.rate_sigma_radps);
-        let sun_meas = (UnitQuaternion::from_scaled_axis(gauss3(rng, se.sun_sigma_rad)) * sun).normalize();
+        let sun_meas =
+            (UnitQuaternion::from_scaled_axis(gauss3(rng, se.sun_sigma_rad)) * sun).normalize();
         let own = d.x_hill.fixed_rows::<3>(0).into_owned();
         let mut neighbors = Vec::new();
         for (oid, ox) in others {
@@ -641,7 +692,10 @@ impl World {
                 delta_v_mps: d.delta_v_mps,
                 points_inspected: d.points_inspected,
                 min_chief_distance_m: d.min_chief_distance_m,
-                min_deputy_distance_m: d.min_deputy_distance_m.is_finite().then_some(d.min_deputy_distance_m),
+                min_deputy_distance_m: d
+                    .min_deputy_distance_m
+                    .is_finite()
+                    .then_some(d.min_deputy_distance_m),
                 late_ticks: d.late_ticks,
                 commands_received: d.commands_received,
                 body_rate_exceedances: d.body_rate_exceedances,
@@ -703,22 +757,35 @@ mod tests {
         b.join(DeputyId(2)).unwrap();
         b.join(DeputyId(1)).unwrap();
         for id in [DeputyId(1), DeputyId(2)] {
-            assert_eq!(a.deputy(id).unwrap().initial_state, b.deputy(id).unwrap().initial_state);
+            assert_eq!(
+                a.deputy(id).unwrap().initial_state,
+                b.deputy(id).unwrap().initial_state
+            );
         }
-        assert_ne!(a.deputy(DeputyId(1)).unwrap().initial_state, a.deputy(DeputyId(2)).unwrap().initial_state);
+        assert_ne!(
+            a.deputy(DeputyId(1)).unwrap().initial_state,
+            a.deputy(DeputyId(2)).unwrap().initial_state
+        );
     }
 
     #[test]
     fn collisions_are_recorded_once_per_entry_with_time() {
         let mut s = scenario();
-        s.initial.deputy.push(crate::scenario::InitialDeputy { id: 1, state: [30.0, 0.0, 0.0, -1.0, 0.0, 0.0] });
+        s.initial.deputy.push(crate::scenario::InitialDeputy {
+            id: 1,
+            state: [30.0, 0.0, 0.0, -1.0, 0.0, 0.0],
+        });
         let mut w = World::new(s);
         w.join(DeputyId(1)).unwrap();
         for _ in 0..40 {
             w.step(&BTreeMap::new());
         }
         assert_eq!(w.collisions, 1, "{:?}", w.events);
-        let ev = w.events.iter().find(|e| e.kind == EventKind::ChiefCollision).unwrap();
+        let ev = w
+            .events
+            .iter()
+            .find(|e| e.kind == EventKind::ChiefCollision)
+            .unwrap();
         assert!(ev.t_s > 15.0 && ev.t_s < 25.0, "{ev:?}");
         assert!(w.deputy(DeputyId(1)).unwrap().min_chief_distance_m < 1.0);
     }
@@ -741,7 +808,10 @@ mod tests {
     fn j2_world_stays_close_to_cwh_for_one_orbit() {
         let mut s = scenario();
         s.dynamics.model = TranslationModel::J2;
-        s.initial.deputy.push(crate::scenario::InitialDeputy { id: 1, state: [0.0, 100.0, 0.0, 0.05135, 0.0, 0.0] });
+        s.initial.deputy.push(crate::scenario::InitialDeputy {
+            id: 1,
+            state: [0.0, 100.0, 0.0, 0.05135, 0.0, 0.0],
+        });
         let mut w = World::new(s);
         w.join(DeputyId(1)).unwrap();
         let x0 = w.deputy(DeputyId(1)).unwrap().x_hill;
@@ -758,12 +828,18 @@ mod tests {
         let mut s = scenario();
         s.inspection.camera = CameraPointing::ChiefPointing;
         s.sun.theta0_rad = Some(0.0);
-        s.initial.deputy.push(crate::scenario::InitialDeputy { id: 1, state: [60.0, 0.0, 0.0, 0.0, -2.0 * 0.001027 * 60.0, 0.0] });
+        s.initial.deputy.push(crate::scenario::InitialDeputy {
+            id: 1,
+            state: [60.0, 0.0, 0.0, 0.0, -2.0 * 0.001027 * 60.0, 0.0],
+        });
         let mut w = World::new(s);
         w.join(DeputyId(1)).unwrap();
         w.step(&BTreeMap::new());
         let seen = w.deputy(DeputyId(1)).unwrap().points_inspected;
         assert!(seen > 10, "{seen}");
-        assert_eq!(w.sensors(DeputyId(1)).unwrap().new_points.len() as u32, seen);
+        assert_eq!(
+            w.sensors(DeputyId(1)).unwrap().new_points.len() as u32,
+            seen
+        );
     }
 }

@@ -51,7 +51,11 @@ fn write_err(path: &Path, e: impl std::fmt::Display) -> GroundError {
 }
 
 /// Serve as the radio router and telemetry sink until `shutdown` resolves.
-pub async fn run(net: &NetArgs, out: Option<&Path>, shutdown: impl Future<Output = ()>) -> Result<GroundReport, GroundError> {
+pub async fn run(
+    net: &NetArgs,
+    out: Option<&Path>,
+    shutdown: impl Future<Output = ()>,
+) -> Result<GroundReport, GroundError> {
     let keys = Keys::new(&net.mission)?;
     let session = link::open("radio", Role::Router, &net.radio, net, Duration::ZERO).await?;
     tracing::info!(endpoint = %net.radio, mission = %net.mission, "radio router up");
@@ -68,7 +72,9 @@ pub async fn run(net: &NetArgs, out: Option<&Path>, shutdown: impl Future<Output
     let mut log = match out {
         Some(dir) => {
             let path = dir.join("telemetry.jsonl");
-            Some(std::io::BufWriter::new(std::fs::File::create(&path).map_err(|e| write_err(&path, e))?))
+            Some(std::io::BufWriter::new(
+                std::fs::File::create(&path).map_err(|e| write_err(&path, e))?,
+            ))
         }
         None => None,
     };

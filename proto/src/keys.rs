@@ -192,7 +192,10 @@ mod tests {
         assert!(Keys::new("a/b").is_err());
         assert!(Keys::new("a*").is_err());
         let k = Keys::new("m").unwrap();
-        assert!(matches!(k.parse("foo/m/sim/end"), Err(KeyError::NotHalo(_))));
+        assert!(matches!(
+            k.parse("foo/m/sim/end"),
+            Err(KeyError::NotHalo(_))
+        ));
         assert!(matches!(
             k.parse("halo/other/sim/end"),
             Err(KeyError::OtherMission { .. })

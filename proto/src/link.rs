@@ -131,7 +131,11 @@ pub fn config(role: Role, endpoint: &str, args: &NetArgs) -> Result<zenoh::Confi
     set(&mut cfg, "scouting/multicast/enabled", "false")?;
     set(&mut cfg, "scouting/gossip/enabled", "false")?;
     set(&mut cfg, "scouting/delay", "0")?;
-    set(&mut cfg, "transport/link/tx/lease", &args.lease_ms.to_string())?;
+    set(
+        &mut cfg,
+        "transport/link/tx/lease",
+        &args.lease_ms.to_string(),
+    )?;
     // No admin space or plugins: halo nodes are libraries, not zenohd.
     set(&mut cfg, "adminspace/enabled", "false")?;
     for kv in &args.zenoh_cfg {

@@ -28,7 +28,9 @@ pub trait Message: Serialize + DeserializeOwned {
 
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
 pub enum DecodeError {
-    #[error("message too short: {len} bytes, a halo message starts with a {HEADER_LEN}-byte header")]
+    #[error(
+        "message too short: {len} bytes, a halo message starts with a {HEADER_LEN}-byte header"
+    )]
     Truncated { len: usize },
     #[error("not a halo message: magic bytes {found:02x?}, expected {MAGIC:02x?}")]
     BadMagic { found: [u8; 2] },
@@ -130,7 +132,7 @@ impl MalformedCounter {
     /// Record one bad message received on `key`.
     pub fn record(&self, key: &str, err: &DecodeError) {
         let n = self.count.fetch_add(1, Ordering::Relaxed) + 1;
-        if n <= 10 || n % 100 == 0 {
+        if n <= 10 || n.is_multiple_of(100) {
             tracing::warn!(key, count = n, error = %err, "dropped malformed message");
         }
     }

@@ -143,19 +143,38 @@ proptest! {
 
 #[test]
 fn header_errors_are_specific() {
-    let m = SimEnd { reason: EndReason::MaxTime, tick: 3, t_s: 3.0 };
+    let m = SimEnd {
+        reason: EndReason::MaxTime,
+        tick: 3,
+        t_s: 3.0,
+    };
     let good = encode(&m).unwrap();
     let mut v = good.clone();
     v[2] = 99;
-    assert!(matches!(decode::<SimEnd>(&v), Err(DecodeError::VersionMismatch { theirs: 99, .. })));
+    assert!(matches!(
+        decode::<SimEnd>(&v),
+        Err(DecodeError::VersionMismatch { theirs: 99, .. })
+    ));
     let mut v = good.clone();
     v[0] = b'X';
-    assert!(matches!(decode::<SimEnd>(&v), Err(DecodeError::BadMagic { .. })));
-    assert!(matches!(decode::<Sensors>(&good), Err(DecodeError::WrongKind { .. })));
+    assert!(matches!(
+        decode::<SimEnd>(&v),
+        Err(DecodeError::BadMagic { .. })
+    ));
+    assert!(matches!(
+        decode::<Sensors>(&good),
+        Err(DecodeError::WrongKind { .. })
+    ));
     let mut v = good.clone();
     v.push(0);
-    assert!(matches!(decode::<SimEnd>(&v), Err(DecodeError::Trailing { extra: 1, .. })));
-    assert!(matches!(decode::<SimEnd>(&good[..3]), Err(DecodeError::Truncated { len: 3 })));
+    assert!(matches!(
+        decode::<SimEnd>(&v),
+        Err(DecodeError::Trailing { extra: 1, .. })
+    ));
+    assert!(matches!(
+        decode::<SimEnd>(&good[..3]),
+        Err(DecodeError::Truncated { len: 3 })
+    ));
     // A version mismatch message tells the operator what to do.
     let err = DecodeError::VersionMismatch { ours: 1, theirs: 2 }.to_string();
     assert!(err.contains("v2") && err.contains("v1"), "{err}");

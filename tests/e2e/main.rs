@@ -1,1 +1,9 @@
+//! End-to-end tests: they spawn the real `halo` binary and read what it
+//! writes. Each test gets its own output folder and zenoh mission
+//! namespace; the launcher picks free loopback ports and turns multicast
+//! scouting off; every child is killed by a Drop guard, and every wait has
+//! a timeout.
 
+mod cli;
+mod harness;
+mod mission;

@@ -1,0 +1,157 @@
+//! Process guard and helpers shared by the end-to-end tests.
+
+use serde_json::Value;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, ExitStatus, Stdio};
+use std::time::{Duration, Instant};
+
+pub const HALO: &str = env!("CARGO_BIN_EXE_halo");
+
+/// A spawned process that is SIGKILLed when dropped, and whose captured
+/// output (and the run's logs) is printed if the test is failing.
+pub struct Proc {
+    pub name: String,
+    child: Option<Child>,
+    pub out_dir: Option<PathBuf>,
+    stdout_path: PathBuf,
+}
+
+pub fn test_dir(name: &str) -> PathBuf {
+    let base = Path::new(env!("CARGO_TARGET_TMPDIR")).join("e2e");
+    let d = base.join(format!("{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).expect("create test dir");
+    d
+}
+
+impl Proc {
+    pub fn spawn(name: &str, args: &[&str], out_dir: Option<&Path>, capture: &Path) -> Self {
+        let stdout = std::fs::File::create(capture).expect("create capture file");
+        let stderr = stdout.try_clone().expect("clone capture file");
+        let child = Command::new(HALO)
+            .args(args)
+            .stdin(Stdio::null())
+            .stdout(stdout)
+            .stderr(stderr)
+            .spawn()
+            .expect("spawn halo");
+        Self {
+            name: name.to_string(),
+            child: Some(child),
+            out_dir: out_dir.map(Path::to_path_buf),
+            stdout_path: capture.to_path_buf(),
+        }
+    }
+
+    #[allow(dead_code)]
+    pub fn pid(&self) -> u32 {
+        self.child.as_ref().map(|c| c.id()).unwrap_or(0)
+    }
+
+    /// Wait for exit, failing the test after `timeout`.
+    pub fn wait(&mut self, timeout: Duration) -> ExitStatus {
+        let deadline = Instant::now() + timeout;
+        let child = self.child.as_mut().expect("child");
+        loop {
+            if let Some(st) = child.try_wait().expect("try_wait") {
+                return st;
+            }
+            if Instant::now() > deadline {
+                panic!("{} did not exit within {timeout:?}", self.name);
+            }
+            std::thread::sleep(Duration::from_millis(20));
+        }
+    }
+
+    pub fn output(&self) -> String {
+        std::fs::read_to_string(&self.stdout_path).unwrap_or_default()
+    }
+}
+
+impl Drop for Proc {
+    fn drop(&mut self) {
+        if let Some(mut c) = self.child.take() {
+            let _ = c.kill();
+            let _ = c.wait();
+        }
+        if std::thread::panicking() {
+            eprintln!("----- {} output -----\n{}", self.name, self.output());
+            if let Some(dir) = &self.out_dir {
+                if let Ok(entries) = std::fs::read_dir(dir.join("logs")) {
+                    for e in entries.flatten() {
+                        let text = std::fs::read_to_string(e.path()).unwrap_or_default();
+                        let lines: Vec<&str> = text.lines().collect();
+                        let tail = lines[lines.len().saturating_sub(40)..].join("\n");
+                        eprintln!("----- {} (last 40 lines) -----\n{tail}", e.path().display());
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// Wait until `path` exists and parses as JSON.
+pub fn wait_json(path: &Path, timeout: Duration) -> Value {
+    let deadline = Instant::now() + timeout;
+    loop {
+        if let Ok(t) = std::fs::read_to_string(path) {
+            if let Ok(v) = serde_json::from_str(&t) {
+                return v;
+            }
+        }
+        if Instant::now() > deadline {
+            panic!("{} did not appear within {timeout:?}", path.display());
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}
+
+pub fn read_json(path: &Path) -> Value {
+    let t =
+        std::fs::read_to_string(path).unwrap_or_else(|e| panic!("read {}: {e}", path.display()));
+    serde_json::from_str(&t).unwrap_or_else(|e| panic!("parse {}: {e}", path.display()))
+}
+
+/// Write a scenario file into `dir`.
+pub fn scenario(dir: &Path, text: &str) -> PathBuf {
+    let p = dir.join("test-scenario.toml");
+    std::fs::write(&p, text).expect("write scenario");
+    p
+}
+
+pub fn agent(summary: &Value, id: u64) -> &Value {
+    summary["agents"]
+        .as_array()
+        .expect("agents")
+        .iter()
+        .find(|a| a["id"].as_u64() == Some(id))
+        .unwrap_or_else(|| panic!("no agent {id} in summary"))
+}
+
+pub fn state(v: &Value) -> [f64; 6] {
+    let a = v.as_array().expect("state array");
+    assert_eq!(a.len(), 6);
+    let mut out = [0.0; 6];
+    for (o, x) in out.iter_mut().zip(a) {
+        *o = x.as_f64().expect("number");
+    }
+    out
+}
+
+/// Wait until the run has logged at least one progress line in the dynamics log
+/// showing ticks are flowing (a deputy joined).
+pub fn wait_for_log(path: &Path, needle: &str, timeout: Duration) {
+    let deadline = Instant::now() + timeout;
+    loop {
+        if std::fs::read_to_string(path).is_ok_and(|t| t.contains(needle)) {
+            return;
+        }
+        if Instant::now() > deadline {
+            panic!(
+                "{needle:?} did not appear in {} within {timeout:?}",
+                path.display()
+            );
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}

@@ -1,0 +1,269 @@
+//! Whole missions through `halo up`.
+
+use crate::harness::*;
+use halo_dynamics::constants::MEAN_MOTION_RADPS;
+use halo_dynamics::cwh::{free_drift, State6};
+use halo_dynamics::Scenario;
+use std::time::Duration;
+
+fn vec6(a: [f64; 6]) -> State6 {
+    State6::from_row_slice(&a)
+}
+
+const LONG: Duration = Duration::from_secs(240);
+
+fn up(name: &str, dir: &std::path::Path, extra: &[&str]) -> Proc {
+    let out = dir.join("run");
+    let mission = format!("t-{name}-{}", std::process::id());
+    let mut args = vec![
+        "up",
+        "--json",
+        "--out",
+        out.to_str().expect("utf8 path"),
+        "--mission",
+        &mission,
+    ];
+    args.extend_from_slice(extra);
+    Proc::spawn(name, &args, Some(&out), &dir.join("up.out"))
+}
+
+#[test]
+fn three_deputies_fly_one_orbit_in_lockstep() {
+    let dir = test_dir("one-orbit");
+    // Fly the whole orbit even once the chief is fully inspected.
+    let sc = scenario(
+        &dir,
+        "[mission]\nmax_time_s = 6118.0\nend_on_coverage = false\n",
+    );
+    let mut p = up(
+        "one-orbit",
+        &dir,
+        &["--scenario", sc.to_str().unwrap(), "--agents", "3"],
+    );
+    let st = p.wait(LONG);
+    assert!(st.success(), "halo up failed: {}", p.output());
+    let s = read_json(&dir.join("run/summary.json"));
+    assert_eq!(s["clock"], "lockstep");
+    assert_eq!(s["steps"], 6118);
+    assert_eq!(s["sim_time_s"], 6118.0);
+    assert_eq!(s["end_reason"], "max-time");
+    assert_eq!(s["collisions"], 0);
+    assert_eq!(s["ok"], true);
+    assert!(
+        s["coverage_fraction"].as_f64().unwrap() >= 0.95,
+        "{}",
+        s["coverage_fraction"]
+    );
+    assert!(s["wall_time_s"].as_f64().unwrap() > 0.0);
+    for id in 1..=3 {
+        let a = agent(&s, id);
+        assert_eq!(a["status"], "live");
+        assert_eq!(a["commands_received"], 6118, "deputy {id} missed ticks");
+        assert_eq!(a["late_ticks"], 0);
+        assert!(a["delta_v_mps"].as_f64().unwrap() > 0.0);
+        assert!(a["points_inspected"].as_u64().unwrap() > 0);
+        assert!(a["min_chief_distance_m"].as_f64().unwrap() >= 10.0);
+        assert!(a["min_deputy_distance_m"].as_f64().unwrap() >= 10.0);
+        assert_eq!(state(&a["initial_state"]).len(), 6);
+    }
+    // Every process exited cleanly, and the ground heard every deputy.
+    assert!(s["processes"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .all(|p| p["outcome"]["kind"] == "exited" && p["outcome"]["code"] == 0));
+    let g = read_json(&dir.join("run/ground.json"));
+    assert_eq!(g["deputies"].as_array().unwrap().len(), 3);
+    for d in g["deputies"].as_array().unwrap() {
+        assert!(d["telemetry_messages"].as_u64().unwrap() >= 600, "{d}");
+    }
+    // stdout is the summary itself (--json).
+    let printed: serde_json::Value = serde_json::from_str(
+        p.output()
+            .lines()
+            .skip_while(|l| !l.starts_with('{'))
+            .collect::<Vec<_>>()
+            .join("\n")
+            .as_str(),
+    )
+    .expect("stdout JSON");
+    assert_eq!(printed["steps"], 6118);
+}
+
+#[test]
+fn free_drift_matches_closed_form_cwh_after_one_orbit() {
+    let dir = test_dir("free-drift");
+    let mut p = up(
+        "free-drift",
+        &dir,
+        &["--controller", "none", "--max-time", "6118", "--seed", "11"],
+    );
+    assert!(p.wait(LONG).success(), "{}", p.output());
+    let s = read_json(&dir.join("run/summary.json"));
+    let t = s["sim_time_s"].as_f64().unwrap();
+    assert_eq!(t, 6118.0);
+    for id in 1..=3 {
+        let a = agent(&s, id);
+        let x0 = vec6(state(&a["initial_state"]));
+        let x = vec6(state(&a["final_state"]));
+        let closed = free_drift(MEAN_MOTION_RADPS, &x0, t);
+        let err = (x - closed).fixed_rows::<3>(0).norm();
+        assert!(err < 1e-6, "deputy {id}: {err} m from the closed form");
+        assert_eq!(a["delta_v_mps"], 0.0);
+    }
+}
+
+#[test]
+fn same_seed_gives_identical_trajectories_and_matches_in_process_run() {
+    let dir = test_dir("determinism");
+    let runs: Vec<serde_json::Value> = (0..2)
+        .map(|i| {
+            let d = dir.join(format!("r{i}"));
+            std::fs::create_dir_all(&d).unwrap();
+            let mut p = up(&format!("det{i}"), &d, &["--seed", "5", "--agents", "3"]);
+            assert!(p.wait(LONG).success(), "{}", p.output());
+            read_json(&d.join("run/summary.json"))
+        })
+        .collect();
+    for key in [
+        "seed",
+        "steps",
+        "sim_time_s",
+        "coverage_fraction",
+        "collisions",
+        "agents",
+        "events",
+        "end_reason",
+    ] {
+        assert_eq!(runs[0][key], runs[1][key], "{key} differs between runs");
+    }
+    // The zenoh run equals the same mission flown in one process, bit for bit.
+    let mut sc = Scenario::default();
+    sc.mission.seed = 5;
+    let inproc = halo_agent::inprocess::fly(&sc);
+    assert_eq!(runs[0]["steps"], inproc.steps);
+    assert_eq!(
+        runs[0]["agents"],
+        serde_json::to_value(&inproc.agents).unwrap()
+    );
+}
+
+#[test]
+fn sigkilled_deputy_is_marked_lost_and_the_others_continue() {
+    let dir = test_dir("sigkill");
+    let sc = scenario(
+        &dir,
+        "[mission]\nmax_time_s = 6000.0\nend_on_coverage = false\n",
+    );
+    let mut p = up("sigkill", &dir, &["--scenario", sc.to_str().unwrap()]);
+    let procs = wait_json(&dir.join("run/processes.json"), Duration::from_secs(60));
+    wait_for_log(
+        &dir.join("run/logs/dynamics.log"),
+        "deputy joined deputy=3",
+        Duration::from_secs(60),
+    );
+    std::thread::sleep(Duration::from_millis(500));
+    let victim = procs["processes"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|p| p["role"] == "agent" && p["id"] == 2)
+        .and_then(|p| p["pid"].as_i64())
+        .expect("agent 2 pid");
+    // SAFETY: kill(2) on a pid our own launcher started.
+    assert_eq!(unsafe { libc::kill(victim as i32, libc::SIGKILL) }, 0);
+    let st = p.wait(LONG);
+    // A process died, so the launcher reports failure — but the mission finished.
+    assert!(!st.success());
+    let s = read_json(&dir.join("run/summary.json"));
+    assert_eq!(s["steps"], 6000);
+    assert_eq!(s["ok"], false);
+    let lost = agent(&s, 2);
+    assert_eq!(lost["status"], "lost");
+    let lost_at = lost["lost_at_s"].as_f64().expect("lost_at_s");
+    assert!(lost_at > 0.0 && lost_at < 6000.0, "{lost_at}");
+    for id in [1, 3] {
+        let a = agent(&s, id);
+        assert_eq!(a["status"], "live");
+        assert_eq!(
+            a["commands_received"], 6000,
+            "deputy {id} stopped being served"
+        );
+    }
+    assert!(s["events"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .any(|e| e["kind"] == "lost" && e["deputy"] == 2));
+    let rec = s["processes"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|p| p["role"] == "agent" && p["id"] == 2)
+        .unwrap();
+    assert_eq!(rec["outcome"]["kind"], "signaled");
+    assert_eq!(rec["outcome"]["signal"], 9);
+}
+
+#[test]
+fn late_joining_deputy_is_picked_up() {
+    let dir = test_dir("late-join");
+    let sc = scenario(
+        &dir,
+        "[mission]\nmax_time_s = 8000.0\nend_on_coverage = false\n",
+    );
+    let mut p = up(
+        "late-join",
+        &dir,
+        &["--scenario", sc.to_str().unwrap(), "--agents", "2"],
+    );
+    let procs = wait_json(&dir.join("run/processes.json"), Duration::from_secs(60));
+    wait_for_log(
+        &dir.join("run/logs/dynamics.log"),
+        "deputy joined deputy=2",
+        Duration::from_secs(60),
+    );
+    std::thread::sleep(Duration::from_millis(300));
+    let run_scenario = dir.join("run/scenario.toml");
+    let (mission, plant, radio) = (
+        procs["mission"].as_str().unwrap().to_string(),
+        procs["plant"].as_str().unwrap().to_string(),
+        procs["radio"].as_str().unwrap().to_string(),
+    );
+    let mut late = Proc::spawn(
+        "late agent 3",
+        &[
+            "agent",
+            "--id",
+            "3",
+            "--scenario",
+            run_scenario.to_str().unwrap(),
+            "--mission",
+            &mission,
+            "--plant",
+            &plant,
+            "--radio",
+            &radio,
+        ],
+        None,
+        &dir.join("agent3.out"),
+    );
+    assert!(p.wait(LONG).success(), "{}", p.output());
+    assert!(
+        late.wait(Duration::from_secs(30)).success(),
+        "{}",
+        late.output()
+    );
+    let s = read_json(&dir.join("run/summary.json"));
+    let a3 = agent(&s, 3);
+    let joined = a3["joined_at_s"].as_f64().unwrap();
+    assert!(joined > 0.0, "deputy 3 joined at {joined}");
+    assert_eq!(a3["status"], "live");
+    let served = a3["commands_received"].as_u64().unwrap();
+    assert_eq!(
+        served as f64,
+        8000.0 - joined,
+        "deputy 3 should answer every tick after joining"
+    );
+    assert!(late.output().contains("mission ended"));
+}
