@@ -71,20 +71,28 @@ pub struct Summary {
     pub ok: bool,
 }
 
+/// `processes.json`, written once every process has started: how to reach
+/// the run (for an extra deputy, or a test that kills one).
 #[derive(Serialize)]
 struct ProcessesFile<'a> {
     mission: &'a str,
     plant: &'a str,
     radio: &'a str,
-    processes: Vec<ProcessEntry>,
+    processes: Vec<ProcessRecord>,
 }
 
-#[derive(Serialize)]
-struct ProcessEntry {
-    role: &'static str,
-    #[serde(skip_serializing_if = "Option::is_none")]
-    id: Option<u32>,
-    pid: u32,
+fn records(dynamics: &Child, ground: &Child, agents: &[Child]) -> Vec<ProcessRecord> {
+    std::iter::once(dynamics)
+        .chain(std::iter::once(ground))
+        .chain(agents.iter())
+        .map(|c| ProcessRecord {
+            role: c.role,
+            id: c.id,
+            pid: c.pid,
+            outcome: c.outcome.clone(),
+            log: c.log.display().to_string(),
+        })
+        .collect()
 }
 
 fn default_out() -> PathBuf {
@@ -231,15 +239,7 @@ pub async fn launch_mission(l: &Launch) -> anyhow::Result<Summary> {
         mission: &net.mission,
         plant: &net.plant,
         radio: &net.radio,
-        processes: std::iter::once(&dynamics)
-            .chain(std::iter::once(&ground))
-            .chain(agents.iter())
-            .map(|c| ProcessEntry {
-                role: c.role,
-                id: c.id,
-                pid: c.pid,
-            })
-            .collect(),
+        processes: records(&dynamics, &ground, &agents),
     };
     std::fs::write(
         out.join("processes.json"),
@@ -331,17 +331,7 @@ pub async fn launch_mission(l: &Launch) -> anyhow::Result<Summary> {
                 dynamics.log_tail(20)
             )
         })?;
-    let processes: Vec<ProcessRecord> = std::iter::once(&dynamics)
-        .chain(std::iter::once(&ground))
-        .chain(agents.iter())
-        .map(|c| ProcessRecord {
-            role: c.role,
-            id: c.id,
-            pid: c.pid,
-            outcome: c.outcome.clone(),
-            log: c.log.display().to_string(),
-        })
-        .collect();
+    let processes = records(&dynamics, &ground, &agents);
     let ok = processes.iter().all(|p| !p.outcome.failed());
     let summary = Summary {
         seed: world.seed,

@@ -43,7 +43,6 @@ impl Proc {
         }
     }
 
-    #[allow(dead_code)]
     pub fn pid(&self) -> u32 {
         self.child.as_ref().map(|c| c.id()).unwrap_or(0)
     }
@@ -155,3 +154,22 @@ pub fn wait_for_log(path: &Path, needle: &str, timeout: Duration) {
         std::thread::sleep(Duration::from_millis(20));
     }
 }
+
+/// `halo up --json` into `dir/run`, in its own mission namespace.
+pub fn up(name: &str, dir: &Path, extra: &[&str]) -> Proc {
+    let out = dir.join("run");
+    let mission = format!("t-{name}-{}", std::process::id());
+    let mut args = vec![
+        "up",
+        "--json",
+        "--out",
+        out.to_str().expect("utf8 path"),
+        "--mission",
+        &mission,
+    ];
+    args.extend_from_slice(extra);
+    Proc::spawn(name, &args, Some(&out), &dir.join("up.out"))
+}
+
+/// Generous bound for a whole debug-build mission on a loaded 2-core machine.
+pub const LONG: Duration = Duration::from_secs(240);

@@ -5,5 +5,6 @@
 //! a timeout.
 
 mod cli;
+mod faults;
 mod harness;
 mod mission;

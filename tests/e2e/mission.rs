@@ -10,23 +10,6 @@ fn vec6(a: [f64; 6]) -> State6 {
     State6::from_row_slice(&a)
 }
 
-const LONG: Duration = Duration::from_secs(240);
-
-fn up(name: &str, dir: &std::path::Path, extra: &[&str]) -> Proc {
-    let out = dir.join("run");
-    let mission = format!("t-{name}-{}", std::process::id());
-    let mut args = vec![
-        "up",
-        "--json",
-        "--out",
-        out.to_str().expect("utf8 path"),
-        "--mission",
-        &mission,
-    ];
-    args.extend_from_slice(extra);
-    Proc::spawn(name, &args, Some(&out), &dir.join("up.out"))
-}
-
 #[test]
 fn three_deputies_fly_one_orbit_in_lockstep() {
     let dir = test_dir("one-orbit");

@@ -1,0 +1,145 @@
+//! Interrupts, garbage on the wire, and the realtime clock.
+
+use crate::harness::*;
+use halo_proto::actuator::ActuatorCommand;
+use halo_proto::link::{self, NetArgs, Role};
+use halo_proto::{encode, DeputyId, Keys};
+use std::time::Duration;
+
+#[test]
+fn sigint_stops_the_mission_cleanly_with_a_summary() {
+    let dir = test_dir("sigint");
+    let sc = scenario(
+        &dir,
+        "[mission]\nmax_time_s = 1000000.0\nend_on_coverage = false\n",
+    );
+    let mut p = up("sigint", &dir, &["--scenario", sc.to_str().unwrap()]);
+    wait_for_log(
+        &dir.join("run/logs/dynamics.log"),
+        "deputy joined deputy=3",
+        Duration::from_secs(60),
+    );
+    std::thread::sleep(Duration::from_millis(500));
+    // SAFETY: kill(2) on our own child.
+    assert_eq!(unsafe { libc::kill(p.pid() as i32, libc::SIGINT) }, 0);
+    let st = p.wait(Duration::from_secs(60));
+    assert!(st.success(), "{}", p.output());
+    let s = read_json(&dir.join("run/summary.json"));
+    assert_eq!(s["end_reason"], "stopped");
+    assert!(s["steps"].as_u64().unwrap() > 0);
+    assert_eq!(s["ok"], true);
+    for a in s["agents"].as_array().unwrap() {
+        assert_eq!(a["status"], "live");
+    }
+}
+
+#[test]
+fn malformed_messages_are_counted_and_never_fatal() {
+    let dir = test_dir("malformed");
+    let sc = scenario(
+        &dir,
+        "[mission]\nmax_time_s = 4000.0\nend_on_coverage = false\n",
+    );
+    let mut p = up("malformed", &dir, &["--scenario", sc.to_str().unwrap()]);
+    let procs = wait_json(&dir.join("run/processes.json"), Duration::from_secs(60));
+    wait_for_log(
+        &dir.join("run/logs/dynamics.log"),
+        "deputy joined deputy=3",
+        Duration::from_secs(60),
+    );
+    let net = NetArgs {
+        mission: procs["mission"].as_str().unwrap().to_string(),
+        plant: procs["plant"].as_str().unwrap().to_string(),
+        radio: procs["radio"].as_str().unwrap().to_string(),
+        lease_ms: 10_000,
+        zenoh_cfg: Vec::new(),
+    };
+    let rt = tokio::runtime::Builder::new_multi_thread()
+        .enable_all()
+        .build()
+        .unwrap();
+    rt.block_on(async {
+        let keys = Keys::new(&net.mission).unwrap();
+        let s = link::open(
+            "test",
+            Role::Client,
+            &net.plant,
+            &net,
+            Duration::from_secs(10),
+        )
+        .await
+        .unwrap();
+        let d1 = DeputyId(1);
+        // Random bytes, a future protocol version, and a truncated message.
+        let mut future = encode(&ActuatorCommand {
+            deputy: d1,
+            tick: 0,
+            thrust_hill_n: [1.0; 3],
+            torque_body_nm: [0.0; 3],
+        })
+        .unwrap();
+        future[2] = 0xEE;
+        let truncated = future[..future.len() - 3].to_vec();
+        for bytes in [vec![0xde, 0xad, 0xbe, 0xef], future.clone(), truncated] {
+            s.put(keys.actuator(d1), bytes).await.unwrap();
+        }
+        // Garbage to a deputy's sensors and to the end-of-mission topic.
+        s.put(keys.sensors(d1), vec![b'H', b'L', 1, 0, 1, 0xff, 0xff])
+            .await
+            .unwrap();
+        s.put(keys.sim_end(), vec![0u8; 3]).await.unwrap();
+        s.close().await.unwrap();
+    });
+    let st = p.wait(LONG);
+    assert!(st.success(), "{}", p.output());
+    let s = read_json(&dir.join("run/summary.json"));
+    assert_eq!(s["steps"], 4000, "the mission must run to its end");
+    assert!(
+        s["timing"]["malformed_messages"].as_u64().unwrap() >= 3,
+        "{}",
+        s["timing"]
+    );
+    for a in s["agents"].as_array().unwrap() {
+        assert_eq!(a["commands_received"], 4000, "{a}");
+    }
+    let log = std::fs::read_to_string(dir.join("run/logs/agent-1.log")).unwrap();
+    assert!(
+        log.contains("dropped malformed message"),
+        "agent 1 did not report the garbage"
+    );
+    assert!(
+        log.contains("protocol version mismatch")
+            || std::fs::read_to_string(dir.join("run/logs/dynamics.log"))
+                .unwrap()
+                .contains("protocol version mismatch")
+    );
+}
+
+#[test]
+fn realtime_clock_paces_the_mission() {
+    let dir = test_dir("realtime");
+    let mut p = up(
+        "realtime",
+        &dir,
+        &[
+            "--clock",
+            "realtime:400",
+            "--max-time",
+            "800",
+            "--agents",
+            "2",
+        ],
+    );
+    assert!(p.wait(LONG).success(), "{}", p.output());
+    let s = read_json(&dir.join("run/summary.json"));
+    assert_eq!(s["clock"], "realtime:400");
+    assert_eq!(s["steps"], 800);
+    let loop_wall = s["timing"]["loop_wall_time_s"].as_f64().unwrap();
+    assert!(
+        loop_wall >= 1.9,
+        "800 s at ×400 must take ≥ 2 s of wall time, took {loop_wall}"
+    );
+    for a in s["agents"].as_array().unwrap() {
+        assert!(a["commands_received"].as_u64().unwrap() >= 700, "{a}");
+    }
+}
