@@ -2,7 +2,7 @@
 
 use clap::{Args, Parser, Subcommand};
 use halo_dynamics::chief::TumbleMode;
-use halo_dynamics::scenario::{ClockMode, Scenario};
+use halo_dynamics::scenario::{ClockMode, Scenario, TranslationModel};
 use halo_proto::link::NetArgs;
 use halo_proto::ControllerKind;
 use std::path::PathBuf;
@@ -63,6 +63,9 @@ pub struct ScenarioArgs {
     /// Chief attitude mode.
     #[arg(long, value_enum, value_name = "MODE")]
     pub tumble: Option<TumbleMode>,
+    /// Translational model: `cwh` (exact linear STM) or `j2` (two-body + J2 in ECI).
+    #[arg(long, value_enum)]
+    pub model: Option<TranslationModel>,
 }
 
 pub fn parse_clock(s: &str) -> Result<(ClockMode, f64), String> {
@@ -110,6 +113,9 @@ impl ScenarioArgs {
         }
         if let Some(t) = self.tumble {
             sc.chief.tumble = t;
+        }
+        if let Some(m) = self.model {
+            sc.dynamics.model = m;
         }
         sc.validate()?;
         Ok(sc)

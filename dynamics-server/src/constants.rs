@@ -9,6 +9,12 @@ pub const ORBIT_PERIOD_S: f64 = std::f64::consts::TAU / MEAN_MOTION_RADPS;
 pub const DEPUTY_MASS_KG: f64 = 12.0;
 /// Per-axis thrust saturation, N.
 pub const THRUST_MAX_N: f64 = 1.0;
+/// Thruster specific impulse, s (halo design: a hydrazine monopropellant
+/// thruster, ~220 s). Used only for the propellant bookkeeping; the
+/// reference dynamics keep the mass constant.
+pub const THRUSTER_ISP_S: f64 = 220.0;
+/// Standard gravity, m/s² (for Isp).
+pub const G0_MPS2: f64 = 9.80665;
 
 /// Earth gravitational parameter, m³/s² (WGS-84).
 pub const MU_EARTH_M3PS2: f64 = 3.986004418e14;

@@ -39,7 +39,7 @@ pub enum ClockMode {
     Realtime,
 }
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
 #[serde(rename_all = "kebab-case")]
 pub enum TranslationModel {
     /// Linear CWH, exact discrete STM with zero-order-hold thrust.
@@ -96,6 +96,7 @@ pub struct Spacecraft {
     pub wheel_speed_max_radps: f64,
     pub wheel_accel_max_radps2: f64,
     pub body_rate_max_radps: f64,
+    pub isp_s: f64,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -140,6 +141,7 @@ pub struct Sensors {
 pub struct Safety {
     pub chief_collision_m: f64,
     pub deputy_collision_m: f64,
+    pub keep_out_m: f64,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -244,6 +246,7 @@ impl Default for Spacecraft {
             wheel_speed_max_radps: WHEEL_SPEED_MAX_RADPS,
             wheel_accel_max_radps2: WHEEL_ACCEL_MAX_RADPS2,
             body_rate_max_radps: BODY_RATE_MAX_RADPS,
+            isp_s: THRUSTER_ISP_S,
         }
     }
 }
@@ -285,6 +288,7 @@ impl Default for Safety {
         Self {
             chief_collision_m: COLLISION_DISTANCE_M,
             deputy_collision_m: COLLISION_DISTANCE_M,
+            keep_out_m: CRASH_RADIUS_M,
         }
     }
 }
@@ -444,6 +448,7 @@ impl Scenario {
         positive!("deputy.wheel_speed_max_radps", s.wheel_speed_max_radps);
         positive!("deputy.wheel_accel_max_radps2", s.wheel_accel_max_radps2);
         positive!("deputy.body_rate_max_radps", s.body_rate_max_radps);
+        positive!("deputy.isp_s", s.isp_s);
         let ch = &self.chief;
         check(
             "chief.rate_radps",
@@ -493,6 +498,12 @@ impl Scenario {
         );
         positive!("safety.chief_collision_m", self.safety.chief_collision_m);
         positive!("safety.deputy_collision_m", self.safety.deputy_collision_m);
+        check(
+            "safety.keep_out_m",
+            self.safety.keep_out_m,
+            self.safety.keep_out_m >= self.safety.chief_collision_m,
+            "must be ≥ safety.chief_collision_m",
+        )?;
         let ini = &self.initial;
         positive!("initial.radius_min_m", ini.radius_min_m);
         check(

@@ -5,6 +5,7 @@
 
 use crate::attitude::{q_to_wire, RigidBody, WheelLimits, Wheels};
 use crate::chief::initial_body;
+use crate::constants::G0_MPS2;
 use crate::cwh::{CwhStep, State6};
 use crate::inspection::{fibonacci_points, points_in_hill, Camera, CameraPointing};
 use crate::orbit::{circular_chief, perturbation, rk4_step, EciState, HillFrame};
@@ -38,6 +39,7 @@ pub enum EventKind {
     Lost,
     ChiefCollision,
     DeputyCollision,
+    KeepOutEntry,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -73,8 +75,23 @@ pub struct Deputy {
     pub late_ticks: u64,
     pub commands_received: u64,
     pub body_rate_exceedances: u64,
+    /// Propellant used, kg: Σ‖u‖₁·dt/(Isp·g0) (one thruster per axis direction).
+    pub fuel_used_kg: f64,
+    pub keep_out_entries: u32,
     in_chief_collision: bool,
+    in_keep_out: bool,
     noise: ChaCha8Rng,
+}
+
+impl Deputy {
+    /// Propulsion bookkeeping for one tick of thrust `u` (N, held for `dt`).
+    fn account(&mut self, u: &Vector3<f64>, mass: f64, dt: f64, isp_g0: f64) {
+        let impulse = u.abs().sum() * dt;
+        // Δv = Σ ‖u‖₁/m·dt (reference §2).
+        self.delta_v_mps += impulse / mass;
+        // Propellant ṁ = F/(Isp·g0) per firing thruster (Sutton, Rocket Propulsion Elements, eq. 2-5).
+        self.fuel_used_kg += impulse / isp_g0;
+    }
 }
 
 /// Saturated actuator command for one tick.
@@ -99,6 +116,8 @@ pub struct DeputyReport {
     pub late_ticks: u64,
     pub commands_received: u64,
     pub body_rate_exceedances: u64,
+    pub fuel_used_kg: f64,
+    pub keep_out_entries: u32,
 }
 
 #[derive(Debug, thiserror::Error)]
@@ -372,7 +391,10 @@ impl World {
             late_ticks: 0,
             commands_received: 0,
             body_rate_exceedances: 0,
+            fuel_used_kg: 0.0,
+            keep_out_entries: 0,
             in_chief_collision: false,
+            in_keep_out: r.norm() < self.sc.safety.keep_out_m,
             noise: ChaCha8Rng::seed_from_u64(stream_seed(
                 self.sc.mission.seed ^ 0xA5A5,
                 id.0 as u64 + 1,
@@ -439,6 +461,7 @@ impl World {
     pub fn step(&mut self, act: &BTreeMap<DeputyId, Actuation>) {
         let dt = self.dt;
         let mass = self.sc.deputy.mass_kg;
+        let isp_g0 = self.sc.deputy.isp_s * G0_MPS2;
         self.r_before.clear();
         for d in self.deputies.values() {
             self.r_before
@@ -450,8 +473,7 @@ impl World {
                 for d in self.deputies.values_mut() {
                     let a = act.get(&d.id).copied().unwrap_or_default();
                     d.x_hill = self.cwh.step(&d.x_hill, &a.thrust_hill_n);
-                    // Δv = Σ ‖u‖₁/m·dt (reference §2).
-                    d.delta_v_mps += a.thrust_hill_n.abs().sum() / mass * dt;
+                    d.account(&a.thrust_hill_n, mass, dt, isp_g0);
                 }
             }
             (Some(mut chief), _) => {
@@ -483,7 +505,7 @@ impl World {
                     if let Some(d) = self.deputies.get_mut(&id) {
                         d.eci = Some(e);
                         d.x_hill = f.to_hill(&chief, &e);
-                        d.delta_v_mps += u.abs().sum() / mass * dt;
+                        d.account(&u, mass, dt, isp_g0);
                     }
                 }
                 self.chief_eci = Some(chief);
@@ -534,23 +556,31 @@ impl World {
 
     fn check_chief_distances(&mut self) {
         let lim = self.sc.safety.chief_collision_m;
+        let keep_out = self.sc.safety.keep_out_m;
         let mut hits = Vec::new();
         for (id, r0) in &self.r_before {
             if let Some(d) = self.deputies.get_mut(id) {
                 let r1 = d.x_hill.fixed_rows::<3>(0).into_owned();
                 let m = segment_min_norm(r0, &r1);
                 d.min_chief_distance_m = d.min_chief_distance_m.min(m);
-                // One event per entry into the collision sphere (also when a
-                // whole pass happens within one step).
+                // One event per entry into each sphere (also when a whole
+                // pass happens within one step).
                 if m < lim && !d.in_chief_collision {
-                    hits.push((*id, m));
+                    hits.push((*id, m, EventKind::ChiefCollision));
+                }
+                if m < keep_out && !d.in_keep_out {
+                    d.keep_out_entries += 1;
+                    hits.push((*id, m, EventKind::KeepOutEntry));
                 }
                 d.in_chief_collision = r1.norm() < lim;
+                d.in_keep_out = r1.norm() < keep_out;
             }
         }
-        for (id, m) in hits {
-            self.collisions += 1;
-            self.push_event(EventKind::ChiefCollision, id, None, Some(m));
+        for (id, m, kind) in hits {
+            if kind == EventKind::ChiefCollision {
+                self.collisions += 1;
+            }
+            self.push_event(kind, id, None, Some(m));
         }
     }
 
@@ -699,6 +729,8 @@ impl World {
                 late_ticks: d.late_ticks,
                 commands_received: d.commands_received,
                 body_rate_exceedances: d.body_rate_exceedances,
+                fuel_used_kg: d.fuel_used_kg,
+                keep_out_entries: d.keep_out_entries,
             })
             .collect()
     }
@@ -744,8 +776,10 @@ mod tests {
         let mut act = BTreeMap::new();
         act.insert(DeputyId(1), a);
         w.step(&act);
-        // ‖u‖₁/m·dt = 1.5/12.
-        assert!((w.deputy(DeputyId(1)).unwrap().delta_v_mps - 1.5 / 12.0).abs() < 1e-15);
+        // ‖u‖₁/m·dt = 1.5/12; propellant 1.5 N·s/(220 s · g0).
+        let d = w.deputy(DeputyId(1)).unwrap();
+        assert!((d.delta_v_mps - 1.5 / 12.0).abs() < 1e-15);
+        assert!((d.fuel_used_kg - 1.5 / (220.0 * 9.80665)).abs() < 1e-15);
     }
 
     #[test]
@@ -781,6 +815,11 @@ mod tests {
             w.step(&BTreeMap::new());
         }
         assert_eq!(w.collisions, 1, "{:?}", w.events);
+        assert_eq!(w.deputy(DeputyId(1)).unwrap().keep_out_entries, 1);
+        assert!(w
+            .events
+            .iter()
+            .any(|e| e.kind == EventKind::KeepOutEntry && e.t_s > 14.0 && e.t_s <= 17.0));
         let ev = w
             .events
             .iter()

@@ -43,7 +43,15 @@ fn three_deputies_fly_one_orbit_in_lockstep() {
         assert_eq!(a["status"], "live");
         assert_eq!(a["commands_received"], 6118, "deputy {id} missed ticks");
         assert_eq!(a["late_ticks"], 0);
-        assert!(a["delta_v_mps"].as_f64().unwrap() > 0.0);
+        let dv = a["delta_v_mps"].as_f64().unwrap();
+        assert!(dv > 0.0);
+        // Propellant = m·Δv/(Isp·g0) for constant mass.
+        let fuel = a["fuel_used_kg"].as_f64().unwrap();
+        assert!(
+            (fuel - 12.0 * dv / (220.0 * 9.80665)).abs() < 1e-9,
+            "{fuel}"
+        );
+        assert_eq!(a["keep_out_entries"], 0);
         assert!(a["points_inspected"].as_u64().unwrap() > 0);
         assert!(a["min_chief_distance_m"].as_f64().unwrap() >= 10.0);
         assert!(a["min_deputy_distance_m"].as_f64().unwrap() >= 10.0);
