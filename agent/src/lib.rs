@@ -22,6 +22,7 @@ pub mod knowledge;
 pub mod node;
 pub mod observation;
 pub mod pointing;
+pub mod rta;
 
 pub use controller::Controller;
 pub use observation::Observation;

@@ -1,0 +1,145 @@
+//! 2. Deputy–deputy collision, one row per sensed neighbour. Hard.
+//!
+//! h = √(k·a_max·(‖Δp‖ − r)) + Δp̂·Δv, Δ = own − neighbour. k = 4 assumes
+//! both deputies brake (the neighbour is known to cooperate); k = 2 assumes
+//! only this one does — used when cooperation is not known, e.g. when the
+//! radio link to that neighbour is lost.
+
+use super::{signed_sqrt, unit};
+use crate::rta::constraint::{gains, Barrier, Hardness, Model, Param, Row, RtaState};
+
+#[derive(Debug, Clone)]
+pub struct DeputyCollision {
+    params: [Param; 5],
+}
+
+impl DeputyCollision {
+    pub fn new(a_max: f64) -> Self {
+        let [c1, c3, bias] = gains(0.01, 0.001, 0.0);
+        Self {
+            params: [
+                c1,
+                c3,
+                bias,
+                Param::new(
+                    "radius_m",
+                    "m",
+                    10.0,
+                    1.0,
+                    1000.0,
+                    "centre-to-centre collision distance between two deputies",
+                ),
+                Param::new(
+                    "a_max_mps2",
+                    "m/s²",
+                    a_max,
+                    1e-4,
+                    1.0,
+                    "braking acceleration assumed available to each deputy",
+                ),
+            ],
+        }
+    }
+}
+
+impl Barrier for DeputyCollision {
+    fn name(&self) -> &'static str {
+        "deputy_collision"
+    }
+    fn hardness(&self) -> Hardness {
+        Hardness::Hard
+    }
+    fn help(&self) -> &'static str {
+        "Keeps radius_m between this deputy and every neighbour its relative-navigation sensor sees (no radio needed). \
+         The barrier is the closing speed that braking can still cancel: with a cooperating neighbour both brake (4·a_max), \
+         otherwise only this deputy does (2·a_max). Hard: never relaxed, cannot be disabled."
+    }
+    fn params(&self) -> &[Param] {
+        &self.params
+    }
+    fn params_mut(&mut self) -> &mut [Param] {
+        &mut self.params
+    }
+    fn rows(&self, index: usize, s: &RtaState, m: &Model, out: &mut Vec<Row>) {
+        let (radius, a) = (self.params[3].value, self.params[4].value);
+        let (alpha, bias) = crate::rta::constraint::alpha_of(&self.params);
+        for peer in &s.peers {
+            let dp = s.r_hill_m - peer.r_hill_m;
+            let dv = s.v_hill_mps - peer.v_hill_mps;
+            let (ph, r) = unit(&dp);
+            let k = if peer.cooperative { 4.0 } else { 2.0 };
+            let (root, droot) = signed_sqrt(k * a, r - radius);
+            let pv = ph.dot(&dv);
+            let h = root + pv + bias;
+            let dh_dp = ph * droot + (dv - ph * pv) / r;
+            // Relative drift: the neighbour coasts (its own thrust is its RTA's business).
+            let da = m.free_accel(&s.r_hill_m, &s.v_hill_mps)
+                - m.free_accel(&peer.r_hill_m, &peer.v_hill_mps);
+            out.push(Row {
+                constraint: index,
+                peer: Some(peer.id),
+                h,
+                lf: dh_dp.dot(&dv) + ph.dot(&da),
+                lg: ph / m.mass_kg,
+                alpha: alpha.eval(h),
+            });
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::rta::constraint::test_support::*;
+    use crate::rta::constraint::Peer;
+    use nalgebra::Vector3;
+
+    fn with_peer(coop: bool) -> RtaState {
+        let mut s = state([50.0, 20.0, -10.0], [0.1, -0.2, 0.0]);
+        s.peers.push(Peer {
+            id: 2,
+            r_hill_m: Vector3::new(30.0, 25.0, -5.0),
+            v_hill_mps: Vector3::new(-0.05, 0.1, 0.02),
+            cooperative: coop,
+        });
+        s
+    }
+
+    #[test]
+    fn factor_is_4_with_a_cooperating_peer_and_2_otherwise() {
+        let m = model();
+        let c = DeputyCollision::new(0.07812);
+        let mut s = state([30.0, 0.0, 0.0], [0.0; 3]);
+        s.peers.push(Peer {
+            id: 2,
+            r_hill_m: Vector3::zeros() + Vector3::new(0.0, 0.0, 0.0),
+            v_hill_mps: Vector3::zeros(),
+            cooperative: true,
+        });
+        let h4 = h_at(&c, &s, &m).unwrap();
+        s.peers[0].cooperative = false;
+        let h2 = h_at(&c, &s, &m).unwrap();
+        assert!((h4 - (4.0f64 * 0.07812 * 20.0).sqrt()).abs() < 1e-12);
+        assert!((h2 - (2.0f64 * 0.07812 * 20.0).sqrt()).abs() < 1e-12);
+    }
+
+    #[test]
+    fn gradient_matches_finite_differences() {
+        let m = model();
+        let c = DeputyCollision::new(0.07812);
+        check_gradient(&c, &with_peer(true), &m, 1e-5);
+        check_gradient(&c, &with_peer(false), &m, 1e-5);
+    }
+
+    #[test]
+    fn no_neighbours_no_rows() {
+        let mut rows = Vec::new();
+        DeputyCollision::new(0.07812).rows(
+            0,
+            &state([50.0, 0.0, 0.0], [0.0; 3]),
+            &model(),
+            &mut rows,
+        );
+        assert!(rows.is_empty());
+    }
+}

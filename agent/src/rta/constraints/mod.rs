@@ -1,0 +1,34 @@
+//! One module per barrier constraint. Each states its h(x), its gradient
+//! (hand-derived, or by forward-mode automatic differentiation where the
+//! algebra is long), its parameters with units and ranges, and a help text.
+//! Every gradient is tested against finite differences.
+
+pub mod chief_collision;
+pub mod deputy_collision;
+pub mod keep_in_zone;
+pub mod passively_safe;
+pub mod speed_limit;
+pub mod sun_keep_out;
+pub mod velocity_limit;
+
+use nalgebra::Vector3;
+
+/// √(2a·d) with the sign of d, and its derivative w.r.t. d. Used by the
+/// braking-distance barriers: positive outside the keep-out boundary,
+/// negative inside, continuous across it.
+// Braking-distance CBF, Dunlap et al. 2023 ("Run time assured reinforcement learning for safe spacecraft inspection").
+#[inline]
+pub(crate) fn signed_sqrt(two_a: f64, d: f64) -> (f64, f64) {
+    let dd = d.abs().max(1e-9);
+    let root = (two_a * dd).sqrt();
+    let value = if d >= 0.0 { root } else { -root };
+    // d/dd of ±√(2a|d|) = a/√(2a|d|) on both sides.
+    (value, 0.5 * two_a / root)
+}
+
+/// Unit vector and norm, guarded at the origin.
+#[inline]
+pub(crate) fn unit(p: &Vector3<f64>) -> (Vector3<f64>, f64) {
+    let r = p.norm().max(1e-9);
+    (p / r, r)
+}

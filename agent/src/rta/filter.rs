@@ -1,0 +1,506 @@
+//! The RTA filter: ASIF on the barrier rows, switching fuel limit, backup
+//! fallback, and the decision record.
+
+use crate::rta::backup::{braking, nmt_entry, nmt_entry_cost};
+use crate::rta::constraint::{Barrier, Hardness, Model, Param, ParamError, Row, RtaState};
+use crate::rta::qp::{project, solve_with_slack, HalfSpace};
+use crate::rta::sets;
+use nalgebra::Vector3;
+use serde::Serialize;
+use std::time::Instant;
+
+/// ‖u_act − u_des‖ above which the filter counts as intervening, N
+/// (the reference's epsilon).
+pub const INTERVENTION_EPS_N: f64 = 1e-2;
+/// Slack weight of the rank-1 soft constraint; each lower rank is 10× cheaper to relax.
+const TOP_SLACK_WEIGHT: f64 = 1e9;
+
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum RtaError {
+    #[error("unknown constraint set `{0}`; known sets: inspection-1v1, multi, off")]
+    UnknownSet(String),
+    #[error("constraint set has no constraint `{0}`")]
+    UnknownConstraint(String),
+    #[error("`{0}` is a hard constraint (collision): it cannot be disabled")]
+    HardCannotBeDisabled(String),
+    #[error("priority order must list every soft constraint exactly once; expected {expected:?}, got {got:?}")]
+    BadPriority {
+        expected: Vec<String>,
+        got: Vec<String>,
+    },
+    #[error(transparent)]
+    Param(#[from] ParamError),
+}
+
+/// How the filter produced u_act.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum SolverPath {
+    /// u_des satisfied every row: passed through without a solve.
+    Pass,
+    /// Exact small-QP projection (every constraint held).
+    Exact,
+    /// clarabel with slack on soft constraints.
+    Clarabel,
+    /// A backup controller flew instead.
+    Backup,
+}
+
+/// One constraint row at the decision.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct RowReport {
+    pub name: String,
+    pub h: f64,
+    pub slack: f64,
+}
+
+/// The explainable record of one filter step.
+#[derive(Debug, Clone, Default, Serialize)]
+pub struct Decision {
+    pub intervened: bool,
+    pub u_des: [f64; 3],
+    pub u_act: [f64; 3],
+    /// ‖u_act − u_des‖, N.
+    pub deviation_n: f64,
+    /// Constraints binding at u_act (or violated by u_des), with h.
+    pub binding: Vec<RowReport>,
+    /// Total slack used on soft constraints.
+    pub slack_used: f64,
+    pub path: Option<SolverPath>,
+    /// Why a backup flew, if one did.
+    pub fallback: Option<String>,
+    pub solve_time_us: f64,
+    /// Lowest h among the rows, and whose.
+    pub min_h: f64,
+    pub min_h_name: String,
+}
+
+impl Decision {
+    pub fn binding_names(&self) -> Vec<String> {
+        self.binding.iter().map(|b| b.name.clone()).collect()
+    }
+}
+
+/// Run-time state of one constraint.
+#[derive(Debug)]
+struct Slot {
+    barrier: Box<dyn Barrier>,
+    enabled: bool,
+}
+
+/// The deputy's RTA.
+#[derive(Debug)]
+pub struct Rta {
+    set: String,
+    model: Model,
+    slots: Vec<Slot>,
+    fuel_enabled: bool,
+    pub fuel_budget_mps: f64,
+    fuel_latched: bool,
+    rows: Vec<Row>,
+    half: Vec<HalfSpace>,
+    decision: Decision,
+}
+
+fn row_name(slots: &[Slot], r: &Row) -> String {
+    let base = slots[r.constraint].barrier.name();
+    match r.peer {
+        Some(p) => format!("{base}({p})"),
+        None => base.to_string(),
+    }
+}
+
+impl Rta {
+    pub fn new(set: &str, model: Model, fuel_budget_mps: f64) -> Result<Self, RtaError> {
+        let (barriers, fuel) =
+            sets::build(set, &model).ok_or_else(|| RtaError::UnknownSet(set.to_string()))?;
+        Ok(Self {
+            set: set.to_string(),
+            model,
+            slots: barriers
+                .into_iter()
+                .map(|barrier| Slot {
+                    barrier,
+                    enabled: true,
+                })
+                .collect(),
+            fuel_enabled: fuel,
+            fuel_budget_mps,
+            fuel_latched: false,
+            rows: Vec::with_capacity(32),
+            half: Vec::with_capacity(40),
+            decision: Decision::default(),
+        })
+    }
+
+    pub fn set_name(&self) -> &str {
+        &self.set
+    }
+    pub fn model(&self) -> &Model {
+        &self.model
+    }
+    pub fn fuel_latched(&self) -> bool {
+        self.fuel_latched
+    }
+
+    /// Constraint names in priority order.
+    pub fn constraint_names(&self) -> Vec<&'static str> {
+        self.slots.iter().map(|s| s.barrier.name()).collect()
+    }
+
+    fn slot_mut(&mut self, name: &str) -> Result<&mut Slot, RtaError> {
+        self.slots
+            .iter_mut()
+            .find(|s| s.barrier.name() == name)
+            .ok_or_else(|| RtaError::UnknownConstraint(name.to_string()))
+    }
+
+    /// Turn a constraint on or off. Hard constraints stay on.
+    pub fn set_enabled(&mut self, name: &str, enabled: bool) -> Result<(), RtaError> {
+        let slot = self.slot_mut(name)?;
+        if !enabled && slot.barrier.hardness() == Hardness::Hard {
+            return Err(RtaError::HardCannotBeDisabled(name.to_string()));
+        }
+        slot.enabled = enabled;
+        Ok(())
+    }
+
+    /// Set a parameter (validated; a bad value keeps the old one).
+    pub fn set_param(&mut self, name: &str, param: &str, value: f64) -> Result<(), RtaError> {
+        Ok(self.slot_mut(name)?.barrier.set_param(param, value)?)
+    }
+
+    /// Parameters of one constraint.
+    pub fn params(&self, name: &str) -> Result<&[Param], RtaError> {
+        self.slots
+            .iter()
+            .find(|s| s.barrier.name() == name)
+            .map(|s| s.barrier.params())
+            .ok_or_else(|| RtaError::UnknownConstraint(name.to_string()))
+    }
+
+    /// Reorder the soft constraints (first = rank 1, relaxed last). Hard ones keep their place ahead.
+    pub fn set_priority(&mut self, order: &[String]) -> Result<(), RtaError> {
+        let soft: Vec<String> = self
+            .slots
+            .iter()
+            .filter(|s| s.barrier.hardness() == Hardness::Soft)
+            .map(|s| s.barrier.name().to_string())
+            .collect();
+        let mut a = soft.clone();
+        let mut b = order.to_vec();
+        a.sort();
+        b.sort();
+        if a != b {
+            return Err(RtaError::BadPriority {
+                expected: soft,
+                got: order.to_vec(),
+            });
+        }
+        let (mut hard, mut rest): (Vec<Slot>, Vec<Slot>) = self
+            .slots
+            .drain(..)
+            .partition(|s| s.barrier.hardness() == Hardness::Hard);
+        for name in order {
+            if let Some(i) = rest.iter().position(|s| s.barrier.name() == name) {
+                hard.push(rest.remove(i));
+            }
+        }
+        self.slots = hard;
+        Ok(())
+    }
+
+    /// Help cards: name, hardness, text, parameters.
+    pub fn help(&self) -> Vec<(&'static str, Hardness, &'static str, &[Param])> {
+        self.slots
+            .iter()
+            .map(|s| {
+                (
+                    s.barrier.name(),
+                    s.barrier.hardness(),
+                    s.barrier.help(),
+                    s.barrier.params(),
+                )
+            })
+            .collect()
+    }
+
+    /// All rows (h, gradient terms) at `s` for enabled constraints; `rows()` reads them.
+    fn build_rows(&mut self, s: &RtaState) {
+        self.rows.clear();
+        for (i, slot) in self.slots.iter().enumerate() {
+            if slot.enabled {
+                slot.barrier.rows(i, s, &self.model, &mut self.rows);
+            }
+        }
+    }
+
+    /// The rows of the last filter step.
+    pub fn rows(&self) -> &[Row] {
+        &self.rows
+    }
+
+    /// h of every enabled row at `s`, named (for monitoring violations).
+    pub fn evaluate(&mut self, s: &RtaState) -> Vec<(String, f64, Hardness)> {
+        self.build_rows(s);
+        self.rows
+            .iter()
+            .map(|r| {
+                (
+                    row_name(&self.slots, r),
+                    r.h,
+                    self.slots[r.constraint].barrier.hardness(),
+                )
+            })
+            .collect()
+    }
+
+    /// Filter one command.
+    pub fn filter(&mut self, s: &RtaState, u_des: &Vector3<f64>) -> &Decision {
+        let t0 = Instant::now();
+        let m = self.model;
+        self.build_rows(s);
+        let u_des_ok = if u_des.iter().all(|x| x.is_finite()) {
+            *u_des
+        } else {
+            Vector3::zeros()
+        };
+        // Thrust box (6 rows), then one row per barrier.
+        self.half.clear();
+        for k in 0..3 {
+            let mut e = Vector3::zeros();
+            e[k] = 1.0;
+            self.half.push(HalfSpace {
+                g: -e,
+                b: -m.u_max_n,
+                slack_weight: None,
+            });
+            self.half.push(HalfSpace {
+                g: e,
+                b: -m.u_max_n,
+                slack_weight: None,
+            });
+        }
+        let mut soft_rank = 0u32;
+        let mut last_constraint = usize::MAX;
+        for r in &self.rows {
+            let hard = self.slots[r.constraint].barrier.hardness() == Hardness::Hard;
+            if !hard && r.constraint != last_constraint {
+                soft_rank += 1;
+                last_constraint = r.constraint;
+            }
+            let w = (!hard).then(|| TOP_SLACK_WEIGHT / 10f64.powi(soft_rank as i32 - 1));
+            self.half.push(HalfSpace {
+                g: r.lg,
+                b: -r.lf - r.alpha,
+                slack_weight: w,
+            });
+        }
+        let mut slack = vec_zero_like(self.half.len());
+        let (mut u, mut path, mut fallback) = match project(&u_des_ok, &self.half) {
+            Some((u, _, 0)) => (u, SolverPath::Pass, None),
+            Some((u, _, _)) => (u, SolverPath::Exact, None),
+            None => match solve_with_slack(&u_des_ok, &self.half) {
+                Ok(sol) => {
+                    slack = sol.slack;
+                    (sol.u, SolverPath::Clarabel, None)
+                }
+                Err(e) => (
+                    braking(s, &m),
+                    SolverPath::Backup,
+                    Some(format!("braking: {e}")),
+                ),
+            },
+        };
+        // Never pass an unbounded command, whatever produced it.
+        if !u.iter().all(|x| x.is_finite()) {
+            u = braking(s, &m);
+            path = SolverPath::Backup;
+            fallback = Some("braking: non-finite filter output".to_string());
+        }
+        u = u.map(|x| x.clamp(-m.u_max_n, m.u_max_n));
+        // Switching fuel limit: latch onto the closed natural-motion trajectory.
+        if self.fuel_enabled {
+            let after = s.delta_v_used_mps + u.abs().sum() / m.mass_kg * m.dt_s;
+            if self.fuel_latched || after + nmt_entry_cost(s, &m) > self.fuel_budget_mps {
+                self.fuel_latched = true;
+                u = nmt_entry(s, &m);
+                path = SolverPath::Backup;
+                fallback = Some(format!("fuel_limit: predicted Δv exceeds the {:.1} m/s budget; parked on a natural-motion trajectory", self.fuel_budget_mps));
+            }
+        }
+        let d = &mut self.decision;
+        d.u_des = u_des_ok.into();
+        d.u_act = u.into();
+        d.deviation_n = (u - u_des_ok).norm();
+        d.intervened = d.deviation_n > INTERVENTION_EPS_N || fallback.is_some();
+        d.path = Some(path);
+        d.fallback = fallback;
+        d.slack_used = slack.iter().sum();
+        d.binding.clear();
+        d.min_h = f64::INFINITY;
+        d.min_h_name.clear();
+        for (i, r) in self.rows.iter().enumerate() {
+            let hs = &self.half[6 + i];
+            let tol = 1e-6 * (1.0 + hs.b.abs());
+            let margin_act = hs.g.dot(&u) - hs.b + slack[6 + i];
+            let violated_by_des = hs.g.dot(&u_des_ok) < hs.b - tol;
+            if r.h < d.min_h {
+                d.min_h = r.h;
+                d.min_h_name = row_name(&self.slots, r);
+            }
+            if d.intervened && (margin_act.abs() <= tol.max(1e-6) || violated_by_des) {
+                d.binding.push(RowReport {
+                    name: row_name(&self.slots, r),
+                    h: r.h,
+                    slack: slack[6 + i],
+                });
+            }
+        }
+        if d.intervened && d.binding.is_empty() && path != SolverPath::Backup {
+            // Only the thrust box changed the command.
+            d.binding.push(RowReport {
+                name: "thrust_limit".to_string(),
+                h: 0.0,
+                slack: 0.0,
+            });
+        }
+        d.solve_time_us = t0.elapsed().as_secs_f64() * 1e6;
+        &self.decision
+    }
+}
+
+fn vec_zero_like(n: usize) -> Vec<f64> {
+    vec![0.0; n]
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::rta::constraint::test_support::{model, state};
+
+    #[test]
+    fn safe_commands_pass_through_untouched() {
+        let mut rta = Rta::new("inspection-1v1", model(), 20.0).unwrap();
+        let s = state([60.0, 0.0, 0.0], [0.0, -0.1233, 0.0]);
+        let d = rta.filter(&s, &Vector3::new(0.01, 0.0, 0.0));
+        assert!(!d.intervened);
+        assert_eq!(d.path, Some(SolverPath::Pass));
+        assert_eq!(d.u_act, [0.01, 0.0, 0.0]);
+    }
+
+    #[test]
+    fn thrust_at_the_chief_is_cut_and_explained() {
+        let mut rta = Rta::new("inspection-1v1", model(), 20.0).unwrap();
+        // 15 m out, closing at 0.6 m/s, commanding full thrust inward.
+        let s = state([15.0, 0.0, 0.0], [-0.6, 0.0, 0.0]);
+        let d = rta.filter(&s, &Vector3::new(-1.0, 0.0, 0.0)).clone();
+        assert!(d.intervened);
+        assert!(d.u_act[0] > -1.0 + 1e-3, "{:?}", d.u_act);
+        assert!(
+            d.binding.iter().any(|b| b.name == "chief_collision"
+                || b.name == "passively_safe"
+                || b.name == "speed_limit"),
+            "{:?}",
+            d.binding
+        );
+        assert!(d.solve_time_us > 0.0);
+    }
+
+    #[test]
+    fn infeasible_qp_falls_back_to_braking_never_passes_the_command() {
+        let mut rta = Rta::new("inspection-1v1", model(), 20.0).unwrap();
+        // Inside the collision sphere at high closing speed: no thrust satisfies the hard barrier.
+        let s = state([10.5, 0.0, 0.0], [-3.0, 0.0, 0.0]);
+        let d = rta.filter(&s, &Vector3::new(-1.0, 0.0, 0.0)).clone();
+        assert_eq!(d.path, Some(SolverPath::Backup));
+        assert!(
+            d.fallback.as_deref().unwrap_or("").starts_with("braking"),
+            "{:?}",
+            d.fallback
+        );
+        assert_eq!(d.u_act[0], 1.0, "braking pushes outward at full thrust");
+    }
+
+    #[test]
+    fn fuel_limit_latches_the_parking_orbit() {
+        let mut rta = Rta::new("multi", model(), 20.0).unwrap();
+        let mut s = state([60.0, 0.0, 0.0], [0.0, 0.05, 0.0]);
+        s.delta_v_used_mps = 19.99;
+        let d = rta.filter(&s, &Vector3::new(0.5, 0.5, 0.0)).clone();
+        assert!(d
+            .fallback
+            .as_deref()
+            .unwrap_or("")
+            .starts_with("fuel_limit"));
+        assert!(rta.fuel_latched());
+        s.delta_v_used_mps = 0.0;
+        let d = rta.filter(&s, &Vector3::zeros()).clone();
+        assert!(d.fallback.is_some(), "the latch holds");
+    }
+
+    #[test]
+    fn directability_validates_and_keeps_old_values() {
+        let mut rta = Rta::new("multi", model(), 20.0).unwrap();
+        assert!(matches!(
+            rta.set_enabled("chief_collision", false),
+            Err(RtaError::HardCannotBeDisabled(_))
+        ));
+        rta.set_enabled("sun_keep_out", false).unwrap();
+        let e = rta
+            .set_param("speed_limit", "v0_mps", -4.0)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("v0_mps") && e.contains("keeping 0.2"), "{e}");
+        rta.set_param("speed_limit", "v0_mps", 0.3).unwrap();
+        assert_eq!(
+            rta.params("speed_limit")
+                .unwrap()
+                .iter()
+                .find(|p| p.name == "v0_mps")
+                .unwrap()
+                .value,
+            0.3
+        );
+        assert!(rta.set_param("nope", "x", 1.0).is_err());
+        let mut order: Vec<String> = [
+            "sun_keep_out",
+            "speed_limit",
+            "passively_safe",
+            "keep_in_zone",
+            "velocity_x",
+            "velocity_y",
+            "velocity_z",
+        ]
+        .iter()
+        .map(|s| s.to_string())
+        .collect();
+        rta.set_priority(&order).unwrap();
+        assert_eq!(rta.constraint_names()[2], "sun_keep_out");
+        order.pop();
+        assert!(rta.set_priority(&order).is_err());
+        assert!(Rta::new("bogus", model(), 20.0).is_err());
+    }
+
+    #[test]
+    fn inspection_1v1_is_the_reference_set() {
+        let rta = Rta::new("inspection-1v1", model(), 20.0).unwrap();
+        let mut names = rta.constraint_names();
+        names.sort();
+        assert_eq!(
+            names,
+            [
+                "chief_collision",
+                "keep_in_zone",
+                "passively_safe",
+                "speed_limit",
+                "sun_keep_out",
+                "velocity_x",
+                "velocity_y",
+                "velocity_z"
+            ]
+        );
+        let a = rta.params("chief_collision").unwrap()[4].value;
+        assert!((a - 0.07812).abs() < 1e-5);
+    }
+}

@@ -1,0 +1,35 @@
+//! # Run time assurance
+//!
+//! Every actuator command a deputy sends passes through [`Rta::filter`]:
+//!
+//! 1. **ASIF** (active set invariance filter): minimise ‖u − u_des‖² +
+//!    Σ pᵢδᵢ² subject to the thrust box and one barrier row per
+//!    constraint, ∇h·(f + g u) + α(h) ≥ −δᵢ. Hard constraints (collisions)
+//!    never get slack; soft ones get slack weighted by the operator's
+//!    priority rank (rank 1 is relaxed last).
+//! 2. **Switching** (simplex): the fuel (Δv) limit latches a verified
+//!    backup — entry into a closed natural-motion trajectory — when the
+//!    predicted total would exceed the budget.
+//! 3. **Fallback**: if the QP is infeasible or the solver fails, the
+//!    command is never passed through: the braking backup flies instead and
+//!    the decision says so.
+//!
+//! Every step returns a [`Decision`] that explains itself: intervened or
+//! not, ‖u_act − u_des‖, the binding constraints with their h values, slack
+//! used, solver path and time, fallback taken.
+//!
+//! Layout: [`constraint`] (the common barrier interface, parameters and the
+//! class-κ function), [`constraints`] (one module per constraint),
+//! [`qp`] (exact small-QP solver and the clarabel formulation),
+//! [`backup`] (verified backup controllers), [`sets`] (named constraint
+//! sets), [`filter`] (the filter itself).
+
+pub mod backup;
+pub mod constraint;
+pub mod constraints;
+pub mod filter;
+pub mod qp;
+pub mod sets;
+
+pub use constraint::{Alpha, Param, Peer, RtaState};
+pub use filter::{Decision, Rta, RtaError, SolverPath};

@@ -1,0 +1,51 @@
+//! Named constraint sets.
+//!
+//! * `inspection-1v1`: exactly the reference `Inspection1v1RTA`
+//!   (run-time-assurance 1.18): the same 8 barriers (chief_collision,
+//!   speed_limit, keep_in_zone, sun_keep_out, passively_safe, velocity_x/y/z),
+//!   constants, α gains and biases, a_max = u_max/m − 3n²·r_max − 2n·v_max
+//!   = 0.07812 m/s², and the 6 thrust box rows ±1 N.
+//! * `multi` (default): `inspection-1v1` plus one deputy_collision row per
+//!   sensed neighbour, and the fuel limit as a switching constraint.
+//! * `off`: no filtering (for comparisons only; `halo up` warns).
+
+use crate::rta::constraint::{reference_a_max, Barrier, Model};
+use crate::rta::constraints::{
+    chief_collision::ChiefCollision, deputy_collision::DeputyCollision, keep_in_zone::KeepInZone,
+    passively_safe::PassivelySafe, speed_limit::SpeedLimit, sun_keep_out::SunKeepOut,
+    velocity_limit::VelocityLimit,
+};
+
+pub const SET_NAMES: [&str; 3] = ["inspection-1v1", "multi", "off"];
+
+/// r_max and v_max of the reference a_max.
+const R_MAX_M: f64 = 1000.0;
+const V_MAX_MPS: f64 = 1.0;
+
+/// The barriers of set `name`, in default priority order (first = rank 1,
+/// relaxed last), and whether the fuel limit applies.
+pub fn build(name: &str, m: &Model) -> Option<(Vec<Box<dyn Barrier>>, bool)> {
+    let a = reference_a_max(m, R_MAX_M, V_MAX_MPS);
+    let reference = || -> Vec<Box<dyn Barrier>> {
+        vec![
+            Box::new(ChiefCollision::new(a)),
+            Box::new(PassivelySafe::new(m.n)),
+            Box::new(KeepInZone::new(a)),
+            Box::new(SpeedLimit::new(m.n)),
+            Box::new(VelocityLimit::new(0)),
+            Box::new(VelocityLimit::new(1)),
+            Box::new(VelocityLimit::new(2)),
+            Box::new(SunKeepOut::new(a)),
+        ]
+    };
+    match name {
+        "inspection-1v1" => Some((reference(), false)),
+        "multi" => {
+            let mut v = reference();
+            v.insert(1, Box::new(DeputyCollision::new(a)));
+            Some((v, true))
+        }
+        "off" => Some((Vec::new(), false)),
+        _ => None,
+    }
+}
