@@ -1,14 +1,12 @@
 //! The whole mission in one process, without zenoh: the same world, the
-//! same controllers and the same fleet-message schedule as a lockstep run
-//! over the plant bus and radio. Used by tests (a lockstep zenoh run must
-//! match it bit for bit) and for quick evaluation.
+//! same flight software and the same fleet-message schedule as a lockstep
+//! run over the plant bus and radio. Used by tests (a lockstep zenoh run
+//! must match it bit for bit) and for quick evaluation.
 
-use crate::controller::Controller;
-use crate::knowledge::Knowledge;
-use crate::observation::Observation;
+use crate::flight::{FlightSoftware, RtaStats};
+use crate::rta::RtaError;
 use halo_dynamics::scenario::Scenario;
-use halo_dynamics::world::{Actuation, DeputyReport, World};
-use halo_proto::fleet::FleetMessage;
+use halo_dynamics::world::{DeputyReport, World};
 use halo_proto::DeputyId;
 use std::collections::BTreeMap;
 
@@ -19,23 +17,18 @@ pub struct InProcessRun {
     pub coverage_fraction: f64,
     pub collisions: u32,
     pub agents: Vec<DeputyReport>,
+    pub rta: Vec<RtaStats>,
 }
 
 /// Fly deputies `1..=sc.agents.count` until the mission ends.
-pub fn fly(sc: &Scenario) -> InProcessRun {
+pub fn fly(sc: &Scenario) -> Result<InProcessRun, RtaError> {
     let mut world = World::new(sc.clone());
     let ids: Vec<DeputyId> = (1..=sc.agents.count).map(DeputyId).collect();
-    let mut crew: BTreeMap<DeputyId, (Controller, Knowledge)> = BTreeMap::new();
+    let mut crew: BTreeMap<DeputyId, FlightSoftware> = BTreeMap::new();
     for id in &ids {
         // Ids are unique here, so a join cannot be refused.
         let _ = world.join(*id);
-        crew.insert(
-            *id,
-            (
-                Controller::new(sc.agents.controller, sc),
-                Knowledge::new(*id, sc.inspection.points, sc.agents.fleet_delay_ticks),
-            ),
-        );
+        crew.insert(*id, FlightSoftware::new(*id, sc.agents.controller, sc)?);
     }
     let fleet_every = ((sc.agents.fleet_period_s / sc.mission.dt_s).round() as u64).max(1);
     let max_ticks = sc.max_ticks();
@@ -48,42 +41,32 @@ pub fn fly(sc: &Scenario) -> InProcessRun {
             let Some(msg) = world.sensors(*id) else {
                 continue;
             };
-            let Ok(obs) = Observation::try_from(&msg) else {
+            let Some(fsw) = crew.get_mut(id) else {
                 continue;
             };
-            let Some((ctl, know)) = crew.get_mut(id) else {
-                continue;
-            };
-            know.advance(obs.tick);
-            let _ = know.apply_own(&msg.new_points);
-            let cmd = ctl.command(&obs, know);
-            let a: Actuation =
-                world.saturate(*id, cmd.thrust_hill_n.into(), cmd.torque_body_nm.into());
-            act.insert(*id, a);
+            let Ok(out) = fsw.step(&msg) else { continue };
+            let c = &out.command;
+            act.insert(*id, world.saturate(*id, c.thrust_hill_n, c.torque_body_nm));
             world.mark(*id, true);
-            if obs.tick % fleet_every == 0 {
-                outbox.push(FleetMessage {
-                    from: *id,
-                    tick: obs.tick,
-                    intent: ctl.intent(),
-                    seen_points: know.seen_indices(),
-                });
+            if out.observation.tick.is_multiple_of(fleet_every) {
+                outbox.push(fsw.fleet_message(out.observation.tick));
             }
         }
         for m in outbox {
-            for (id, (_, know)) in crew.iter_mut() {
+            for (id, fsw) in crew.iter_mut() {
                 if *id != m.from {
-                    know.receive(m.clone());
+                    fsw.knowledge.receive(m.clone());
                 }
             }
         }
         world.step(&act);
     }
-    InProcessRun {
+    Ok(InProcessRun {
         steps: world.tick,
         sim_time_s: world.t_s,
         coverage_fraction: world.coverage_fraction(),
         collisions: world.collisions,
         agents: world.deputy_reports(),
-    }
+        rta: crew.into_values().map(|f| f.stats).collect(),
+    })
 }

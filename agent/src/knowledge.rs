@@ -35,6 +35,7 @@ pub struct Knowledge {
     delay_ticks: u64,
     pending: BTreeMap<u64, Vec<FleetMessage>>,
     peers: BTreeMap<DeputyId, PeerIntent>,
+    last_heard: BTreeMap<DeputyId, u64>,
     tick: u64,
     pub late_messages: u64,
     pub rejected_messages: u64,
@@ -51,6 +52,7 @@ impl Knowledge {
             delay_ticks,
             pending: BTreeMap::new(),
             peers: BTreeMap::new(),
+            last_heard: BTreeMap::new(),
             tick: 0,
             late_messages: 0,
             rejected_messages: 0,
@@ -130,7 +132,14 @@ impl Knowledge {
         true
     }
 
+    /// Sent tick of the newest fleet message applied from `peer`.
+    pub fn last_heard(&self, peer: DeputyId) -> Option<u64> {
+        self.last_heard.get(&peer).copied()
+    }
+
     fn apply(&mut self, msg: FleetMessage) {
+        let newest = self.last_heard.entry(msg.from).or_insert(msg.tick);
+        *newest = (*newest).max(msg.tick);
         for &i in &msg.seen_points {
             // Indices were checked in `receive`.
             let _ = self.mark(i);

@@ -16,6 +16,7 @@
 //! | [`node`] | the process: plant loop, radio task, telemetry |
 
 pub mod controller;
+pub mod flight;
 pub mod guidance;
 pub mod inprocess;
 pub mod knowledge;

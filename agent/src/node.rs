@@ -14,17 +14,15 @@
 //! opened (and re-opened) by its own task, so a dead radio only means the
 //! deputy flies alone.
 
-use crate::controller::Controller;
-use crate::knowledge::Knowledge;
-use crate::observation::Observation;
+use crate::flight::{FlightSoftware, RtaStats};
 use halo_dynamics::scenario::Scenario;
 use halo_proto::actuator::ActuatorCommand;
-use halo_proto::command::{Command, CommandBody};
+use halo_proto::command::Command;
 use halo_proto::fleet::FleetMessage;
 use halo_proto::link::{self, LinkError, NetArgs, Role};
 use halo_proto::sensors::Sensors;
 use halo_proto::sim::SimEnd;
-use halo_proto::telemetry::Telemetry;
+use halo_proto::telemetry::{RtaEvent, Telemetry};
 use halo_proto::{decode, encode, ControllerKind, DeputyId, Keys, MalformedCounter};
 use std::future::Future;
 use std::sync::Arc;
@@ -42,6 +40,10 @@ pub enum AgentError {
     Encode(#[from] halo_proto::wire::EncodeError),
     #[error("deputy id must be ≥ 1")]
     BadId,
+    #[error(transparent)]
+    Rta(#[from] crate::rta::RtaError),
+    #[error("cannot write {path}: {reason}")]
+    Report { path: String, reason: String },
 }
 
 /// How the run ended, for the process exit log.
@@ -53,11 +55,13 @@ pub struct AgentSummary {
     pub malformed_messages: u64,
     pub late_fleet_messages: u64,
     pub radio_dropped: u64,
+    pub rta: RtaStats,
 }
 
 enum RadioOut {
     Telemetry(Telemetry),
     Fleet(FleetMessage),
+    Rta(RtaEvent),
 }
 
 enum RadioIn {
@@ -72,6 +76,8 @@ pub struct AgentOptions {
     pub controller: ControllerKind,
     /// How long to keep trying to reach the plant bus at start.
     pub plant_patience: Duration,
+    /// Write `agent-<id>.json` (RTA statistics) here at exit.
+    pub out: Option<std::path::PathBuf>,
 }
 
 /// Fly one deputy until the mission ends or `shutdown` resolves.
@@ -133,8 +139,7 @@ pub async fn run(
         malformed.clone(),
     ));
 
-    let mut controller = Controller::new(opts.controller, &sc);
-    let mut know = Knowledge::new(id, sc.inspection.points, sc.agents.fleet_delay_ticks);
+    let mut fsw = FlightSoftware::new(id, opts.controller, &sc)?;
     let dt = sc.mission.dt_s;
     let telemetry_every = ((sc.agents.telemetry_period_s / dt).round() as u64).max(1);
     let fleet_every = ((sc.agents.fleet_period_s / dt).round() as u64).max(1);
@@ -176,7 +181,7 @@ pub async fn run(
                     tracing::warn!(deputy = %id, other = %msg.deputy, "sensor message for another deputy; dropped");
                     continue;
                 }
-                let obs = match Observation::try_from(&msg) {
+                let out = match fsw.step(&msg) {
                     Ok(o) => o,
                     Err(e) => {
                         tracing::warn!(deputy = %id, tick = msg.tick, error = %e, "invalid sensor reading; commanding zero this tick");
@@ -185,22 +190,14 @@ pub async fn run(
                         continue;
                     }
                 };
-                know.advance(obs.tick);
-                if let Err(e) = know.apply_own(&msg.new_points) {
-                    tracing::warn!(deputy = %id, error = %e, "camera report ignored");
-                }
-                let _span = tracing::debug_span!("tick", deputy = %id, tick = obs.tick).entered();
-                let cmd = controller.command(&obs, &know);
-                let out = ActuatorCommand {
-                    deputy: id,
-                    tick: obs.tick,
-                    thrust_hill_n: cmd.thrust_hill_n.into(),
-                    torque_body_nm: cmd.torque_body_nm.into(),
-                };
-                act_pub.put(encode(&out)?).await.map_err(|e| LinkError::zenoh("put actuator", e))?;
+                act_pub.put(encode(&out.command)?).await.map_err(|e| LinkError::zenoh("put actuator", e))?;
                 ticks += 1;
-                if obs.tick % telemetry_every == 0 {
-                    let intent = controller.intent();
+                let obs = &out.observation;
+                if let Some(ev) = out.event {
+                    send_radio(RadioOut::Rta(ev), &mut radio_dropped);
+                }
+                if obs.tick.is_multiple_of(telemetry_every) {
+                    let intent = fsw.controller.intent();
                     send_radio(RadioOut::Telemetry(Telemetry {
                         deputy: id,
                         tick: obs.tick,
@@ -208,36 +205,31 @@ pub async fn run(
                         r_hill_m: msg.r_hill_m,
                         v_hill_mps: msg.v_hill_mps,
                         delta_v_used_mps: obs.delta_v_used_mps,
-                        points_seen_own: know.own_count() as u32,
-                        coverage_known: know.coverage(),
-                        controller: controller.kind,
+                        points_seen_own: fsw.knowledge.own_count() as u32,
+                        coverage_known: fsw.knowledge.coverage(),
+                        controller: fsw.controller.kind,
                         target_viewpoint: intent.map(|i| i.viewpoint),
-                        late_fleet_messages: know.late_messages,
+                        late_fleet_messages: fsw.knowledge.late_messages,
                         malformed_messages: malformed.count(),
+                        rta_interventions: fsw.stats.interventions,
+                        rta_last_binding: fsw.last_decision.as_ref().filter(|d| d.intervened).map(|d| d.binding_names()).unwrap_or_default(),
                     }), &mut radio_dropped);
                 }
-                if obs.tick % fleet_every == 0 {
-                    send_radio(RadioOut::Fleet(FleetMessage {
-                        from: id,
-                        tick: obs.tick,
-                        intent: controller.intent(),
-                        seen_points: know.seen_indices(),
-                    }), &mut radio_dropped);
+                if obs.tick.is_multiple_of(fleet_every) {
+                    send_radio(RadioOut::Fleet(fsw.fleet_message(obs.tick)), &mut radio_dropped);
                 }
             }
             m = in_rx.recv() => match m {
-                Some(RadioIn::Fleet(f)) => { know.receive(f); }
+                Some(RadioIn::Fleet(f)) => { fsw.knowledge.receive(f); }
                 Some(RadioIn::Command(c)) => {
                     if last_cmd_seq.is_some_and(|s| c.seq <= s) {
                         tracing::debug!(deputy = %id, seq = c.seq, "duplicate command ignored");
                         continue;
                     }
                     last_cmd_seq = Some(c.seq);
-                    match c.body {
-                        CommandBody::SetController(kind) => {
-                            tracing::info!(deputy = %id, from = %controller.kind, to = %kind, "controller switched by ground");
-                            controller = Controller::new(kind, &sc);
-                        }
+                    match fsw.apply(&c.body) {
+                        Ok(()) => tracing::info!(deputy = %id, seq = c.seq, command = ?c.body, "ground command applied"),
+                        Err(reason) => tracing::warn!(deputy = %id, seq = c.seq, command = ?c.body, reason, "ground command refused"),
                     }
                 }
                 None => {}
@@ -252,13 +244,22 @@ pub async fn run(
     drop(token);
     drop((sensors_sub, end_sub, act_pub));
     let _ = plant.close().await;
+    if let Some(dir) = &opts.out {
+        let path = dir.join(format!("agent-{id}.json"));
+        let text = serde_json::to_string_pretty(&fsw.stats).unwrap_or_default();
+        std::fs::write(&path, text).map_err(|e| AgentError::Report {
+            path: path.display().to_string(),
+            reason: e.to_string(),
+        })?;
+    }
     Ok(AgentSummary {
         id,
         ticks,
         end,
         malformed_messages: malformed.count(),
-        late_fleet_messages: know.late_messages,
+        late_fleet_messages: fsw.knowledge.late_messages,
         radio_dropped,
+        rta: fsw.stats,
     })
 }
 
@@ -287,16 +288,17 @@ async fn radio_task(
     let declared = async {
         let telemetry = session.declare_publisher(keys.telemetry(id)).await?;
         let fleet = session.declare_publisher(keys.fleet(id)).await?;
+        let rta = session.declare_publisher(keys.rta(id)).await?;
         let fleet_sub = session.declare_subscriber(keys.fleet_all()).await?;
         let cmd_sub = session.declare_subscriber(keys.command(id)).await?;
         let token = session
             .liveliness()
             .declare_token(keys.radio_alive(id))
             .await?;
-        Ok::<_, zenoh::Error>((telemetry, fleet, fleet_sub, cmd_sub, token))
+        Ok::<_, zenoh::Error>((telemetry, fleet, rta, fleet_sub, cmd_sub, token))
     }
     .await;
-    let (telemetry, fleet, fleet_sub, cmd_sub, _token) = match declared {
+    let (telemetry, fleet, rta, fleet_sub, cmd_sub, _token) = match declared {
         Ok(d) => d,
         Err(e) => {
             tracing::warn!(deputy = %id, error = %e, "radio declarations failed; flying alone");
@@ -312,6 +314,7 @@ async fn radio_task(
                 let res = match m {
                     RadioOut::Telemetry(t) => match encode(&t) { Ok(b) => telemetry.put(b).await, Err(e) => { tracing::warn!("{e}"); Ok(()) } },
                     RadioOut::Fleet(f) => match encode(&f) { Ok(b) => fleet.put(b).await, Err(e) => { tracing::warn!("{e}"); Ok(()) } },
+                    RadioOut::Rta(r) => match encode(&r) { Ok(b) => rta.put(b).await, Err(e) => { tracing::warn!("{e}"); Ok(()) } },
                 };
                 if let Err(e) = res {
                     tracing::debug!(deputy = %id, error = %e, "radio put failed");

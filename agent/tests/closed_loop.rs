@@ -8,7 +8,7 @@ use halo_dynamics::Scenario;
 #[test]
 fn baseline_inspects_the_chief_in_the_default_scenario() {
     let sc = Scenario::default();
-    let run = fly(&sc);
+    let run = fly(&sc).unwrap();
     eprintln!(
         "coverage {} at t={} s, collisions {}",
         run.coverage_fraction, run.sim_time_s, run.collisions
@@ -28,7 +28,7 @@ fn baseline_inspects_the_chief_in_the_default_scenario() {
 fn baseline_with_chief_pointing_camera() {
     let mut sc = Scenario::default();
     sc.inspection.camera = CameraPointing::ChiefPointing;
-    let run = fly(&sc);
+    let run = fly(&sc).unwrap();
     eprintln!(
         "coverage {} at t={} s",
         run.coverage_fraction, run.sim_time_s
@@ -46,7 +46,7 @@ fn baseline_across_seeds_and_tumble_modes() {
             let mut sc = Scenario::default();
             sc.mission.seed = seed;
             sc.chief.tumble = tumble;
-            let run = fly(&sc);
+            let run = fly(&sc).unwrap();
             let dv: f64 = run.agents.iter().map(|a| a.delta_v_mps).sum();
             eprintln!(
                 "{tumble:?} seed {seed}: coverage {:.2} t {} dv {dv:.2} collisions {}",

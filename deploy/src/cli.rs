@@ -163,6 +163,9 @@ pub struct AgentArgs {
     /// Seconds to keep trying to reach the plant bus at start.
     #[arg(long, default_value_t = 30.0)]
     pub plant_patience_s: f64,
+    /// Write agent-<id>.json (RTA statistics) here at exit.
+    #[arg(long, value_name = "DIR")]
+    pub out: Option<PathBuf>,
 }
 
 #[derive(Debug, Args)]

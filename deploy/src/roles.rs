@@ -96,6 +96,7 @@ async fn agent(args: AgentArgs) -> anyhow::Result<ExitCode> {
         id: DeputyId(args.id),
         controller: sc.agents.controller,
         plant_patience: Duration::from_secs_f64(args.plant_patience_s),
+        out: args.out.clone(),
     };
     let s = halo_agent::node::run(opts, sc, &args.net, shutdown_signal()).await?;
     tracing::info!(
@@ -105,6 +106,8 @@ async fn agent(args: AgentArgs) -> anyhow::Result<ExitCode> {
         malformed = s.malformed_messages,
         late_fleet = s.late_fleet_messages,
         radio_dropped = s.radio_dropped,
+        rta_interventions = s.rta.interventions,
+        rta_fallbacks = s.rta.fallbacks,
         "deputy stopped"
     );
     Ok(ExitCode::SUCCESS)

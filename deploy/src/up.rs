@@ -27,6 +27,7 @@ use halo_proto::sim::{EndReason, SimStatus};
 use halo_proto::{decode, Keys};
 use indicatif::{ProgressBar, ProgressStyle};
 use serde::Serialize;
+use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::time::{Duration, Instant};
@@ -66,6 +67,13 @@ pub struct Summary {
     pub agents: Vec<DeputyReport>,
     pub events: Vec<Event>,
     pub timing: halo_dynamics::server::Timing,
+    /// RTA constraint set flown.
+    pub rta_set: String,
+    /// Per constraint: ticks at which its h was negative, summed over deputies
+    /// (from each deputy's own record; hard constraints must stay at 0).
+    pub violations: BTreeMap<String, u64>,
+    /// Per deputy: what its RTA did (interventions, fallbacks, violations, relaxations).
+    pub rta: Vec<serde_json::Value>,
     pub processes: Vec<ProcessRecord>,
     /// True when every process started by the launcher exited cleanly.
     pub ok: bool,
@@ -228,6 +236,7 @@ pub async fn launch_mission(l: &Launch) -> anyhow::Result<Summary> {
         let mut a = vec!["agent".to_string(), "--id".to_string(), i.to_string()];
         a.extend(sc_arg.clone());
         a.extend(net.to_args());
+        a.extend(["--out".to_string(), out.display().to_string()]);
         agents.push(Child::spawn(
             "agent",
             Some(i),
@@ -333,6 +342,27 @@ pub async fn launch_mission(l: &Launch) -> anyhow::Result<Summary> {
         })?;
     let processes = records(&dynamics, &ground, &agents);
     let ok = processes.iter().all(|p| !p.outcome.failed());
+    let mut rta = Vec::new();
+    let mut violations: BTreeMap<String, u64> = BTreeMap::new();
+    for a in &world.agents {
+        let path = out.join(format!("agent-{}.json", a.id));
+        let Some(v) = std::fs::read_to_string(&path)
+            .ok()
+            .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
+        else {
+            continue;
+        };
+        if let Some(obj) = v.get("violations").and_then(|x| x.as_object()) {
+            for (k, n) in obj {
+                *violations.entry(k.clone()).or_default() += n.as_u64().unwrap_or(0);
+            }
+        }
+        let mut v = v;
+        if let Some(o) = v.as_object_mut() {
+            o.insert("id".to_string(), serde_json::json!(a.id));
+        }
+        rta.push(v);
+    }
     let summary = Summary {
         seed: world.seed,
         clock: world.clock,
@@ -348,6 +378,9 @@ pub async fn launch_mission(l: &Launch) -> anyhow::Result<Summary> {
         agents: world.agents,
         events: world.events,
         timing: world.timing,
+        rta_set: l.scenario.rta.set.clone(),
+        violations,
+        rta,
         processes,
         ok,
     };

@@ -184,6 +184,23 @@ pub struct Guidance {
     pub rate_gain_per_s: f64,
 }
 
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct RtaConfig {
+    /// Constraint set: "multi", "inspection-1v1" or "off".
+    pub set: String,
+    pub fuel_budget_mps: f64,
+}
+
+impl Default for RtaConfig {
+    fn default() -> Self {
+        Self {
+            set: "multi".to_string(),
+            fuel_budget_mps: 20.0,
+        }
+    }
+}
+
 /// A whole scenario. Every section and field has a default.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
 #[serde(deny_unknown_fields, default)]
@@ -200,6 +217,7 @@ pub struct Scenario {
     pub initial: Initial,
     pub agents: Agents,
     pub guidance: Guidance,
+    pub rta: RtaConfig,
 }
 
 impl Default for Mission {
@@ -568,6 +586,19 @@ impl Scenario {
         non_negative!("guidance.min_pass_distance_m", g.min_pass_distance_m);
         non_negative!("guidance.deadband_mps", g.deadband_mps);
         positive!("guidance.pointing_gain_per_s", g.pointing_gain_per_s);
+        if !["multi", "inspection-1v1", "off"].contains(&self.rta.set.as_str()) {
+            return Err(ScenarioError::Range {
+                field: "rta.set",
+                value: format!("{:?}", self.rta.set),
+                rule: "must be one of \"multi\", \"inspection-1v1\", \"off\"".to_string(),
+            });
+        }
+        check(
+            "rta.fuel_budget_mps",
+            self.rta.fuel_budget_mps,
+            self.rta.fuel_budget_mps > 0.0 && self.rta.fuel_budget_mps <= 1e4,
+            "must be in (0, 1e4] m/s",
+        )?;
         positive!("guidance.rate_gain_per_s", g.rate_gain_per_s);
         Ok(())
     }

@@ -2,7 +2,7 @@
 
 use halo_proto::keys::Topic;
 use halo_proto::link::{self, LinkError, NetArgs, Role};
-use halo_proto::telemetry::Telemetry;
+use halo_proto::telemetry::{RtaEvent, Telemetry};
 use halo_proto::{decode, DeputyId, Keys, MalformedCounter};
 use serde::Serialize;
 use std::collections::BTreeMap;
@@ -35,6 +35,16 @@ pub struct DeputyDigest {
     pub telemetry_messages: u64,
     pub last: Option<Telemetry>,
     pub radio_events: Vec<RadioEvent>,
+    /// The RTA timeline: when and why the filter stepped in (and out).
+    pub rta_timeline: Vec<TimelineEntry>,
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct TimelineEntry {
+    pub t_s: f64,
+    pub intervened: bool,
+    pub because_of: Vec<String>,
+    pub fallback: Option<String>,
 }
 
 #[derive(Debug, Clone, Default, Serialize)]
@@ -69,6 +79,19 @@ pub async fn run(
         .history(true)
         .await
         .map_err(|e| LinkError::zenoh("declare liveliness subscriber", e))?;
+    let rta_sub = session
+        .declare_subscriber(keys.rta_all())
+        .await
+        .map_err(|e| LinkError::zenoh("declare rta subscriber", e))?;
+    let mut rta_log = match out {
+        Some(dir) => {
+            let path = dir.join("rta.jsonl");
+            Some(std::io::BufWriter::new(
+                std::fs::File::create(&path).map_err(|e| write_err(&path, e))?,
+            ))
+        }
+        None => None,
+    };
     let mut log = match out {
         Some(dir) => {
             let path = dir.join("telemetry.jsonl");
@@ -105,6 +128,29 @@ pub async fn run(
                 tracing::debug!(deputy = %t.deputy, t_s = t.t_s, coverage = t.coverage_known, "telemetry");
                 d.last = Some(t);
             }
+            s = rta_sub.recv_async() => {
+                let Ok(s) = s else { break };
+                let key = s.key_expr().as_str().to_string();
+                let ev = match decode::<RtaEvent>(&s.payload().to_bytes()) {
+                    Ok(e) => e,
+                    Err(e) => { malformed.record(&key, &e); continue; }
+                };
+                if keys.parse(&key) != Ok(Topic::Rta(ev.deputy)) {
+                    tracing::warn!(key, deputy = %ev.deputy, "RTA event on another deputy's key; dropped");
+                    continue;
+                }
+                if let Some(w) = rta_log.as_mut() {
+                    if let Ok(line) = serde_json::to_string(&ev) {
+                        let _ = writeln!(w, "{line}");
+                    }
+                }
+                let because: Vec<String> = ev.binding.iter().map(|b| b.name.clone()).collect();
+                if ev.intervened {
+                    tracing::info!(deputy = %ev.deputy, t_s = ev.t_s, because_of = ?because, fallback = ?ev.fallback, "RTA intervened");
+                }
+                let d = fleet.entry(ev.deputy).or_insert_with(|| DeputyDigest { id: ev.deputy.0, ..Default::default() });
+                d.rta_timeline.push(TimelineEntry { t_s: ev.t_s, intervened: ev.intervened, because_of: because, fallback: ev.fallback });
+            }
             s = live_sub.recv_async() => {
                 let Ok(s) = s else { break };
                 if let Ok(Topic::RadioAlive(id)) = keys.parse(s.key_expr().as_str()) {
@@ -127,12 +173,15 @@ pub async fn run(
     if let Some(mut w) = log {
         let _ = w.flush();
     }
+    if let Some(mut w) = rta_log {
+        let _ = w.flush();
+    }
     if let Some(dir) = out {
         let path = dir.join("ground.json");
         let text = serde_json::to_string_pretty(&report).map_err(|e| write_err(&path, e))?;
         std::fs::write(&path, text).map_err(|e| write_err(&path, e))?;
     }
-    drop((tel_sub, live_sub));
+    drop((tel_sub, live_sub, rta_sub));
     let _ = session.close().await;
     Ok(report)
 }

@@ -10,6 +10,16 @@ use serde::{Deserialize, Serialize};
 pub enum CommandBody {
     /// Switch the primary controller.
     SetController(ControllerKind),
+    /// Turn an RTA constraint on or off (hard constraints refuse to turn off).
+    RtaSetEnabled { constraint: String, enabled: bool },
+    /// Set an RTA constraint parameter (validated against its range).
+    RtaSetParam {
+        constraint: String,
+        param: String,
+        value: f64,
+    },
+    /// Reorder the soft RTA constraints, highest priority (relaxed last) first.
+    RtaSetPriority { order: Vec<String> },
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

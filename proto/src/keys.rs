@@ -9,6 +9,7 @@
 //! halo/<mission>/deputy/<id>/telemetry  deputy → ground        (radio)
 //! halo/<mission>/deputy/<id>/command    ground → deputy        (radio)
 //! halo/<mission>/deputy/<id>/alive      deputy liveliness      (radio)
+//! halo/<mission>/deputy/<id>/rta        deputy → ground RTA events (radio)
 //! halo/<mission>/fleet/<id>             deputy → other deputies (radio)
 //! ```
 //!
@@ -57,6 +58,7 @@ pub enum Topic {
     Telemetry(DeputyId),
     Command(DeputyId),
     RadioAlive(DeputyId),
+    Rta(DeputyId),
     Fleet(DeputyId),
 }
 
@@ -121,6 +123,12 @@ impl Keys {
     pub fn radio_alive(&self, id: DeputyId) -> String {
         format!("{}/deputy/{id}/alive", self.prefix)
     }
+    pub fn rta(&self, id: DeputyId) -> String {
+        format!("{}/deputy/{id}/rta", self.prefix)
+    }
+    pub fn rta_all(&self) -> String {
+        format!("{}/deputy/*/rta", self.prefix)
+    }
     pub fn radio_alive_all(&self) -> String {
         format!("{}/deputy/*/alive", self.prefix)
     }
@@ -161,6 +169,7 @@ impl Keys {
             ["deputy", d, "telemetry"] => Ok(Topic::Telemetry(id(d)?)),
             ["deputy", d, "command"] => Ok(Topic::Command(id(d)?)),
             ["deputy", d, "alive"] => Ok(Topic::RadioAlive(id(d)?)),
+            ["deputy", d, "rta"] => Ok(Topic::Rta(id(d)?)),
             ["fleet", d] => Ok(Topic::Fleet(id(d)?)),
             _ => Err(KeyError::UnknownTopic(key.to_string())),
         }
@@ -184,6 +193,7 @@ mod tests {
         assert_eq!(k.parse(&k.command(d)), Ok(Topic::Command(d)));
         assert_eq!(k.parse(&k.radio_alive(d)), Ok(Topic::RadioAlive(d)));
         assert_eq!(k.parse(&k.fleet(d)), Ok(Topic::Fleet(d)));
+        assert_eq!(k.parse(&k.rta(d)), Ok(Topic::Rta(d)));
     }
 
     #[test]

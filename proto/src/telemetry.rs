@@ -26,9 +26,44 @@ pub struct Telemetry {
     pub late_fleet_messages: u64,
     /// Malformed messages dropped so far (all links).
     pub malformed_messages: u64,
+    /// RTA steps that changed the command so far.
+    pub rta_interventions: u64,
+    /// Constraints binding at the last intervention.
+    pub rta_last_binding: Vec<String>,
 }
 
 impl Message for Telemetry {
     const KIND: u8 = 3;
     const NAME: &'static str = "Telemetry";
+}
+
+/// One constraint in an RTA event.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct BindingConstraint {
+    pub name: String,
+    /// Barrier value h at the decision.
+    pub h: f64,
+    pub slack: f64,
+}
+
+/// The RTA started intervening, or intervened for a different reason, or
+/// stopped: the operator's timeline ("RTA intervened at t = 1234 s because
+/// of chief_collision").
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RtaEvent {
+    pub deputy: DeputyId,
+    pub tick: u64,
+    pub t_s: f64,
+    /// false: the filter stopped intervening at this tick.
+    pub intervened: bool,
+    pub binding: Vec<BindingConstraint>,
+    pub u_des_n: [f64; 3],
+    pub u_act_n: [f64; 3],
+    pub fallback: Option<String>,
+    pub solve_time_us: f64,
+}
+
+impl Message for RtaEvent {
+    const KIND: u8 = 8;
+    const NAME: &'static str = "RtaEvent";
 }

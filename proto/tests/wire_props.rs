@@ -7,7 +7,7 @@ use halo_proto::command::{Command, CommandBody};
 use halo_proto::fleet::{FleetMessage, Intent};
 use halo_proto::sensors::{NeighborState, Sensors};
 use halo_proto::sim::{DeputyLink, DeputyProgress, EndReason, SimEnd, SimStatus};
-use halo_proto::telemetry::Telemetry;
+use halo_proto::telemetry::{BindingConstraint, RtaEvent, Telemetry};
 use halo_proto::{decode, encode, ControllerKind, DecodeError, DeputyId, Message};
 use proptest::prelude::*;
 
@@ -52,15 +52,31 @@ prop_compose! {
 prop_compose! {
     fn telemetry()(deputy in id(), tick in any::<u64>(), t_s in f(), r in v3(), v in v3(), dv in f(),
         own in any::<u32>(), cov in 0.0f64..1.0, controller in controller(),
-        target in prop::option::of(any::<u16>()), late in any::<u64>(), bad in any::<u64>()) -> Telemetry {
+        target in prop::option::of(any::<u16>()), late in any::<u64>(), bad in any::<u64>(),
+        n in any::<u64>(), names in prop::collection::vec("[a-z_]{1,16}", 0..4)) -> Telemetry {
         Telemetry { deputy, tick, t_s, r_hill_m: r, v_hill_mps: v, delta_v_used_mps: dv,
             points_seen_own: own, coverage_known: cov, controller, target_viewpoint: target,
-            late_fleet_messages: late, malformed_messages: bad }
+            late_fleet_messages: late, malformed_messages: bad, rta_interventions: n, rta_last_binding: names }
     }
 }
 prop_compose! {
-    fn command()(seq in any::<u64>(), c in controller()) -> Command {
-        Command { seq, body: CommandBody::SetController(c) }
+    fn rta_event()(deputy in id(), tick in any::<u64>(), t_s in f(), intervened in any::<bool>(),
+        binding in prop::collection::vec(("[a-z_()0-9]{1,20}", f(), f()), 0..5), ud in v3(), ua in v3(),
+        fallback in prop::option::of("[ -~]{0,40}"), us in f()) -> RtaEvent {
+        RtaEvent { deputy, tick, t_s, intervened,
+            binding: binding.into_iter().map(|(name, h, slack)| BindingConstraint { name, h, slack }).collect(),
+            u_des_n: ud, u_act_n: ua, fallback, solve_time_us: us }
+    }
+}
+prop_compose! {
+    fn command()(seq in any::<u64>(), c in controller(), which in 0u8..4, name in "[a-z_]{1,16}", v in f(), on in any::<bool>()) -> Command {
+        let body = match which {
+            0 => CommandBody::SetController(c),
+            1 => CommandBody::RtaSetEnabled { constraint: name, enabled: on },
+            2 => CommandBody::RtaSetParam { constraint: name.clone(), param: name, value: v },
+            _ => CommandBody::RtaSetPriority { order: vec![name.clone(), name] },
+        };
+        Command { seq, body }
     }
 }
 prop_compose! {
@@ -106,6 +122,7 @@ fn decode_all(bytes: &[u8]) {
     let _ = decode::<FleetMessage>(bytes);
     let _ = decode::<SimStatus>(bytes);
     let _ = decode::<SimEnd>(bytes);
+    let _ = decode::<RtaEvent>(bytes);
 }
 
 proptest! {
@@ -117,6 +134,7 @@ proptest! {
     #[test] fn fleet_roundtrip(m in fleet()) { roundtrip(&m) }
     #[test] fn status_roundtrip(m in status()) { roundtrip(&m) }
     #[test] fn end_roundtrip(m in end()) { roundtrip(&m) }
+    #[test] fn rta_event_roundtrip(m in rta_event()) { roundtrip(&m) }
 
     #[test]
     fn random_bytes_never_panic(bytes in prop::collection::vec(any::<u8>(), 0..512)) {

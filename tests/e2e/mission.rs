@@ -131,7 +131,7 @@ fn same_seed_gives_identical_trajectories_and_matches_in_process_run() {
     // The zenoh run equals the same mission flown in one process, bit for bit.
     let mut sc = Scenario::default();
     sc.mission.seed = 5;
-    let inproc = halo_agent::inprocess::fly(&sc);
+    let inproc = halo_agent::inprocess::fly(&sc).unwrap();
     assert_eq!(runs[0]["steps"], inproc.steps);
     assert_eq!(
         runs[0]["agents"],

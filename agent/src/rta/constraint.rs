@@ -76,8 +76,10 @@ pub struct Row {
     pub constraint: usize,
     /// Peer id for per-neighbour constraints.
     pub peer: Option<u32>,
-    /// h(x) including the bias.
+    /// h(x) including the bias (what the filter enforces).
     pub h: f64,
+    /// h(x) without the bias: < 0 means the constraint itself is violated.
+    pub phi: f64,
     /// ∇h·f(x) (drift, including the sun's rotation where it matters).
     pub lf: f64,
     /// ∇h·g(x): the row's coefficients on thrust.
@@ -271,6 +273,7 @@ pub fn row(
         constraint: index,
         peer,
         h,
+        phi: h_raw,
         lf: dh_dp.dot(v) + dh_dv.dot(a_free) + extra_lf,
         lg: dh_dv / m.mass_kg,
         alpha: alpha.eval(h),

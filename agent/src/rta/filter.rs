@@ -296,11 +296,26 @@ impl Rta {
                 slack_weight: w,
             });
         }
+        // Switching fuel limit: once latched, the natural-motion backup is the
+        // command — still filtered below, so collisions stay impossible.
+        let mut latched_now = false;
+        if self.fuel_enabled && !self.fuel_latched {
+            let after = s.delta_v_used_mps + u_des_ok.abs().sum() / m.mass_kg * m.dt_s;
+            if after + nmt_entry_cost(s, &m) > self.fuel_budget_mps {
+                self.fuel_latched = true;
+                latched_now = true;
+            }
+        }
+        let target = if self.fuel_latched {
+            nmt_entry(s, &m)
+        } else {
+            u_des_ok
+        };
         let mut slack = vec_zero_like(self.half.len());
-        let (mut u, mut path, mut fallback) = match project(&u_des_ok, &self.half) {
+        let (mut u, mut path, mut fallback) = match project(&target, &self.half) {
             Some((u, _, 0)) => (u, SolverPath::Pass, None),
             Some((u, _, _)) => (u, SolverPath::Exact, None),
-            None => match solve_with_slack(&u_des_ok, &self.half) {
+            None => match solve_with_slack(&target, &self.half) {
                 Ok(sol) => {
                     slack = sol.slack;
                     (sol.u, SolverPath::Clarabel, None)
@@ -319,15 +334,13 @@ impl Rta {
             fallback = Some("braking: non-finite filter output".to_string());
         }
         u = u.map(|x| x.clamp(-m.u_max_n, m.u_max_n));
-        // Switching fuel limit: latch onto the closed natural-motion trajectory.
-        if self.fuel_enabled {
-            let after = s.delta_v_used_mps + u.abs().sum() / m.mass_kg * m.dt_s;
-            if self.fuel_latched || after + nmt_entry_cost(s, &m) > self.fuel_budget_mps {
-                self.fuel_latched = true;
-                u = nmt_entry(s, &m);
-                path = SolverPath::Backup;
-                fallback = Some(format!("fuel_limit: predicted Δv exceeds the {:.1} m/s budget; parked on a natural-motion trajectory", self.fuel_budget_mps));
-            }
+        if self.fuel_latched && fallback.is_none() {
+            path = SolverPath::Backup;
+            fallback = Some(format!(
+                "fuel_limit: predicted Δv exceeds the {:.1} m/s budget{}; parking on a natural-motion trajectory",
+                self.fuel_budget_mps,
+                if latched_now { " (latched now)" } else { "" }
+            ));
         }
         let d = &mut self.decision;
         d.u_des = u_des_ok.into();

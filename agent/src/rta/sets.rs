@@ -6,7 +6,10 @@
 //!   constants, α gains and biases, a_max = u_max/m − 3n²·r_max − 2n·v_max
 //!   = 0.07812 m/s², and the 6 thrust box rows ±1 N.
 //! * `multi` (default): `inspection-1v1` plus one deputy_collision row per
-//!   sensed neighbour, and the fuel limit as a switching constraint.
+//!   sensed neighbour, and the fuel limit as a switching constraint. Its
+//!   collision barriers keep a 0.5 m margin over the 10 m collision
+//!   distance: with a 1 s zero-order-hold step, a deputy held on the exact
+//!   barrier boundary grazes it by millimetres.
 //! * `off`: no filtering (for comparisons only; `halo up` warns).
 
 use crate::rta::constraint::{reference_a_max, Barrier, Model};
@@ -21,6 +24,9 @@ pub const SET_NAMES: [&str; 3] = ["inspection-1v1", "multi", "off"];
 /// r_max and v_max of the reference a_max.
 const R_MAX_M: f64 = 1000.0;
 const V_MAX_MPS: f64 = 1.0;
+/// Collision distance (chief and deputy radius 5 m each) and the margin the `multi` set keeps.
+const COLLISION_M: f64 = 10.0;
+const MARGIN_M: f64 = 0.5;
 
 /// The barriers of set `name`, in default priority order (first = rank 1,
 /// relaxed last), and whether the fuel limit applies.
@@ -42,7 +48,11 @@ pub fn build(name: &str, m: &Model) -> Option<(Vec<Box<dyn Barrier>>, bool)> {
         "inspection-1v1" => Some((reference(), false)),
         "multi" => {
             let mut v = reference();
-            v.insert(1, Box::new(DeputyCollision::new(a)));
+            v[0] = Box::new(ChiefCollision::with_radius(a, COLLISION_M + MARGIN_M));
+            v.insert(
+                1,
+                Box::new(DeputyCollision::with_radius(a, COLLISION_M + MARGIN_M)),
+            );
             Some((v, true))
         }
         "off" => Some((Vec::new(), false)),

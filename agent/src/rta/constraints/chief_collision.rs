@@ -13,6 +13,14 @@ pub struct ChiefCollision {
 }
 
 impl ChiefCollision {
+    /// With a different collision radius (e.g. a discretisation margin).
+    pub fn with_radius(a_max: f64, radius_m: f64) -> Self {
+        let mut c = Self::new(a_max);
+        c.params[3].value = radius_m;
+        c.params[3].default = radius_m;
+        c
+    }
+
     pub fn new(a_max: f64) -> Self {
         let [c1, c3, bias] = gains(0.01, 0.001, 0.0);
         Self {

@@ -14,6 +14,14 @@ pub struct DeputyCollision {
 }
 
 impl DeputyCollision {
+    /// With a different collision radius (e.g. a discretisation margin).
+    pub fn with_radius(a_max: f64, radius_m: f64) -> Self {
+        let mut c = Self::new(a_max);
+        c.params[3].value = radius_m;
+        c.params[3].default = radius_m;
+        c
+    }
+
     pub fn new(a_max: f64) -> Self {
         let [c1, c3, bias] = gains(0.01, 0.001, 0.0);
         Self {
@@ -70,7 +78,8 @@ impl Barrier for DeputyCollision {
             let k = if peer.cooperative { 4.0 } else { 2.0 };
             let (root, droot) = signed_sqrt(k * a, r - radius);
             let pv = ph.dot(&dv);
-            let h = root + pv + bias;
+            let phi = root + pv;
+            let h = phi + bias;
             let dh_dp = ph * droot + (dv - ph * pv) / r;
             // Relative drift: the neighbour coasts (its own thrust is its RTA's business).
             let da = m.free_accel(&s.r_hill_m, &s.v_hill_mps)
@@ -79,6 +88,7 @@ impl Barrier for DeputyCollision {
                 constraint: index,
                 peer: Some(peer.id),
                 h,
+                phi,
                 lf: dh_dp.dot(&dv) + ph.dot(&da),
                 lg: ph / m.mass_kg,
                 alpha: alpha.eval(h),

@@ -110,11 +110,13 @@ impl Barrier for SunKeepOut {
         let a = m.free_accel(p, v);
         let dh_dp = nalgebra::Vector3::new(g[0], g[1], g[2]);
         let dh_dv = nalgebra::Vector3::new(g[3], g[4], g[5]);
+        let phi = h;
         let h = h + bias;
         out.push(Row {
             constraint: index,
             peer: None,
             h,
+            phi,
             // θ̇_sun = −n.
             lf: dh_dp.dot(v) + dh_dv.dot(&a) - g[6] * m.n,
             lg: dh_dv / m.mass_kg,

@@ -1,0 +1,247 @@
+//! One deputy's flight software, independent of transport: sensor message
+//! in, filtered actuator command out. The zenoh process ([`crate::node`])
+//! and the in-process mission ([`crate::inprocess`]) both run exactly this.
+
+use crate::controller::Controller;
+use crate::knowledge::Knowledge;
+use crate::observation::{Observation, ObservationError};
+use crate::rta::constraint::{Hardness, Model, Peer, RtaState};
+use crate::rta::{Decision, Rta, RtaError};
+use halo_dynamics::scenario::Scenario;
+use halo_proto::actuator::ActuatorCommand;
+use halo_proto::command::CommandBody;
+use halo_proto::fleet::FleetMessage;
+use halo_proto::sensors::Sensors;
+use halo_proto::telemetry::{BindingConstraint, RtaEvent};
+use halo_proto::{ControllerKind, DeputyId};
+use serde::Serialize;
+use std::collections::BTreeMap;
+
+/// What the RTA did over the run (written to `agent-<id>.json`).
+#[derive(Debug, Clone, Default, Serialize)]
+pub struct RtaStats {
+    pub set: String,
+    pub steps: u64,
+    pub interventions: u64,
+    pub fallbacks: u64,
+    pub fuel_latched: bool,
+    /// Ticks at which each constraint's own h was negative (sensed state).
+    pub violations: BTreeMap<String, u64>,
+    /// Ticks at which a soft constraint was relaxed (slack > 0).
+    pub relaxed: BTreeMap<String, u64>,
+    pub max_solve_time_us: f64,
+}
+
+#[derive(Debug)]
+pub struct FlightSoftware {
+    pub id: DeputyId,
+    pub controller: Controller,
+    pub knowledge: Knowledge,
+    rta: Option<Rta>,
+    sc: Scenario,
+    pub stats: RtaStats,
+    /// Binding names of the last step, to emit events on change only.
+    last_binding: Option<Vec<String>>,
+    pub last_decision: Option<Decision>,
+    cooperative_ticks: u64,
+}
+
+/// Result of one control step.
+pub struct StepOutput {
+    pub command: ActuatorCommand,
+    pub observation: Observation,
+    /// An RTA event for the operator's timeline, when the filter's behaviour changed.
+    pub event: Option<RtaEvent>,
+}
+
+fn base_name(row_name: &str) -> &str {
+    row_name.split('(').next().unwrap_or(row_name)
+}
+
+impl FlightSoftware {
+    pub fn new(id: DeputyId, controller: ControllerKind, sc: &Scenario) -> Result<Self, RtaError> {
+        let model = Model {
+            n: sc.dynamics.mean_motion_radps,
+            mass_kg: sc.deputy.mass_kg,
+            u_max_n: sc.deputy.thrust_max_n,
+            dt_s: sc.mission.dt_s,
+        };
+        let rta = match sc.rta.set.as_str() {
+            "off" => None,
+            set => Some(Rta::new(set, model, sc.rta.fuel_budget_mps)?),
+        };
+        let fleet_every = ((sc.agents.fleet_period_s / sc.mission.dt_s).round() as u64).max(1);
+        Ok(Self {
+            id,
+            controller: Controller::new(controller, sc),
+            knowledge: Knowledge::new(id, sc.inspection.points, sc.agents.fleet_delay_ticks),
+            stats: RtaStats {
+                set: sc.rta.set.clone(),
+                ..Default::default()
+            },
+            rta,
+            sc: sc.clone(),
+            last_binding: None,
+            last_decision: None,
+            // A peer counts as cooperating while its fleet messages keep coming.
+            cooperative_ticks: sc.agents.fleet_delay_ticks + 3 * fleet_every,
+        })
+    }
+
+    pub fn rta(&self) -> Option<&Rta> {
+        self.rta.as_ref()
+    }
+
+    /// One control tick.
+    pub fn step(&mut self, msg: &Sensors) -> Result<StepOutput, ObservationError> {
+        let obs = Observation::try_from(msg)?;
+        self.knowledge.advance(obs.tick);
+        if let Err(e) = self.knowledge.apply_own(&msg.new_points) {
+            tracing::warn!(deputy = %self.id, error = %e, "camera report ignored");
+        }
+        let cmd = self.controller.command(&obs, &self.knowledge);
+        let mut thrust = cmd.thrust_hill_n;
+        let mut event = None;
+        if let Some(rta) = self.rta.as_mut() {
+            let state = RtaState {
+                r_hill_m: obs.r_hill_m,
+                v_hill_mps: obs.v_hill_mps,
+                sun_hill: obs.sun_hill,
+                peers: obs
+                    .neighbors
+                    .iter()
+                    .map(|n| Peer {
+                        id: n.id.0,
+                        r_hill_m: n.r_hill_m,
+                        v_hill_mps: n.v_hill_mps,
+                        cooperative: self
+                            .knowledge
+                            .last_heard(n.id)
+                            .is_some_and(|t| obs.tick.saturating_sub(t) <= self.cooperative_ticks),
+                    })
+                    .collect(),
+                delta_v_used_mps: obs.delta_v_used_mps,
+            };
+            let d = rta.filter(&state, &cmd.thrust_hill_n).clone();
+            thrust = nalgebra::Vector3::from(d.u_act);
+            let st = &mut self.stats;
+            st.steps += 1;
+            st.max_solve_time_us = st.max_solve_time_us.max(d.solve_time_us);
+            st.fuel_latched = rta.fuel_latched();
+            if d.intervened {
+                st.interventions += 1;
+            }
+            if d.fallback.is_some() {
+                st.fallbacks += 1;
+            }
+            for r in rta.rows() {
+                if r.phi < 0.0 {
+                    let name = rta.constraint_names()[r.constraint];
+                    *st.violations.entry(name.to_string()).or_default() += 1;
+                }
+            }
+            for b in d.binding.iter().filter(|b| b.slack > 1e-9) {
+                *st.relaxed
+                    .entry(base_name(&b.name).to_string())
+                    .or_default() += 1;
+            }
+            let names = if d.intervened {
+                Some(d.binding_names())
+            } else {
+                None
+            };
+            if names != self.last_binding {
+                event = Some(RtaEvent {
+                    deputy: self.id,
+                    tick: obs.tick,
+                    t_s: obs.t_s,
+                    intervened: d.intervened,
+                    binding: d
+                        .binding
+                        .iter()
+                        .map(|b| BindingConstraint {
+                            name: b.name.clone(),
+                            h: b.h,
+                            slack: b.slack,
+                        })
+                        .collect(),
+                    u_des_n: d.u_des,
+                    u_act_n: d.u_act,
+                    fallback: d.fallback.clone(),
+                    solve_time_us: d.solve_time_us,
+                });
+                if d.intervened {
+                    tracing::info!(deputy = %self.id, t_s = obs.t_s, binding = ?d.binding_names(), fallback = ?d.fallback, "RTA intervened");
+                }
+                self.last_binding = names;
+            }
+            self.last_decision = Some(d);
+        }
+        Ok(StepOutput {
+            command: ActuatorCommand {
+                deputy: self.id,
+                tick: obs.tick,
+                thrust_hill_n: thrust.into(),
+                torque_body_nm: cmd.torque_body_nm.into(),
+            },
+            observation: obs,
+            event,
+        })
+    }
+
+    /// The fleet message for this tick.
+    pub fn fleet_message(&self, tick: u64) -> FleetMessage {
+        FleetMessage {
+            from: self.id,
+            tick,
+            intent: self.controller.intent(),
+            seen_points: self.knowledge.seen_indices(),
+        }
+    }
+
+    /// Apply an operator command; the error says why it was refused.
+    pub fn apply(&mut self, body: &CommandBody) -> Result<(), String> {
+        match body {
+            CommandBody::SetController(kind) => {
+                tracing::info!(deputy = %self.id, from = %self.controller.kind, to = %kind, "controller switched by ground");
+                self.controller = Controller::new(*kind, &self.sc);
+                Ok(())
+            }
+            CommandBody::RtaSetEnabled {
+                constraint,
+                enabled,
+            } => self
+                .rta_mut()?
+                .set_enabled(constraint, *enabled)
+                .map_err(|e| e.to_string()),
+            CommandBody::RtaSetParam {
+                constraint,
+                param,
+                value,
+            } => self
+                .rta_mut()?
+                .set_param(constraint, param, *value)
+                .map_err(|e| e.to_string()),
+            CommandBody::RtaSetPriority { order } => self
+                .rta_mut()?
+                .set_priority(order)
+                .map_err(|e| e.to_string()),
+        }
+    }
+
+    fn rta_mut(&mut self) -> Result<&mut Rta, String> {
+        self.rta
+            .as_mut()
+            .ok_or_else(|| "this deputy flies with rta.set = \"off\"".to_string())
+    }
+
+    /// Hard-constraint violations so far (should stay zero).
+    pub fn hard_violations(&self) -> u64 {
+        let Some(rta) = &self.rta else { return 0 };
+        rta.help()
+            .iter()
+            .filter(|(_, h, _, _)| *h == Hardness::Hard)
+            .map(|(n, _, _, _)| self.stats.violations.get(*n).copied().unwrap_or(0))
+            .sum()
+    }
+}
