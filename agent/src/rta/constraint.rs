@@ -78,7 +78,10 @@ pub struct Row {
     pub peer: Option<u32>,
     /// h(x) including the bias (what the filter enforces).
     pub h: f64,
-    /// h(x) without the bias: < 0 means the constraint itself is violated.
+    /// The safety condition itself (the reference's φ: distance beyond the
+    /// collision radius, angle outside the cone, speed margin, …); < 0 means
+    /// the constraint is violated. Not the barrier h, which also reflects
+    /// braking distance and margins.
     pub phi: f64,
     /// ∇h·f(x) (drift, including the sun's rotation where it matters).
     pub lf: f64,
@@ -259,6 +262,7 @@ pub fn row(
     index: usize,
     peer: Option<u32>,
     h_raw: f64,
+    phi: f64,
     dh_dp: &Vector3<f64>,
     dh_dv: &Vector3<f64>,
     v: &Vector3<f64>,
@@ -273,7 +277,7 @@ pub fn row(
         constraint: index,
         peer,
         h,
-        phi: h_raw,
+        phi,
         lf: dh_dp.dot(v) + dh_dv.dot(a_free) + extra_lf,
         lg: dh_dv / m.mass_kg,
         alpha: alpha.eval(h),

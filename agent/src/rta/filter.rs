@@ -335,7 +335,7 @@ impl Rta {
         }
         u = u.map(|x| x.clamp(-m.u_max_n, m.u_max_n));
         if self.fuel_latched && fallback.is_none() {
-            path = SolverPath::Backup;
+            // The natural-motion backup flies, still filtered: `path` keeps the solver used.
             fallback = Some(format!(
                 "fuel_limit: predicted Δv exceeds the {:.1} m/s budget{}; parking on a natural-motion trajectory",
                 self.fuel_budget_mps,
@@ -370,8 +370,8 @@ impl Rta {
                 });
             }
         }
-        if d.intervened && d.binding.is_empty() && path != SolverPath::Backup {
-            // Only the thrust box changed the command.
+        // The thrust box (actuator limits) outranks every barrier.
+        if d.intervened && path != SolverPath::Backup && u.amax() >= m.u_max_n * (1.0 - 1e-6) {
             d.binding.push(RowReport {
                 name: "thrust_limit".to_string(),
                 h: 0.0,

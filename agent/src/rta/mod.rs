@@ -27,6 +27,7 @@
 pub mod backup;
 pub mod constraint;
 pub mod constraints;
+pub mod episode;
 pub mod filter;
 pub mod qp;
 pub mod sets;

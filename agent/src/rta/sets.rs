@@ -24,8 +24,7 @@ pub const SET_NAMES: [&str; 3] = ["inspection-1v1", "multi", "off"];
 /// r_max and v_max of the reference a_max.
 const R_MAX_M: f64 = 1000.0;
 const V_MAX_MPS: f64 = 1.0;
-/// Collision distance (chief and deputy radius 5 m each) and the margin the `multi` set keeps.
-const COLLISION_M: f64 = 10.0;
+/// Margin the `multi` set's collision barriers keep beyond the 10 m collision distance.
 const MARGIN_M: f64 = 0.5;
 
 /// The barriers of set `name`, in default priority order (first = rank 1,
@@ -48,11 +47,8 @@ pub fn build(name: &str, m: &Model) -> Option<(Vec<Box<dyn Barrier>>, bool)> {
         "inspection-1v1" => Some((reference(), false)),
         "multi" => {
             let mut v = reference();
-            v[0] = Box::new(ChiefCollision::with_radius(a, COLLISION_M + MARGIN_M));
-            v.insert(
-                1,
-                Box::new(DeputyCollision::with_radius(a, COLLISION_M + MARGIN_M)),
-            );
+            v[0] = Box::new(ChiefCollision::with_margin(a, MARGIN_M));
+            v.insert(1, Box::new(DeputyCollision::with_margin(a, MARGIN_M)));
             Some((v, true))
         }
         "off" => Some((Vec::new(), false)),

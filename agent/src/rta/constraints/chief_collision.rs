@@ -9,15 +9,15 @@ use crate::rta::constraint::{gains, row, Barrier, Hardness, Model, Param, Row, R
 
 #[derive(Debug, Clone)]
 pub struct ChiefCollision {
-    params: [Param; 5],
+    params: [Param; 6],
 }
 
 impl ChiefCollision {
-    /// With a different collision radius (e.g. a discretisation margin).
-    pub fn with_radius(a_max: f64, radius_m: f64) -> Self {
+    /// With a safety margin added to the radius the barrier keeps.
+    pub fn with_margin(a_max: f64, margin_m: f64) -> Self {
         let mut c = Self::new(a_max);
-        c.params[3].value = radius_m;
-        c.params[3].default = radius_m;
+        c.params[5].value = margin_m;
+        c.params[5].default = margin_m;
         c
     }
 
@@ -44,6 +44,7 @@ impl ChiefCollision {
                     1.0,
                     "braking acceleration assumed available",
                 ),
+                Param::new("margin_m", "m", 0.0, 0.0, 100.0, "extra distance the barrier keeps beyond radius_m (absorbs the 1 s hold of each command)"),
             ],
         }
     }
@@ -68,10 +69,14 @@ impl Barrier for ChiefCollision {
         &mut self.params
     }
     fn rows(&self, index: usize, s: &RtaState, m: &Model, out: &mut Vec<Row>) {
-        let (radius, a) = (self.params[3].value, self.params[4].value);
+        let (radius, a, margin) = (
+            self.params[3].value,
+            self.params[4].value,
+            self.params[5].value,
+        );
         let (p, v) = (&s.r_hill_m, &s.v_hill_mps);
         let (ph, r) = unit(p);
-        let (root, droot) = signed_sqrt(2.0 * a, r - radius);
+        let (root, droot) = signed_sqrt(2.0 * a, r - radius - margin);
         let pv = ph.dot(v);
         let h = root + pv;
         let dh_dp = ph * droot + (v - ph * pv) / r;
@@ -79,6 +84,7 @@ impl Barrier for ChiefCollision {
             index,
             None,
             h,
+            r - radius,
             &dh_dp,
             &ph,
             v,

@@ -3,22 +3,23 @@
 //! h = √(k·a_max·(‖Δp‖ − r)) + Δp̂·Δv, Δ = own − neighbour. k = 4 assumes
 //! both deputies brake (the neighbour is known to cooperate); k = 2 assumes
 //! only this one does — used when cooperation is not known, e.g. when the
-//! radio link to that neighbour is lost.
+//! radio link to that neighbour is lost. A cooperating pair splits the
+//! barrier condition: each enforces half of the drift term and of α(h).
 
 use super::{signed_sqrt, unit};
 use crate::rta::constraint::{gains, Barrier, Hardness, Model, Param, Row, RtaState};
 
 #[derive(Debug, Clone)]
 pub struct DeputyCollision {
-    params: [Param; 5],
+    params: [Param; 6],
 }
 
 impl DeputyCollision {
-    /// With a different collision radius (e.g. a discretisation margin).
-    pub fn with_radius(a_max: f64, radius_m: f64) -> Self {
+    /// With a safety margin added to the radius the barrier keeps.
+    pub fn with_margin(a_max: f64, margin_m: f64) -> Self {
         let mut c = Self::new(a_max);
-        c.params[3].value = radius_m;
-        c.params[3].default = radius_m;
+        c.params[5].value = margin_m;
+        c.params[5].default = margin_m;
         c
     }
 
@@ -45,6 +46,7 @@ impl DeputyCollision {
                     1.0,
                     "braking acceleration assumed available to each deputy",
                 ),
+                Param::new("margin_m", "m", 0.0, 0.0, 100.0, "extra distance the barrier keeps beyond radius_m (absorbs the 1 s hold of each command)"),
             ],
         }
     }
@@ -69,29 +71,38 @@ impl Barrier for DeputyCollision {
         &mut self.params
     }
     fn rows(&self, index: usize, s: &RtaState, m: &Model, out: &mut Vec<Row>) {
-        let (radius, a) = (self.params[3].value, self.params[4].value);
+        let (radius, a, margin) = (
+            self.params[3].value,
+            self.params[4].value,
+            self.params[5].value,
+        );
         let (alpha, bias) = crate::rta::constraint::alpha_of(&self.params);
         for peer in &s.peers {
             let dp = s.r_hill_m - peer.r_hill_m;
             let dv = s.v_hill_mps - peer.v_hill_mps;
             let (ph, r) = unit(&dp);
             let k = if peer.cooperative { 4.0 } else { 2.0 };
-            let (root, droot) = signed_sqrt(k * a, r - radius);
+            let (root, droot) = signed_sqrt(k * a, r - radius - margin);
             let pv = ph.dot(&dv);
-            let phi = root + pv;
-            let h = phi + bias;
+            let h = root + pv + bias;
+            let phi = r - radius;
             let dh_dp = ph * droot + (dv - ph * pv) / r;
             // Relative drift: the neighbour coasts (its own thrust is its RTA's business).
             let da = m.free_accel(&s.r_hill_m, &s.v_hill_mps)
                 - m.free_accel(&peer.r_hill_m, &peer.v_hill_mps);
+            // Decentralised responsibility (Wang, Ames & Egerstedt 2017, "Safety barrier
+            // certificates for collisions-free multirobot systems"): a cooperating pair
+            // shares ḣ ≥ −α(h), each deputy enforcing half of the drift and of α; an
+            // uncooperative neighbour is assumed to coast and this deputy takes it all.
+            let share = if peer.cooperative { 0.5 } else { 1.0 };
             out.push(Row {
                 constraint: index,
                 peer: Some(peer.id),
                 h,
                 phi,
-                lf: dh_dp.dot(&dv) + ph.dot(&da),
+                lf: share * (dh_dp.dot(&dv) + ph.dot(&da)),
                 lg: ph / m.mass_kg,
-                alpha: alpha.eval(h),
+                alpha: share * alpha.eval(h),
             });
         }
     }
@@ -137,8 +148,28 @@ mod tests {
     fn gradient_matches_finite_differences() {
         let m = model();
         let c = DeputyCollision::new(0.07812);
-        check_gradient(&c, &with_peer(true), &m, 1e-5);
         check_gradient(&c, &with_peer(false), &m, 1e-5);
+        // Cooperating: same gradient, half the drift and α in the row.
+        let mut coop = Vec::new();
+        c.rows(0, &with_peer(true), &m, &mut coop);
+        let eps = 1e-6;
+        let s0 = with_peer(true);
+        let shift = |t: f64| {
+            let mut x = s0.clone();
+            x.r_hill_m += s0.v_hill_mps * t;
+            x.v_hill_mps += m.free_accel(&s0.r_hill_m, &s0.v_hill_mps) * t;
+            x.peers[0].r_hill_m += s0.peers[0].v_hill_mps * t;
+            x.peers[0].v_hill_mps +=
+                m.free_accel(&s0.peers[0].r_hill_m, &s0.peers[0].v_hill_mps) * t;
+            x
+        };
+        let fd = (h_at(&c, &shift(eps), &m).unwrap() - h_at(&c, &shift(-eps), &m).unwrap())
+            / (2.0 * eps);
+        assert!(
+            (2.0 * coop[0].lf - fd).abs() < 1e-5 * (1.0 + fd.abs()),
+            "{} vs {fd}",
+            2.0 * coop[0].lf
+        );
     }
 
     #[test]

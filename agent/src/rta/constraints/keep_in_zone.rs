@@ -69,6 +69,7 @@ impl Barrier for KeepInZone {
             index,
             None,
             h,
+            r_max - r,
             &dh_dp,
             &(-ph),
             v,

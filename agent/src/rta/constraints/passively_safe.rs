@@ -135,6 +135,7 @@ impl Barrier for PassivelySafe {
             index,
             None,
             h,
+            h,
             &(rr.transpose() * u),
             &(rv.transpose() * u),
             v,

@@ -68,6 +68,7 @@ impl Barrier for SpeedLimit {
             index,
             None,
             h,
+            h,
             &(p * (v1 / pn)),
             &(-v / vn),
             v,

@@ -110,7 +110,9 @@ impl Barrier for SunKeepOut {
         let a = m.free_accel(p, v);
         let dh_dp = nalgebra::Vector3::new(g[0], g[1], g[2]);
         let dh_dv = nalgebra::Vector3::new(g[3], g[4], g[5]);
-        let phi = h;
+        // φ: angle between the deputy and the cone axis, beyond the half-angle.
+        let axis = -nalgebra::Vector3::new(theta.cos(), theta.sin(), 0.0);
+        let phi = p.normalize().dot(&axis).clamp(-1.0, 1.0).acos() - half;
         let h = h + bias;
         out.push(Row {
             constraint: index,

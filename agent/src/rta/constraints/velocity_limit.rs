@@ -59,6 +59,7 @@ impl Barrier for VelocityLimit {
             index,
             None,
             lim * lim - vk * vk,
+            lim * lim - vk * vk,
             &Vector3::zeros(),
             &dv,
             v,

@@ -1,0 +1,205 @@
+//! Closed-loop episodes of deputies under the RTA with a chosen primary
+//! controller, on the exact CWH model: the harness of the safety property
+//! tests and of `halo bench rta`.
+
+use crate::rta::constraint::{Hardness, Model, Peer, RtaState};
+use crate::rta::{Rta, RtaError, SolverPath};
+use halo_dynamics::cwh::{CwhStep, State6};
+use halo_dynamics::sun::sun_hill;
+use nalgebra::Vector3;
+
+/// Collision distance, chief–deputy and deputy–deputy, m.
+const COLLISION_M: f64 = 10.0;
+
+/// Deliberately unsafe primary controllers.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Primary {
+    /// Full thrust toward the chief.
+    TowardChief,
+    /// Full thrust toward the nearest other deputy (the chief if alone).
+    TowardNeighbor,
+    /// Full thrust away from the chief.
+    Outward,
+    /// Random full-thrust bang-bang on each axis, switching every 20 s.
+    BangBang,
+}
+
+#[derive(Debug, Clone)]
+pub struct Episode {
+    pub set: String,
+    pub initial: Vec<State6>,
+    pub primary: Primary,
+    pub ticks: u64,
+    pub seed: u64,
+    pub sun_theta0_rad: f64,
+    pub model: Model,
+    pub fuel_budget_mps: f64,
+}
+
+#[derive(Debug, Clone, Default)]
+pub struct EpisodeResult {
+    pub steps: u64,
+    pub min_chief_m: f64,
+    pub min_pair_m: f64,
+    /// Ticks at which a hard constraint's own h (unbiased) was negative.
+    pub hard_violations: u64,
+    /// Decisions that relaxed a soft constraint while nothing of higher
+    /// priority was binding (must be empty).
+    pub unforced_relaxations: Vec<String>,
+    /// Filter step times, µs (when recorded).
+    pub times_us: Vec<f64>,
+    /// Decisions per solver path: pass, exact, clarabel, backup.
+    pub paths: [u64; 4],
+}
+
+/// xorshift64*: a tiny deterministic generator for the bang-bang primary.
+fn next(state: &mut u64) -> u64 {
+    *state ^= *state >> 12;
+    *state ^= *state << 25;
+    *state ^= *state >> 27;
+    state.wrapping_mul(0x2545_F491_4F6C_DD1D)
+}
+
+fn full(dir: Vector3<f64>, u_max: f64) -> Vector3<f64> {
+    let m = dir.amax();
+    if m > 0.0 {
+        dir * (u_max / m)
+    } else {
+        Vector3::zeros()
+    }
+}
+
+pub fn run_episode(e: &Episode, record_times: bool) -> Result<EpisodeResult, RtaError> {
+    let m = e.model;
+    let step = CwhStep::new(m.n, m.dt_s, m.mass_kg);
+    let mut xs = e.initial.clone();
+    let mut rtas: Vec<Rta> = (0..xs.len())
+        .map(|_| Rta::new(&e.set, m, e.fuel_budget_mps))
+        .collect::<Result<_, _>>()?;
+    let mut dv = vec![0.0; xs.len()];
+    let mut rng = e.seed | 1;
+    let mut bang = vec![Vector3::zeros(); xs.len()];
+    let mut out = EpisodeResult {
+        min_chief_m: f64::INFINITY,
+        min_pair_m: f64::INFINITY,
+        ..Default::default()
+    };
+    if record_times {
+        out.times_us.reserve((e.ticks as usize) * xs.len());
+    }
+    let mut us = vec![Vector3::zeros(); xs.len()];
+    let names: Vec<&'static str> = rtas
+        .first()
+        .map(|r| r.constraint_names())
+        .unwrap_or_default();
+    let hard_names: Vec<&'static str> = rtas
+        .first()
+        .map(|r| {
+            r.help()
+                .iter()
+                .filter(|(_, h, _, _)| *h == Hardness::Hard)
+                .map(|(n, _, _, _)| *n)
+                .collect()
+        })
+        .unwrap_or_default();
+    for tick in 0..e.ticks {
+        let sun = sun_hill(e.sun_theta0_rad, m.n, tick as f64 * m.dt_s);
+        if tick % 20 == 0 {
+            for b in bang.iter_mut() {
+                *b = Vector3::from_fn(|_, _| {
+                    if next(&mut rng) & 1 == 0 {
+                        m.u_max_n
+                    } else {
+                        -m.u_max_n
+                    }
+                });
+            }
+        }
+        for i in 0..xs.len() {
+            let p = xs[i].fixed_rows::<3>(0).into_owned();
+            let v = xs[i].fixed_rows::<3>(3).into_owned();
+            let peers: Vec<Peer> = xs
+                .iter()
+                .enumerate()
+                .filter(|(j, _)| *j != i)
+                .map(|(j, x)| Peer {
+                    id: j as u32 + 1,
+                    r_hill_m: x.fixed_rows::<3>(0).into_owned(),
+                    v_hill_mps: x.fixed_rows::<3>(3).into_owned(),
+                    cooperative: true,
+                })
+                .collect();
+            let u_des = match e.primary {
+                Primary::TowardChief => full(-p, m.u_max_n),
+                Primary::Outward => full(p, m.u_max_n),
+                Primary::BangBang => bang[i],
+                Primary::TowardNeighbor => {
+                    let aim = peers
+                        .iter()
+                        .map(|q| q.r_hill_m - p)
+                        .min_by(|a, b| a.norm().total_cmp(&b.norm()))
+                        .unwrap_or(-p);
+                    full(aim, m.u_max_n)
+                }
+            };
+            let s = RtaState {
+                r_hill_m: p,
+                v_hill_mps: v,
+                sun_hill: sun,
+                peers,
+                delta_v_used_mps: dv[i],
+            };
+            let rta = &mut rtas[i];
+            let d = rta.filter(&s, &u_des);
+            if record_times {
+                out.times_us.push(d.solve_time_us);
+            }
+            out.paths[match d.path {
+                Some(SolverPath::Pass) | None => 0,
+                Some(SolverPath::Exact) => 1,
+                Some(SolverPath::Clarabel) => 2,
+                Some(SolverPath::Backup) => 3,
+            }] += 1;
+            // Priority rule: a soft constraint may be relaxed only if something
+            // ranked above it was binding in the same decision.
+            let rank = |row: &str| {
+                names
+                    .iter()
+                    .position(|n| row.starts_with(n))
+                    .unwrap_or(usize::MAX)
+            };
+            for b in d.binding.iter().filter(|b| b.slack > 1e-6) {
+                let r = rank(&b.name);
+                let forced = d.binding.iter().any(|o| {
+                    o.name != b.name
+                        && (o.name == "thrust_limit"
+                            || rank(&o.name) < r
+                            || hard_names.iter().any(|h| o.name.starts_with(h)))
+                });
+                if !forced {
+                    out.unforced_relaxations
+                        .push(format!("t={tick} {}", b.name));
+                }
+            }
+            us[i] = nalgebra::Vector3::from(d.u_act);
+        }
+        for i in 0..xs.len() {
+            xs[i] = step.step(&xs[i], &us[i]);
+            dv[i] += us[i].abs().sum() / m.mass_kg * m.dt_s;
+            let dc = xs[i].fixed_rows::<3>(0).norm();
+            out.min_chief_m = out.min_chief_m.min(dc);
+            if dc < COLLISION_M {
+                out.hard_violations += 1;
+            }
+            for j in 0..i {
+                let dp = (xs[i].fixed_rows::<3>(0) - xs[j].fixed_rows::<3>(0)).norm();
+                out.min_pair_m = out.min_pair_m.min(dp);
+                if dp < COLLISION_M {
+                    out.hard_violations += 1;
+                }
+            }
+        }
+        out.steps += 1;
+    }
+    Ok(out)
+}

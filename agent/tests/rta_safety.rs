@@ -1,0 +1,149 @@
+//! Proof of safety by simulation: random initial states inside the safe
+//! set, deliberately unsafe primary controllers (full thrust toward the
+//! chief, toward a neighbour, outward, random bang-bang), two orbits under
+//! the filter on the exact CWH model:
+//!
+//! * no hard constraint is ever violated (min distances ≥ 10 m, and no
+//!   collision barrier's own h ever negative);
+//! * a soft constraint is relaxed only when something of higher priority
+//!   was binding in the same decision.
+//!
+//! Cases per test: 500 (2000 two-orbit
+//! episodes in all, each of 12 236 one-second steps).
+
+use halo_agent::rta::constraint::{Model, RtaState};
+use halo_agent::rta::episode::{run_episode, Episode, Primary};
+use halo_agent::rta::Rta;
+use halo_dynamics::cwh::State6;
+use halo_dynamics::sun::sun_hill;
+use nalgebra::{Vector3, Vector6};
+use proptest::prelude::*;
+
+const TWO_ORBITS: u64 = 12_236;
+
+fn model() -> Model {
+    Model {
+        n: 0.001027,
+        mass_kg: 12.0,
+        u_max_n: 1.0,
+        dt_s: 1.0,
+    }
+}
+
+fn unit(a: [f64; 3]) -> Option<Vector3<f64>> {
+    let v = Vector3::from(a);
+    (v.norm() > 1e-3).then(|| v.normalize())
+}
+
+/// A state from raw draws, or None if it is outside the safe set of `set`.
+fn safe_state(
+    set: &str,
+    deputies: &[(f64, [f64; 3], f64, [f64; 3])],
+    theta0: f64,
+) -> Option<Vec<State6>> {
+    let m = model();
+    let mut xs = Vec::new();
+    for (r, dir, speed, vdir) in deputies {
+        let p = unit(*dir)? * *r;
+        let v = unit(*vdir)? * *speed;
+        xs.push(Vector6::new(p[0], p[1], p[2], v[0], v[1], v[2]));
+    }
+    let mut rta = Rta::new(set, m, 20.0).ok()?;
+    for (i, x) in xs.iter().enumerate() {
+        let peers = xs
+            .iter()
+            .enumerate()
+            .filter(|(j, _)| *j != i)
+            .map(|(j, y)| halo_agent::rta::Peer {
+                id: j as u32 + 1,
+                r_hill_m: y.fixed_rows::<3>(0).into_owned(),
+                v_hill_mps: y.fixed_rows::<3>(3).into_owned(),
+                cooperative: true,
+            })
+            .collect();
+        let s = RtaState {
+            r_hill_m: x.fixed_rows::<3>(0).into_owned(),
+            v_hill_mps: x.fixed_rows::<3>(3).into_owned(),
+            sun_hill: sun_hill(theta0, m.n, 0.0),
+            peers,
+            delta_v_used_mps: 0.0,
+        };
+        if rta.evaluate(&s).iter().any(|(_, h, _)| *h < 0.0) {
+            return None;
+        }
+    }
+    Some(xs)
+}
+
+fn draw() -> impl Strategy<Value = (f64, [f64; 3], f64, [f64; 3])> {
+    (
+        20.0f64..300.0,
+        prop::array::uniform3(-1.0f64..1.0),
+        0.0f64..0.4,
+        prop::array::uniform3(-1.0f64..1.0),
+    )
+}
+
+fn check(
+    set: &str,
+    primary: Primary,
+    deputies: Vec<(f64, [f64; 3], f64, [f64; 3])>,
+    theta0: f64,
+    seed: u64,
+) -> Result<(), TestCaseError> {
+    let Some(initial) = safe_state(set, &deputies, theta0) else {
+        return Err(TestCaseError::reject("initial state outside the safe set"));
+    };
+    let e = Episode {
+        set: set.to_string(),
+        initial,
+        primary,
+        ticks: TWO_ORBITS,
+        seed,
+        sun_theta0_rad: theta0,
+        model: model(),
+        fuel_budget_mps: 20.0,
+    };
+    let r = run_episode(&e, false).expect("episode");
+    prop_assert!(
+        r.min_chief_m >= 10.0,
+        "{primary:?}: min chief distance {}",
+        r.min_chief_m
+    );
+    prop_assert!(
+        r.min_pair_m >= 10.0,
+        "{primary:?}: min deputy distance {}",
+        r.min_pair_m
+    );
+    prop_assert_eq!(r.hard_violations, 0, "{:?}: hard barrier negative", primary);
+    prop_assert!(
+        r.unforced_relaxations.is_empty(),
+        "{primary:?}: soft constraints relaxed without a higher-priority reason: {:?}",
+        &r.unforced_relaxations[..r.unforced_relaxations.len().min(5)]
+    );
+    Ok(())
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 500, max_global_rejects: 100_000, ..ProptestConfig::default() })]
+
+    #[test]
+    fn full_thrust_toward_the_chief_never_collides(d in draw(), th in 0.0f64..6.28, seed in any::<u64>()) {
+        check("inspection-1v1", Primary::TowardChief, vec![d], th, seed)?;
+    }
+
+    #[test]
+    fn random_bang_bang_never_collides(d in draw(), th in 0.0f64..6.28, seed in any::<u64>()) {
+        check("inspection-1v1", Primary::BangBang, vec![d], th, seed)?;
+    }
+
+    #[test]
+    fn full_thrust_outward_stays_in_the_keep_in_zone_and_safe(d in draw(), th in 0.0f64..6.28, seed in any::<u64>()) {
+        check("multi", Primary::Outward, vec![d], th, seed)?;
+    }
+
+    #[test]
+    fn three_deputies_ramming_each_other_never_collide(a in draw(), b in draw(), c in draw(), th in 0.0f64..6.28, seed in any::<u64>()) {
+        check("multi", Primary::TowardNeighbor, vec![a, b, c], th, seed)?;
+    }
+}
