@@ -128,22 +128,22 @@ proptest! {
     #![proptest_config(ProptestConfig { cases: 500, max_global_rejects: 100_000, ..ProptestConfig::default() })]
 
     #[test]
-    fn full_thrust_toward_the_chief_never_collides(d in draw(), th in 0.0f64..6.28, seed in any::<u64>()) {
+    fn full_thrust_toward_the_chief_never_collides(d in draw(), th in 0.0f64..std::f64::consts::TAU, seed in any::<u64>()) {
         check("inspection-1v1", Primary::TowardChief, vec![d], th, seed)?;
     }
 
     #[test]
-    fn random_bang_bang_never_collides(d in draw(), th in 0.0f64..6.28, seed in any::<u64>()) {
+    fn random_bang_bang_never_collides(d in draw(), th in 0.0f64..std::f64::consts::TAU, seed in any::<u64>()) {
         check("inspection-1v1", Primary::BangBang, vec![d], th, seed)?;
     }
 
     #[test]
-    fn full_thrust_outward_stays_in_the_keep_in_zone_and_safe(d in draw(), th in 0.0f64..6.28, seed in any::<u64>()) {
+    fn full_thrust_outward_stays_in_the_keep_in_zone_and_safe(d in draw(), th in 0.0f64..std::f64::consts::TAU, seed in any::<u64>()) {
         check("multi", Primary::Outward, vec![d], th, seed)?;
     }
 
     #[test]
-    fn three_deputies_ramming_each_other_never_collide(a in draw(), b in draw(), c in draw(), th in 0.0f64..6.28, seed in any::<u64>()) {
+    fn three_deputies_ramming_each_other_never_collide(a in draw(), b in draw(), c in draw(), th in 0.0f64..std::f64::consts::TAU, seed in any::<u64>()) {
         check("multi", Primary::TowardNeighbor, vec![a, b, c], th, seed)?;
     }
 }

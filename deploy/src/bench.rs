@@ -69,6 +69,12 @@ pub async fn bench(args: BenchArgs) -> anyhow::Result<ExitCode> {
             );
             Ok(ExitCode::SUCCESS)
         }
+        BenchCommand::Rta {
+            set,
+            deputies,
+            steps,
+            json,
+        } => crate::rta_cli::bench(&set, deputies, steps, json),
         BenchCommand::Loop {
             agents,
             ticks,

@@ -37,6 +37,37 @@ pub enum Command {
     Bench(BenchArgs),
     /// Print or check scenario files.
     Scenario(ScenarioCmd),
+    /// Run time assurance: filter cases from stdin, read the constraints' help cards.
+    Rta(RtaArgs),
+}
+
+#[derive(Debug, Args)]
+pub struct RtaArgs {
+    #[command(subcommand)]
+    pub command: RtaCommand,
+}
+
+#[derive(Debug, Subcommand)]
+pub enum RtaCommand {
+    /// Filter JSON lines from stdin, one per case:
+    /// {"position":[x,y,z],"velocity":[vx,vy,vz],"sun":[sx,sy,sz],"u_des":[ux,uy,uz],"others":[{"position":[..],"velocity":[..]}]}
+    /// (SI, Hill's frame; `sun` is the unit vector chief → sun; `others` optional). Writes one JSON line per case:
+    /// {"u_act":[..],"intervened":bool,"active":[names],"fallback":bool,...}. A malformed line gets {"error":...} and the run continues.
+    Filter {
+        /// Constraint set: inspection-1v1, multi or off.
+        #[arg(long, default_value = "inspection-1v1")]
+        set: String,
+        /// Control step the command is held for, s.
+        #[arg(long, default_value_t = 1.0)]
+        dt: f64,
+    },
+    /// Print the help card of every constraint in a set: what it keeps, how, and its parameters with units and ranges.
+    Constraints {
+        #[arg(long, default_value = "multi")]
+        set: String,
+        #[arg(long)]
+        json: bool,
+    },
 }
 
 /// Scenario file plus the overrides every role accepts.
@@ -66,6 +97,9 @@ pub struct ScenarioArgs {
     /// Translational model: `cwh` (exact linear STM) or `j2` (two-body + J2 in ECI).
     #[arg(long, value_enum)]
     pub model: Option<TranslationModel>,
+    /// RTA constraint set on every deputy: `multi`, `inspection-1v1`, or `off` (no safety filter).
+    #[arg(long, value_name = "SET")]
+    pub rta: Option<String>,
 }
 
 pub fn parse_clock(s: &str) -> Result<(ClockMode, f64), String> {
@@ -116,6 +150,9 @@ impl ScenarioArgs {
         }
         if let Some(m) = self.model {
             sc.dynamics.model = m;
+        }
+        if let Some(r) = &self.rta {
+            sc.rta.set = r.clone();
         }
         sc.validate()?;
         Ok(sc)
@@ -214,6 +251,20 @@ pub enum BenchCommand {
         /// Lockstep ticks per run.
         #[arg(long, default_value_t = 5_000)]
         ticks: u64,
+        #[arg(long)]
+        json: bool,
+    },
+    /// Time one RTA filter step over closed-loop episodes with unsafe primary controllers.
+    Rta {
+        /// Constraint set: inspection-1v1 or multi.
+        #[arg(long, default_value = "inspection-1v1")]
+        set: String,
+        /// Deputies flying together (each filters its own command).
+        #[arg(long, default_value_t = 1)]
+        deputies: usize,
+        /// Filter steps to time (at least).
+        #[arg(long, default_value_t = 100_000)]
+        steps: u64,
         #[arg(long)]
         json: bool,
     },

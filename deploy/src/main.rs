@@ -4,6 +4,7 @@ mod bench;
 mod children;
 mod cli;
 mod roles;
+mod rta_cli;
 mod up;
 
 use clap::Parser;

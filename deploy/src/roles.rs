@@ -1,6 +1,8 @@
 //! Thin entry points: parse, build a runtime, call the role's library.
 
-use crate::cli::{AgentArgs, Cli, Command, DynamicsArgs, GroundCommand, ScenarioCommand};
+use crate::cli::{
+    AgentArgs, Cli, Command, DynamicsArgs, GroundCommand, RtaCommand, ScenarioCommand,
+};
 use anyhow::Context;
 use halo_dynamics::scenario::{Scenario, DEFAULT_SCENARIO_TOML};
 use halo_proto::DeputyId;
@@ -53,6 +55,10 @@ pub fn dispatch(cli: Cli) -> anyhow::Result<ExitCode> {
             }),
         },
         Command::Bench(b) => runtime()?.block_on(crate::bench::bench(b)),
+        Command::Rta(r) => match r.command {
+            RtaCommand::Filter { set, dt } => crate::rta_cli::filter(&set, dt),
+            RtaCommand::Constraints { set, json } => crate::rta_cli::help(&set, json),
+        },
         Command::Scenario(s) => match s.command {
             ScenarioCommand::Default => {
                 print!("{DEFAULT_SCENARIO_TOML}");

@@ -90,3 +90,96 @@ fn help_teaches_the_roles() {
         assert!(out.contains(flag), "up --help lacks {flag}");
     }
 }
+
+#[test]
+fn rta_filter_answers_every_line_and_reports_bad_ones() {
+    use std::io::Write;
+    let dir = test_dir("rta-filter");
+    let mut child = std::process::Command::new(HALO)
+        .args(["rta", "filter", "--set", "inspection-1v1"])
+        .stdin(std::process::Stdio::piped())
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("spawn");
+    let input = concat!(
+        // Safe: passes.
+        r#"{"position":[60,0,0],"velocity":[0,-0.1233,0],"sun":[1,0,0],"u_des":[0.01,0,0]}"#,
+        "\n",
+        // Full thrust at the chief from 15 m while closing: cut.
+        r#"{"position":[15,0,0],"velocity":[-0.6,0,0],"sun":[0,1,0],"u_des":[-1,0,0]}"#,
+        "\n",
+        "not json\n",
+        r#"{"position":[60,0,0],"velocity":[0,0,0],"sun":[2,0,0],"u_des":[0,0,0]}"#,
+        "\n",
+        r#"{"position":[60,0,0],"velocity":[0,0,0],"u_des":[0,0,0]}"#,
+        "\n",
+        r#"{"position":[60,0,0],"velocity":[0,0,0],"sun":[1,0,0],"u_des":[0,0,0],"others":[{"position":[40,0,0],"velocity":[0,0,0]}]}"#,
+        "\n",
+    );
+    child
+        .stdin
+        .take()
+        .unwrap()
+        .write_all(input.as_bytes())
+        .unwrap();
+    let out = child.wait_with_output().expect("wait");
+    assert!(out.status.success());
+    let lines: Vec<serde_json::Value> = String::from_utf8_lossy(&out.stdout)
+        .lines()
+        .map(|l| serde_json::from_str(l).expect("json line"))
+        .collect();
+    assert_eq!(lines.len(), 6, "one answer per line");
+    assert_eq!(lines[0]["intervened"], false);
+    assert_eq!(lines[0]["u_act"][0], 0.01);
+    assert_eq!(lines[1]["intervened"], true);
+    assert!(lines[1]["u_act"][0].as_f64().unwrap() > -1.0);
+    assert!(!lines[1]["active"].as_array().unwrap().is_empty());
+    assert_eq!(lines[1]["fallback"], false);
+    assert!(lines[2]["error"].as_str().unwrap().starts_with("line 3"));
+    assert!(lines[3]["error"].as_str().unwrap().contains("unit vector"));
+    assert!(lines[4]["error"].as_str().unwrap().contains("sun"));
+    assert!(lines[5].get("u_act").is_some(), "{}", lines[5]);
+    let _ = dir;
+}
+
+#[test]
+fn rta_help_cards_list_every_constraint_with_ranges() {
+    let dir = test_dir("rta-help");
+    let (ok, out) = run(
+        &dir,
+        "rta-help",
+        &["rta", "constraints", "--set", "multi", "--json"],
+    );
+    assert!(ok, "{out}");
+    let v: serde_json::Value = serde_json::from_str(&out).expect("json");
+    let names: Vec<&str> = v["constraints"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|c| c["name"].as_str().unwrap())
+        .collect();
+    for n in [
+        "chief_collision",
+        "deputy_collision",
+        "passively_safe",
+        "keep_in_zone",
+        "speed_limit",
+        "velocity_x",
+        "velocity_y",
+        "velocity_z",
+        "sun_keep_out",
+    ] {
+        assert!(names.contains(&n), "{n} missing from {names:?}");
+    }
+    for c in v["constraints"].as_array().unwrap() {
+        assert!(!c["help"].as_str().unwrap().is_empty());
+        for p in c["params"].as_array().unwrap() {
+            assert!(
+                p["min"].as_f64().unwrap() <= p["value"].as_f64().unwrap()
+                    && p["value"].as_f64().unwrap() <= p["max"].as_f64().unwrap()
+            );
+            assert!(!p["unit"].as_str().unwrap().is_empty());
+        }
+    }
+}

@@ -87,7 +87,16 @@ fn free_drift_matches_closed_form_cwh_after_one_orbit() {
     let mut p = up(
         "free-drift",
         &dir,
-        &["--controller", "none", "--max-time", "6118", "--seed", "11"],
+        &[
+            "--controller",
+            "none",
+            "--rta",
+            "off",
+            "--max-time",
+            "6118",
+            "--seed",
+            "11",
+        ],
     );
     assert!(p.wait(LONG).success(), "{}", p.output());
     let s = read_json(&dir.join("run/summary.json"));
@@ -257,4 +266,52 @@ fn late_joining_deputy_is_picked_up() {
         "deputy 3 should answer every tick after joining"
     );
     assert!(late.output().contains("mission ended"));
+}
+
+#[test]
+fn adversarial_deputies_are_kept_safe_by_the_rta() {
+    let dir = test_dir("adversarial");
+    let mut p = up(
+        "adversarial",
+        &dir,
+        &["--controller", "adversarial", "--agents", "3"],
+    );
+    assert!(p.wait(LONG).success(), "{}", p.output());
+    let s = read_json(&dir.join("run/summary.json"));
+    assert_eq!(s["steps"], 12236, "two orbits");
+    assert_eq!(s["collisions"], 0, "{}", s["events"]);
+    assert_eq!(s["rta_set"], "multi");
+    for a in s["agents"].as_array().unwrap() {
+        assert!(a["min_chief_distance_m"].as_f64().unwrap() >= 10.0, "{a}");
+        assert!(a["min_deputy_distance_m"].as_f64().unwrap() >= 10.0, "{a}");
+    }
+    // Per-constraint violation counts are reported, and no hard one was ever violated.
+    let v = s["violations"].as_object().expect("violations");
+    assert_eq!(
+        v.get("chief_collision")
+            .and_then(|x| x.as_u64())
+            .unwrap_or(0),
+        0
+    );
+    assert_eq!(
+        v.get("deputy_collision")
+            .and_then(|x| x.as_u64())
+            .unwrap_or(0),
+        0
+    );
+    // The RTA worked for it, and told the ground why.
+    let rta = s["rta"].as_array().unwrap();
+    assert_eq!(rta.len(), 3);
+    assert!(rta
+        .iter()
+        .all(|r| r["interventions"].as_u64().unwrap() > 100));
+    let g = read_json(&dir.join("run/ground.json"));
+    let timeline = g["deputies"][0]["rta_timeline"]
+        .as_array()
+        .expect("timeline");
+    assert!(
+        timeline.iter().any(|e| e["intervened"] == true
+            && e["because_of"].as_array().is_some_and(|b| !b.is_empty())),
+        "{timeline:?}"
+    );
 }

@@ -256,29 +256,27 @@ pub fn alpha_of(params: &[Param]) -> (Alpha, f64) {
     )
 }
 
-/// Build a row from h and its gradient w.r.t. (p, v), plus any extra drift.
+/// Build a row from (h, φ) and the gradient of h w.r.t. (p, v) at `s`.
 #[inline]
 pub fn row(
     index: usize,
-    peer: Option<u32>,
-    h_raw: f64,
-    phi: f64,
-    dh_dp: &Vector3<f64>,
-    dh_dv: &Vector3<f64>,
-    v: &Vector3<f64>,
-    a_free: &Vector3<f64>,
-    extra_lf: f64,
+    value: (f64, f64),
+    grad: (&Vector3<f64>, &Vector3<f64>),
+    s: &RtaState,
     m: &Model,
     params: &[Param],
 ) -> Row {
     let (alpha, bias) = alpha_of(params);
+    let (h_raw, phi) = value;
+    let (dh_dp, dh_dv) = grad;
     let h = h_raw + bias;
+    let a_free = m.free_accel(&s.r_hill_m, &s.v_hill_mps);
     Row {
         constraint: index,
-        peer,
+        peer: None,
         h,
         phi,
-        lf: dh_dp.dot(v) + dh_dv.dot(a_free) + extra_lf,
+        lf: dh_dp.dot(&s.v_hill_mps) + dh_dv.dot(&a_free),
         lg: dh_dv / m.mass_kg,
         alpha: alpha.eval(h),
     }

@@ -50,6 +50,8 @@ pub struct EpisodeResult {
     pub times_us: Vec<f64>,
     /// Decisions per solver path: pass, exact, clarabel, backup.
     pub paths: [u64; 4],
+    /// Slowest step per solver path, µs.
+    pub max_us_by_path: [f64; 4],
 }
 
 /// xorshift64*: a tiny deterministic generator for the bang-bang primary.
@@ -154,12 +156,14 @@ pub fn run_episode(e: &Episode, record_times: bool) -> Result<EpisodeResult, Rta
             if record_times {
                 out.times_us.push(d.solve_time_us);
             }
-            out.paths[match d.path {
+            let k = match d.path {
                 Some(SolverPath::Pass) | None => 0,
                 Some(SolverPath::Exact) => 1,
                 Some(SolverPath::Clarabel) => 2,
                 Some(SolverPath::Backup) => 3,
-            }] += 1;
+            };
+            out.paths[k] += 1;
+            out.max_us_by_path[k] = out.max_us_by_path[k].max(d.solve_time_us);
             // Priority rule: a soft constraint may be relaxed only if something
             // ranked above it was binding in the same decision.
             let rank = |row: &str| {

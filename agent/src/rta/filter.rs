@@ -12,8 +12,12 @@ use std::time::Instant;
 /// ‖u_act − u_des‖ above which the filter counts as intervening, N
 /// (the reference's epsilon).
 pub const INTERVENTION_EPS_N: f64 = 1e-2;
-/// Slack weight of the rank-1 soft constraint; each lower rank is 10× cheaper to relax.
+/// Slack weight of the rank-1 soft constraint; each lower rank is 10×
+/// cheaper to relax (1e9 … 1e3 for 7 soft constraints). The wide spread
+/// makes the weighted relaxation follow the priority order closely (a
+/// higher-ranked constraint takes ~10× less slack than the one below it).
 const TOP_SLACK_WEIGHT: f64 = 1e9;
+const SLACK_WEIGHT_RATIO: f64 = 10.0;
 
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum RtaError {
@@ -283,13 +287,34 @@ impl Rta {
         }
         let mut soft_rank = 0u32;
         let mut last_constraint = usize::MAX;
+        // A row with a non-finite coefficient would poison the QP: replace it
+        // with its most conservative reading (no thrust helps, demand nothing
+        // more than zero) and say so.
+        for r in self.rows.iter_mut() {
+            if !(r.lg.iter().all(|x| x.is_finite())
+                && r.lf.is_finite()
+                && r.alpha.is_finite()
+                && r.h.is_finite())
+            {
+                tracing::warn!(
+                    constraint = self.slots[r.constraint].barrier.name(),
+                    "non-finite barrier row; ignored this step"
+                );
+                r.lg = Vector3::zeros();
+                r.lf = 0.0;
+                r.alpha = 0.0;
+                r.h = if r.h.is_finite() { r.h } else { 0.0 };
+                r.phi = if r.phi.is_finite() { r.phi } else { 0.0 };
+            }
+        }
         for r in &self.rows {
             let hard = self.slots[r.constraint].barrier.hardness() == Hardness::Hard;
             if !hard && r.constraint != last_constraint {
                 soft_rank += 1;
                 last_constraint = r.constraint;
             }
-            let w = (!hard).then(|| TOP_SLACK_WEIGHT / 10f64.powi(soft_rank as i32 - 1));
+            let w =
+                (!hard).then(|| TOP_SLACK_WEIGHT / SLACK_WEIGHT_RATIO.powi(soft_rank as i32 - 1));
             self.half.push(HalfSpace {
                 g: r.lg,
                 b: -r.lf - r.alpha,

@@ -1,5 +1,5 @@
-//! 1. Chief collision (safe separation): keep ‖p‖ ≥ r with enough braking
-//! distance. Hard: never relaxed.
+//! Constraint 1, chief collision (safe separation): keep ‖p‖ ≥ r with
+//! enough braking distance. Hard: never relaxed.
 //!
 //! h = √(2·a_max·(‖p‖ − r)) + p̂·v   (inside r: −√(2·a_max·(r − ‖p‖)) + p̂·v)
 //! ∇ₚh = a_max/√(2a_max|‖p‖−r|)·p̂ + (v − (p̂·v)p̂)/‖p‖,  ∇ᵥh = p̂.
@@ -82,14 +82,9 @@ impl Barrier for ChiefCollision {
         let dh_dp = ph * droot + (v - ph * pv) / r;
         out.push(row(
             index,
-            None,
-            h,
-            r - radius,
-            &dh_dp,
-            &ph,
-            v,
-            &m.free_accel(p, v),
-            0.0,
+            (h, r - radius),
+            (&dh_dp, &ph),
+            s,
             m,
             &self.params,
         ));

@@ -1,4 +1,4 @@
-//! 2. Deputy–deputy collision, one row per sensed neighbour. Hard.
+//! Constraint 2, deputy–deputy collision, one row per sensed neighbour. Hard.
 //!
 //! h = √(k·a_max·(‖Δp‖ − r)) + Δp̂·Δv, Δ = own − neighbour. k = 4 assumes
 //! both deputies brake (the neighbour is known to cooperate); k = 2 assumes

@@ -1,4 +1,4 @@
-//! 4. Keep-in zone: stay within r_max of the chief with braking distance.
+//! Constraint 4, keep-in zone: stay within r_max of the chief with braking distance.
 //!
 //! h = √(2·a_max·(r_max − ‖p‖)) − p̂·v
 //! ∇ₚh = −a_max/√(2a_max|r_max−‖p‖|)·p̂ − (v − (p̂·v)p̂)/‖p‖,  ∇ᵥh = −p̂.
@@ -67,14 +67,9 @@ impl Barrier for KeepInZone {
         let dh_dp = -ph * droot - (v - ph * pv) / r;
         out.push(row(
             index,
-            None,
-            h,
-            r_max - r,
-            &dh_dp,
-            &(-ph),
-            v,
-            &m.free_accel(p, v),
-            0.0,
+            (h, r_max - r),
+            (&dh_dp, &(-ph)),
+            s,
             m,
             &self.params,
         ));

@@ -1,5 +1,5 @@
-//! 5. Passively safe maneuver: if the thrusters failed now, the free drift
-//! would stay clear of the chief over the horizon.
+//! Constraint 5, passively safe maneuver: if the thrusters failed now, the
+//! free drift would stay clear of the chief over the horizon.
 //!
 //! h = min_{k=1..N} ‖p_free(k·Δt)‖ − r, with p_free(t) = Φ_rr(t)p + Φ_rv(t)v
 //! the closed-form CWH drift; ∇h at the minimising k is
@@ -133,14 +133,9 @@ impl Barrier for PassivelySafe {
         let h = d - self.params[3].value;
         out.push(row(
             index,
-            None,
-            h,
-            h,
-            &(rr.transpose() * u),
-            &(rv.transpose() * u),
-            v,
-            &m.free_accel(p, v),
-            0.0,
+            (h, h),
+            (&(rr.transpose() * u), &(rv.transpose() * u)),
+            s,
             m,
             &self.params,
         ));

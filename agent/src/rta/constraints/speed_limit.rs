@@ -1,4 +1,4 @@
-//! 3. Dynamic speed limit: slow down near the chief.
+//! Constraint 3, dynamic speed limit: slow down near the chief.
 //!
 //! h = v0 + v1·‖p‖_δ − ‖v‖_δ with ‖x‖_δ = √(Σx² + 1e-5) (smooth at 0).
 //! ∇ₚh = v1·p/‖p‖_δ, ∇ᵥh = −v/‖v‖_δ.
@@ -66,14 +66,9 @@ impl Barrier for SpeedLimit {
         let h = v0 + v1 * pn - vn;
         out.push(row(
             index,
-            None,
-            h,
-            h,
-            &(p * (v1 / pn)),
-            &(-v / vn),
-            v,
-            &m.free_accel(p, v),
-            0.0,
+            (h, h),
+            (&(p * (v1 / pn)), &(-v / vn)),
+            s,
             m,
             &self.params,
         ));

@@ -1,6 +1,6 @@
-//! 9. Translational sun keep-out: stay out of the cone of half-angle θ
-//! around the anti-sun direction from the chief, where looking at the chief
-//! means looking into the sun. The cone turns with the sun at −n about ẑ.
+//! Constraint 9, translational sun keep-out: stay out of the cone of
+//! half-angle θ around the anti-sun direction from the chief, where looking
+//! at the chief means looking into the sun. The cone turns with the sun at −n about ẑ.
 //!
 //! With ĉ = −ŝ, d = ‖p‖·sin(∠(ĉ, p) − θ) the distance to the cone surface,
 //! proj the nearest point on the surface, δp = p − proj and
@@ -104,6 +104,16 @@ impl Barrier for SunKeepOut {
         let two_a = 2.0 * self.params[4].value;
         let (p, v) = (&s.r_hill_m, &s.v_hill_mps);
         let theta = s.sun_hill[1].atan2(s.sun_hill[0]);
+        // On the cone axis the nearest surface point is not unique (and the
+        // AD of ‖p − (p·ĉ)ĉ‖ is singular): evaluate a micrometre off the axis.
+        let axis = nalgebra::Vector3::new(-theta.cos(), -theta.sin(), 0.0);
+        let off = p.cross(&axis).norm();
+        let p = if off < 1e-6 * (1.0 + p.norm()) {
+            p + axis.cross(&nalgebra::Vector3::z()).normalize() * 1e-6 * (1.0 + p.norm())
+        } else {
+            *p
+        };
+        let p = &p;
         let x = SVector::<f64, 7>::from([p[0], p[1], p[2], v[0], v[1], v[2], theta]);
         let (h, g) = gradient(|x| h_of(&x, half, m.n, two_a), &x);
         let (alpha, bias) = alpha_of(&self.params);
@@ -139,15 +149,18 @@ mod tests {
         let c = SunKeepOut::new(0.07812);
         let mut s = state([0.0; 3], [0.0; 3]);
         s.sun_hill = Vector3::new(1.0, 0.0, 0.0);
-        // On the sunward side: far from the cone (60° + 90° from the surface... d = r·sin(180° − 30°)).
-        s.r_hill_m = Vector3::new(50.0, 0.0, 0.0);
+        // Over the pole, 90° from the cone axis: d = r·sin(90° − 30°); at rest the
+        // cone's rotation is in-plane with δp, so δp·δv = 0.
+        s.r_hill_m = Vector3::new(0.0, 0.0, 50.0);
         let h = h_at(&c, &s, &m).unwrap();
-        let d = 50.0 * (std::f64::consts::PI - 30f64.to_radians()).sin();
-        // (The axis point is clamped a hair off the singular acos.)
+        let d = 50.0 * 60f64.to_radians().sin();
         assert!(
-            (h - ((2.0 * 0.07812 * d).sqrt() - 1e-3)).abs() < 1e-4,
+            (h - ((2.0 * 0.07812 * d).sqrt() - 1e-3)).abs() < 1e-9,
             "{h}"
         );
+        // On the axis itself (sunward) the value is finite and positive.
+        s.r_hill_m = Vector3::new(50.0, 0.0, 0.0);
+        assert!(h_at(&c, &s, &m).unwrap() > 1.0);
         // Straight behind the chief, inside the cone: negative.
         s.r_hill_m = Vector3::new(-50.0, 1.0, 0.0);
         assert!(h_at(&c, &s, &m).unwrap() < 0.0);

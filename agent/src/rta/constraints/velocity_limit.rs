@@ -1,4 +1,4 @@
-//! 6–8. Per-axis velocity limits: |v_k| ≤ v_lim for k = x, y, z.
+//! Constraints 6–8, per-axis velocity limits: |v_k| ≤ v_lim for k = x, y, z.
 //!
 //! h = v_lim² − v_k², ∇ᵥh = −2v_k·ê_k.
 
@@ -51,20 +51,14 @@ impl Barrier for VelocityLimit {
     }
     fn rows(&self, index: usize, s: &RtaState, m: &Model, out: &mut Vec<Row>) {
         let lim = self.params[3].value;
-        let (p, v) = (&s.r_hill_m, &s.v_hill_mps);
-        let vk = v[self.axis];
+        let vk = s.v_hill_mps[self.axis];
         let mut dv = Vector3::zeros();
         dv[self.axis] = -2.0 * vk;
         out.push(row(
             index,
-            None,
-            lim * lim - vk * vk,
-            lim * lim - vk * vk,
-            &Vector3::zeros(),
-            &dv,
-            v,
-            &m.free_accel(p, v),
-            0.0,
+            (lim * lim - vk * vk, lim * lim - vk * vk),
+            (&Vector3::zeros(), &dv),
+            s,
             m,
             &self.params,
         ));
