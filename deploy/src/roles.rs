@@ -33,7 +33,21 @@ fn runtime() -> anyhow::Result<tokio::runtime::Runtime> {
         .context("cannot start the tokio runtime")
 }
 
+/// For commands that only print (no network): die quietly on a closed pipe
+/// (`halo rta constraints | head`) instead of panicking in println!. Network
+/// roles keep Rust's default (SIGPIPE ignored) so a dropped TCP peer is an
+/// error, not a signal.
+fn quiet_on_broken_pipe() {
+    // SAFETY: resetting a signal disposition before any thread is started.
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+    }
+}
+
 pub fn dispatch(cli: Cli) -> anyhow::Result<ExitCode> {
+    if matches!(cli.command, Command::Scenario(_) | Command::Rta(_)) {
+        quiet_on_broken_pipe();
+    }
     match cli.command {
         Command::Up(args) => runtime()?.block_on(crate::up::up(args)),
         Command::Dynamics(args) => runtime()?.block_on(dynamics(args)),
