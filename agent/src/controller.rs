@@ -23,7 +23,7 @@ pub enum Primary {
 pub struct Controller {
     pub kind: ControllerKind,
     primary: Primary,
-    pointing: Pointing,
+    pub pointing: Pointing,
     thrust_max_n: f64,
 }
 

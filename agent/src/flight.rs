@@ -60,12 +60,7 @@ fn base_name(row_name: &str) -> &str {
 
 impl FlightSoftware {
     pub fn new(id: DeputyId, controller: ControllerKind, sc: &Scenario) -> Result<Self, RtaError> {
-        let model = Model {
-            n: sc.dynamics.mean_motion_radps,
-            mass_kg: sc.deputy.mass_kg,
-            u_max_n: sc.deputy.thrust_max_n,
-            dt_s: sc.mission.dt_s,
-        };
+        let model = Model::from_scenario(sc);
         let rta = match sc.rta.set.as_str() {
             "off" => None,
             set => Some(Rta::new(set, model, sc.rta.fuel_budget_mps)?),
@@ -101,6 +96,7 @@ impl FlightSoftware {
         }
         let cmd = self.controller.command(&obs, &self.knowledge);
         let mut thrust = cmd.thrust_hill_n;
+        let mut torque = cmd.torque_body_nm;
         let mut event = None;
         if let Some(rta) = self.rta.as_mut() {
             let state = RtaState {
@@ -121,9 +117,28 @@ impl FlightSoftware {
                     })
                     .collect(),
                 delta_v_used_mps: obs.delta_v_used_mps,
+                t_s: obs.t_s,
+                q_body_to_hill: obs.q_body_to_hill,
+                w_body_radps: obs.w_body_radps,
+                h_wheel_nms: obs.wheel_speed_radps * self.sc.deputy.wheel_inertia_kgm2,
+                temperature_k: obs.temperature_k,
+                battery_j: obs.battery_j,
+                battery_capacity_j: obs.battery_capacity_j,
             };
-            let d = rta.filter(&state, &cmd.thrust_hill_n).clone();
+            let mut d = rta.filter(&state, &cmd.thrust_hill_n).clone();
             thrust = nalgebra::Vector3::from(d.u_act);
+            if rta.has_torque_constraints() {
+                let td = rta.filter_torque(&state, &cmd.torque_body_nm).clone();
+                torque = nalgebra::Vector3::from(td.u_act);
+                // One decision record for the operator: thrust and torque reasons together.
+                d.intervened |= td.intervened;
+                d.binding.extend(td.binding);
+                d.slack_used += td.slack_used;
+                d.solve_time_us += td.solve_time_us;
+                if d.fallback.is_none() {
+                    d.fallback = td.fallback;
+                }
+            }
             let st = &mut self.stats;
             st.steps += 1;
             st.max_solve_time_us = st.max_solve_time_us.max(d.solve_time_us);
@@ -134,7 +149,7 @@ impl FlightSoftware {
             if d.fallback.is_some() {
                 st.fallbacks += 1;
             }
-            for r in rta.rows() {
+            for r in rta.rows().iter().chain(rta.torque_rows()) {
                 if r.phi < 0.0 {
                     let name = rta.constraint_names()[r.constraint];
                     *st.violations.entry(name.to_string()).or_default() += 1;
@@ -182,7 +197,7 @@ impl FlightSoftware {
                 deputy: self.id,
                 tick: obs.tick,
                 thrust_hill_n: thrust.into(),
-                torque_body_nm: cmd.torque_body_nm.into(),
+                torque_body_nm: torque.into(),
             },
             observation: obs,
             event,

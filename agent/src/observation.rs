@@ -40,6 +40,9 @@ pub struct Observation {
     pub sun_hill: Vector3<f64>,
     pub neighbors: Vec<Neighbor>,
     pub delta_v_used_mps: f64,
+    pub temperature_k: f64,
+    pub battery_j: f64,
+    pub battery_capacity_j: f64,
 }
 
 fn v3(name: &'static str, a: &[f64; 3]) -> Result<Vector3<f64>, ObservationError> {
@@ -97,6 +100,9 @@ impl TryFrom<&Sensors> for Observation {
             sun_hill: sun.normalize(),
             neighbors,
             delta_v_used_mps: finite("delta_v_used_mps", s.delta_v_used_mps)?,
+            temperature_k: finite("temperature_k", s.temperature_k)?,
+            battery_j: finite("battery_j", s.battery_j)?,
+            battery_capacity_j: finite("battery_capacity_j", s.battery_capacity_j)?.max(1.0),
         })
     }
 }

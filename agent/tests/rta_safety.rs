@@ -22,12 +22,7 @@ use proptest::prelude::*;
 const TWO_ORBITS: u64 = 12_236;
 
 fn model() -> Model {
-    Model {
-        n: 0.001027,
-        mass_kg: 12.0,
-        u_max_n: 1.0,
-        dt_s: 1.0,
-    }
+    Model::reference(1.0)
 }
 
 fn unit(a: [f64; 3]) -> Option<Vector3<f64>> {
@@ -67,6 +62,7 @@ fn safe_state(
             sun_hill: sun_hill(theta0, m.n, 0.0),
             peers,
             delta_v_used_mps: 0.0,
+            ..Default::default()
         };
         if rta.evaluate(&s).iter().any(|(_, h, _)| *h < 0.0) {
             return None;
@@ -145,5 +141,114 @@ proptest! {
     #[test]
     fn three_deputies_ramming_each_other_never_collide(a in draw(), b in draw(), c in draw(), th in 0.0f64..std::f64::consts::TAU, seed in any::<u64>()) {
         check("multi", Primary::TowardNeighbor, vec![a, b, c], th, seed)?;
+    }
+}
+
+/// Attitude (set `multi`, torque channel): random attitudes and rates inside the safe
+/// set, a primary that
+/// slews the camera into the sun (or spins the body up) at full torque, one
+/// orbit of the true rigid-body dynamics with reaction wheels: the boresight
+/// never comes closer to the sun than the exclusion angle and no body rate
+/// exceeds the limit.
+mod attitude {
+    use super::*;
+    use halo_dynamics::attitude::{RigidBody, WheelLimits, Wheels};
+    use halo_dynamics::constants::*;
+    use nalgebra::UnitQuaternion;
+
+    const EXCLUSION_DEG: f64 = 20.0;
+
+    fn run(
+        q0: UnitQuaternion<f64>,
+        w_rel0: Vector3<f64>,
+        theta0: f64,
+        spin: bool,
+    ) -> Result<(), TestCaseError> {
+        let m = model();
+        let n = m.n;
+        let lim = WheelLimits {
+            torque_max_nm: TORQUE_MAX_NM,
+            wheel_inertia_kgm2: WHEEL_INERTIA_KGM2,
+            wheel_speed_max_radps: WHEEL_SPEED_MAX_RADPS,
+            wheel_accel_max_radps2: WHEEL_ACCEL_MAX_RADPS2,
+        };
+        // Inertial frame = Hill at t = 0.
+        let w0 = w_rel0 + q0.inverse() * Vector3::new(0.0, 0.0, n);
+        let mut body = RigidBody::new(q0, w0, m.inertia_kgm2);
+        let mut wheels = Wheels::default();
+        let mut rta = Rta::new("multi", m, 20.0).unwrap();
+        let state = |body: &RigidBody, wheels: &Wheels, t: f64| {
+            let q = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), -n * t)
+                * body.q_body_to_inertial;
+            RtaState {
+                sun_hill: sun_hill(theta0, n, t),
+                t_s: t,
+                q_body_to_hill: q,
+                w_body_radps: body.w_body_radps,
+                h_wheel_nms: wheels.h_wheel_nms,
+                temperature_k: 290.0,
+                battery_j: 300_000.0,
+                battery_capacity_j: 360_000.0,
+                r_hill_m: Vector3::new(100.0, 0.0, 0.0),
+                ..Default::default()
+            }
+        };
+        // Only start inside the safe set of the high-order barrier (h ≥ 0 and ψ ≥ 0).
+        let s0 = state(&body, &wheels, 0.0);
+        let (h, hd, _, _) = halo_agent::rta::attitude::axis_terms(
+            &s0,
+            &m,
+            &Vector3::x(),
+            &s0.sun_hill,
+            &Vector3::new(0.0, 0.0, -n),
+            EXCLUSION_DEG.to_radians().cos(),
+            -1.0,
+        );
+        if h < 0.0 || hd + 0.05 * h < 0.0 {
+            return Err(TestCaseError::reject("outside the attitude safe set"));
+        }
+        for tick in 0..6118u64 {
+            let t = tick as f64;
+            let s = state(&body, &wheels, t);
+            let b = s.q_body_to_hill * Vector3::x();
+            let angle = b.dot(&s.sun_hill).clamp(-1.0, 1.0).acos().to_degrees();
+            prop_assert!(
+                angle >= EXCLUSION_DEG,
+                "t={t}: boresight {angle:.2}° from the sun"
+            );
+            let (w_rel, _) = halo_agent::rta::attitude::relative_rate(&s, &m);
+            prop_assert!(
+                w_rel.amax() <= BODY_RATE_MAX_RADPS,
+                "t={t}: body rate {} rad/s",
+                w_rel.amax()
+            );
+            let tau_des = if spin {
+                Vector3::repeat(TORQUE_MAX_NM)
+            } else {
+                // Slew the boresight into the sun at full torque.
+                let axis = s.q_body_to_hill.inverse() * b.cross(&s.sun_hill);
+                axis.map(|x| TORQUE_MAX_NM * x.signum())
+            };
+            let d = rta.filter_torque(&s, &tau_des);
+            let tau = wheels.achievable(&lim, &Vector3::from(d.u_act));
+            for _ in 0..4 {
+                body.step(&mut wheels, &tau, 0.25);
+            }
+        }
+        Ok(())
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig { cases: 250, max_global_rejects: 100_000, ..ProptestConfig::default() })]
+
+        #[test]
+        fn slewing_into_the_sun_is_stopped_short(e in prop::array::uniform3(-std::f64::consts::PI..std::f64::consts::PI), w in prop::array::uniform3(-0.02f64..0.02), th in 0.0f64..std::f64::consts::TAU) {
+            run(UnitQuaternion::from_euler_angles(e[0], e[1] / 2.0, e[2]), Vector3::from(w), th, false)?;
+        }
+
+        #[test]
+        fn spinning_up_is_held_at_the_rate_limit(e in prop::array::uniform3(-std::f64::consts::PI..std::f64::consts::PI), w in prop::array::uniform3(-0.02f64..0.02), th in 0.0f64..std::f64::consts::TAU) {
+            run(UnitQuaternion::from_euler_angles(e[0], e[1] / 2.0, e[2]), Vector3::from(w), th, true)?;
+        }
     }
 }

@@ -15,13 +15,9 @@ use std::process::ExitCode;
 
 /// The reference prediction model (CWH, 12 kg, 1 N per axis) at step `dt`.
 pub fn model(dt_s: f64) -> Model {
-    let sc = Scenario::default();
-    Model {
-        n: sc.dynamics.mean_motion_radps,
-        mass_kg: sc.deputy.mass_kg,
-        u_max_n: sc.deputy.thrust_max_n,
-        dt_s,
-    }
+    let mut sc = Scenario::default();
+    sc.mission.dt_s = dt_s;
+    Model::from_scenario(&sc)
 }
 
 #[derive(Debug, Deserialize)]
@@ -86,6 +82,7 @@ fn state_of(c: &Case) -> Result<(RtaState, Vector3<f64>), String> {
             sun_hill: sun.normalize(),
             peers,
             delta_v_used_mps: c.delta_v_used,
+            ..Default::default()
         },
         Vector3::from(c.u_des),
     ))
@@ -222,6 +219,7 @@ fn safe_initial(set: &str, k: usize, rng: &mut Lcg, m: &Model) -> anyhow::Result
                 sun_hill: Vector3::x(),
                 peers,
                 delta_v_used_mps: 0.0,
+                ..Default::default()
             };
             if probe.evaluate(&s).iter().any(|(_, h, _)| *h < 0.0) {
                 continue 'draw;

@@ -27,6 +27,7 @@ pub mod orbit;
 pub mod scenario;
 pub mod server;
 pub mod sun;
+pub mod thermal_power;
 pub mod world;
 
 pub use scenario::Scenario;

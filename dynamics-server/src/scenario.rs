@@ -218,6 +218,7 @@ pub struct Scenario {
     pub agents: Agents,
     pub guidance: Guidance,
     pub rta: RtaConfig,
+    pub thermal_power: crate::thermal_power::ThermalPower,
 }
 
 impl Default for Mission {
@@ -586,6 +587,36 @@ impl Scenario {
         non_negative!("guidance.min_pass_distance_m", g.min_pass_distance_m);
         non_negative!("guidance.deadband_mps", g.deadband_mps);
         positive!("guidance.pointing_gain_per_s", g.pointing_gain_per_s);
+        let tp = &self.thermal_power;
+        positive!("thermal_power.heat_capacity_jpk", tp.heat_capacity_jpk);
+        positive!("thermal_power.face_area_m2", tp.face_area_m2);
+        check(
+            "thermal_power.absorptivity",
+            tp.absorptivity,
+            (0.0..=1.0).contains(&tp.absorptivity),
+            "must be in [0, 1]",
+        )?;
+        check(
+            "thermal_power.emissivity",
+            tp.emissivity,
+            tp.emissivity > 0.0 && tp.emissivity <= 1.0,
+            "must be in (0, 1]",
+        )?;
+        non_negative!("thermal_power.internal_heat_w", tp.internal_heat_w);
+        non_negative!("thermal_power.space_temperature_k", tp.space_temperature_k);
+        positive!(
+            "thermal_power.initial_temperature_k",
+            tp.initial_temperature_k
+        );
+        positive!("thermal_power.battery_capacity_j", tp.battery_capacity_j);
+        check(
+            "thermal_power.initial_charge",
+            tp.initial_charge,
+            (0.0..=1.0).contains(&tp.initial_charge),
+            "must be a fraction in [0, 1]",
+        )?;
+        non_negative!("thermal_power.panel_peak_w", tp.panel_peak_w);
+        non_negative!("thermal_power.load_w", tp.load_w);
         if !["multi", "inspection-1v1", "off"].contains(&self.rta.set.as_str()) {
             return Err(ScenarioError::Range {
                 field: "rta.set",

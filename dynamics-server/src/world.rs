@@ -78,6 +78,10 @@ pub struct Deputy {
     /// Propellant used, kg: Σ‖u‖₁·dt/(Isp·g0) (one thruster per axis direction).
     pub fuel_used_kg: f64,
     pub keep_out_entries: u32,
+    pub temperature_k: f64,
+    pub battery_j: f64,
+    pub max_temperature_k: f64,
+    pub min_battery_j: f64,
     in_chief_collision: bool,
     in_keep_out: bool,
     noise: ChaCha8Rng,
@@ -118,6 +122,8 @@ pub struct DeputyReport {
     pub body_rate_exceedances: u64,
     pub fuel_used_kg: f64,
     pub keep_out_entries: u32,
+    pub max_temperature_k: f64,
+    pub min_battery_fraction: f64,
 }
 
 #[derive(Debug, thiserror::Error)]
@@ -393,6 +399,12 @@ impl World {
             body_rate_exceedances: 0,
             fuel_used_kg: 0.0,
             keep_out_entries: 0,
+            temperature_k: self.sc.thermal_power.initial_temperature_k,
+            battery_j: self.sc.thermal_power.initial_charge
+                * self.sc.thermal_power.battery_capacity_j,
+            max_temperature_k: self.sc.thermal_power.initial_temperature_k,
+            min_battery_j: self.sc.thermal_power.initial_charge
+                * self.sc.thermal_power.battery_capacity_j,
             in_chief_collision: false,
             in_keep_out: r.norm() < self.sc.safety.keep_out_m,
             noise: ChaCha8Rng::seed_from_u64(stream_seed(
@@ -533,9 +545,31 @@ impl World {
             Some(f) => hill_to_inertial(f),
         };
         self.check_rates();
+        self.update_thermal_power();
         self.check_chief_distances();
         self.update_pair_distances();
         self.inspect();
+    }
+
+    fn update_thermal_power(&mut self) {
+        let tp = self.sc.thermal_power;
+        let sun = self.sun_hill();
+        let q_inertial_to_hill = self.q_hill_to_inertial.inverse();
+        for d in self.deputies.values_mut() {
+            let q = q_inertial_to_hill * d.body.q_body_to_inertial;
+            let (t, e) = tp.step(
+                d.temperature_k,
+                d.battery_j,
+                &(q * Vector3::x()),
+                &(q * Vector3::z()),
+                &sun,
+                self.dt,
+            );
+            d.temperature_k = t;
+            d.battery_j = e;
+            d.max_temperature_k = d.max_temperature_k.max(t);
+            d.min_battery_j = d.min_battery_j.min(e);
+        }
     }
 
     fn check_rates(&mut self) {
@@ -705,6 +739,9 @@ impl World {
             new_points: d.new_points.clone(),
             neighbors,
             delta_v_used_mps: d.delta_v_mps,
+            temperature_k: d.temperature_k,
+            battery_j: d.battery_j,
+            battery_capacity_j: self.sc.thermal_power.battery_capacity_j,
         })
     }
 
@@ -731,6 +768,8 @@ impl World {
                 body_rate_exceedances: d.body_rate_exceedances,
                 fuel_used_kg: d.fuel_used_kg,
                 keep_out_entries: d.keep_out_entries,
+                max_temperature_k: d.max_temperature_k,
+                min_battery_fraction: d.min_battery_j / self.sc.thermal_power.battery_capacity_j,
             })
             .collect()
     }

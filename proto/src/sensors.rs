@@ -47,6 +47,11 @@ pub struct Sensors {
     pub neighbors: Vec<NeighborState>,
     /// Δv spent so far, from the propulsion system's own accounting (‖u‖₁/m·dt summed).
     pub delta_v_used_mps: f64,
+    /// Camera-face temperature, K.
+    pub temperature_k: f64,
+    /// Battery charge and capacity, J.
+    pub battery_j: f64,
+    pub battery_capacity_j: f64,
 }
 
 impl Message for Sensors {

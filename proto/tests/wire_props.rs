@@ -36,12 +36,12 @@ prop_compose! {
         r in v3(), v in v3(), q in v4(), w in v3(), wheel in v3(), qc in v4(), wc in v3(), sun in v3(),
         new_points in prop::collection::vec(any::<u16>(), 0..120),
         neighbors in prop::collection::vec((id(), v3(), v3()), 0..6),
-        dv in f()) -> Sensors {
+        dv in f(), temp in f(), batt in f()) -> Sensors {
         Sensors { deputy, tick, t_s, dt_s, r_hill_m: r, v_hill_mps: v, q_body_to_hill: q,
             w_body_radps: w, wheel_speed_radps: wheel, q_chief_to_hill: qc, w_chief_body_radps: wc,
             sun_hill: sun, new_points,
             neighbors: neighbors.into_iter().map(|(id, r_hill_m, v_hill_mps)| NeighborState { id, r_hill_m, v_hill_mps }).collect(),
-            delta_v_used_mps: dv }
+            delta_v_used_mps: dv, temperature_k: temp, battery_j: batt, battery_capacity_j: batt.abs() + 1.0 }
     }
 }
 prop_compose! {

@@ -8,8 +8,51 @@
 //!   ẏ = −2n·x), after which the deputy coasts on a closed ellipse at no
 //!   cost: the passively safe parking orbit the fuel limit latches onto.
 
+use crate::pointing::Pointing;
 use crate::rta::constraint::{Model, RtaState};
 use nalgebra::Vector3;
+
+/// Attitude backups of the switching constraints (temperature, battery).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum AttitudeBackup {
+    /// Turn this body axis away from the sun.
+    AxisAwayFromSun(Vector3<f64>),
+    /// Turn this body axis to the sun.
+    AxisToSun(Vector3<f64>),
+}
+
+/// Torque of an attitude backup: the same pointing law the deputy flies,
+/// aimed at ±sun (which turns at −n about ẑ).
+pub fn attitude_backup_torque(b: AttitudeBackup, s: &RtaState, m: &Model) -> Vector3<f64> {
+    let pd = Pointing {
+        inertia_kgm2: m.inertia_kgm2,
+        wheel_inertia_kgm2: 1.0,
+        torque_max_nm: m.torque_max_nm,
+        rate_max_radps: halo_dynamics::constants::BODY_RATE_MAX_RADPS,
+        pointing_gain_per_s: 0.1,
+        rate_gain_per_s: 0.5,
+        w_hill_radps: Vector3::new(0.0, 0.0, m.n),
+    };
+    let sun_rate = Vector3::new(0.0, 0.0, -m.n);
+    let (axis, target) = match b {
+        AttitudeBackup::AxisAwayFromSun(a) => (a, -s.sun_hill),
+        AttitudeBackup::AxisToSun(a) => (a, s.sun_hill),
+    };
+    pd.point(
+        &s.q_body_to_hill,
+        &s.w_body_radps,
+        &s.h_wheel_nms,
+        &axis,
+        &target,
+        &sun_rate,
+    )
+}
+
+/// Rate damping: the attitude fallback when the torque QP has no solution.
+pub fn rate_damping(s: &RtaState, m: &Model) -> Vector3<f64> {
+    let (w_rel, _) = crate::rta::attitude::relative_rate(s, m);
+    saturate(-m.inertia_kgm2.component_mul(&w_rel) * 0.5, m.torque_max_nm)
+}
 
 fn saturate(u: Vector3<f64>, u_max: f64) -> Vector3<f64> {
     u.map(|x| {

@@ -14,6 +14,16 @@ pub struct RtaState {
     pub peers: Vec<Peer>,
     /// Δv spent so far, m/s.
     pub delta_v_used_mps: f64,
+    /// Simulated time, s (for scheduled constraints).
+    pub t_s: f64,
+    /// Attitude: body → Hill, inertial body rate (body axes), wheel momentum (body axes).
+    pub q_body_to_hill: nalgebra::UnitQuaternion<f64>,
+    pub w_body_radps: Vector3<f64>,
+    pub h_wheel_nms: Vector3<f64>,
+    /// Camera-face temperature, K; battery charge and capacity, J.
+    pub temperature_k: f64,
+    pub battery_j: f64,
+    pub battery_capacity_j: f64,
 }
 
 #[derive(Debug, Clone)]
@@ -26,13 +36,60 @@ pub struct Peer {
     pub cooperative: bool,
 }
 
-/// The RTA's prediction model: CWH with thrust in Hill's axes.
+/// The RTA's prediction model: CWH with thrust in Hill's axes, rigid-body
+/// attitude with reaction wheels, and the thermal/power models.
 #[derive(Debug, Clone, Copy)]
 pub struct Model {
     pub n: f64,
     pub mass_kg: f64,
     pub u_max_n: f64,
     pub dt_s: f64,
+    pub inertia_kgm2: Vector3<f64>,
+    pub torque_max_nm: f64,
+    pub wheel_inertia_kgm2: f64,
+    pub wheel_speed_max_radps: f64,
+    pub thermal_power: halo_dynamics::thermal_power::ThermalPower,
+}
+
+impl Model {
+    /// The deputy of a scenario.
+    pub fn from_scenario(sc: &halo_dynamics::Scenario) -> Self {
+        Self {
+            n: sc.dynamics.mean_motion_radps,
+            mass_kg: sc.deputy.mass_kg,
+            u_max_n: sc.deputy.thrust_max_n,
+            dt_s: sc.mission.dt_s,
+            inertia_kgm2: Vector3::from(sc.deputy.inertia_kgm2),
+            torque_max_nm: sc.deputy.torque_max_nm,
+            wheel_inertia_kgm2: sc.deputy.wheel_inertia_kgm2,
+            wheel_speed_max_radps: sc.deputy.wheel_speed_max_radps,
+            thermal_power: sc.thermal_power,
+        }
+    }
+
+    /// The reference deputy (12 kg, 1 N, 0.0573 kg·m², 1 mN·m) at step `dt_s`.
+    pub fn reference(dt_s: f64) -> Self {
+        use halo_dynamics::constants::*;
+        Self {
+            n: MEAN_MOTION_RADPS,
+            mass_kg: DEPUTY_MASS_KG,
+            u_max_n: THRUST_MAX_N,
+            dt_s,
+            inertia_kgm2: Vector3::repeat(DEPUTY_INERTIA_KGM2),
+            torque_max_nm: TORQUE_MAX_NM,
+            wheel_inertia_kgm2: WHEEL_INERTIA_KGM2,
+            wheel_speed_max_radps: WHEEL_SPEED_MAX_RADPS,
+            thermal_power: Default::default(),
+        }
+    }
+}
+
+/// Which actuator a barrier constrains.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Channel {
+    Thrust,
+    Torque,
 }
 
 impl Model {
@@ -164,6 +221,21 @@ pub enum Hardness {
 pub trait Barrier: Send + std::fmt::Debug {
     fn name(&self) -> &'static str;
     fn hardness(&self) -> Hardness;
+    /// The actuator its rows constrain.
+    fn channel(&self) -> Channel {
+        Channel::Thrust
+    }
+    /// Switching constraints: the backup attitude to fly instead, if the
+    /// prediction says the constraint would be violated (with hysteresis
+    /// through `latched`). Barrier constraints return `None`.
+    fn switch(
+        &self,
+        _s: &RtaState,
+        _m: &Model,
+        _latched: bool,
+    ) -> Option<crate::rta::backup::AttitudeBackup> {
+        None
+    }
     /// One paragraph for the operator's help card: what is kept, how.
     fn help(&self) -> &'static str;
     fn params(&self) -> &[Param];
@@ -348,12 +420,7 @@ pub mod test_support {
     }
 
     pub fn model() -> Model {
-        Model {
-            n: 0.001027,
-            mass_kg: 12.0,
-            u_max_n: 1.0,
-            dt_s: 1.0,
-        }
+        Model::reference(1.0)
     }
 
     pub fn state(p: [f64; 3], v: [f64; 3]) -> RtaState {
@@ -361,8 +428,10 @@ pub mod test_support {
             r_hill_m: Vector3::from(p),
             v_hill_mps: Vector3::from(v),
             sun_hill: Vector3::new(0.6, -0.8, 0.0),
-            peers: Vec::new(),
-            delta_v_used_mps: 0.0,
+            temperature_k: 290.0,
+            battery_j: 288_000.0,
+            battery_capacity_j: 360_000.0,
+            ..Default::default()
         }
     }
 }

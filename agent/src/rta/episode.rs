@@ -150,6 +150,10 @@ pub fn run_episode(e: &Episode, record_times: bool) -> Result<EpisodeResult, Rta
                 sun_hill: sun,
                 peers,
                 delta_v_used_mps: dv[i],
+                temperature_k: 290.0,
+                battery_j: 1.0,
+                battery_capacity_j: 1.0,
+                ..Default::default()
             };
             let rta = &mut rtas[i];
             let d = rta.filter(&s, &u_des);

@@ -1,9 +1,11 @@
 //! The RTA filter: ASIF on the barrier rows, switching fuel limit, backup
 //! fallback, and the decision record.
 
-use crate::rta::backup::{braking, nmt_entry, nmt_entry_cost};
-use crate::rta::constraint::{Barrier, Hardness, Model, Param, ParamError, Row, RtaState};
-use crate::rta::qp::{project, solve_with_slack, HalfSpace};
+use crate::rta::backup::{
+    attitude_backup_torque, braking, nmt_entry, nmt_entry_cost, rate_damping,
+};
+use crate::rta::constraint::{Barrier, Channel, Hardness, Model, Param, ParamError, Row, RtaState};
+use crate::rta::qp::{box_rows, solve, HalfSpace, Solved};
 use crate::rta::sets;
 use nalgebra::Vector3;
 use serde::Serialize;
@@ -104,6 +106,10 @@ pub struct Rta {
     rows: Vec<Row>,
     half: Vec<HalfSpace>,
     decision: Decision,
+    torque_rows: Vec<Row>,
+    torque_decision: Decision,
+    /// Per slot: a switching constraint's backup is flying.
+    switched: Vec<bool>,
 }
 
 fn row_name(slots: &[Slot], r: &Row) -> String {
@@ -134,6 +140,9 @@ impl Rta {
             rows: Vec::with_capacity(32),
             half: Vec::with_capacity(40),
             decision: Decision::default(),
+            torque_rows: Vec::with_capacity(16),
+            torque_decision: Decision::default(),
+            switched: Vec::new(),
         })
     }
 
@@ -229,14 +238,33 @@ impl Rta {
             .collect()
     }
 
-    /// All rows (h, gradient terms) at `s` for enabled constraints; `rows()` reads them.
-    fn build_rows(&mut self, s: &RtaState) {
-        self.rows.clear();
+    /// Rows at `s` of the enabled constraints on `channel`, into `out`.
+    fn build(&self, s: &RtaState, channel: Channel, out: &mut Vec<Row>) {
+        out.clear();
         for (i, slot) in self.slots.iter().enumerate() {
-            if slot.enabled {
-                slot.barrier.rows(i, s, &self.model, &mut self.rows);
+            if slot.enabled && slot.barrier.channel() == channel {
+                slot.barrier.rows(i, s, &self.model, out);
             }
         }
+    }
+
+    /// Thrust-channel rows at `s`; `rows()` reads them.
+    fn build_rows(&mut self, s: &RtaState) {
+        let mut rows = std::mem::take(&mut self.rows);
+        self.build(s, Channel::Thrust, &mut rows);
+        self.rows = rows;
+    }
+
+    /// Does the set constrain torque at all?
+    pub fn has_torque_constraints(&self) -> bool {
+        self.slots
+            .iter()
+            .any(|s| s.barrier.channel() == Channel::Torque)
+    }
+
+    /// The torque-channel rows of the last torque step.
+    pub fn torque_rows(&self) -> &[Row] {
+        &self.torque_rows
     }
 
     /// The rows of the last filter step.
@@ -259,6 +287,149 @@ impl Rta {
             .collect()
     }
 
+    /// Filter one torque command (attitude constraints 10, 11, 14 as barrier
+    /// rows; 12 and 13 as switching constraints with attitude backups).
+    pub fn filter_torque(&mut self, s: &RtaState, tau_des: &Vector3<f64>) -> &Decision {
+        let t0 = Instant::now();
+        let m = self.model;
+        let tau_des_ok = if tau_des.iter().all(|x| x.is_finite()) {
+            *tau_des
+        } else {
+            Vector3::zeros()
+        };
+        if self.switched.len() != self.slots.len() {
+            self.switched = vec![false; self.slots.len()];
+        }
+        // Switching constraints first: the highest-priority one that trips flies its backup.
+        let mut target = tau_des_ok;
+        let mut fallback = None;
+        for (i, slot) in self.slots.iter().enumerate() {
+            if !slot.enabled || slot.barrier.channel() != Channel::Torque {
+                self.switched[i] = false;
+                continue;
+            }
+            let sw = slot.barrier.switch(s, &m, self.switched[i]);
+            self.switched[i] = sw.is_some();
+            if let (Some(b), None) = (sw, &fallback) {
+                target = attitude_backup_torque(b, s, &m);
+                fallback = Some(format!(
+                    "{}: predicted violation; flying the {:?} backup",
+                    slot.barrier.name(),
+                    b
+                ));
+            }
+        }
+        let mut rows = std::mem::take(&mut self.torque_rows);
+        self.build(s, Channel::Torque, &mut rows);
+        // Torque box, per axis: a wheel at its speed limit cannot push further
+        // (body torque +τ spins the wheel by −τ).
+        let mut half = Vec::with_capacity(6 + rows.len());
+        let wheel_speed = s.h_wheel_nms / m.wheel_inertia_kgm2;
+        for k in 0..3 {
+            let mut e = Vector3::zeros();
+            e[k] = 1.0;
+            let hi = if wheel_speed[k] <= -m.wheel_speed_max_radps {
+                0.0
+            } else {
+                m.torque_max_nm
+            };
+            let lo = if wheel_speed[k] >= m.wheel_speed_max_radps {
+                0.0
+            } else {
+                -m.torque_max_nm
+            };
+            half.push(HalfSpace {
+                g: -e,
+                b: -hi,
+                slack_weight: None,
+            });
+            half.push(HalfSpace {
+                g: e,
+                b: lo,
+                slack_weight: None,
+            });
+        }
+        let mut soft_rank = 0u32;
+        let mut last = usize::MAX;
+        for r in rows.iter_mut() {
+            if !(r.lg.iter().all(|x| x.is_finite()) && r.lf.is_finite() && r.alpha.is_finite()) {
+                r.lg = Vector3::zeros();
+                r.lf = 0.0;
+                r.alpha = 0.0;
+            }
+            if r.constraint != last {
+                soft_rank += 1;
+                last = r.constraint;
+            }
+            // Torque rows are all soft, ranked like the thrust rows.
+            let w = TOP_SLACK_WEIGHT / SLACK_WEIGHT_RATIO.powi(soft_rank as i32 - 1);
+            half.push(HalfSpace {
+                g: r.lg,
+                b: -r.lf - r.alpha,
+                slack_weight: Some(w),
+            });
+        }
+        let mut slack = vec![0.0; half.len()];
+        let (mut tau, path) = match solve(&target, &half) {
+            Solved::Pass(u) => (u, SolverPath::Pass),
+            Solved::Exact(u) => (u, SolverPath::Exact),
+            Solved::Slack(sol) => {
+                slack = sol.slack;
+                (sol.u, SolverPath::Clarabel)
+            }
+            Solved::Failed(e) => {
+                fallback = Some(format!("rate damping: {e}"));
+                (rate_damping(s, &m), SolverPath::Backup)
+            }
+        };
+        if !tau.iter().all(|x| x.is_finite()) {
+            tau = rate_damping(s, &m);
+            fallback = Some("rate damping: non-finite filter output".to_string());
+        }
+        tau = tau.map(|x| x.clamp(-m.torque_max_nm, m.torque_max_nm));
+        let d = &mut self.torque_decision;
+        d.u_des = tau_des_ok.into();
+        d.u_act = tau.into();
+        d.deviation_n = (tau - tau_des_ok).norm();
+        // 1 % of the torque limit counts as an intervention.
+        d.intervened = d.deviation_n > 0.01 * m.torque_max_nm || fallback.is_some();
+        d.path = Some(path);
+        d.fallback = fallback;
+        d.slack_used = slack.iter().sum();
+        d.binding.clear();
+        d.min_h = f64::INFINITY;
+        d.min_h_name.clear();
+        for (i, r) in rows.iter().enumerate() {
+            let hs = &half[6 + i];
+            let tol = 1e-9 * (1.0 + hs.b.abs());
+            if r.phi < d.min_h {
+                d.min_h = r.phi;
+                d.min_h_name = row_name(&self.slots, r);
+            }
+            let active = (hs.g.dot(&tau) - hs.b + slack[6 + i]).abs() <= tol.max(1e-9)
+                || hs.g.dot(&tau_des_ok) < hs.b - tol;
+            if d.intervened && active && hs.g.norm() > 0.0 {
+                d.binding.push(RowReport {
+                    name: row_name(&self.slots, r),
+                    h: r.h,
+                    slack: slack[6 + i],
+                });
+            }
+        }
+        for (i, sw) in self.switched.iter().enumerate() {
+            if *sw {
+                d.binding.push(RowReport {
+                    name: self.slots[i].barrier.name().to_string(),
+                    h: 0.0,
+                    slack: 0.0,
+                });
+            }
+        }
+        d.solve_time_us = t0.elapsed().as_secs_f64() * 1e6;
+        self.torque_rows = rows;
+        &self.torque_decision
+    }
+
     /// Filter one command.
     pub fn filter(&mut self, s: &RtaState, u_des: &Vector3<f64>) -> &Decision {
         let t0 = Instant::now();
@@ -271,20 +442,7 @@ impl Rta {
         };
         // Thrust box (6 rows), then one row per barrier.
         self.half.clear();
-        for k in 0..3 {
-            let mut e = Vector3::zeros();
-            e[k] = 1.0;
-            self.half.push(HalfSpace {
-                g: -e,
-                b: -m.u_max_n,
-                slack_weight: None,
-            });
-            self.half.push(HalfSpace {
-                g: e,
-                b: -m.u_max_n,
-                slack_weight: None,
-            });
-        }
+        box_rows(m.u_max_n, &mut self.half);
         let mut soft_rank = 0u32;
         let mut last_constraint = usize::MAX;
         // A row with a non-finite coefficient would poison the QP: replace it
@@ -337,20 +495,18 @@ impl Rta {
             u_des_ok
         };
         let mut slack = vec_zero_like(self.half.len());
-        let (mut u, mut path, mut fallback) = match project(&target, &self.half) {
-            Some((u, _, 0)) => (u, SolverPath::Pass, None),
-            Some((u, _, _)) => (u, SolverPath::Exact, None),
-            None => match solve_with_slack(&target, &self.half) {
-                Ok(sol) => {
-                    slack = sol.slack;
-                    (sol.u, SolverPath::Clarabel, None)
-                }
-                Err(e) => (
-                    braking(s, &m),
-                    SolverPath::Backup,
-                    Some(format!("braking: {e}")),
-                ),
-            },
+        let (mut u, mut path, mut fallback) = match solve(&target, &self.half) {
+            Solved::Pass(u) => (u, SolverPath::Pass, None),
+            Solved::Exact(u) => (u, SolverPath::Exact, None),
+            Solved::Slack(sol) => {
+                slack = sol.slack;
+                (sol.u, SolverPath::Clarabel, None)
+            }
+            Solved::Failed(e) => (
+                braking(s, &m),
+                SolverPath::Backup,
+                Some(format!("braking: {e}")),
+            ),
         };
         // Never pass an unbounded command, whatever produced it.
         if !u.iter().all(|x| x.is_finite()) {
@@ -509,6 +665,11 @@ mod tests {
             "velocity_x",
             "velocity_y",
             "velocity_z",
+            "angular_velocity",
+            "attitude_sun_exclusion",
+            "temperature",
+            "battery",
+            "comm_pointing",
         ]
         .iter()
         .map(|s| s.to_string())

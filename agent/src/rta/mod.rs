@@ -24,6 +24,7 @@
 //! [`backup`] (verified backup controllers), [`sets`] (named constraint
 //! sets), [`filter`] (the filter itself).
 
+pub mod attitude;
 pub mod backup;
 pub mod constraint;
 pub mod constraints;

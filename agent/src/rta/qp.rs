@@ -106,6 +106,51 @@ pub fn project(
     None
 }
 
+/// How a box-plus-rows problem was solved.
+#[derive(Debug, Clone)]
+pub enum Solved {
+    /// u_des already satisfied every row.
+    Pass(Vector3<f64>),
+    /// Exact projection with every row held.
+    Exact(Vector3<f64>),
+    /// clarabel with slack on the soft rows.
+    Slack(SlackSolution),
+    /// No solution: the caller must fly a backup.
+    Failed(QpError),
+}
+
+/// The filter's solve: pass-through, else exact projection with every row
+/// held, else the weighted slack QP (clarabel), else fail (the caller flies
+/// a backup).
+pub fn solve(u_des: &Vector3<f64>, rows: &[HalfSpace]) -> Solved {
+    match project(u_des, rows) {
+        Some((u, _, 0)) => Solved::Pass(u),
+        Some((u, _, _)) => Solved::Exact(u),
+        None => match solve_with_slack(u_des, rows) {
+            Ok(s) => Solved::Slack(s),
+            Err(e) => Solved::Failed(e),
+        },
+    }
+}
+
+/// The thrust or torque box ±`u_max` per axis as six rows.
+pub fn box_rows(u_max: f64, out: &mut Vec<HalfSpace>) {
+    for k in 0..3 {
+        let mut e = Vector3::zeros();
+        e[k] = 1.0;
+        out.push(HalfSpace {
+            g: -e,
+            b: -u_max,
+            slack_weight: None,
+        });
+        out.push(HalfSpace {
+            g: e,
+            b: -u_max,
+            slack_weight: None,
+        });
+    }
+}
+
 /// Result of the slack formulation.
 #[derive(Debug, Clone)]
 pub struct SlackSolution {

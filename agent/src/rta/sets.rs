@@ -6,18 +6,23 @@
 //!   constants, α gains and biases, a_max = u_max/m − 3n²·r_max − 2n·v_max
 //!   = 0.07812 m/s², and the 6 thrust box rows ±1 N.
 //! * `multi` (default): `inspection-1v1` plus one deputy_collision row per
-//!   sensed neighbour, and the fuel limit as a switching constraint. Its
+//!   sensed neighbour, the fuel limit as a switching constraint, and the
+//!   torque-channel constraints angular_velocity, attitude_sun_exclusion,
+//!   temperature, battery and comm_pointing. Its
 //!   collision barriers keep a 0.5 m margin over the 10 m collision
 //!   distance: with a 1 s zero-order-hold step, a deputy held on the exact
 //!   barrier boundary grazes it by millimetres.
-//! * `off`: no filtering (for comparisons only; `halo up` warns).
+//! * `off`: no filtering (for comparisons only).
 
 use crate::rta::constraint::{reference_a_max, Barrier, Model};
 use crate::rta::constraints::{
-    chief_collision::ChiefCollision, deputy_collision::DeputyCollision, keep_in_zone::KeepInZone,
-    passively_safe::PassivelySafe, speed_limit::SpeedLimit, sun_keep_out::SunKeepOut,
+    angular_velocity::AngularVelocity, attitude_sun_exclusion::AttitudeSunExclusion,
+    battery::Battery, chief_collision::ChiefCollision, comm_pointing::CommPointing,
+    deputy_collision::DeputyCollision, keep_in_zone::KeepInZone, passively_safe::PassivelySafe,
+    speed_limit::SpeedLimit, sun_keep_out::SunKeepOut, temperature::Temperature,
     velocity_limit::VelocityLimit,
 };
+use halo_dynamics::constants::BODY_RATE_MAX_RADPS;
 
 pub const SET_NAMES: [&str; 3] = ["inspection-1v1", "multi", "off"];
 
@@ -49,6 +54,11 @@ pub fn build(name: &str, m: &Model) -> Option<(Vec<Box<dyn Barrier>>, bool)> {
             let mut v = reference();
             v[0] = Box::new(ChiefCollision::with_margin(a, MARGIN_M));
             v.insert(1, Box::new(DeputyCollision::with_margin(a, MARGIN_M)));
+            v.push(Box::new(AngularVelocity::new(BODY_RATE_MAX_RADPS)));
+            v.push(Box::new(AttitudeSunExclusion::default()));
+            v.push(Box::new(Temperature::default()));
+            v.push(Box::new(Battery::default()));
+            v.push(Box::new(CommPointing::default()));
             Some((v, true))
         }
         "off" => Some((Vec::new(), false)),

@@ -3,12 +3,17 @@
 //! algebra is long), its parameters with units and ranges, and a help text.
 //! Every gradient is tested against finite differences.
 
+pub mod angular_velocity;
+pub mod attitude_sun_exclusion;
+pub mod battery;
 pub mod chief_collision;
+pub mod comm_pointing;
 pub mod deputy_collision;
 pub mod keep_in_zone;
 pub mod passively_safe;
 pub mod speed_limit;
 pub mod sun_keep_out;
+pub mod temperature;
 pub mod velocity_limit;
 
 use nalgebra::Vector3;

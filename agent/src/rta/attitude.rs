@@ -1,0 +1,122 @@
+//! Attitude kinematics shared by the torque-channel constraints.
+//!
+//! For a body axis e (a = R·e in Hill's frame, R = body → Hill) and a
+//! target direction d in Hill's frame turning at ω_d:
+//!
+//! * ω_rel = ω − Rᵀ·Ω (body rate relative to Hill, Ω = n ẑ), ω_h = R·ω_rel
+//! * ω̇_rel = J⁻¹(τ − ω × (Jω + h_w)) + ω_rel × RᵀΩ
+//! * ȧ = ω_h × a, ä = (R·ω̇_rel) × a + ω_h × (ω_h × a)
+//! * ḋ = ω_d × d, d̈ = ω_d × (ω_d × d)
+//!
+//! so g(a·d) has second derivative linear in the torque τ: the constraints
+//! on pointing are of relative degree 2, enforced as high-order CBFs
+//! (Xiao & Belta 2019): ψ = ḣ + k₁h ≥ 0 kept by ψ̇ + k₂ψ ≥ 0.
+
+use crate::rta::constraint::{Model, RtaState};
+use nalgebra::Vector3;
+
+/// Body rate relative to Hill's frame (body axes) and the drift of its derivative.
+pub fn relative_rate(s: &RtaState, m: &Model) -> (Vector3<f64>, Vector3<f64>) {
+    let omega_body = s.q_body_to_hill.inverse() * Vector3::new(0.0, 0.0, m.n);
+    let w = s.w_body_radps;
+    let w_rel = w - omega_body;
+    let jw = m.inertia_kgm2.component_mul(&w);
+    // Euler's equations with wheels (Markley & Crassidis eq. 3.147) plus the rotating-frame term.
+    let drift =
+        (-w.cross(&(jw + s.h_wheel_nms))).component_div(&m.inertia_kgm2) + w_rel.cross(&omega_body);
+    (w_rel, drift)
+}
+
+/// h = σ·(a·d − c), its first derivative, the torque-free part of its
+/// second derivative, and the torque coefficients of the second derivative.
+pub fn axis_terms(
+    s: &RtaState,
+    m: &Model,
+    axis_body: &Vector3<f64>,
+    d: &Vector3<f64>,
+    w_d: &Vector3<f64>,
+    c: f64,
+    sigma: f64,
+) -> (f64, f64, f64, Vector3<f64>) {
+    let r = s.q_body_to_hill;
+    let a = r * axis_body;
+    let (w_rel, drift) = relative_rate(s, m);
+    let w_h = r * w_rel;
+    let a_dot = w_h.cross(&a);
+    let d_dot = w_d.cross(d);
+    let d_ddot = w_d.cross(&d_dot);
+    let k = r.inverse() * a.cross(d);
+    let h = sigma * (a.dot(d) - c);
+    let h_dot = sigma * (a_dot.dot(d) + a.dot(&d_dot));
+    let h_ddot_drift = sigma
+        * (drift.dot(&k) + w_h.cross(&a_dot).dot(d) + 2.0 * a_dot.dot(&d_dot) + a.dot(&d_ddot));
+    let lg = k.component_div(&m.inertia_kgm2) * sigma;
+    (h, h_dot, h_ddot_drift, lg)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::rta::constraint::test_support::{model, state};
+    use halo_dynamics::attitude::{RigidBody, Wheels};
+    use nalgebra::UnitQuaternion;
+
+    /// The geometry of the test: body +x against a sun direction turning at −n.
+    struct Probe {
+        axis: Vector3<f64>,
+        d0: Vector3<f64>,
+        w_d: Vector3<f64>,
+    }
+
+    /// h(t) of (a·d − 0.3) along the true attitude dynamics with constant τ.
+    fn h_along(
+        q0: UnitQuaternion<f64>,
+        w0: Vector3<f64>,
+        tau: Vector3<f64>,
+        t: f64,
+        m: &Model,
+        p: &Probe,
+    ) -> f64 {
+        // Inertial frame = Hill at t = 0; Hill turns at n about z.
+        let mut body = RigidBody::new(q0, w0, m.inertia_kgm2);
+        let mut wheels = Wheels::default();
+        let steps = 200;
+        let h = t / steps as f64;
+        for _ in 0..steps {
+            body.step(&mut wheels, &tau, h);
+        }
+        let hill_to_inertial = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), m.n * t);
+        let q_body_to_hill = hill_to_inertial.inverse() * body.q_body_to_inertial;
+        let d = UnitQuaternion::from_scaled_axis(p.w_d * t) * p.d0;
+        (q_body_to_hill * p.axis).dot(&d) - 0.3
+    }
+
+    #[test]
+    fn derivatives_match_finite_differences_of_the_true_motion() {
+        let m = model();
+        let q0 = UnitQuaternion::from_euler_angles(0.3, -0.2, 0.9);
+        let w0 = Vector3::new(0.01, -0.02, 0.015);
+        let tau = Vector3::new(4e-4, -7e-4, 2e-4);
+        let axis = Vector3::x();
+        let d0 = Vector3::new(0.6, -0.8, 0.0);
+        let w_d = Vector3::new(0.0, 0.0, -m.n);
+        let mut s = state([50.0, 0.0, 0.0], [0.0; 3]);
+        s.q_body_to_hill = q0;
+        s.w_body_radps = w0;
+        let (h, hd, hdd_drift, lg) = axis_terms(&s, &m, &axis, &d0, &w_d, 0.3, 1.0);
+        let eps = 0.05;
+        let probe = Probe { axis, d0, w_d };
+        let hp = h_along(q0, w0, tau, eps, &m, &probe);
+        let hpp = h_along(q0, w0, tau, 2.0 * eps, &m, &probe);
+        assert!((h - (q0 * axis).dot(&d0) + 0.3).abs() < 1e-12);
+        // Forward second-order differences.
+        let hd_fd = (-3.0 * h + 4.0 * hp - hpp) / (2.0 * eps);
+        let hdd_fd = (h - 2.0 * hp + hpp) / (eps * eps);
+        assert!((hd - hd_fd).abs() < 1e-5, "ḣ {hd} vs {hd_fd}");
+        let hdd = hdd_drift + lg.dot(&tau);
+        assert!(
+            (hdd - hdd_fd).abs() < 2e-4 * (1.0 + hdd.abs()) + 1e-5,
+            "ḧ {hdd} vs {hdd_fd}"
+        );
+    }
+}

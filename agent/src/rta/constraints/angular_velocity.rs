@@ -1,0 +1,81 @@
+//! Constraint 14, angular-velocity limits: |ω_rel,k| ≤ ω_max on each body
+//! axis (2°/s), ω_rel the body rate relative to Hill's frame.
+//!
+//! h_k = ω_max² − ω_rel,k²; ḣ_k = −2ω_rel,k·(J⁻¹τ + drift)_k: relative
+//! degree 1 in torque, one row per axis.
+
+use crate::rta::attitude::relative_rate;
+use crate::rta::constraint::{
+    alpha_of, gains, Barrier, Channel, Hardness, Model, Param, Row, RtaState,
+};
+use nalgebra::Vector3;
+
+#[derive(Debug, Clone)]
+pub struct AngularVelocity {
+    params: [Param; 5],
+}
+
+impl AngularVelocity {
+    pub fn new(w_max: f64) -> Self {
+        let [c1, c3, bias] = gains(0.5, 0.0, 0.0);
+        Self {
+            params: [
+                c1,
+                c3,
+                bias,
+                Param::new("w_max_radps", "rad/s", w_max, 1e-4, 1.0, "largest body rate about each body axis, relative to Hill's frame"),
+                Param::new("margin", "fraction", 0.1, 0.0, 0.5, "the barrier keeps this fraction below w_max_radps (absorbs the 1 s hold of each torque)"),
+            ],
+        }
+    }
+}
+
+impl Barrier for AngularVelocity {
+    fn name(&self) -> &'static str {
+        "angular_velocity"
+    }
+    fn hardness(&self) -> Hardness {
+        Hardness::Soft
+    }
+    fn channel(&self) -> Channel {
+        Channel::Torque
+    }
+    fn help(&self) -> &'static str {
+        "Keeps the body rate about each body axis (relative to Hill's frame) within ±w_max_radps, against aggressive \
+         slews. Enforced on the reaction-wheel torque. Soft."
+    }
+    fn params(&self) -> &[Param] {
+        &self.params
+    }
+    fn params_mut(&mut self) -> &mut [Param] {
+        &mut self.params
+    }
+    fn rows(&self, index: usize, s: &RtaState, m: &Model, out: &mut Vec<Row>) {
+        let w_max = self.params[3].value;
+        let w_keep = w_max * (1.0 - self.params[4].value);
+        let (alpha, bias) = alpha_of(&self.params);
+        let (w_rel, drift) = relative_rate(s, m);
+        for k in 0..3 {
+            let phi = w_max * w_max - w_rel[k] * w_rel[k];
+            let h = w_keep * w_keep - w_rel[k] * w_rel[k] + bias;
+            let mut lg = Vector3::zeros();
+            lg[k] = -2.0 * w_rel[k] / m.inertia_kgm2[k];
+            // The reference's −0.01 offset below the boundary is in m²/s²-sized units;
+            // here h is ~1e-3 rad²/s², so only the 10× steeper branch is kept.
+            let a = if h < 0.0 {
+                10.0 * (alpha.c1 * h + alpha.c3 * h * h * h)
+            } else {
+                alpha.eval(h)
+            };
+            out.push(Row {
+                constraint: index,
+                peer: None,
+                h,
+                phi,
+                lf: -2.0 * w_rel[k] * drift[k],
+                lg,
+                alpha: a,
+            });
+        }
+    }
+}
