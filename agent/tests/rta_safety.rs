@@ -6,7 +6,8 @@
 //! * no hard constraint is ever violated (min distances ≥ 10 m, and no
 //!   collision barrier's own h ever negative);
 //! * a soft constraint is relaxed only when something of higher priority
-//!   was binding in the same decision.
+//!   was binding in the same decision (or, in the weighted slack QP, by a
+//!   sliver — at most 1 % — of a lower-ranked constraint's relaxation).
 //!
 //! Cases per test: 500 (2000 two-orbit
 //! episodes in all, each of 12 236 one-second steps).

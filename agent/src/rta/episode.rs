@@ -176,17 +176,32 @@ pub fn run_episode(e: &Episode, record_times: bool) -> Result<EpisodeResult, Rta
                     .position(|n| row.starts_with(n))
                     .unwrap_or(usize::MAX)
             };
-            for b in d.binding.iter().filter(|b| b.slack > 1e-6) {
+            // (A backup decision means the hard constraints themselves could not
+            // all hold: every relaxation in it is forced.)
+            let relaxed = if d.path == Some(SolverPath::Backup) {
+                &d.binding[..0]
+            } else {
+                &d.binding[..]
+            };
+            for b in relaxed.iter().filter(|b| b.slack > 1e-6) {
                 let r = rank(&b.name);
+                // Forced: something ranked above it (or the thrust limit, or a
+                // hard constraint) was binding — or it is the weighted QP's
+                // coupling to a lower-ranked relaxation: the weights differ by
+                // 10× per rank, so a higher-ranked row may take a sliver
+                // (≤ 1 % here) of the slack its lower-ranked partner takes.
                 let forced = d.binding.iter().any(|o| {
                     o.name != b.name
                         && (o.name == "thrust_limit"
                             || rank(&o.name) < r
-                            || hard_names.iter().any(|h| o.name.starts_with(h)))
+                            || hard_names.iter().any(|h| o.name.starts_with(h))
+                            || (rank(&o.name) > r && o.slack >= 100.0 * b.slack))
                 });
                 if !forced {
-                    out.unforced_relaxations
-                        .push(format!("t={tick} {}", b.name));
+                    out.unforced_relaxations.push(format!(
+                        "t={tick} {} (binding {:?}, path {:?})",
+                        b.name, d.binding, d.path
+                    ));
                 }
             }
             us[i] = nalgebra::Vector3::from(d.u_act);

@@ -5,7 +5,7 @@ use crate::rta::backup::{
     attitude_backup_torque, braking, nmt_entry, nmt_entry_cost, rate_damping,
 };
 use crate::rta::constraint::{Barrier, Channel, Hardness, Model, Param, ParamError, Row, RtaState};
-use crate::rta::qp::{box_rows, solve, HalfSpace, Solved};
+use crate::rta::qp::{box_rows, solve, solve_with_slack, HalfSpace, Solved};
 use crate::rta::sets;
 use nalgebra::Vector3;
 use serde::Serialize;
@@ -20,6 +20,9 @@ pub const INTERVENTION_EPS_N: f64 = 1e-2;
 /// higher-ranked constraint takes ~10× less slack than the one below it).
 const TOP_SLACK_WEIGHT: f64 = 1e9;
 const SLACK_WEIGHT_RATIO: f64 = 10.0;
+/// Slack weight on hard rows in the least-violation fallback (only used when
+/// the hard barriers cannot all hold).
+const HARD_FALLBACK_WEIGHT: f64 = 1e12;
 
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum RtaError {
@@ -502,11 +505,34 @@ impl Rta {
                 slack = sol.slack;
                 (sol.u, SolverPath::Clarabel, None)
             }
-            Solved::Failed(e) => (
-                braking(s, &m),
-                SolverPath::Backup,
-                Some(format!("braking: {e}")),
-            ),
+            Solved::Failed(e) => {
+                // The hard barriers cannot all hold (e.g. squeezed between
+                // neighbours): fly the thrust that violates them least, with
+                // slack even on the hard rows at a weight far above any soft
+                // one; only if that fails too, brake.
+                let mut all = self.half[..6].to_vec();
+                all.extend(self.half[6..].iter().map(|h| HalfSpace {
+                    slack_weight: Some(h.slack_weight.unwrap_or(HARD_FALLBACK_WEIGHT)),
+                    ..*h
+                }));
+                match solve_with_slack(&target, &all) {
+                    Ok(sol) => {
+                        slack = sol.slack;
+                        (
+                            sol.u,
+                            SolverPath::Backup,
+                            Some(format!(
+                                "least-violation: hard barriers cannot all hold ({e})"
+                            )),
+                        )
+                    }
+                    Err(e2) => (
+                        braking(s, &m),
+                        SolverPath::Backup,
+                        Some(format!("braking: {e}; {e2}")),
+                    ),
+                }
+            }
         };
         // Never pass an unbounded command, whatever produced it.
         if !u.iter().all(|x| x.is_finite()) {
@@ -602,18 +628,27 @@ mod tests {
     }
 
     #[test]
-    fn infeasible_qp_falls_back_to_braking_never_passes_the_command() {
+    fn infeasible_qp_falls_back_never_passes_the_command() {
         let mut rta = Rta::new("inspection-1v1", model(), 20.0).unwrap();
         // Inside the collision sphere at high closing speed: no thrust satisfies the hard barrier.
         let s = state([10.5, 0.0, 0.0], [-3.0, 0.0, 0.0]);
         let d = rta.filter(&s, &Vector3::new(-1.0, 0.0, 0.0)).clone();
         assert_eq!(d.path, Some(SolverPath::Backup));
         assert!(
-            d.fallback.as_deref().unwrap_or("").starts_with("braking"),
+            d.fallback
+                .as_deref()
+                .unwrap_or("")
+                .starts_with("least-violation"),
             "{:?}",
             d.fallback
         );
-        assert_eq!(d.u_act[0], 1.0, "braking pushes outward at full thrust");
+        assert!(
+            (d.u_act[0] - 1.0).abs() < 1e-6,
+            "the backup pushes outward at full thrust: {:?}",
+            d.u_act
+        );
+        // The braking backup itself also pushes outward.
+        assert_eq!(braking(&s, &model())[0], 1.0);
     }
 
     #[test]
