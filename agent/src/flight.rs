@@ -260,3 +260,55 @@ impl FlightSoftware {
             .sum()
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn ground_commands_retune_the_rta_in_flight_and_bad_ones_are_refused_with_a_reason() {
+        let sc = Scenario::default();
+        let mut fsw = FlightSoftware::new(DeputyId(1), ControllerKind::Baseline, &sc).unwrap();
+        let set = |c: &str, p: &str, v: f64| CommandBody::RtaSetParam {
+            constraint: c.into(),
+            param: p.into(),
+            value: v,
+        };
+        fsw.apply(&set("speed_limit", "v0_mps", 0.5)).unwrap();
+        let v0 = fsw
+            .rta()
+            .unwrap()
+            .params("speed_limit")
+            .unwrap()
+            .iter()
+            .find(|p| p.name == "v0_mps")
+            .unwrap()
+            .value;
+        assert_eq!(v0, 0.5);
+        let err = fsw.apply(&set("speed_limit", "v0_mps", 99.0)).unwrap_err();
+        assert!(
+            err.contains("v0_mps") && err.contains("keeping 0.5"),
+            "{err}"
+        );
+        let err = fsw
+            .apply(&CommandBody::RtaSetEnabled {
+                constraint: "deputy_collision".into(),
+                enabled: false,
+            })
+            .unwrap_err();
+        assert!(err.contains("hard"), "{err}");
+        fsw.apply(&CommandBody::RtaSetEnabled {
+            constraint: "sun_keep_out".into(),
+            enabled: false,
+        })
+        .unwrap();
+        assert!(fsw
+            .apply(&CommandBody::RtaSetPriority {
+                order: vec!["speed_limit".into()]
+            })
+            .is_err());
+        fsw.apply(&CommandBody::SetController(ControllerKind::None))
+            .unwrap();
+        assert_eq!(fsw.controller.kind, ControllerKind::None);
+    }
+}

@@ -79,3 +79,48 @@ impl Barrier for AngularVelocity {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::rta::constraint::test_support::{model, state};
+    use halo_dynamics::attitude::{RigidBody, Wheels};
+    use nalgebra::UnitQuaternion;
+
+    #[test]
+    fn h_at_known_states_and_derivative_matches_the_true_motion() {
+        let m = model();
+        let c = AngularVelocity::new(0.034907);
+        let mut s = state([50.0, 0.0, 0.0], [0.0; 3]);
+        // At rest in Hill's frame: the body turns at n about z inertially, ω_rel = 0.
+        s.w_body_radps = Vector3::new(0.0, 0.0, m.n);
+        let mut rows = Vec::new();
+        c.rows(0, &s, &m, &mut rows);
+        assert_eq!(rows.len(), 3);
+        let keep = 0.034907 * 0.9;
+        assert!((rows[0].h - keep * keep).abs() < 1e-15);
+        assert!((rows[0].phi - 0.034907f64.powi(2)).abs() < 1e-15);
+        // ḣ from the row vs a finite difference along the rigid-body dynamics.
+        let q0 = UnitQuaternion::from_euler_angles(0.2, 0.4, -0.3);
+        let w_rel = Vector3::new(0.02, -0.01, 0.015);
+        s.q_body_to_hill = q0;
+        s.w_body_radps = w_rel + q0.inverse() * Vector3::new(0.0, 0.0, m.n);
+        let tau = Vector3::new(5e-4, -3e-4, 8e-4);
+        rows.clear();
+        c.rows(0, &s, &m, &mut rows);
+        let eps = 1e-3;
+        let mut body = RigidBody::new(q0, s.w_body_radps, m.inertia_kgm2);
+        body.step(&mut Wheels::default(), &tau, eps);
+        let q1 = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), -m.n * eps)
+            * body.q_body_to_inertial;
+        let w_rel1 = body.w_body_radps - q1.inverse() * Vector3::new(0.0, 0.0, m.n);
+        for k in 0..3 {
+            let fd = ((keep * keep - w_rel1[k] * w_rel1[k]) - rows[k].h) / eps;
+            let model_rate = rows[k].lf + rows[k].lg.dot(&tau);
+            assert!(
+                (fd - model_rate).abs() < 1e-6,
+                "axis {k}: {model_rate} vs {fd}"
+            );
+        }
+    }
+}

@@ -98,3 +98,32 @@ impl Barrier for AttitudeSunExclusion {
         });
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::rta::constraint::test_support::{model, state};
+    use nalgebra::UnitQuaternion;
+
+    #[test]
+    fn h_and_phi_at_known_attitudes() {
+        let m = model();
+        let c = AttitudeSunExclusion::default();
+        let mut s = state([50.0, 0.0, 0.0], [0.0; 3]);
+        s.sun_hill = Vector3::x();
+        // Boresight 90° from the sun, at rest in Hill's frame.
+        s.q_body_to_hill =
+            UnitQuaternion::from_axis_angle(&Vector3::z_axis(), std::f64::consts::FRAC_PI_2);
+        s.w_body_radps = s.q_body_to_hill.inverse() * Vector3::new(0.0, 0.0, m.n);
+        let mut rows = Vec::new();
+        c.rows(0, &s, &m, &mut rows);
+        let r = rows[0];
+        assert!((r.h - 22f64.to_radians().cos()).abs() < 1e-12, "{}", r.h);
+        assert!((r.phi - 70f64.to_radians()).abs() < 1e-12);
+        // Boresight on the sun: violated.
+        s.q_body_to_hill = UnitQuaternion::identity();
+        rows.clear();
+        c.rows(0, &s, &m, &mut rows);
+        assert!(rows[0].h < 0.0 && rows[0].phi < 0.0);
+    }
+}

@@ -90,3 +90,31 @@ impl Barrier for Battery {
         low.then_some(AttitudeBackup::AxisToSun(Vector3::z()))
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::rta::constraint::test_support::{model, state};
+
+    #[test]
+    fn switches_before_the_battery_runs_low_and_releases_with_hysteresis() {
+        let m = model();
+        let c = Battery::default();
+        let mut s = state([50.0, 0.0, 0.0], [0.0; 3]);
+        // Panel (body +z) edge-on to the sun: the 8 W load drains 14 400 J in 1800 s.
+        s.sun_hill = Vector3::x();
+        s.battery_capacity_j = 360_000.0;
+        s.battery_j = 0.3 * 360_000.0 + 10_000.0;
+        assert!(c.predicted_min(&s, &m) < 0.3 * 360_000.0);
+        assert_eq!(
+            c.switch(&s, &m, false),
+            Some(AttitudeBackup::AxisToSun(Vector3::z()))
+        );
+        // Panel on the sun (charging): holds until 35 %, then releases.
+        s.sun_hill = Vector3::z();
+        s.battery_j = 0.33 * 360_000.0;
+        assert!(c.switch(&s, &m, true).is_some());
+        s.battery_j = 0.36 * 360_000.0;
+        assert!(c.switch(&s, &m, true).is_none());
+    }
+}

@@ -94,3 +94,37 @@ impl Barrier for CommPointing {
         });
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::rta::constraint::test_support::{model, state};
+
+    #[test]
+    fn rows_only_inside_scheduled_windows() {
+        let m = model();
+        let mut c = CommPointing::default();
+        let mut rows = Vec::new();
+        c.rows(0, &state([50.0, 0.0, 0.0], [0.0; 3]), &m, &mut rows);
+        assert!(rows.is_empty(), "no windows by default");
+        c.set_param("window_s", 300.0).unwrap();
+        assert!(
+            !c.in_window(1999.0)
+                && c.in_window(2000.0)
+                && c.in_window(2299.0)
+                && !c.in_window(2300.0)
+        );
+        assert!(c.in_window(2000.0 + 6118.0 + 10.0));
+        let mut s = state([50.0, 0.0, 0.0], [0.0; 3]);
+        s.t_s = 2100.0;
+        // Antenna (body +y) turned onto nadir (−x): satisfied with margin.
+        s.q_body_to_hill = nalgebra::UnitQuaternion::from_axis_angle(
+            &Vector3::z_axis(),
+            std::f64::consts::FRAC_PI_2,
+        );
+        c.rows(0, &s, &m, &mut rows);
+        assert_eq!(rows.len(), 1);
+        assert!((rows[0].h - (1.0 - 30f64.to_radians().cos())).abs() < 1e-12);
+        assert!(c.set_param("half_angle_deg", 120.0).is_err());
+    }
+}

@@ -113,3 +113,33 @@ impl Barrier for Temperature {
         hot.then_some(AttitudeBackup::AxisAwayFromSun(Vector3::x()))
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::rta::constraint::test_support::{model, state};
+
+    #[test]
+    fn switches_before_the_face_overheats_and_releases_with_hysteresis() {
+        let m = model();
+        let c = Temperature::default();
+        let mut s = state([50.0, 0.0, 0.0], [0.0; 3]);
+        // Camera face (body +x) straight at the sun: equilibrium ~372 K.
+        s.sun_hill = Vector3::x();
+        // 328 K now: heating at ~6 mK/s it passes 330 K within the 600 s horizon.
+        s.temperature_k = 328.0;
+        assert!(c.predicted_max(&s, &m) > 330.0);
+        assert_eq!(
+            c.switch(&s, &m, false),
+            Some(AttitudeBackup::AxisAwayFromSun(Vector3::x()))
+        );
+        // Turned away and cooled to 327 K: still latched (hysteresis 5 K) ...
+        s.sun_hill = -Vector3::x();
+        s.temperature_k = 327.0;
+        assert!(c.switch(&s, &m, true).is_some());
+        // ... released at 324 K; never tripped when cool and shaded.
+        s.temperature_k = 324.0;
+        assert!(c.switch(&s, &m, true).is_none());
+        assert!(c.switch(&s, &m, false).is_none());
+    }
+}
