@@ -279,13 +279,27 @@ pub fn bench(set: &str, deputies: usize, steps: u64, json_out: bool) -> anyhow::
         }
         episode += 1;
     }
-    let rta = Rta::new(set, m, 20.0)?;
-    let barrier_rows = rta.constraint_names().len()
-        + if set == "multi" {
-            deputies.saturating_sub(1).saturating_sub(1)
-        } else {
-            0
-        };
+    // Thrust-channel barrier rows of one deputy with deputies − 1 neighbours.
+    let mut probe = Rta::new(set, m, 20.0)?;
+    let sample = safe_initial(set, deputies, &mut Lcg(11), &m)?;
+    let peers = sample[1..]
+        .iter()
+        .enumerate()
+        .map(|(j, y)| Peer {
+            id: j as u32 + 2,
+            r_hill_m: y.fixed_rows::<3>(0).into_owned(),
+            v_hill_mps: y.fixed_rows::<3>(3).into_owned(),
+            cooperative: true,
+        })
+        .collect();
+    let s0 = RtaState {
+        r_hill_m: sample[0].fixed_rows::<3>(0).into_owned(),
+        v_hill_mps: sample[0].fixed_rows::<3>(3).into_owned(),
+        sun_hill: Vector3::x(),
+        peers,
+        ..Default::default()
+    };
+    let barrier_rows = probe.evaluate(&s0).len();
     times.sort_by(|a, b| a.total_cmp(b));
     let q = |p: f64| times[((times.len() - 1) as f64 * p).round() as usize];
     let value = json!({
