@@ -13,7 +13,7 @@
 //! episodes in all, each of 12 236 one-second steps).
 
 use halo_agent::rta::constraint::{Model, RtaState};
-use halo_agent::rta::episode::{run_episode, Episode, Primary};
+use halo_agent::rta::episode::{peers_of, run_episode, Episode, Primary};
 use halo_agent::rta::Rta;
 use halo_dynamics::cwh::State6;
 use halo_dynamics::sun::sun_hill;
@@ -46,17 +46,7 @@ fn safe_state(
     }
     let mut rta = Rta::new(set, m, 20.0).ok()?;
     for (i, x) in xs.iter().enumerate() {
-        let peers = xs
-            .iter()
-            .enumerate()
-            .filter(|(j, _)| *j != i)
-            .map(|(j, y)| halo_agent::rta::Peer {
-                id: j as u32 + 1,
-                r_hill_m: y.fixed_rows::<3>(0).into_owned(),
-                v_hill_mps: y.fixed_rows::<3>(3).into_owned(),
-                cooperative: true,
-            })
-            .collect();
+        let peers = peers_of(&xs, i);
         let s = RtaState {
             r_hill_m: x.fixed_rows::<3>(0).into_owned(),
             v_hill_mps: x.fixed_rows::<3>(3).into_owned(),

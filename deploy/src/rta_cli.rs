@@ -3,7 +3,7 @@
 
 use anyhow::Context;
 use halo_agent::rta::constraint::{Model, Peer, RtaState};
-use halo_agent::rta::episode::{run_episode, Episode, Primary};
+use halo_agent::rta::episode::{peers_of, run_episode, Episode, Primary};
 use halo_agent::rta::Rta;
 use halo_dynamics::cwh::State6;
 use halo_dynamics::Scenario;
@@ -202,17 +202,7 @@ fn safe_initial(set: &str, k: usize, rng: &mut Lcg, m: &Model) -> anyhow::Result
             })
             .collect();
         for (i, x) in xs.iter().enumerate() {
-            let peers = xs
-                .iter()
-                .enumerate()
-                .filter(|(j, _)| *j != i)
-                .map(|(j, y)| Peer {
-                    id: j as u32 + 1,
-                    r_hill_m: y.fixed_rows::<3>(0).into_owned(),
-                    v_hill_mps: y.fixed_rows::<3>(3).into_owned(),
-                    cooperative: true,
-                })
-                .collect();
+            let peers = peers_of(&xs, i);
             let s = RtaState {
                 r_hill_m: x.fixed_rows::<3>(0).into_owned(),
                 v_hill_mps: x.fixed_rows::<3>(3).into_owned(),
@@ -282,16 +272,7 @@ pub fn bench(set: &str, deputies: usize, steps: u64, json_out: bool) -> anyhow::
     // Thrust-channel barrier rows of one deputy with deputies − 1 neighbours.
     let mut probe = Rta::new(set, m, 20.0)?;
     let sample = safe_initial(set, deputies, &mut Lcg(11), &m)?;
-    let peers = sample[1..]
-        .iter()
-        .enumerate()
-        .map(|(j, y)| Peer {
-            id: j as u32 + 2,
-            r_hill_m: y.fixed_rows::<3>(0).into_owned(),
-            v_hill_mps: y.fixed_rows::<3>(3).into_owned(),
-            cooperative: true,
-        })
-        .collect();
+    let peers = peers_of(&sample, 0);
     let s0 = RtaState {
         r_hill_m: sample[0].fixed_rows::<3>(0).into_owned(),
         v_hill_mps: sample[0].fixed_rows::<3>(3).into_owned(),

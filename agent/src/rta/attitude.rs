@@ -54,6 +54,44 @@ pub fn axis_terms(
     (h, h_dot, h_ddot_drift, lg)
 }
 
+/// The high-order CBF row ḧ + (k₁+k₂)ḣ + k₁k₂h ≥ 0 from [`axis_terms`].
+pub fn hocbf_row(
+    index: usize,
+    terms: (f64, f64, f64, Vector3<f64>),
+    k1: f64,
+    k2: f64,
+    phi: f64,
+) -> crate::rta::constraint::Row {
+    let (h, h_dot, h_ddot_drift, lg) = terms;
+    crate::rta::constraint::Row {
+        constraint: index,
+        peer: None,
+        h,
+        phi,
+        lf: h_ddot_drift + (k1 + k2) * h_dot + k1 * k2 * h,
+        lg,
+        alpha: 0.0,
+    }
+}
+
+/// The sun direction at `steps` times over the next `horizon_s` (it turns at −n about ẑ),
+/// with the sample spacing.
+pub fn sun_over_horizon(
+    s: &RtaState,
+    m: &Model,
+    horizon_s: f64,
+    steps: usize,
+) -> impl Iterator<Item = (f64, Vector3<f64>)> {
+    let dt = horizon_s / steps as f64;
+    let (n, sun) = (m.n, s.sun_hill);
+    (0..steps).map(move |k| {
+        (
+            dt,
+            nalgebra::UnitQuaternion::from_axis_angle(&Vector3::z_axis(), -n * dt * k as f64) * sun,
+        )
+    })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

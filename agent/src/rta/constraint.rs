@@ -243,6 +243,9 @@ pub trait Barrier: Send + std::fmt::Debug {
     /// Push this constraint's rows for state `s` (none if it does not apply).
     fn rows(&self, index: usize, s: &RtaState, m: &Model, out: &mut Vec<Row>);
 
+    /// Called after a parameter changed (for constraints with derived tables).
+    fn params_changed(&mut self) {}
+
     /// Read a parameter by name.
     fn param(&self, name: &str) -> f64 {
         self.params()
@@ -283,6 +286,7 @@ pub trait Barrier: Send + std::fmt::Debug {
             });
         }
         p.value = value;
+        self.params_changed();
         Ok(())
     }
 }

@@ -71,6 +71,20 @@ fn full(dir: Vector3<f64>, u_max: f64) -> Vector3<f64> {
     }
 }
 
+/// Every deputy but `i`, as cooperating peers with ids 1, 2, … by position.
+pub fn peers_of(xs: &[State6], i: usize) -> Vec<Peer> {
+    xs.iter()
+        .enumerate()
+        .filter(|(j, _)| *j != i)
+        .map(|(j, x)| Peer {
+            id: j as u32 + 1,
+            r_hill_m: x.fixed_rows::<3>(0).into_owned(),
+            v_hill_mps: x.fixed_rows::<3>(3).into_owned(),
+            cooperative: true,
+        })
+        .collect()
+}
+
 pub fn run_episode(e: &Episode, record_times: bool) -> Result<EpisodeResult, RtaError> {
     let m = e.model;
     let step = CwhStep::new(m.n, m.dt_s, m.mass_kg);
@@ -120,17 +134,7 @@ pub fn run_episode(e: &Episode, record_times: bool) -> Result<EpisodeResult, Rta
         for i in 0..xs.len() {
             let p = xs[i].fixed_rows::<3>(0).into_owned();
             let v = xs[i].fixed_rows::<3>(3).into_owned();
-            let peers: Vec<Peer> = xs
-                .iter()
-                .enumerate()
-                .filter(|(j, _)| *j != i)
-                .map(|(j, x)| Peer {
-                    id: j as u32 + 1,
-                    r_hill_m: x.fixed_rows::<3>(0).into_owned(),
-                    v_hill_mps: x.fixed_rows::<3>(3).into_owned(),
-                    cooperative: true,
-                })
-                .collect();
+            let peers = peers_of(&xs, i);
             let u_des = match e.primary {
                 Primary::TowardChief => full(-p, m.u_max_n),
                 Primary::Outward => full(p, m.u_max_n),

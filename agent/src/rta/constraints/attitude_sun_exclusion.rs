@@ -4,7 +4,7 @@
 //! h = cos θ_ko − b·ŝ ≥ 0, relative degree 2 in torque: enforced as a
 //! high-order CBF, ḧ + (k₁ + k₂)ḣ + k₁k₂h ≥ 0 (see [`crate::rta::attitude`]).
 
-use crate::rta::attitude::axis_terms;
+use crate::rta::attitude::{axis_terms, hocbf_row};
 use crate::rta::constraint::{Barrier, Channel, Hardness, Model, Param, Row, RtaState};
 use nalgebra::Vector3;
 
@@ -83,19 +83,10 @@ impl Barrier for AttitudeSunExclusion {
         );
         let keep = angle + self.params[3].value.to_radians();
         let w_sun = Vector3::new(0.0, 0.0, -m.n);
-        let (h, hd, hdd, lg) =
-            axis_terms(s, m, &Vector3::x(), &s.sun_hill, &w_sun, keep.cos(), -1.0);
+        let terms = axis_terms(s, m, &Vector3::x(), &s.sun_hill, &w_sun, keep.cos(), -1.0);
         let b = s.q_body_to_hill * Vector3::x();
         let phi = b.dot(&s.sun_hill).clamp(-1.0, 1.0).acos() - angle;
-        out.push(Row {
-            constraint: index,
-            peer: None,
-            h,
-            phi,
-            lf: hdd + (k1 + k2) * hd + k1 * k2 * h,
-            lg,
-            alpha: 0.0,
-        });
+        out.push(hocbf_row(index, terms, k1, k2, phi));
     }
 }
 

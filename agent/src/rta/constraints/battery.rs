@@ -6,9 +6,13 @@
 //! Hill's frame; if it would fall below the minimum, the backup points the
 //! panel at the sun until the charge is `hysteresis` above the minimum.
 
+use crate::rta::attitude::sun_over_horizon;
 use crate::rta::backup::AttitudeBackup;
 use crate::rta::constraint::{Barrier, Channel, Hardness, Model, Param, Row, RtaState};
-use nalgebra::{UnitQuaternion, Vector3};
+use nalgebra::Vector3;
+
+/// Samples of the prediction over the horizon.
+const PREDICTION_STEPS: usize = 60;
 
 /// α of a monitoring row: always satisfied, never binding.
 const MONITOR_ONLY: f64 = 1e9;
@@ -35,12 +39,8 @@ impl Battery {
     pub fn predicted_min(&self, s: &RtaState, m: &Model) -> f64 {
         let tp = &m.thermal_power;
         let panel = s.q_body_to_hill * Vector3::z();
-        let steps = 60;
-        let dt = self.params[1].value / steps as f64;
         let (mut e, mut low) = (s.battery_j, s.battery_j);
-        for k in 0..steps {
-            let sun = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), -m.n * dt * k as f64)
-                * s.sun_hill;
+        for (dt, sun) in sun_over_horizon(s, m, self.params[1].value, PREDICTION_STEPS) {
             e = (e + tp.power_balance(&panel, &sun) * dt).clamp(0.0, s.battery_capacity_j);
             low = low.min(e);
         }

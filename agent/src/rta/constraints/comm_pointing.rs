@@ -5,7 +5,7 @@
 //! h = a·ĝ − cos θ_c ≥ 0 inside a window (no row outside), relative degree
 //! 2: high-order CBF as for the sun exclusion.
 
-use crate::rta::attitude::axis_terms;
+use crate::rta::attitude::{axis_terms, hocbf_row};
 use crate::rta::constraint::{Barrier, Channel, Hardness, Model, Param, Row, RtaState};
 use nalgebra::Vector3;
 
@@ -72,7 +72,7 @@ impl Barrier for CommPointing {
             self.params[2].value.to_radians(),
         );
         let nadir = -Vector3::x();
-        let (h, hd, hdd, lg) = axis_terms(
+        let terms = axis_terms(
             s,
             m,
             &Vector3::y(),
@@ -83,15 +83,7 @@ impl Barrier for CommPointing {
         );
         let a = s.q_body_to_hill * Vector3::y();
         let phi = angle - a.dot(&nadir).clamp(-1.0, 1.0).acos();
-        out.push(Row {
-            constraint: index,
-            peer: None,
-            h,
-            phi,
-            lf: hdd + (k1 + k2) * hd + k1 * k2 * h,
-            lg,
-            alpha: 0.0,
-        });
+        out.push(hocbf_row(index, terms, k1, k2, phi));
     }
 }
 

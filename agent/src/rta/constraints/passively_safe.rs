@@ -6,9 +6,7 @@
 //! (Φ_rrᵀû_k, Φ_rvᵀû_k), û_k the unit drifted position. The Φ blocks are
 //! tabulated once per (n, horizon).
 
-use crate::rta::constraint::{
-    gains, row, Barrier, Hardness, Model, Param, ParamError, Row, RtaState,
-};
+use crate::rta::constraint::{gains, row, Barrier, Hardness, Model, Param, Row, RtaState};
 use halo_dynamics::cwh::phi;
 use nalgebra::Matrix3;
 
@@ -85,37 +83,8 @@ impl Barrier for PassivelySafe {
     fn params_mut(&mut self) -> &mut [Param] {
         &mut self.params
     }
-    fn set_param(&mut self, name: &str, value: f64) -> Result<(), ParamError> {
-        let cname = self.name().to_string();
-        let known = self
-            .params
-            .iter()
-            .map(|p| p.name)
-            .collect::<Vec<_>>()
-            .join(", ");
-        let p = self
-            .params
-            .iter_mut()
-            .find(|p| p.name == name)
-            .ok_or_else(|| ParamError::Unknown {
-                constraint: cname.clone(),
-                param: name.to_string(),
-                known,
-            })?;
-        if !(value.is_finite() && value >= p.min && value <= p.max) {
-            return Err(ParamError::OutOfRange {
-                constraint: cname,
-                param: name.to_string(),
-                value,
-                unit: p.unit,
-                min: p.min,
-                max: p.max,
-                old: p.value,
-            });
-        }
-        p.value = value;
+    fn params_changed(&mut self) {
         self.rebuild();
-        Ok(())
     }
     fn rows(&self, index: usize, s: &RtaState, m: &Model, out: &mut Vec<Row>) {
         let (p, v) = (&s.r_hill_m, &s.v_hill_mps);

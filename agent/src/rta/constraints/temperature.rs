@@ -8,9 +8,13 @@
 //! backup turns the camera away from the sun until the face has cooled
 //! `hysteresis_k` below the limit.
 
+use crate::rta::attitude::sun_over_horizon;
 use crate::rta::backup::AttitudeBackup;
 use crate::rta::constraint::{Barrier, Channel, Hardness, Model, Param, Row, RtaState};
-use nalgebra::{UnitQuaternion, Vector3};
+use nalgebra::Vector3;
+
+/// Samples of the prediction over the horizon.
+const PREDICTION_STEPS: usize = 60;
 
 /// α of a monitoring row: always satisfied, never binding.
 const MONITOR_ONLY: f64 = 1e9;
@@ -58,12 +62,8 @@ impl Temperature {
     pub fn predicted_max(&self, s: &RtaState, m: &Model) -> f64 {
         let tp = &m.thermal_power;
         let n_face = s.q_body_to_hill * Vector3::x();
-        let steps = 60;
-        let dt = self.params[1].value / steps as f64;
         let (mut t, mut hot) = (s.temperature_k, s.temperature_k);
-        for k in 0..steps {
-            let sun = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), -m.n * dt * k as f64)
-                * s.sun_hill;
+        for (dt, sun) in sun_over_horizon(s, m, self.params[1].value, PREDICTION_STEPS) {
             (t, _) = tp.step(t, 0.0, &n_face, &Vector3::z(), &sun, dt);
             hot = hot.max(t);
         }
