@@ -110,17 +110,29 @@ pub struct Rta {
     half: Vec<HalfSpace>,
     decision: Decision,
     torque_rows: Vec<Row>,
+    torque_half: Vec<HalfSpace>,
     torque_decision: Decision,
+    /// Reused per-step buffers (no allocation on the pass and exact paths).
+    slack_buf: Vec<f64>,
+    torque_slack_buf: Vec<f64>,
     /// Per slot: a switching constraint's backup is flying.
     switched: Vec<bool>,
 }
 
-fn row_name(slots: &[Slot], r: &Row) -> String {
-    let base = slots[r.constraint].barrier.name();
-    match r.peer {
-        Some(p) => format!("{base}({p})"),
-        None => base.to_string(),
+/// Write a row's name into a reused buffer (no allocation once it has capacity).
+fn write_row_name(out: &mut String, slots: &[Slot], r: &Row) {
+    use std::fmt::Write;
+    out.clear();
+    out.push_str(slots[r.constraint].barrier.name());
+    if let Some(p) = r.peer {
+        let _ = write!(out, "({p})");
     }
+}
+
+fn row_name(slots: &[Slot], r: &Row) -> String {
+    let mut s = String::new();
+    write_row_name(&mut s, slots, r);
+    s
 }
 
 impl Rta {
@@ -144,7 +156,10 @@ impl Rta {
             half: Vec::with_capacity(40),
             decision: Decision::default(),
             torque_rows: Vec::with_capacity(16),
+            torque_half: Vec::with_capacity(24),
             torque_decision: Decision::default(),
+            slack_buf: Vec::with_capacity(40),
+            torque_slack_buf: Vec::with_capacity(24),
             switched: Vec::new(),
         })
     }
@@ -326,7 +341,8 @@ impl Rta {
         self.build(s, Channel::Torque, &mut rows);
         // Torque box, per axis: a wheel at its speed limit cannot push further
         // (body torque +τ spins the wheel by −τ).
-        let mut half = Vec::with_capacity(6 + rows.len());
+        let mut half = std::mem::take(&mut self.torque_half);
+        half.clear();
         let wheel_speed = s.h_wheel_nms / m.wheel_inertia_kgm2;
         for k in 0..3 {
             let mut e = Vector3::zeros();
@@ -372,7 +388,9 @@ impl Rta {
                 slack_weight: Some(w),
             });
         }
-        let mut slack = vec![0.0; half.len()];
+        let mut slack = std::mem::take(&mut self.torque_slack_buf);
+        slack.clear();
+        slack.resize(half.len(), 0.0);
         let (mut tau, path) = match solve(&target, &half) {
             Solved::Pass(u) => (u, SolverPath::Pass),
             Solved::Exact(u) => (u, SolverPath::Exact),
@@ -402,12 +420,13 @@ impl Rta {
         d.binding.clear();
         d.min_h = f64::INFINITY;
         d.min_h_name.clear();
+        let mut min_row = None;
         for (i, r) in rows.iter().enumerate() {
             let hs = &half[6 + i];
             let tol = 1e-9 * (1.0 + hs.b.abs());
             if r.phi < d.min_h {
                 d.min_h = r.phi;
-                d.min_h_name = row_name(&self.slots, r);
+                min_row = Some(i);
             }
             let active = (hs.g.dot(&tau) - hs.b + slack[6 + i]).abs() <= tol.max(1e-9)
                 || hs.g.dot(&tau_des_ok) < hs.b - tol;
@@ -418,6 +437,9 @@ impl Rta {
                     slack: slack[6 + i],
                 });
             }
+        }
+        if let Some(i) = min_row {
+            write_row_name(&mut d.min_h_name, &self.slots, &rows[i]);
         }
         for (i, sw) in self.switched.iter().enumerate() {
             if *sw {
@@ -430,6 +452,8 @@ impl Rta {
         }
         d.solve_time_us = t0.elapsed().as_secs_f64() * 1e6;
         self.torque_rows = rows;
+        self.torque_half = half;
+        self.torque_slack_buf = slack;
         &self.torque_decision
     }
 
@@ -497,7 +521,9 @@ impl Rta {
         } else {
             u_des_ok
         };
-        let mut slack = vec_zero_like(self.half.len());
+        let mut slack = std::mem::take(&mut self.slack_buf);
+        slack.clear();
+        slack.resize(self.half.len(), 0.0);
         let (mut u, mut path, mut fallback) = match solve(&target, &self.half) {
             Solved::Pass(u) => (u, SolverPath::Pass, None),
             Solved::Exact(u) => (u, SolverPath::Exact, None),
@@ -560,6 +586,7 @@ impl Rta {
         d.binding.clear();
         d.min_h = f64::INFINITY;
         d.min_h_name.clear();
+        let mut min_row = None;
         for (i, r) in self.rows.iter().enumerate() {
             let hs = &self.half[6 + i];
             let tol = 1e-6 * (1.0 + hs.b.abs());
@@ -567,7 +594,7 @@ impl Rta {
             let violated_by_des = hs.g.dot(&u_des_ok) < hs.b - tol;
             if r.h < d.min_h {
                 d.min_h = r.h;
-                d.min_h_name = row_name(&self.slots, r);
+                min_row = Some(i);
             }
             if d.intervened && (margin_act.abs() <= tol.max(1e-6) || violated_by_des) {
                 d.binding.push(RowReport {
@@ -576,6 +603,9 @@ impl Rta {
                     slack: slack[6 + i],
                 });
             }
+        }
+        if let Some(i) = min_row {
+            write_row_name(&mut d.min_h_name, &self.slots, &self.rows[i]);
         }
         // The thrust box (actuator limits) outranks every barrier.
         if d.intervened && path != SolverPath::Backup && u.amax() >= m.u_max_n * (1.0 - 1e-6) {
@@ -586,12 +616,9 @@ impl Rta {
             });
         }
         d.solve_time_us = t0.elapsed().as_secs_f64() * 1e6;
+        self.slack_buf = slack;
         &self.decision
     }
-}
-
-fn vec_zero_like(n: usize) -> Vec<f64> {
-    vec![0.0; n]
 }
 
 #[cfg(test)]
