@@ -4,8 +4,8 @@
 //! h = √(2·a_max·(‖p‖ − r)) + p̂·v   (inside r: −√(2·a_max·(r − ‖p‖)) + p̂·v)
 //! ∇ₚh = a_max/√(2a_max|‖p‖−r|)·p̂ + (v − (p̂·v)p̂)/‖p‖,  ∇ᵥh = p̂.
 
-use super::{signed_sqrt, unit};
-use crate::rta::constraint::{gains, row, Barrier, Hardness, Model, Param, Row, RtaState};
+use super::{collision_params, signed_sqrt, unit};
+use crate::rta::constraint::{row, Barrier, Hardness, Model, Param, Row, RtaState};
 
 #[derive(Debug, Clone)]
 pub struct ChiefCollision {
@@ -15,38 +15,18 @@ pub struct ChiefCollision {
 impl ChiefCollision {
     /// With a safety margin added to the radius the barrier keeps.
     pub fn with_margin(a_max: f64, margin_m: f64) -> Self {
-        let mut c = Self::new(a_max);
-        c.params[5].value = margin_m;
-        c.params[5].default = margin_m;
-        c
+        Self {
+            params: collision_params(
+                a_max,
+                margin_m,
+                "centre-to-centre collision distance (chief radius + deputy radius)",
+                "braking acceleration assumed available",
+            ),
+        }
     }
 
     pub fn new(a_max: f64) -> Self {
-        let [c1, c3, bias] = gains(0.01, 0.001, 0.0);
-        Self {
-            params: [
-                c1,
-                c3,
-                bias,
-                Param::new(
-                    "radius_m",
-                    "m",
-                    10.0,
-                    1.0,
-                    1000.0,
-                    "centre-to-centre collision distance (chief radius + deputy radius)",
-                ),
-                Param::new(
-                    "a_max_mps2",
-                    "m/s²",
-                    a_max,
-                    1e-4,
-                    1.0,
-                    "braking acceleration assumed available",
-                ),
-                Param::new("margin_m", "m", 0.0, 0.0, 100.0, "extra distance the barrier keeps beyond radius_m (absorbs the 1 s hold of each command)"),
-            ],
-        }
+        Self::with_margin(a_max, 0.0)
     }
 }
 

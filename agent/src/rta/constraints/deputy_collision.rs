@@ -6,8 +6,8 @@
 //! radio link to that neighbour is lost. A cooperating pair splits the
 //! barrier condition: each enforces half of the drift term and of α(h).
 
-use super::{signed_sqrt, unit};
-use crate::rta::constraint::{gains, Barrier, Hardness, Model, Param, Row, RtaState};
+use super::{collision_params, signed_sqrt, unit};
+use crate::rta::constraint::{Barrier, Hardness, Model, Param, Row, RtaState};
 
 #[derive(Debug, Clone)]
 pub struct DeputyCollision {
@@ -17,38 +17,18 @@ pub struct DeputyCollision {
 impl DeputyCollision {
     /// With a safety margin added to the radius the barrier keeps.
     pub fn with_margin(a_max: f64, margin_m: f64) -> Self {
-        let mut c = Self::new(a_max);
-        c.params[5].value = margin_m;
-        c.params[5].default = margin_m;
-        c
+        Self {
+            params: collision_params(
+                a_max,
+                margin_m,
+                "centre-to-centre collision distance between two deputies",
+                "braking acceleration assumed available to each deputy",
+            ),
+        }
     }
 
     pub fn new(a_max: f64) -> Self {
-        let [c1, c3, bias] = gains(0.01, 0.001, 0.0);
-        Self {
-            params: [
-                c1,
-                c3,
-                bias,
-                Param::new(
-                    "radius_m",
-                    "m",
-                    10.0,
-                    1.0,
-                    1000.0,
-                    "centre-to-centre collision distance between two deputies",
-                ),
-                Param::new(
-                    "a_max_mps2",
-                    "m/s²",
-                    a_max,
-                    1e-4,
-                    1.0,
-                    "braking acceleration assumed available to each deputy",
-                ),
-                Param::new("margin_m", "m", 0.0, 0.0, 100.0, "extra distance the barrier keeps beyond radius_m (absorbs the 1 s hold of each command)"),
-            ],
-        }
+        Self::with_margin(a_max, 0.0)
     }
 }
 

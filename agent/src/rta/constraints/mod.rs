@@ -16,7 +16,27 @@ pub mod sun_keep_out;
 pub mod temperature;
 pub mod velocity_limit;
 
+use crate::rta::constraint::{gains, Param};
 use nalgebra::Vector3;
+
+/// Parameters shared by the collision barriers: α gains, radius, braking
+/// authority and the margin kept beyond the radius.
+pub(crate) fn collision_params(
+    a_max: f64,
+    margin_m: f64,
+    radius_doc: &'static str,
+    a_doc: &'static str,
+) -> [Param; 6] {
+    let [c1, c3, bias] = gains(0.01, 0.001, 0.0);
+    [
+        c1,
+        c3,
+        bias,
+        Param::new("radius_m", "m", 10.0, 1.0, 1000.0, radius_doc),
+        Param::new("a_max_mps2", "m/s²", a_max, 1e-4, 1.0, a_doc),
+        Param::new("margin_m", "m", margin_m, 0.0, 100.0, "extra distance the barrier keeps beyond radius_m (absorbs the 1 s hold of each command)"),
+    ]
+}
 
 /// √(2a·d) with the sign of d, and its derivative w.r.t. d. Used by the
 /// braking-distance barriers: positive outside the keep-out boundary,
