@@ -215,12 +215,15 @@ impl FlightSoftware {
     }
 
     /// Apply an operator command; the error says why it was refused.
-    pub fn apply(&mut self, body: &CommandBody) -> Result<(), String> {
+    /// Apply a ground command. `Ok` carries an optional answer (JSON text,
+    /// for queries such as `RtaShow`); `Err` the reason it was refused
+    /// (nothing changed).
+    pub fn apply(&mut self, body: &CommandBody) -> Result<Option<String>, String> {
         match body {
             CommandBody::SetController(kind) => {
                 tracing::info!(deputy = %self.id, from = %self.controller.kind, to = %kind, "controller switched by ground");
                 self.controller = Controller::new(*kind, &self.sc);
-                Ok(())
+                Ok(None)
             }
             CommandBody::RtaSetEnabled {
                 constraint,
@@ -228,6 +231,7 @@ impl FlightSoftware {
             } => self
                 .rta_mut()?
                 .set_enabled(constraint, *enabled)
+                .map(|_| None)
                 .map_err(|e| e.to_string()),
             CommandBody::RtaSetParam {
                 constraint,
@@ -236,11 +240,14 @@ impl FlightSoftware {
             } => self
                 .rta_mut()?
                 .set_param(constraint, param, *value)
+                .map(|_| None)
                 .map_err(|e| e.to_string()),
             CommandBody::RtaSetPriority { order } => self
                 .rta_mut()?
                 .set_priority(order)
+                .map(|_| None)
                 .map_err(|e| e.to_string()),
+            CommandBody::RtaShow => Ok(Some(self.rta_mut()?.config().to_string())),
         }
     }
 
@@ -310,5 +317,28 @@ mod tests {
         fsw.apply(&CommandBody::SetController(ControllerKind::None))
             .unwrap();
         assert_eq!(fsw.controller.kind, ControllerKind::None);
+        // The configuration report shows every change.
+        let shown: serde_json::Value =
+            serde_json::from_str(&fsw.apply(&CommandBody::RtaShow).unwrap().unwrap()).unwrap();
+        let find = |n: &str| {
+            shown["constraints"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .find(|c| c["name"] == n)
+                .unwrap()
+                .clone()
+        };
+        assert_eq!(shown["set"], "multi");
+        assert_eq!(find("sun_keep_out")["enabled"], false);
+        assert_eq!(find("deputy_collision")["hard"], true);
+        let v0 = find("speed_limit")["params"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|p| p["name"] == "v0_mps")
+            .unwrap()["value"]
+            .clone();
+        assert_eq!(v0, 0.5);
     }
 }

@@ -17,7 +17,7 @@
 use crate::flight::{FlightSoftware, RtaStats};
 use halo_dynamics::scenario::Scenario;
 use halo_proto::actuator::ActuatorCommand;
-use halo_proto::command::Command;
+use halo_proto::command::{Command, CommandOutcome};
 use halo_proto::fleet::FleetMessage;
 use halo_proto::link::{self, LinkError, NetArgs, Role};
 use halo_proto::sensors::Sensors;
@@ -62,6 +62,7 @@ enum RadioOut {
     Telemetry(Telemetry),
     Fleet(FleetMessage),
     Rta(RtaEvent),
+    Ack(CommandOutcome),
 }
 
 enum RadioIn {
@@ -222,15 +223,25 @@ pub async fn run(
             m = in_rx.recv() => match m {
                 Some(RadioIn::Fleet(f)) => { fsw.knowledge.receive(f); }
                 Some(RadioIn::Command(c)) => {
+                    let mut outcome = CommandOutcome { deputy: id, seq: c.seq, applied: false, reason: None, detail: None };
                     if last_cmd_seq.is_some_and(|s| c.seq <= s) {
                         tracing::debug!(deputy = %id, seq = c.seq, "duplicate command ignored");
-                        continue;
+                        outcome.reason = Some(format!("duplicate or stale command (seq {} ≤ last applied)", c.seq));
+                    } else {
+                        last_cmd_seq = Some(c.seq);
+                        match fsw.apply(&c.body) {
+                            Ok(detail) => {
+                                tracing::info!(deputy = %id, seq = c.seq, command = ?c.body, "ground command applied");
+                                outcome.applied = true;
+                                outcome.detail = detail;
+                            }
+                            Err(reason) => {
+                                tracing::warn!(deputy = %id, seq = c.seq, command = ?c.body, reason, "ground command refused");
+                                outcome.reason = Some(reason);
+                            }
+                        }
                     }
-                    last_cmd_seq = Some(c.seq);
-                    match fsw.apply(&c.body) {
-                        Ok(()) => tracing::info!(deputy = %id, seq = c.seq, command = ?c.body, "ground command applied"),
-                        Err(reason) => tracing::warn!(deputy = %id, seq = c.seq, command = ?c.body, reason, "ground command refused"),
-                    }
+                    send_radio(RadioOut::Ack(outcome), &mut radio_dropped);
                 }
                 None => {}
             },
@@ -289,16 +300,17 @@ async fn radio_task(
         let telemetry = session.declare_publisher(keys.telemetry(id)).await?;
         let fleet = session.declare_publisher(keys.fleet(id)).await?;
         let rta = session.declare_publisher(keys.rta(id)).await?;
+        let ack = session.declare_publisher(keys.ack(id)).await?;
         let fleet_sub = session.declare_subscriber(keys.fleet_all()).await?;
         let cmd_sub = session.declare_subscriber(keys.command(id)).await?;
         let token = session
             .liveliness()
             .declare_token(keys.radio_alive(id))
             .await?;
-        Ok::<_, zenoh::Error>((telemetry, fleet, rta, fleet_sub, cmd_sub, token))
+        Ok::<_, zenoh::Error>((telemetry, fleet, rta, ack, fleet_sub, cmd_sub, token))
     }
     .await;
-    let (telemetry, fleet, rta, fleet_sub, cmd_sub, _token) = match declared {
+    let (telemetry, fleet, rta, ack, fleet_sub, cmd_sub, _token) = match declared {
         Ok(d) => d,
         Err(e) => {
             tracing::warn!(deputy = %id, error = %e, "radio declarations failed; flying alone");
@@ -315,6 +327,7 @@ async fn radio_task(
                     RadioOut::Telemetry(t) => match encode(&t) { Ok(b) => telemetry.put(b).await, Err(e) => { tracing::warn!("{e}"); Ok(()) } },
                     RadioOut::Fleet(f) => match encode(&f) { Ok(b) => fleet.put(b).await, Err(e) => { tracing::warn!("{e}"); Ok(()) } },
                     RadioOut::Rta(r) => match encode(&r) { Ok(b) => rta.put(b).await, Err(e) => { tracing::warn!("{e}"); Ok(()) } },
+                    RadioOut::Ack(a) => match encode(&a) { Ok(b) => ack.put(b).await, Err(e) => { tracing::warn!("{e}"); Ok(()) } },
                 };
                 if let Err(e) = res {
                     tracing::debug!(deputy = %id, error = %e, "radio put failed");

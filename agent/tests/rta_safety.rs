@@ -143,7 +143,7 @@ proptest! {
 /// exceeds the limit.
 mod attitude {
     use super::*;
-    use halo_dynamics::attitude::{RigidBody, WheelLimits, Wheels};
+    use halo_agent::rta::episode::{run_attitude_episode, AttitudeEpisode, AttitudePrimary};
     use halo_dynamics::constants::*;
     use nalgebra::UnitQuaternion;
 
@@ -157,35 +157,14 @@ mod attitude {
     ) -> Result<(), TestCaseError> {
         let m = model();
         let n = m.n;
-        let lim = WheelLimits {
-            torque_max_nm: TORQUE_MAX_NM,
-            wheel_inertia_kgm2: WHEEL_INERTIA_KGM2,
-            wheel_speed_max_radps: WHEEL_SPEED_MAX_RADPS,
-            wheel_accel_max_radps2: WHEEL_ACCEL_MAX_RADPS2,
-        };
-        // Inertial frame = Hill at t = 0.
-        let w0 = w_rel0 + q0.inverse() * Vector3::new(0.0, 0.0, n);
-        let mut body = RigidBody::new(q0, w0, m.inertia_kgm2);
-        let mut wheels = Wheels::default();
-        let mut rta = Rta::new("multi", m, 20.0).unwrap();
-        let state = |body: &RigidBody, wheels: &Wheels, t: f64| {
-            let q = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), -n * t)
-                * body.q_body_to_inertial;
-            RtaState {
-                sun_hill: sun_hill(theta0, n, t),
-                t_s: t,
-                q_body_to_hill: q,
-                w_body_radps: body.w_body_radps,
-                h_wheel_nms: wheels.h_wheel_nms,
-                temperature_k: 290.0,
-                battery_j: 300_000.0,
-                battery_capacity_j: 360_000.0,
-                r_hill_m: Vector3::new(100.0, 0.0, 0.0),
-                ..Default::default()
-            }
-        };
         // Only start inside the safe set of the high-order barrier (h ≥ 0 and ψ ≥ 0).
-        let s0 = state(&body, &wheels, 0.0);
+        let w0 = w_rel0 + q0.inverse() * Vector3::new(0.0, 0.0, n);
+        let s0 = RtaState {
+            sun_hill: sun_hill(theta0, n, 0.0),
+            q_body_to_hill: q0,
+            w_body_radps: w0,
+            ..Default::default()
+        };
         let (h, hd, _, _) = halo_agent::rta::attitude::axis_terms(
             &s0,
             &m,
@@ -198,34 +177,33 @@ mod attitude {
         if h < 0.0 || hd + 0.05 * h < 0.0 {
             return Err(TestCaseError::reject("outside the attitude safe set"));
         }
-        for tick in 0..6118u64 {
-            let t = tick as f64;
-            let s = state(&body, &wheels, t);
-            let b = s.q_body_to_hill * Vector3::x();
-            let angle = b.dot(&s.sun_hill).clamp(-1.0, 1.0).acos().to_degrees();
-            prop_assert!(
-                angle >= EXCLUSION_DEG,
-                "t={t}: boresight {angle:.2}° from the sun"
-            );
-            let (w_rel, _) = halo_agent::rta::attitude::relative_rate(&s, &m);
-            prop_assert!(
-                w_rel.amax() <= BODY_RATE_MAX_RADPS,
-                "t={t}: body rate {} rad/s",
-                w_rel.amax()
-            );
-            let tau_des = if spin {
-                Vector3::repeat(TORQUE_MAX_NM)
-            } else {
-                // Slew the boresight into the sun at full torque.
-                let axis = s.q_body_to_hill.inverse() * b.cross(&s.sun_hill);
-                axis.map(|x| TORQUE_MAX_NM * x.signum())
-            };
-            let d = rta.filter_torque(&s, &tau_des);
-            let tau = wheels.achievable(&lim, &Vector3::from(d.u_act));
-            for _ in 0..4 {
-                body.step(&mut wheels, &tau, 0.25);
-            }
-        }
+        let r = run_attitude_episode(
+            &AttitudeEpisode {
+                set: "multi".to_string(),
+                q_body_to_hill0: q0,
+                w_rel0_radps: w_rel0,
+                sun_theta0_rad: theta0,
+                primary: if spin {
+                    AttitudePrimary::SpinUp
+                } else {
+                    AttitudePrimary::SlewIntoSun
+                },
+                ticks: 6118,
+                model: m,
+            },
+            false,
+        )
+        .map_err(|e| TestCaseError::fail(e.to_string()))?;
+        prop_assert!(
+            r.min_sun_angle_deg >= EXCLUSION_DEG,
+            "boresight {:.2}° from the sun",
+            r.min_sun_angle_deg
+        );
+        prop_assert!(
+            r.max_rate_radps <= BODY_RATE_MAX_RADPS,
+            "body rate {} rad/s",
+            r.max_rate_radps
+        );
         Ok(())
     }
 

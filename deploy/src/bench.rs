@@ -73,8 +73,9 @@ pub async fn bench(args: BenchArgs) -> anyhow::Result<ExitCode> {
             set,
             deputies,
             steps,
+            repeats,
             json,
-        } => crate::rta_cli::bench(&set, deputies, steps, json),
+        } => crate::rta_cli::bench(&set, deputies, steps, repeats, json),
         BenchCommand::Loop {
             agents,
             ticks,

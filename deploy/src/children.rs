@@ -65,7 +65,7 @@ impl Child {
             .stderr(err)
             .kill_on_drop(true)
             .process_group(0);
-        if std::env::var_os("RUST_LOG").is_none() {
+        if std::env::var("RUST_LOG").map_or(true, |v| v.trim().is_empty()) {
             cmd.env("RUST_LOG", "info");
         }
         // SAFETY: prctl is async-signal-safe; the closure allocates nothing.

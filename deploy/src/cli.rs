@@ -221,6 +221,54 @@ pub enum GroundCommand {
         #[arg(long, value_name = "DIR")]
         out: Option<PathBuf>,
     },
+    /// Operator: show or retune a flying deputy's RTA through the running ground station.
+    #[command(
+        after_help = "Examples (mission and radio endpoint as `halo up` prints them):\n  \
+        halo ground rta --mission M --radio tcp/127.0.0.1:PORT --deputy 2 show\n  \
+        halo ground rta ... --deputy 2 set speed_limit v0_mps 0.3\n  \
+        halo ground rta ... --deputy 2 disable sun_keep_out\n  \
+        halo ground rta ... --deputy 2 priority passively_safe keep_in_zone ...\n\n\
+        Exit status: 0 applied, 1 refused by the deputy (the reason is printed; nothing changed), \
+        2 no answer or bad input.\n\
+        `halo rta constraints` lists every constraint and parameter with units and ranges."
+    )]
+    Rta {
+        #[command(flatten)]
+        net: NetArgs,
+        /// Deputy to command (required).
+        #[arg(long, global = true)]
+        deputy: Option<u32>,
+        /// How long to wait for the deputy's answer, ms.
+        #[arg(long, global = true, default_value_t = 5000, value_parser = clap::value_parser!(u32).range(1..=60_000))]
+        timeout_ms: u32,
+        /// Print the outcome as one JSON object.
+        #[arg(long, global = true)]
+        json: bool,
+        #[command(subcommand)]
+        action: RtaAction,
+    },
+}
+
+#[derive(Debug, Clone, Subcommand)]
+pub enum RtaAction {
+    /// Print the deputy's RTA configuration: constraints in priority order, on/off, parameters.
+    Show,
+    /// Turn a soft constraint on.
+    Enable { constraint: String },
+    /// Turn a soft constraint off (hard constraints refuse).
+    Disable { constraint: String },
+    /// Set a constraint parameter (validated against its range; a bad value leaves the old one).
+    Set {
+        constraint: String,
+        param: String,
+        #[arg(allow_negative_numbers = true)]
+        value: f64,
+    },
+    /// Reorder the soft constraints, highest priority (relaxed last) first; list every soft one.
+    Priority {
+        #[arg(required = true, num_args = 1..)]
+        order: Vec<String>,
+    },
 }
 
 #[derive(Debug, Args)]
@@ -262,9 +310,14 @@ pub enum BenchCommand {
         /// Deputies flying together (each filters its own command).
         #[arg(long, default_value_t = 1)]
         deputies: usize,
-        /// Filter steps to time (at least).
+        /// Filter steps to time (at least), per channel.
         #[arg(long, default_value_t = 100_000)]
         steps: u64,
+        /// Times to repeat the (deterministic) workload; `max_us_fastest_repeat`
+        /// is the largest over steps of each step's fastest repeat, which
+        /// filters out interruptions by the OS or the hypervisor.
+        #[arg(long, default_value_t = 3)]
+        repeats: usize,
         #[arg(long)]
         json: bool,
     },

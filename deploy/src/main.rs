@@ -14,10 +14,18 @@ fn main() -> std::process::ExitCode {
     let default_filter = match &cli.command {
         // The launcher shows a progress bar; keep its own log quiet.
         cli::Command::Up(_) | cli::Command::Bench(_) => "warn",
+        // An operator command prints its outcome; zenoh's session chatter is noise.
+        cli::Command::Ground(g) if matches!(g.command, cli::GroundCommand::Rta { .. }) => {
+            "warn,zenoh=error"
+        }
         _ => "info",
     };
-    let filter = tracing_subscriber::EnvFilter::try_from_default_env()
-        .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new(default_filter));
+    // An empty RUST_LOG counts as unset.
+    let filter = match std::env::var("RUST_LOG") {
+        Ok(v) if !v.trim().is_empty() => tracing_subscriber::EnvFilter::try_new(v)
+            .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new(default_filter)),
+        _ => tracing_subscriber::EnvFilter::new(default_filter),
+    };
     tracing_subscriber::fmt()
         .with_env_filter(filter)
         .with_writer(std::io::stderr)

@@ -1,7 +1,7 @@
 //! Thin entry points: parse, build a runtime, call the role's library.
 
 use crate::cli::{
-    AgentArgs, Cli, Command, DynamicsArgs, GroundCommand, RtaCommand, ScenarioCommand,
+    AgentArgs, Cli, Command, DynamicsArgs, GroundCommand, RtaAction, RtaCommand, ScenarioCommand,
 };
 use anyhow::Context;
 use halo_dynamics::scenario::{Scenario, DEFAULT_SCENARIO_TOML};
@@ -67,6 +67,13 @@ pub fn dispatch(cli: Cli) -> anyhow::Result<ExitCode> {
                 );
                 Ok(ExitCode::SUCCESS)
             }),
+            GroundCommand::Rta {
+                net,
+                deputy,
+                timeout_ms,
+                json,
+                action,
+            } => runtime()?.block_on(operator_rta(net, deputy, timeout_ms, json, action)),
         },
         Command::Bench(b) => runtime()?.block_on(crate::bench::bench(b)),
         Command::Rta(r) => match r.command {
@@ -131,4 +138,163 @@ async fn agent(args: AgentArgs) -> anyhow::Result<ExitCode> {
         "deputy stopped"
     );
     Ok(ExitCode::SUCCESS)
+}
+
+/// `halo ground rta`: one RTA command to one deputy through the ground station.
+async fn operator_rta(
+    net: halo_proto::link::NetArgs,
+    deputy: Option<u32>,
+    timeout_ms: u32,
+    json: bool,
+    action: RtaAction,
+) -> anyhow::Result<ExitCode> {
+    use halo_proto::command::CommandBody;
+    let Some(deputy) = deputy else {
+        eprintln!("error: say which deputy: --deputy N (ids start at 1)");
+        return Ok(ExitCode::from(2));
+    };
+    let body = match action {
+        RtaAction::Show => CommandBody::RtaShow,
+        RtaAction::Enable { constraint } => CommandBody::RtaSetEnabled {
+            constraint,
+            enabled: true,
+        },
+        RtaAction::Disable { constraint } => CommandBody::RtaSetEnabled {
+            constraint,
+            enabled: false,
+        },
+        RtaAction::Set {
+            constraint,
+            param,
+            value,
+        } => {
+            anyhow::ensure!(value.is_finite(), "the value must be a finite number");
+            CommandBody::RtaSetParam {
+                constraint,
+                param,
+                value,
+            }
+        }
+        RtaAction::Priority { order } => CommandBody::RtaSetPriority { order },
+    };
+    let show = matches!(body, CommandBody::RtaShow);
+    let outcome = match halo_ground::operator::send(
+        &net,
+        halo_proto::DeputyId(deputy),
+        body,
+        std::time::Duration::from_millis(timeout_ms as u64),
+    )
+    .await
+    {
+        Ok(o) => o,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return Ok(ExitCode::from(2));
+        }
+    };
+    let detail: Option<serde_json::Value> = outcome
+        .detail
+        .as_deref()
+        .and_then(|d| serde_json::from_str(d).ok());
+    let answered = outcome.applied
+        || outcome.reason.as_deref().is_some_and(|r| {
+            !r.starts_with("no answer") && !r.starts_with("the ground station stopped")
+        });
+    if json {
+        println!(
+            "{}",
+            serde_json::json!({
+                "deputy": deputy,
+                "seq": outcome.seq,
+                "applied": outcome.applied,
+                "reason": outcome.reason,
+                "detail": detail,
+            })
+        );
+    } else if outcome.applied {
+        match (&detail, show) {
+            (Some(d), true) => print!("{}", render_config(deputy, d)),
+            _ => println!("deputy {deputy}: applied (seq {})", outcome.seq),
+        }
+    } else {
+        println!(
+            "deputy {deputy}: refused: {}",
+            outcome.reason.as_deref().unwrap_or("no reason given")
+        );
+    }
+    Ok(if outcome.applied {
+        ExitCode::SUCCESS
+    } else if answered {
+        ExitCode::from(1)
+    } else {
+        ExitCode::from(2)
+    })
+}
+
+/// The RTA configuration as a table for the operator.
+fn render_config(deputy: u32, d: &serde_json::Value) -> String {
+    use std::fmt::Write;
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "deputy {deputy}: constraint set `{}`",
+        d["set"].as_str().unwrap_or("?")
+    );
+    let _ = writeln!(
+        s,
+        "{:<4} {:<24} {:<5} {:<4} parameters",
+        "rank", "constraint", "kind", "on"
+    );
+    for c in d["constraints"].as_array().into_iter().flatten() {
+        let rank = c["rank"]
+            .as_u64()
+            .map(|r| r.to_string())
+            .unwrap_or_else(|| "-".into());
+        let kind = if c["hard"].as_bool() == Some(true) {
+            "hard"
+        } else {
+            "soft"
+        };
+        let on = if c["enabled"].as_bool() == Some(true) {
+            "yes"
+        } else {
+            "no"
+        };
+        let params: Vec<String> = c["params"]
+            .as_array()
+            .into_iter()
+            .flatten()
+            .map(|p| {
+                format!(
+                    "{}={}{}",
+                    p["name"].as_str().unwrap_or("?"),
+                    p["value"],
+                    match p["unit"].as_str() {
+                        Some("") | None => String::new(),
+                        Some(u) => format!(" {u}"),
+                    }
+                )
+            })
+            .collect();
+        let _ = writeln!(
+            s,
+            "{rank:<4} {:<24} {kind:<5} {on:<4} {}",
+            c["name"].as_str().unwrap_or("?"),
+            params.join(", ")
+        );
+    }
+    let f = &d["fuel_limit"];
+    if f["enabled"].as_bool() == Some(true) {
+        let _ = writeln!(
+            s,
+            "fuel limit: {} m/s budget{}",
+            f["budget_mps"],
+            if f["latched"].as_bool() == Some(true) {
+                " (latched: parked on a natural-motion trajectory)"
+            } else {
+                ""
+            }
+        );
+    }
+    s
 }

@@ -3,13 +3,16 @@
 
 use anyhow::Context;
 use halo_agent::rta::constraint::{Model, Peer, RtaState};
-use halo_agent::rta::episode::{peers_of, run_episode, Episode, Primary};
+use halo_agent::rta::episode::{
+    peers_of, run_attitude_episode, run_episode, AttitudeEpisode, AttitudePrimary, Episode, Primary,
+};
 use halo_agent::rta::Rta;
 use halo_dynamics::cwh::State6;
 use halo_dynamics::Scenario;
-use nalgebra::{Vector3, Vector6};
+use nalgebra::{UnitQuaternion, Vector3, Vector6};
 use serde::Deserialize;
 use serde_json::json;
+use std::f64::consts::PI;
 use std::io::{BufRead, Write};
 use std::process::ExitCode;
 
@@ -220,17 +223,80 @@ fn safe_initial(set: &str, k: usize, rng: &mut Lcg, m: &Model) -> anyhow::Result
 }
 
 /// Time filter steps over closed-loop episodes with unsafe primaries.
-pub fn bench(set: &str, deputies: usize, steps: u64, json_out: bool) -> anyhow::Result<ExitCode> {
+/// Timings of one channel over the benchmark workload, repeated.
+#[derive(Default)]
+struct ChannelTimes {
+    /// Per repeat, the step times in workload order, µs.
+    runs: Vec<Vec<f64>>,
+    paths: [u64; 4],
+    max_by_path: [f64; 4],
+    clarabel_solves: u64,
+    episodes: u64,
+}
+
+impl ChannelTimes {
+    fn add(&mut self, run: usize, times: Vec<f64>, paths: [u64; 4], max: [f64; 4], clarabel: u64) {
+        if self.runs.len() <= run {
+            self.runs.push(Vec::new());
+        }
+        self.runs[run].extend(times);
+        if run == 0 {
+            for (a, b) in self.paths.iter_mut().zip(paths) {
+                *a += b;
+            }
+            self.clarabel_solves += clarabel;
+            self.episodes += 1;
+        }
+        for (a, b) in self.max_by_path.iter_mut().zip(max) {
+            *a = a.max(b);
+        }
+    }
+
+    /// Median, p99 and maximum over every timed step of every repeat, and
+    /// the maximum over steps of each step's fastest repeat (the workload is
+    /// deterministic, so repeats time identical computations; a step slow in
+    /// every repeat is slow because of its work, not because the VM was
+    /// interrupted).
+    fn summary(&self) -> serde_json::Value {
+        let mut all: Vec<f64> = self.runs.iter().flatten().copied().collect();
+        all.sort_by(|a, b| a.total_cmp(b));
+        let q = |p: f64| all[((all.len() - 1) as f64 * p).round() as usize];
+        let n = self.runs.iter().map(Vec::len).min().unwrap_or(0);
+        let max_of_min = (0..n)
+            .map(|i| self.runs.iter().map(|r| r[i]).fold(f64::INFINITY, f64::min))
+            .fold(0.0, f64::max);
+        json!({
+            "steps": n,
+            "episodes": self.episodes,
+            "repeats": self.runs.len(),
+            "median_us": q(0.5),
+            "p99_us": q(0.99),
+            "max_us": all[all.len() - 1],
+            "max_us_fastest_repeat": max_of_min,
+            "paths": { "pass": self.paths[0], "exact": self.paths[1], "slack": self.paths[2], "backup": self.paths[3] },
+            "max_us_by_path": { "pass": self.max_by_path[0], "exact": self.max_by_path[1], "slack": self.max_by_path[2], "backup": self.max_by_path[3] },
+            "clarabel_solves": self.clarabel_solves,
+        })
+    }
+}
+
+pub fn bench(
+    set: &str,
+    deputies: usize,
+    steps: u64,
+    repeats: usize,
+    json_out: bool,
+) -> anyhow::Result<ExitCode> {
     anyhow::ensure!(
         (1..=32).contains(&deputies),
         "--deputies must be in [1, 32]"
     );
     anyhow::ensure!(steps >= 1000, "--steps must be ≥ 1000");
+    anyhow::ensure!((1..=20).contains(&repeats), "--repeats must be in [1, 20]");
     if cfg!(debug_assertions) {
         eprintln!("warning: debug build; benchmark with `cargo run --release -- bench rta ...`");
     }
     let m = model(1.0);
-    let mut rng = Lcg(7);
     let primaries = if deputies > 1 {
         [
             Primary::TowardNeighbor,
@@ -240,37 +306,83 @@ pub fn bench(set: &str, deputies: usize, steps: u64, json_out: bool) -> anyhow::
     } else {
         [Primary::TowardChief, Primary::BangBang, Primary::Outward]
     };
-    let mut times = Vec::with_capacity(steps as usize + 20_000);
-    let mut paths = [0u64; 4];
-    let mut max_by_path = [0.0f64; 4];
-    let mut episode = 0usize;
-    while (times.len() as u64) < steps {
-        let e = Episode {
-            set: set.to_string(),
-            initial: safe_initial(set, deputies, &mut rng, &m)?,
-            primary: primaries[episode % 3],
-            ticks: 2_000,
-            seed: episode as u64 + 1,
-            sun_theta0_rad: rng.uniform(0.0, std::f64::consts::TAU),
-            model: m,
-            fuel_budget_mps: 20.0,
-        };
-        let r = run_episode(&e, true)?;
-        anyhow::ensure!(
-            r.hard_violations == 0,
-            "episode {episode}: a hard constraint was violated"
-        );
-        times.extend(r.times_us);
-        for (a, b) in paths.iter_mut().zip(r.paths) {
-            *a += b;
+    let mut probe = Rta::new(set, m, 20.0)?;
+    let mut thrust = ChannelTimes::default();
+    let mut torque = ChannelTimes::default();
+    for run in 0..repeats {
+        // Thrust channel: translational episodes with unsafe primaries.
+        let mut rng = Lcg(7);
+        let mut episode = 0usize;
+        let mut timed = 0u64;
+        while timed < steps {
+            let e = Episode {
+                set: set.to_string(),
+                initial: safe_initial(set, deputies, &mut rng, &m)?,
+                primary: primaries[episode % 3],
+                ticks: 2_000,
+                seed: episode as u64 + 1,
+                sun_theta0_rad: rng.uniform(0.0, std::f64::consts::TAU),
+                model: m,
+                fuel_budget_mps: 20.0,
+            };
+            let r = run_episode(&e, true)?;
+            anyhow::ensure!(
+                r.hard_violations == 0,
+                "episode {episode}: a hard constraint was violated"
+            );
+            timed += r.times_us.len() as u64;
+            thrust.add(
+                run,
+                r.times_us,
+                r.paths,
+                r.max_us_by_path,
+                r.clarabel_solves,
+            );
+            episode += 1;
         }
-        for (a, b) in max_by_path.iter_mut().zip(r.max_us_by_path) {
-            *a = a.max(b);
+        // Torque channel: attitude episodes (slew into the sun, spin up) on
+        // the true rigid body, as many steps as the thrust channel.
+        if !probe.has_torque_constraints() {
+            continue;
         }
-        episode += 1;
+        let mut rng = Lcg(13);
+        let mut k = 0u64;
+        let mut timed = 0u64;
+        while timed < steps {
+            let e = AttitudeEpisode {
+                set: set.to_string(),
+                q_body_to_hill0: UnitQuaternion::from_euler_angles(
+                    rng.uniform(-PI, PI),
+                    rng.uniform(-PI / 2.0, PI / 2.0),
+                    rng.uniform(-PI, PI),
+                ),
+                w_rel0_radps: Vector3::new(
+                    rng.uniform(-0.01, 0.01),
+                    rng.uniform(-0.01, 0.01),
+                    rng.uniform(-0.01, 0.01),
+                ),
+                sun_theta0_rad: rng.uniform(0.0, std::f64::consts::TAU),
+                primary: if k.is_multiple_of(2) {
+                    AttitudePrimary::SlewIntoSun
+                } else {
+                    AttitudePrimary::SpinUp
+                },
+                ticks: 2_000,
+                model: m,
+            };
+            let r = run_attitude_episode(&e, true)?;
+            timed += r.times_us.len() as u64;
+            torque.add(
+                run,
+                r.times_us,
+                r.paths,
+                r.max_us_by_path,
+                r.clarabel_solves,
+            );
+            k += 1;
+        }
     }
     // Thrust-channel barrier rows of one deputy with deputies − 1 neighbours.
-    let mut probe = Rta::new(set, m, 20.0)?;
     let sample = safe_initial(set, deputies, &mut Lcg(11), &m)?;
     let peers = peers_of(&sample, 0);
     let s0 = RtaState {
@@ -281,21 +393,16 @@ pub fn bench(set: &str, deputies: usize, steps: u64, json_out: bool) -> anyhow::
         ..Default::default()
     };
     let barrier_rows = probe.evaluate(&s0).len();
-    times.sort_by(|a, b| a.total_cmp(b));
-    let q = |p: f64| times[((times.len() - 1) as f64 * p).round() as usize];
-    let value = json!({
-        "set": set,
-        "constraints": barrier_rows,
-        "deputies": deputies,
-        "steps": times.len(),
-        "episodes": episode,
-        "median_us": q(0.5),
-        "p99_us": q(0.99),
-        "max_us": times[times.len() - 1],
-        "paths": { "pass": paths[0], "exact": paths[1], "clarabel": paths[2], "backup": paths[3] },
-        "max_us_by_path": { "pass": max_by_path[0], "exact": max_by_path[1], "clarabel": max_by_path[2], "backup": max_by_path[3] },
-        "release_build": !cfg!(debug_assertions),
-    });
+    let mut value = thrust.summary();
+    value["set"] = json!(set);
+    value["constraints"] = json!(barrier_rows);
+    value["deputies"] = json!(deputies);
+    value["torque"] = if torque.runs.is_empty() {
+        serde_json::Value::Null
+    } else {
+        torque.summary()
+    };
+    value["release_build"] = json!(!cfg!(debug_assertions));
     if json_out {
         println!("{value}");
     } else {

@@ -281,6 +281,12 @@ pub async fn launch_mission(l: &Launch) -> anyhow::Result<Summary> {
     } else {
         ProgressBar::hidden()
     };
+    if l.progress {
+        bar.println(format!(
+            "operator: halo ground rta --mission {} --radio {} --deputy 1 show",
+            net.mission, net.radio
+        ));
+    }
     let mut interrupted = false;
     let mut poll = tokio::time::interval(Duration::from_millis(250));
     let ctrl_c = crate::roles::shutdown_signal();

@@ -1,10 +1,16 @@
 //! # halo ground station
 //!
-//! In this release the ground station is the **radio network's router**
-//! and a telemetry sink: it hears every deputy's telemetry and radio
-//! liveliness, appends each message to `telemetry.jsonl`, and writes a
-//! per-deputy digest to `ground.json` when it stops. Operator commands
-//! (with acknowledgements and access control) come in a later release; the
-//! wire type already exists in `halo_proto::command`.
+//! The ground station is the **radio network's router**, a telemetry sink
+//! and the operator's way to the deputies:
+//!
+//! * [`station`]: hears every deputy's telemetry, RTA events and radio
+//!   liveliness; appends them to `telemetry.jsonl` / `rta.jsonl`; forwards
+//!   operator commands (`ground/command` queries) to deputies with a
+//!   sequence number and answers with each deputy's outcome; writes a
+//!   per-deputy digest and the command log to `ground.json` when it stops.
+//! * [`operator`]: the client side of a command (`halo ground rta`).
+//!
+//! Authentication and access control come in a later release.
 
+pub mod operator;
 pub mod station;

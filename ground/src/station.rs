@@ -1,15 +1,19 @@
-//! The ground station process.
+//! The ground station process: radio router, telemetry sink, and the
+//! operator's way to the deputies (`ground/command` queries are forwarded
+//! as sequenced commands and answered with the deputy's outcome).
 
+use halo_proto::command::{Command, CommandBody, CommandOutcome, OperatorRequest};
 use halo_proto::keys::Topic;
 use halo_proto::link::{self, LinkError, NetArgs, Role};
 use halo_proto::telemetry::{RtaEvent, Telemetry};
-use halo_proto::{decode, DeputyId, Keys, MalformedCounter};
+use halo_proto::{decode, encode, DeputyId, Keys, MalformedCounter};
 use serde::Serialize;
 use std::collections::BTreeMap;
 use std::future::Future;
 use std::io::Write;
 use std::path::Path;
 use std::time::Duration;
+use zenoh::query::Query;
 use zenoh::sample::SampleKind;
 
 #[derive(Debug, thiserror::Error)]
@@ -20,6 +24,10 @@ pub enum GroundError {
     Keys(#[from] halo_proto::keys::KeyError),
     #[error("cannot write {path}: {reason}")]
     Write { path: String, reason: String },
+    #[error("cannot reach the ground station's radio at {radio}: {reason}")]
+    Unreachable { radio: String, reason: String },
+    #[error("{0}")]
+    Operator(String),
 }
 
 #[derive(Debug, Clone, Serialize)]
@@ -47,11 +55,35 @@ pub struct TimelineEntry {
     pub fallback: Option<String>,
 }
 
+/// One operator command and what became of it.
+#[derive(Debug, Clone, Serialize)]
+pub struct CommandRecord {
+    pub seq: u64,
+    pub deputy: u32,
+    /// Telemetry time of the deputy when the command was sent, if heard.
+    pub sent_at_t_s: Option<f64>,
+    pub command: CommandBody,
+    pub applied: bool,
+    pub reason: Option<String>,
+}
+
 #[derive(Debug, Clone, Default, Serialize)]
 pub struct GroundReport {
     pub deputies: Vec<DeputyDigest>,
+    /// Operator commands in the order they were sent.
+    pub commands: Vec<CommandRecord>,
     pub malformed_messages: u64,
 }
+
+/// A forwarded command waiting for its deputy's answer.
+struct Pending {
+    query: Query,
+    record: CommandRecord,
+    deadline: tokio::time::Instant,
+}
+
+/// Longest wait for a deputy's answer the station accepts from an operator.
+const MAX_COMMAND_TIMEOUT_MS: u32 = 60_000;
 
 fn write_err(path: &Path, e: impl std::fmt::Display) -> GroundError {
     GroundError::Write {
@@ -83,6 +115,24 @@ pub async fn run(
         .declare_subscriber(keys.rta_all())
         .await
         .map_err(|e| LinkError::zenoh("declare rta subscriber", e))?;
+    let ack_sub = session
+        .declare_subscriber(keys.ack_all())
+        .await
+        .map_err(|e| LinkError::zenoh("declare ack subscriber", e))?;
+    let cmd_queryable = session
+        .declare_queryable(keys.ground_command())
+        .await
+        .map_err(|e| LinkError::zenoh("declare command queryable", e))?;
+    // Sequence numbers start at the wall clock (µs since the epoch), so a
+    // restarted station never reuses one a deputy has already applied.
+    let mut seq: u64 = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map(|d| d.as_micros() as u64)
+        .unwrap_or(1);
+    let mut pending: BTreeMap<u64, Pending> = BTreeMap::new();
+    let mut commands: Vec<CommandRecord> = Vec::new();
+    let mut sweep = tokio::time::interval(Duration::from_millis(100));
+    sweep.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Skip);
     let mut rta_log = match out {
         Some(dir) => {
             let path = dir.join("rta.jsonl");
@@ -151,6 +201,86 @@ pub async fn run(
                 let d = fleet.entry(ev.deputy).or_insert_with(|| DeputyDigest { id: ev.deputy.0, ..Default::default() });
                 d.rta_timeline.push(TimelineEntry { t_s: ev.t_s, intervened: ev.intervened, because_of: because, fallback: ev.fallback });
             }
+            q = cmd_queryable.recv_async() => {
+                let Ok(query) = q else { break };
+                let key = query.key_expr().as_str().to_string();
+                let req = match query.payload().map(|p| decode::<OperatorRequest>(&p.to_bytes())) {
+                    Some(Ok(r)) => r,
+                    Some(Err(e)) => {
+                        malformed.record(&key, &e);
+                        let _ = query.reply_err(format!("malformed operator request: {e}")).await;
+                        continue;
+                    }
+                    None => {
+                        let _ = query.reply_err("operator request without a payload").await;
+                        continue;
+                    }
+                };
+                seq += 1;
+                let record = CommandRecord {
+                    seq,
+                    deputy: req.deputy.0,
+                    sent_at_t_s: fleet.get(&req.deputy).and_then(|d| d.last.as_ref()).map(|t| t.t_s),
+                    command: req.body.clone(),
+                    applied: false,
+                    reason: None,
+                };
+                let cmd = Command { seq, body: req.body };
+                let sent = match encode(&cmd) {
+                    Ok(bytes) => session.put(keys.command(req.deputy), bytes).await.map_err(|e| e.to_string()),
+                    Err(e) => Err(e.to_string()),
+                };
+                if let Err(e) = sent {
+                    let mut record = record;
+                    record.reason = Some(format!("could not send: {e}"));
+                    reply_outcome(&query, &keys, &record, None).await;
+                    commands.push(record);
+                    continue;
+                }
+                tracing::info!(deputy = %req.deputy, seq, command = ?cmd.body, "operator command sent");
+                let wait = Duration::from_millis(req.timeout_ms.clamp(1, MAX_COMMAND_TIMEOUT_MS) as u64);
+                pending.insert(seq, Pending { query, record, deadline: tokio::time::Instant::now() + wait });
+            }
+            s = ack_sub.recv_async() => {
+                let Ok(s) = s else { break };
+                let key = s.key_expr().as_str().to_string();
+                let ack = match decode::<CommandOutcome>(&s.payload().to_bytes()) {
+                    Ok(a) => a,
+                    Err(e) => { malformed.record(&key, &e); continue; }
+                };
+                if keys.parse(&key) != Ok(Topic::Ack(ack.deputy)) {
+                    tracing::warn!(key, deputy = %ack.deputy, "acknowledgement on another deputy's key; dropped");
+                    continue;
+                }
+                let Some(mut p) = pending.remove(&ack.seq) else {
+                    tracing::debug!(deputy = %ack.deputy, seq = ack.seq, "acknowledgement for no pending command");
+                    continue;
+                };
+                if p.record.deputy != ack.deputy.0 {
+                    tracing::warn!(deputy = %ack.deputy, seq = ack.seq, "acknowledgement from the wrong deputy; dropped");
+                    pending.insert(ack.seq, p);
+                    continue;
+                }
+                p.record.applied = ack.applied;
+                p.record.reason = ack.reason.clone();
+                reply_outcome(&p.query, &keys, &p.record, ack.detail).await;
+                commands.push(p.record);
+            }
+            _ = sweep.tick() => {
+                let now = tokio::time::Instant::now();
+                let late: Vec<u64> = pending.iter().filter(|(_, p)| p.deadline <= now).map(|(s, _)| *s).collect();
+                for s in late {
+                    if let Some(mut p) = pending.remove(&s) {
+                        p.record.reason = Some(format!(
+                            "no answer from deputy {} in time: it may be off the radio (the command may still arrive and be applied)",
+                            p.record.deputy
+                        ));
+                        tracing::warn!(deputy = p.record.deputy, seq = s, "operator command unanswered");
+                        reply_outcome(&p.query, &keys, &p.record, None).await;
+                        commands.push(p.record);
+                    }
+                }
+            }
             s = live_sub.recv_async() => {
                 let Ok(s) = s else { break };
                 if let Ok(Topic::RadioAlive(id)) = keys.parse(s.key_expr().as_str()) {
@@ -166,8 +296,14 @@ pub async fn run(
             }
         }
     }
+    for (_, mut p) in std::mem::take(&mut pending) {
+        p.record.reason = Some("the ground station stopped before the deputy answered".to_string());
+        reply_outcome(&p.query, &keys, &p.record, None).await;
+        commands.push(p.record);
+    }
     let report = GroundReport {
         deputies: fleet.into_values().collect(),
+        commands,
         malformed_messages: malformed.count(),
     };
     if let Some(mut w) = log {
@@ -181,7 +317,26 @@ pub async fn run(
         let text = serde_json::to_string_pretty(&report).map_err(|e| write_err(&path, e))?;
         std::fs::write(&path, text).map_err(|e| write_err(&path, e))?;
     }
-    drop((tel_sub, live_sub, rta_sub));
+    drop((tel_sub, live_sub, rta_sub, ack_sub, cmd_queryable));
     let _ = session.close().await;
     Ok(report)
+}
+
+/// Answer an operator's query with the outcome of its command.
+async fn reply_outcome(query: &Query, keys: &Keys, r: &CommandRecord, detail: Option<String>) {
+    let outcome = CommandOutcome {
+        deputy: DeputyId(r.deputy),
+        seq: r.seq,
+        applied: r.applied,
+        reason: r.reason.clone(),
+        detail,
+    };
+    match encode(&outcome) {
+        Ok(bytes) => {
+            if let Err(e) = query.reply(keys.ground_command(), bytes).await {
+                tracing::warn!(seq = r.seq, error = %e, "could not answer the operator");
+            }
+        }
+        Err(e) => tracing::warn!(seq = r.seq, error = %e, "could not encode the outcome"),
+    }
 }

@@ -1,9 +1,16 @@
-//! Ground → deputy, on the radio: operator commands. Later issues add
-//! acknowledgements and access control; the sequence number is already
-//! here so a deputy can discard duplicates.
+//! Operator commands, on the radio.
+//!
+//! * operator CLI → ground station: [`OperatorRequest`], a zenoh query on
+//!   `ground/command`; the station answers with the deputy's
+//!   [`CommandOutcome`] (or a timeout outcome of its own);
+//! * ground station → deputy: [`Command`] on `deputy/<id>/command`, with a
+//!   sequence number so a deputy can discard duplicates;
+//! * deputy → ground station: [`CommandOutcome`] on `deputy/<id>/ack`.
+//!
+//! Later issues add authentication and access control.
 
 use crate::wire::Message;
-use crate::ControllerKind;
+use crate::{ControllerKind, DeputyId};
 use serde::{Deserialize, Serialize};
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -20,6 +27,9 @@ pub enum CommandBody {
     },
     /// Reorder the soft RTA constraints, highest priority (relaxed last) first.
     RtaSetPriority { order: Vec<String> },
+    /// Change nothing; report the RTA configuration (constraints, enabled,
+    /// priority, parameter values) in the outcome's `detail`.
+    RtaShow,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -32,4 +42,37 @@ pub struct Command {
 impl Message for Command {
     const KIND: u8 = 4;
     const NAME: &'static str = "Command";
+}
+
+/// Operator → ground station: please send `body` to `deputy` and tell me
+/// what it said.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct OperatorRequest {
+    pub deputy: DeputyId,
+    pub body: CommandBody,
+    /// How long the station waits for the deputy's answer, ms.
+    pub timeout_ms: u32,
+}
+
+impl Message for OperatorRequest {
+    const KIND: u8 = 9;
+    const NAME: &'static str = "OperatorRequest";
+}
+
+/// What became of a command.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct CommandOutcome {
+    pub deputy: DeputyId,
+    pub seq: u64,
+    /// The deputy applied it.
+    pub applied: bool,
+    /// Why not, when not applied (refused by the deputy, or no answer).
+    pub reason: Option<String>,
+    /// Extra answer (JSON text), e.g. the RTA configuration for `RtaShow`.
+    pub detail: Option<String>,
+}
+
+impl Message for CommandOutcome {
+    const KIND: u8 = 10;
+    const NAME: &'static str = "CommandOutcome";
 }

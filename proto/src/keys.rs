@@ -59,6 +59,8 @@ pub enum Topic {
     Command(DeputyId),
     RadioAlive(DeputyId),
     Rta(DeputyId),
+    Ack(DeputyId),
+    GroundCommand,
     Fleet(DeputyId),
 }
 
@@ -132,6 +134,16 @@ impl Keys {
     pub fn radio_alive_all(&self) -> String {
         format!("{}/deputy/*/alive", self.prefix)
     }
+    pub fn ack(&self, id: DeputyId) -> String {
+        format!("{}/deputy/{id}/ack", self.prefix)
+    }
+    pub fn ack_all(&self) -> String {
+        format!("{}/deputy/*/ack", self.prefix)
+    }
+    /// The ground station's operator-command queryable.
+    pub fn ground_command(&self) -> String {
+        format!("{}/ground/command", self.prefix)
+    }
     pub fn fleet(&self, id: DeputyId) -> String {
         format!("{}/fleet/{id}", self.prefix)
     }
@@ -170,6 +182,8 @@ impl Keys {
             ["deputy", d, "command"] => Ok(Topic::Command(id(d)?)),
             ["deputy", d, "alive"] => Ok(Topic::RadioAlive(id(d)?)),
             ["deputy", d, "rta"] => Ok(Topic::Rta(id(d)?)),
+            ["deputy", d, "ack"] => Ok(Topic::Ack(id(d)?)),
+            ["ground", "command"] => Ok(Topic::GroundCommand),
             ["fleet", d] => Ok(Topic::Fleet(id(d)?)),
             _ => Err(KeyError::UnknownTopic(key.to_string())),
         }
@@ -194,6 +208,8 @@ mod tests {
         assert_eq!(k.parse(&k.radio_alive(d)), Ok(Topic::RadioAlive(d)));
         assert_eq!(k.parse(&k.fleet(d)), Ok(Topic::Fleet(d)));
         assert_eq!(k.parse(&k.rta(d)), Ok(Topic::Rta(d)));
+        assert_eq!(k.parse(&k.ack(d)), Ok(Topic::Ack(d)));
+        assert_eq!(k.parse(&k.ground_command()), Ok(Topic::GroundCommand));
     }
 
     #[test]

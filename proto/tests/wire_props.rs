@@ -3,7 +3,7 @@
 //! decoder.
 
 use halo_proto::actuator::ActuatorCommand;
-use halo_proto::command::{Command, CommandBody};
+use halo_proto::command::{Command, CommandBody, CommandOutcome, OperatorRequest};
 use halo_proto::fleet::{FleetMessage, Intent};
 use halo_proto::sensors::{NeighborState, Sensors};
 use halo_proto::sim::{DeputyLink, DeputyProgress, EndReason, SimEnd, SimStatus};
@@ -69,14 +69,26 @@ prop_compose! {
     }
 }
 prop_compose! {
-    fn command()(seq in any::<u64>(), c in controller(), which in 0u8..4, name in "[a-z_]{1,16}", v in f(), on in any::<bool>()) -> Command {
+    fn command()(seq in any::<u64>(), c in controller(), which in 0u8..5, name in "[a-z_]{1,16}", v in f(), on in any::<bool>()) -> Command {
         let body = match which {
             0 => CommandBody::SetController(c),
             1 => CommandBody::RtaSetEnabled { constraint: name, enabled: on },
             2 => CommandBody::RtaSetParam { constraint: name.clone(), param: name, value: v },
-            _ => CommandBody::RtaSetPriority { order: vec![name.clone(), name] },
+            3 => CommandBody::RtaSetPriority { order: vec![name.clone(), name] },
+            _ => CommandBody::RtaShow,
         };
         Command { seq, body }
+    }
+}
+prop_compose! {
+    fn request()(deputy in id(), c in command(), timeout_ms in any::<u32>()) -> OperatorRequest {
+        OperatorRequest { deputy, body: c.body, timeout_ms }
+    }
+}
+prop_compose! {
+    fn outcome()(deputy in id(), seq in any::<u64>(), applied in any::<bool>(),
+        reason in prop::option::of("[ -~]{0,60}"), detail in prop::option::of("[ -~]{0,200}")) -> CommandOutcome {
+        CommandOutcome { deputy, seq, applied, reason, detail }
     }
 }
 prop_compose! {
@@ -123,6 +135,8 @@ fn decode_all(bytes: &[u8]) {
     let _ = decode::<SimStatus>(bytes);
     let _ = decode::<SimEnd>(bytes);
     let _ = decode::<RtaEvent>(bytes);
+    let _ = decode::<OperatorRequest>(bytes);
+    let _ = decode::<CommandOutcome>(bytes);
 }
 
 proptest! {
@@ -135,6 +149,8 @@ proptest! {
     #[test] fn status_roundtrip(m in status()) { roundtrip(&m) }
     #[test] fn end_roundtrip(m in end()) { roundtrip(&m) }
     #[test] fn rta_event_roundtrip(m in rta_event()) { roundtrip(&m) }
+    #[test] fn request_roundtrip(m in request()) { roundtrip(&m) }
+    #[test] fn outcome_roundtrip(m in outcome()) { roundtrip(&m) }
 
     #[test]
     fn random_bytes_never_panic(bytes in prop::collection::vec(any::<u8>(), 0..512)) {

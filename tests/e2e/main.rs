@@ -8,3 +8,4 @@ mod cli;
 mod faults;
 mod harness;
 mod mission;
+mod operator;

@@ -1,12 +1,15 @@
 //! Closed-loop episodes of deputies under the RTA with a chosen primary
-//! controller, on the exact CWH model: the harness of the safety property
-//! tests and of `halo bench rta`.
+//! controller: translational ones on the exact CWH model, attitude ones on
+//! the true rigid-body dynamics with reaction wheels. The harness of the
+//! safety property tests and of `halo bench rta`.
 
 use crate::rta::constraint::{Hardness, Model, Peer, RtaState};
 use crate::rta::{Rta, RtaError, SolverPath};
+use halo_dynamics::attitude::{RigidBody, WheelLimits, Wheels};
+use halo_dynamics::constants::WHEEL_ACCEL_MAX_RADPS2;
 use halo_dynamics::cwh::{CwhStep, State6};
 use halo_dynamics::sun::sun_hill;
-use nalgebra::Vector3;
+use nalgebra::{UnitQuaternion, Vector3};
 
 /// Collision distance, chief–deputy and deputy–deputy, m.
 const COLLISION_M: f64 = 10.0;
@@ -48,10 +51,21 @@ pub struct EpisodeResult {
     pub unforced_relaxations: Vec<String>,
     /// Filter step times, µs (when recorded).
     pub times_us: Vec<f64>,
-    /// Decisions per solver path: pass, exact, clarabel, backup.
+    /// Decisions per solver path: pass, exact, slack, backup.
     pub paths: [u64; 4],
     /// Slowest step per solver path, µs.
     pub max_us_by_path: [f64; 4],
+    /// Slack QPs that needed clarabel (the exact active set did not conclude).
+    pub clarabel_solves: u64,
+}
+
+fn path_index(p: Option<SolverPath>) -> usize {
+    match p {
+        None | Some(SolverPath::Pass) => 0,
+        Some(SolverPath::Exact) => 1,
+        Some(SolverPath::Slack) => 2,
+        Some(SolverPath::Backup) => 3,
+    }
 }
 
 /// xorshift64*: a tiny deterministic generator for the bang-bang primary.
@@ -164,12 +178,7 @@ pub fn run_episode(e: &Episode, record_times: bool) -> Result<EpisodeResult, Rta
             if record_times {
                 out.times_us.push(d.solve_time_us);
             }
-            let k = match d.path {
-                Some(SolverPath::Pass) | None => 0,
-                Some(SolverPath::Exact) => 1,
-                Some(SolverPath::Clarabel) => 2,
-                Some(SolverPath::Backup) => 3,
-            };
+            let k = path_index(d.path);
             out.paths[k] += 1;
             out.max_us_by_path[k] = out.max_us_by_path[k].max(d.solve_time_us);
             // Priority rule: a soft constraint may be relaxed only if something
@@ -228,5 +237,113 @@ pub fn run_episode(e: &Episode, record_times: bool) -> Result<EpisodeResult, Rta
         }
         out.steps += 1;
     }
+    out.clarabel_solves = rtas.iter().map(|r| r.clarabel_solves()).sum();
+    Ok(out)
+}
+
+/// Unsafe attitude primaries.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum AttitudePrimary {
+    /// Slew the camera boresight (body x) into the sun at full torque.
+    SlewIntoSun,
+    /// Full torque on every axis (spin up).
+    SpinUp,
+}
+
+#[derive(Debug, Clone)]
+pub struct AttitudeEpisode {
+    pub set: String,
+    pub q_body_to_hill0: UnitQuaternion<f64>,
+    /// Body rate relative to Hill's frame at t = 0, rad/s.
+    pub w_rel0_radps: Vector3<f64>,
+    pub sun_theta0_rad: f64,
+    pub primary: AttitudePrimary,
+    pub ticks: u64,
+    pub model: Model,
+}
+
+#[derive(Debug, Clone, Default)]
+pub struct AttitudeResult {
+    pub steps: u64,
+    /// Closest approach of the boresight to the sun, degrees.
+    pub min_sun_angle_deg: f64,
+    /// Largest body rate relative to Hill's frame (any axis), rad/s.
+    pub max_rate_radps: f64,
+    /// Torque-filter step times, µs (when recorded).
+    pub times_us: Vec<f64>,
+    pub paths: [u64; 4],
+    pub max_us_by_path: [f64; 4],
+    pub clarabel_solves: u64,
+}
+
+/// One deputy's attitude under the torque filter: the true rigid body with
+/// reaction wheels (4 sub-steps per 1 s control step), camera boresight
+/// along body x, a deputy parked at 100 m on the radial axis.
+pub fn run_attitude_episode(
+    e: &AttitudeEpisode,
+    record_times: bool,
+) -> Result<AttitudeResult, RtaError> {
+    let m = e.model;
+    let n = m.n;
+    let lim = WheelLimits {
+        torque_max_nm: m.torque_max_nm,
+        wheel_inertia_kgm2: m.wheel_inertia_kgm2,
+        wheel_speed_max_radps: m.wheel_speed_max_radps,
+        wheel_accel_max_radps2: WHEEL_ACCEL_MAX_RADPS2,
+    };
+    // Inertial frame = Hill at t = 0; Hill rotates at n about z.
+    let w0 = e.w_rel0_radps + e.q_body_to_hill0.inverse() * Vector3::new(0.0, 0.0, n);
+    let mut body = RigidBody::new(e.q_body_to_hill0, w0, m.inertia_kgm2);
+    let mut wheels = Wheels::default();
+    let mut rta = Rta::new(&e.set, m, 20.0)?;
+    let mut out = AttitudeResult {
+        min_sun_angle_deg: f64::INFINITY,
+        ..Default::default()
+    };
+    if record_times {
+        out.times_us.reserve(e.ticks as usize);
+    }
+    for tick in 0..e.ticks {
+        let t = tick as f64 * m.dt_s;
+        let q =
+            UnitQuaternion::from_axis_angle(&Vector3::z_axis(), -n * t) * body.q_body_to_inertial;
+        let s = RtaState {
+            sun_hill: sun_hill(e.sun_theta0_rad, n, t),
+            t_s: t,
+            q_body_to_hill: q,
+            w_body_radps: body.w_body_radps,
+            h_wheel_nms: wheels.h_wheel_nms,
+            temperature_k: 290.0,
+            battery_j: 300_000.0,
+            battery_capacity_j: 360_000.0,
+            r_hill_m: Vector3::new(100.0, 0.0, 0.0),
+            ..Default::default()
+        };
+        let b = s.q_body_to_hill * Vector3::x();
+        let angle = b.dot(&s.sun_hill).clamp(-1.0, 1.0).acos().to_degrees();
+        out.min_sun_angle_deg = out.min_sun_angle_deg.min(angle);
+        let (w_rel, _) = crate::rta::attitude::relative_rate(&s, &m);
+        out.max_rate_radps = out.max_rate_radps.max(w_rel.amax());
+        let tau_des = match e.primary {
+            AttitudePrimary::SpinUp => Vector3::repeat(m.torque_max_nm),
+            AttitudePrimary::SlewIntoSun => {
+                let axis = s.q_body_to_hill.inverse() * b.cross(&s.sun_hill);
+                axis.map(|x| m.torque_max_nm * x.signum())
+            }
+        };
+        let d = rta.filter_torque(&s, &tau_des);
+        if record_times {
+            out.times_us.push(d.solve_time_us);
+        }
+        let k = path_index(d.path);
+        out.paths[k] += 1;
+        out.max_us_by_path[k] = out.max_us_by_path[k].max(d.solve_time_us);
+        let tau = wheels.achievable(&lim, &Vector3::from(d.u_act));
+        for _ in 0..4 {
+            body.step(&mut wheels, &tau, m.dt_s / 4.0);
+        }
+        out.steps += 1;
+    }
+    out.clarabel_solves = rta.clarabel_solves();
     Ok(out)
 }

@@ -5,7 +5,7 @@ use crate::rta::backup::{
     attitude_backup_torque, braking, nmt_entry, nmt_entry_cost, rate_damping,
 };
 use crate::rta::constraint::{Barrier, Channel, Hardness, Model, Param, ParamError, Row, RtaState};
-use crate::rta::qp::{box_rows, solve, solve_with_slack, HalfSpace, Solved};
+use crate::rta::qp::{box_rows, HalfSpace, Qp, Solved};
 use crate::rta::sets;
 use nalgebra::Vector3;
 use serde::Serialize;
@@ -49,8 +49,9 @@ pub enum SolverPath {
     Pass,
     /// Exact small-QP projection (every constraint held).
     Exact,
-    /// clarabel with slack on soft constraints.
-    Clarabel,
+    /// Weighted slack QP (some soft constraints relaxed): exact active set,
+    /// clarabel if that does not conclude.
+    Slack,
     /// A backup controller flew instead.
     Backup,
 }
@@ -115,6 +116,8 @@ pub struct Rta {
     /// Reused per-step buffers (no allocation on the pass and exact paths).
     slack_buf: Vec<f64>,
     torque_slack_buf: Vec<f64>,
+    /// The QP solver with its cached clarabel workspaces.
+    qp: Qp,
     /// Per slot: a switching constraint's backup is flying.
     switched: Vec<bool>,
 }
@@ -160,8 +163,14 @@ impl Rta {
             torque_decision: Decision::default(),
             slack_buf: Vec::with_capacity(40),
             torque_slack_buf: Vec::with_capacity(24),
+            qp: Qp::default(),
             switched: Vec::new(),
         })
+    }
+
+    /// Slack QPs that needed clarabel (the exact active set did not conclude).
+    pub fn clarabel_solves(&self) -> u64 {
+        self.qp.clarabel_solves
     }
 
     pub fn set_name(&self) -> &str {
@@ -172,6 +181,42 @@ impl Rta {
     }
     pub fn fuel_latched(&self) -> bool {
         self.fuel_latched
+    }
+
+    /// The configuration an operator sees: every constraint in priority
+    /// order with its hardness, whether it is on, its rank among the soft
+    /// ones (1 = relaxed last) and its parameters; and the fuel limit.
+    pub fn config(&self) -> serde_json::Value {
+        let mut rank = 0;
+        let constraints: Vec<serde_json::Value> = self
+            .slots
+            .iter()
+            .map(|s| {
+                let hard = s.barrier.hardness() == Hardness::Hard;
+                if !hard {
+                    rank += 1;
+                }
+                serde_json::json!({
+                    "name": s.barrier.name(),
+                    "hard": hard,
+                    "enabled": s.enabled,
+                    "rank": (!hard).then_some(rank),
+                    "params": s.barrier.params().iter().map(|p| serde_json::json!({
+                        "name": p.name, "unit": p.unit, "value": p.value,
+                        "default": p.default, "min": p.min, "max": p.max,
+                    })).collect::<Vec<_>>(),
+                })
+            })
+            .collect();
+        serde_json::json!({
+            "set": self.set,
+            "constraints": constraints,
+            "fuel_limit": {
+                "enabled": self.fuel_enabled,
+                "budget_mps": self.fuel_budget_mps,
+                "latched": self.fuel_latched,
+            },
+        })
     }
 
     /// Constraint names in priority order.
@@ -389,15 +434,10 @@ impl Rta {
             });
         }
         let mut slack = std::mem::take(&mut self.torque_slack_buf);
-        slack.clear();
-        slack.resize(half.len(), 0.0);
-        let (mut tau, path) = match solve(&target, &half) {
+        let (mut tau, path) = match self.qp.solve(&target, &half, &mut slack) {
             Solved::Pass(u) => (u, SolverPath::Pass),
             Solved::Exact(u) => (u, SolverPath::Exact),
-            Solved::Slack(sol) => {
-                slack = sol.slack;
-                (sol.u, SolverPath::Clarabel)
-            }
+            Solved::Slack(u) => (u, SolverPath::Slack),
             Solved::Failed(e) => {
                 fallback = Some(format!("rate damping: {e}"));
                 (rate_damping(s, &m), SolverPath::Backup)
@@ -522,15 +562,10 @@ impl Rta {
             u_des_ok
         };
         let mut slack = std::mem::take(&mut self.slack_buf);
-        slack.clear();
-        slack.resize(self.half.len(), 0.0);
-        let (mut u, mut path, mut fallback) = match solve(&target, &self.half) {
+        let (mut u, mut path, mut fallback) = match self.qp.solve(&target, &self.half, &mut slack) {
             Solved::Pass(u) => (u, SolverPath::Pass, None),
             Solved::Exact(u) => (u, SolverPath::Exact, None),
-            Solved::Slack(sol) => {
-                slack = sol.slack;
-                (sol.u, SolverPath::Clarabel, None)
-            }
+            Solved::Slack(u) => (u, SolverPath::Slack, None),
             Solved::Failed(e) => {
                 // The hard barriers cannot all hold (e.g. squeezed between
                 // neighbours): fly the thrust that violates them least, with
@@ -541,18 +576,15 @@ impl Rta {
                     slack_weight: Some(h.slack_weight.unwrap_or(HARD_FALLBACK_WEIGHT)),
                     ..*h
                 }));
-                match solve_with_slack(&target, &all) {
-                    Ok(sol) => {
-                        slack = sol.slack;
-                        (
-                            sol.u,
-                            SolverPath::Backup,
-                            Some(format!(
-                                "least-violation: hard barriers cannot all hold ({e})"
-                            )),
-                        )
-                    }
-                    Err(e2) => (
+                match self.qp.solve(&target, &all, &mut slack) {
+                    Solved::Pass(u) | Solved::Exact(u) | Solved::Slack(u) => (
+                        u,
+                        SolverPath::Backup,
+                        Some(format!(
+                            "least-violation: hard barriers cannot all hold ({e})"
+                        )),
+                    ),
+                    Solved::Failed(e2) => (
                         braking(s, &m),
                         SolverPath::Backup,
                         Some(format!("braking: {e}; {e2}")),

@@ -5,8 +5,8 @@
 //!   speed_limit, keep_in_zone, sun_keep_out, passively_safe, velocity_x/y/z),
 //!   constants, α gains and biases, a_max = u_max/m − 3n²·r_max − 2n·v_max
 //!   = 0.07812 m/s², and the 6 thrust box rows ±1 N.
-//! * `multi` (default): `inspection-1v1` plus one deputy_collision row per
-//!   sensed neighbour, the fuel limit as a switching constraint, and the
+//! * `multi` (default): `inspection-1v1` plus one deputy_collision row and
+//!   one passively_safe_peer row per sensed neighbour, the fuel limit as a switching constraint, and the
 //!   torque-channel constraints angular_velocity, attitude_sun_exclusion,
 //!   temperature, battery and comm_pointing. Its
 //!   collision barriers keep a 0.5 m margin over the 10 m collision
@@ -19,8 +19,8 @@ use crate::rta::constraints::{
     angular_velocity::AngularVelocity, attitude_sun_exclusion::AttitudeSunExclusion,
     battery::Battery, chief_collision::ChiefCollision, comm_pointing::CommPointing,
     deputy_collision::DeputyCollision, keep_in_zone::KeepInZone, passively_safe::PassivelySafe,
-    speed_limit::SpeedLimit, sun_keep_out::SunKeepOut, temperature::Temperature,
-    velocity_limit::VelocityLimit,
+    passively_safe_peer::PassivelySafePeer, speed_limit::SpeedLimit, sun_keep_out::SunKeepOut,
+    temperature::Temperature, velocity_limit::VelocityLimit,
 };
 use halo_dynamics::constants::BODY_RATE_MAX_RADPS;
 
@@ -54,6 +54,7 @@ pub fn build(name: &str, m: &Model) -> Option<(Vec<Box<dyn Barrier>>, bool)> {
             let mut v = reference();
             v[0] = Box::new(ChiefCollision::with_margin(a, MARGIN_M));
             v.insert(1, Box::new(DeputyCollision::with_margin(a, MARGIN_M)));
+            v.insert(3, Box::new(PassivelySafePeer::new(m.n)));
             v.push(Box::new(AngularVelocity::new(BODY_RATE_MAX_RADPS)));
             v.push(Box::new(AttitudeSunExclusion::default()));
             v.push(Box::new(Temperature::default()));

@@ -11,6 +11,7 @@ pub mod comm_pointing;
 pub mod deputy_collision;
 pub mod keep_in_zone;
 pub mod passively_safe;
+pub mod passively_safe_peer;
 pub mod speed_limit;
 pub mod sun_keep_out;
 pub mod temperature;

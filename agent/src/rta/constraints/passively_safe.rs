@@ -8,60 +8,93 @@
 
 use crate::rta::constraint::{gains, row, Barrier, Hardness, Model, Param, Row, RtaState};
 use halo_dynamics::cwh::phi;
-use nalgebra::Matrix3;
+use nalgebra::{Matrix3, Vector3};
+
+/// Parameters shared by the free-drift barriers: α gains, the distance to
+/// keep, and the horizon sampling.
+pub(crate) fn drift_params(radius_doc: &'static str) -> [Param; 6] {
+    let [c1, c3, bias] = gains(0.01, 0.001, 0.0);
+    [
+        c1,
+        c3,
+        bias,
+        Param::new("radius_m", "m", 10.0, 1.0, 1000.0, radius_doc),
+        Param::new(
+            "horizon_steps",
+            "steps",
+            100.0,
+            1.0,
+            10_000.0,
+            "number of drift samples checked",
+        ),
+        Param::new("step_s", "s", 1.0, 0.1, 600.0, "time between drift samples"),
+    ]
+}
+
+/// The CWH position blocks Φ_rr(kΔt), Φ_rv(kΔt), k = 1..N, for the
+/// horizon in `params` (indices 4 and 5 of [`drift_params`]).
+#[derive(Debug, Clone, Default)]
+pub(crate) struct DriftTable {
+    table: Vec<(Matrix3<f64>, Matrix3<f64>)>,
+}
+
+impl DriftTable {
+    pub(crate) fn new(n: f64, params: &[Param]) -> Self {
+        let steps = params[4].value.round() as usize;
+        let dt = params[5].value;
+        Self {
+            table: (1..=steps)
+                .map(|k| {
+                    let p = phi(n, k as f64 * dt);
+                    (
+                        p.fixed_view::<3, 3>(0, 0).into_owned(),
+                        p.fixed_view::<3, 3>(0, 3).into_owned(),
+                    )
+                })
+                .collect(),
+        }
+    }
+
+    /// Closest free-drift approach of relative state (p, v) to the origin
+    /// over the horizon, and its gradient w.r.t. p and v:
+    /// (d, Φ_rrᵀû, Φ_rvᵀû) at the minimising sample.
+    pub(crate) fn closest(
+        &self,
+        p: &Vector3<f64>,
+        v: &Vector3<f64>,
+    ) -> (f64, Vector3<f64>, Vector3<f64>) {
+        let mut best = (f64::INFINITY, 0usize, Vector3::zeros());
+        for (k, (rr, rv)) in self.table.iter().enumerate() {
+            let q = rr * p + rv * v;
+            let d = q.norm();
+            if d < best.0 {
+                best = (d, k, q);
+            }
+        }
+        let (d, k, q) = best;
+        let Some((rr, rv)) = self.table.get(k) else {
+            return (p.norm(), Vector3::zeros(), Vector3::zeros());
+        };
+        let u = q / d.max(1e-9);
+        (d, rr.transpose() * u, rv.transpose() * u)
+    }
+}
 
 #[derive(Debug, Clone)]
 pub struct PassivelySafe {
     params: [Param; 6],
     n: f64,
-    table: Vec<(Matrix3<f64>, Matrix3<f64>)>,
+    table: DriftTable,
 }
 
 impl PassivelySafe {
     pub fn new(n: f64) -> Self {
-        let [c1, c3, bias] = gains(0.01, 0.001, 0.0);
-        let mut s = Self {
-            params: [
-                c1,
-                c3,
-                bias,
-                Param::new(
-                    "radius_m",
-                    "m",
-                    10.0,
-                    1.0,
-                    1000.0,
-                    "distance the free drift must keep from the chief's centre",
-                ),
-                Param::new(
-                    "horizon_steps",
-                    "steps",
-                    100.0,
-                    1.0,
-                    10_000.0,
-                    "number of drift samples checked",
-                ),
-                Param::new("step_s", "s", 1.0, 0.1, 600.0, "time between drift samples"),
-            ],
+        let params = drift_params("distance the free drift must keep from the chief's centre");
+        Self {
+            table: DriftTable::new(n, &params),
+            params,
             n,
-            table: Vec::new(),
-        };
-        s.rebuild();
-        s
-    }
-
-    fn rebuild(&mut self) {
-        let steps = self.params[4].value.round() as usize;
-        let dt = self.params[5].value;
-        self.table = (1..=steps)
-            .map(|k| {
-                let p = phi(self.n, k as f64 * dt);
-                (
-                    p.fixed_view::<3, 3>(0, 0).into_owned(),
-                    p.fixed_view::<3, 3>(0, 3).into_owned(),
-                )
-            })
-            .collect();
+        }
     }
 }
 
@@ -84,30 +117,12 @@ impl Barrier for PassivelySafe {
         &mut self.params
     }
     fn params_changed(&mut self) {
-        self.rebuild();
+        self.table = DriftTable::new(self.n, &self.params);
     }
     fn rows(&self, index: usize, s: &RtaState, m: &Model, out: &mut Vec<Row>) {
-        let (p, v) = (&s.r_hill_m, &s.v_hill_mps);
-        let mut best = (f64::INFINITY, 0usize, nalgebra::Vector3::zeros());
-        for (k, (rr, rv)) in self.table.iter().enumerate() {
-            let q = rr * p + rv * v;
-            let d = q.norm();
-            if d < best.0 {
-                best = (d, k, q);
-            }
-        }
-        let (d, k, q) = best;
-        let u = q / d.max(1e-9);
-        let (rr, rv) = &self.table[k];
+        let (d, dh_dp, dh_dv) = self.table.closest(&s.r_hill_m, &s.v_hill_mps);
         let h = d - self.params[3].value;
-        out.push(row(
-            index,
-            (h, h),
-            (&(rr.transpose() * u), &(rv.transpose() * u)),
-            s,
-            m,
-            &self.params,
-        ));
+        out.push(row(index, (h, h), (&dh_dp, &dh_dv), s, m, &self.params));
     }
 }
 

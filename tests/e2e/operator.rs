@@ -1,0 +1,152 @@
+//! The operator retunes a flying deputy's RTA from the ground CLI, through
+//! the running ground station, and every answer comes back.
+
+use crate::harness::*;
+use serde_json::Value;
+use std::time::Duration;
+
+/// `halo ground rta ... --json`: exit code and the outcome object.
+fn rta(dir: &std::path::Path, n: usize, net: &[&str], args: &[&str]) -> (i32, Value) {
+    let name = format!("operator-{n}");
+    let mut all = vec!["ground", "rta"];
+    all.extend_from_slice(net);
+    all.extend_from_slice(args);
+    all.push("--json");
+    let mut p = Proc::spawn(&name, &all, None, &dir.join(format!("{name}.out")));
+    let code = p.wait(Duration::from_secs(60)).code().unwrap_or(-1);
+    let out = p.output();
+    let line = out
+        .lines()
+        .find(|l| l.starts_with('{'))
+        .unwrap_or_else(|| panic!("no JSON outcome from {args:?}: {out}"));
+    (code, serde_json::from_str(line).expect("outcome JSON"))
+}
+
+#[test]
+fn operator_retunes_a_flying_deputy_and_bad_commands_are_refused_with_reasons() {
+    let dir = test_dir("operator");
+    let sc = scenario(
+        &dir,
+        "[mission]\nmax_time_s = 1000000.0\nend_on_coverage = false\n",
+    );
+    // Paced at 20× real time so the mission is still flying while we talk to it.
+    let mut p = up(
+        "operator",
+        &dir,
+        &[
+            "--scenario",
+            sc.to_str().unwrap(),
+            "--agents",
+            "2",
+            "--clock",
+            "realtime:20",
+        ],
+    );
+    let procs = wait_json(&dir.join("run/processes.json"), Duration::from_secs(60));
+    wait_for_log(
+        &dir.join("run/logs/dynamics.log"),
+        "deputy joined deputy=2",
+        Duration::from_secs(60),
+    );
+    wait_for_log(
+        &dir.join("run/logs/agent-2.log"),
+        "on the radio",
+        Duration::from_secs(60),
+    );
+    let (mission, radio) = (
+        procs["mission"].as_str().unwrap().to_string(),
+        procs["radio"].as_str().unwrap().to_string(),
+    );
+    let net = ["--mission", mission.as_str(), "--radio", radio.as_str()];
+
+    // A valid retune is applied.
+    let (code, o) = rta(
+        &dir,
+        1,
+        &net,
+        &["--deputy", "2", "set", "speed_limit", "v0_mps", "0.3"],
+    );
+    assert_eq!(code, 0, "{o}");
+    assert_eq!(o["applied"], true, "{o}");
+    // Out of range: refused with the reason, the old value kept.
+    let (code, o) = rta(
+        &dir,
+        2,
+        &net,
+        &["--deputy", "2", "set", "speed_limit", "v0_mps", "99"],
+    );
+    assert_eq!(code, 1, "{o}");
+    assert_eq!(o["applied"], false);
+    let reason = o["reason"].as_str().unwrap();
+    assert!(
+        reason.contains("v0_mps") && reason.contains("keeping 0.3"),
+        "{reason}"
+    );
+    // Hard constraints cannot be turned off.
+    let (code, o) = rta(
+        &dir,
+        3,
+        &net,
+        &["--deputy", "2", "disable", "deputy_collision"],
+    );
+    assert_eq!(code, 1, "{o}");
+    assert!(o["reason"].as_str().unwrap().contains("hard"), "{o}");
+    // A soft one can, and the priority order can change.
+    let (code, o) = rta(&dir, 4, &net, &["--deputy", "2", "disable", "sun_keep_out"]);
+    assert_eq!(code, 0, "{o}");
+    // The flying deputy's live configuration shows the changes; the other deputy is untouched.
+    let (code, o) = rta(&dir, 5, &net, &["--deputy", "2", "show"]);
+    assert_eq!(code, 0, "{o}");
+    let find = |o: &Value, name: &str| -> Value {
+        o["detail"]["constraints"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|c| c["name"] == name)
+            .unwrap_or_else(|| panic!("no {name} in {o}"))
+            .clone()
+    };
+    let v0 = |c: &Value| -> f64 {
+        c["params"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|p| p["name"] == "v0_mps")
+            .unwrap()["value"]
+            .as_f64()
+            .unwrap()
+    };
+    assert_eq!(v0(&find(&o, "speed_limit")), 0.3);
+    assert_eq!(find(&o, "sun_keep_out")["enabled"], false);
+    let (_, o1) = rta(&dir, 6, &net, &["--deputy", "1", "show"]);
+    assert_eq!(v0(&find(&o1, "speed_limit")), 0.2);
+    assert_eq!(find(&o1, "sun_keep_out")["enabled"], true);
+    // Nobody answers for a deputy that does not exist.
+    let (code, o) = rta(
+        &dir,
+        7,
+        &net,
+        &["--deputy", "7", "show", "--timeout-ms", "300"],
+    );
+    assert_eq!(code, 2, "{o}");
+    assert!(o["reason"].as_str().unwrap().contains("no answer"), "{o}");
+
+    // SAFETY: kill(2) on our own child.
+    assert_eq!(unsafe { libc::kill(p.pid() as i32, libc::SIGINT) }, 0);
+    assert!(p.wait(LONG).success(), "{}", p.output());
+    // The station logged every command and its outcome.
+    let g = read_json(&dir.join("run/ground.json"));
+    let cmds = g["commands"].as_array().unwrap();
+    assert_eq!(cmds.len(), 7, "{cmds:?}");
+    let applied: Vec<bool> = cmds
+        .iter()
+        .map(|c| c["applied"].as_bool().unwrap())
+        .collect();
+    assert_eq!(applied, [true, false, false, true, true, true, false]);
+    let seqs: Vec<u64> = cmds.iter().map(|c| c["seq"].as_u64().unwrap()).collect();
+    assert!(seqs.windows(2).all(|w| w[0] < w[1]), "{seqs:?}");
+    let s = read_json(&dir.join("run/summary.json"));
+    assert_eq!(s["collisions"], 0);
+    let log = std::fs::read_to_string(dir.join("run/logs/agent-2.log")).unwrap();
+    assert!(log.contains("ground command applied") && log.contains("ground command refused"));
+}
