@@ -755,6 +755,7 @@ mod tests {
             "sun_keep_out",
             "speed_limit",
             "passively_safe",
+            "passively_safe_peer",
             "keep_in_zone",
             "velocity_x",
             "velocity_y",
