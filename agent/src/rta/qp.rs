@@ -41,9 +41,38 @@ pub fn project(
     if feasible(u_des, rows) {
         return Some((*u_des, [0; 3], 0));
     }
+    // Enumerate with the rows u_des violates first, worst first: the
+    // optimum's active set is usually among them, and the first KKT point
+    // found is the optimum whatever the order.
+    let mut stack = [(0.0f64, 0usize); 64];
+    let mut heap = Vec::new();
+    let keyed: &mut [(f64, usize)] = if rows.len() <= stack.len() {
+        &mut stack[..rows.len()]
+    } else {
+        heap.resize(rows.len(), (0.0, 0));
+        &mut heap
+    };
+    for (k, (v, o)) in keyed.iter_mut().enumerate() {
+        let r = &rows[k];
+        *v = (r.b - r.g.dot(u_des)) / r.g.norm().max(1e-300);
+        *o = k;
+    }
+    keyed.sort_unstable_by(|x, y| y.0.total_cmp(&x.0));
+    let mut ord_stack = [0usize; 64];
+    let mut ord_heap = Vec::new();
+    let ord: &mut [usize] = if rows.len() <= ord_stack.len() {
+        &mut ord_stack[..rows.len()]
+    } else {
+        ord_heap.resize(rows.len(), 0);
+        &mut ord_heap
+    };
+    for (o, (_, k)) in ord.iter_mut().zip(keyed.iter()) {
+        *o = *k;
+    }
+    let ord = &*ord;
     let m = rows.len();
     // One active row.
-    for i in 0..m {
+    for &i in ord {
         let gi = rows[i].g;
         let gg = gi.norm_squared();
         let viol = rows[i].b - gi.dot(u_des);
@@ -56,8 +85,9 @@ pub fn project(
         }
     }
     // Two active rows: u = u_des + λᵢgᵢ + λⱼgⱼ, λ ≥ 0.
-    for i in 0..m {
-        for j in (i + 1)..m {
+    for a in 0..m {
+        for b in (a + 1)..m {
+            let (i, j) = (ord[a], ord[b]);
             let (gi, gj) = (rows[i].g, rows[j].g);
             let gram = Matrix2::new(gi.dot(&gi), gi.dot(&gj), gj.dot(&gi), gj.dot(&gj));
             let rhs = Vector2::new(rows[i].b - gi.dot(u_des), rows[j].b - gj.dot(u_des));
@@ -78,9 +108,10 @@ pub fn project(
         }
     }
     // Three active rows: Gᵀu = b, λ = G⁻¹(u − u_des) ≥ 0.
-    for i in 0..m {
-        for j in (i + 1)..m {
-            for k in (j + 1)..m {
+    for a in 0..m {
+        for b in (a + 1)..m {
+            for c in (b + 1)..m {
+                let (i, j, k) = (ord[a], ord[b], ord[c]);
                 let gt = Matrix3::from_rows(&[
                     rows[i].g.transpose(),
                     rows[j].g.transpose(),
