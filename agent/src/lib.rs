@@ -20,6 +20,7 @@ pub mod flight;
 pub mod guidance;
 pub mod inprocess;
 pub mod knowledge;
+pub mod learn;
 pub mod node;
 pub mod observation;
 pub mod pointing;

@@ -2,7 +2,9 @@
 
 use crate::cli::{BenchArgs, BenchCommand};
 use crate::up::{launch_mission, Launch};
+use halo_agent::learn::env::{Action, InspectionConfig, VecEnv};
 use halo_dynamics::bench::{cwh_only, full_world};
+use halo_dynamics::chief::TumbleMode;
 use halo_dynamics::scenario::{ClockMode, Scenario, TranslationModel};
 use halo_proto::ControllerKind;
 use serde_json::json;
@@ -69,6 +71,24 @@ pub async fn bench(args: BenchArgs) -> anyhow::Result<ExitCode> {
             );
             Ok(ExitCode::SUCCESS)
         }
+        BenchCommand::Env {
+            steps,
+            copies,
+            tumble,
+            json,
+        } => {
+            anyhow::ensure!(
+                steps >= 1000 && (1..=4096).contains(&copies),
+                "--steps must be ≥ 1000 and --copies in [1, 4096]"
+            );
+            if cfg!(debug_assertions) {
+                eprintln!(
+                    "warning: debug build; benchmark with `cargo run --release -- bench ...`"
+                );
+            }
+            emit(env_bench(steps, copies, tumble), json);
+            Ok(ExitCode::SUCCESS)
+        }
         BenchCommand::Rta {
             set,
             deputies,
@@ -133,4 +153,45 @@ pub async fn bench(args: BenchArgs) -> anyhow::Result<ExitCode> {
             Ok(ExitCode::SUCCESS)
         }
     }
+}
+
+/// Steps per second of the inspection environment on this thread, with
+/// random discrete actions (a fixed xorshift stream) and automatic resets.
+fn env_bench(steps: u64, copies: usize, tumble: TumbleMode) -> serde_json::Value {
+    let cfg = InspectionConfig {
+        tumble,
+        ..InspectionConfig::default()
+    };
+    let mut env = VecEnv::new(cfg, copies, 1);
+    let (mut obs, mut infos) = (Vec::with_capacity(copies), Vec::with_capacity(copies));
+    env.reset(&mut obs);
+    let mut actions = vec![Action::Discrete(13); copies];
+    let mut rng = 0x9E37_79B9_7F4A_7C15u64;
+    let mut episodes = 0u64;
+    let mut done = 0u64;
+    let t0 = std::time::Instant::now();
+    while done < steps {
+        for a in actions.iter_mut() {
+            rng ^= rng << 13;
+            rng ^= rng >> 7;
+            rng ^= rng << 17;
+            *a = Action::Discrete((rng % 27) as u8);
+        }
+        env.step(&actions, &mut obs, &mut infos);
+        episodes += infos.iter().filter(|i| i.terminated || i.truncated).count() as u64;
+        done += copies as u64;
+    }
+    let wall = t0.elapsed().as_secs_f64();
+    json!({
+        "bench": "env",
+        "task": "inspection",
+        "tumble": tumble.as_str(),
+        "copies": copies,
+        "steps": done,
+        "episodes_finished": episodes,
+        "wall_s": wall,
+        "steps_per_s": done as f64 / wall,
+        "threads": 1,
+        "machine": machine(),
+    })
 }

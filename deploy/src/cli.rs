@@ -302,6 +302,20 @@ pub enum BenchCommand {
         #[arg(long)]
         json: bool,
     },
+    /// Single-agent inspection environment steps per second on one core (random discrete actions).
+    Env {
+        /// Environment steps to time.
+        #[arg(long, default_value_t = 2_000_000)]
+        steps: u64,
+        /// Copies stepped together (a vectorised environment).
+        #[arg(long, default_value_t = 16)]
+        copies: usize,
+        /// Chief tumble mode.
+        #[arg(long, value_enum, default_value_t = halo_dynamics::chief::TumbleMode::StaticHill)]
+        tumble: halo_dynamics::chief::TumbleMode,
+        #[arg(long)]
+        json: bool,
+    },
     /// Time one RTA filter step over closed-loop episodes with unsafe primary controllers.
     Rta {
         /// Constraint set: inspection-1v1 or multi.
