@@ -639,8 +639,15 @@ impl Rta {
         if let Some(i) = min_row {
             write_row_name(&mut d.min_h_name, &self.slots, &self.rows[i]);
         }
-        // The thrust box (actuator limits) outranks every barrier.
-        if d.intervened && path != SolverPath::Backup && u.amax() >= m.u_max_n * (1.0 - 1e-6) {
+        // The thrust box (actuator limits) outranks every barrier: it is
+        // binding when the command sits on it, or when it is what made a
+        // relaxation necessary (every barrier row could hold without it).
+        let box_forced = path == SolverPath::Slack
+            && crate::rta::qp::project(&target, &self.half[6..]).is_some();
+        if d.intervened
+            && path != SolverPath::Backup
+            && (u.amax() >= m.u_max_n * (1.0 - 1e-6) || box_forced)
+        {
             d.binding.push(RowReport {
                 name: "thrust_limit".to_string(),
                 h: 0.0,

@@ -236,6 +236,22 @@ impl Qp {
             Some((u, _, _)) => return Solved::Exact(u),
             None => {}
         }
+        // The enumeration covers active sets of ≤ 3 rows; a degenerate
+        // optimum (4+ rows through one point) needs the active-set method
+        // with every row held before anything is relaxed.
+        self.hard.clear();
+        self.hard.extend(rows.iter().map(|r| HalfSpace {
+            slack_weight: None,
+            ..*r
+        }));
+        let all_hard = std::mem::take(&mut self.hard);
+        let held = self.active.solve(u_des, &all_hard);
+        self.hard = all_hard;
+        if let Ok(u) = held {
+            if feasible(&u, rows) {
+                return Solved::Exact(u);
+            }
+        }
         let u = match self.active.solve(u_des, rows) {
             Ok(u) => match self.polish(u, rows) {
                 Some(u) => Ok(u),
