@@ -1,5 +1,12 @@
-//! Learned autonomy: training environments (Gymnasium-style, on the same
-//! physics code as the dynamics server). Policies, learners and evaluation
-//! build on these.
+//! Learned autonomy.
+//!
+//! * [`env`]: training environments (Gymnasium-style, vectorised) on the
+//!   same physics code as the dynamics server;
+//! * [`mlp`]: the small tanh MLP with backpropagation and Adam that the
+//!   learners train and the agent runs.
+//!
+//! The learners (PPO, DQN), shipped policies and `halo train` / `halo eval`
+//! build on these (not yet in this release).
 
 pub mod env;
+pub mod mlp;
