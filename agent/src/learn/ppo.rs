@@ -1,0 +1,332 @@
+//! Proximal policy optimisation (Schulman et al. 2017) for discrete
+//! actions: clipped surrogate objective, generalised advantage estimation
+//! (Schulman et al. 2016), entropy bonus, separate policy and value MLPs
+//! trained with Adam.
+
+use crate::learn::mlp::{Adam, Mlp, Workspace};
+use rand::seq::SliceRandom;
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+/// An episodic environment with a fixed-length observation and a discrete
+/// action set.
+pub trait DiscreteEnv {
+    fn obs_len(&self) -> usize;
+    fn n_actions(&self) -> usize;
+    /// Start an episode; the observation goes into `obs`.
+    fn reset(&mut self, seed: u64, obs: &mut [f64]);
+    /// Apply `action`; returns (reward, terminated, truncated), the next
+    /// observation into `obs`.
+    fn step(&mut self, action: usize, obs: &mut [f64]) -> (f64, bool, bool);
+}
+
+#[derive(Debug, Clone)]
+pub struct PpoConfig {
+    pub hidden: Vec<usize>,
+    pub n_steps: usize,
+    pub epochs: usize,
+    pub minibatch: usize,
+    pub gamma: f64,
+    pub gae_lambda: f64,
+    pub clip: f64,
+    pub lr: f64,
+    pub ent_coef: f64,
+    pub vf_coef: f64,
+    pub max_grad_norm: f64,
+    pub seed: u64,
+}
+
+impl Default for PpoConfig {
+    fn default() -> Self {
+        Self {
+            hidden: vec![64, 64],
+            n_steps: 256,
+            epochs: 4,
+            minibatch: 64,
+            gamma: 0.99,
+            gae_lambda: 0.95,
+            clip: 0.2,
+            lr: 3e-4,
+            ent_coef: 0.01,
+            vf_coef: 0.5,
+            max_grad_norm: 0.5,
+            seed: 0,
+        }
+    }
+}
+
+/// Progress after each update.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct PpoProgress {
+    pub steps: u64,
+    /// Mean undiscounted return of the episodes that ended in this rollout.
+    pub mean_return: Option<f64>,
+    pub episodes: u64,
+}
+
+/// Softmax of `logits` into `p` (numerically stable).
+fn softmax(logits: &[f64], p: &mut Vec<f64>) {
+    let m = logits.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
+    p.clear();
+    p.extend(logits.iter().map(|z| (z - m).exp()));
+    let s: f64 = p.iter().sum();
+    p.iter_mut().for_each(|x| *x /= s);
+}
+
+/// The trained pair.
+#[derive(Debug, Clone)]
+pub struct Ppo {
+    pub policy: Mlp,
+    pub value: Mlp,
+    pub cfg: PpoConfig,
+}
+
+impl Ppo {
+    pub fn new(obs_len: usize, n_actions: usize, cfg: PpoConfig) -> Self {
+        let mut ps = vec![obs_len];
+        ps.extend(&cfg.hidden);
+        let mut vs = ps.clone();
+        ps.push(n_actions);
+        vs.push(1);
+        Self {
+            policy: Mlp::new(&ps, cfg.seed, 0.01),
+            value: Mlp::new(&vs, cfg.seed ^ 0x5eed, 1.0),
+            cfg,
+        }
+    }
+
+    /// The most likely action (deterministic evaluation).
+    pub fn greedy(&self, obs: &[f64], ws: &mut Workspace) -> usize {
+        let logits = self.policy.forward(obs, ws);
+        logits
+            .iter()
+            .enumerate()
+            .max_by(|a, b| a.1.total_cmp(b.1))
+            .map(|(i, _)| i)
+            .unwrap_or(0)
+    }
+
+    /// Train on `env` for at least `total_steps` environment steps, calling
+    /// `progress` after each update.
+    pub fn train<E: DiscreteEnv>(
+        &mut self,
+        env: &mut E,
+        total_steps: u64,
+        mut progress: impl FnMut(PpoProgress),
+    ) {
+        let cfg = self.cfg.clone();
+        let (ol, na) = (env.obs_len(), env.n_actions());
+        let mut rng = ChaCha8Rng::seed_from_u64(cfg.seed.wrapping_add(1));
+        let mut pi_opt = Adam::new(self.policy.params.len(), cfg.lr);
+        let mut v_opt = Adam::new(self.value.params.len(), cfg.lr);
+        pi_opt.max_grad_norm = Some(cfg.max_grad_norm);
+        v_opt.max_grad_norm = Some(cfg.max_grad_norm);
+        let mut ws = Workspace::default();
+        let mut p = Vec::with_capacity(na);
+        let n = cfg.n_steps;
+        let mut obs_buf = vec![0.0; n * ol];
+        let (mut act, mut logp, mut rew, mut val, mut done) = (
+            vec![0usize; n],
+            vec![0.0; n],
+            vec![0.0; n],
+            vec![0.0; n],
+            vec![false; n],
+        );
+        let mut obs = vec![0.0; ol];
+        let mut episode_seed = cfg.seed.wrapping_mul(1_000_003);
+        env.reset(episode_seed, &mut obs);
+        let mut ep_return = 0.0;
+        let mut steps = 0u64;
+        let mut pi_grad = vec![0.0; self.policy.params.len()];
+        let mut v_grad = vec![0.0; self.value.params.len()];
+        let mut idx: Vec<usize> = (0..n).collect();
+        while steps < total_steps {
+            let (mut finished, mut ret_sum) = (0u64, 0.0);
+            for t in 0..n {
+                obs_buf[t * ol..(t + 1) * ol].copy_from_slice(&obs);
+                softmax(self.policy.forward(&obs, &mut ws), &mut p);
+                let u: f64 = rng.random();
+                let mut a = na - 1;
+                let mut c = 0.0;
+                for (k, pk) in p.iter().enumerate() {
+                    c += pk;
+                    if u < c {
+                        a = k;
+                        break;
+                    }
+                }
+                act[t] = a;
+                logp[t] = p[a].max(1e-300).ln();
+                val[t] = self.value.forward(&obs, &mut ws)[0];
+                let (r, term, trunc) = env.step(a, &mut obs);
+                ep_return += r;
+                // A truncated episode is bootstrapped from its last state.
+                rew[t] = if trunc && !term {
+                    r + cfg.gamma * self.value.forward(&obs, &mut ws)[0]
+                } else {
+                    r
+                };
+                done[t] = term || trunc;
+                if done[t] {
+                    finished += 1;
+                    ret_sum += ep_return;
+                    ep_return = 0.0;
+                    episode_seed = episode_seed.wrapping_add(1);
+                    env.reset(episode_seed, &mut obs);
+                }
+            }
+            steps += n as u64;
+            // GAE(λ) advantages and returns.
+            let mut adv = vec![0.0; n];
+            let mut next_v = self.value.forward(&obs, &mut ws)[0];
+            let mut gae = 0.0;
+            for t in (0..n).rev() {
+                let nonterminal = if done[t] { 0.0 } else { 1.0 };
+                let delta = rew[t] + cfg.gamma * next_v * nonterminal - val[t];
+                gae = delta + cfg.gamma * cfg.gae_lambda * nonterminal * gae;
+                adv[t] = gae;
+                next_v = val[t];
+            }
+            let ret: Vec<f64> = adv.iter().zip(&val).map(|(a, v)| a + v).collect();
+            for _ in 0..cfg.epochs {
+                idx.shuffle(&mut rng);
+                for mb in idx.chunks(cfg.minibatch.max(1)) {
+                    let mean = mb.iter().map(|&i| adv[i]).sum::<f64>() / mb.len() as f64;
+                    let var =
+                        mb.iter().map(|&i| (adv[i] - mean).powi(2)).sum::<f64>() / mb.len() as f64;
+                    let sd = var.sqrt().max(1e-8);
+                    pi_grad.iter_mut().for_each(|g| *g = 0.0);
+                    v_grad.iter_mut().for_each(|g| *g = 0.0);
+                    let w = 1.0 / mb.len() as f64;
+                    let mut d_logits = vec![0.0; na];
+                    for &i in mb {
+                        let o = &obs_buf[i * ol..(i + 1) * ol];
+                        let a_hat = (adv[i] - mean) / sd;
+                        softmax(self.policy.forward(o, &mut ws), &mut p);
+                        let lp = p[act[i]].max(1e-300).ln();
+                        let ratio = (lp - logp[i]).exp();
+                        // Clipped surrogate: the gradient flows only where
+                        // the unclipped term is the minimum.
+                        let clipped = (a_hat > 0.0 && ratio > 1.0 + cfg.clip)
+                            || (a_hat < 0.0 && ratio < 1.0 - cfg.clip);
+                        let d_lp = if clipped { 0.0 } else { -ratio * a_hat };
+                        // H = −Σ p log p; ∂H/∂zₖ = −pₖ(log pₖ + H).
+                        let h: f64 = -p.iter().map(|&q| q * q.max(1e-300).ln()).sum::<f64>();
+                        for k in 0..na {
+                            let onehot = if k == act[i] { 1.0 } else { 0.0 };
+                            let dh = -p[k] * (p[k].max(1e-300).ln() + h);
+                            d_logits[k] = w * (d_lp * (onehot - p[k]) - cfg.ent_coef * dh);
+                        }
+                        self.policy.backward(&d_logits, &mut ws, &mut pi_grad);
+                        let v = self.value.forward(o, &mut ws)[0];
+                        self.value.backward(
+                            &[w * cfg.vf_coef * (v - ret[i])],
+                            &mut ws,
+                            &mut v_grad,
+                        );
+                    }
+                    pi_opt.step(&mut self.policy.params, &pi_grad);
+                    v_opt.step(&mut self.value.params, &v_grad);
+                }
+            }
+            progress(PpoProgress {
+                steps,
+                mean_return: (finished > 0).then(|| ret_sum / finished as f64),
+                episodes: finished,
+            });
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// 1-D double integrator: push (−1, 0, +1) to bring x to 0 and keep it
+    /// there; reward −(x² + 0.1v²)·dt per step, 100 steps of 0.1 s.
+    struct DoubleIntegrator {
+        x: f64,
+        v: f64,
+        t: u32,
+    }
+
+    impl DiscreteEnv for DoubleIntegrator {
+        fn obs_len(&self) -> usize {
+            2
+        }
+        fn n_actions(&self) -> usize {
+            3
+        }
+        fn reset(&mut self, seed: u64, obs: &mut [f64]) {
+            let mut r = ChaCha8Rng::seed_from_u64(seed);
+            self.x = r.random_range(-1.0..1.0);
+            self.v = 0.0;
+            self.t = 0;
+            obs.copy_from_slice(&[self.x, self.v]);
+        }
+        fn step(&mut self, a: usize, obs: &mut [f64]) -> (f64, bool, bool) {
+            let dt = 0.1;
+            let acc = a as f64 - 1.0;
+            self.v += acc * dt;
+            self.x += self.v * dt;
+            self.t += 1;
+            obs.copy_from_slice(&[self.x, self.v]);
+            let r = -(self.x * self.x + 0.1 * self.v * self.v) * dt;
+            (r, false, self.t >= 100)
+        }
+    }
+
+    fn evaluate(mut policy: impl FnMut(&[f64]) -> usize) -> f64 {
+        let mut env = DoubleIntegrator {
+            x: 0.0,
+            v: 0.0,
+            t: 0,
+        };
+        let mut obs = [0.0; 2];
+        let mut total = 0.0;
+        for seed in 1000..1050 {
+            env.reset(seed, &mut obs);
+            loop {
+                let (r, _, trunc) = env.step(policy(&obs), &mut obs);
+                total += r;
+                if trunc {
+                    break;
+                }
+            }
+        }
+        total / 50.0
+    }
+
+    #[test]
+    fn ppo_learns_to_stabilise_a_double_integrator() {
+        let cfg = PpoConfig {
+            hidden: vec![32, 32],
+            n_steps: 512,
+            lr: 3e-3,
+            seed: 4,
+            ..PpoConfig::default()
+        };
+        let mut ppo = Ppo::new(2, 3, cfg);
+        let mut env = DoubleIntegrator {
+            x: 0.0,
+            v: 0.0,
+            t: 0,
+        };
+        let mut last = None;
+        ppo.train(&mut env, 60_000, |p| {
+            if p.mean_return.is_some() {
+                last = p.mean_return;
+            }
+        });
+        let coast = evaluate(|_| 1);
+        let mut ws = Workspace::default();
+        let learned = evaluate(|o| ppo.greedy(o, &mut ws));
+        eprintln!("coast {coast:.3}, learned {learned:.3}, last training return {last:?}");
+        // Coasting keeps the initial offset: ≈ −E[x²]·10 s = −3.3.
+        assert!(coast < -2.5, "{coast}");
+        assert!(
+            learned > 0.5 * coast,
+            "learned {learned} vs coast {coast} (training return {last:?})"
+        );
+    }
+}
