@@ -223,7 +223,7 @@ pub async fn run(
             m = in_rx.recv() => match m {
                 Some(RadioIn::Fleet(f)) => { fsw.knowledge.receive(f); }
                 Some(RadioIn::Command(c)) => {
-                    let mut outcome = CommandOutcome { deputy: id, seq: c.seq, applied: false, reason: None, detail: None };
+                    let mut outcome = CommandOutcome { deputy: id, seq: c.seq, answered: true, applied: false, reason: None, detail: None };
                     if last_cmd_seq.is_some_and(|s| c.seq <= s) {
                         tracing::debug!(deputy = %id, seq = c.seq, "duplicate command ignored");
                         outcome.reason = Some(format!("duplicate or stale command (seq {} ≤ last applied)", c.seq));

@@ -196,16 +196,13 @@ async fn operator_rta(
         .detail
         .as_deref()
         .and_then(|d| serde_json::from_str(d).ok());
-    let answered = outcome.applied
-        || outcome.reason.as_deref().is_some_and(|r| {
-            !r.starts_with("no answer") && !r.starts_with("the ground station stopped")
-        });
     if json {
         println!(
             "{}",
             serde_json::json!({
                 "deputy": deputy,
                 "seq": outcome.seq,
+                "answered": outcome.answered,
                 "applied": outcome.applied,
                 "reason": outcome.reason,
                 "detail": detail,
@@ -218,13 +215,18 @@ async fn operator_rta(
         }
     } else {
         println!(
-            "deputy {deputy}: refused: {}",
+            "deputy {deputy}: {}: {}",
+            if outcome.answered {
+                "refused"
+            } else {
+                "not applied"
+            },
             outcome.reason.as_deref().unwrap_or("no reason given")
         );
     }
     Ok(if outcome.applied {
         ExitCode::SUCCESS
-    } else if answered {
+    } else if outcome.answered {
         ExitCode::from(1)
     } else {
         ExitCode::from(2)

@@ -4,7 +4,8 @@
 use anyhow::Context;
 use halo_agent::rta::constraint::{Model, Peer, RtaState};
 use halo_agent::rta::episode::{
-    peers_of, run_attitude_episode, run_episode, AttitudeEpisode, AttitudePrimary, Episode, Primary,
+    peers_of, run_attitude_episode, run_episode, AttitudeEpisode, AttitudePrimary, Episode,
+    Primary, StepTimes,
 };
 use halo_agent::rta::Rta;
 use halo_dynamics::cwh::State6;
@@ -222,7 +223,6 @@ fn safe_initial(set: &str, k: usize, rng: &mut Lcg, m: &Model) -> anyhow::Result
     }
 }
 
-/// Time filter steps over closed-loop episodes with unsafe primaries.
 /// Timings of one channel over the benchmark workload, repeated.
 #[derive(Default)]
 struct ChannelTimes {
@@ -235,21 +235,24 @@ struct ChannelTimes {
 }
 
 impl ChannelTimes {
-    fn add(&mut self, run: usize, times: Vec<f64>, paths: [u64; 4], max: [f64; 4], clarabel: u64) {
+    /// Add one episode of repeat `run`; returns how many steps it timed.
+    fn add(&mut self, run: usize, t: StepTimes) -> u64 {
         if self.runs.len() <= run {
             self.runs.push(Vec::new());
         }
-        self.runs[run].extend(times);
+        let timed = t.times_us.len() as u64;
+        self.runs[run].extend(t.times_us);
         if run == 0 {
-            for (a, b) in self.paths.iter_mut().zip(paths) {
+            for (a, b) in self.paths.iter_mut().zip(t.paths) {
                 *a += b;
             }
-            self.clarabel_solves += clarabel;
+            self.clarabel_solves += t.clarabel_solves;
             self.episodes += 1;
         }
-        for (a, b) in self.max_by_path.iter_mut().zip(max) {
+        for (a, b) in self.max_by_path.iter_mut().zip(t.max_us_by_path) {
             *a = a.max(b);
         }
+        timed
     }
 
     /// Median, p99 and maximum over every timed step of every repeat, and
@@ -330,14 +333,7 @@ pub fn bench(
                 r.hard_violations == 0,
                 "episode {episode}: a hard constraint was violated"
             );
-            timed += r.times_us.len() as u64;
-            thrust.add(
-                run,
-                r.times_us,
-                r.paths,
-                r.max_us_by_path,
-                r.clarabel_solves,
-            );
+            timed += thrust.add(run, r.timing);
             episode += 1;
         }
         // Torque channel: attitude episodes (slew into the sun, spin up) on
@@ -370,15 +366,7 @@ pub fn bench(
                 ticks: 2_000,
                 model: m,
             };
-            let r = run_attitude_episode(&e, true)?;
-            timed += r.times_us.len() as u64;
-            torque.add(
-                run,
-                r.times_us,
-                r.paths,
-                r.max_us_by_path,
-                r.clarabel_solves,
-            );
+            timed += torque.add(run, run_attitude_episode(&e, true)?.timing);
             k += 1;
         }
     }

@@ -63,6 +63,8 @@ pub struct CommandRecord {
     /// Telemetry time of the deputy when the command was sent, if heard.
     pub sent_at_t_s: Option<f64>,
     pub command: CommandBody,
+    /// The deputy answered (false: no answer in time, not sent, or the station stopped first).
+    pub answered: bool,
     pub applied: bool,
     pub reason: Option<String>,
 }
@@ -222,6 +224,7 @@ pub async fn run(
                     deputy: req.deputy.0,
                     sent_at_t_s: fleet.get(&req.deputy).and_then(|d| d.last.as_ref()).map(|t| t.t_s),
                     command: req.body.clone(),
+                    answered: false,
                     applied: false,
                     reason: None,
                 };
@@ -261,6 +264,7 @@ pub async fn run(
                     pending.insert(ack.seq, p);
                     continue;
                 }
+                p.record.answered = ack.answered;
                 p.record.applied = ack.applied;
                 p.record.reason = ack.reason.clone();
                 reply_outcome(&p.query, &keys, &p.record, ack.detail).await;
@@ -327,6 +331,7 @@ async fn reply_outcome(query: &Query, keys: &Keys, r: &CommandRecord, detail: Op
     let outcome = CommandOutcome {
         deputy: DeputyId(r.deputy),
         seq: r.seq,
+        answered: r.answered,
         applied: r.applied,
         reason: r.reason.clone(),
         detail,

@@ -64,6 +64,9 @@ impl Message for OperatorRequest {
 pub struct CommandOutcome {
     pub deputy: DeputyId,
     pub seq: u64,
+    /// The deputy itself answered (false: the station's own outcome — no
+    /// answer in time, could not send, or it stopped first).
+    pub answered: bool,
     /// The deputy applied it.
     pub applied: bool,
     /// Why not, when not applied (refused by the deputy, or no answer).

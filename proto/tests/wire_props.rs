@@ -86,9 +86,9 @@ prop_compose! {
     }
 }
 prop_compose! {
-    fn outcome()(deputy in id(), seq in any::<u64>(), applied in any::<bool>(),
+    fn outcome()(deputy in id(), seq in any::<u64>(), answered in any::<bool>(), applied in any::<bool>(),
         reason in prop::option::of("[ -~]{0,60}"), detail in prop::option::of("[ -~]{0,200}")) -> CommandOutcome {
-        CommandOutcome { deputy, seq, applied, reason, detail }
+        CommandOutcome { deputy, seq, answered, applied, reason, detail }
     }
 }
 prop_compose! {

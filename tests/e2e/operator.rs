@@ -77,6 +77,7 @@ fn operator_retunes_a_flying_deputy_and_bad_commands_are_refused_with_reasons() 
     );
     assert_eq!(code, 1, "{o}");
     assert_eq!(o["applied"], false);
+    assert_eq!(o["answered"], true);
     let reason = o["reason"].as_str().unwrap();
     assert!(
         reason.contains("v0_mps") && reason.contains("keeping 0.3"),
@@ -130,6 +131,7 @@ fn operator_retunes_a_flying_deputy_and_bad_commands_are_refused_with_reasons() 
     );
     assert_eq!(code, 2, "{o}");
     assert!(o["reason"].as_str().unwrap().contains("no answer"), "{o}");
+    assert_eq!(o["answered"], false);
 
     // SAFETY: kill(2) on our own child.
     assert_eq!(unsafe { libc::kill(p.pid() as i32, libc::SIGINT) }, 0);

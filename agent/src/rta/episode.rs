@@ -4,7 +4,7 @@
 //! safety property tests and of `halo bench rta`.
 
 use crate::rta::constraint::{Hardness, Model, Peer, RtaState};
-use crate::rta::{Rta, RtaError, SolverPath};
+use crate::rta::{Decision, Rta, RtaError, SolverPath};
 use halo_dynamics::attitude::{RigidBody, WheelLimits, Wheels};
 use halo_dynamics::constants::WHEEL_ACCEL_MAX_RADPS2;
 use halo_dynamics::cwh::{CwhStep, State6};
@@ -49,6 +49,12 @@ pub struct EpisodeResult {
     /// Decisions that relaxed a soft constraint while nothing of higher
     /// priority was binding (must be empty).
     pub unforced_relaxations: Vec<String>,
+    pub timing: StepTimes,
+}
+
+/// How the filter steps of an episode went: times and solver paths.
+#[derive(Debug, Clone, Default)]
+pub struct StepTimes {
     /// Filter step times, µs (when recorded).
     pub times_us: Vec<f64>,
     /// Decisions per solver path: pass, exact, slack, backup.
@@ -59,12 +65,20 @@ pub struct EpisodeResult {
     pub clarabel_solves: u64,
 }
 
-fn path_index(p: Option<SolverPath>) -> usize {
-    match p {
-        None | Some(SolverPath::Pass) => 0,
-        Some(SolverPath::Exact) => 1,
-        Some(SolverPath::Slack) => 2,
-        Some(SolverPath::Backup) => 3,
+impl StepTimes {
+    /// Count one decision (and keep its time if `record_time`).
+    fn record(&mut self, d: &Decision, record_time: bool) {
+        if record_time {
+            self.times_us.push(d.solve_time_us);
+        }
+        let k = match d.path {
+            None | Some(SolverPath::Pass) => 0,
+            Some(SolverPath::Exact) => 1,
+            Some(SolverPath::Slack) => 2,
+            Some(SolverPath::Backup) => 3,
+        };
+        self.paths[k] += 1;
+        self.max_us_by_path[k] = self.max_us_by_path[k].max(d.solve_time_us);
     }
 }
 
@@ -115,7 +129,7 @@ pub fn run_episode(e: &Episode, record_times: bool) -> Result<EpisodeResult, Rta
         ..Default::default()
     };
     if record_times {
-        out.times_us.reserve((e.ticks as usize) * xs.len());
+        out.timing.times_us.reserve((e.ticks as usize) * xs.len());
     }
     let mut us = vec![Vector3::zeros(); xs.len()];
     let names: Vec<&'static str> = rtas
@@ -175,12 +189,7 @@ pub fn run_episode(e: &Episode, record_times: bool) -> Result<EpisodeResult, Rta
             };
             let rta = &mut rtas[i];
             let d = rta.filter(&s, &u_des);
-            if record_times {
-                out.times_us.push(d.solve_time_us);
-            }
-            let k = path_index(d.path);
-            out.paths[k] += 1;
-            out.max_us_by_path[k] = out.max_us_by_path[k].max(d.solve_time_us);
+            out.timing.record(d, record_times);
             // Priority rule: a soft constraint may be relaxed only if something
             // ranked above it was binding in the same decision.
             let rank = |row: &str| {
@@ -237,7 +246,7 @@ pub fn run_episode(e: &Episode, record_times: bool) -> Result<EpisodeResult, Rta
         }
         out.steps += 1;
     }
-    out.clarabel_solves = rtas.iter().map(|r| r.clarabel_solves()).sum();
+    out.timing.clarabel_solves = rtas.iter().map(|r| r.clarabel_solves()).sum();
     Ok(out)
 }
 
@@ -269,11 +278,8 @@ pub struct AttitudeResult {
     pub min_sun_angle_deg: f64,
     /// Largest body rate relative to Hill's frame (any axis), rad/s.
     pub max_rate_radps: f64,
-    /// Torque-filter step times, µs (when recorded).
-    pub times_us: Vec<f64>,
-    pub paths: [u64; 4],
-    pub max_us_by_path: [f64; 4],
-    pub clarabel_solves: u64,
+    /// Torque-filter steps.
+    pub timing: StepTimes,
 }
 
 /// One deputy's attitude under the torque filter: the true rigid body with
@@ -301,7 +307,7 @@ pub fn run_attitude_episode(
         ..Default::default()
     };
     if record_times {
-        out.times_us.reserve(e.ticks as usize);
+        out.timing.times_us.reserve(e.ticks as usize);
     }
     for tick in 0..e.ticks {
         let t = tick as f64 * m.dt_s;
@@ -332,18 +338,13 @@ pub fn run_attitude_episode(
             }
         };
         let d = rta.filter_torque(&s, &tau_des);
-        if record_times {
-            out.times_us.push(d.solve_time_us);
-        }
-        let k = path_index(d.path);
-        out.paths[k] += 1;
-        out.max_us_by_path[k] = out.max_us_by_path[k].max(d.solve_time_us);
+        out.timing.record(d, record_times);
         let tau = wheels.achievable(&lim, &Vector3::from(d.u_act));
         for _ in 0..4 {
             body.step(&mut wheels, &tau, m.dt_s / 4.0);
         }
         out.steps += 1;
     }
-    out.clarabel_solves = rta.clarabel_solves();
+    out.timing.clarabel_solves = rta.clarabel_solves();
     Ok(out)
 }

@@ -58,21 +58,11 @@ pub fn project(
         *o = k;
     }
     keyed.sort_unstable_by(|x, y| y.0.total_cmp(&x.0));
-    let mut ord_stack = [0usize; 64];
-    let mut ord_heap = Vec::new();
-    let ord: &mut [usize] = if rows.len() <= ord_stack.len() {
-        &mut ord_stack[..rows.len()]
-    } else {
-        ord_heap.resize(rows.len(), 0);
-        &mut ord_heap
-    };
-    for (o, (_, k)) in ord.iter_mut().zip(keyed.iter()) {
-        *o = *k;
-    }
-    let ord = &*ord;
+    let keyed = &*keyed;
+    let ord = |a: usize| keyed[a].1;
     let m = rows.len();
     // One active row.
-    for &i in ord {
+    for &(_, i) in keyed {
         let gi = rows[i].g;
         let gg = gi.norm_squared();
         let viol = rows[i].b - gi.dot(u_des);
@@ -87,7 +77,7 @@ pub fn project(
     // Two active rows: u = u_des + λᵢgᵢ + λⱼgⱼ, λ ≥ 0.
     for a in 0..m {
         for b in (a + 1)..m {
-            let (i, j) = (ord[a], ord[b]);
+            let (i, j) = (ord(a), ord(b));
             let (gi, gj) = (rows[i].g, rows[j].g);
             let gram = Matrix2::new(gi.dot(&gi), gi.dot(&gj), gj.dot(&gi), gj.dot(&gj));
             let rhs = Vector2::new(rows[i].b - gi.dot(u_des), rows[j].b - gj.dot(u_des));
@@ -111,7 +101,7 @@ pub fn project(
     for a in 0..m {
         for b in (a + 1)..m {
             for c in (b + 1)..m {
-                let (i, j, k) = (ord[a], ord[b], ord[c]);
+                let (i, j, k) = (ord(a), ord(b), ord(c));
                 let gt = Matrix3::from_rows(&[
                     rows[i].g.transpose(),
                     rows[j].g.transpose(),
@@ -244,10 +234,7 @@ impl Qp {
             slack_weight: None,
             ..*r
         }));
-        let all_hard = std::mem::take(&mut self.hard);
-        let held = self.active.solve(u_des, &all_hard);
-        self.hard = all_hard;
-        if let Ok(u) = held {
+        if let Ok(u) = self.active.solve(u_des, &self.hard) {
             if feasible(&u, rows) {
                 return Solved::Exact(u);
             }

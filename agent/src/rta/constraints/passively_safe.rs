@@ -10,49 +10,59 @@ use crate::rta::constraint::{gains, row, Barrier, Hardness, Model, Param, Row, R
 use halo_dynamics::cwh::phi;
 use nalgebra::{Matrix3, Vector3};
 
-/// Parameters shared by the free-drift barriers: α gains, the distance to
-/// keep, and the horizon sampling.
-pub(crate) fn drift_params(radius_doc: &'static str) -> [Param; 6] {
-    let [c1, c3, bias] = gains(0.01, 0.001, 0.0);
-    [
-        c1,
-        c3,
-        bias,
-        Param::new("radius_m", "m", 10.0, 1.0, 1000.0, radius_doc),
-        Param::new(
-            "horizon_steps",
-            "steps",
-            100.0,
-            1.0,
-            10_000.0,
-            "number of drift samples checked",
-        ),
-        Param::new("step_s", "s", 1.0, 0.1, 600.0, "time between drift samples"),
-    ]
-}
-
-/// The CWH position blocks Φ_rr(kΔt), Φ_rv(kΔt), k = 1..N, for the
-/// horizon in `params` (indices 4 and 5 of [`drift_params`]).
-#[derive(Debug, Clone, Default)]
-pub(crate) struct DriftTable {
+/// What the free-drift barriers share: their parameters (α gains, the
+/// distance to keep, the horizon sampling) and the CWH position blocks
+/// Φ_rr(kΔt), Φ_rv(kΔt), k = 1..N, tabulated for that horizon.
+#[derive(Debug, Clone)]
+pub(crate) struct FreeDrift {
+    pub(crate) params: [Param; 6],
+    n: f64,
     table: Vec<(Matrix3<f64>, Matrix3<f64>)>,
 }
 
-impl DriftTable {
-    pub(crate) fn new(n: f64, params: &[Param]) -> Self {
-        let steps = params[4].value.round() as usize;
-        let dt = params[5].value;
-        Self {
-            table: (1..=steps)
-                .map(|k| {
-                    let p = phi(n, k as f64 * dt);
-                    (
-                        p.fixed_view::<3, 3>(0, 0).into_owned(),
-                        p.fixed_view::<3, 3>(0, 3).into_owned(),
-                    )
-                })
-                .collect(),
-        }
+impl FreeDrift {
+    pub(crate) fn new(n: f64, radius_doc: &'static str) -> Self {
+        let [c1, c3, bias] = gains(0.01, 0.001, 0.0);
+        let mut d = Self {
+            params: [
+                c1,
+                c3,
+                bias,
+                Param::new("radius_m", "m", 10.0, 1.0, 1000.0, radius_doc),
+                Param::new(
+                    "horizon_steps",
+                    "steps",
+                    100.0,
+                    1.0,
+                    10_000.0,
+                    "number of drift samples checked",
+                ),
+                Param::new("step_s", "s", 1.0, 0.1, 600.0, "time between drift samples"),
+            ],
+            n,
+            table: Vec::new(),
+        };
+        d.rebuild();
+        d
+    }
+
+    /// Re-tabulate after the horizon parameters changed.
+    pub(crate) fn rebuild(&mut self) {
+        let steps = self.params[4].value.round() as usize;
+        let dt = self.params[5].value;
+        self.table = (1..=steps)
+            .map(|k| {
+                let p = phi(self.n, k as f64 * dt);
+                (
+                    p.fixed_view::<3, 3>(0, 0).into_owned(),
+                    p.fixed_view::<3, 3>(0, 3).into_owned(),
+                )
+            })
+            .collect();
+    }
+
+    pub(crate) fn radius_m(&self) -> f64 {
+        self.params[3].value
     }
 
     /// Closest free-drift approach of relative state (p, v) to the origin
@@ -82,18 +92,16 @@ impl DriftTable {
 
 #[derive(Debug, Clone)]
 pub struct PassivelySafe {
-    params: [Param; 6],
-    n: f64,
-    table: DriftTable,
+    drift: FreeDrift,
 }
 
 impl PassivelySafe {
     pub fn new(n: f64) -> Self {
-        let params = drift_params("distance the free drift must keep from the chief's centre");
         Self {
-            table: DriftTable::new(n, &params),
-            params,
-            n,
+            drift: FreeDrift::new(
+                n,
+                "distance the free drift must keep from the chief's centre",
+            ),
         }
     }
 }
@@ -111,18 +119,25 @@ impl Barrier for PassivelySafe {
          approach outside the radius. Soft."
     }
     fn params(&self) -> &[Param] {
-        &self.params
+        &self.drift.params
     }
     fn params_mut(&mut self) -> &mut [Param] {
-        &mut self.params
+        &mut self.drift.params
     }
     fn params_changed(&mut self) {
-        self.table = DriftTable::new(self.n, &self.params);
+        self.drift.rebuild();
     }
     fn rows(&self, index: usize, s: &RtaState, m: &Model, out: &mut Vec<Row>) {
-        let (d, dh_dp, dh_dv) = self.table.closest(&s.r_hill_m, &s.v_hill_mps);
-        let h = d - self.params[3].value;
-        out.push(row(index, (h, h), (&dh_dp, &dh_dv), s, m, &self.params));
+        let (d, dh_dp, dh_dv) = self.drift.closest(&s.r_hill_m, &s.v_hill_mps);
+        let h = d - self.drift.radius_m();
+        out.push(row(
+            index,
+            (h, h),
+            (&dh_dp, &dh_dv),
+            s,
+            m,
+            &self.drift.params,
+        ));
     }
 }
 

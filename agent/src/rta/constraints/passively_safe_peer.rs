@@ -9,23 +9,21 @@
 //! at the minimising k. In ḣ the neighbour is assumed to coast: its
 //! thrust is its own RTA's business.
 
-use super::passively_safe::{drift_params, DriftTable};
+use super::passively_safe::FreeDrift;
 use crate::rta::constraint::{alpha_of, Barrier, Hardness, Model, Param, Row, RtaState};
 
 #[derive(Debug, Clone)]
 pub struct PassivelySafePeer {
-    params: [Param; 6],
-    n: f64,
-    table: DriftTable,
+    drift: FreeDrift,
 }
 
 impl PassivelySafePeer {
     pub fn new(n: f64) -> Self {
-        let params = drift_params("distance the pair's free drift must keep between centres");
         Self {
-            table: DriftTable::new(n, &params),
-            params,
-            n,
+            drift: FreeDrift::new(
+                n,
+                "distance the pair's free drift must keep between centres",
+            ),
         }
     }
 }
@@ -43,28 +41,29 @@ impl Barrier for PassivelySafePeer {
          closed-form CWH drift of the pair's relative state is checked at each sample. Soft."
     }
     fn params(&self) -> &[Param] {
-        &self.params
+        &self.drift.params
     }
     fn params_mut(&mut self) -> &mut [Param] {
-        &mut self.params
+        &mut self.drift.params
     }
     fn params_changed(&mut self) {
-        self.table = DriftTable::new(self.n, &self.params);
+        self.drift.rebuild();
     }
     fn rows(&self, index: usize, s: &RtaState, m: &Model, out: &mut Vec<Row>) {
-        let (alpha, bias) = alpha_of(&self.params);
+        let (alpha, bias) = alpha_of(&self.drift.params);
         for peer in &s.peers {
             let dp = s.r_hill_m - peer.r_hill_m;
             let dv = s.v_hill_mps - peer.v_hill_mps;
-            let (d, dh_dp, dh_dv) = self.table.closest(&dp, &dv);
-            let h = d - self.params[3].value + bias;
+            let (d, dh_dp, dh_dv) = self.drift.closest(&dp, &dv);
+            let radius = self.drift.radius_m();
+            let h = d - radius + bias;
             let da = m.free_accel(&s.r_hill_m, &s.v_hill_mps)
                 - m.free_accel(&peer.r_hill_m, &peer.v_hill_mps);
             out.push(Row {
                 constraint: index,
                 peer: Some(peer.id),
                 h,
-                phi: d - self.params[3].value,
+                phi: d - radius,
                 lf: dh_dp.dot(&dv) + dh_dv.dot(&da),
                 lg: dh_dv / m.mass_kg,
                 alpha: alpha.eval(h),
