@@ -4,6 +4,7 @@
 
 use crate::controller::Controller;
 use crate::knowledge::Knowledge;
+use crate::learn::planner::Nets;
 use crate::observation::{Observation, ObservationError};
 use crate::rta::constraint::{Hardness, Model, Peer, RtaState};
 use crate::rta::{Decision, Rta, RtaError};
@@ -39,6 +40,7 @@ pub struct FlightSoftware {
     pub knowledge: Knowledge,
     rta: Option<Rta>,
     sc: Scenario,
+    nets: Option<Nets>,
     pub stats: RtaStats,
     /// Binding names of the last step, to emit events on change only.
     last_binding: Option<Vec<String>>,
@@ -58,8 +60,73 @@ fn base_name(row_name: &str) -> &str {
     row_name.split('(').next().unwrap_or(row_name)
 }
 
+/// Why flight software could not be set up.
+#[derive(Debug, thiserror::Error)]
+pub enum SetupError {
+    #[error(transparent)]
+    Rta(#[from] RtaError),
+    #[error(transparent)]
+    Policy(#[from] crate::learn::policy::PolicyError),
+    #[error(transparent)]
+    Controller(#[from] crate::controller::ControllerError),
+    #[error("policy {policy:?} flies at a {policy_step_s} s control step but the mission's step (mission.dt_s) is {mission_step_s} s")]
+    StepMismatch {
+        policy: String,
+        policy_step_s: f64,
+        mission_step_s: f64,
+    },
+}
+
+/// Load the policy set a scenario names when its controller needs one.
+pub fn load_nets(kind: ControllerKind, sc: &Scenario) -> Result<Option<Nets>, SetupError> {
+    if kind != ControllerKind::Nncs {
+        return Ok(None);
+    }
+    let nets = Nets::load(&sc.agents.policy)?;
+    check_step(&nets, sc)?;
+    Ok(Some(nets))
+}
+
+fn check_step(nets: &Nets, sc: &Scenario) -> Result<(), SetupError> {
+    let step = crate::learn::planner::nncs_spec().step_s;
+    if (sc.mission.dt_s - step).abs() > 1e-12 {
+        return Err(SetupError::StepMismatch {
+            policy: nets.name.clone(),
+            policy_step_s: step,
+            mission_step_s: sc.mission.dt_s,
+        });
+    }
+    Ok(())
+}
+
 impl FlightSoftware {
-    pub fn new(id: DeputyId, controller: ControllerKind, sc: &Scenario) -> Result<Self, RtaError> {
+    /// Flight software for `controller`, loading the scenario's policy if
+    /// the controller is `nncs`.
+    pub fn new(
+        id: DeputyId,
+        controller: ControllerKind,
+        sc: &Scenario,
+    ) -> Result<Self, SetupError> {
+        let nets = load_nets(controller, sc)?;
+        Self::with_controller(
+            id,
+            Controller::with_nets(controller, sc, nets.as_ref())?,
+            nets,
+            sc,
+        )
+    }
+
+    /// Flight software around a given controller (`nets`: the policy set
+    /// kept for ground commands that switch to `nncs`).
+    pub fn with_controller(
+        id: DeputyId,
+        controller: Controller,
+        nets: Option<Nets>,
+        sc: &Scenario,
+    ) -> Result<Self, SetupError> {
+        if let Some(n) = &nets {
+            check_step(n, sc)?;
+        }
         let model = Model::from_scenario(sc);
         let rta = match sc.rta.set.as_str() {
             "off" => None,
@@ -68,7 +135,8 @@ impl FlightSoftware {
         let fleet_every = ((sc.agents.fleet_period_s / sc.mission.dt_s).round() as u64).max(1);
         Ok(Self {
             id,
-            controller: Controller::new(controller, sc),
+            controller,
+            nets,
             knowledge: Knowledge::new(id, sc.inspection.points, sc.agents.fleet_delay_ticks),
             stats: RtaStats {
                 set: sc.rta.set.clone(),
@@ -222,7 +290,11 @@ impl FlightSoftware {
         match body {
             CommandBody::SetController(kind) => {
                 tracing::info!(deputy = %self.id, from = %self.controller.kind, to = %kind, "controller switched by ground");
-                self.controller = Controller::new(*kind, &self.sc);
+                if *kind == ControllerKind::Nncs && self.nets.is_none() {
+                    self.nets = load_nets(*kind, &self.sc).map_err(|e| e.to_string())?;
+                }
+                self.controller = Controller::with_nets(*kind, &self.sc, self.nets.as_ref())
+                    .map_err(|e| e.to_string())?;
                 Ok(None)
             }
             CommandBody::RtaSetEnabled {

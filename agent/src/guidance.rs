@@ -1,7 +1,16 @@
-//! The classical baseline: waypoint guidance over preset viewpoints.
+//! Hierarchical waypoint guidance over preset viewpoints: a high-level
+//! planner picks the next viewpoint (and hop time), a low-level flyer
+//! flies there.
+//!
+//! * planner `Greedy` (the classical baseline, below) or `Learned` (a
+//!   DQN-trained Q-network scoring the same candidates, see
+//!   [`crate::learn::planner`]);
+//! * flyer `Cw` (closed-loop CW two-impulse targeting, the baseline) or
+//!   `Nncs` (the PPO-trained neural-network controller, see
+//!   [`crate::learn::nncs`]).
 //!
 //! Viewpoints are the 20 vertices of a dodecahedron around the chief. On
-//! arrival at one, the deputy picks the next greedily: the most inspection
+//! arrival at one, the baseline picks the next greedily: the most inspection
 //! points not yet known seen that will be visible and lit from it at
 //! arrival, less a Δv penalty, among viewpoints within a hop angle, not
 //! claimed by a peer (fleet channel), closer to this deputy than to any
@@ -12,12 +21,19 @@
 //! (closed loop), with the arrival burn merged into the next departure.
 
 use crate::knowledge::Knowledge;
+use crate::learn::mlp::{Mlp, Workspace};
+use crate::learn::nncs::{in_sun_cone, nncs_obs, nncs_thrust, HOP_TIMES_S, NNCS_HEADS};
+use crate::learn::planner::{candidate_features, PlannerDecision, PLANNER_FEAT_LEN};
+use crate::learn::ppo::greedy_action;
 use crate::observation::Observation;
 use halo_dynamics::cwh::{free_drift, transfer_velocity};
 use halo_dynamics::inspection::{fibonacci_points, Camera};
 use halo_dynamics::scenario::Scenario;
 use halo_proto::DeputyId;
 use nalgebra::{UnitQuaternion, Vector3, Vector6};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use std::sync::Arc;
 
 /// The 20 vertices of a regular dodecahedron on a sphere of `radius_m`.
 // Dodecahedron vertices (±1,±1,±1), (0,±1/φ,±φ), (±1/φ,±φ,0), (±φ,0,±1/φ); Coxeter, Regular Polytopes.
@@ -54,8 +70,71 @@ pub struct Target {
     pub arrival_t_s: f64,
 }
 
+/// A feasible next hop, with what the planner scores it by.
 #[derive(Debug, Clone)]
-pub struct Baseline {
+pub struct Candidate {
+    pub viewpoint: u16,
+    pub r_hill_m: Vector3<f64>,
+    pub hop_s: f64,
+    /// Points not yet known seen that will be in view and lit on arrival.
+    pub lit: f64,
+    /// Points not yet known seen in view but unlit on arrival.
+    pub unlit: f64,
+    /// Δv of the first transfer burn, m/s.
+    pub dv_mps: f64,
+    /// Angle between the current position and the viewpoint, rad.
+    pub angle_rad: f64,
+    /// Distance from the viewpoint to the nearest sensed neighbour, m (∞ if none).
+    pub neighbor_m: f64,
+}
+
+/// The high-level planner.
+#[derive(Debug, Clone)]
+pub enum Planner {
+    /// Greedy information gain less a Δv penalty (the classical baseline).
+    Greedy,
+    /// argmax of a Q-network over the candidates' features; `epsilon`-greedy
+    /// exploration and a decision log while training.
+    Learned(Box<LearnedPlanner>),
+}
+
+#[derive(Debug, Clone)]
+pub struct LearnedPlanner {
+    pub q: Arc<Mlp>,
+    ws: Workspace,
+    pub epsilon: f64,
+    rng: ChaCha8Rng,
+    /// Every decision taken (filled only when `record` is set).
+    pub record: bool,
+    pub log: Vec<PlannerDecision>,
+}
+
+impl LearnedPlanner {
+    pub fn new(q: Arc<Mlp>, epsilon: f64, seed: u64, record: bool) -> Self {
+        Self {
+            q,
+            ws: Workspace::default(),
+            epsilon,
+            rng: ChaCha8Rng::seed_from_u64(seed),
+            record,
+            log: Vec::new(),
+        }
+    }
+}
+
+/// The low-level flyer.
+#[derive(Debug, Clone)]
+pub enum Flyer {
+    /// Closed-loop CW two-impulse targeting (the classical baseline).
+    Cw,
+    /// The neural-network control system (argmax per thrust axis).
+    Nncs { net: Arc<Mlp>, ws: Workspace },
+}
+
+#[derive(Debug, Clone)]
+pub struct Guidance {
+    pub planner: Planner,
+    pub flyer: Flyer,
     n: f64,
     mass_kg: f64,
     thrust_max_n: f64,
@@ -64,16 +143,24 @@ pub struct Baseline {
     min_pass_m: f64,
     deadband_mps: f64,
     keep_clear_m: f64,
+    max_time_s: f64,
     viewpoints: Vec<Vector3<f64>>,
     points_body: Vec<Vector3<f64>>,
     camera: Camera,
     pub target: Option<Target>,
 }
 
-impl Baseline {
-    pub fn new(sc: &Scenario) -> Self {
+impl Guidance {
+    /// The classical baseline: greedy planner, CW flyer.
+    pub fn baseline(sc: &Scenario) -> Self {
+        Self::new(sc, Planner::Greedy, Flyer::Cw)
+    }
+
+    pub fn new(sc: &Scenario, planner: Planner, flyer: Flyer) -> Self {
         let g = &sc.guidance;
         Self {
+            planner,
+            flyer,
             n: sc.dynamics.mean_motion_radps,
             mass_kg: sc.deputy.mass_kg,
             thrust_max_n: sc.deputy.thrust_max_n,
@@ -82,6 +169,7 @@ impl Baseline {
             min_pass_m: g.min_pass_distance_m.max(sc.safety.chief_collision_m),
             deadband_mps: g.deadband_mps,
             keep_clear_m: 2.0 * sc.safety.deputy_collision_m,
+            max_time_s: sc.mission.max_time_s,
             viewpoints: dodecahedron(g.viewpoint_radius_m),
             points_body: fibonacci_points(sc.inspection.points, sc.inspection.sphere_radius_m),
             camera: Camera {
@@ -104,8 +192,9 @@ impl Baseline {
         (q, frame * obs.sun_hill)
     }
 
-    /// Greedy score of viewpoint `vp` reached at `t + dt`.
-    fn gain(&self, know: &Knowledge, obs: &Observation, vp: &Vector3<f64>, dt: f64) -> f64 {
+    /// Points not yet known seen that will be in view from viewpoint `vp` at
+    /// `t + dt`: (lit, unlit).
+    fn gain(&self, know: &Knowledge, obs: &Observation, vp: &Vector3<f64>, dt: f64) -> (f64, f64) {
         let (q, sun) = self.predict(obs, dt);
         let r = q.to_rotation_matrix();
         let at_chief = -vp.normalize();
@@ -122,7 +211,7 @@ impl Baseline {
                 unlit += 1.0;
             }
         }
-        lit + UNLIT_WEIGHT * unlit
+        (lit, unlit)
     }
 
     /// Does the free-drift transfer from (r, v) stay clear of the chief?
@@ -138,7 +227,7 @@ impl Baseline {
 
     /// Does the transfer stay `keep_clear_m` from every sensed neighbour,
     /// assuming they coast (they do between their own burns)?
-    fn clear_of_neighbors(&self, obs: &Observation, v_req: &Vector3<f64>) -> bool {
+    fn clear_of_neighbors(&self, obs: &Observation, v_req: &Vector3<f64>, hop_s: f64) -> bool {
         let r = obs.r_hill_m;
         let me = Vector6::new(r[0], r[1], r[2], v_req[0], v_req[1], v_req[2]);
         obs.neighbors.iter().all(|nb| {
@@ -151,7 +240,7 @@ impl Baseline {
                 nb.v_hill_mps[2],
             );
             (1..=30).all(|k| {
-                let t = self.hop_time_s * k as f64 / 30.0;
+                let t = hop_s * k as f64 / 30.0;
                 (free_drift(self.n, &me, t) - free_drift(self.n, &x, t))
                     .fixed_rows::<3>(0)
                     .norm()
@@ -160,12 +249,24 @@ impl Baseline {
         })
     }
 
-    fn choose(&self, obs: &Observation, know: &Knowledge, me: DeputyId) -> Option<Target> {
+    /// Feasible next hops for each of `hop_times`: not the current
+    /// viewpoint, within the hop angle (any angle if none is), not claimed
+    /// by a peer (fleet channel), closer to this deputy than to any sensed
+    /// neighbour (plant sensors: works without radio), with a free-drift
+    /// transfer clear of the chief and of every neighbour's coasting path;
+    /// with `avoid_sun`, also not inside the sun keep-out cone on arrival.
+    pub fn candidates(
+        &self,
+        obs: &Observation,
+        know: &Knowledge,
+        me: DeputyId,
+        hop_times: &[f64],
+        avoid_sun: bool,
+    ) -> Vec<Candidate> {
         let r = obs.r_hill_m;
         let dir = r.normalize();
         let current = self.target.as_ref().map(|t| t.viewpoint);
-        let t_arr = obs.t_s + self.hop_time_s;
-        let mut best: Option<(f64, Target)> = None;
+        let mut out = Vec::new();
         for widen in [false, true] {
             for (i, vp) in self.viewpoints.iter().enumerate() {
                 let i16 = i as u16;
@@ -190,34 +291,126 @@ impl Baseline {
                 if !mine {
                     continue;
                 }
-                let Some(v_req) = transfer_velocity(self.n, &r, vp, self.hop_time_s) else {
-                    continue;
-                };
-                if !self.clear_path(&r, &v_req, self.hop_time_s)
-                    || !self.clear_of_neighbors(obs, &v_req)
-                {
-                    continue;
-                }
-                let dv = (v_req - obs.v_hill_mps).norm();
-                let score =
-                    self.gain(know, obs, vp, self.hop_time_s) - DV_PENALTY_POINTS_PER_MPS * dv;
-                let better = best.as_ref().is_none_or(|(s, _)| score > *s);
-                if better {
-                    best = Some((
-                        score,
-                        Target {
-                            viewpoint: i16,
-                            r_hill_m: *vp,
-                            arrival_t_s: t_arr,
-                        },
-                    ));
+                for &hop_s in hop_times {
+                    if avoid_sun && in_sun_cone(vp, &self.predict(obs, hop_s).1) {
+                        continue;
+                    }
+                    let Some(v_req) = transfer_velocity(self.n, &r, vp, hop_s) else {
+                        continue;
+                    };
+                    if !self.clear_path(&r, &v_req, hop_s)
+                        || !self.clear_of_neighbors(obs, &v_req, hop_s)
+                    {
+                        continue;
+                    }
+                    let (lit, unlit) = self.gain(know, obs, vp, hop_s);
+                    out.push(Candidate {
+                        viewpoint: i16,
+                        r_hill_m: *vp,
+                        hop_s,
+                        lit,
+                        unlit,
+                        dv_mps: (v_req - obs.v_hill_mps).norm(),
+                        angle_rad: vp.angle(&r),
+                        neighbor_m: obs
+                            .neighbors
+                            .iter()
+                            .map(|nb| (nb.r_hill_m - vp).norm())
+                            .fold(f64::INFINITY, f64::min),
+                    });
                 }
             }
-            if best.is_some() {
+            if !out.is_empty() {
                 break;
             }
         }
-        best.map(|(_, t)| t)
+        out
+    }
+
+    /// The baseline's choice: best greedy score at the configured hop time.
+    fn choose_greedy(&self, obs: &Observation, know: &Knowledge, me: DeputyId) -> Option<Target> {
+        let t_arr = obs.t_s + self.hop_time_s;
+        self.candidates(obs, know, me, &[self.hop_time_s], false)
+            .into_iter()
+            .map(|c| {
+                let score = c.lit + UNLIT_WEIGHT * c.unlit - DV_PENALTY_POINTS_PER_MPS * c.dv_mps;
+                (score, c)
+            })
+            .fold(None::<(f64, Candidate)>, |best, (s, c)| match best {
+                Some((bs, _)) if bs >= s => best,
+                _ => Some((s, c)),
+            })
+            .map(|(_, c)| Target {
+                viewpoint: c.viewpoint,
+                r_hill_m: c.r_hill_m,
+                arrival_t_s: t_arr,
+            })
+    }
+
+    /// The learned planner's choice: argmax Q over the candidates
+    /// (ε-greedy while training), logged when recording.
+    fn choose_learned(
+        lp: &mut LearnedPlanner,
+        cands: Vec<Candidate>,
+        obs: &Observation,
+        know: &Knowledge,
+        max_time_s: f64,
+    ) -> Option<Target> {
+        if cands.is_empty() {
+            return None;
+        }
+        let mut feats = Vec::with_capacity(cands.len() * PLANNER_FEAT_LEN);
+        let mut best = (f64::NEG_INFINITY, 0);
+        for (k, c) in cands.iter().enumerate() {
+            let f = candidate_features(c, obs, know, max_time_s);
+            let q = lp.q.forward(&f, &mut lp.ws)[0];
+            if q > best.0 {
+                best = (q, k);
+            }
+            feats.extend(f.iter().map(|&x| x as f32));
+        }
+        let chosen = if lp.epsilon > 0.0 && lp.rng.random::<f64>() < lp.epsilon {
+            lp.rng.random_range(0..cands.len())
+        } else {
+            best.1
+        };
+        if lp.record {
+            lp.log.push(PlannerDecision {
+                t_s: obs.t_s,
+                candidates: feats,
+                chosen,
+                ..Default::default()
+            });
+        }
+        let c = &cands[chosen];
+        Some(Target {
+            viewpoint: c.viewpoint,
+            r_hill_m: c.r_hill_m,
+            arrival_t_s: obs.t_s + c.hop_s,
+        })
+    }
+
+    /// The planner's next target, if any.
+    fn plan(&mut self, obs: &Observation, know: &Knowledge, me: DeputyId) -> Option<Target> {
+        match &self.planner {
+            Planner::Greedy => self.choose_greedy(obs, know, me),
+            Planner::Learned(_) => {
+                let cands = self.candidates(obs, know, me, &HOP_TIMES_S, true);
+                let max_time = self.max_time_s;
+                match &mut self.planner {
+                    Planner::Learned(lp) => Self::choose_learned(lp, cands, obs, know, max_time),
+                    Planner::Greedy => None,
+                }
+            }
+        }
+    }
+
+    /// The decision log of a recording learned planner.
+    pub fn planner_log_mut(&mut self) -> Option<&mut Vec<PlannerDecision>> {
+        match &mut self.planner {
+            Planner::Learned(lp) if lp.record => Some(&mut lp.log),
+            _ => None,
+        }
     }
 
     /// Thrust (Hill axes, N) for this tick.
@@ -228,7 +421,7 @@ impl Baseline {
             .as_ref()
             .is_none_or(|t| obs.t_s >= t.arrival_t_s - 0.5 * dt);
         if arrived {
-            if let Some(t) = self.choose(obs, know, me) {
+            if let Some(t) = self.plan(obs, know, me) {
                 self.target = Some(t);
             } else if let Some(t) = self.target.as_mut() {
                 // Nowhere better to go: hold this viewpoint for another hop.
@@ -240,6 +433,17 @@ impl Baseline {
             return Vector3::zeros();
         };
         let t_go = target.arrival_t_s - obs.t_s;
+        if let Flyer::Nncs { net, ws } = &mut self.flyer {
+            let o = nncs_obs(
+                self.n,
+                &obs.r_hill_m,
+                &obs.v_hill_mps,
+                &target.r_hill_m,
+                t_go,
+            );
+            let a = greedy_action(net.forward(&o, ws), &NNCS_HEADS);
+            return nncs_thrust(a, self.thrust_max_n);
+        }
         // Close to arrival the CW inverse grows like 1/t_go: coast the last part.
         if t_go < (0.05 * self.hop_time_s).max(5.0 * dt) {
             return Vector3::zeros();

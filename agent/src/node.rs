@@ -41,7 +41,7 @@ pub enum AgentError {
     #[error("deputy id must be ≥ 1")]
     BadId,
     #[error(transparent)]
-    Rta(#[from] crate::rta::RtaError),
+    Setup(#[from] crate::flight::SetupError),
     #[error("cannot write {path}: {reason}")]
     Report { path: String, reason: String },
 }

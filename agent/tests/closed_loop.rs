@@ -4,10 +4,18 @@
 use halo_agent::inprocess::fly;
 use halo_dynamics::inspection::CameraPointing;
 use halo_dynamics::Scenario;
+use halo_proto::ControllerKind;
+
+/// The default scenario flown by the classical baseline.
+fn baseline() -> Scenario {
+    let mut sc = Scenario::default();
+    sc.agents.controller = ControllerKind::Baseline;
+    sc
+}
 
 #[test]
 fn baseline_inspects_the_chief_in_the_default_scenario() {
-    let sc = Scenario::default();
+    let sc = baseline();
     let run = fly(&sc).unwrap();
     eprintln!(
         "coverage {} at t={} s, collisions {}",
@@ -26,7 +34,7 @@ fn baseline_inspects_the_chief_in_the_default_scenario() {
 
 #[test]
 fn baseline_with_chief_pointing_camera() {
-    let mut sc = Scenario::default();
+    let mut sc = baseline();
     sc.inspection.camera = CameraPointing::ChiefPointing;
     let run = fly(&sc).unwrap();
     eprintln!(
@@ -43,7 +51,7 @@ fn baseline_across_seeds_and_tumble_modes() {
     let mut collisions = 0;
     for tumble in [StaticHill, StaticInertial, Spin, Stable, Chaotic] {
         for seed in 1..=6 {
-            let mut sc = Scenario::default();
+            let mut sc = baseline();
             sc.mission.seed = seed;
             sc.chief.tumble = tumble;
             let run = fly(&sc).unwrap();

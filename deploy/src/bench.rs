@@ -89,6 +89,11 @@ pub async fn bench(args: BenchArgs) -> anyhow::Result<ExitCode> {
             emit(env_bench(steps, copies, tumble), json);
             Ok(ExitCode::SUCCESS)
         }
+        BenchCommand::Nncs {
+            policy,
+            calls,
+            json,
+        } => crate::learn_cli::bench_nncs(&policy, calls, json),
         BenchCommand::Rta {
             set,
             deputies,

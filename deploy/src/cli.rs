@@ -39,6 +39,115 @@ pub enum Command {
     Scenario(ScenarioCmd),
     /// Run time assurance: filter cases from stdin, read the constraints' help cards.
     Rta(RtaArgs),
+    /// Train a policy set: its NNCS (`--task waypoint --algo ppo`), then its planner (`--task inspection-multi --algo dqn`).
+    Train(TrainArgs),
+    /// Evaluate a policy set or a classical controller over seeded episodes, in process (no zenoh).
+    Eval(EvalArgs),
+    /// List the policy sets found under models/ (or $HALO_MODELS) with their evaluation metrics.
+    Policies {
+        #[arg(long)]
+        json: bool,
+    },
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum TrainTask {
+    /// Low level: fly to commanded viewpoints on time (trains the `nncs` network).
+    Waypoint,
+    /// High level: choose viewpoints in multi-deputy inspection missions (trains the `planner` network).
+    InspectionMulti,
+    /// Dock with the chief under the speed limit (trains the `docking` network of a docking policy).
+    Docking,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum TrainAlgo {
+    Ppo,
+    Dqn,
+}
+
+/// `halo train`. A policy set is a directory (e.g. models/balanced); train
+/// its NNCS first, then its planner, which flies every hop with that NNCS:
+///
+///   halo train --task waypoint --algo ppo --steps 1000000 --objective balanced --out models/balanced
+///   halo train --task inspection-multi --algo dqn --steps 20000 --objective balanced --out models/balanced
+///
+/// Each writes a checkpoint every few updates (`--resume` continues from it),
+/// appends a CSV log (train-nncs.csv / train-planner.csv) and updates
+/// manifest.json + weights.safetensors.
+#[derive(Debug, Args)]
+#[command(verbatim_doc_comment)]
+pub struct TrainArgs {
+    #[arg(long, value_enum)]
+    pub task: TrainTask,
+    #[arg(long, value_enum)]
+    pub algo: TrainAlgo,
+    /// PPO: environment steps (1 s each). DQN: planner decisions (one hop each).
+    #[arg(long)]
+    pub steps: u64,
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Policy directory to create or update.
+    #[arg(long, value_name = "DIR")]
+    pub out: PathBuf,
+    /// Reward weighting: balanced, fuel-saver or fast.
+    #[arg(long, default_value = "balanced")]
+    pub objective: String,
+    /// Continue from the checkpoint in --out, if there is one.
+    #[arg(long)]
+    pub resume: bool,
+    /// Checkpoint every this many updates (PPO) or mission batches (DQN).
+    #[arg(long, default_value_t = 10)]
+    pub checkpoint_every: u64,
+    /// DQN gradient steps per new decision.
+    #[arg(long, default_value_t = 4)]
+    pub grad_steps_per_decision: u64,
+    /// DQN: deputies per training mission (default 3).
+    #[arg(long)]
+    pub agents: Option<u32>,
+    /// DQN: chief tumble mode of the training missions.
+    #[arg(long, value_enum)]
+    pub tumble: Option<TumbleMode>,
+}
+
+/// `halo eval`: seeded missions flown in this process by the real flight
+/// software (RTA on by default), e.g.
+///
+///   halo eval --policy balanced --task inspection-multi --episodes 100 --seed 1 --json
+///   halo eval --controller baseline --task inspection-multi --episodes 100
+///   halo eval --controller nmt --task inspection --tumble chaotic
+#[derive(Debug, Args)]
+#[command(verbatim_doc_comment)]
+pub struct EvalArgs {
+    /// Policy set (name under models/, or a directory); implies --controller nncs.
+    #[arg(long)]
+    pub policy: Option<String>,
+    /// Controller: nncs (the scenario's policy), baseline, nmt or none.
+    #[arg(long, value_enum)]
+    pub controller: Option<ControllerKind>,
+    #[arg(long, value_enum, default_value_t = halo_agent::learn::train::Task::InspectionMulti)]
+    pub task: halo_agent::learn::train::Task,
+    #[arg(long, default_value_t = 100)]
+    pub episodes: usize,
+    /// Episode k flies mission seed S + k.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Deputies (default: 3 for inspection-multi, else 1).
+    #[arg(long)]
+    pub agents: Option<u32>,
+    #[arg(long, value_enum)]
+    pub tumble: Option<TumbleMode>,
+    /// RTA set: multi (default), inspection-1v1 or off.
+    #[arg(long)]
+    pub rta: Option<String>,
+    /// Scenario TOML to start from (default: the built-in reference scenario).
+    #[arg(long, value_name = "FILE")]
+    pub scenario: Option<PathBuf>,
+    /// Store the result in the policy's manifest (metrics.<task>).
+    #[arg(long)]
+    pub write_metrics: bool,
+    #[arg(long)]
+    pub json: bool,
 }
 
 #[derive(Debug, Args)]
@@ -85,6 +194,9 @@ pub struct ScenarioArgs {
     /// Primary controller of every deputy.
     #[arg(long, value_enum)]
     pub controller: Option<ControllerKind>,
+    /// Policy set of the nncs controller (name under models/, or a directory).
+    #[arg(long, value_name = "NAME")]
+    pub policy: Option<String>,
     /// Stop after this much simulated time, seconds.
     #[arg(long, value_name = "SECONDS")]
     pub max_time: Option<f64>,
@@ -138,6 +250,9 @@ impl ScenarioArgs {
         }
         if let Some(c) = self.controller {
             sc.agents.controller = c;
+        }
+        if let Some(p) = &self.policy {
+            sc.agents.policy = p.clone();
         }
         if let Some(t) = self.max_time {
             sc.mission.max_time_s = t;
@@ -303,6 +418,15 @@ pub enum BenchCommand {
         json: bool,
     },
     /// Single-agent inspection environment steps per second on one core (random discrete actions).
+    /// NNCS forward pass (observation → thrust) time and heap allocations per call.
+    Nncs {
+        #[arg(long, default_value = "balanced")]
+        policy: String,
+        #[arg(long, default_value_t = 100_000)]
+        calls: u64,
+        #[arg(long)]
+        json: bool,
+    },
     Env {
         /// Environment steps to time.
         #[arg(long, default_value_t = 2_000_000)]

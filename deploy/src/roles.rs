@@ -76,6 +76,9 @@ pub fn dispatch(cli: Cli) -> anyhow::Result<ExitCode> {
             } => runtime()?.block_on(operator_rta(net, deputy, timeout_ms, json, action)),
         },
         Command::Bench(b) => runtime()?.block_on(crate::bench::bench(b)),
+        Command::Train(a) => crate::learn_cli::train_cmd(a),
+        Command::Eval(a) => crate::learn_cli::eval_cmd(a),
+        Command::Policies { json } => crate::learn_cli::policies_cmd(json),
         Command::Rta(r) => match r.command {
             RtaCommand::Filter { set, dt } => crate::rta_cli::filter(&set, dt),
             RtaCommand::Constraints { set, json } => crate::rta_cli::help(&set, json),

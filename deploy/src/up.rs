@@ -130,6 +130,9 @@ fn default_out() -> PathBuf {
 
 pub async fn up(args: UpArgs) -> anyhow::Result<ExitCode> {
     let scenario = args.scenario.resolve()?;
+    // Refuse a missing or mismatched policy here, before any process starts.
+    halo_agent::flight::load_nets(scenario.agents.controller, &scenario)
+        .map_err(|e| anyhow::anyhow!("{e} (or fly `--controller baseline`)"))?;
     let launch = Launch {
         scenario,
         out: args.out.clone().unwrap_or_else(default_out),
@@ -374,7 +377,12 @@ pub async fn launch_mission(l: &Launch) -> anyhow::Result<Summary> {
         clock: world.clock,
         model: world.model,
         tumble: world.tumble,
-        controller: l.scenario.agents.controller.to_string(),
+        controller: match l.scenario.agents.controller {
+            halo_proto::ControllerKind::Nncs => {
+                format!("nncs (policy {})", l.scenario.agents.policy)
+            }
+            c => c.to_string(),
+        },
         end_reason: world.end_reason,
         sim_time_s: world.sim_time_s,
         steps: world.steps,

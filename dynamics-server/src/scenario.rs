@@ -166,6 +166,9 @@ pub struct Initial {
 pub struct Agents {
     pub count: u32,
     pub controller: ControllerKind,
+    /// Policy set the `nncs` controller loads: a name under `models/`
+    /// (or `$HALO_MODELS`), or a directory.
+    pub policy: String,
     pub telemetry_period_s: f64,
     pub fleet_period_s: f64,
     pub fleet_delay_ticks: u64,
@@ -325,7 +328,8 @@ impl Default for Agents {
     fn default() -> Self {
         Self {
             count: 3,
-            controller: ControllerKind::Baseline,
+            controller: ControllerKind::Nncs,
+            policy: "balanced".into(),
             telemetry_period_s: 10.0,
             fleet_period_s: 10.0,
             fleet_delay_ticks: 100,

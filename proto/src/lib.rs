@@ -49,12 +49,21 @@ pub enum ControllerKind {
     None,
     /// Deliberately unsafe: full thrust toward the chief or the nearest deputy.
     Adversarial,
+    // New variants go last: the wire encoding is the variant index.
+    /// A learned policy set: Q-network viewpoint planner + neural-network
+    /// controller (the policy named by `agents.policy`).
+    Nncs,
+    /// Passive natural-motion circumnavigation: one trim onto a closed
+    /// relative orbit, then coast.
+    Nmt,
 }
 
 impl ControllerKind {
     pub fn as_str(self) -> &'static str {
         match self {
             ControllerKind::Baseline => "baseline",
+            ControllerKind::Nncs => "nncs",
+            ControllerKind::Nmt => "nmt",
             ControllerKind::None => "none",
             ControllerKind::Adversarial => "adversarial",
         }
@@ -72,10 +81,12 @@ impl std::str::FromStr for ControllerKind {
     fn from_str(s: &str) -> Result<Self, Self::Err> {
         match s {
             "baseline" => Ok(Self::Baseline),
+            "nncs" => Ok(Self::Nncs),
+            "nmt" => Ok(Self::Nmt),
             "none" => Ok(Self::None),
             "adversarial" => Ok(Self::Adversarial),
             other => Err(format!(
-                "unknown controller {other:?}; expected one of baseline, none, adversarial"
+                "unknown controller {other:?}; expected one of baseline, nncs, nmt, none, adversarial"
             )),
         }
     }

@@ -27,6 +27,8 @@ fn controller() -> impl Strategy<Value = ControllerKind> {
     prop_oneof![
         Just(ControllerKind::Baseline),
         Just(ControllerKind::None),
+        Just(ControllerKind::Nncs),
+        Just(ControllerKind::Nmt),
         Just(ControllerKind::Adversarial)
     ]
 }

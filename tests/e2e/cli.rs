@@ -183,3 +183,123 @@ fn rta_help_cards_list_every_constraint_with_ranges() {
         }
     }
 }
+
+/// The last line of `out` that is a JSON object.
+fn last_json(out: &str) -> serde_json::Value {
+    let line = out
+        .lines()
+        .rev()
+        .find(|l| l.starts_with('{'))
+        .unwrap_or_else(|| panic!("no JSON line in {out}"));
+    serde_json::from_str(line).unwrap_or_else(|e| panic!("{e}: {line}"))
+}
+
+#[test]
+fn train_checkpoints_and_resumes_and_eval_reports_every_metric() {
+    let dir = test_dir("train");
+    let out_dir = dir.join("p");
+    let p = out_dir.to_str().unwrap();
+    let base = [
+        "train", "--task", "waypoint", "--algo", "ppo", "--seed", "3", "--out", p,
+    ];
+    let (ok, out) = run(&dir, "train1", &[&base[..], &["--steps", "4096"]].concat());
+    assert!(ok, "{out}");
+    let (ok, out) = run(
+        &dir,
+        "train2",
+        &[&base[..], &["--steps", "8192", "--resume"]].concat(),
+    );
+    assert!(ok, "{out}");
+    assert!(out.contains("resuming from"), "{out}");
+    // The log continues where the first run stopped: 2048, 4096, then 6144, 8192.
+    let csv = std::fs::read_to_string(out_dir.join("train-nncs.csv")).unwrap();
+    let steps: Vec<u64> = csv
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').next().unwrap().parse().unwrap())
+        .collect();
+    assert_eq!(steps, vec![2048, 4096, 6144, 8192], "{csv}");
+    let m = read_json(&out_dir.join("manifest.json"));
+    assert_eq!(m["networks"]["nncs"]["spec"]["obs"], "nncs-v1");
+    assert_eq!(m["training"]["nncs"]["steps"], 8192);
+    assert_eq!(m["weights_sha256"].as_str().unwrap().len(), 64);
+    // Without a planner it is not a flyable set, and eval says why.
+    let (ok, out) = run(
+        &dir,
+        "eval-partial",
+        &[
+            "eval",
+            "--policy",
+            p,
+            "--task",
+            "inspection",
+            "--episodes",
+            "1",
+        ],
+    );
+    assert!(!ok);
+    assert!(out.contains("no \"planner\" network"), "{out}");
+    assert!(!out.contains("panicked"), "{out}");
+    // A bad combination is explained.
+    let (ok, out) = run(
+        &dir,
+        "bad-combo",
+        &[
+            "train", "--task", "waypoint", "--algo", "dqn", "--steps", "10", "--out", p,
+        ],
+    );
+    assert!(!ok && out.contains("--task waypoint --algo ppo"), "{out}");
+
+    // The classical comparisons through the same evaluation.
+    let (ok, out) = run(
+        &dir,
+        "eval-baseline",
+        &[
+            "eval",
+            "--controller",
+            "baseline",
+            "--task",
+            "inspection",
+            "--episodes",
+            "2",
+            "--seed",
+            "7",
+            "--json",
+        ],
+    );
+    assert!(ok, "{out}");
+    let v = last_json(&out);
+    for k in [
+        "episodes",
+        "success_rate",
+        "coverage_mean",
+        "coverage_iqm",
+        "delta_v_mean_mps",
+        "delta_v_p90_mps",
+        "time_to_95_s",
+        "crashes",
+        "violations",
+        "rta_interventions_mean",
+    ] {
+        assert!(v.get(k).is_some(), "eval --json lacks {k}: {v}");
+    }
+    assert_eq!(v["episodes"], 2);
+    assert_eq!(v["agents"], 1);
+    assert!(v["coverage_mean"].as_f64().unwrap() > 0.5, "{v}");
+
+    let (ok, out) = run(&dir, "policies", &["policies", "--json"]);
+    assert!(ok, "{out}");
+    let list = last_json(&format!(
+        "{{\"l\":{}}}",
+        out.lines().rev().find(|l| l.starts_with('[')).unwrap()
+    ));
+    let names: Vec<&str> = list["l"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter_map(|p| p["name"].as_str())
+        .collect();
+    for shipped in ["balanced", "fuel-saver", "fast", "docking"] {
+        assert!(names.contains(&shipped), "{names:?}");
+    }
+}

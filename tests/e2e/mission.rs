@@ -27,13 +27,15 @@ fn three_deputies_fly_one_orbit_in_lockstep() {
     assert!(st.success(), "halo up failed: {}", p.output());
     let s = read_json(&dir.join("run/summary.json"));
     assert_eq!(s["clock"], "lockstep");
+    // The default mission flies the shipped learned policy set.
+    assert_eq!(s["controller"], "nncs (policy balanced)");
     assert_eq!(s["steps"], 6118);
     assert_eq!(s["sim_time_s"], 6118.0);
     assert_eq!(s["end_reason"], "max-time");
     assert_eq!(s["collisions"], 0);
     assert_eq!(s["ok"], true);
     assert!(
-        s["coverage_fraction"].as_f64().unwrap() >= 0.95,
+        s["coverage_fraction"].as_f64().unwrap() >= 0.99,
         "{}",
         s["coverage_fraction"]
     );

@@ -55,6 +55,24 @@ impl Mlp {
         }
     }
 
+    /// Number of parameters of an MLP with these layer sizes.
+    pub fn param_count(sizes: &[usize]) -> usize {
+        sizes.windows(2).map(|w| w[0] * w[1] + w[1]).sum()
+    }
+
+    /// An MLP from stored parameters; `None` if the sizes are unusable or
+    /// the parameter count does not match them.
+    pub fn from_parts(sizes: &[usize], params: Vec<f64>) -> Option<Self> {
+        (sizes.len() >= 2
+            && sizes.iter().all(|&s| s > 0)
+            && params.len() == Self::param_count(sizes)
+            && params.iter().all(|p| p.is_finite()))
+        .then(|| Self {
+            sizes: sizes.to_vec(),
+            params,
+        })
+    }
+
     pub fn sizes(&self) -> &[usize] {
         &self.sizes
     }
@@ -148,9 +166,11 @@ pub struct Adam {
     pub eps: f64,
     /// Clip the gradient to this global L2 norm (None: no clipping).
     pub max_grad_norm: Option<f64>,
-    m: Vec<f64>,
-    v: Vec<f64>,
-    t: u64,
+    /// First and second moment estimates and the step count (kept in
+    /// checkpoints so that training resumes exactly).
+    pub m: Vec<f64>,
+    pub v: Vec<f64>,
+    pub t: u64,
 }
 
 impl Adam {

@@ -10,6 +10,12 @@
 //! DQN, the hierarchical planner, shipped policies and `halo train` /
 //! `halo eval` build on these (not yet in this release).
 
+pub mod docking;
+pub mod dqn;
 pub mod env;
 pub mod mlp;
+pub mod nncs;
+pub mod planner;
+pub mod policy;
 pub mod ppo;
+pub mod train;

@@ -1,7 +1,11 @@
-//! Proximal policy optimisation (Schulman et al. 2017) for discrete
-//! actions: clipped surrogate objective, generalised advantage estimation
-//! (Schulman et al. 2016), entropy bonus, separate policy and value MLPs
-//! trained with Adam.
+//! Proximal policy optimisation (Schulman et al. 2017) for discrete and
+//! multi-discrete actions: clipped surrogate objective, generalised
+//! advantage estimation (Schulman et al. 2016), entropy bonus, separate
+//! policy and value MLPs trained with Adam.
+//!
+//! A multi-discrete action space (e.g. 3 thrust levels on each of 3 axes,
+//! Hamilton et al. 2024) has one softmax head per component; the joint
+//! log-probability is the sum over heads, and so is the entropy.
 
 use crate::learn::mlp::{Adam, Mlp, Workspace};
 use rand::seq::SliceRandom;
@@ -13,6 +17,12 @@ use rand_chacha::ChaCha8Rng;
 pub trait DiscreteEnv {
     fn obs_len(&self) -> usize;
     fn n_actions(&self) -> usize;
+    /// Sizes of independent categorical heads whose mixed-radix product is
+    /// the action index (first head most significant). One head of
+    /// `n_actions` by default; `[3, 3, 3]` for per-axis thrust levels.
+    fn heads(&self) -> Vec<usize> {
+        vec![self.n_actions()]
+    }
     /// Start an episode; the observation goes into `obs`.
     fn reset(&mut self, seed: u64, obs: &mut [f64]);
     /// Apply `action`; returns (reward, terminated, truncated), the next
@@ -73,54 +83,118 @@ fn softmax(logits: &[f64], p: &mut Vec<f64>) {
     p.iter_mut().for_each(|x| *x /= s);
 }
 
+/// Per-head softmax of `logits` into `p` (same layout as the logits).
+fn softmax_heads(logits: &[f64], heads: &[usize], p: &mut Vec<f64>) {
+    p.clear();
+    let mut o = 0;
+    let mut seg = Vec::new();
+    for &h in heads {
+        softmax(&logits[o..o + h], &mut seg);
+        p.extend_from_slice(&seg);
+        o += h;
+    }
+}
+
+/// Per-head components of a mixed-radix action index.
+pub fn split_action(mut a: usize, heads: &[usize], parts: &mut [usize]) {
+    for (k, &h) in heads.iter().enumerate().rev() {
+        parts[k] = a % h;
+        a /= h;
+    }
+}
+
+/// The mixed-radix action index of per-head components.
+pub fn join_action(parts: &[usize], heads: &[usize]) -> usize {
+    parts.iter().zip(heads).fold(0, |acc, (&p, &h)| acc * h + p)
+}
+
+/// The most likely action of each head, as one index.
+pub fn greedy_action(logits: &[f64], heads: &[usize]) -> usize {
+    let mut o = 0;
+    let mut a = 0;
+    for &h in heads {
+        let best = logits[o..o + h]
+            .iter()
+            .enumerate()
+            .max_by(|x, y| x.1.total_cmp(y.1))
+            .map(|(i, _)| i)
+            .unwrap_or(0);
+        a = a * h + best;
+        o += h;
+    }
+    a
+}
+
 /// The trained pair.
 #[derive(Debug, Clone)]
 pub struct Ppo {
     pub policy: Mlp,
     pub value: Mlp,
     pub cfg: PpoConfig,
+    pub heads: Vec<usize>,
+    /// Optimiser state and environment steps so far: a checkpoint of these
+    /// resumes training where it stopped.
+    pub pi_opt: Adam,
+    pub v_opt: Adam,
+    pub steps_done: u64,
+    pub episodes_done: u64,
 }
 
 impl Ppo {
-    pub fn new(obs_len: usize, n_actions: usize, cfg: PpoConfig) -> Self {
+    /// A fresh pair for `heads` (see [`DiscreteEnv::heads`]).
+    pub fn new(obs_len: usize, heads: &[usize], cfg: PpoConfig) -> Self {
         let mut ps = vec![obs_len];
         ps.extend(&cfg.hidden);
         let mut vs = ps.clone();
-        ps.push(n_actions);
+        ps.push(heads.iter().sum());
         vs.push(1);
+        let policy = Mlp::new(&ps, cfg.seed, 0.01);
+        let value = Mlp::new(&vs, cfg.seed ^ 0x5eed, 1.0);
+        let mut pi_opt = Adam::new(policy.params.len(), cfg.lr);
+        let mut v_opt = Adam::new(value.params.len(), cfg.lr);
+        pi_opt.max_grad_norm = Some(cfg.max_grad_norm);
+        v_opt.max_grad_norm = Some(cfg.max_grad_norm);
         Self {
-            policy: Mlp::new(&ps, cfg.seed, 0.01),
-            value: Mlp::new(&vs, cfg.seed ^ 0x5eed, 1.0),
+            policy,
+            value,
             cfg,
+            heads: heads.to_vec(),
+            pi_opt,
+            v_opt,
+            steps_done: 0,
+            episodes_done: 0,
         }
     }
 
     /// The most likely action (deterministic evaluation).
     pub fn greedy(&self, obs: &[f64], ws: &mut Workspace) -> usize {
-        let logits = self.policy.forward(obs, ws);
-        logits
-            .iter()
-            .enumerate()
-            .max_by(|a, b| a.1.total_cmp(b.1))
-            .map(|(i, _)| i)
-            .unwrap_or(0)
+        greedy_action(self.policy.forward(obs, ws), &self.heads)
     }
 
-    /// Train on `env` for at least `total_steps` environment steps, calling
-    /// `progress` after each update.
+    /// Train on `env` until `total_steps` environment steps have been taken
+    /// in all (counting earlier calls, so a restored checkpoint resumes),
+    /// calling `progress` after each update.
     pub fn train<E: DiscreteEnv>(
         &mut self,
         env: &mut E,
         total_steps: u64,
-        mut progress: impl FnMut(PpoProgress),
+        mut progress: impl FnMut(&Ppo, PpoProgress),
     ) {
         let cfg = self.cfg.clone();
-        let (ol, na) = (env.obs_len(), env.n_actions());
-        let mut rng = ChaCha8Rng::seed_from_u64(cfg.seed.wrapping_add(1));
-        let mut pi_opt = Adam::new(self.policy.params.len(), cfg.lr);
-        let mut v_opt = Adam::new(self.value.params.len(), cfg.lr);
-        pi_opt.max_grad_norm = Some(cfg.max_grad_norm);
-        v_opt.max_grad_norm = Some(cfg.max_grad_norm);
+        let ol = env.obs_len();
+        let heads = self.heads.clone();
+        assert_eq!(
+            heads,
+            env.heads(),
+            "policy heads do not match the environment"
+        );
+        let nh = heads.len();
+        let na: usize = heads.iter().sum();
+        let mut parts = vec![0usize; nh];
+        // Streams depend on where training (re)starts, so a resumed run is
+        // deterministic too.
+        let mut rng =
+            ChaCha8Rng::seed_from_u64(cfg.seed.wrapping_add(1) ^ self.steps_done.rotate_left(17));
         let mut ws = Workspace::default();
         let mut p = Vec::with_capacity(na);
         let n = cfg.n_steps;
@@ -133,10 +207,13 @@ impl Ppo {
             vec![false; n],
         );
         let mut obs = vec![0.0; ol];
-        let mut episode_seed = cfg.seed.wrapping_mul(1_000_003);
+        let mut episode_seed = cfg
+            .seed
+            .wrapping_mul(1_000_003)
+            .wrapping_add(self.episodes_done);
         env.reset(episode_seed, &mut obs);
         let mut ep_return = 0.0;
-        let mut steps = 0u64;
+        let mut steps = self.steps_done;
         let mut pi_grad = vec![0.0; self.policy.params.len()];
         let mut v_grad = vec![0.0; self.value.params.len()];
         let mut idx: Vec<usize> = (0..n).collect();
@@ -144,19 +221,27 @@ impl Ppo {
             let (mut finished, mut ret_sum) = (0u64, 0.0);
             for t in 0..n {
                 obs_buf[t * ol..(t + 1) * ol].copy_from_slice(&obs);
-                softmax(self.policy.forward(&obs, &mut ws), &mut p);
-                let u: f64 = rng.random();
-                let mut a = na - 1;
-                let mut c = 0.0;
-                for (k, pk) in p.iter().enumerate() {
-                    c += pk;
-                    if u < c {
-                        a = k;
-                        break;
+                softmax_heads(self.policy.forward(&obs, &mut ws), &heads, &mut p);
+                let mut o = 0;
+                let mut lp = 0.0;
+                for (k, &h) in heads.iter().enumerate() {
+                    let u: f64 = rng.random();
+                    let mut a = h - 1;
+                    let mut c = 0.0;
+                    for (j, pj) in p[o..o + h].iter().enumerate() {
+                        c += pj;
+                        if u < c {
+                            a = j;
+                            break;
+                        }
                     }
+                    parts[k] = a;
+                    lp += p[o + a].max(1e-300).ln();
+                    o += h;
                 }
+                let a = join_action(&parts, &heads);
                 act[t] = a;
-                logp[t] = p[a].max(1e-300).ln();
+                logp[t] = lp;
                 val[t] = self.value.forward(&obs, &mut ws)[0];
                 let (r, term, trunc) = env.step(a, &mut obs);
                 ep_return += r;
@@ -202,20 +287,32 @@ impl Ppo {
                     for &i in mb {
                         let o = &obs_buf[i * ol..(i + 1) * ol];
                         let a_hat = (adv[i] - mean) / sd;
-                        softmax(self.policy.forward(o, &mut ws), &mut p);
-                        let lp = p[act[i]].max(1e-300).ln();
+                        softmax_heads(self.policy.forward(o, &mut ws), &heads, &mut p);
+                        split_action(act[i], &heads, &mut parts);
+                        let mut lp = 0.0;
+                        let mut off = 0;
+                        for (k, &h) in heads.iter().enumerate() {
+                            lp += p[off + parts[k]].max(1e-300).ln();
+                            off += h;
+                        }
                         let ratio = (lp - logp[i]).exp();
                         // Clipped surrogate: the gradient flows only where
                         // the unclipped term is the minimum.
                         let clipped = (a_hat > 0.0 && ratio > 1.0 + cfg.clip)
                             || (a_hat < 0.0 && ratio < 1.0 - cfg.clip);
                         let d_lp = if clipped { 0.0 } else { -ratio * a_hat };
-                        // H = −Σ p log p; ∂H/∂zₖ = −pₖ(log pₖ + H).
-                        let h: f64 = -p.iter().map(|&q| q * q.max(1e-300).ln()).sum::<f64>();
-                        for k in 0..na {
-                            let onehot = if k == act[i] { 1.0 } else { 0.0 };
-                            let dh = -p[k] * (p[k].max(1e-300).ln() + h);
-                            d_logits[k] = w * (d_lp * (onehot - p[k]) - cfg.ent_coef * dh);
+                        // Per head: H = −Σ p log p; ∂H/∂zₖ = −pₖ(log pₖ + H);
+                        // ∂log pₐ/∂zₖ = 1[k = a] − pₖ.
+                        let mut off = 0;
+                        for (k, &hn) in heads.iter().enumerate() {
+                            let seg = &p[off..off + hn];
+                            let h: f64 = -seg.iter().map(|&q| q * q.max(1e-300).ln()).sum::<f64>();
+                            for (j, &pj) in seg.iter().enumerate() {
+                                let onehot = if j == parts[k] { 1.0 } else { 0.0 };
+                                let dh = -pj * (pj.max(1e-300).ln() + h);
+                                d_logits[off + j] = w * (d_lp * (onehot - pj) - cfg.ent_coef * dh);
+                            }
+                            off += hn;
                         }
                         self.policy.backward(&d_logits, &mut ws, &mut pi_grad);
                         let v = self.value.forward(o, &mut ws)[0];
@@ -225,15 +322,20 @@ impl Ppo {
                             &mut v_grad,
                         );
                     }
-                    pi_opt.step(&mut self.policy.params, &pi_grad);
-                    v_opt.step(&mut self.value.params, &v_grad);
+                    self.pi_opt.step(&mut self.policy.params, &pi_grad);
+                    self.v_opt.step(&mut self.value.params, &v_grad);
                 }
             }
-            progress(PpoProgress {
-                steps,
-                mean_return: (finished > 0).then(|| ret_sum / finished as f64),
-                episodes: finished,
-            });
+            self.steps_done = steps;
+            self.episodes_done += finished;
+            progress(
+                self,
+                PpoProgress {
+                    steps,
+                    mean_return: (finished > 0).then(|| ret_sum / finished as f64),
+                    episodes: finished,
+                },
+            );
         }
     }
 }
@@ -306,14 +408,14 @@ mod tests {
             seed: 4,
             ..PpoConfig::default()
         };
-        let mut ppo = Ppo::new(2, 3, cfg);
+        let mut ppo = Ppo::new(2, &[3], cfg);
         let mut env = DoubleIntegrator {
             x: 0.0,
             v: 0.0,
             t: 0,
         };
         let mut last = None;
-        ppo.train(&mut env, 60_000, |p| {
+        ppo.train(&mut env, 60_000, |_, p| {
             if p.mean_return.is_some() {
                 last = p.mean_return;
             }

@@ -26,7 +26,7 @@ const HARD_FALLBACK_WEIGHT: f64 = 1e12;
 
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum RtaError {
-    #[error("unknown constraint set `{0}`; known sets: inspection-1v1, multi, off")]
+    #[error("unknown constraint set `{0}`; known sets: inspection-1v1, multi, docking, off")]
     UnknownSet(String),
     #[error("constraint set has no constraint `{0}`")]
     UnknownConstraint(String),

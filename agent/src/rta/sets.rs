@@ -12,6 +12,9 @@
 //!   collision barriers keep a 0.5 m margin over the 10 m collision
 //!   distance: with a 1 s zero-order-hold step, a deputy held on the exact
 //!   barrier boundary grazes it by millimetres.
+//! * `docking`: the reference docking constraints, speed_limit (slower
+//!   closer in, v0 + v1·‖p‖) and velocity_x/y/z, without the chief
+//!   collision and keep-out barriers that would forbid docking.
 //! * `off`: no filtering (for comparisons only).
 
 use crate::rta::constraint::{reference_a_max, Barrier, Model};
@@ -24,7 +27,7 @@ use crate::rta::constraints::{
 };
 use halo_dynamics::constants::BODY_RATE_MAX_RADPS;
 
-pub const SET_NAMES: [&str; 3] = ["inspection-1v1", "multi", "off"];
+pub const SET_NAMES: [&str; 4] = ["inspection-1v1", "multi", "docking", "off"];
 
 /// r_max and v_max of the reference a_max.
 const R_MAX_M: f64 = 1000.0;
@@ -62,6 +65,15 @@ pub fn build(name: &str, m: &Model) -> Option<(Vec<Box<dyn Barrier>>, bool)> {
             v.push(Box::new(CommPointing::default()));
             Some((v, true))
         }
+        "docking" => Some((
+            vec![
+                Box::new(SpeedLimit::new(m.n)),
+                Box::new(VelocityLimit::new(0)),
+                Box::new(VelocityLimit::new(1)),
+                Box::new(VelocityLimit::new(2)),
+            ],
+            false,
+        )),
         "off" => Some((Vec::new(), false)),
         _ => None,
     }

@@ -1,0 +1,474 @@
+//! The low-level neural-network control system (NNCS): a policy that flies
+//! the deputy to the waypoint the high-level planner commanded, arriving
+//! at the commanded time, and the `waypoint` training task it learns on.
+//!
+//! **Observation** ([`nncs_obs`], [`NNCS_OBS_LEN`] values), all in Hill's
+//! frame: the offset to the waypoint r_wp − r (/100 m), the velocity
+//! (/0.3 m/s), the velocity correction a CW two-impulse transfer would
+//! need now to arrive on time, Δv_req = Φ_rv⁻¹(r_wp − Φ_rr r) − v
+//! (/0.1 m/s, clamped to ±5, zero in the last [`COAST_S`] s where the
+//! inverse blows up), the time to go (/1200 s), the distance to the
+//! waypoint (/100 m) and the position (/100 m). Δv_req is a feature, not
+//! a command: the policy decides when and how to fire.
+//!
+//! **Action**: 3 thrust levels per axis (−u_max, 0, +u_max), one
+//! categorical head per axis (multi-discrete, index 9·ix + 3·iy + iz, the
+//! same layout as [`crate::learn::env::Action::Discrete`]), held for the
+//! 1 s control step.
+//!
+//! **Task** (`waypoint`): start at r ~ U[50, 100] m, speed ~ U[0, 0.3]
+//! m/s; fly `hops` hops to random dodecahedron viewpoints (radius
+//! U[50, 80] m) with hop times drawn from {300, 600, 1200} s. Reward per
+//! step: `shape_weight`·(‖Δv_req(s)‖ − ‖Δv_req(s′)‖) before the coast
+//! window (the correction a step paid off; it sums to the correction
+//! left at coast entry, so it cannot be gamed by waiting),
+//! −`track_weight`·0.01·min(‖Δv_req‖/0.1, 5) (a running cost on the
+//! correction still owed), −`dv_weight`·Δv, −`rta_weight`·‖u_act −
+//! u_des‖/u_max when the RTA is in the loop (Hamilton et al. 2023: the
+//! filter helps training only if intervening is penalised), and at each
+//! arrival −`miss_weight`·min(‖r − r_wp‖/10 m, 3). A crash (‖r‖ < 15 m)
+//! terminates with −1.
+
+use crate::learn::ppo::DiscreteEnv;
+use crate::rta::constraint::{Model, RtaState};
+use crate::rta::Rta;
+use halo_dynamics::constants::*;
+use halo_dynamics::cwh::{transfer_velocity, CwhStep, State6};
+use halo_dynamics::sun::sun_hill;
+use nalgebra::Vector3;
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+
+pub const NNCS_OBS_LEN: usize = 14;
+/// Thrust levels per axis, × u_max.
+pub const LEVELS: [f64; 5] = [-1.0, -0.1, 0.0, 0.1, 1.0];
+/// Per-axis categorical heads of the NNCS action.
+pub const NNCS_HEADS: [usize; 3] = [LEVELS.len(); 3];
+/// Number of joint actions.
+pub const NNCS_ACTIONS: usize = LEVELS.len().pow(3);
+/// The joint action that thrusts on no axis.
+pub const NNCS_COAST: usize = (LEVELS.len() / 2) * (LEVELS.len() * LEVELS.len() + LEVELS.len() + 1);
+/// The NNCS runs at this control step, s.
+pub const NNCS_STEP_S: f64 = 1.0;
+/// No transfer correction is asked for in the last this-many seconds.
+pub const COAST_S: f64 = 30.0;
+/// Hop durations the planner may command, s (none near kπ/n = 3059 s).
+pub const HOP_TIMES_S: [f64; 3] = [300.0, 600.0, 1200.0];
+
+/// The CW transfer correction owed now, m/s (zero while coasting in).
+pub fn required_dv(
+    n: f64,
+    r_hill_m: &Vector3<f64>,
+    v_hill_mps: &Vector3<f64>,
+    r_wp_hill_m: &Vector3<f64>,
+    t_go_s: f64,
+) -> Vector3<f64> {
+    if t_go_s <= COAST_S {
+        return Vector3::zeros();
+    }
+    transfer_dv(n, r_hill_m, v_hill_mps, r_wp_hill_m, t_go_s)
+}
+
+// CW targeting: v0 = Φ_rv⁻¹ (r1 − Φ_rr r0) (Vallado §6.8); Δv_req = v0 − v.
+fn transfer_dv(
+    n: f64,
+    r_hill_m: &Vector3<f64>,
+    v_hill_mps: &Vector3<f64>,
+    r_wp_hill_m: &Vector3<f64>,
+    t_go_s: f64,
+) -> Vector3<f64> {
+    transfer_velocity(n, r_hill_m, r_wp_hill_m, t_go_s)
+        .map(|v0| v0 - v_hill_mps)
+        .unwrap_or_else(Vector3::zeros)
+}
+
+/// Half-angle the planner keeps viewpoints away from the anti-sun
+/// direction: the RTA's 30° sun keep-out cone plus a 10° margin.
+pub const SUN_CONE_MARGIN_DEG: f64 = 40.0;
+
+/// Is `r_hill_m` inside the sun keep-out cone (with margin)? The cone's
+/// axis is −ŝ: from there the camera, looking at the chief, faces the sun.
+pub fn in_sun_cone(r_hill_m: &Vector3<f64>, sun_hill: &Vector3<f64>) -> bool {
+    r_hill_m.norm() > 0.0 && r_hill_m.angle(&-sun_hill) < SUN_CONE_MARGIN_DEG.to_radians()
+}
+
+/// The NNCS observation (see the module documentation).
+pub fn nncs_obs(
+    n: f64,
+    r_hill_m: &Vector3<f64>,
+    v_hill_mps: &Vector3<f64>,
+    r_wp_hill_m: &Vector3<f64>,
+    t_go_s: f64,
+) -> [f64; NNCS_OBS_LEN] {
+    let e = r_wp_hill_m - r_hill_m;
+    let dv = required_dv(n, r_hill_m, v_hill_mps, r_wp_hill_m, t_go_s);
+    let c = |x: f64| (x / 0.1).clamp(-5.0, 5.0);
+    [
+        e.x / 100.0,
+        e.y / 100.0,
+        e.z / 100.0,
+        v_hill_mps.x / 0.3,
+        v_hill_mps.y / 0.3,
+        v_hill_mps.z / 0.3,
+        c(dv.x),
+        c(dv.y),
+        c(dv.z),
+        (t_go_s / 1200.0).clamp(0.0, 2.0),
+        e.norm() / 100.0,
+        r_hill_m.x / 100.0,
+        r_hill_m.y / 100.0,
+        r_hill_m.z / 100.0,
+    ]
+}
+
+/// Thrust of a multi-discrete NNCS action index, N (Hill's axes).
+pub fn nncs_thrust(action: usize, u_max_n: f64) -> Vector3<f64> {
+    let l = LEVELS.len();
+    let level = |i: usize| LEVELS[i % l] * u_max_n;
+    Vector3::new(level(action / (l * l)), level(action / l), level(action))
+}
+
+/// Reward weights and settings of the `waypoint` task.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct WaypointConfig {
+    pub dv_weight: f64,
+    pub shape_weight: f64,
+    pub track_weight: f64,
+    pub miss_weight: f64,
+    pub rta_weight: f64,
+    /// RTA set in the training loop (`None`: no filter).
+    pub rta: Option<String>,
+    pub hops: u32,
+}
+
+impl Default for WaypointConfig {
+    fn default() -> Self {
+        Self {
+            dv_weight: 0.5,
+            shape_weight: 1.0,
+            track_weight: 0.2,
+            miss_weight: 0.2,
+            rta_weight: 0.1,
+            rta: Some("inspection-1v1".into()),
+            hops: 3,
+        }
+    }
+}
+
+/// One `waypoint` episode.
+#[derive(Debug)]
+pub struct WaypointEnv {
+    cfg: WaypointConfig,
+    cwh: CwhStep,
+    rta: Option<Rta>,
+    rng: ChaCha8Rng,
+    viewpoints: Vec<Vector3<f64>>,
+    x: State6,
+    t_s: f64,
+    r_wp: Vector3<f64>,
+    t_arrive_s: f64,
+    hop: u32,
+    sun_theta0: f64,
+    delta_v_mps: f64,
+    pub interventions: u64,
+    done: bool,
+}
+
+/// Uniform direction on the unit sphere.
+fn unit(rng: &mut ChaCha8Rng) -> Vector3<f64> {
+    let z: f64 = rng.random_range(-1.0..1.0);
+    let phi: f64 = rng.random_range(0.0..std::f64::consts::TAU);
+    let rho = (1.0 - z * z).sqrt();
+    Vector3::new(rho * phi.cos(), rho * phi.sin(), z)
+}
+
+impl WaypointEnv {
+    pub fn new(cfg: WaypointConfig) -> Result<Self, crate::rta::RtaError> {
+        let model = Model::reference(NNCS_STEP_S);
+        let rta = match &cfg.rta {
+            Some(set) => Some(Rta::new(set, model, 20.0)?),
+            None => None,
+        };
+        Ok(Self {
+            cwh: CwhStep::new(MEAN_MOTION_RADPS, NNCS_STEP_S, DEPUTY_MASS_KG),
+            rta,
+            rng: ChaCha8Rng::seed_from_u64(0),
+            viewpoints: crate::guidance::dodecahedron(1.0),
+            x: State6::zeros(),
+            t_s: 0.0,
+            r_wp: Vector3::zeros(),
+            t_arrive_s: 0.0,
+            hop: 0,
+            sun_theta0: 0.0,
+            delta_v_mps: 0.0,
+            interventions: 0,
+            done: true,
+            cfg,
+        })
+    }
+
+    pub fn delta_v_mps(&self) -> f64 {
+        self.delta_v_mps
+    }
+
+    fn r(&self) -> Vector3<f64> {
+        self.x.fixed_rows::<3>(0).into_owned()
+    }
+    fn v(&self) -> Vector3<f64> {
+        self.x.fixed_rows::<3>(3).into_owned()
+    }
+
+    /// The next waypoint: a viewpoint within 75° of the current one (the
+    /// planner's hop limit) and clear of the sun keep-out cone at arrival
+    /// (the planner does not choose those either).
+    fn new_target(&mut self) {
+        let here = if self.hop == 0 { self.r() } else { self.r_wp };
+        let h = HOP_TIMES_S[self.rng.random_range(0..HOP_TIMES_S.len())];
+        let sun = sun_hill(self.sun_theta0, MEAN_MOTION_RADPS, self.t_s + h);
+        let near: Vec<Vector3<f64>> = self
+            .viewpoints
+            .iter()
+            .filter(|p| {
+                let a = p.angle(&here);
+                a > 0.1 && a < 75f64.to_radians() && !in_sun_cone(p, &sun)
+            })
+            .copied()
+            .collect();
+        let radius: f64 = self.rng.random_range(50.0..80.0);
+        self.r_wp = if near.is_empty() {
+            here.normalize() * radius
+        } else {
+            near[self.rng.random_range(0..near.len())] * radius
+        };
+        self.t_arrive_s = self.t_s + h;
+    }
+
+    fn observe(&self, obs: &mut [f64]) {
+        let o = nncs_obs(
+            MEAN_MOTION_RADPS,
+            &self.r(),
+            &self.v(),
+            &self.r_wp,
+            self.t_arrive_s - self.t_s,
+        );
+        obs.copy_from_slice(&o);
+    }
+}
+
+impl DiscreteEnv for WaypointEnv {
+    fn obs_len(&self) -> usize {
+        NNCS_OBS_LEN
+    }
+    fn n_actions(&self) -> usize {
+        NNCS_ACTIONS
+    }
+    fn heads(&self) -> Vec<usize> {
+        NNCS_HEADS.to_vec()
+    }
+
+    fn reset(&mut self, seed: u64, obs: &mut [f64]) {
+        self.rng = ChaCha8Rng::seed_from_u64(seed);
+        let r = unit(&mut self.rng) * self.rng.random_range(50.0..=100.0);
+        let v = unit(&mut self.rng) * self.rng.random_range(0.0..=0.3);
+        self.x = State6::new(r.x, r.y, r.z, v.x, v.y, v.z);
+        self.sun_theta0 = self.rng.random_range(0.0..std::f64::consts::TAU);
+        self.t_s = 0.0;
+        self.hop = 0;
+        self.delta_v_mps = 0.0;
+        self.interventions = 0;
+        self.done = false;
+        self.new_target();
+        self.observe(obs);
+    }
+
+    fn step(&mut self, action: usize, obs: &mut [f64]) -> (f64, bool, bool) {
+        if self.done {
+            self.observe(obs);
+            return (0.0, true, false);
+        }
+        let cfg = &self.cfg;
+        let u_des = nncs_thrust(action, THRUST_MAX_N);
+        let mut reward = 0.0;
+        let t_go = self.t_arrive_s - self.t_s;
+        let owed_before = (t_go > COAST_S)
+            .then(|| transfer_dv(MEAN_MOTION_RADPS, &self.r(), &self.v(), &self.r_wp, t_go).norm());
+        let u = match self.rta.as_mut() {
+            Some(rta) => {
+                let s = RtaState {
+                    r_hill_m: self.x.fixed_rows::<3>(0).into_owned(),
+                    v_hill_mps: self.x.fixed_rows::<3>(3).into_owned(),
+                    sun_hill: sun_hill(self.sun_theta0, MEAN_MOTION_RADPS, self.t_s),
+                    delta_v_used_mps: self.delta_v_mps,
+                    t_s: self.t_s,
+                    temperature_k: 290.0,
+                    battery_j: 1.0,
+                    battery_capacity_j: 1.0,
+                    ..Default::default()
+                };
+                let d = rta.filter(&s, &u_des);
+                if d.intervened {
+                    self.interventions += 1;
+                    reward -= cfg.rta_weight * d.deviation_n / THRUST_MAX_N;
+                }
+                Vector3::from(d.u_act)
+            }
+            None => u_des,
+        };
+        self.x = self.cwh.step(&self.x, &u);
+        self.t_s += NNCS_STEP_S;
+        let dv = u.norm() * NNCS_STEP_S / DEPUTY_MASS_KG;
+        self.delta_v_mps += dv;
+        reward -= cfg.dv_weight * dv;
+        let owed = required_dv(
+            MEAN_MOTION_RADPS,
+            &self.r(),
+            &self.v(),
+            &self.r_wp,
+            self.t_arrive_s - self.t_s,
+        );
+        reward -= cfg.track_weight * 0.01 * (owed.norm() / 0.1).min(5.0);
+        if let Some(before) = owed_before {
+            let after = transfer_dv(
+                MEAN_MOTION_RADPS,
+                &self.r(),
+                &self.v(),
+                &self.r_wp,
+                self.t_arrive_s - self.t_s,
+            )
+            .norm();
+            reward += cfg.shape_weight * (before - after).clamp(-1.0, 1.0);
+        }
+        if self.r().norm() < CRASH_RADIUS_M {
+            self.done = true;
+            self.observe(obs);
+            return (reward - 1.0, true, false);
+        }
+        let mut truncated = false;
+        if self.t_s >= self.t_arrive_s - 0.5 * NNCS_STEP_S {
+            let miss = (self.r() - self.r_wp).norm();
+            reward -= self.cfg.miss_weight * (miss / 10.0).min(3.0);
+            self.hop += 1;
+            if self.hop >= self.cfg.hops {
+                self.done = true;
+                truncated = true;
+            } else {
+                self.new_target();
+            }
+        }
+        self.observe(obs);
+        (reward, false, truncated)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::learn::ppo::split_action;
+
+    #[test]
+    fn thrust_levels_match_the_per_axis_heads() {
+        let mut parts = [0; 3];
+        for a in 0..27 {
+            split_action(a, &NNCS_HEADS, &mut parts);
+            let u = nncs_thrust(a, 1.0);
+            for k in 0..3 {
+                assert_eq!(u[k], parts[k] as f64 - 1.0);
+            }
+            assert_eq!(
+                u,
+                crate::learn::env::Action::Discrete(a as u8).thrust_hill_n(1.0)
+            );
+        }
+    }
+
+    #[test]
+    fn required_dv_is_zero_on_a_cw_transfer_and_while_coasting() {
+        let n = MEAN_MOTION_RADPS;
+        let r0 = Vector3::new(60.0, 0.0, 0.0);
+        let r1 = Vector3::new(0.0, 60.0, 20.0);
+        let v0 = transfer_velocity(n, &r0, &r1, 600.0).unwrap();
+        // On the transfer: nothing owed, now and 300 s later (free drift).
+        assert!(required_dv(n, &r0, &v0, &r1, 600.0).norm() < 1e-9);
+        let x = halo_dynamics::cwh::free_drift(
+            n,
+            &State6::new(r0.x, r0.y, r0.z, v0.x, v0.y, v0.z),
+            300.0,
+        );
+        let (r, v) = (
+            x.fixed_rows::<3>(0).into_owned(),
+            x.fixed_rows::<3>(3).into_owned(),
+        );
+        assert!(required_dv(n, &r, &v, &r1, 300.0).norm() < 1e-6);
+        // At rest: the whole first burn is owed.
+        assert!((required_dv(n, &r0, &Vector3::zeros(), &r1, 600.0) - v0).norm() < 1e-12);
+        assert_eq!(
+            required_dv(n, &r0, &Vector3::zeros(), &r1, COAST_S),
+            Vector3::zeros()
+        );
+    }
+
+    #[test]
+    fn coasting_on_a_perfect_transfer_costs_only_the_arrival_miss() {
+        let mut env = WaypointEnv::new(WaypointConfig {
+            rta: None,
+            hops: 1,
+            ..WaypointConfig::default()
+        })
+        .unwrap();
+        let mut obs = [0.0; NNCS_OBS_LEN];
+        env.reset(3, &mut obs);
+        // Put the deputy on the exact transfer to its waypoint.
+        let t_go = env.t_arrive_s;
+        let r = env.r();
+        let v0 = transfer_velocity(MEAN_MOTION_RADPS, &r, &env.r_wp, t_go).unwrap();
+        env.x = State6::new(r.x, r.y, r.z, v0.x, v0.y, v0.z);
+        let mut total = 0.0;
+        let mut steps = 0;
+        loop {
+            let (rew, term, trunc) = env.step(13, &mut obs);
+            total += rew;
+            steps += 1;
+            assert!(!term);
+            if trunc {
+                break;
+            }
+        }
+        assert_eq!(steps as f64, t_go);
+        // Free drift on the transfer arrives exactly: no Δv, no miss, nothing owed.
+        assert!(total.abs() < 1e-6, "{total}");
+        assert_eq!(env.delta_v_mps(), 0.0);
+    }
+
+    #[test]
+    fn thrusting_costs_its_delta_v_and_the_rta_penalty_applies_when_it_intervenes() {
+        let cfg = WaypointConfig {
+            track_weight: 0.0,
+            shape_weight: 0.0,
+            miss_weight: 0.0,
+            ..WaypointConfig::default()
+        };
+        let mut env = WaypointEnv::new(cfg.clone()).unwrap();
+        let mut obs = [0.0; NNCS_OBS_LEN];
+        env.reset(1, &mut obs);
+        // Full thrust outward along z, out of the sun's plane and far from
+        // every constraint boundary: Δv = 1/12 m/s.
+        env.x = State6::new(0.0, 0.0, 80.0, 0.0, 0.0, 0.0);
+        let a = 9 + 3 + 2;
+        let (rew, _, _) = env.step(a, &mut obs);
+        let dv = 1.0 / DEPUTY_MASS_KG;
+        assert!(
+            (env.delta_v_mps() - dv).abs() < 1e-12,
+            "{} {}",
+            env.delta_v_mps(),
+            env.interventions
+        );
+        assert!((rew + cfg.dv_weight * dv).abs() < 1e-9, "{rew}");
+        // Heading at the chief fast from 16 m: the RTA cuts the thrust, and that is penalised.
+        env.x = State6::new(0.0, 16.0, 0.0, 0.0, -0.3, 0.0);
+        let before = env.interventions;
+        let (rew, _, _) = env.step(10, &mut obs); // thrust (0, −1, 0)
+        assert!(env.interventions > before);
+        assert!(rew < -cfg.dv_weight * dv - 1e-6, "{rew}");
+    }
+}

@@ -1,0 +1,82 @@
+//! The shipped policies (models/) load, fly, and are refused when their
+//! spec does not match this build.
+
+use halo_agent::flight::{FlightSoftware, SetupError};
+use halo_agent::learn::docking::{docking_episode, docking_spec, DockingConfig, DockingOutcome};
+use halo_agent::learn::planner::Nets;
+use halo_agent::learn::policy::{self, Policy, PolicyError};
+use halo_agent::learn::train::{episode, Task};
+use halo_dynamics::scenario::Scenario;
+use halo_proto::{ControllerKind, DeputyId};
+
+#[test]
+fn shipped_inspection_policies_fly_short_missions_safely_to_full_coverage() {
+    for name in ["balanced", "fuel-saver", "fast"] {
+        let nets = Nets::load(name).unwrap_or_else(|e| panic!("{name}: {e}"));
+        let mut base = Scenario::default();
+        base.agents.controller = ControllerKind::Nncs;
+        for seed in [101, 102] {
+            let sc = Task::InspectionMulti.scenario(&base, seed, None, None);
+            let o = episode(&sc, Some(&nets)).unwrap();
+            eprintln!("{name} seed {seed}: {o:?}");
+            assert!(o.coverage >= 0.99, "{name} seed {seed}: {o:?}");
+            assert_eq!(o.violations, 0, "{name} seed {seed}: {o:?}");
+            assert!(o.success, "{name} seed {seed}: {o:?}");
+        }
+    }
+}
+
+#[test]
+fn shipped_docking_policy_docks_within_the_speed_limit() {
+    let p = Policy::load(&policy::resolve("docking").unwrap()).unwrap();
+    let net = p.network("docking", &docking_spec()).unwrap();
+    for seed in 0..5 {
+        let (outcome, dv, t, violations, _, _) =
+            docking_episode(net, 10_000 + seed, &DockingConfig::default()).unwrap();
+        eprintln!("seed {seed}: {outcome:?} Δv {dv:.3} m/s in {t} s, {violations} violations");
+        assert_eq!(outcome, DockingOutcome::Docked, "seed {seed}");
+        assert!(dv < 13.1, "seed {seed}: Δv {dv}");
+        assert_eq!(violations, 0, "seed {seed}");
+    }
+}
+
+#[test]
+fn a_policy_with_another_observation_spec_is_refused_with_the_field_named() {
+    let src = policy::resolve("balanced").unwrap();
+    let dir = std::env::temp_dir().join(format!("halo-wrong-spec-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    for f in [policy::MANIFEST_FILE, policy::WEIGHTS_FILE] {
+        std::fs::copy(src.join(f), dir.join(f)).unwrap();
+    }
+    // Same weights, but the manifest says the NNCS was trained on another observation.
+    let mut m = Policy::read_manifest(&dir).unwrap();
+    m.networks.get_mut("nncs").unwrap().spec.obs = "nncs-v0".into();
+    std::fs::write(
+        dir.join(policy::MANIFEST_FILE),
+        serde_json::to_string_pretty(&m).unwrap(),
+    )
+    .unwrap();
+    let mut sc = Scenario::default();
+    sc.agents.policy = dir.to_string_lossy().into_owned();
+    let e = FlightSoftware::new(DeputyId(1), ControllerKind::Nncs, &sc).unwrap_err();
+    match &e {
+        SetupError::Policy(PolicyError::SpecMismatch { field, .. }) => {
+            assert_eq!(*field, "observation")
+        }
+        other => panic!("{other:?}"),
+    }
+    let msg = e.to_string();
+    assert!(msg.contains("nncs-v0") && msg.contains("nncs-v1"), "{msg}");
+    // A mission step other than the policy's is refused too.
+    let mut sc = Scenario::default();
+    sc.mission.dt_s = 0.5;
+    let e = FlightSoftware::new(DeputyId(1), ControllerKind::Nncs, &sc).unwrap_err();
+    assert!(matches!(e, SetupError::StepMismatch { .. }), "{e}");
+    // An unknown name says where it looked.
+    sc.agents.policy = "no-such-policy".into();
+    sc.mission.dt_s = 1.0;
+    let e = FlightSoftware::new(DeputyId(1), ControllerKind::Nncs, &sc).unwrap_err();
+    assert!(e.to_string().contains("no policy"), "{e}");
+    let _ = std::fs::remove_dir_all(&dir);
+}

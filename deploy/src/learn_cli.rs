@@ -1,0 +1,816 @@
+//! `halo train`, `halo eval`, `halo policies` and `halo bench nncs`.
+
+use crate::cli::{EvalArgs, TrainAlgo, TrainArgs, TrainTask};
+use anyhow::{bail, Context};
+use halo_agent::learn::dqn::Dqn;
+use halo_agent::learn::mlp::{Mlp, Workspace};
+use halo_agent::learn::planner::{nncs_spec, planner_spec, Nets};
+use halo_agent::learn::policy::{
+    self, mlp_from_tensors, mlp_tensors, parse_tensors, write_tensors, Manifest, NetworkEntry,
+    Policy, Tensor,
+};
+use halo_agent::learn::ppo::Ppo;
+use halo_agent::learn::train::{
+    self, episode, new_nncs, new_planner, planner_episode, summarize, EpisodeOutcome, Objective,
+    Task,
+};
+use halo_dynamics::scenario::Scenario;
+use halo_proto::ControllerKind;
+use indicatif::{ProgressBar, ProgressStyle};
+use serde_json::json;
+use std::collections::{BTreeMap, HashMap};
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::time::Instant;
+
+fn bar(len: u64, what: &str) -> ProgressBar {
+    let pb = ProgressBar::new(len);
+    pb.set_style(
+        ProgressStyle::with_template(&format!(
+            "{what} [{{elapsed_precise}}] {{wide_bar}} {{pos}}/{{len}} ({{per_sec}}, eta {{eta}}) {{msg}}"
+        ))
+        .unwrap_or_else(|_| ProgressStyle::default_bar()),
+    );
+    pb
+}
+
+fn git_rev() -> String {
+    std::process::Command::new("git")
+        .args(["rev-parse", "--short=12", "HEAD"])
+        .output()
+        .ok()
+        .filter(|o| o.status.success())
+        .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string())
+        .unwrap_or_else(|| "unknown".into())
+}
+
+/// The networks and manifest already in `dir` (no spec check), if any.
+fn existing(dir: &Path) -> anyhow::Result<Option<(Manifest, BTreeMap<String, Mlp>)>> {
+    if !dir.join(policy::MANIFEST_FILE).is_file() {
+        return Ok(None);
+    }
+    let m = Policy::read_manifest(dir)?;
+    let w = dir.join(policy::WEIGHTS_FILE);
+    let buf = std::fs::read(&w).with_context(|| format!("reading {}", w.display()))?;
+    let (tensors, _) = parse_tensors(&w, &buf)?;
+    let mut nets = BTreeMap::new();
+    for (name, e) in &m.networks {
+        nets.insert(
+            name.clone(),
+            mlp_from_tensors(&w, name, &e.sizes, &tensors)?,
+        );
+    }
+    Ok(Some((m, nets)))
+}
+
+/// Add or replace network `name` in the policy directory.
+#[allow(clippy::too_many_arguments)]
+fn store_network(
+    dir: &Path,
+    obj: &Objective,
+    task: &str,
+    name: &str,
+    entry: NetworkEntry,
+    mlp: &Mlp,
+    training: serde_json::Value,
+    seed: u64,
+) -> anyhow::Result<Policy> {
+    let (mut m, mut nets) = existing(dir)?.unwrap_or_else(|| {
+        (
+            Manifest {
+                format: policy::FORMAT.into(),
+                name: dir
+                    .file_name()
+                    .map(|s| s.to_string_lossy().to_string())
+                    .unwrap_or_else(|| obj.name.clone()),
+                task: task.into(),
+                description: if task == "docking" {
+                    "docking policy: PPO neural-network controller, docking RTA in the loop".into()
+                } else {
+                    format!(
+                        "hierarchical inspection policy set, objective {:?}: DQN viewpoint planner + PPO neural-network controller",
+                        obj.name
+                    )
+                },
+                networks: BTreeMap::new(),
+                training: json!({}),
+                seed,
+                git_rev: String::new(),
+                metrics: json!({}),
+                weights_sha256: String::new(),
+            },
+            BTreeMap::new(),
+        )
+    });
+    m.networks.insert(name.into(), entry);
+    nets.insert(name.into(), mlp.clone());
+    if let Some(t) = m.training.as_object_mut() {
+        t.insert(name.into(), training);
+    }
+    m.git_rev = git_rev();
+    m.seed = seed;
+    Ok(Policy::save(dir, m, &nets)?)
+}
+
+fn csv_log(path: &Path, header: &str) -> anyhow::Result<std::fs::File> {
+    let new = !path.exists();
+    let mut f = std::fs::OpenOptions::new()
+        .create(true)
+        .append(true)
+        .open(path)
+        .with_context(|| format!("opening {}", path.display()))?;
+    if new {
+        writeln!(f, "{header}")?;
+    }
+    Ok(f)
+}
+
+fn ppo_checkpoint(path: &Path, ppo: &Ppo) -> anyhow::Result<()> {
+    let mut t = mlp_tensors("policy", &ppo.policy);
+    t.extend(mlp_tensors("value", &ppo.value));
+    for (k, opt) in [("pi_opt", &ppo.pi_opt), ("v_opt", &ppo.v_opt)] {
+        for (part, data) in [("m", &opt.m), ("v", &opt.v)] {
+            t.push((
+                format!("{k}.{part}"),
+                Tensor {
+                    shape: vec![data.len()],
+                    data: data.clone(),
+                },
+            ));
+        }
+    }
+    let meta = HashMap::from([
+        ("steps_done".into(), ppo.steps_done.to_string()),
+        ("episodes_done".into(), ppo.episodes_done.to_string()),
+        ("pi_opt_t".into(), ppo.pi_opt.t.to_string()),
+        ("v_opt_t".into(), ppo.v_opt.t.to_string()),
+    ]);
+    write_tensors(path, &t, meta)?;
+    Ok(())
+}
+
+fn meta_u64(meta: &HashMap<String, String>, k: &str, path: &Path) -> anyhow::Result<u64> {
+    meta.get(k)
+        .and_then(|v| v.parse().ok())
+        .with_context(|| format!("{}: checkpoint metadata lacks {k}", path.display()))
+}
+
+fn ppo_restore(path: &Path, ppo: &mut Ppo) -> anyhow::Result<()> {
+    let buf = std::fs::read(path).with_context(|| format!("reading {}", path.display()))?;
+    let (t, meta) = parse_tensors(path, &buf)?;
+    ppo.policy = mlp_from_tensors(path, "policy", ppo.policy.sizes(), &t)?;
+    ppo.value = mlp_from_tensors(path, "value", ppo.value.sizes(), &t)?;
+    for (k, opt) in [("pi_opt", &mut ppo.pi_opt), ("v_opt", &mut ppo.v_opt)] {
+        for part in ["m", "v"] {
+            let key = format!("{k}.{part}");
+            let data = t
+                .get(&key)
+                .map(|x| x.data.clone())
+                .with_context(|| format!("{}: missing {key}", path.display()))?;
+            if data.len() != opt.m.len() {
+                bail!("{}: {key} has the wrong length", path.display());
+            }
+            if part == "m" {
+                opt.m = data;
+            } else {
+                opt.v = data;
+            }
+        }
+    }
+    ppo.steps_done = meta_u64(&meta, "steps_done", path)?;
+    ppo.episodes_done = meta_u64(&meta, "episodes_done", path)?;
+    ppo.pi_opt.t = meta_u64(&meta, "pi_opt_t", path)?;
+    ppo.v_opt.t = meta_u64(&meta, "v_opt_t", path)?;
+    Ok(())
+}
+
+fn dqn_checkpoint(path: &Path, d: &Dqn, decisions: u64, episodes: u64) -> anyhow::Result<()> {
+    let mut t = mlp_tensors("q", &d.q);
+    t.extend(mlp_tensors("target", &d.target));
+    t.push((
+        "opt.m".into(),
+        Tensor {
+            shape: vec![d.opt.m.len()],
+            data: d.opt.m.clone(),
+        },
+    ));
+    t.push((
+        "opt.v".into(),
+        Tensor {
+            shape: vec![d.opt.v.len()],
+            data: d.opt.v.clone(),
+        },
+    ));
+    let meta = HashMap::from([
+        ("decisions".into(), decisions.to_string()),
+        ("episodes".into(), episodes.to_string()),
+        ("grad_steps".into(), d.grad_steps.to_string()),
+        ("opt_t".into(), d.opt.t.to_string()),
+    ]);
+    write_tensors(path, &t, meta)?;
+    Ok(())
+}
+
+fn dqn_restore(path: &Path, d: &mut Dqn) -> anyhow::Result<(u64, u64)> {
+    let buf = std::fs::read(path).with_context(|| format!("reading {}", path.display()))?;
+    let (t, meta) = parse_tensors(path, &buf)?;
+    d.q = mlp_from_tensors(path, "q", d.q.sizes(), &t)?;
+    d.target = mlp_from_tensors(path, "target", d.target.sizes(), &t)?;
+    for part in ["m", "v"] {
+        let key = format!("opt.{part}");
+        let data = t
+            .get(&key)
+            .map(|x| x.data.clone())
+            .with_context(|| format!("{}: missing {key}", path.display()))?;
+        if data.len() != d.opt.m.len() {
+            bail!("{}: {key} has the wrong length", path.display());
+        }
+        if part == "m" {
+            d.opt.m = data;
+        } else {
+            d.opt.v = data;
+        }
+    }
+    d.grad_steps = meta_u64(&meta, "grad_steps", path)?;
+    d.opt.t = meta_u64(&meta, "opt_t", path)?;
+    Ok((
+        meta_u64(&meta, "decisions", path)?,
+        meta_u64(&meta, "episodes", path)?,
+    ))
+}
+
+/// Train (or resume) a PPO policy on `env` and store it as network `net`.
+#[allow(clippy::too_many_arguments)]
+fn run_ppo<E: halo_agent::learn::ppo::DiscreteEnv>(
+    a: &TrainArgs,
+    mut env: E,
+    mut ppo: Ppo,
+    net: &str,
+    task: &str,
+    spec: halo_agent::learn::policy::NetworkSpec,
+    mut training: serde_json::Value,
+    obj: &Objective,
+    t0: Instant,
+) -> anyhow::Result<Ppo> {
+    let ckpt = a.out.join(format!("{net}.checkpoint.safetensors"));
+    if a.resume && ckpt.is_file() {
+        ppo_restore(&ckpt, &mut ppo)?;
+        eprintln!(
+            "resuming from {} at step {}",
+            ckpt.display(),
+            ppo.steps_done
+        );
+    }
+    let mut log = csv_log(
+        &a.out.join(format!("train-{net}.csv")),
+        "steps,episodes,mean_return,wall_s",
+    )?;
+    let pb = bar(a.steps, &format!("train {net} (PPO)"));
+    pb.set_position(ppo.steps_done.min(a.steps));
+    let mut updates = 0u64;
+    let mut err = None;
+    let mut last_ret = f64::NAN;
+    ppo.train(&mut env, a.steps, |p, prog| {
+        updates += 1;
+        if let Some(r) = prog.mean_return {
+            last_ret = r;
+        }
+        pb.set_position(prog.steps.min(a.steps));
+        pb.set_message(format!("return {last_ret:.3}"));
+        let _ = writeln!(
+            log,
+            "{},{},{},{:.1}",
+            prog.steps,
+            p.episodes_done,
+            prog.mean_return.map(|r| r.to_string()).unwrap_or_default(),
+            t0.elapsed().as_secs_f64()
+        );
+        if updates.is_multiple_of(a.checkpoint_every.max(1)) {
+            if let Err(e) = ppo_checkpoint(&ckpt, p) {
+                err = Some(e);
+            }
+        }
+    });
+    pb.finish();
+    if let Some(e) = err {
+        return Err(e.context("writing the checkpoint"));
+    }
+    ppo_checkpoint(&ckpt, &ppo)?;
+    if let Some(t) = training.as_object_mut() {
+        t.insert("algo".into(), json!("ppo"));
+        t.insert("steps".into(), json!(ppo.steps_done));
+        t.insert("seed".into(), json!(a.seed));
+        t.insert("ppo".into(), json!(format!("{:?}", ppo.cfg)));
+        t.insert("wall_s".into(), json!(t0.elapsed().as_secs_f64()));
+        t.insert(
+            "command".into(),
+            json!(std::env::args().collect::<Vec<_>>().join(" ")),
+        );
+    }
+    let entry = NetworkEntry {
+        spec,
+        sizes: ppo.policy.sizes().to_vec(),
+    };
+    store_network(&a.out, obj, task, net, entry, &ppo.policy, training, a.seed)?;
+    Ok(ppo)
+}
+
+pub fn train_cmd(a: TrainArgs) -> anyhow::Result<ExitCode> {
+    let obj = Objective::preset(&a.objective).with_context(|| {
+        format!(
+            "unknown objective {:?}; expected one of {}",
+            a.objective,
+            train::OBJECTIVES.join(", ")
+        )
+    })?;
+    anyhow::ensure!(a.steps >= 1, "--steps must be ≥ 1");
+    std::fs::create_dir_all(&a.out)
+        .with_context(|| format!("cannot create {}", a.out.display()))?;
+    let t0 = Instant::now();
+    match (a.task, a.algo) {
+        (TrainTask::Waypoint, TrainAlgo::Ppo) => {
+            let env = halo_agent::learn::nncs::WaypointEnv::new(obj.nncs.clone())?;
+            let training = json!({"task": "waypoint", "objective": obj});
+            let ppo = run_ppo(&a, env, new_nncs(a.seed), "nncs", "inspection-multi", nncs_spec(), training, &obj, t0)?;
+            eprintln!("nncs trained: {} steps in {:.0} s → {}", ppo.steps_done, t0.elapsed().as_secs_f64(), a.out.display());
+            Ok(ExitCode::SUCCESS)
+        }
+        (TrainTask::Docking, TrainAlgo::Ppo) => {
+            use halo_agent::learn::docking::{docking_spec, DockingConfig, DockingEnv, DOCKING_OBS_LEN};
+            let cfg = DockingConfig::default();
+            let env = DockingEnv::new(cfg.clone())?;
+            let ppo = Ppo::new(DOCKING_OBS_LEN, &halo_agent::learn::nncs::NNCS_HEADS, train::nncs_ppo_config(a.seed));
+            let training = json!({"task": "docking", "docking": cfg});
+            let ppo = run_ppo(&a, env, ppo, "docking", "docking", docking_spec(), training, &obj, t0)?;
+            eprintln!("docking policy trained: {} steps in {:.0} s → {}", ppo.steps_done, t0.elapsed().as_secs_f64(), a.out.display());
+            Ok(ExitCode::SUCCESS)
+        }
+        (TrainTask::InspectionMulti, TrainAlgo::Dqn) => train_planner(a, obj, t0),
+        (task, algo) => bail!(
+            "--task {task:?} --algo {algo:?} is not a combination halo trains; use `--task waypoint --algo ppo` (the NNCS) then `--task inspection-multi --algo dqn` (the planner)"
+        ),
+    }
+}
+
+fn train_planner(a: TrainArgs, obj: Objective, t0: Instant) -> anyhow::Result<ExitCode> {
+    let Some((_, nets)) = existing(&a.out)? else {
+        bail!(
+            "{} has no policy yet: train its NNCS first (`halo train --task waypoint --algo ppo --out {}`)",
+            a.out.display(),
+            a.out.display()
+        );
+    };
+    let nncs = nets
+        .get("nncs")
+        .context("the policy has no nncs network; train it first with --task waypoint")?
+        .clone();
+    let ckpt = a.out.join("planner.checkpoint.safetensors");
+    let mut dqn = new_planner(a.seed);
+    let (mut decisions, mut episodes) = (0u64, 0u64);
+    if a.resume && ckpt.is_file() {
+        (decisions, episodes) = dqn_restore(&ckpt, &mut dqn)?;
+        eprintln!("resuming from {} at decision {decisions}", ckpt.display());
+    }
+    let mut log = csv_log(
+        &a.out.join("train-planner.csv"),
+        "decisions,episodes,coverage,delta_v_mps,mean_reward,loss,epsilon,wall_s",
+    )?;
+    let base = Scenario::default();
+    let pb = bar(a.steps, "train planner (DQN, inspection-multi)");
+    pb.set_position(decisions.min(a.steps));
+    let threads = std::thread::available_parallelism()
+        .map(|n| n.get())
+        .unwrap_or(1)
+        .clamp(1, 4);
+    let mut batch = 0u64;
+    while decisions < a.steps {
+        let frac = (decisions as f64 / (0.6 * a.steps as f64)).min(1.0);
+        let eps = 1.0 + (0.05 - 1.0) * frac;
+        let snapshot = train::nets("training", &dqn.q, &nncs);
+        let results: Vec<_> = std::thread::scope(|s| {
+            let hs: Vec<_> = (0..threads as u64)
+                .map(|k| {
+                    let sc = Task::InspectionMulti.scenario(
+                        &base,
+                        a.seed.wrapping_mul(100_000).wrapping_add(episodes + k),
+                        a.agents,
+                        a.tumble,
+                    );
+                    let nets = snapshot.clone();
+                    let reward = obj.planner.clone();
+                    s.spawn(move || planner_episode(&sc, &nets, eps, &reward))
+                })
+                .collect();
+            hs.into_iter().map(|h| h.join()).collect()
+        });
+        let (mut cov, mut dv, mut rsum, mut n) = (0.0, 0.0, 0.0, 0usize);
+        let mut new = 0u64;
+        for r in results {
+            let (ts, run) = r
+                .map_err(|_| anyhow::anyhow!("a training episode panicked"))?
+                .context("training episode")?;
+            cov += run.coverage_fraction;
+            dv += run.agents.iter().map(|x| x.delta_v_mps).sum::<f64>();
+            episodes += 1;
+            new += ts.len() as u64;
+            for t in ts {
+                rsum += t.reward;
+                n += 1;
+                dqn.push(t);
+            }
+        }
+        decisions += new;
+        let mut loss = 0.0;
+        let mut k = 0;
+        for _ in 0..(new * a.grad_steps_per_decision) {
+            if let Some(l) = dqn.train_step() {
+                loss += l;
+                k += 1;
+            }
+        }
+        let eps_n = threads as f64;
+        batch += 1;
+        pb.set_position(decisions.min(a.steps));
+        pb.set_message(format!(
+            "coverage {:.3} Δv {:.2} m/s ε {eps:.2}",
+            cov / eps_n,
+            dv / eps_n
+        ));
+        writeln!(
+            log,
+            "{decisions},{episodes},{:.4},{:.4},{:.5},{:.5},{eps:.3},{:.1}",
+            cov / eps_n,
+            dv / eps_n,
+            rsum / n.max(1) as f64,
+            loss / k.max(1) as f64,
+            t0.elapsed().as_secs_f64()
+        )?;
+        if batch.is_multiple_of(a.checkpoint_every.max(1)) {
+            dqn_checkpoint(&ckpt, &dqn, decisions, episodes)?;
+        }
+    }
+    pb.finish();
+    dqn_checkpoint(&ckpt, &dqn, decisions, episodes)?;
+    let training = json!({
+        "task": "inspection-multi", "algo": "dqn", "decisions": decisions, "episodes": episodes,
+        "seed": a.seed, "objective": obj, "dqn": dqn.cfg, "wall_s": t0.elapsed().as_secs_f64(),
+        "command": std::env::args().collect::<Vec<_>>().join(" "),
+    });
+    let entry = NetworkEntry {
+        spec: planner_spec(),
+        sizes: dqn.q.sizes().to_vec(),
+    };
+    store_network(
+        &a.out,
+        &obj,
+        "inspection-multi",
+        "planner",
+        entry,
+        &dqn.q,
+        training,
+        a.seed,
+    )?;
+    eprintln!(
+        "planner trained: {decisions} decisions, {episodes} missions in {:.0} s → {}",
+        t0.elapsed().as_secs_f64(),
+        a.out.display()
+    );
+    Ok(ExitCode::SUCCESS)
+}
+
+/// Run `episodes` seeded episodes on all cores; outcomes in seed order.
+pub fn run_episodes(
+    scs: Vec<Scenario>,
+    nets: Option<&Nets>,
+    pb: &ProgressBar,
+) -> anyhow::Result<Vec<EpisodeOutcome>> {
+    let threads = std::thread::available_parallelism()
+        .map(|n| n.get())
+        .unwrap_or(1)
+        .clamp(1, 8);
+    let next = std::sync::atomic::AtomicUsize::new(0);
+    let out: Vec<std::sync::Mutex<Option<anyhow::Result<EpisodeOutcome>>>> =
+        scs.iter().map(|_| std::sync::Mutex::new(None)).collect();
+    std::thread::scope(|s| {
+        for _ in 0..threads {
+            s.spawn(|| loop {
+                let i = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                let Some(sc) = scs.get(i) else { break };
+                let r = episode(sc, nets).map_err(anyhow::Error::from);
+                if let Ok(mut slot) = out[i].lock() {
+                    *slot = Some(r);
+                }
+                pb.inc(1);
+            });
+        }
+    });
+    out.into_iter()
+        .map(|m| {
+            m.into_inner()
+                .ok()
+                .flatten()
+                .unwrap_or_else(|| Err(anyhow::anyhow!("an evaluation episode panicked")))
+        })
+        .collect()
+}
+
+/// `halo eval --task docking`: greedy episodes of a docking policy.
+fn eval_docking(a: &EvalArgs) -> anyhow::Result<ExitCode> {
+    use halo_agent::learn::docking::{
+        docking_episode, docking_spec, DockingConfig, DockingOutcome,
+    };
+    let name = a.policy.as_deref().unwrap_or("docking");
+    let dir = policy::resolve(name)?;
+    let pol = Policy::load(&dir)?;
+    let net = pol.network("docking", &docking_spec())?.clone();
+    let cfg = DockingConfig {
+        rta: match a.rta.as_deref() {
+            Some("off") => None,
+            Some(s) => Some(s.to_string()),
+            None => Some("docking".into()),
+        },
+        ..DockingConfig::default()
+    };
+    let t0 = Instant::now();
+    let seeds: Vec<u64> = (0..a.episodes as u64)
+        .map(|k| a.seed.wrapping_add(k))
+        .collect();
+    let results: Vec<_> = std::thread::scope(|s| {
+        let chunks: Vec<_> = seeds.chunks(seeds.len().div_ceil(2).max(1)).collect();
+        let hs: Vec<_> = chunks
+            .into_iter()
+            .map(|c| {
+                let (net, cfg) = (&net, &cfg);
+                s.spawn(move || {
+                    c.iter()
+                        .map(|&sd| docking_episode(net, sd, cfg))
+                        .collect::<Vec<_>>()
+                })
+            })
+            .collect();
+        hs.into_iter()
+            .flat_map(|h| h.join().unwrap_or_default())
+            .collect()
+    });
+    anyhow::ensure!(
+        results.len() == seeds.len(),
+        "an evaluation episode panicked"
+    );
+    let mut outs = Vec::new();
+    for r in results {
+        outs.push(r?);
+    }
+    let n = outs.len() as f64;
+    let dv: Vec<f64> = outs.iter().map(|o| o.1).collect();
+    let docked: Vec<f64> = outs
+        .iter()
+        .filter(|o| o.0 == DockingOutcome::Docked)
+        .map(|o| o.2)
+        .collect();
+    let v = json!({
+        "task": "docking", "policy": pol.manifest.name, "episodes": outs.len(), "seed": a.seed,
+        "rta": cfg.rta,
+        "success_rate": docked.len() as f64 / n,
+        "crashes": outs.iter().filter(|o| o.0 == DockingOutcome::Crash).count(),
+        "out_of_bounds": outs.iter().filter(|o| o.0 == DockingOutcome::OutOfBounds).count(),
+        "timeouts": outs.iter().filter(|o| o.0 == DockingOutcome::Timeout).count(),
+        "delta_v_mean_mps": dv.iter().sum::<f64>() / n,
+        "delta_v_p90_mps": train::percentile(&dv, 90.0),
+        "time_to_dock_median_s": (!docked.is_empty()).then(|| train::percentile(&docked, 50.0)),
+        "violations": outs.iter().map(|o| o.3 as u64).sum::<u64>(),
+        "initial_excess_steps": outs.iter().map(|o| o.5 as u64).sum::<u64>(),
+        "rta_interventions_mean": outs.iter().map(|o| o.4 as f64).sum::<f64>() / n,
+        "coverage_mean": null, "coverage_iqm": null, "time_to_95_s": null,
+        "wall_s": t0.elapsed().as_secs_f64(),
+    });
+    if a.write_metrics {
+        let mut pol = pol;
+        let mut m = pol.manifest.metrics.clone();
+        if !m.is_object() {
+            m = json!({});
+        }
+        if let Some(o) = m.as_object_mut() {
+            o.insert("docking".into(), v.clone());
+        }
+        pol.write_metrics(m)?;
+    }
+    if a.json {
+        println!("{v}");
+    } else {
+        println!(
+            "policy {} × {} docking episodes: success {:.1} %, crashes {}, Δv mean {:.3} m/s (p90 {:.3}), time to dock (median) {}, speed-limit violations {}",
+            name, outs.len(), 100.0 * docked.len() as f64 / n, v["crashes"], v["delta_v_mean_mps"].as_f64().unwrap_or(f64::NAN),
+            v["delta_v_p90_mps"].as_f64().unwrap_or(f64::NAN),
+            v["time_to_dock_median_s"].as_f64().map(|t| format!("{t:.0} s")).unwrap_or_else(|| "–".into()),
+            v["violations"],
+        );
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+pub fn eval_cmd(a: EvalArgs) -> anyhow::Result<ExitCode> {
+    anyhow::ensure!(a.episodes >= 1, "--episodes must be ≥ 1");
+    if a.task == Task::Docking {
+        return eval_docking(&a);
+    }
+    let mut base = match &a.scenario {
+        Some(p) => Scenario::load(p)?,
+        None => Scenario::default(),
+    };
+    if let Some(set) = &a.rta {
+        base.rta.set = set.clone();
+    }
+    let (kind, nets, policy_dir) = match (&a.policy, a.controller) {
+        (Some(_), Some(c)) if c != ControllerKind::Nncs => {
+            bail!("--policy goes with the nncs controller, not --controller {c}")
+        }
+        (Some(p), _) => {
+            let dir = policy::resolve(p)?;
+            let pol = Policy::load(&dir)?;
+            (
+                ControllerKind::Nncs,
+                Some(Nets::from_policy(&pol)?),
+                Some(dir),
+            )
+        }
+        (None, Some(ControllerKind::Nncs)) => {
+            let dir = policy::resolve(&base.agents.policy)?;
+            let pol = Policy::load(&dir)?;
+            (
+                ControllerKind::Nncs,
+                Some(Nets::from_policy(&pol)?),
+                Some(dir),
+            )
+        }
+        (None, Some(c)) => (c, None, None),
+        (None, None) => {
+            bail!("say what to evaluate: --policy NAME, or --controller baseline|nmt|none")
+        }
+    };
+    base.agents.controller = kind;
+    let scs: Vec<Scenario> = (0..a.episodes as u64)
+        .map(|k| {
+            a.task
+                .scenario(&base, a.seed.wrapping_add(k), a.agents, a.tumble)
+        })
+        .collect();
+    if let Some(sc) = scs.first() {
+        sc.validate()?;
+    }
+    let pb = if a.json {
+        ProgressBar::hidden()
+    } else {
+        bar(a.episodes as u64, "eval")
+    };
+    let t0 = Instant::now();
+    let outs = run_episodes(scs.clone(), nets.as_ref(), &pb)?;
+    pb.finish_and_clear();
+    let summary = summarize(
+        a.task,
+        &scs[0],
+        nets.as_ref().map(|n| n.name.clone()),
+        &outs,
+    );
+    let mut v = serde_json::to_value(&summary)?;
+    if let Some(o) = v.as_object_mut() {
+        o.insert("seed".into(), json!(a.seed));
+        o.insert("wall_s".into(), json!(t0.elapsed().as_secs_f64()));
+    }
+    if a.write_metrics {
+        let dir = policy_dir.context("--write-metrics needs --policy")?;
+        let mut pol = Policy::load(&dir)?;
+        let mut m = pol.manifest.metrics.clone();
+        if !m.is_object() {
+            m = json!({});
+        }
+        if let Some(o) = m.as_object_mut() {
+            o.insert(a.task.as_str().into(), v.clone());
+        }
+        pol.write_metrics(m)?;
+    }
+    if a.json {
+        println!("{v}");
+    } else {
+        println!(
+            "{} × {} episodes of {} ({} deputies, chief {}): success {:.1} %, coverage mean {:.2} % (IQM {:.2} %), \
+fleet Δv mean {:.3} m/s (p90 {:.3}), time to 95 % {}, crashes {}, hard violations {}, RTA interventions {:.0}/deputy",
+            nets.as_ref().map(|n| format!("policy {}", n.name)).unwrap_or_else(|| format!("controller {kind}")),
+            summary.episodes,
+            summary.task,
+            summary.agents,
+            summary.tumble,
+            100.0 * summary.success_rate,
+            100.0 * summary.coverage_mean,
+            100.0 * summary.coverage_iqm,
+            summary.delta_v_mean_mps,
+            summary.delta_v_p90_mps,
+            summary.time_to_95_s.map(|t| format!("{t:.0} s")).unwrap_or_else(|| "never".into()),
+            summary.crashes,
+            summary.violations,
+            summary.rta_interventions_mean,
+        );
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+pub fn policies_cmd(json_out: bool) -> anyhow::Result<ExitCode> {
+    let list = policy::list();
+    if list.is_empty() {
+        bail!(
+            "no policies found in {}",
+            policy::model_dirs()
+                .iter()
+                .map(|d| d.display().to_string())
+                .collect::<Vec<_>>()
+                .join(", ")
+        );
+    }
+    let mut rows = Vec::new();
+    for (dir, m) in list {
+        match m {
+            Ok(m) => rows.push(json!({
+                "name": m.name, "dir": dir, "task": m.task, "description": m.description,
+                "networks": m.networks.keys().collect::<Vec<_>>(), "seed": m.seed,
+                "git_rev": m.git_rev, "metrics": m.metrics, "weights_sha256": m.weights_sha256,
+            })),
+            Err(e) => rows.push(json!({"dir": dir, "error": e.to_string()})),
+        }
+    }
+    if json_out {
+        println!("{}", serde_json::Value::Array(rows));
+        return Ok(ExitCode::SUCCESS);
+    }
+    for r in &rows {
+        if let Some(e) = r.get("error") {
+            println!("{}  (unreadable: {e})", r["dir"]);
+            continue;
+        }
+        let m = &r["metrics"]["inspection-multi"];
+        let metric = |k: &str| m.get(k).and_then(|x| x.as_f64());
+        println!(
+            "{:<12} {}  nets {}  rev {}",
+            r["name"].as_str().unwrap_or("?"),
+            r["task"].as_str().unwrap_or("?"),
+            r["networks"],
+            r["git_rev"].as_str().unwrap_or("?"),
+        );
+        match (metric("success_rate"), metric("coverage_iqm"), metric("delta_v_mean_mps")) {
+            (Some(s), Some(c), Some(dv)) => println!(
+                "             inspection-multi ({} episodes): success {:.1} %, coverage IQM {:.2} %, fleet Δv {:.3} m/s, time to 95 % {}",
+                m["episodes"],
+                100.0 * s,
+                100.0 * c,
+                dv,
+                metric("time_to_95_s").map(|t| format!("{t:.0} s")).unwrap_or_else(|| "–".into())
+            ),
+            _ => println!("             (not evaluated yet: halo eval --policy NAME --task inspection-multi --write-metrics)"),
+        }
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+/// Time the NNCS forward pass (and count heap allocations per call).
+pub fn bench_nncs(policy_name: &str, calls: u64, json_out: bool) -> anyhow::Result<ExitCode> {
+    anyhow::ensure!(calls >= 1000, "--calls must be ≥ 1000");
+    let dir: PathBuf = policy::resolve(policy_name)?;
+    let nets = Nets::from_policy(&Policy::load(&dir)?)?;
+    let net = nets.nncs.clone();
+    let mut ws = Workspace::default();
+    let n = halo_dynamics::constants::MEAN_MOTION_RADPS;
+    let mut times = Vec::with_capacity(calls as usize);
+    let mut sink = 0usize;
+    // Warm-up sizes the workspace once.
+    let _ = net.forward(&[0.0; 14], &mut ws);
+    let allocs_before = crate::alloc_count();
+    for k in 0..calls {
+        let phase = k as f64 * 1e-3;
+        let r = nalgebra::Vector3::new(60.0 * phase.cos(), 60.0 * phase.sin(), 10.0);
+        let v = nalgebra::Vector3::new(0.01, -0.02, 0.0);
+        let wp = nalgebra::Vector3::new(0.0, 60.0, 0.0);
+        let obs = halo_agent::learn::nncs::nncs_obs(n, &r, &v, &wp, 600.0 - (k % 500) as f64);
+        let t = Instant::now();
+        let a = halo_agent::learn::ppo::greedy_action(
+            net.forward(&obs, &mut ws),
+            &halo_agent::learn::nncs::NNCS_HEADS,
+        );
+        times.push(t.elapsed().as_secs_f64() * 1e6);
+        sink = sink.wrapping_add(a);
+    }
+    let allocs = crate::alloc_count() - allocs_before;
+    // `times` was reserved up front, so the loop itself allocates nothing.
+    times.sort_by(f64::total_cmp);
+    let q = |p: f64| times[((p * times.len() as f64) as usize).min(times.len() - 1)];
+    let v = json!({
+        "policy": nets.name, "sizes": net.sizes(), "calls": calls,
+        "median_us": q(0.5), "p99_us": q(0.99), "max_us": times[times.len() - 1],
+        "allocations_per_call": allocs as f64 / calls as f64,
+        "release_build": !cfg!(debug_assertions), "checksum": sink,
+    });
+    if json_out {
+        println!("{v}");
+    } else {
+        println!("{}", serde_json::to_string_pretty(&v)?);
+    }
+    Ok(ExitCode::SUCCESS)
+}
