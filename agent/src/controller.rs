@@ -78,7 +78,13 @@ impl Controller {
             ControllerKind::Baseline => Primary::Guided(Box::new(Guidance::baseline(sc))),
             ControllerKind::Nncs => {
                 let nets = nets.ok_or(ControllerError::NoPolicy)?;
-                let planner = LearnedPlanner::new(nets.planner.clone(), epsilon, seed, record);
+                let planner = LearnedPlanner::new(
+                    nets.planner.clone(),
+                    nets.hop_times_s.clone(),
+                    epsilon,
+                    seed,
+                    record,
+                );
                 Primary::Guided(Box::new(Guidance::new(
                     sc,
                     Planner::Learned(Box::new(planner)),

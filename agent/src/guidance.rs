@@ -22,7 +22,7 @@
 
 use crate::knowledge::Knowledge;
 use crate::learn::mlp::{Mlp, Workspace};
-use crate::learn::nncs::{in_sun_cone, nncs_obs, nncs_thrust, HOP_TIMES_S, NNCS_HEADS};
+use crate::learn::nncs::{in_sun_cone, nncs_obs, nncs_thrust, NNCS_HEADS};
 use crate::learn::planner::{candidate_features, PlannerDecision, PLANNER_FEAT_LEN};
 use crate::learn::ppo::greedy_action;
 use crate::observation::Observation;
@@ -101,6 +101,8 @@ pub enum Planner {
 #[derive(Debug, Clone)]
 pub struct LearnedPlanner {
     pub q: Arc<Mlp>,
+    /// Hop durations it chooses among, s (the policy set's).
+    pub hop_times_s: Vec<f64>,
     ws: Workspace,
     pub epsilon: f64,
     rng: ChaCha8Rng,
@@ -110,9 +112,10 @@ pub struct LearnedPlanner {
 }
 
 impl LearnedPlanner {
-    pub fn new(q: Arc<Mlp>, epsilon: f64, seed: u64, record: bool) -> Self {
+    pub fn new(q: Arc<Mlp>, hop_times_s: Vec<f64>, epsilon: f64, seed: u64, record: bool) -> Self {
         Self {
             q,
+            hop_times_s,
             ws: Workspace::default(),
             epsilon,
             rng: ChaCha8Rng::seed_from_u64(seed),
@@ -394,8 +397,9 @@ impl Guidance {
     fn plan(&mut self, obs: &Observation, know: &Knowledge, me: DeputyId) -> Option<Target> {
         match &self.planner {
             Planner::Greedy => self.choose_greedy(obs, know, me),
-            Planner::Learned(_) => {
-                let cands = self.candidates(obs, know, me, &HOP_TIMES_S, true);
+            Planner::Learned(lp) => {
+                let hops = lp.hop_times_s.clone();
+                let cands = self.candidates(obs, know, me, &hops, true);
                 let max_time = self.max_time_s;
                 match &mut self.planner {
                     Planner::Learned(lp) => Self::choose_learned(lp, cands, obs, know, max_time),

@@ -10,9 +10,10 @@
 //! |---|---|
 //! | [`observation`] | validate a sensor message into typed, framed vectors |
 //! | [`knowledge`] | what the deputy knows: coverage (own camera + fleet), peers' intents |
-//! | [`guidance`] | the baseline: viewpoints, greedy selection, CW two-impulse targeting |
+//! | [`guidance`] | viewpoint guidance: greedy or learned planner, CW or NNCS flyer |
+//! | [`learn`] | learned autonomy: environments, PPO, DQN, policy files, training, evaluation |
 //! | [`pointing`] | attitude control that points the camera at the chief |
-//! | [`controller`] | the primary controllers: baseline, none, adversarial |
+//! | [`controller`] | the primary controllers: nncs, baseline, nmt, none, adversarial |
 //! | [`node`] | the process: plant loop, radio task, telemetry |
 
 pub mod controller;

@@ -31,8 +31,8 @@ fn shipped_docking_policy_docks_within_the_speed_limit() {
     let p = Policy::load(&policy::resolve("docking").unwrap()).unwrap();
     let net = p.network("docking", &docking_spec()).unwrap();
     for seed in 0..5 {
-        let (outcome, dv, t, violations, _, _) =
-            docking_episode(net, 10_000 + seed, &DockingConfig::default()).unwrap();
+        let r = docking_episode(net, 10_000 + seed, &DockingConfig::default()).unwrap();
+        let (outcome, dv, t, violations) = (r.outcome, r.delta_v_mps, r.t_s, r.violations);
         eprintln!("seed {seed}: {outcome:?} Δv {dv:.3} m/s in {t} s, {violations} violations");
         assert_eq!(outcome, DockingOutcome::Docked, "seed {seed}");
         assert!(dv < 13.1, "seed {seed}: Δv {dv}");

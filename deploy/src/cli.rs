@@ -96,12 +96,19 @@ pub struct TrainArgs {
     /// Continue from the checkpoint in --out, if there is one.
     #[arg(long)]
     pub resume: bool,
+    /// Waypoint task only: train a continuous-action (Gaussian) PPO policy for
+    /// comparison and write its held-out evaluation to continuous-eval.json.
+    #[arg(long)]
+    pub continuous: bool,
     /// Checkpoint every this many updates (PPO) or mission batches (DQN).
     #[arg(long, default_value_t = 10)]
     pub checkpoint_every: u64,
     /// DQN gradient steps per new decision.
     #[arg(long, default_value_t = 4)]
     pub grad_steps_per_decision: u64,
+    /// DQN: hop durations the planner chooses among, s (default 300,600,1200).
+    #[arg(long, value_delimiter = ',', value_name = "S,S,…")]
+    pub hop_times: Option<Vec<f64>>,
     /// DQN: deputies per training mission (default 3).
     #[arg(long)]
     pub agents: Option<u32>,

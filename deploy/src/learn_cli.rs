@@ -75,6 +75,7 @@ fn store_network(
     mlp: &Mlp,
     training: serde_json::Value,
     seed: u64,
+    hop_times_s: Option<Vec<f64>>,
 ) -> anyhow::Result<Policy> {
     let (mut m, mut nets) = existing(dir)?.unwrap_or_else(|| {
         (
@@ -99,6 +100,7 @@ fn store_network(
                 git_rev: String::new(),
                 metrics: json!({}),
                 weights_sha256: String::new(),
+                planner_hop_times_s: None,
             },
             BTreeMap::new(),
         )
@@ -110,6 +112,9 @@ fn store_network(
     }
     m.git_rev = git_rev();
     m.seed = seed;
+    if hop_times_s.is_some() {
+        m.planner_hop_times_s = hop_times_s;
+    }
     Ok(Policy::save(dir, m, &nets)?)
 }
 
@@ -312,7 +317,17 @@ fn run_ppo<E: halo_agent::learn::ppo::DiscreteEnv>(
         spec,
         sizes: ppo.policy.sizes().to_vec(),
     };
-    store_network(&a.out, obj, task, net, entry, &ppo.policy, training, a.seed)?;
+    store_network(
+        &a.out,
+        obj,
+        task,
+        net,
+        entry,
+        &ppo.policy,
+        training,
+        a.seed,
+        None,
+    )?;
     Ok(ppo)
 }
 
@@ -329,10 +344,12 @@ pub fn train_cmd(a: TrainArgs) -> anyhow::Result<ExitCode> {
         .with_context(|| format!("cannot create {}", a.out.display()))?;
     let t0 = Instant::now();
     match (a.task, a.algo) {
+        (TrainTask::Waypoint, TrainAlgo::Ppo) if a.continuous => train_continuous(&a, &obj, t0),
         (TrainTask::Waypoint, TrainAlgo::Ppo) => {
             let env = halo_agent::learn::nncs::WaypointEnv::new(obj.nncs.clone())?;
             let training = json!({"task": "waypoint", "objective": obj});
             let ppo = run_ppo(&a, env, new_nncs(a.seed), "nncs", "inspection-multi", nncs_spec(), training, &obj, t0)?;
+
             eprintln!("nncs trained: {} steps in {:.0} s → {}", ppo.steps_done, t0.elapsed().as_secs_f64(), a.out.display());
             Ok(ExitCode::SUCCESS)
         }
@@ -353,7 +370,54 @@ pub fn train_cmd(a: TrainArgs) -> anyhow::Result<ExitCode> {
     }
 }
 
+/// `--continuous`: Gaussian PPO on the same waypoint task, for comparison
+/// with the multi-discrete NNCS (the flight software flies the discrete one).
+fn train_continuous(a: &TrainArgs, obj: &Objective, t0: Instant) -> anyhow::Result<ExitCode> {
+    use halo_agent::learn::ppo::GaussianPpo;
+    let mut env = halo_agent::learn::nncs::WaypointEnv::new(obj.nncs.clone())?;
+    let mut ppo = GaussianPpo::new(
+        halo_agent::learn::nncs::NNCS_OBS_LEN,
+        3,
+        train::nncs_ppo_config(a.seed),
+    );
+    let pb = bar(a.steps, "train nncs-continuous (Gaussian PPO)");
+    let mut log = csv_log(
+        &a.out.join("train-nncs-continuous.csv"),
+        "steps,mean_return,wall_s",
+    )?;
+    ppo.train(&mut env, a.steps, |p| {
+        pb.set_position(p.steps.min(a.steps));
+        let _ = writeln!(
+            log,
+            "{},{},{:.1}",
+            p.steps,
+            p.mean_return.map(|r| r.to_string()).unwrap_or_default(),
+            t0.elapsed().as_secs_f64()
+        );
+    });
+    pb.finish();
+    let mut ws = Workspace::default();
+    let learned = train::eval_waypoint(&obj.nncs, 100, |o| {
+        let m = ppo.mean(o, &mut ws);
+        nalgebra::Vector3::new(m[0], m[1], m[2]).map(|x| x.clamp(-1.0, 1.0))
+    })?;
+    let v = json!({"task": "waypoint", "actions": "continuous", "steps": ppo.steps_done, "seed": a.seed,
+        "log_std": ppo.log_std, "wall_s": t0.elapsed().as_secs_f64(), "eval": learned});
+    std::fs::write(
+        a.out.join("continuous-eval.json"),
+        serde_json::to_string_pretty(&v)? + "\n",
+    )?;
+    eprintln!("continuous NNCS, 100 held-out waypoint episodes: {learned:?} (not a flyable network; see {})", a.out.join("continuous-eval.json").display());
+    Ok(ExitCode::SUCCESS)
+}
+
 fn train_planner(a: TrainArgs, obj: Objective, t0: Instant) -> anyhow::Result<ExitCode> {
+    let hop_times = a
+        .hop_times
+        .clone()
+        .unwrap_or_else(|| halo_agent::learn::planner::HOP_TIMES_S.to_vec());
+    halo_agent::learn::planner::validate_hop_times(&hop_times)
+        .map_err(|e| anyhow::anyhow!("--hop-times: {e}"))?;
     let Some((_, nets)) = existing(&a.out)? else {
         bail!(
             "{} has no policy yet: train its NNCS first (`halo train --task waypoint --algo ppo --out {}`)",
@@ -387,7 +451,7 @@ fn train_planner(a: TrainArgs, obj: Objective, t0: Instant) -> anyhow::Result<Ex
     while decisions < a.steps {
         let frac = (decisions as f64 / (0.6 * a.steps as f64)).min(1.0);
         let eps = 1.0 + (0.05 - 1.0) * frac;
-        let snapshot = train::nets("training", &dqn.q, &nncs);
+        let snapshot = train::nets("training", &dqn.q, &nncs, &hop_times);
         let results: Vec<_> = std::thread::scope(|s| {
             let hs: Vec<_> = (0..threads as u64)
                 .map(|k| {
@@ -455,6 +519,7 @@ fn train_planner(a: TrainArgs, obj: Objective, t0: Instant) -> anyhow::Result<Ex
     let training = json!({
         "task": "inspection-multi", "algo": "dqn", "decisions": decisions, "episodes": episodes,
         "seed": a.seed, "objective": obj, "dqn": dqn.cfg, "wall_s": t0.elapsed().as_secs_f64(),
+        "hop_times_s": hop_times,
         "command": std::env::args().collect::<Vec<_>>().join(" "),
     });
     let entry = NetworkEntry {
@@ -470,6 +535,7 @@ fn train_planner(a: TrainArgs, obj: Objective, t0: Instant) -> anyhow::Result<Ex
         &dqn.q,
         training,
         a.seed,
+        Some(hop_times),
     )?;
     eprintln!(
         "planner trained: {decisions} decisions, {episodes} missions in {:.0} s → {}",
@@ -562,38 +628,32 @@ fn eval_docking(a: &EvalArgs) -> anyhow::Result<ExitCode> {
         outs.push(r?);
     }
     let n = outs.len() as f64;
-    let dv: Vec<f64> = outs.iter().map(|o| o.1).collect();
+    let dv: Vec<f64> = outs.iter().map(|o| o.delta_v_mps).collect();
     let docked: Vec<f64> = outs
         .iter()
-        .filter(|o| o.0 == DockingOutcome::Docked)
-        .map(|o| o.2)
+        .filter(|o| o.outcome == DockingOutcome::Docked)
+        .map(|o| o.t_s)
         .collect();
     let v = json!({
         "task": "docking", "policy": pol.manifest.name, "episodes": outs.len(), "seed": a.seed,
         "rta": cfg.rta,
         "success_rate": docked.len() as f64 / n,
-        "crashes": outs.iter().filter(|o| o.0 == DockingOutcome::Crash).count(),
-        "out_of_bounds": outs.iter().filter(|o| o.0 == DockingOutcome::OutOfBounds).count(),
-        "timeouts": outs.iter().filter(|o| o.0 == DockingOutcome::Timeout).count(),
+        "crashes": outs.iter().filter(|o| o.outcome == DockingOutcome::Crash).count(),
+        "out_of_bounds": outs.iter().filter(|o| o.outcome == DockingOutcome::OutOfBounds).count(),
+        "timeouts": outs.iter().filter(|o| o.outcome == DockingOutcome::Timeout).count(),
         "delta_v_mean_mps": dv.iter().sum::<f64>() / n,
         "delta_v_p90_mps": train::percentile(&dv, 90.0),
         "time_to_dock_median_s": (!docked.is_empty()).then(|| train::percentile(&docked, 50.0)),
-        "violations": outs.iter().map(|o| o.3 as u64).sum::<u64>(),
-        "initial_excess_steps": outs.iter().map(|o| o.5 as u64).sum::<u64>(),
-        "rta_interventions_mean": outs.iter().map(|o| o.4 as f64).sum::<f64>() / n,
+        "violations": outs.iter().map(|o| o.violations as u64).sum::<u64>(),
+        "initial_excess_steps": outs.iter().map(|o| o.initial_excess_steps as u64).sum::<u64>(),
+        "max_violation_mps": outs.iter().map(|o| o.max_violation_mps).fold(0.0, f64::max),
+        "rta_interventions_mean": outs.iter().map(|o| o.interventions as f64).sum::<f64>() / n,
         "coverage_mean": null, "coverage_iqm": null, "time_to_95_s": null,
         "wall_s": t0.elapsed().as_secs_f64(),
     });
     if a.write_metrics {
         let mut pol = pol;
-        let mut m = pol.manifest.metrics.clone();
-        if !m.is_object() {
-            m = json!({});
-        }
-        if let Some(o) = m.as_object_mut() {
-            o.insert("docking".into(), v.clone());
-        }
-        pol.write_metrics(m)?;
+        pol.set_metric("docking", v.clone())?;
     }
     if a.json {
         println!("{v}");
@@ -609,10 +669,51 @@ fn eval_docking(a: &EvalArgs) -> anyhow::Result<ExitCode> {
     Ok(ExitCode::SUCCESS)
 }
 
+/// `halo eval --task waypoint`: a policy's NNCS on held-out waypoint
+/// episodes, against the hand-written quantised CW law.
+fn eval_waypoint_cmd(a: &EvalArgs) -> anyhow::Result<ExitCode> {
+    let name = a.policy.as_deref().unwrap_or("balanced");
+    let dir = policy::resolve(name)?;
+    let mut pol = Policy::load(&dir)?;
+    let net = pol.network("nncs", &nncs_spec())?.clone();
+    let obj = pol
+        .manifest
+        .training
+        .get("nncs")
+        .and_then(|t| t.get("objective"))
+        .and_then(|o| serde_json::from_value::<Objective>(o.clone()).ok())
+        .or_else(|| Objective::preset("balanced"))
+        .context("no objective")?;
+    let episodes = a.episodes.min(100_000) as u32;
+    let mut ws = Workspace::default();
+    let heads = halo_agent::learn::nncs::NNCS_HEADS;
+    let learned = train::eval_waypoint(&obj.nncs, episodes, |o| {
+        halo_agent::learn::nncs::nncs_thrust(
+            halo_agent::learn::ppo::greedy_action(net.forward(o, &mut ws), &heads),
+            halo_dynamics::constants::THRUST_MAX_N,
+        )
+    })?;
+    let hand = train::eval_waypoint(&obj.nncs, episodes, train::quantised_cw)?;
+    let v = json!({"task": "waypoint", "policy": pol.manifest.name, "episodes": episodes,
+        "learned": learned, "quantised_cw": hand});
+    if a.write_metrics {
+        pol.set_metric("waypoint", v.clone())?;
+    }
+    if a.json {
+        println!("{v}");
+    } else {
+        println!("{}", serde_json::to_string_pretty(&v)?);
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
 pub fn eval_cmd(a: EvalArgs) -> anyhow::Result<ExitCode> {
     anyhow::ensure!(a.episodes >= 1, "--episodes must be ≥ 1");
     if a.task == Task::Docking {
         return eval_docking(&a);
+    }
+    if a.task == Task::Waypoint {
+        return eval_waypoint_cmd(&a);
     }
     let mut base = match &a.scenario {
         Some(p) => Scenario::load(p)?,
@@ -680,14 +781,7 @@ pub fn eval_cmd(a: EvalArgs) -> anyhow::Result<ExitCode> {
     if a.write_metrics {
         let dir = policy_dir.context("--write-metrics needs --policy")?;
         let mut pol = Policy::load(&dir)?;
-        let mut m = pol.manifest.metrics.clone();
-        if !m.is_object() {
-            m = json!({});
-        }
-        if let Some(o) = m.as_object_mut() {
-            o.insert(a.task.as_str().into(), v.clone());
-        }
-        pol.write_metrics(m)?;
+        pol.set_metric(a.task.as_str(), v.clone())?;
     }
     if a.json {
         println!("{v}");
@@ -746,25 +840,34 @@ pub fn policies_cmd(json_out: bool) -> anyhow::Result<ExitCode> {
             println!("{}  (unreadable: {e})", r["dir"]);
             continue;
         }
-        let m = &r["metrics"]["inspection-multi"];
+        let task = r["task"].as_str().unwrap_or("?");
+        let m = &r["metrics"][task];
         let metric = |k: &str| m.get(k).and_then(|x| x.as_f64());
         println!(
             "{:<12} {}  nets {}  rev {}",
             r["name"].as_str().unwrap_or("?"),
-            r["task"].as_str().unwrap_or("?"),
+            task,
             r["networks"],
             r["git_rev"].as_str().unwrap_or("?"),
         );
-        match (metric("success_rate"), metric("coverage_iqm"), metric("delta_v_mean_mps")) {
-            (Some(s), Some(c), Some(dv)) => println!(
-                "             inspection-multi ({} episodes): success {:.1} %, coverage IQM {:.2} %, fleet Δv {:.3} m/s, time to 95 % {}",
+        match (metric("success_rate"), metric("delta_v_mean_mps")) {
+            (Some(s), Some(dv)) if task == "docking" => println!(
+                "             docking ({} episodes): success {:.1} %, Δv {:.3} m/s, time to dock {}, speed-limit violations {}",
                 m["episodes"],
                 100.0 * s,
-                100.0 * c,
+                dv,
+                metric("time_to_dock_median_s").map(|t| format!("{t:.0} s")).unwrap_or_else(|| "–".into()),
+                m["violations"]
+            ),
+            (Some(s), Some(dv)) => println!(
+                "             {task} ({} episodes): success {:.1} %, coverage IQM {:.2} %, fleet Δv {:.3} m/s, time to 95 % {}",
+                m["episodes"],
+                100.0 * s,
+                100.0 * metric("coverage_iqm").unwrap_or(f64::NAN),
                 dv,
                 metric("time_to_95_s").map(|t| format!("{t:.0} s")).unwrap_or_else(|| "–".into())
             ),
-            _ => println!("             (not evaluated yet: halo eval --policy NAME --task inspection-multi --write-metrics)"),
+            _ => println!("             (not evaluated yet: halo eval --policy NAME --task {task} --write-metrics)"),
         }
     }
     Ok(ExitCode::SUCCESS)

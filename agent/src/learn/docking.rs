@@ -97,6 +97,8 @@ pub struct DockingEnv {
     pub delta_v_mps: f64,
     pub violations: u32,
     pub initial_excess_steps: u32,
+    /// Largest excess over the limit among the violations, m/s.
+    pub max_violation_mps: f64,
     under_limit_once: bool,
     pub interventions: u32,
     pub outcome: DockingOutcome,
@@ -132,6 +134,7 @@ impl DockingEnv {
             delta_v_mps: 0.0,
             violations: 0,
             initial_excess_steps: 0,
+            max_violation_mps: 0.0,
             under_limit_once: false,
             interventions: 0,
             outcome: DockingOutcome::Timeout,
@@ -152,6 +155,7 @@ impl DockingEnv {
         self.delta_v_mps = 0.0;
         self.violations = 0;
         self.initial_excess_steps = 0;
+        self.max_violation_mps = 0.0;
         let (r, v) = (x.fixed_rows::<3>(0).norm(), x.fixed_rows::<3>(3).norm());
         self.under_limit_once = v <= speed_limit_mps(r.max(DOCK_RADIUS_M));
         self.interventions = 0;
@@ -236,6 +240,7 @@ impl DiscreteEnv for DockingEnv {
         if over > 0.0 {
             if self.under_limit_once {
                 self.violations += 1;
+                self.max_violation_mps = self.max_violation_mps.max(over);
             } else {
                 self.initial_excess_steps += 1;
             }
@@ -264,13 +269,24 @@ impl DiscreteEnv for DockingEnv {
     }
 }
 
-/// One greedy docking episode with `net`: (outcome, Δv, time, violations,
-/// interventions, initial excess steps).
+/// How one docking episode went.
+#[derive(Debug, Clone, Copy, Serialize)]
+pub struct DockingResult {
+    pub outcome: DockingOutcome,
+    pub delta_v_mps: f64,
+    pub t_s: f64,
+    pub violations: u32,
+    pub interventions: u32,
+    pub initial_excess_steps: u32,
+    pub max_violation_mps: f64,
+}
+
+/// One greedy docking episode with `net`.
 pub fn docking_episode(
     net: &Mlp,
     seed: u64,
     cfg: &DockingConfig,
-) -> Result<(DockingOutcome, f64, f64, u32, u32, u32), crate::rta::RtaError> {
+) -> Result<DockingResult, crate::rta::RtaError> {
     let mut env = DockingEnv::new(cfg.clone())?;
     let mut ws = Workspace::default();
     let mut obs = [0.0; DOCKING_OBS_LEN];
@@ -282,14 +298,15 @@ pub fn docking_episode(
             break;
         }
     }
-    Ok((
-        env.outcome,
-        env.delta_v_mps,
-        env.t_s(),
-        env.violations,
-        env.interventions,
-        env.initial_excess_steps,
-    ))
+    Ok(DockingResult {
+        outcome: env.outcome,
+        delta_v_mps: env.delta_v_mps,
+        t_s: env.t_s(),
+        violations: env.violations,
+        interventions: env.interventions,
+        initial_excess_steps: env.initial_excess_steps,
+        max_violation_mps: env.max_violation_mps,
+    })
 }
 
 #[cfg(test)]

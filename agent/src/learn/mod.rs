@@ -1,14 +1,20 @@
-//! Learned autonomy.
+//! Learned autonomy: hierarchical waypoint planning + a neural-network
+//! control system, trained in Rust, shipped as policy files.
 //!
-//! * [`env`]: training environments (Gymnasium-style, vectorised) on the
-//!   same physics code as the dynamics server;
-//! * [`mlp`]: the small tanh MLP with backpropagation and Adam that the
-//!   learners train and the agent runs;
-//! * [`ppo`]: PPO for discrete actions (clipped surrogate, GAE, entropy
-//!   bonus), smoke-tested on a double integrator.
-//!
-//! DQN, the hierarchical planner, shipped policies and `halo train` /
-//! `halo eval` build on these (not yet in this release).
+//! * [`env`]: the reference translational inspection task (Gymnasium-style,
+//!   vectorised) on the dynamics server's own physics;
+//! * [`nncs`]: the low-level NNCS's observation and action, and its
+//!   `waypoint` training task (RTA in the loop, intervention penalty);
+//! * [`docking`]: the reference docking task and its evaluation;
+//! * [`planner`]: the high-level planner's candidate features, decision
+//!   log and network specs;
+//! * [`mlp`]: the small tanh MLP with backpropagation and Adam;
+//! * [`ppo`]: PPO, multi-discrete ([`ppo::Ppo`]) and Gaussian
+//!   ([`ppo::GaussianPpo`]);
+//! * [`dqn`]: double DQN with an action-in Q-network;
+//! * [`policy`]: safetensors weights + manifest, spec and hash checks;
+//! * [`train`]: objectives, training of both levels on full missions, and
+//!   the evaluation `halo eval` prints.
 
 pub mod docking;
 pub mod dqn;

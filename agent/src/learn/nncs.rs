@@ -11,10 +11,12 @@
 //! waypoint (/100 m) and the position (/100 m). Δv_req is a feature, not
 //! a command: the policy decides when and how to fire.
 //!
-//! **Action**: 3 thrust levels per axis (−u_max, 0, +u_max), one
-//! categorical head per axis (multi-discrete, index 9·ix + 3·iy + iz, the
-//! same layout as [`crate::learn::env::Action::Discrete`]), held for the
-//! 1 s control step.
+//! **Action**: 5 thrust levels per axis ([`LEVELS`]: −1, −0.1, 0, 0.1,
+//! 1 × u_max), one categorical head per axis (multi-discrete, index
+//! 25·ix + 5·iy + iz), held for the 1 s control step. The reference's 3
+//! levels (±u_max, 0) cannot trim a transfer: one 1 s pulse is
+//! 0.083 m/s, and even the ideal quantised CW law chatters (4.6 m/s
+//! instead of 0.9 m/s over 3 hops), so two fine levels were added.
 //!
 //! **Task** (`waypoint`): start at r ~ U[50, 100] m, speed ~ U[0, 0.3]
 //! m/s; fly `hops` hops to random dodecahedron viewpoints (radius
@@ -172,6 +174,7 @@ pub struct WaypointEnv {
     sun_theta0: f64,
     delta_v_mps: f64,
     pub interventions: u64,
+    misses: Vec<f64>,
     done: bool,
 }
 
@@ -203,6 +206,7 @@ impl WaypointEnv {
             sun_theta0: 0.0,
             delta_v_mps: 0.0,
             interventions: 0,
+            misses: Vec::new(),
             done: true,
             cfg,
         })
@@ -277,18 +281,53 @@ impl DiscreteEnv for WaypointEnv {
         self.hop = 0;
         self.delta_v_mps = 0.0;
         self.interventions = 0;
+        self.misses.clear();
         self.done = false;
         self.new_target();
         self.observe(obs);
     }
 
     fn step(&mut self, action: usize, obs: &mut [f64]) -> (f64, bool, bool) {
+        self.step_thrust(nncs_thrust(action, THRUST_MAX_N), obs)
+    }
+}
+
+/// The same task with continuous thrust, a ∈ [−1, 1]³ × u_max (for the
+/// discrete-vs-continuous comparison).
+impl crate::learn::ppo::ContinuousEnv for WaypointEnv {
+    fn obs_len(&self) -> usize {
+        NNCS_OBS_LEN
+    }
+    fn act_dim(&self) -> usize {
+        3
+    }
+    fn reset(&mut self, seed: u64, obs: &mut [f64]) {
+        DiscreteEnv::reset(self, seed, obs)
+    }
+    fn step(&mut self, a: &[f64], obs: &mut [f64]) -> (f64, bool, bool) {
+        let c = |x: Option<&f64>| {
+            x.copied()
+                .filter(|x| x.is_finite())
+                .unwrap_or(0.0)
+                .clamp(-1.0, 1.0)
+        };
+        let u = Vector3::new(c(a.first()), c(a.get(1)), c(a.get(2))) * THRUST_MAX_N;
+        self.step_thrust(u, obs)
+    }
+}
+
+impl WaypointEnv {
+    /// Arrival misses so far, m (one per completed hop).
+    pub fn misses_m(&self) -> &[f64] {
+        &self.misses
+    }
+
+    fn step_thrust(&mut self, u_des: Vector3<f64>, obs: &mut [f64]) -> (f64, bool, bool) {
         if self.done {
             self.observe(obs);
             return (0.0, true, false);
         }
         let cfg = &self.cfg;
-        let u_des = nncs_thrust(action, THRUST_MAX_N);
         let mut reward = 0.0;
         let t_go = self.t_arrive_s - self.t_s;
         let owed_before = (t_go > COAST_S)
@@ -347,6 +386,7 @@ impl DiscreteEnv for WaypointEnv {
         let mut truncated = false;
         if self.t_s >= self.t_arrive_s - 0.5 * NNCS_STEP_S {
             let miss = (self.r() - self.r_wp).norm();
+            self.misses.push(miss);
             reward -= self.cfg.miss_weight * (miss / 10.0).min(3.0);
             self.hop += 1;
             if self.hop >= self.cfg.hops {
@@ -369,17 +409,15 @@ mod tests {
     #[test]
     fn thrust_levels_match_the_per_axis_heads() {
         let mut parts = [0; 3];
-        for a in 0..27 {
+        for a in 0..NNCS_ACTIONS {
             split_action(a, &NNCS_HEADS, &mut parts);
-            let u = nncs_thrust(a, 1.0);
+            let u = nncs_thrust(a, 2.0);
             for k in 0..3 {
-                assert_eq!(u[k], parts[k] as f64 - 1.0);
+                assert_eq!(u[k], 2.0 * LEVELS[parts[k]]);
             }
-            assert_eq!(
-                u,
-                crate::learn::env::Action::Discrete(a as u8).thrust_hill_n(1.0)
-            );
         }
+        assert_eq!(nncs_thrust(NNCS_COAST, 1.0), Vector3::zeros());
+        assert_eq!(nncs_thrust(NNCS_ACTIONS - 1, 1.0), Vector3::repeat(1.0));
     }
 
     #[test]
@@ -426,7 +464,7 @@ mod tests {
         let mut total = 0.0;
         let mut steps = 0;
         loop {
-            let (rew, term, trunc) = env.step(13, &mut obs);
+            let (rew, term, trunc) = env.step(NNCS_COAST, &mut obs);
             total += rew;
             steps += 1;
             assert!(!term);
@@ -454,7 +492,7 @@ mod tests {
         // Full thrust outward along z, out of the sun's plane and far from
         // every constraint boundary: Δv = 1/12 m/s.
         env.x = State6::new(0.0, 0.0, 80.0, 0.0, 0.0, 0.0);
-        let a = 9 + 3 + 2;
+        let a = 2 * 25 + 2 * 5 + 4;
         let (rew, _, _) = env.step(a, &mut obs);
         let dv = 1.0 / DEPUTY_MASS_KG;
         assert!(
@@ -467,7 +505,7 @@ mod tests {
         // Heading at the chief fast from 16 m: the RTA cuts the thrust, and that is penalised.
         env.x = State6::new(0.0, 16.0, 0.0, 0.0, -0.3, 0.0);
         let before = env.interventions;
-        let (rew, _, _) = env.step(10, &mut obs); // thrust (0, −1, 0)
+        let (rew, _, _) = env.step(2 * 25 + 2, &mut obs); // thrust (0, −1, 0)
         assert!(env.interventions > before);
         assert!(rew < -cfg.dv_weight * dv - 1e-6, "{rew}");
     }

@@ -3,7 +3,8 @@
 //! network specs of a hierarchical policy set (planner + NNCS).
 //!
 //! **Candidates** are [`crate::guidance::Candidate`]s: every feasible
-//! (viewpoint, hop time) pair, hop time in [`HOP_TIMES_S`]. The Q-network
+//! (viewpoint, hop time) pair, hop time in the policy set's hop times
+//! (manifest `planner_hop_times_s`, default [`HOP_TIMES_S`]). The Q-network
 //! sees one candidate at a time (an "action-in" Q-network: Q(s, a) =
 //! MLP(φ(s, a)) → 1), so it generalises over viewpoints and copes with a
 //! varying number of feasible hops.
@@ -103,6 +104,22 @@ pub struct Nets {
     pub name: String,
     pub planner: Arc<Mlp>,
     pub nncs: Arc<Mlp>,
+    /// Hop durations the planner chooses among, s.
+    pub hop_times_s: Vec<f64>,
+}
+
+/// Check a planner hop-time set: 1–8 values, each in (2·30 s, 3000 s]
+/// (the CW transfer is singular near kπ/n = 3059 s).
+pub fn validate_hop_times(h: &[f64]) -> Result<(), String> {
+    if h.is_empty() || h.len() > 8 {
+        return Err(format!("need 1 to 8 hop times, got {}", h.len()));
+    }
+    for &t in h {
+        if !(t.is_finite() && t > 2.0 * crate::learn::nncs::COAST_S && t <= 3000.0) {
+            return Err(format!("hop time {t} s is outside (60, 3000] s"));
+        }
+    }
+    Ok(())
 }
 
 impl Nets {
@@ -114,10 +131,20 @@ impl Nets {
     }
 
     pub fn from_policy(p: &Policy) -> Result<Nets, PolicyError> {
+        let hop_times_s = p
+            .manifest
+            .planner_hop_times_s
+            .clone()
+            .unwrap_or_else(|| HOP_TIMES_S.to_vec());
+        validate_hop_times(&hop_times_s).map_err(|msg| PolicyError::Format {
+            path: p.dir.join(crate::learn::policy::MANIFEST_FILE),
+            msg: format!("planner_hop_times_s: {msg}"),
+        })?;
         Ok(Nets {
             name: p.manifest.name.clone(),
             planner: Arc::new(p.network("planner", &planner_spec())?.clone()),
             nncs: Arc::new(p.network("nncs", &nncs_spec())?.clone()),
+            hop_times_s,
         })
     }
 }

@@ -90,6 +90,9 @@ pub struct Manifest {
     /// Evaluation results (`halo eval --json`), filled after training.
     pub metrics: serde_json::Value,
     pub weights_sha256: String,
+    /// Hop durations the planner chooses among, s (absent: the default set).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub planner_hop_times_s: Option<Vec<f64>>,
 }
 
 /// A loaded policy set.
@@ -388,9 +391,14 @@ impl Policy {
         Ok(mlp)
     }
 
-    /// Replace the manifest's metrics (after an evaluation) and rewrite it.
-    pub fn write_metrics(&mut self, metrics: serde_json::Value) -> Result<(), PolicyError> {
-        self.manifest.metrics = metrics;
+    /// Store one evaluation result under `metrics.<key>` and rewrite the manifest.
+    pub fn set_metric(&mut self, key: &str, value: serde_json::Value) -> Result<(), PolicyError> {
+        if !self.manifest.metrics.is_object() {
+            self.manifest.metrics = serde_json::json!({});
+        }
+        if let Some(o) = self.manifest.metrics.as_object_mut() {
+            o.insert(key.into(), value);
+        }
         let path = self.dir.join(MANIFEST_FILE);
         let text =
             serde_json::to_string_pretty(&self.manifest).map_err(|e| format_err(&path, e))?;
@@ -494,6 +502,7 @@ mod tests {
             git_rev: "x".into(),
             metrics: serde_json::json!({}),
             weights_sha256: String::new(),
+            planner_hop_times_s: None,
         }
     }
 

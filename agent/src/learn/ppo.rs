@@ -83,6 +83,206 @@ fn softmax(logits: &[f64], p: &mut Vec<f64>) {
     p.iter_mut().for_each(|x| *x /= s);
 }
 
+/// GAE(λ) advantages and returns of a rollout (Schulman et al. 2016):
+/// δₜ = rₜ + γ V(sₜ₊₁) − V(sₜ), Aₜ = δₜ + γλ Aₜ₊₁, cut at episode ends.
+fn gae(
+    rew: &[f64],
+    val: &[f64],
+    done: &[bool],
+    last_v: f64,
+    gamma: f64,
+    lambda: f64,
+) -> (Vec<f64>, Vec<f64>) {
+    let n = rew.len();
+    let mut adv = vec![0.0; n];
+    let mut next_v = last_v;
+    let mut acc = 0.0;
+    for t in (0..n).rev() {
+        let nonterminal = if done[t] { 0.0 } else { 1.0 };
+        let delta = rew[t] + gamma * next_v * nonterminal - val[t];
+        acc = delta + gamma * lambda * nonterminal * acc;
+        adv[t] = acc;
+        next_v = val[t];
+    }
+    let ret = adv.iter().zip(val).map(|(a, v)| a + v).collect();
+    (adv, ret)
+}
+
+/// An episodic environment with continuous actions in [−1, 1]ᵈ.
+pub trait ContinuousEnv {
+    fn obs_len(&self) -> usize;
+    fn act_dim(&self) -> usize;
+    fn reset(&mut self, seed: u64, obs: &mut [f64]);
+    /// Apply `action` (each component clamped to [−1, 1] by the env).
+    fn step(&mut self, action: &[f64], obs: &mut [f64]) -> (f64, bool, bool);
+}
+
+/// PPO with a diagonal Gaussian policy: the MLP gives the mean, a learned
+/// state-independent log σ per dimension; the same clipped surrogate,
+/// GAE and value loss as [`Ppo`]. Evaluation uses the mean.
+#[derive(Debug, Clone)]
+pub struct GaussianPpo {
+    pub policy: Mlp,
+    pub log_std: Vec<f64>,
+    pub value: Mlp,
+    pub cfg: PpoConfig,
+    pub steps_done: u64,
+}
+
+/// log N(a; μ, σ²) summed over dimensions.
+fn gauss_logp(a: &[f64], mu: &[f64], log_std: &[f64]) -> f64 {
+    let half_log_2pi = 0.5 * (std::f64::consts::TAU).ln();
+    a.iter()
+        .zip(mu)
+        .zip(log_std)
+        .map(|((a, m), ls)| {
+            let z = (a - m) / ls.exp();
+            -0.5 * z * z - ls - half_log_2pi
+        })
+        .sum()
+}
+
+impl GaussianPpo {
+    pub fn new(obs_len: usize, act_dim: usize, cfg: PpoConfig) -> Self {
+        let mut ps = vec![obs_len];
+        ps.extend(&cfg.hidden);
+        let mut vs = ps.clone();
+        ps.push(act_dim);
+        vs.push(1);
+        Self {
+            policy: Mlp::new(&ps, cfg.seed, 0.01),
+            log_std: vec![-0.5; act_dim],
+            value: Mlp::new(&vs, cfg.seed ^ 0x5eed, 1.0),
+            cfg,
+            steps_done: 0,
+        }
+    }
+
+    /// The mean action, clamped to [−1, 1].
+    pub fn mean<'w>(&self, obs: &[f64], ws: &'w mut Workspace) -> &'w [f64] {
+        self.policy.forward(obs, ws)
+    }
+
+    pub fn train<E: ContinuousEnv>(
+        &mut self,
+        env: &mut E,
+        total_steps: u64,
+        mut progress: impl FnMut(PpoProgress),
+    ) {
+        let cfg = self.cfg.clone();
+        let (ol, ad) = (env.obs_len(), env.act_dim());
+        let mut rng = ChaCha8Rng::seed_from_u64(cfg.seed.wrapping_add(11));
+        let normal = |rng: &mut ChaCha8Rng| -> f64 {
+            // Box–Muller.
+            let u1: f64 = rng.random::<f64>().max(1e-300);
+            let u2: f64 = rng.random();
+            (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
+        };
+        let mut pi_opt = Adam::new(self.policy.params.len(), cfg.lr);
+        let mut s_opt = Adam::new(ad, cfg.lr);
+        let mut v_opt = Adam::new(self.value.params.len(), cfg.lr);
+        pi_opt.max_grad_norm = Some(cfg.max_grad_norm);
+        v_opt.max_grad_norm = Some(cfg.max_grad_norm);
+        let mut ws = Workspace::default();
+        let n = cfg.n_steps;
+        let mut obs_buf = vec![0.0; n * ol];
+        let mut act_buf = vec![0.0; n * ad];
+        let (mut logp, mut rew, mut val, mut done) =
+            (vec![0.0; n], vec![0.0; n], vec![0.0; n], vec![false; n]);
+        let mut obs = vec![0.0; ol];
+        let mut a = vec![0.0; ad];
+        let mut episode_seed = cfg.seed.wrapping_mul(1_000_003);
+        env.reset(episode_seed, &mut obs);
+        let mut ep_return = 0.0;
+        let mut idx: Vec<usize> = (0..n).collect();
+        let mut pi_grad = vec![0.0; self.policy.params.len()];
+        let mut s_grad = vec![0.0; ad];
+        let mut v_grad = vec![0.0; self.value.params.len()];
+        let mut d_mu = vec![0.0; ad];
+        while self.steps_done < total_steps {
+            let (mut finished, mut ret_sum) = (0u64, 0.0);
+            for t in 0..n {
+                obs_buf[t * ol..(t + 1) * ol].copy_from_slice(&obs);
+                let mu = self.policy.forward(&obs, &mut ws).to_vec();
+                for k in 0..ad {
+                    a[k] = mu[k] + self.log_std[k].exp() * normal(&mut rng);
+                }
+                act_buf[t * ad..(t + 1) * ad].copy_from_slice(&a);
+                logp[t] = gauss_logp(&a, &mu, &self.log_std);
+                val[t] = self.value.forward(&obs, &mut ws)[0];
+                let (r, term, trunc) = env.step(&a, &mut obs);
+                ep_return += r;
+                rew[t] = if trunc && !term {
+                    r + cfg.gamma * self.value.forward(&obs, &mut ws)[0]
+                } else {
+                    r
+                };
+                done[t] = term || trunc;
+                if done[t] {
+                    finished += 1;
+                    ret_sum += ep_return;
+                    ep_return = 0.0;
+                    episode_seed = episode_seed.wrapping_add(1);
+                    env.reset(episode_seed, &mut obs);
+                }
+            }
+            self.steps_done += n as u64;
+            let last_v = self.value.forward(&obs, &mut ws)[0];
+            let (adv, ret) = gae(&rew, &val, &done, last_v, cfg.gamma, cfg.gae_lambda);
+            for _ in 0..cfg.epochs {
+                idx.shuffle(&mut rng);
+                for mb in idx.chunks(cfg.minibatch.max(1)) {
+                    let mean = mb.iter().map(|&i| adv[i]).sum::<f64>() / mb.len() as f64;
+                    let var =
+                        mb.iter().map(|&i| (adv[i] - mean).powi(2)).sum::<f64>() / mb.len() as f64;
+                    let sd = var.sqrt().max(1e-8);
+                    pi_grad.iter_mut().for_each(|g| *g = 0.0);
+                    s_grad.iter_mut().for_each(|g| *g = 0.0);
+                    v_grad.iter_mut().for_each(|g| *g = 0.0);
+                    let w = 1.0 / mb.len() as f64;
+                    for &i in mb {
+                        let o = &obs_buf[i * ol..(i + 1) * ol];
+                        let ai = &act_buf[i * ad..(i + 1) * ad];
+                        let a_hat = (adv[i] - mean) / sd;
+                        let mu = self.policy.forward(o, &mut ws).to_vec();
+                        let lp = gauss_logp(ai, &mu, &self.log_std);
+                        let ratio = (lp - logp[i]).exp();
+                        let clipped = (a_hat > 0.0 && ratio > 1.0 + cfg.clip)
+                            || (a_hat < 0.0 && ratio < 1.0 - cfg.clip);
+                        let d_lp = if clipped { 0.0 } else { -ratio * a_hat };
+                        // ∂log p/∂μ = (a − μ)/σ²; ∂log p/∂log σ = z² − 1;
+                        // entropy Σ (log σ + ½ log 2πe): ∂H/∂log σ = 1.
+                        for k in 0..ad {
+                            let s2 = (2.0 * self.log_std[k]).exp();
+                            let diff = ai[k] - mu[k];
+                            d_mu[k] = w * d_lp * diff / s2;
+                            s_grad[k] += w * (d_lp * (diff * diff / s2 - 1.0) - cfg.ent_coef);
+                        }
+                        self.policy.backward(&d_mu, &mut ws, &mut pi_grad);
+                        let v = self.value.forward(o, &mut ws)[0];
+                        self.value.backward(
+                            &[w * cfg.vf_coef * (v - ret[i])],
+                            &mut ws,
+                            &mut v_grad,
+                        );
+                    }
+                    pi_opt.step(&mut self.policy.params, &pi_grad);
+                    s_opt.step(&mut self.log_std, &s_grad);
+                    self.log_std
+                        .iter_mut()
+                        .for_each(|l| *l = l.clamp(-5.0, 1.0));
+                    v_opt.step(&mut self.value.params, &v_grad);
+                }
+            }
+            progress(PpoProgress {
+                steps: self.steps_done,
+                mean_return: (finished > 0).then(|| ret_sum / finished as f64),
+                episodes: finished,
+            });
+        }
+    }
+}
+
 /// Per-head softmax of `logits` into `p` (same layout as the logits).
 fn softmax_heads(logits: &[f64], heads: &[usize], p: &mut Vec<f64>) {
     p.clear();
@@ -261,18 +461,8 @@ impl Ppo {
                 }
             }
             steps += n as u64;
-            // GAE(λ) advantages and returns.
-            let mut adv = vec![0.0; n];
-            let mut next_v = self.value.forward(&obs, &mut ws)[0];
-            let mut gae = 0.0;
-            for t in (0..n).rev() {
-                let nonterminal = if done[t] { 0.0 } else { 1.0 };
-                let delta = rew[t] + cfg.gamma * next_v * nonterminal - val[t];
-                gae = delta + cfg.gamma * cfg.gae_lambda * nonterminal * gae;
-                adv[t] = gae;
-                next_v = val[t];
-            }
-            let ret: Vec<f64> = adv.iter().zip(&val).map(|(a, v)| a + v).collect();
+            let last_v = self.value.forward(&obs, &mut ws)[0];
+            let (adv, ret) = gae(&rew, &val, &done, last_v, cfg.gamma, cfg.gae_lambda);
             for _ in 0..cfg.epochs {
                 idx.shuffle(&mut rng);
                 for mb in idx.chunks(cfg.minibatch.max(1)) {
@@ -387,9 +577,9 @@ mod tests {
         let mut obs = [0.0; 2];
         let mut total = 0.0;
         for seed in 1000..1050 {
-            env.reset(seed, &mut obs);
+            DiscreteEnv::reset(&mut env, seed, &mut obs);
             loop {
-                let (r, _, trunc) = env.step(policy(&obs), &mut obs);
+                let (r, _, trunc) = DiscreteEnv::step(&mut env, policy(&obs), &mut obs);
                 total += r;
                 if trunc {
                     break;
@@ -397,6 +587,68 @@ mod tests {
             }
         }
         total / 50.0
+    }
+
+    impl ContinuousEnv for DoubleIntegrator {
+        fn obs_len(&self) -> usize {
+            2
+        }
+        fn act_dim(&self) -> usize {
+            1
+        }
+        fn reset(&mut self, seed: u64, obs: &mut [f64]) {
+            DiscreteEnv::reset(self, seed, obs)
+        }
+        fn step(&mut self, a: &[f64], obs: &mut [f64]) -> (f64, bool, bool) {
+            let dt = 0.1;
+            self.v += a[0].clamp(-1.0, 1.0) * dt;
+            self.x += self.v * dt;
+            self.t += 1;
+            obs.copy_from_slice(&[self.x, self.v]);
+            let r = -(self.x * self.x + 0.1 * self.v * self.v) * dt;
+            (r, false, self.t >= 100)
+        }
+    }
+
+    #[test]
+    fn gaussian_ppo_learns_to_stabilise_a_double_integrator() {
+        let cfg = PpoConfig {
+            hidden: vec![32, 32],
+            n_steps: 512,
+            lr: 3e-3,
+            ent_coef: 0.0,
+            seed: 4,
+            ..PpoConfig::default()
+        };
+        let mut ppo = GaussianPpo::new(2, 1, cfg);
+        let mut env = DoubleIntegrator {
+            x: 0.0,
+            v: 0.0,
+            t: 0,
+        };
+        ppo.train(&mut env, 60_000, |_| {});
+        let coast = evaluate(|_| 1);
+        // Continuous actions through the discrete evaluator: run it directly.
+        let mut ws = Workspace::default();
+        let mut total = 0.0;
+        let mut obs = [0.0; 2];
+        for seed in 1000..1050 {
+            DiscreteEnv::reset(&mut env, seed, &mut obs);
+            loop {
+                let a = [ppo.mean(&obs, &mut ws)[0]];
+                let (r, _, trunc) = ContinuousEnv::step(&mut env, &a, &mut obs);
+                total += r;
+                if trunc {
+                    break;
+                }
+            }
+        }
+        let learned = total / 50.0;
+        eprintln!(
+            "coast {coast:.3}, gaussian learned {learned:.3}, log σ {:?}",
+            ppo.log_std
+        );
+        assert!(learned > 0.5 * coast, "learned {learned} vs coast {coast}");
     }
 
     #[test]

@@ -105,6 +105,76 @@ pub fn train_nncs(
     Ok(())
 }
 
+/// Greedy performance on held-out `waypoint` episodes.
+#[derive(Debug, Clone, Serialize)]
+pub struct WaypointEval {
+    pub episodes: u32,
+    pub return_mean: f64,
+    pub delta_v_per_hop_mps: f64,
+    pub miss_median_m: f64,
+    pub miss_p90_m: f64,
+    pub interventions_per_hop: f64,
+}
+
+/// Fly `episodes` held-out `waypoint` episodes (seeds 10⁹ + k) with a
+/// thrust law `act(obs) → thrust (N)`.
+pub fn eval_waypoint(
+    cfg: &WaypointConfig,
+    episodes: u32,
+    mut act: impl FnMut(&[f64]) -> nalgebra::Vector3<f64>,
+) -> Result<WaypointEval, crate::rta::RtaError> {
+    use crate::learn::ppo::ContinuousEnv;
+    let mut env = WaypointEnv::new(cfg.clone())?;
+    let mut obs = [0.0; NNCS_OBS_LEN];
+    let (mut ret, mut dv, mut hops, mut int) = (0.0, 0.0, 0usize, 0u64);
+    let mut misses = Vec::new();
+    let u_max = halo_dynamics::constants::THRUST_MAX_N;
+    for k in 0..episodes as u64 {
+        ContinuousEnv::reset(&mut env, 1_000_000_000 + k, &mut obs);
+        loop {
+            let u = act(&obs) / u_max;
+            let (r, term, trunc) = ContinuousEnv::step(&mut env, &[u.x, u.y, u.z], &mut obs);
+            ret += r;
+            if term || trunc {
+                break;
+            }
+        }
+        dv += env.delta_v_mps();
+        hops += env.misses_m().len();
+        misses.extend_from_slice(env.misses_m());
+        int += env.interventions;
+    }
+    let h = hops.max(1) as f64;
+    Ok(WaypointEval {
+        episodes,
+        return_mean: ret / episodes.max(1) as f64,
+        delta_v_per_hop_mps: dv / h,
+        miss_median_m: percentile(&misses, 50.0),
+        miss_p90_m: percentile(&misses, 90.0),
+        interventions_per_hop: int as f64 / h,
+    })
+}
+
+/// The hand-written comparison for the NNCS: fire the level nearest the
+/// CW correction owed on each axis, with a deadband (no learning).
+pub fn quantised_cw(obs: &[f64]) -> nalgebra::Vector3<f64> {
+    use crate::learn::nncs::LEVELS;
+    let u_max = halo_dynamics::constants::THRUST_MAX_N;
+    // Feature units (0.1 m/s) per full-thrust 1 s pulse.
+    let q = u_max / halo_dynamics::constants::DEPUTY_MASS_KG / 0.1;
+    let axis = |x: f64| {
+        if x.abs() < 0.08 {
+            return 0.0;
+        }
+        LEVELS
+            .iter()
+            .copied()
+            .min_by(|a, b| (x - a * q).abs().total_cmp(&(x - b * q).abs()))
+            .unwrap_or(0.0)
+    };
+    nalgebra::Vector3::new(axis(obs[6]), axis(obs[7]), axis(obs[8])) * u_max
+}
+
 /// An evaluation / training task.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
 #[serde(rename_all = "kebab-case")]
@@ -115,9 +185,13 @@ pub enum Task {
     InspectionMulti,
     /// Camera along body +x: attitude flown by the deputy's pointing
     /// controller and filtered by the attitude RTA.
+    #[value(name = "inspection-6dof")]
+    #[serde(rename = "inspection-6dof")]
     Inspection6dof,
     /// Dock with the chief under the speed limit ([`crate::learn::docking`]).
     Docking,
+    /// The NNCS's own task: reach commanded viewpoints on time ([`crate::learn::nncs`]).
+    Waypoint,
 }
 
 impl Task {
@@ -127,6 +201,7 @@ impl Task {
             Task::InspectionMulti => "inspection-multi",
             Task::Inspection6dof => "inspection-6dof",
             Task::Docking => "docking",
+            Task::Waypoint => "waypoint",
         }
     }
 
@@ -285,11 +360,12 @@ pub fn new_planner(seed: u64) -> Dqn {
 }
 
 /// Nets of a policy being trained.
-pub fn nets(name: &str, planner: &Mlp, nncs: &Mlp) -> Nets {
+pub fn nets(name: &str, planner: &Mlp, nncs: &Mlp, hop_times_s: &[f64]) -> Nets {
     Nets {
         name: name.into(),
         planner: Arc::new(planner.clone()),
         nncs: Arc::new(nncs.clone()),
+        hop_times_s: hop_times_s.to_vec(),
     }
 }
 

@@ -8,10 +8,12 @@
 //! * `multi` (default): `inspection-1v1` plus one deputy_collision row and
 //!   one passively_safe_peer row per sensed neighbour, the fuel limit as a switching constraint, and the
 //!   torque-channel constraints angular_velocity, attitude_sun_exclusion,
-//!   temperature, battery and comm_pointing. Its
-//!   collision barriers keep a 0.5 m margin over the 10 m collision
-//!   distance: with a 1 s zero-order-hold step, a deputy held on the exact
-//!   barrier boundary grazes it by millimetres.
+//!   temperature, battery and comm_pointing. Its deputy_collision barrier
+//!   keeps a 0.5 m margin over the 10 m collision distance (with a 1 s
+//!   zero-order-hold step, a deputy held on the exact barrier boundary
+//!   grazes it by millimetres). Its chief_collision barrier keeps the
+//!   inspection task's 15 m crash radius plus that 0.5 m (margin 5.5 m
+//!   over the 10 m contact distance; operators may lower `margin_m`).
 //! * `docking`: the reference docking constraints, speed_limit (slower
 //!   closer in, v0 + v1·‖p‖) and velocity_x/y/z, without the chief
 //!   collision and keep-out barriers that would forbid docking.
@@ -34,6 +36,9 @@ const R_MAX_M: f64 = 1000.0;
 const V_MAX_MPS: f64 = 1.0;
 /// Margin the `multi` set's collision barriers keep beyond the 10 m collision distance.
 const MARGIN_M: f64 = 0.5;
+/// The `multi` set's chief barrier: the 15 m inspection crash radius
+/// (reference §4) + `MARGIN_M`, over the 10 m contact distance.
+const CRASH_MARGIN_M: f64 = 5.0 + MARGIN_M;
 
 /// The barriers of set `name`, in default priority order (first = rank 1,
 /// relaxed last), and whether the fuel limit applies.
@@ -55,7 +60,7 @@ pub fn build(name: &str, m: &Model) -> Option<(Vec<Box<dyn Barrier>>, bool)> {
         "inspection-1v1" => Some((reference(), false)),
         "multi" => {
             let mut v = reference();
-            v[0] = Box::new(ChiefCollision::with_margin(a, MARGIN_M));
+            v[0] = Box::new(ChiefCollision::with_margin(a, CRASH_MARGIN_M));
             v.insert(1, Box::new(DeputyCollision::with_margin(a, MARGIN_M)));
             v.insert(3, Box::new(PassivelySafePeer::new(m.n)));
             v.push(Box::new(AngularVelocity::new(BODY_RATE_MAX_RADPS)));
