@@ -106,6 +106,9 @@ pub struct TrainArgs {
     /// DQN gradient steps per new decision.
     #[arg(long, default_value_t = 4)]
     pub grad_steps_per_decision: u64,
+    /// DQN: fly the NNCS of this policy set (copied into --out) instead of one trained in --out.
+    #[arg(long, value_name = "DIR")]
+    pub nncs_from: Option<PathBuf>,
     /// DQN: hop durations the planner chooses among, s (default 300,600,1200).
     #[arg(long, value_delimiter = ',', value_name = "S,S,…")]
     pub hop_times: Option<Vec<f64>>,

@@ -411,7 +411,34 @@ fn train_continuous(a: &TrainArgs, obj: &Objective, t0: Instant) -> anyhow::Resu
     Ok(ExitCode::SUCCESS)
 }
 
+/// Missions flown (in parallel) between DQN updates.
+const PLANNER_MISSIONS_PER_BATCH: usize = 2;
+
 fn train_planner(a: TrainArgs, obj: Objective, t0: Instant) -> anyhow::Result<ExitCode> {
+    if let Some(from) = &a.nncs_from {
+        // Share another set's low level: copy its NNCS (and how it was trained).
+        let src = policy::resolve(&from.to_string_lossy())?;
+        let (m, nets) =
+            existing(&src)?.with_context(|| format!("{} has no policy", src.display()))?;
+        let (Some(net), Some(entry)) = (nets.get("nncs"), m.networks.get("nncs")) else {
+            bail!("{} has no nncs network", src.display());
+        };
+        let mut training = m.training.get("nncs").cloned().unwrap_or(json!({}));
+        if let Some(t) = training.as_object_mut() {
+            t.insert("shared_from".into(), json!(m.name));
+        }
+        store_network(
+            &a.out,
+            &obj,
+            "inspection-multi",
+            "nncs",
+            entry.clone(),
+            net,
+            training,
+            a.seed,
+            None,
+        )?;
+    }
     let hop_times = a
         .hop_times
         .clone()
@@ -443,10 +470,9 @@ fn train_planner(a: TrainArgs, obj: Objective, t0: Instant) -> anyhow::Result<Ex
     let base = Scenario::default();
     let pb = bar(a.steps, "train planner (DQN, inspection-multi)");
     pb.set_position(decisions.min(a.steps));
-    let threads = std::thread::available_parallelism()
-        .map(|n| n.get())
-        .unwrap_or(1)
-        .clamp(1, 4);
+    // Missions per batch: fixed (not the core count) so that the same
+    // command trains the same weights on any machine.
+    let threads = PLANNER_MISSIONS_PER_BATCH;
     let mut batch = 0u64;
     while decisions < a.steps {
         let frac = (decisions as f64 / (0.6 * a.steps as f64)).min(1.0);
@@ -643,6 +669,7 @@ fn eval_docking(a: &EvalArgs) -> anyhow::Result<ExitCode> {
         "timeouts": outs.iter().filter(|o| o.outcome == DockingOutcome::Timeout).count(),
         "delta_v_mean_mps": dv.iter().sum::<f64>() / n,
         "delta_v_p90_mps": train::percentile(&dv, 90.0),
+        "delta_v_max_mps": dv.iter().copied().fold(0.0, f64::max),
         "time_to_dock_median_s": (!docked.is_empty()).then(|| train::percentile(&docked, 50.0)),
         "violations": outs.iter().map(|o| o.violations as u64).sum::<u64>(),
         "initial_excess_steps": outs.iter().map(|o| o.initial_excess_steps as u64).sum::<u64>(),
