@@ -76,7 +76,16 @@ pub enum TrainAlgo {
 /// appends a CSV log (train-nncs.csv / train-planner.csv) and updates
 /// manifest.json + weights.safetensors.
 #[derive(Debug, Args)]
-#[command(verbatim_doc_comment)]
+#[command(
+    verbatim_doc_comment,
+    after_help = "Examples (a policy set is a directory; train its NNCS first, then its planner):\n  \
+halo train --task waypoint --algo ppo --steps 1000000 --objective balanced --out models/balanced\n  \
+halo train --task inspection-multi --algo dqn --steps 15000 --objective balanced --out models/balanced\n  \
+halo train --task inspection-multi --algo dqn --steps 12000 --objective fuel-saver --hop-times 1200,2400 \\\n      \
+--nncs-from models/balanced --out models/fuel-saver\n  \
+halo train --task docking --algo ppo --steps 3000000 --out models/docking\n\n\
+Each run checkpoints (--resume continues), appends train-<net>.csv and updates manifest.json + weights.safetensors."
+)]
 pub struct TrainArgs {
     #[arg(long, value_enum)]
     pub task: TrainTask,
@@ -127,7 +136,15 @@ pub struct TrainArgs {
 ///   halo eval --controller baseline --task inspection-multi --episodes 100
 ///   halo eval --controller nmt --task inspection --tumble chaotic
 #[derive(Debug, Args)]
-#[command(verbatim_doc_comment)]
+#[command(
+    verbatim_doc_comment,
+    after_help = "Examples:\n  \
+halo eval --policy balanced --task inspection-multi --episodes 100 --seed 1000 --json\n  \
+halo eval --controller baseline --task inspection-multi --episodes 100 --seed 1000\n  \
+halo eval --controller nmt --task inspection --tumble chaotic\n  \
+halo eval --policy docking --task docking --episodes 100\n  \
+halo eval --policy balanced --task waypoint      # the NNCS alone vs a hand-written CW law"
+)]
 pub struct EvalArgs {
     /// Policy set (name under models/, or a directory); implies --controller nncs.
     #[arg(long)]

@@ -188,9 +188,9 @@ pub enum Task {
     #[value(name = "inspection-6dof")]
     #[serde(rename = "inspection-6dof")]
     Inspection6dof,
-    /// Dock with the chief under the speed limit ([`crate::learn::docking`]).
+    /// Dock with the chief under the speed limit (learn/docking.rs).
     Docking,
-    /// The NNCS's own task: reach commanded viewpoints on time ([`crate::learn::nncs`]).
+    /// The NNCS's own task: reach commanded viewpoints on time (learn/nncs.rs).
     Waypoint,
 }
 
