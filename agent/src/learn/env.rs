@@ -1,7 +1,8 @@
 //! The translational inspection task (reference §5) as a Gymnasium-style
 //! environment: `reset(seed) -> obs`, `step(action) -> (obs, reward,
 //! terminated, truncated, info)`, and [`VecEnv`] over many copies with
-//! automatic reset.
+//! automatic reset. [`MultiInspectionEnv`] is the multi-agent variant: K
+//! deputies sharing coverage, one action and one reward per deputy.
 //!
 //! Physics is the dynamics server's own code: the exact discrete CWH step
 //! ([`CwhStep`], zero-order-hold thrust), the reference sun
@@ -382,6 +383,141 @@ impl InspectionEnv {
     pub fn episode_delta_v_mps(&self) -> f64 {
         self.delta_v_mps
     }
+
+    /// Which points have been seen (by this deputy, or shared into it).
+    pub fn seen(&self) -> &[bool] {
+        &self.seen
+    }
+
+    /// Mark the points `seen` by others as seen here too, without reward:
+    /// the coverage a fleet shares.
+    pub fn share_seen(&mut self, seen: &[bool]) {
+        for (s, o) in self.seen.iter_mut().zip(seen) {
+            if *o && !*s {
+                *s = true;
+                self.seen_count += 1;
+            }
+        }
+    }
+}
+
+/// The multi-agent inspection task (`inspection-multi`, reference §5):
+/// K deputies (3 by default) around one chief share coverage of its
+/// points. Every deputy is an [`InspectionEnv`] with the same chief and
+/// sun; after each step the union of what they have seen is shared with
+/// all. A deputy's reward is its own reference reward: +0.01 per point it
+/// saw that nobody had seen before this step (two deputies that see a
+/// point in the same step both count it), −Δv. Everyone gets +1 when the
+/// fleet reaches the success count. A crash, leaving the bounds, or two
+/// deputies closer than `collision_m` ends the episode for all, with −1
+/// for those involved.
+#[derive(Debug, Clone)]
+pub struct MultiInspectionEnv {
+    agents: Vec<InspectionEnv>,
+    union: Vec<bool>,
+    pub collision_m: f64,
+}
+
+impl MultiInspectionEnv {
+    pub fn new(cfg: InspectionConfig, deputies: usize) -> Self {
+        let agents: Vec<InspectionEnv> = (0..deputies.max(1))
+            .map(|_| InspectionEnv::new(cfg.clone()))
+            .collect();
+        Self {
+            union: vec![false; INSPECTION_POINTS],
+            agents,
+            collision_m: COLLISION_DISTANCE_M,
+        }
+    }
+
+    pub fn agents(&self) -> &[InspectionEnv] {
+        &self.agents
+    }
+
+    /// Points the fleet has seen.
+    pub fn points_seen(&self) -> usize {
+        self.union.iter().filter(|s| **s).count()
+    }
+
+    fn share(&mut self) {
+        for a in &self.agents {
+            for (u, s) in self.union.iter_mut().zip(a.seen()) {
+                *u |= *s;
+            }
+        }
+        for a in self.agents.iter_mut() {
+            a.share_seen(&self.union);
+        }
+    }
+
+    /// Start an episode: each deputy at its own random start, one common
+    /// sun angle; the same seed gives the same episode.
+    pub fn reset(&mut self, seed: u64) -> Vec<[f64; OBS_LEN]> {
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let sun: f64 = rng.random_range(0.0..std::f64::consts::TAU);
+        let k = self.agents.len() as u64;
+        for (i, a) in self.agents.iter_mut().enumerate() {
+            a.reset(seed.wrapping_mul(k + 1).wrapping_add(i as u64 + 1));
+            let x = *a.state();
+            a.reset_to(x, sun);
+        }
+        self.union.iter_mut().for_each(|u| *u = false);
+        self.share();
+        self.agents.iter().map(|a| a.observe()).collect()
+    }
+
+    /// Start from given deputy states and sun angle (known trajectories).
+    pub fn reset_to(&mut self, xs: &[State6], sun_theta0_rad: f64) -> Vec<[f64; OBS_LEN]> {
+        for (a, x) in self.agents.iter_mut().zip(xs) {
+            a.reset_to(*x, sun_theta0_rad);
+        }
+        self.union.iter_mut().for_each(|u| *u = false);
+        self.share();
+        self.agents.iter().map(|a| a.observe()).collect()
+    }
+
+    /// Step every deputy with its action (missing actions coast).
+    pub fn step(&mut self, actions: &[Action]) -> (Vec<[f64; OBS_LEN]>, Vec<StepInfo>) {
+        let coast = Action::Discrete(13);
+        let mut infos: Vec<StepInfo> = self
+            .agents
+            .iter_mut()
+            .enumerate()
+            .map(|(i, a)| a.step(*actions.get(i).unwrap_or(&coast)).1)
+            .collect();
+        self.share();
+        let n = self.agents.len();
+        let mut hit = vec![false; n];
+        for i in 0..n {
+            for j in i + 1..n {
+                let d = (self.agents[i].state() - self.agents[j].state())
+                    .fixed_rows::<3>(0)
+                    .norm();
+                if d < self.collision_m {
+                    hit[i] = true;
+                    hit[j] = true;
+                }
+            }
+        }
+        let success = self.points_seen() >= self.agents[0].config().success_points;
+        let ended = success || hit.iter().any(|h| *h) || infos.iter().any(|f| f.terminated);
+        for (k, f) in infos.iter_mut().enumerate() {
+            if hit[k] && f.outcome != Outcome::Crash {
+                f.reward -= 1.0;
+                f.outcome = Outcome::Crash;
+            }
+            if success && f.outcome != Outcome::Success && f.outcome != Outcome::Crash {
+                f.reward += 1.0;
+                f.outcome = Outcome::Success;
+            }
+            f.points_seen = self.points_seen() as u32;
+            if ended {
+                f.terminated = true;
+                f.truncated = false;
+            }
+        }
+        (self.agents.iter().map(|a| a.observe()).collect(), infos)
+    }
 }
 
 /// Many environments stepped together; a finished one is reset with the
@@ -652,5 +788,58 @@ mod tests {
         env.step(Action::Discrete(13));
         assert!((env.points_hill[0] - p0).norm() > 1e-3);
         assert!((env.points_hill[0].norm() - INSPECTION_SPHERE_RADIUS_M).abs() < 1e-9);
+    }
+
+    #[test]
+    fn multi_agent_env_shares_coverage_and_is_deterministic() {
+        let run = |seed| {
+            let mut env = MultiInspectionEnv::new(InspectionConfig::default(), 3);
+            let mut obs = env.reset(seed);
+            let mut total = [0.0; 3];
+            for t in 0..60u8 {
+                let acts: Vec<Action> = (0..3u8)
+                    .map(|i| Action::Discrete((t + 7 * i) % 27))
+                    .collect();
+                let (o, infos) = env.step(&acts);
+                obs = o;
+                for (k, f) in infos.iter().enumerate() {
+                    total[k] += f.reward;
+                }
+                // Every deputy knows what the fleet has seen.
+                let fleet = env.points_seen();
+                for a in env.agents() {
+                    assert_eq!(a.seen().iter().filter(|s| **s).count(), fleet);
+                }
+                assert!(infos.iter().all(|f| f.points_seen as usize == fleet));
+                if infos[0].terminated {
+                    break;
+                }
+            }
+            (obs, total, env.points_seen())
+        };
+        let a = run(5);
+        assert_eq!(a, run(5));
+        assert_ne!(a.0, run(6).0);
+        // The fleet saw some points (its starts already show some).
+        assert!(a.2 > 0);
+    }
+
+    #[test]
+    fn deputies_closer_than_10_m_end_the_episode_with_a_penalty() {
+        let mut env = MultiInspectionEnv::new(InspectionConfig::default(), 2);
+        let a = State6::new(60.0, 0.0, 0.0, 0.0, 0.0, 0.0);
+        let b = State6::new(60.0, 5.0, 0.0, 0.0, 0.0, 0.0);
+        env.reset_to(&[a, b], 0.0);
+        let (_, infos) = env.step(&[Action::Discrete(13), Action::Discrete(13)]);
+        for f in &infos {
+            assert!(f.terminated);
+            assert_eq!(f.outcome, Outcome::Crash);
+            assert!(f.reward < -0.9, "{}", f.reward);
+        }
+        // Far apart: nothing ends.
+        let b = State6::new(-60.0, 0.0, 0.0, 0.0, 0.0, 0.0);
+        env.reset_to(&[a, b], 0.0);
+        let (_, infos) = env.step(&[Action::Discrete(13), Action::Discrete(13)]);
+        assert!(infos.iter().all(|f| !f.terminated));
     }
 }
