@@ -139,6 +139,9 @@ pub struct InspectionEnv {
     steps: u32,
     delta_v_mps: f64,
     done: bool,
+    /// Camera boresight in Hill's frame when not pointed at the chief
+    /// (set by the 6-DOF task each step).
+    boresight_hill: Option<Vector3<f64>>,
 }
 
 /// Uniform direction on the unit sphere.
@@ -173,8 +176,15 @@ impl InspectionEnv {
             steps: 0,
             delta_v_mps: 0.0,
             done: true,
+            boresight_hill: None,
             cfg,
         }
+    }
+
+    /// Point the camera along `b` (Hill's frame) instead of at the chief;
+    /// `None` restores chief pointing.
+    pub fn set_boresight_hill(&mut self, b: Option<Vector3<f64>>) {
+        self.boresight_hill = b.filter(|v| v.norm() > 0.0).map(|v| v.normalize());
     }
 
     pub fn config(&self) -> &InspectionConfig {
@@ -251,7 +261,7 @@ impl InspectionEnv {
         if d <= 0.0 {
             return 0;
         }
-        let boresight = -r / d;
+        let boresight = self.boresight_hill.unwrap_or(-r / d);
         let sun = self.sun();
         let mut new = 0;
         for (p, s) in self.points_hill.iter().zip(self.seen.iter_mut()) {

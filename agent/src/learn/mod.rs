@@ -2,7 +2,10 @@
 //! control system, trained in Rust, shipped as policy files.
 //!
 //! * [`env`]: the reference translational inspection task (Gymnasium-style,
-//!   vectorised) on the dynamics server's own physics;
+//!   vectorised; and its multi-agent variant) on the dynamics server's
+//!   own physics;
+//! * [`env6`]: the 6-DOF inspection task (body camera, reaction wheels,
+//!   torque actions);
 //! * [`nncs`]: the low-level NNCS's observation and action, and its
 //!   `waypoint` training task (RTA in the loop, intervention penalty);
 //! * [`docking`]: the reference docking task and its evaluation;
@@ -19,6 +22,7 @@
 pub mod docking;
 pub mod dqn;
 pub mod env;
+pub mod env6;
 pub mod mlp;
 pub mod nncs;
 pub mod planner;
