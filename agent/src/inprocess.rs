@@ -60,6 +60,16 @@ impl Mission {
         })
     }
 
+    /// Every deputy flies `sc.agents.controller`, sharing `nets` (the
+    /// `nncs` controller's networks, if any).
+    pub fn with_nets(sc: &Scenario, nets: Option<&Nets>) -> Result<Self, SetupError> {
+        let kind = sc.agents.controller;
+        Self::new(sc, |id| {
+            let c = Controller::with_nets(kind, sc, nets)?;
+            FlightSoftware::with_controller(id, c, nets.cloned(), sc)
+        })
+    }
+
     /// Has the mission ended (time up, or coverage reached when that ends it)?
     pub fn done(&self) -> bool {
         self.world.tick >= self.max_ticks
@@ -126,11 +136,7 @@ pub fn fly(sc: &Scenario) -> Result<InProcessRun, SetupError> {
 
 /// As [`fly`], with the `nncs` controller's networks given.
 pub fn fly_with(sc: &Scenario, nets: Option<&Nets>) -> Result<InProcessRun, SetupError> {
-    let kind = sc.agents.controller;
-    let mut m = Mission::new(sc, |id| {
-        let c = Controller::with_nets(kind, sc, nets)?;
-        FlightSoftware::with_controller(id, c, nets.cloned(), sc)
-    })?;
+    let mut m = Mission::with_nets(sc, nets)?;
     while !m.done() {
         m.step();
     }

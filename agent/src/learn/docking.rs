@@ -104,13 +104,6 @@ pub struct DockingEnv {
     pub outcome: DockingOutcome,
 }
 
-fn unit(rng: &mut ChaCha8Rng) -> Vector3<f64> {
-    let z: f64 = rng.random_range(-1.0..1.0);
-    let phi: f64 = rng.random_range(0.0..std::f64::consts::TAU);
-    let rho = (1.0 - z * z).sqrt();
-    Vector3::new(rho * phi.cos(), rho * phi.sin(), z)
-}
-
 impl DockingEnv {
     pub fn new(cfg: DockingConfig) -> Result<Self, crate::rta::RtaError> {
         let rta = match &cfg.rta {
@@ -196,8 +189,8 @@ impl DiscreteEnv for DockingEnv {
     }
     fn reset(&mut self, seed: u64, obs: &mut [f64]) {
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
-        let r = unit(&mut rng) * rng.random_range(100.0..=150.0);
-        let v = unit(&mut rng) * rng.random_range(0.0..=0.8);
+        let r = crate::learn::env::unit_vector(&mut rng) * rng.random_range(100.0..=150.0);
+        let v = crate::learn::env::unit_vector(&mut rng) * rng.random_range(0.0..=0.8);
         self.reset_to(State6::new(r.x, r.y, r.z, v.x, v.y, v.z), obs);
     }
     fn step(&mut self, action: usize, obs: &mut [f64]) -> (f64, bool, bool) {

@@ -145,7 +145,7 @@ pub struct InspectionEnv {
 }
 
 /// Uniform direction on the unit sphere.
-fn unit_vector(rng: &mut ChaCha8Rng) -> Vector3<f64> {
+pub(crate) fn unit_vector(rng: &mut ChaCha8Rng) -> Vector3<f64> {
     let z: f64 = rng.random_range(-1.0..1.0);
     let phi: f64 = rng.random_range(0.0..std::f64::consts::TAU);
     let rho = (1.0 - z * z).sqrt();

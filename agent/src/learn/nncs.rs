@@ -178,14 +178,6 @@ pub struct WaypointEnv {
     done: bool,
 }
 
-/// Uniform direction on the unit sphere.
-fn unit(rng: &mut ChaCha8Rng) -> Vector3<f64> {
-    let z: f64 = rng.random_range(-1.0..1.0);
-    let phi: f64 = rng.random_range(0.0..std::f64::consts::TAU);
-    let rho = (1.0 - z * z).sqrt();
-    Vector3::new(rho * phi.cos(), rho * phi.sin(), z)
-}
-
 impl WaypointEnv {
     pub fn new(cfg: WaypointConfig) -> Result<Self, crate::rta::RtaError> {
         let model = Model::reference(NNCS_STEP_S);
@@ -273,8 +265,8 @@ impl DiscreteEnv for WaypointEnv {
 
     fn reset(&mut self, seed: u64, obs: &mut [f64]) {
         self.rng = ChaCha8Rng::seed_from_u64(seed);
-        let r = unit(&mut self.rng) * self.rng.random_range(50.0..=100.0);
-        let v = unit(&mut self.rng) * self.rng.random_range(0.0..=0.3);
+        let r = crate::learn::env::unit_vector(&mut self.rng) * self.rng.random_range(50.0..=100.0);
+        let v = crate::learn::env::unit_vector(&mut self.rng) * self.rng.random_range(0.0..=0.3);
         self.x = State6::new(r.x, r.y, r.z, v.x, v.y, v.z);
         self.sun_theta0 = self.rng.random_range(0.0..std::f64::consts::TAU);
         self.t_s = 0.0;

@@ -385,11 +385,7 @@ pub struct EpisodeOutcome {
 
 /// Fly one evaluation episode.
 pub fn episode(sc: &Scenario, nets: Option<&Nets>) -> Result<EpisodeOutcome, SetupError> {
-    let kind = sc.agents.controller;
-    let mut m = Mission::new(sc, |id| {
-        let c = Controller::with_nets(kind, sc, nets)?;
-        FlightSoftware::with_controller(id, c, nets.cloned(), sc)
-    })?;
+    let mut m = Mission::with_nets(sc, nets)?;
     while !m.done() {
         m.step();
     }
