@@ -22,15 +22,15 @@
 //! of bounds.
 
 use crate::learn::mlp::{Mlp, Workspace};
-use crate::learn::nncs::{nncs_thrust, NNCS_ACTIONS, NNCS_HEADS};
+use crate::learn::nncs::{filter_in_loop, nncs_thrust, NNCS_ACTIONS, NNCS_HEADS};
 use crate::learn::policy::NetworkSpec;
 use crate::learn::ppo::{greedy_action, DiscreteEnv};
-use crate::rta::constraint::{Model, RtaState};
+use crate::rta::constraint::Model;
 use crate::rta::Rta;
 use halo_dynamics::constants::*;
 use halo_dynamics::cwh::{CwhStep, State6};
 use nalgebra::Vector3;
-use rand::{Rng, SeedableRng};
+use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
@@ -189,9 +189,8 @@ impl DiscreteEnv for DockingEnv {
     }
     fn reset(&mut self, seed: u64, obs: &mut [f64]) {
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
-        let r = crate::learn::env::unit_vector(&mut rng) * rng.random_range(100.0..=150.0);
-        let v = crate::learn::env::unit_vector(&mut rng) * rng.random_range(0.0..=0.8);
-        self.reset_to(State6::new(r.x, r.y, r.z, v.x, v.y, v.z), obs);
+        let x = crate::learn::env::random_start(&mut rng, (100.0, 150.0), (0.0, 0.8));
+        self.reset_to(x, obs);
     }
     fn step(&mut self, action: usize, obs: &mut [f64]) -> (f64, bool, bool) {
         if self.outcome != DockingOutcome::Running {
@@ -201,26 +200,13 @@ impl DiscreteEnv for DockingEnv {
         let u_des = nncs_thrust(action, THRUST_MAX_N);
         let mut reward = -0.001;
         let r0 = self.x.fixed_rows::<3>(0).norm();
-        let u = match self.rta.as_mut() {
-            Some(rta) => {
-                let s = RtaState {
-                    r_hill_m: self.x.fixed_rows::<3>(0).into_owned(),
-                    v_hill_mps: self.x.fixed_rows::<3>(3).into_owned(),
-                    sun_hill: Vector3::x(),
-                    temperature_k: 290.0,
-                    battery_j: 1.0,
-                    battery_capacity_j: 1.0,
-                    ..Default::default()
-                };
-                let d = rta.filter(&s, &u_des);
-                if d.intervened {
-                    self.interventions += 1;
-                    reward -= self.cfg.rta_weight * d.deviation_n / THRUST_MAX_N;
-                }
-                Vector3::from(d.u_act)
-            }
-            None => u_des,
-        };
+        // Sun and fuel play no part in the docking set.
+        let (u, deviation) =
+            filter_in_loop(self.rta.as_mut(), &self.x, Vector3::x(), 0.0, 0.0, u_des);
+        if let Some(dev) = deviation {
+            self.interventions += 1;
+            reward -= self.cfg.rta_weight * dev;
+        }
         self.x = self.cwh.step(&self.x, &u);
         self.steps += 1;
         let dv = u.norm() * DOCKING_STEP_S / DEPUTY_MASS_KG;

@@ -145,11 +145,23 @@ pub struct InspectionEnv {
 }
 
 /// Uniform direction on the unit sphere.
-pub(crate) fn unit_vector(rng: &mut ChaCha8Rng) -> Vector3<f64> {
+fn unit_vector(rng: &mut ChaCha8Rng) -> Vector3<f64> {
     let z: f64 = rng.random_range(-1.0..1.0);
     let phi: f64 = rng.random_range(0.0..std::f64::consts::TAU);
     let rho = (1.0 - z * z).sqrt();
     Vector3::new(rho * phi.cos(), rho * phi.sin(), z)
+}
+
+/// A start state at distance ~ U[r0, r1] m and speed ~ U[v0, v1] m/s, both
+/// in uniformly random directions (the reference start distributions).
+pub(crate) fn random_start(
+    rng: &mut ChaCha8Rng,
+    (r0, r1): (f64, f64),
+    (v0, v1): (f64, f64),
+) -> State6 {
+    let r = unit_vector(rng) * rng.random_range(r0..=r1);
+    let v = unit_vector(rng) * rng.random_range(v0..=v1);
+    State6::new(r.x, r.y, r.z, v.x, v.y, v.z)
 }
 
 impl InspectionEnv {
@@ -203,11 +215,7 @@ impl InspectionEnv {
     /// Start an episode: the same seed gives the same episode.
     pub fn reset(&mut self, seed: u64) -> [f64; OBS_LEN] {
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
-        let (r0, r1) = self.cfg.start_radius_m;
-        let (v0, v1) = self.cfg.start_speed_mps;
-        let r = unit_vector(&mut rng) * rng.random_range(r0..=r1);
-        let v = unit_vector(&mut rng) * rng.random_range(v0..=v1);
-        self.x = State6::new(r.x, r.y, r.z, v.x, v.y, v.z);
+        self.x = random_start(&mut rng, self.cfg.start_radius_m, self.cfg.start_speed_mps);
         self.sun_theta0 = rng.random_range(0.0..std::f64::consts::TAU);
         let n = MEAN_MOTION_RADPS;
         self.chief = initial_body(

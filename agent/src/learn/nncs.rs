@@ -124,6 +124,36 @@ pub fn nncs_obs(
     ]
 }
 
+/// The RTA in a training loop: filter `u_des` for the deputy at `x_hill`
+/// (no thermal or power limits in play). Returns the thrust flown and,
+/// when the filter intervened, ‖u_act − u_des‖/u_max (for the penalty).
+pub(crate) fn filter_in_loop(
+    rta: Option<&mut Rta>,
+    x_hill: &State6,
+    sun_hill: Vector3<f64>,
+    delta_v_used_mps: f64,
+    t_s: f64,
+    u_des: Vector3<f64>,
+) -> (Vector3<f64>, Option<f64>) {
+    let Some(rta) = rta else {
+        return (u_des, None);
+    };
+    let s = RtaState {
+        r_hill_m: x_hill.fixed_rows::<3>(0).into_owned(),
+        v_hill_mps: x_hill.fixed_rows::<3>(3).into_owned(),
+        sun_hill,
+        delta_v_used_mps,
+        t_s,
+        temperature_k: 290.0,
+        battery_j: 1.0,
+        battery_capacity_j: 1.0,
+        ..Default::default()
+    };
+    let d = rta.filter(&s, &u_des);
+    let deviation = d.intervened.then(|| d.deviation_n / THRUST_MAX_N);
+    (Vector3::from(d.u_act), deviation)
+}
+
 /// Thrust of a multi-discrete NNCS action index, N (Hill's axes).
 pub fn nncs_thrust(action: usize, u_max_n: f64) -> Vector3<f64> {
     let l = LEVELS.len();
@@ -265,9 +295,7 @@ impl DiscreteEnv for WaypointEnv {
 
     fn reset(&mut self, seed: u64, obs: &mut [f64]) {
         self.rng = ChaCha8Rng::seed_from_u64(seed);
-        let r = crate::learn::env::unit_vector(&mut self.rng) * self.rng.random_range(50.0..=100.0);
-        let v = crate::learn::env::unit_vector(&mut self.rng) * self.rng.random_range(0.0..=0.3);
-        self.x = State6::new(r.x, r.y, r.z, v.x, v.y, v.z);
+        self.x = crate::learn::env::random_start(&mut self.rng, (50.0, 100.0), (0.0, 0.3));
         self.sun_theta0 = self.rng.random_range(0.0..std::f64::consts::TAU);
         self.t_s = 0.0;
         self.hop = 0;
@@ -324,28 +352,19 @@ impl WaypointEnv {
         let t_go = self.t_arrive_s - self.t_s;
         let owed_before = (t_go > COAST_S)
             .then(|| transfer_dv(MEAN_MOTION_RADPS, &self.r(), &self.v(), &self.r_wp, t_go).norm());
-        let u = match self.rta.as_mut() {
-            Some(rta) => {
-                let s = RtaState {
-                    r_hill_m: self.x.fixed_rows::<3>(0).into_owned(),
-                    v_hill_mps: self.x.fixed_rows::<3>(3).into_owned(),
-                    sun_hill: sun_hill(self.sun_theta0, MEAN_MOTION_RADPS, self.t_s),
-                    delta_v_used_mps: self.delta_v_mps,
-                    t_s: self.t_s,
-                    temperature_k: 290.0,
-                    battery_j: 1.0,
-                    battery_capacity_j: 1.0,
-                    ..Default::default()
-                };
-                let d = rta.filter(&s, &u_des);
-                if d.intervened {
-                    self.interventions += 1;
-                    reward -= cfg.rta_weight * d.deviation_n / THRUST_MAX_N;
-                }
-                Vector3::from(d.u_act)
-            }
-            None => u_des,
-        };
+        let sun = sun_hill(self.sun_theta0, MEAN_MOTION_RADPS, self.t_s);
+        let (u, deviation) = filter_in_loop(
+            self.rta.as_mut(),
+            &self.x,
+            sun,
+            self.delta_v_mps,
+            self.t_s,
+            u_des,
+        );
+        if let Some(dev) = deviation {
+            self.interventions += 1;
+            reward -= cfg.rta_weight * dev;
+        }
         self.x = self.cwh.step(&self.x, &u);
         self.t_s += NNCS_STEP_S;
         let dv = u.norm() * NNCS_STEP_S / DEPUTY_MASS_KG;

@@ -264,40 +264,47 @@ pub fn planner_episode(
         )
     };
     let mut seen_len = vec![0usize; sc.agents.count as usize + 1];
+    let ids: Vec<DeputyId> = m.crew.keys().copied().collect();
     while !m.done() {
         m.step();
-        let ids: Vec<DeputyId> = m.crew.keys().copied().collect();
-        for id in ids {
-            let snap = match m.crew.get(&id) {
-                Some(f) => snapshot(&m, id, f),
-                None => continue,
-            };
-            let Some(log) = m
+        for &id in &ids {
+            let k = id.0 as usize;
+            // Snapshot only at the ticks where this deputy's planner decided.
+            let logged = m
                 .crew
                 .get_mut(&id)
                 .and_then(|f| f.controller.guidance_mut())
                 .and_then(|g| g.planner_log_mut())
-            else {
+                .map_or(0, |log| log.len());
+            if logged <= seen_len[k] {
+                continue;
+            }
+            let Some(snap) = m.crew.get(&id).map(|f| snapshot(&m, id, f)) else {
                 continue;
             };
-            let k = id.0 as usize;
-            for d in log.iter_mut().skip(seen_len[k]) {
-                (
-                    d.known_points,
-                    d.delta_v_mps,
-                    d.interventions,
-                    d.keep_out_entries,
-                ) = snap;
+            if let Some(log) = m
+                .crew
+                .get_mut(&id)
+                .and_then(|f| f.controller.guidance_mut())
+                .and_then(|g| g.planner_log_mut())
+            {
+                for d in log.iter_mut().skip(seen_len[k]) {
+                    (
+                        d.known_points,
+                        d.delta_v_mps,
+                        d.interventions,
+                        d.keep_out_entries,
+                    ) = snap;
+                }
             }
-            seen_len[k] = log.len();
+            seen_len[k] = logged;
         }
     }
     let success = m.world.coverage_fraction() >= sc.mission.coverage_target;
     let end_t = m.world.t_s;
     let mut finals = Vec::new();
     let mut logs: Vec<Vec<PlannerDecision>> = Vec::new();
-    let ids: Vec<DeputyId> = m.crew.keys().copied().collect();
-    for id in ids {
+    for &id in &ids {
         let snap = match m.crew.get(&id) {
             Some(f) => snapshot(&m, id, f),
             None => continue,
