@@ -23,6 +23,12 @@ fn shipped_inspection_policies_fly_short_missions_safely_to_full_coverage() {
             assert_eq!(o.violations, 0, "{name} seed {seed}: {o:?}");
             assert!(o.success, "{name} seed {seed}: {o:?}");
         }
+        // The planners trained on 1-, 2- and 3-deputy missions: one deputy alone succeeds too.
+        let sc = Task::Inspection.scenario(&base, 103, None, None);
+        assert_eq!(sc.agents.count, 1);
+        let o = episode(&sc, Some(&nets)).unwrap();
+        eprintln!("{name} alone: {o:?}");
+        assert!(o.success && o.violations == 0, "{name} alone: {o:?}");
     }
 }
 

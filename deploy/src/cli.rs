@@ -58,6 +58,13 @@ pub enum TrainTask {
     InspectionMulti,
     /// Dock with the chief under the speed limit (trains the `docking` network of a docking policy).
     Docking,
+    /// Flat comparison: one PPO network flies the whole single-deputy translational
+    /// inspection (reference reward, 10 s steps; trains the `inspection` network).
+    Inspection,
+    /// Flat comparison: one PPO network flies thrust and reaction-wheel torque of
+    /// the 6-DOF inspection (body camera; trains the `inspection-6dof` network).
+    #[value(name = "inspection-6dof")]
+    Inspection6dof,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
@@ -70,21 +77,24 @@ pub enum TrainAlgo {
 /// its NNCS first, then its planner, which flies every hop with that NNCS:
 ///
 ///   halo train --task waypoint --algo ppo --steps 1000000 --objective balanced --out models/balanced
-///   halo train --task inspection-multi --algo dqn --steps 20000 --objective balanced --out models/balanced
+///   halo train --task inspection-multi --algo dqn --steps 15000 --agents 1,2,3 --out models/balanced
 ///
-/// Each writes a checkpoint every few updates (`--resume` continues from it),
-/// appends a CSV log (train-nncs.csv / train-planner.csv) and updates
-/// manifest.json + weights.safetensors.
+/// Each writes a checkpoint every few updates (`--resume` continues from it
+/// and its CSV log; a fresh run starts the log afresh), writes a CSV log
+/// (train-<network>.csv) and updates manifest.json + weights.safetensors.
 #[derive(Debug, Args)]
 #[command(
     verbatim_doc_comment,
     after_help = "Examples (a policy set is a directory; train its NNCS first, then its planner):\n  \
 halo train --task waypoint --algo ppo --steps 1000000 --objective balanced --out models/balanced\n  \
-halo train --task inspection-multi --algo dqn --steps 15000 --objective balanced --out models/balanced\n  \
+halo train --task inspection-multi --algo dqn --steps 15000 --objective balanced --agents 1,2,3 --out models/balanced\n  \
 halo train --task inspection-multi --algo dqn --steps 12000 --objective fuel-saver --hop-times 1200,2400 \\\n      \
---nncs-from models/balanced --out models/fuel-saver\n  \
+--agents 1,2,3 --nncs-from models/balanced --out models/fuel-saver\n  \
 halo train --task docking --algo ppo --steps 3000000 --out models/docking\n\n\
-Each run checkpoints (--resume continues), appends train-<net>.csv and updates manifest.json + weights.safetensors."
+Flat comparisons (one network from observation to action, the reference task and reward):\n  \
+halo train --task inspection --algo ppo --steps 5000000 --out models/ppo-inspection\n  \
+halo train --task inspection-6dof --algo ppo --steps 5000000 --rta inspection-1v1 --out models/ppo-6dof-rta\n\n\
+Each run checkpoints (--resume continues), writes train-<net>.csv and updates manifest.json + weights.safetensors."
 )]
 pub struct TrainArgs {
     #[arg(long, value_enum)]
@@ -121,12 +131,19 @@ pub struct TrainArgs {
     /// DQN: hop durations the planner chooses among, s (default 300,600,1200).
     #[arg(long, value_delimiter = ',', value_name = "S,S,…")]
     pub hop_times: Option<Vec<f64>>,
-    /// DQN: deputies per training mission (default 3).
-    #[arg(long)]
-    pub agents: Option<u32>,
-    /// DQN: chief tumble mode of the training missions.
+    /// DQN: deputies per training mission (default 3). A list (e.g. 1,2,3)
+    /// cycles through its counts mission by mission, so one planner learns
+    /// to fly alone and in a fleet.
+    #[arg(long, value_delimiter = ',', value_name = "K,K,…")]
+    pub agents: Vec<u32>,
+    /// DQN and flat tasks: chief tumble mode of the training episodes.
     #[arg(long, value_enum)]
     pub tumble: Option<TumbleMode>,
+    /// Flat tasks (inspection, inspection-6dof): RTA set in the training loop,
+    /// e.g. inspection-1v1, with its intervention penalty (default off, the
+    /// reference task). The waypoint and docking tasks always train with theirs.
+    #[arg(long, value_name = "SET")]
+    pub rta: Option<String>,
 }
 
 /// `halo eval`: seeded missions flown in this process by the real flight
@@ -173,6 +190,10 @@ pub struct EvalArgs {
     /// Store the result in the policy's manifest (metrics.<task>).
     #[arg(long)]
     pub write_metrics: bool,
+    /// Also write every episode's outcome to FILE, one JSON object per line
+    /// in seed order (for paired comparisons between policies on the same seeds).
+    #[arg(long, value_name = "FILE")]
+    pub per_episode: Option<PathBuf>,
     #[arg(long)]
     pub json: bool,
 }

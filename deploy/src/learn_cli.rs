@@ -35,14 +35,32 @@ fn bar(len: u64, what: &str) -> ProgressBar {
     pb
 }
 
+/// The git revision of the checkout this binary was built from (not the
+/// working directory's), with `+dirty` when it has uncommitted changes;
+/// `unknown` without git or the checkout.
 fn git_rev() -> String {
-    std::process::Command::new("git")
-        .args(["rev-parse", "--short=12", "HEAD"])
-        .output()
-        .ok()
+    let src = env!("CARGO_MANIFEST_DIR");
+    let git = |args: &[&str]| {
+        std::process::Command::new("git")
+            .arg("-C")
+            .arg(src)
+            .args(args)
+            .output()
+            .ok()
+    };
+    let Some(rev) = git(&["rev-parse", "--short=12", "HEAD"])
         .filter(|o| o.status.success())
         .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string())
-        .unwrap_or_else(|| "unknown".into())
+    else {
+        return "unknown".into();
+    };
+    let dirty = git(&["status", "--porcelain", "--untracked-files=no"])
+        .is_some_and(|o| o.status.success() && !o.stdout.is_empty());
+    if dirty {
+        format!("{rev}+dirty")
+    } else {
+        rev
+    }
 }
 
 /// The networks and manifest already in `dir` (no spec check), if any.
@@ -86,13 +104,15 @@ fn store_network(
                     .map(|s| s.to_string_lossy().to_string())
                     .unwrap_or_else(|| obj.name.clone()),
                 task: task.into(),
-                description: if task == "docking" {
-                    "docking policy: PPO neural-network controller, docking RTA in the loop".into()
-                } else {
-                    format!(
+                description: match task {
+                    "docking" => "docking policy: PPO neural-network controller, docking RTA in the loop".into(),
+                    "inspection" | "inspection-6dof" => format!(
+                        "flat {task} policy: one PPO network from observation to action every 10 s (reference reward), for comparison"
+                    ),
+                    _ => format!(
                         "hierarchical inspection policy set, objective {:?}: DQN viewpoint planner + PPO neural-network controller",
                         obj.name
-                    )
+                    ),
                 },
                 networks: BTreeMap::new(),
                 training: json!({}),
@@ -118,11 +138,15 @@ fn store_network(
     Ok(Policy::save(dir, m, &nets)?)
 }
 
-fn csv_log(path: &Path, header: &str) -> anyhow::Result<std::fs::File> {
-    let new = !path.exists();
+/// The training log at `path`: continued when `resumed` (the run picks up
+/// from a checkpoint), else started afresh so one log is one training.
+fn csv_log(path: &Path, header: &str, resumed: bool) -> anyhow::Result<std::fs::File> {
+    let new = !resumed || !path.exists();
     let mut f = std::fs::OpenOptions::new()
         .create(true)
-        .append(true)
+        .write(true)
+        .append(resumed)
+        .truncate(!resumed)
         .open(path)
         .with_context(|| format!("opening {}", path.display()))?;
     if new {
@@ -259,7 +283,8 @@ fn run_ppo<E: halo_agent::learn::ppo::DiscreteEnv>(
     t0: Instant,
 ) -> anyhow::Result<Ppo> {
     let ckpt = a.out.join(format!("{net}.checkpoint.safetensors"));
-    if a.resume && ckpt.is_file() {
+    let resumed = a.resume && ckpt.is_file();
+    if resumed {
         ppo_restore(&ckpt, &mut ppo)?;
         eprintln!(
             "resuming from {} at step {}",
@@ -270,6 +295,7 @@ fn run_ppo<E: halo_agent::learn::ppo::DiscreteEnv>(
     let mut log = csv_log(
         &a.out.join(format!("train-{net}.csv")),
         "steps,episodes,mean_return,wall_s",
+        resumed,
     )?;
     let pb = bar(a.steps, &format!("train {net} (PPO)"));
     pb.set_position(ppo.steps_done.min(a.steps));
@@ -340,6 +366,30 @@ pub fn train_cmd(a: TrainArgs) -> anyhow::Result<ExitCode> {
         )
     })?;
     anyhow::ensure!(a.steps >= 1, "--steps must be ≥ 1");
+    let flat = matches!(a.task, TrainTask::Inspection | TrainTask::Inspection6dof);
+    anyhow::ensure!(
+        a.rta.is_none() || flat,
+        "--rta is for the flat tasks (inspection, inspection-6dof); waypoint trains with inspection-1v1 and docking with docking in the loop"
+    );
+    anyhow::ensure!(
+        a.agents.is_empty() || a.task == TrainTask::InspectionMulti,
+        "--agents is for --task inspection-multi (the planner's missions)"
+    );
+    // The policy kind a task's network belongs to (the manifest's `task`).
+    let kind = match a.task {
+        TrainTask::Waypoint | TrainTask::InspectionMulti => "inspection-multi",
+        TrainTask::Docking => "docking",
+        TrainTask::Inspection => "inspection",
+        TrainTask::Inspection6dof => "inspection-6dof",
+    };
+    if let Some((m, _)) = existing(&a.out)? {
+        anyhow::ensure!(
+            m.task == kind,
+            "{} holds a policy of task {}; train this {kind} network into another --out directory",
+            a.out.display(),
+            m.task
+        );
+    }
     std::fs::create_dir_all(&a.out)
         .with_context(|| format!("cannot create {}", a.out.display()))?;
     let t0 = Instant::now();
@@ -363,9 +413,27 @@ pub fn train_cmd(a: TrainArgs) -> anyhow::Result<ExitCode> {
             eprintln!("docking policy trained: {} steps in {:.0} s → {}", ppo.steps_done, t0.elapsed().as_secs_f64(), a.out.display());
             Ok(ExitCode::SUCCESS)
         }
+        (task @ (TrainTask::Inspection | TrainTask::Inspection6dof), TrainAlgo::Ppo) => {
+            use halo_agent::learn::flat;
+            let six = task == TrainTask::Inspection6dof;
+            let name = flat::task_name(six);
+            let cfg = halo_agent::learn::env::InspectionConfig {
+                dv_adaptive: Some(flat::DV_ADAPTIVE),
+                ..flat_config(a.tumble)
+            };
+            let rta = a.rta.as_deref().filter(|s| *s != "off");
+            let env = flat::make_env(six, &cfg, rta)?;
+            let spec = if six { flat::inspection6_spec(cfg.step_s) } else { flat::inspection_spec(cfg.step_s) };
+            let ppo = Ppo::new(spec.obs_len, &spec.heads, train::flat_ppo_config(a.seed));
+            let training = json!({"task": name, "reward": "reference (physics-and-safety.md §5), adaptive Δv scale", "dv_adaptive": cfg.dv_adaptive, "tumble": cfg.tumble,
+                "rta": rta, "rta_weight": rta.map(|_| flat::RTA_WEIGHT)});
+            let ppo = run_ppo(&a, env, ppo, name, name, spec, training, &obj, t0)?;
+            eprintln!("flat {name} policy trained: {} steps in {:.0} s → {}", ppo.steps_done, t0.elapsed().as_secs_f64(), a.out.display());
+            Ok(ExitCode::SUCCESS)
+        }
         (TrainTask::InspectionMulti, TrainAlgo::Dqn) => train_planner(a, obj, t0),
         (task, algo) => bail!(
-            "--task {task:?} --algo {algo:?} is not a combination halo trains; use `--task waypoint --algo ppo` (the NNCS) then `--task inspection-multi --algo dqn` (the planner)"
+            "--task {task:?} --algo {algo:?} is not a combination halo trains; use `--task waypoint --algo ppo` (the NNCS) then `--task inspection-multi --algo dqn` (the planner); docking, inspection and inspection-6dof train with --algo ppo"
         ),
     }
 }
@@ -384,6 +452,7 @@ fn train_continuous(a: &TrainArgs, obj: &Objective, t0: Instant) -> anyhow::Resu
     let mut log = csv_log(
         &a.out.join("train-nncs-continuous.csv"),
         "steps,mean_return,wall_s",
+        false,
     )?;
     ppo.train(&mut env, a.steps, |p| {
         pb.set_position(p.steps.min(a.steps));
@@ -413,6 +482,14 @@ fn train_continuous(a: &TrainArgs, obj: &Objective, t0: Instant) -> anyhow::Resu
 
 /// Missions flown (in parallel) between DQN updates.
 const PLANNER_MISSIONS_PER_BATCH: usize = 2;
+/// Largest fleet a training mission may fly.
+const MAX_TRAIN_AGENTS: u32 = 16;
+
+/// Deputies of training mission `mission` under `--agents K,K,…`: the
+/// list is cycled mission by mission (none given: the task's default, 3).
+fn agents_of_mission(agents: &[u32], mission: u64) -> Option<u32> {
+    (!agents.is_empty()).then(|| agents[(mission % agents.len() as u64) as usize])
+}
 
 fn train_planner(a: TrainArgs, obj: Objective, t0: Instant) -> anyhow::Result<ExitCode> {
     if let Some(from) = &a.nncs_from {
@@ -445,6 +522,13 @@ fn train_planner(a: TrainArgs, obj: Objective, t0: Instant) -> anyhow::Result<Ex
         .unwrap_or_else(|| halo_agent::learn::planner::HOP_TIMES_S.to_vec());
     halo_agent::learn::planner::validate_hop_times(&hop_times)
         .map_err(|e| anyhow::anyhow!("--hop-times: {e}"))?;
+    if let Some(k) = a
+        .agents
+        .iter()
+        .find(|&&k| !(1..=MAX_TRAIN_AGENTS).contains(&k))
+    {
+        bail!("--agents: {k} deputies per mission is outside 1..={MAX_TRAIN_AGENTS}");
+    }
     let Some((_, nets)) = existing(&a.out)? else {
         bail!(
             "{} has no policy yet: train its NNCS first (`halo train --task waypoint --algo ppo --out {}`)",
@@ -459,13 +543,15 @@ fn train_planner(a: TrainArgs, obj: Objective, t0: Instant) -> anyhow::Result<Ex
     let ckpt = a.out.join("planner.checkpoint.safetensors");
     let mut dqn = new_planner(a.seed);
     let (mut decisions, mut episodes) = (0u64, 0u64);
-    if a.resume && ckpt.is_file() {
+    let resumed = a.resume && ckpt.is_file();
+    if resumed {
         (decisions, episodes) = dqn_restore(&ckpt, &mut dqn)?;
         eprintln!("resuming from {} at decision {decisions}", ckpt.display());
     }
     let mut log = csv_log(
         &a.out.join("train-planner.csv"),
         "decisions,episodes,coverage,delta_v_mps,mean_reward,loss,epsilon,wall_s",
+        resumed,
     )?;
     let base = Scenario::default();
     let pb = bar(a.steps, "train planner (DQN, inspection-multi)");
@@ -481,10 +567,11 @@ fn train_planner(a: TrainArgs, obj: Objective, t0: Instant) -> anyhow::Result<Ex
         let results: Vec<_> = std::thread::scope(|s| {
             let hs: Vec<_> = (0..threads as u64)
                 .map(|k| {
+                    let mission = episodes + k;
                     let sc = Task::InspectionMulti.scenario(
                         &base,
-                        a.seed.wrapping_mul(100_000).wrapping_add(episodes + k),
-                        a.agents,
+                        a.seed.wrapping_mul(100_000).wrapping_add(mission),
+                        agents_of_mission(&a.agents, mission),
                         a.tumble,
                     );
                     let nets = snapshot.clone();
@@ -545,7 +632,7 @@ fn train_planner(a: TrainArgs, obj: Objective, t0: Instant) -> anyhow::Result<Ex
     let training = json!({
         "task": "inspection-multi", "algo": "dqn", "decisions": decisions, "episodes": episodes,
         "seed": a.seed, "objective": obj, "dqn": dqn.cfg, "wall_s": t0.elapsed().as_secs_f64(),
-        "hop_times_s": hop_times,
+        "hop_times_s": hop_times, "agents": a.agents,
         "command": std::env::args().collect::<Vec<_>>().join(" "),
     });
     let entry = NetworkEntry {
@@ -607,6 +694,129 @@ pub fn run_episodes(
         .collect()
 }
 
+/// `--per-episode FILE`: one JSON line per episode outcome.
+fn write_per_episode<T: serde::Serialize>(path: Option<&Path>, outs: &[T]) -> anyhow::Result<()> {
+    let Some(path) = path else {
+        return Ok(());
+    };
+    let mut f = std::io::BufWriter::new(
+        std::fs::File::create(path).with_context(|| format!("cannot create {}", path.display()))?,
+    );
+    for o in outs {
+        serde_json::to_writer(&mut f, o)?;
+        writeln!(f)?;
+    }
+    f.flush()
+        .with_context(|| format!("writing {}", path.display()))?;
+    Ok(())
+}
+
+/// `f` of every seed, on two threads (the machines have 2 cores); results
+/// in seed order.
+fn par_seeds<T: Send>(seeds: &[u64], f: impl Fn(u64) -> T + Sync) -> anyhow::Result<Vec<T>> {
+    let f = &f;
+    let results: Vec<T> = std::thread::scope(|s| {
+        let hs: Vec<_> = seeds
+            .chunks(seeds.len().div_ceil(2).max(1))
+            .map(|c| s.spawn(move || c.iter().map(|&sd| f(sd)).collect::<Vec<_>>()))
+            .collect();
+        hs.into_iter()
+            .flat_map(|h| h.join().unwrap_or_default())
+            .collect()
+    });
+    anyhow::ensure!(
+        results.len() == seeds.len(),
+        "an evaluation episode panicked"
+    );
+    Ok(results)
+}
+
+/// `halo eval --policy NAME --task inspection|inspection-6dof` for a flat
+/// policy: greedy episodes on the reference environment, RTA off unless
+/// `--rta SET` (crashes and leaving the bounds end an episode and count
+/// as violations).
+fn eval_flat(a: &EvalArgs, mut pol: Policy) -> anyhow::Result<ExitCode> {
+    use halo_agent::learn::flat::{self, flat_episode};
+    let six = a.task == Task::Inspection6dof;
+    if a.agents.is_some_and(|k| k != 1) {
+        bail!(
+            "a flat {} policy flies one deputy; drop --agents",
+            a.task.as_str()
+        );
+    }
+    anyhow::ensure!(
+        a.scenario.is_none() && a.controller.is_none(),
+        "a flat policy flies its training environment, not a mission: drop --scenario and --controller"
+    );
+    let rta = a.rta.as_deref().filter(|s| *s != "off");
+    let cfg = flat_config(a.tumble);
+    let spec = if six {
+        flat::inspection6_spec(cfg.step_s)
+    } else {
+        flat::inspection_spec(cfg.step_s)
+    };
+    let net = pol.network(flat::task_name(six), &spec)?.clone();
+    let t0 = Instant::now();
+    let seeds: Vec<u64> = (0..a.episodes as u64)
+        .map(|k| a.seed.wrapping_add(k))
+        .collect();
+    let outs = par_seeds(&seeds, |sd| flat_episode(&net, six, &cfg, rta, sd))?
+        .into_iter()
+        .collect::<Result<Vec<_>, _>>()?;
+    write_per_episode(a.per_episode.as_deref(), &outs)?;
+    let n = outs.len() as f64;
+    let cov: Vec<f64> = outs.iter().map(|o| o.coverage).collect();
+    let dv: Vec<f64> = outs.iter().map(|o| o.delta_v_mps).collect();
+    let t95: Vec<f64> = outs.iter().filter_map(|o| o.time_to_95_s).collect();
+    let crashes = outs.iter().filter(|o| o.crash).count();
+    let oob = outs.iter().filter(|o| o.out_of_bounds).count();
+    let v = json!({
+        "task": a.task.as_str(), "controller": "flat", "policy": pol.manifest.name, "agents": 1,
+        "tumble": format!("{:?}", cfg.tumble), "episodes": outs.len(), "seed": a.seed, "rta": rta.unwrap_or("off"),
+        "success_rate": outs.iter().filter(|o| o.success).count() as f64 / n,
+        "coverage_mean": cov.iter().sum::<f64>() / n,
+        "coverage_iqm": train::iqm(&cov),
+        "delta_v_mean_mps": dv.iter().sum::<f64>() / n,
+        "delta_v_p90_mps": train::percentile(&dv, 90.0),
+        "time_to_95_s": (!t95.is_empty()).then(|| train::percentile(&t95, 50.0)),
+        "crashes": crashes, "out_of_bounds": oob, "violations": crashes + oob,
+        "rate_limit_exceedances": outs.iter().map(|o| o.rate_exceedances as u64).sum::<u64>(),
+        "rta_interventions_mean": outs.iter().map(|o| o.interventions as f64).sum::<f64>() / n,
+        "wall_s": t0.elapsed().as_secs_f64(),
+    });
+    if a.write_metrics {
+        pol.set_metric(a.task.as_str(), v.clone())?;
+    }
+    if a.json {
+        println!("{v}");
+    } else {
+        println!(
+            "flat policy {} × {} episodes of {} (chief {:?}, RTA {}): success {:.1} %, coverage mean {:.2} % (IQM {:.2} %), \
+Δv mean {:.3} m/s (p90 {:.3}), time to 95 % {}, crashes {crashes}, out of bounds {oob}{}",
+            pol.manifest.name, outs.len(), a.task.as_str(), cfg.tumble, rta.unwrap_or("off"),
+            100.0 * v["success_rate"].as_f64().unwrap_or(f64::NAN),
+            100.0 * v["coverage_mean"].as_f64().unwrap_or(f64::NAN),
+            100.0 * v["coverage_iqm"].as_f64().unwrap_or(f64::NAN),
+            v["delta_v_mean_mps"].as_f64().unwrap_or(f64::NAN),
+            v["delta_v_p90_mps"].as_f64().unwrap_or(f64::NAN),
+            v["time_to_95_s"].as_f64().map(|t| format!("{t:.0} s")).unwrap_or_else(|| "never".into()),
+            if six { format!(", steps above 2°/s {}", v["rate_limit_exceedances"]) } else { String::new() },
+        );
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+/// The flat inspection tasks' settings: the reference task, chief tumbling as asked.
+fn flat_config(
+    tumble: Option<halo_dynamics::chief::TumbleMode>,
+) -> halo_agent::learn::env::InspectionConfig {
+    let mut cfg = halo_agent::learn::env::InspectionConfig::default();
+    if let Some(t) = tumble {
+        cfg.tumble = t;
+    }
+    cfg
+}
+
 /// `halo eval --task docking`: greedy episodes of a docking policy.
 fn eval_docking(a: &EvalArgs) -> anyhow::Result<ExitCode> {
     use halo_agent::learn::docking::{
@@ -628,31 +838,12 @@ fn eval_docking(a: &EvalArgs) -> anyhow::Result<ExitCode> {
     let seeds: Vec<u64> = (0..a.episodes as u64)
         .map(|k| a.seed.wrapping_add(k))
         .collect();
-    let results: Vec<_> = std::thread::scope(|s| {
-        let chunks: Vec<_> = seeds.chunks(seeds.len().div_ceil(2).max(1)).collect();
-        let hs: Vec<_> = chunks
-            .into_iter()
-            .map(|c| {
-                let (net, cfg) = (&net, &cfg);
-                s.spawn(move || {
-                    c.iter()
-                        .map(|&sd| docking_episode(net, sd, cfg))
-                        .collect::<Vec<_>>()
-                })
-            })
-            .collect();
-        hs.into_iter()
-            .flat_map(|h| h.join().unwrap_or_default())
-            .collect()
-    });
-    anyhow::ensure!(
-        results.len() == seeds.len(),
-        "an evaluation episode panicked"
-    );
+    let results = par_seeds(&seeds, |sd| docking_episode(&net, sd, &cfg))?;
     let mut outs = Vec::new();
     for r in results {
         outs.push(r?);
     }
+    write_per_episode(a.per_episode.as_deref(), &outs)?;
     let n = outs.len() as f64;
     let dv: Vec<f64> = outs.iter().map(|o| o.delta_v_mps).collect();
     let docked: Vec<f64> = outs
@@ -740,7 +931,24 @@ pub fn eval_cmd(a: EvalArgs) -> anyhow::Result<ExitCode> {
         return eval_docking(&a);
     }
     if a.task == Task::Waypoint {
+        anyhow::ensure!(
+            a.per_episode.is_none(),
+            "--per-episode is for the mission tasks; --task waypoint reports per hop"
+        );
         return eval_waypoint_cmd(&a);
+    }
+    if let Some(p) = &a.policy {
+        let pol = Policy::load(&policy::resolve(p)?)?;
+        let flat_task = pol.manifest.task.as_str();
+        if flat_task == "inspection" || flat_task == "inspection-6dof" {
+            if flat_task != a.task.as_str() {
+                bail!(
+                    "policy {} is a flat {flat_task} policy: evaluate it with --task {flat_task}",
+                    pol.manifest.name
+                );
+            }
+            return eval_flat(&a, pol);
+        }
     }
     let mut base = match &a.scenario {
         Some(p) => Scenario::load(p)?,
@@ -794,6 +1002,7 @@ pub fn eval_cmd(a: EvalArgs) -> anyhow::Result<ExitCode> {
     let t0 = Instant::now();
     let outs = run_episodes(scs.clone(), nets.as_ref(), &pb)?;
     pb.finish_and_clear();
+    write_per_episode(a.per_episode.as_deref(), &outs)?;
     let summary = summarize(
         a.task,
         &scs[0],

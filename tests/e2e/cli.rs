@@ -185,6 +185,24 @@ fn rta_help_cards_list_every_constraint_with_ranges() {
 }
 
 /// The last line of `out` that is a JSON object.
+/// Every metric the issue names is in an `eval --json` line.
+fn assert_eval_metrics(v: &serde_json::Value) {
+    for k in [
+        "episodes",
+        "success_rate",
+        "coverage_mean",
+        "coverage_iqm",
+        "delta_v_mean_mps",
+        "delta_v_p90_mps",
+        "time_to_95_s",
+        "crashes",
+        "violations",
+        "rta_interventions_mean",
+    ] {
+        assert!(v.get(k).is_some(), "eval --json lacks {k}: {v}");
+    }
+}
+
 fn last_json(out: &str) -> serde_json::Value {
     let line = out
         .lines()
@@ -269,20 +287,7 @@ fn train_checkpoints_and_resumes_and_eval_reports_every_metric() {
     );
     assert!(ok, "{out}");
     let v = last_json(&out);
-    for k in [
-        "episodes",
-        "success_rate",
-        "coverage_mean",
-        "coverage_iqm",
-        "delta_v_mean_mps",
-        "delta_v_p90_mps",
-        "time_to_95_s",
-        "crashes",
-        "violations",
-        "rta_interventions_mean",
-    ] {
-        assert!(v.get(k).is_some(), "eval --json lacks {k}: {v}");
-    }
+    assert_eval_metrics(&v);
     assert_eq!(v["episodes"], 2);
     assert_eq!(v["agents"], 1);
     assert!(v["coverage_mean"].as_f64().unwrap() > 0.5, "{v}");
@@ -302,4 +307,158 @@ fn train_checkpoints_and_resumes_and_eval_reports_every_metric() {
     for shipped in ["balanced", "fuel-saver", "fast", "docking"] {
         assert!(names.contains(&shipped), "{names:?}");
     }
+}
+
+#[test]
+fn flat_policies_train_on_the_reference_environments_and_evaluate_there() {
+    let dir = test_dir("flat");
+    let out_dir = dir.join("f6");
+    let p = out_dir.to_str().unwrap();
+    let train = [
+        "train",
+        "--task",
+        "inspection-6dof",
+        "--algo",
+        "ppo",
+        "--steps",
+        "2048",
+        "--rta",
+        "inspection-1v1",
+        "--out",
+        p,
+    ];
+    let (ok, out) = run(&dir, "train6", &train);
+    assert!(ok, "{out}");
+    // A fresh (not resumed) run starts its log afresh: one run, one log.
+    let (ok, out) = run(&dir, "train6-again", &train);
+    assert!(ok, "{out}");
+    let csv = std::fs::read_to_string(out_dir.join("train-inspection-6dof.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 2, "{csv}");
+    let m = read_json(&out_dir.join("manifest.json"));
+    assert_eq!(m["task"], "inspection-6dof");
+    assert_eq!(
+        m["networks"]["inspection-6dof"]["spec"]["obs"],
+        "inspection6-v1"
+    );
+    assert_eq!(
+        m["networks"]["inspection-6dof"]["spec"]["heads"],
+        serde_json::json!([3, 3, 3, 3, 3, 3])
+    );
+    assert_eq!(m["training"]["inspection-6dof"]["rta"], "inspection-1v1");
+    let eval = |name: &str, extra: &[&str]| {
+        run(
+            &dir,
+            name,
+            &[
+                &[
+                    "eval",
+                    "--policy",
+                    p,
+                    "--task",
+                    "inspection-6dof",
+                    "--episodes",
+                    "3",
+                    "--json",
+                ][..],
+                extra,
+            ]
+            .concat(),
+        )
+    };
+    let (ok, out) = eval("eval-off", &[]);
+    assert!(ok, "{out}");
+    let v = last_json(&out);
+    assert_eq!(v["controller"], "flat");
+    assert_eq!(v["rta"], "off");
+    assert_eq!(v["episodes"], 3);
+    assert_eq!(v["rta_interventions_mean"], 0.0);
+    assert_eval_metrics(&v);
+    assert!(v.get("rate_limit_exceedances").is_some(), "{v}");
+    let (ok, out) = eval("eval-rta", &["--rta", "inspection-1v1"]);
+    assert!(ok, "{out}");
+    assert_eq!(last_json(&out)["rta"], "inspection-1v1");
+    // Wrong uses are explained, not crashed on.
+    let (ok, out) = eval("eval-agents", &["--agents", "2"]);
+    assert!(!ok && out.contains("flies one deputy"), "{out}");
+    let (ok, out) = run(
+        &dir,
+        "eval-task",
+        &[
+            "eval",
+            "--policy",
+            p,
+            "--task",
+            "inspection",
+            "--episodes",
+            "1",
+        ],
+    );
+    assert!(!ok && out.contains("--task inspection-6dof"), "{out}");
+    let (ok, out) = run(
+        &dir,
+        "train-bad-rta",
+        &[
+            "train",
+            "--task",
+            "inspection-6dof",
+            "--algo",
+            "ppo",
+            "--steps",
+            "10",
+            "--rta",
+            "nope",
+            "--out",
+            p,
+        ],
+    );
+    assert!(!ok && out.contains("nope"), "{out}");
+    assert!(!out.contains("panicked"), "{out}");
+    // A flat network does not go into another kind of policy's directory.
+    let (ok, out) = run(
+        &dir,
+        "train-into-other",
+        &[
+            "train",
+            "--task",
+            "inspection",
+            "--algo",
+            "ppo",
+            "--steps",
+            "10",
+            "--out",
+            p,
+        ],
+    );
+    assert!(
+        !ok && out.contains("holds a policy of task inspection-6dof"),
+        "{out}"
+    );
+    // Flags that do not apply to a task are refused, not ignored.
+    let (ok, out) = run(
+        &dir,
+        "train-rta-waypoint",
+        &[
+            "train", "--task", "waypoint", "--algo", "ppo", "--steps", "10", "--rta", "off",
+            "--out", p,
+        ],
+    );
+    assert!(!ok && out.contains("--rta is for the flat tasks"), "{out}");
+    let (ok, out) = run(
+        &dir,
+        "train-agents-0",
+        &[
+            "train",
+            "--task",
+            "inspection-multi",
+            "--algo",
+            "dqn",
+            "--steps",
+            "10",
+            "--agents",
+            "1,0",
+            "--out",
+            dir.join("multi").to_str().unwrap(),
+        ],
+    );
+    assert!(!ok && out.contains("0 deputies per mission"), "{out}");
 }

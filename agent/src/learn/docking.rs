@@ -16,7 +16,7 @@
 //! closing speed −v·r̂ (/0.5 m/s).
 //! **Action**: the NNCS action layout (5 thrust levels per axis).
 //! **Reward**: 2·(‖r‖ − ‖r′‖)/100 (progress; it sums to 2 for a full
-//! approach), −`dv_weight`·Δv, −0.1·(speed above the limit)/0.1 m/s per
+//! approach), −`dv_weight`·‖u‖₂Δt/m (reported Δv is the reference ‖u‖₁Δt/m), −0.1·(speed above the limit)/0.1 m/s per
 //! step, −0.001 per step, −`rta_weight`·‖u_act − u_des‖/u_max with the
 //! RTA (`docking` set) in the loop, +1 on success, −1 on a crash or out
 //! of bounds.
@@ -209,9 +209,10 @@ impl DiscreteEnv for DockingEnv {
         }
         self.x = self.cwh.step(&self.x, &u);
         self.steps += 1;
-        let dv = u.norm() * DOCKING_STEP_S / DEPUTY_MASS_KG;
-        self.delta_v_mps += dv;
-        reward -= self.cfg.dv_weight * dv;
+        // Δv = Σ ‖u‖₁/m·dt, the reference's per-axis bookkeeping (§2); the
+        // reward's fuel term is the Euclidean ‖u‖₂/m·dt the shipped policy was trained on.
+        self.delta_v_mps += u.abs().sum() * DOCKING_STEP_S / DEPUTY_MASS_KG;
+        reward -= self.cfg.dv_weight * u.norm() * DOCKING_STEP_S / DEPUTY_MASS_KG;
         let r = self.x.fixed_rows::<3>(0).norm();
         let speed = self.x.fixed_rows::<3>(3).norm();
         reward += 2.0 * (r0 - r) / 100.0;

@@ -19,6 +19,9 @@
 //! seen point, +1 on success, −1 on a crash or leaving the bounds, and
 //! −`dv_weight`·Δv (m/s) for the step's thrust.
 
+use crate::learn::nncs::filter_in_loop;
+use crate::rta::constraint::Model;
+use crate::rta::{Rta, RtaError};
 use halo_dynamics::attitude::{RigidBody, Wheels};
 use halo_dynamics::chief::{initial_body, TumbleMode};
 use halo_dynamics::constants::*;
@@ -79,6 +82,12 @@ pub struct InspectionConfig {
     /// Points to see for success.
     pub success_points: usize,
     pub dv_weight: f64,
+    /// Adaptive Δv scale (lo, hi) for training, after the reference's scale
+    /// that adapts between −0.001 and −0.1: the weight is lo·(hi/lo)^s with
+    /// s the success rate of the last [`DV_WINDOW`] episodes / 0.9 (capped
+    /// at 1), so fuel costs little until the task is solved. `None`: fixed
+    /// `dv_weight`.
+    pub dv_adaptive: Option<(f64, f64)>,
     pub start_radius_m: (f64, f64),
     pub start_speed_mps: (f64, f64),
 }
@@ -94,6 +103,7 @@ impl Default for InspectionConfig {
             bounds_m: 800.0,
             success_points: 99,
             dv_weight: 0.1,
+            dv_adaptive: None,
             start_radius_m: (50.0, 100.0),
             start_speed_mps: (0.0, 0.3),
         }
@@ -124,10 +134,21 @@ pub struct StepInfo {
 }
 
 /// One inspection episode.
-#[derive(Debug, Clone)]
+#[derive(Debug)]
 pub struct InspectionEnv {
     cfg: InspectionConfig,
     cwh: CwhStep,
+    /// The RTA in the loop, if any ([`InspectionEnv::with_rta`]): it filters
+    /// the held thrust every `cwh_rta` sub-step (1 s) of a policy step.
+    rta: Option<Rta>,
+    cwh_rta: CwhStep,
+    rta_weight: f64,
+    /// Sub-steps on which the RTA changed the command, this episode.
+    interventions: u64,
+    /// Outcomes (success or not) of the last [`DV_WINDOW`] episodes, and
+    /// the Δv weight in force (see [`InspectionConfig::dv_adaptive`]).
+    recent: std::collections::VecDeque<bool>,
+    dv_weight: f64,
     camera: Camera,
     points_body: Vec<Vector3<f64>>,
     points_hill: Vec<Vector3<f64>>,
@@ -139,9 +160,18 @@ pub struct InspectionEnv {
     steps: u32,
     delta_v_mps: f64,
     done: bool,
+    outcome: Outcome,
     /// Camera boresight in Hill's frame when not pointed at the chief
     /// (set by the 6-DOF task each step).
     boresight_hill: Option<Vector3<f64>>,
+}
+
+/// Episodes the adaptive Δv scale looks back over.
+pub const DV_WINDOW: usize = 100;
+
+/// 1 s sub-steps of a policy step when the RTA is in the loop.
+fn rta_substeps(step_s: f64) -> usize {
+    step_s.round().max(1.0) as usize
 }
 
 /// Uniform direction on the unit sphere.
@@ -168,8 +198,15 @@ impl InspectionEnv {
     pub fn new(cfg: InspectionConfig) -> Self {
         let n = MEAN_MOTION_RADPS;
         let points_body = fibonacci_points(INSPECTION_POINTS, INSPECTION_SPHERE_RADIUS_M);
+        let rta_step_s = cfg.step_s / rta_substeps(cfg.step_s) as f64;
         Self {
             cwh: CwhStep::new(n, cfg.step_s, DEPUTY_MASS_KG),
+            rta: None,
+            cwh_rta: CwhStep::new(n, rta_step_s, DEPUTY_MASS_KG),
+            rta_weight: 0.0,
+            interventions: 0,
+            recent: std::collections::VecDeque::with_capacity(DV_WINDOW),
+            dv_weight: cfg.dv_adaptive.map_or(cfg.dv_weight, |(lo, _)| lo),
             camera: Camera {
                 half_fov_rad: (CAMERA_FOV_DEG / 2.0).to_radians(),
                 sphere_radius_m: INSPECTION_SPHERE_RADIUS_M,
@@ -188,9 +225,43 @@ impl InspectionEnv {
             steps: 0,
             delta_v_mps: 0.0,
             done: true,
+            outcome: Outcome::Running,
             boresight_hill: None,
             cfg,
         }
+    }
+
+    /// Put RTA set `set` in the loop: each policy step's thrust is held as
+    /// 1 s sub-steps, each filtered (the RTA's own control period), and the
+    /// reward loses `rta_weight`·mean(‖u_act − u_des‖/u_max) over the step
+    /// (Hamilton et al. 2023: intervention must be penalised).
+    pub fn with_rta(mut self, set: &str, rta_weight: f64) -> Result<Self, RtaError> {
+        let h = self.cfg.step_s / rta_substeps(self.cfg.step_s) as f64;
+        self.rta = Some(Rta::new(set, Model::reference(h), 20.0)?);
+        self.rta_weight = rta_weight;
+        Ok(self)
+    }
+
+    /// The Δv weight in force (fixed, or adapted to recent success).
+    pub fn dv_weight(&self) -> f64 {
+        self.dv_weight
+    }
+
+    fn adapt_dv_weight(&mut self, success: bool) {
+        let Some((lo, hi)) = self.cfg.dv_adaptive else {
+            return;
+        };
+        if self.recent.len() == DV_WINDOW {
+            self.recent.pop_front();
+        }
+        self.recent.push_back(success);
+        let rate = self.recent.iter().filter(|s| **s).count() as f64 / DV_WINDOW as f64;
+        self.dv_weight = lo * (hi / lo).powf((rate / 0.9).min(1.0));
+    }
+
+    /// Sub-steps this episode on which the RTA in the loop intervened.
+    pub fn interventions(&self) -> u64 {
+        self.interventions
     }
 
     /// Point the camera along `b` (Hill's frame) instead of at the chief;
@@ -229,7 +300,9 @@ impl InspectionEnv {
         self.seen_count = 0;
         self.steps = 0;
         self.delta_v_mps = 0.0;
+        self.interventions = 0;
         self.done = false;
+        self.outcome = Outcome::Running;
         self.update_points();
         // Points already in view at the start count as seen (no reward).
         self.inspect();
@@ -341,9 +414,30 @@ impl InspectionEnv {
             return (self.observe(), info);
         }
         let u = action.thrust_hill_n(THRUST_MAX_N);
-        self.x = self.cwh.step(&self.x, &u);
-        // Δv of the held thrust, per-axis thrusters (sum of |u|).
-        let dv = u.abs().sum() / DEPUTY_MASS_KG * self.cfg.step_s;
+        let mut rta_cost = 0.0;
+        // Δv of the thrust flown, per-axis thrusters: Σ ‖u‖₁/m·dt (reference §2).
+        let t0 = self.t_s();
+        let dv = if let Some(rta) = self.rta.as_mut() {
+            let sub = rta_substeps(self.cfg.step_s);
+            let h = self.cfg.step_s / sub as f64;
+            let mut dv = 0.0;
+            for k in 0..sub {
+                let t = t0 + k as f64 * h;
+                let sun = sun_hill(self.sun_theta0, MEAN_MOTION_RADPS, t);
+                let used = self.delta_v_mps + dv;
+                let (u_act, deviation) = filter_in_loop(Some(&mut *rta), &self.x, sun, used, t, u);
+                if let Some(d) = deviation {
+                    self.interventions += 1;
+                    rta_cost += d / sub as f64;
+                }
+                self.x = self.cwh_rta.step(&self.x, &u_act);
+                dv += u_act.abs().sum() / DEPUTY_MASS_KG * h;
+            }
+            dv
+        } else {
+            self.x = self.cwh.step(&self.x, &u);
+            u.abs().sum() / DEPUTY_MASS_KG * self.cfg.step_s
+        };
         self.delta_v_mps += dv;
         // Chief attitude: torque-free, 1 s sub-steps.
         let mut no_wheels = Wheels::default();
@@ -372,7 +466,7 @@ impl InspectionEnv {
             Outcome::Running
         };
         // Reference reward (§5).
-        let mut reward = 0.01 * new as f64 - self.cfg.dv_weight * dv;
+        let mut reward = 0.01 * new as f64 - self.dv_weight * dv - self.rta_weight * rta_cost;
         reward += match outcome {
             Outcome::Success => 1.0,
             Outcome::Crash | Outcome::OutOfBounds => -1.0,
@@ -384,6 +478,10 @@ impl InspectionEnv {
         );
         let truncated = outcome == Outcome::Horizon;
         self.done = terminated || truncated;
+        self.outcome = outcome;
+        if self.done {
+            self.adapt_dv_weight(outcome == Outcome::Success);
+        }
         let info = StepInfo {
             reward,
             terminated,
@@ -400,6 +498,16 @@ impl InspectionEnv {
     /// Δv used so far this episode, m/s.
     pub fn episode_delta_v_mps(&self) -> f64 {
         self.delta_v_mps
+    }
+
+    /// How the episode ended (`Running` while it goes on).
+    pub fn outcome(&self) -> Outcome {
+        self.outcome
+    }
+
+    /// Points seen so far (by this deputy, or shared into it).
+    pub fn points_seen(&self) -> u32 {
+        self.seen_count
     }
 
     /// Which points have been seen (by this deputy, or shared into it).
@@ -429,7 +537,7 @@ impl InspectionEnv {
 /// fleet reaches the success count. A crash, leaving the bounds, or two
 /// deputies closer than `collision_m` ends the episode for all, with −1
 /// for those involved.
-#[derive(Debug, Clone)]
+#[derive(Debug)]
 pub struct MultiInspectionEnv {
     agents: Vec<InspectionEnv>,
     union: Vec<bool>,
@@ -541,7 +649,7 @@ impl MultiInspectionEnv {
 /// Many environments stepped together; a finished one is reset with the
 /// next seed of its stream (seed = base + k·copies + index), and the
 /// returned observation is the new episode's first.
-#[derive(Debug, Clone)]
+#[derive(Debug)]
 pub struct VecEnv {
     envs: Vec<InspectionEnv>,
     base_seed: u64,
@@ -740,6 +848,76 @@ mod tests {
         // The ellipse stays clear of the chief and in bounds: no crash.
         let d = env.state().fixed_rows::<3>(0).norm();
         assert!(d > 25.0 && d < 70.0, "{d}");
+    }
+
+    #[test]
+    fn with_the_rta_in_the_loop_the_same_dive_is_stopped_and_the_intervention_costs() {
+        let cfg = InspectionConfig::default();
+        // Far out, coasting: the filter passes it, and the step equals the plain one.
+        let start = State6::new(300.0, 0.0, 0.0, 0.0, 0.0, 0.0);
+        let mut plain = InspectionEnv::new(cfg.clone());
+        let mut safe = InspectionEnv::new(cfg.clone())
+            .with_rta("inspection-1v1", 0.1)
+            .unwrap();
+        plain.reset_to(start, 0.0);
+        safe.reset_to(start, 0.0);
+        let (o1, i1) = plain.step(Action::Discrete(13));
+        let (o2, i2) = safe.step(Action::Discrete(13));
+        assert_eq!(safe.interventions(), 0);
+        assert!((o1[0] - o2[0]).abs() < 1e-9 && (i1.reward - i2.reward).abs() < 1e-12);
+        // The dive of `reward_counts_new_points_thrust_and_a_crash`, thrust on
+        // toward the chief the whole way: it crashes without the RTA, not with it.
+        let dive = State6::new(60.0, 0.0, 0.0, -1.0, 0.0, 0.0);
+        let toward = Action::Discrete(4);
+        plain.reset_to(dive, 0.0);
+        safe.reset_to(dive, 0.0);
+        let mut crashed = false;
+        let mut penalised = false;
+        for _ in 0..60 {
+            crashed |= plain.step(toward).1.outcome == Outcome::Crash;
+            let (_, info) = safe.step(toward);
+            assert_ne!(info.outcome, Outcome::Crash);
+            // Flown Δv is per axis of the filtered thrust (at most the full pulse).
+            assert!(info.delta_v_mps <= 3.0 / DEPUTY_MASS_KG * cfg.step_s + 1e-12);
+            let points = 0.01 * info.new_points as f64;
+            penalised |= info.reward < points - cfg.dv_weight * info.delta_v_mps - 1e-9;
+            assert!(info.reward <= points - cfg.dv_weight * info.delta_v_mps + 1e-12);
+        }
+        assert!(crashed);
+        assert!(safe.interventions() > 0 && penalised);
+        assert!(safe.state().fixed_rows::<3>(0).norm() >= 10.0);
+        // Unknown sets are refused.
+        assert!(InspectionEnv::new(cfg).with_rta("nope", 0.1).is_err());
+    }
+
+    #[test]
+    fn the_adaptive_dv_scale_rises_with_success_from_lo_to_hi() {
+        // Every episode succeeds at once: no points are needed.
+        let cfg = InspectionConfig {
+            success_points: 0,
+            dv_adaptive: Some((0.001, 0.1)),
+            ..InspectionConfig::default()
+        };
+        let mut env = InspectionEnv::new(cfg);
+        assert_eq!(env.dv_weight(), 0.001);
+        let mut seen = Vec::new();
+        for k in 0..DV_WINDOW as u64 {
+            env.reset(k);
+            assert_eq!(env.step(Action::Discrete(13)).1.outcome, Outcome::Success);
+            seen.push(env.dv_weight());
+        }
+        // 45 of 100 succeeded: s = 0.5, the geometric middle 0.01.
+        assert!((seen[44] - 0.01).abs() < 1e-12, "{}", seen[44]);
+        assert!(seen.windows(2).all(|w| w[1] >= w[0]));
+        assert!((seen[89] - 0.1).abs() < 1e-12 && (seen[99] - 0.1).abs() < 1e-12);
+        // A fixed weight stays put.
+        let mut fixed = InspectionEnv::new(InspectionConfig {
+            success_points: 0,
+            ..InspectionConfig::default()
+        });
+        fixed.reset(0);
+        fixed.step(Action::Discrete(13));
+        assert_eq!(fixed.dv_weight(), 0.1);
     }
 
     #[test]

@@ -31,7 +31,7 @@ pub struct Action6 {
     pub torque: [f64; 3],
 }
 
-#[derive(Debug, Clone)]
+#[derive(Debug)]
 pub struct Inspection6Env {
     inner: InspectionEnv,
     body: RigidBody,
@@ -60,6 +60,12 @@ impl Inspection6Env {
             rate_penalty: 0.01,
             rate_exceedances: 0,
         }
+    }
+
+    /// Put RTA set `set` in the loop of the thrust ([`InspectionEnv::with_rta`]).
+    pub fn with_rta(mut self, set: &str, rta_weight: f64) -> Result<Self, crate::rta::RtaError> {
+        self.inner = self.inner.with_rta(set, rta_weight)?;
+        Ok(self)
     }
 
     pub fn translational(&self) -> &InspectionEnv {

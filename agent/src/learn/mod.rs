@@ -6,6 +6,8 @@
 //!   own physics;
 //! * [`env6`]: the 6-DOF inspection task (body camera, reaction wheels,
 //!   torque actions);
+//! * [`flat`]: end-to-end PPO policies on `inspection` and
+//!   `inspection-6dof`, the comparison for the hierarchical sets;
 //! * [`nncs`]: the low-level NNCS's observation and action, and its
 //!   `waypoint` training task (RTA in the loop, intervention penalty);
 //! * [`docking`]: the reference docking task and its evaluation;
@@ -23,6 +25,7 @@ pub mod docking;
 pub mod dqn;
 pub mod env;
 pub mod env6;
+pub mod flat;
 pub mod mlp;
 pub mod nncs;
 pub mod planner;

@@ -25,7 +25,7 @@
 //! window (the correction a step paid off; it sums to the correction
 //! left at coast entry, so it cannot be gamed by waiting),
 //! −`track_weight`·0.01·min(‖Δv_req‖/0.1, 5) (a running cost on the
-//! correction still owed), −`dv_weight`·Δv, −`rta_weight`·‖u_act −
+//! correction still owed), −`dv_weight`·‖u‖₂Δt/m (reported Δv is the reference ‖u‖₁Δt/m), −`rta_weight`·‖u_act −
 //! u_des‖/u_max when the RTA is in the loop (Hamilton et al. 2023: the
 //! filter helps training only if intervening is penalised), and at each
 //! arrival −`miss_weight`·min(‖r − r_wp‖/10 m, 3). A crash (‖r‖ < 15 m)
@@ -367,9 +367,10 @@ impl WaypointEnv {
         }
         self.x = self.cwh.step(&self.x, &u);
         self.t_s += NNCS_STEP_S;
-        let dv = u.norm() * NNCS_STEP_S / DEPUTY_MASS_KG;
-        self.delta_v_mps += dv;
-        reward -= cfg.dv_weight * dv;
+        // Δv = Σ ‖u‖₁/m·dt, the reference's per-axis bookkeeping (§2); the
+        // reward's fuel term is the Euclidean ‖u‖₂/m·dt the shipped NNCS was trained on.
+        self.delta_v_mps += u.abs().sum() * NNCS_STEP_S / DEPUTY_MASS_KG;
+        reward -= cfg.dv_weight * u.norm() * NNCS_STEP_S / DEPUTY_MASS_KG;
         let owed = required_dv(
             MEAN_MOTION_RADPS,
             &self.r(),
@@ -513,6 +514,21 @@ mod tests {
             env.interventions
         );
         assert!((rew + cfg.dv_weight * dv).abs() < 1e-9, "{rew}");
+        // Full thrust on x and y together: the reported Δv is per-axis (‖u‖₁,
+        // reference §2), the reward's fuel term Euclidean (‖u‖₂).
+        let mut free = WaypointEnv::new(WaypointConfig {
+            rta: None,
+            ..cfg.clone()
+        })
+        .unwrap();
+        free.reset(1, &mut obs);
+        free.x = env.x;
+        let (rew2, _, _) = free.step(4 * 25 + 4 * 5 + 2, &mut obs);
+        assert!((free.delta_v_mps() - 2.0 * dv).abs() < 1e-12);
+        assert!(
+            (rew2 + cfg.dv_weight * dv * 2f64.sqrt()).abs() < 1e-9,
+            "{rew2}"
+        );
         // Heading at the chief fast from 16 m: the RTA cuts the thrust, and that is penalised.
         env.x = State6::new(0.0, 16.0, 0.0, 0.0, -0.3, 0.0);
         let before = env.interventions;

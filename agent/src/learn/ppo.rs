@@ -30,6 +30,24 @@ pub trait DiscreteEnv {
     fn step(&mut self, action: usize, obs: &mut [f64]) -> (f64, bool, bool);
 }
 
+impl<E: DiscreteEnv + ?Sized> DiscreteEnv for Box<E> {
+    fn obs_len(&self) -> usize {
+        (**self).obs_len()
+    }
+    fn n_actions(&self) -> usize {
+        (**self).n_actions()
+    }
+    fn heads(&self) -> Vec<usize> {
+        (**self).heads()
+    }
+    fn reset(&mut self, seed: u64, obs: &mut [f64]) {
+        (**self).reset(seed, obs)
+    }
+    fn step(&mut self, action: usize, obs: &mut [f64]) -> (f64, bool, bool) {
+        (**self).step(action, obs)
+    }
+}
+
 #[derive(Debug, Clone)]
 pub struct PpoConfig {
     pub hidden: Vec<usize>,

@@ -88,6 +88,16 @@ pub fn nncs_ppo_config(seed: u64) -> PpoConfig {
     }
 }
 
+/// PPO settings of the flat inspection policies ([`crate::learn::flat`]):
+/// the NNCS's, discounted per 10 s policy step.
+pub fn flat_ppo_config(seed: u64) -> PpoConfig {
+    PpoConfig {
+        gamma: 0.99,
+        lr: 3e-4,
+        ..nncs_ppo_config(seed)
+    }
+}
+
 /// A fresh NNCS learner.
 pub fn new_nncs(seed: u64) -> Ppo {
     Ppo::new(NNCS_OBS_LEN, &NNCS_HEADS, nncs_ppo_config(seed))
