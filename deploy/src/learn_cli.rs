@@ -1071,6 +1071,14 @@ pub fn policies_cmd(json_out: bool) -> anyhow::Result<ExitCode> {
         println!("{}", serde_json::Value::Array(rows));
         return Ok(ExitCode::SUCCESS);
     }
+    let w = rows
+        .iter()
+        .filter_map(|r| r["name"].as_str())
+        .map(|n| n.chars().count())
+        .max()
+        .unwrap_or(0)
+        .max(12);
+    let pad = " ".repeat(w + 1);
     for r in &rows {
         if let Some(e) = r.get("error") {
             println!("{}  (unreadable: {e})", r["dir"]);
@@ -1080,7 +1088,7 @@ pub fn policies_cmd(json_out: bool) -> anyhow::Result<ExitCode> {
         let m = &r["metrics"][task];
         let metric = |k: &str| m.get(k).and_then(|x| x.as_f64());
         println!(
-            "{:<12} {}  nets {}  rev {}",
+            "{:<w$} {}  nets {}  rev {}",
             r["name"].as_str().unwrap_or("?"),
             task,
             r["networks"],
@@ -1088,7 +1096,7 @@ pub fn policies_cmd(json_out: bool) -> anyhow::Result<ExitCode> {
         );
         match (metric("success_rate"), metric("delta_v_mean_mps")) {
             (Some(s), Some(dv)) if task == "docking" => println!(
-                "             docking ({} episodes): success {:.1} %, Δv {:.3} m/s, time to dock {}, speed-limit violations {}",
+                "{pad}docking ({} episodes): success {:.1} %, Δv {:.3} m/s, time to dock {}, speed-limit violations {}",
                 m["episodes"],
                 100.0 * s,
                 dv,
@@ -1096,14 +1104,14 @@ pub fn policies_cmd(json_out: bool) -> anyhow::Result<ExitCode> {
                 m["violations"]
             ),
             (Some(s), Some(dv)) => println!(
-                "             {task} ({} episodes): success {:.1} %, coverage IQM {:.2} %, fleet Δv {:.3} m/s, time to 95 % {}",
+                "{pad}{task} ({} episodes): success {:.1} %, coverage IQM {:.2} %, fleet Δv {:.3} m/s, time to 95 % {}",
                 m["episodes"],
                 100.0 * s,
                 100.0 * metric("coverage_iqm").unwrap_or(f64::NAN),
                 dv,
                 metric("time_to_95_s").map(|t| format!("{t:.0} s")).unwrap_or_else(|| "–".into())
             ),
-            _ => println!("             (not evaluated yet: halo eval --policy NAME --task {task} --write-metrics)"),
+            _ => println!("{pad}(not evaluated yet: halo eval --policy NAME --task {task} --write-metrics)"),
         }
     }
     Ok(ExitCode::SUCCESS)
