@@ -143,6 +143,9 @@ impl DockingEnv {
     }
     /// Start from a given state (tests, known trajectories).
     pub fn reset_to(&mut self, x: State6, obs: &mut [f64]) {
+        if let Some(rta) = self.rta.as_mut() {
+            rta.new_episode();
+        }
         self.x = x;
         self.steps = 0;
         self.delta_v_mps = 0.0;

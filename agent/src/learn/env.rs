@@ -301,6 +301,9 @@ impl InspectionEnv {
         self.steps = 0;
         self.delta_v_mps = 0.0;
         self.interventions = 0;
+        if let Some(rta) = self.rta.as_mut() {
+            rta.new_episode();
+        }
         self.done = false;
         self.outcome = Outcome::Running;
         self.update_points();
@@ -886,6 +889,22 @@ mod tests {
         assert!(crashed);
         assert!(safe.interventions() > 0 && penalised);
         assert!(safe.state().fixed_rows::<3>(0).norm() >= 10.0);
+        // The `multi` set's fuel limit (budget cut to 0.5 m/s here) latches
+        // within an episode of full thrust, and a new episode starts unlatched.
+        let mut fuel = InspectionEnv::new(cfg.clone())
+            .with_rta("multi", 0.1)
+            .unwrap();
+        if let Some(r) = fuel.rta.as_mut() {
+            r.fuel_budget_mps = 0.5;
+        }
+        fuel.reset_to(start, 0.0);
+        let full = Action::Discrete(26);
+        for _ in 0..40 {
+            fuel.step(full);
+        }
+        assert!(fuel.rta.as_ref().is_some_and(|r| r.fuel_latched()));
+        fuel.reset(1);
+        assert!(fuel.rta.as_ref().is_some_and(|r| !r.fuel_latched()));
         // Unknown sets are refused.
         assert!(InspectionEnv::new(cfg).with_rta("nope", 0.1).is_err());
     }

@@ -301,6 +301,9 @@ impl DiscreteEnv for WaypointEnv {
         self.hop = 0;
         self.delta_v_mps = 0.0;
         self.interventions = 0;
+        if let Some(rta) = self.rta.as_mut() {
+            rta.new_episode();
+        }
         self.misses.clear();
         self.done = false;
         self.new_target();

@@ -183,6 +183,15 @@ impl Rta {
         self.fuel_latched
     }
 
+    /// Start a new episode of a training or evaluation environment: clear
+    /// the fuel latch and the switching constraints' backup flags, which
+    /// belong to the episode that set them. (Flight software never calls
+    /// this: a latch holds for the rest of a mission.)
+    pub fn new_episode(&mut self) {
+        self.fuel_latched = false;
+        self.switched.iter_mut().for_each(|s| *s = false);
+    }
+
     /// The configuration an operator sees: every constraint in priority
     /// order with its hardness, whether it is on, its rank among the soft
     /// ones (1 = relaxed last) and its parameters; and the fuel limit.
