@@ -126,6 +126,84 @@ fn gae(
     (adv, ret)
 }
 
+/// Episode bookkeeping of a PPO rollout, shared by the discrete and the
+/// Gaussian learner.
+struct Episodes {
+    seed: u64,
+    ret: f64,
+    finished: u64,
+    ret_sum: f64,
+}
+
+impl Episodes {
+    fn new(seed: u64) -> Self {
+        Self {
+            seed,
+            ret: 0.0,
+            finished: 0,
+            ret_sum: 0.0,
+        }
+    }
+
+    /// Whether step outcome (r, terminated, truncated) needs V(s′): a
+    /// truncated episode is bootstrapped from its last state.
+    fn bootstraps((_, term, trunc): (f64, bool, bool)) -> bool {
+        trunc && !term
+    }
+
+    /// Record a step's outcome, with `v_next` = V(s′) when
+    /// [`Self::bootstraps`]; returns (the stored reward, done). At an
+    /// episode end the caller resets the environment with `self.seed`.
+    fn record(
+        &mut self,
+        (r, term, trunc): (f64, bool, bool),
+        gamma: f64,
+        v_next: Option<f64>,
+    ) -> (f64, bool) {
+        self.ret += r;
+        let stored = match v_next {
+            Some(v) => r + gamma * v,
+            None => r,
+        };
+        let done = term || trunc;
+        if done {
+            self.finished += 1;
+            self.ret_sum += self.ret;
+            self.ret = 0.0;
+            self.seed = self.seed.wrapping_add(1);
+        }
+        (stored, done)
+    }
+
+    /// Mean return of the episodes finished since the last call.
+    fn take_mean_return(&mut self) -> (Option<f64>, u64) {
+        let n = self.finished;
+        let mean = (n > 0).then(|| self.ret_sum / n as f64);
+        (self.finished, self.ret_sum) = (0, 0.0);
+        (mean, n)
+    }
+}
+
+/// Mean and standard deviation (floored at 1e-8) of a minibatch's
+/// advantages, for their normalisation.
+fn minibatch_stats(mb: &[usize], adv: &[f64]) -> (f64, f64) {
+    let mean = mb.iter().map(|&i| adv[i]).sum::<f64>() / mb.len() as f64;
+    let var = mb.iter().map(|&i| (adv[i] - mean).powi(2)).sum::<f64>() / mb.len() as f64;
+    (mean, var.sqrt().max(1e-8))
+}
+
+/// ∂(−clipped surrogate)/∂log π for probability ratio `ratio` and
+/// normalised advantage `a_hat` (Schulman et al. 2017): the gradient
+/// flows only where the unclipped term is the minimum.
+fn surrogate_grad(ratio: f64, a_hat: f64, clip: f64) -> f64 {
+    let clipped = (a_hat > 0.0 && ratio > 1.0 + clip) || (a_hat < 0.0 && ratio < 1.0 - clip);
+    if clipped {
+        0.0
+    } else {
+        -ratio * a_hat
+    }
+}
+
 /// An episodic environment with continuous actions in [−1, 1]ᵈ.
 pub trait ContinuousEnv {
     fn obs_len(&self) -> usize;
@@ -209,16 +287,14 @@ impl GaussianPpo {
             (vec![0.0; n], vec![0.0; n], vec![0.0; n], vec![false; n]);
         let mut obs = vec![0.0; ol];
         let mut a = vec![0.0; ad];
-        let mut episode_seed = cfg.seed.wrapping_mul(1_000_003);
-        env.reset(episode_seed, &mut obs);
-        let mut ep_return = 0.0;
+        let mut eps = Episodes::new(cfg.seed.wrapping_mul(1_000_003));
+        env.reset(eps.seed, &mut obs);
         let mut idx: Vec<usize> = (0..n).collect();
         let mut pi_grad = vec![0.0; self.policy.params.len()];
         let mut s_grad = vec![0.0; ad];
         let mut v_grad = vec![0.0; self.value.params.len()];
         let mut d_mu = vec![0.0; ad];
         while self.steps_done < total_steps {
-            let (mut finished, mut ret_sum) = (0u64, 0.0);
             for t in 0..n {
                 obs_buf[t * ol..(t + 1) * ol].copy_from_slice(&obs);
                 let mu = self.policy.forward(&obs, &mut ws).to_vec();
@@ -228,20 +304,12 @@ impl GaussianPpo {
                 act_buf[t * ad..(t + 1) * ad].copy_from_slice(&a);
                 logp[t] = gauss_logp(&a, &mu, &self.log_std);
                 val[t] = self.value.forward(&obs, &mut ws)[0];
-                let (r, term, trunc) = env.step(&a, &mut obs);
-                ep_return += r;
-                rew[t] = if trunc && !term {
-                    r + cfg.gamma * self.value.forward(&obs, &mut ws)[0]
-                } else {
-                    r
-                };
-                done[t] = term || trunc;
+                let step = env.step(&a, &mut obs);
+                let v_next =
+                    Episodes::bootstraps(step).then(|| self.value.forward(&obs, &mut ws)[0]);
+                (rew[t], done[t]) = eps.record(step, cfg.gamma, v_next);
                 if done[t] {
-                    finished += 1;
-                    ret_sum += ep_return;
-                    ep_return = 0.0;
-                    episode_seed = episode_seed.wrapping_add(1);
-                    env.reset(episode_seed, &mut obs);
+                    env.reset(eps.seed, &mut obs);
                 }
             }
             self.steps_done += n as u64;
@@ -250,10 +318,7 @@ impl GaussianPpo {
             for _ in 0..cfg.epochs {
                 idx.shuffle(&mut rng);
                 for mb in idx.chunks(cfg.minibatch.max(1)) {
-                    let mean = mb.iter().map(|&i| adv[i]).sum::<f64>() / mb.len() as f64;
-                    let var =
-                        mb.iter().map(|&i| (adv[i] - mean).powi(2)).sum::<f64>() / mb.len() as f64;
-                    let sd = var.sqrt().max(1e-8);
+                    let (mean, sd) = minibatch_stats(mb, &adv);
                     pi_grad.iter_mut().for_each(|g| *g = 0.0);
                     s_grad.iter_mut().for_each(|g| *g = 0.0);
                     v_grad.iter_mut().for_each(|g| *g = 0.0);
@@ -265,9 +330,7 @@ impl GaussianPpo {
                         let mu = self.policy.forward(o, &mut ws).to_vec();
                         let lp = gauss_logp(ai, &mu, &self.log_std);
                         let ratio = (lp - logp[i]).exp();
-                        let clipped = (a_hat > 0.0 && ratio > 1.0 + cfg.clip)
-                            || (a_hat < 0.0 && ratio < 1.0 - cfg.clip);
-                        let d_lp = if clipped { 0.0 } else { -ratio * a_hat };
+                        let d_lp = surrogate_grad(ratio, a_hat, cfg.clip);
                         // ∂log p/∂μ = (a − μ)/σ²; ∂log p/∂log σ = z² − 1;
                         // entropy Σ (log σ + ½ log 2πe): ∂H/∂log σ = 1.
                         for k in 0..ad {
@@ -292,10 +355,11 @@ impl GaussianPpo {
                     v_opt.step(&mut self.value.params, &v_grad);
                 }
             }
+            let (mean_return, episodes) = eps.take_mean_return();
             progress(PpoProgress {
                 steps: self.steps_done,
-                mean_return: (finished > 0).then(|| ret_sum / finished as f64),
-                episodes: finished,
+                mean_return,
+                episodes,
             });
         }
     }
@@ -425,18 +489,17 @@ impl Ppo {
             vec![false; n],
         );
         let mut obs = vec![0.0; ol];
-        let mut episode_seed = cfg
-            .seed
-            .wrapping_mul(1_000_003)
-            .wrapping_add(self.episodes_done);
-        env.reset(episode_seed, &mut obs);
-        let mut ep_return = 0.0;
+        let mut eps = Episodes::new(
+            cfg.seed
+                .wrapping_mul(1_000_003)
+                .wrapping_add(self.episodes_done),
+        );
+        env.reset(eps.seed, &mut obs);
         let mut steps = self.steps_done;
         let mut pi_grad = vec![0.0; self.policy.params.len()];
         let mut v_grad = vec![0.0; self.value.params.len()];
         let mut idx: Vec<usize> = (0..n).collect();
         while steps < total_steps {
-            let (mut finished, mut ret_sum) = (0u64, 0.0);
             for t in 0..n {
                 obs_buf[t * ol..(t + 1) * ol].copy_from_slice(&obs);
                 softmax_heads(self.policy.forward(&obs, &mut ws), &heads, &mut p);
@@ -461,21 +524,12 @@ impl Ppo {
                 act[t] = a;
                 logp[t] = lp;
                 val[t] = self.value.forward(&obs, &mut ws)[0];
-                let (r, term, trunc) = env.step(a, &mut obs);
-                ep_return += r;
-                // A truncated episode is bootstrapped from its last state.
-                rew[t] = if trunc && !term {
-                    r + cfg.gamma * self.value.forward(&obs, &mut ws)[0]
-                } else {
-                    r
-                };
-                done[t] = term || trunc;
+                let step = env.step(a, &mut obs);
+                let v_next =
+                    Episodes::bootstraps(step).then(|| self.value.forward(&obs, &mut ws)[0]);
+                (rew[t], done[t]) = eps.record(step, cfg.gamma, v_next);
                 if done[t] {
-                    finished += 1;
-                    ret_sum += ep_return;
-                    ep_return = 0.0;
-                    episode_seed = episode_seed.wrapping_add(1);
-                    env.reset(episode_seed, &mut obs);
+                    env.reset(eps.seed, &mut obs);
                 }
             }
             steps += n as u64;
@@ -484,10 +538,7 @@ impl Ppo {
             for _ in 0..cfg.epochs {
                 idx.shuffle(&mut rng);
                 for mb in idx.chunks(cfg.minibatch.max(1)) {
-                    let mean = mb.iter().map(|&i| adv[i]).sum::<f64>() / mb.len() as f64;
-                    let var =
-                        mb.iter().map(|&i| (adv[i] - mean).powi(2)).sum::<f64>() / mb.len() as f64;
-                    let sd = var.sqrt().max(1e-8);
+                    let (mean, sd) = minibatch_stats(mb, &adv);
                     pi_grad.iter_mut().for_each(|g| *g = 0.0);
                     v_grad.iter_mut().for_each(|g| *g = 0.0);
                     let w = 1.0 / mb.len() as f64;
@@ -504,11 +555,7 @@ impl Ppo {
                             off += h;
                         }
                         let ratio = (lp - logp[i]).exp();
-                        // Clipped surrogate: the gradient flows only where
-                        // the unclipped term is the minimum.
-                        let clipped = (a_hat > 0.0 && ratio > 1.0 + cfg.clip)
-                            || (a_hat < 0.0 && ratio < 1.0 - cfg.clip);
-                        let d_lp = if clipped { 0.0 } else { -ratio * a_hat };
+                        let d_lp = surrogate_grad(ratio, a_hat, cfg.clip);
                         // Per head: H = −Σ p log p; ∂H/∂zₖ = −pₖ(log pₖ + H);
                         // ∂log pₐ/∂zₖ = 1[k = a] − pₖ.
                         let mut off = 0;
@@ -534,14 +581,15 @@ impl Ppo {
                     self.v_opt.step(&mut self.value.params, &v_grad);
                 }
             }
+            let (mean_return, episodes) = eps.take_mean_return();
             self.steps_done = steps;
-            self.episodes_done += finished;
+            self.episodes_done += episodes;
             progress(
                 self,
                 PpoProgress {
                     steps,
-                    mean_return: (finished > 0).then(|| ret_sum / finished as f64),
-                    episodes: finished,
+                    mean_return,
+                    episodes,
                 },
             );
         }
