@@ -20,7 +20,7 @@ use indicatif::{ProgressBar, ProgressStyle};
 use serde_json::json;
 use std::collections::{BTreeMap, HashMap};
 use std::io::Write;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::ExitCode;
 use std::time::Instant;
 
@@ -423,7 +423,7 @@ pub fn train_cmd(a: TrainArgs) -> anyhow::Result<ExitCode> {
             };
             let rta = a.rta.as_deref().filter(|s| *s != "off");
             let env = flat::make_env(six, &cfg, rta)?;
-            let spec = if six { flat::inspection6_spec(cfg.step_s) } else { flat::inspection_spec(cfg.step_s) };
+            let spec = flat::spec(six, cfg.step_s);
             let ppo = Ppo::new(spec.obs_len, &spec.heads, train::flat_ppo_config(a.seed));
             let training = json!({"task": name, "reward": "reference (physics-and-safety.md §5), adaptive Δv scale", "dv_adaptive": cfg.dv_adaptive, "tumble": cfg.tumble,
                 "rta": rta, "rta_weight": rta.map(|_| flat::RTA_WEIGHT)});
@@ -750,12 +750,9 @@ fn eval_flat(a: &EvalArgs, mut pol: Policy) -> anyhow::Result<ExitCode> {
     );
     let rta = a.rta.as_deref().filter(|s| *s != "off");
     let cfg = flat_config(a.tumble);
-    let spec = if six {
-        flat::inspection6_spec(cfg.step_s)
-    } else {
-        flat::inspection_spec(cfg.step_s)
-    };
-    let net = pol.network(flat::task_name(six), &spec)?.clone();
+    let net = pol
+        .network(flat::task_name(six), &flat::spec(six, cfg.step_s))?
+        .clone();
     let t0 = Instant::now();
     let seeds: Vec<u64> = (0..a.episodes as u64)
         .map(|k| a.seed.wrapping_add(k))
@@ -823,8 +820,7 @@ fn eval_docking(a: &EvalArgs) -> anyhow::Result<ExitCode> {
         docking_episode, docking_spec, DockingConfig, DockingOutcome,
     };
     let name = a.policy.as_deref().unwrap_or("docking");
-    let dir = policy::resolve(name)?;
-    let pol = Policy::load(&dir)?;
+    let pol = Policy::open(name)?;
     let net = pol.network("docking", &docking_spec())?.clone();
     let cfg = DockingConfig {
         rta: match a.rta.as_deref() {
@@ -891,8 +887,7 @@ fn eval_docking(a: &EvalArgs) -> anyhow::Result<ExitCode> {
 /// episodes, against the hand-written quantised CW law.
 fn eval_waypoint_cmd(a: &EvalArgs) -> anyhow::Result<ExitCode> {
     let name = a.policy.as_deref().unwrap_or("balanced");
-    let dir = policy::resolve(name)?;
-    let mut pol = Policy::load(&dir)?;
+    let mut pol = Policy::open(name)?;
     let net = pol.network("nncs", &nncs_spec())?.clone();
     let obj = pol
         .manifest
@@ -937,10 +932,9 @@ pub fn eval_cmd(a: EvalArgs) -> anyhow::Result<ExitCode> {
         );
         return eval_waypoint_cmd(&a);
     }
-    if let Some(p) = &a.policy {
-        let pol = Policy::load(&policy::resolve(p)?)?;
-        let flat_task = pol.manifest.task.as_str();
-        if flat_task == "inspection" || flat_task == "inspection-6dof" {
+    let given = match a.policy.as_deref().map(Policy::open).transpose()? {
+        Some(pol) if matches!(pol.manifest.task.as_str(), "inspection" | "inspection-6dof") => {
+            let flat_task = pol.manifest.task.as_str();
             if flat_task != a.task.as_str() {
                 bail!(
                     "policy {} is a flat {flat_task} policy: evaluate it with --task {flat_task}",
@@ -949,7 +943,8 @@ pub fn eval_cmd(a: EvalArgs) -> anyhow::Result<ExitCode> {
             }
             return eval_flat(&a, pol);
         }
-    }
+        given => given,
+    };
     let mut base = match &a.scenario {
         Some(p) => Scenario::load(p)?,
         None => Scenario::default(),
@@ -957,33 +952,21 @@ pub fn eval_cmd(a: EvalArgs) -> anyhow::Result<ExitCode> {
     if let Some(set) = &a.rta {
         base.rta.set = set.clone();
     }
-    let (kind, nets, policy_dir) = match (&a.policy, a.controller) {
+    let (kind, pol) = match (given, a.controller) {
         (Some(_), Some(c)) if c != ControllerKind::Nncs => {
             bail!("--policy goes with the nncs controller, not --controller {c}")
         }
-        (Some(p), _) => {
-            let dir = policy::resolve(p)?;
-            let pol = Policy::load(&dir)?;
-            (
-                ControllerKind::Nncs,
-                Some(Nets::from_policy(&pol)?),
-                Some(dir),
-            )
-        }
-        (None, Some(ControllerKind::Nncs)) => {
-            let dir = policy::resolve(&base.agents.policy)?;
-            let pol = Policy::load(&dir)?;
-            (
-                ControllerKind::Nncs,
-                Some(Nets::from_policy(&pol)?),
-                Some(dir),
-            )
-        }
-        (None, Some(c)) => (c, None, None),
+        (Some(pol), _) => (ControllerKind::Nncs, Some(pol)),
+        (None, Some(ControllerKind::Nncs)) => (
+            ControllerKind::Nncs,
+            Some(Policy::open(&base.agents.policy)?),
+        ),
+        (None, Some(c)) => (c, None),
         (None, None) => {
             bail!("say what to evaluate: --policy NAME, or --controller baseline|nmt|none")
         }
     };
+    let nets = pol.as_ref().map(Nets::from_policy).transpose()?;
     base.agents.controller = kind;
     let scs: Vec<Scenario> = (0..a.episodes as u64)
         .map(|k| {
@@ -1015,8 +998,7 @@ pub fn eval_cmd(a: EvalArgs) -> anyhow::Result<ExitCode> {
         o.insert("wall_s".into(), json!(t0.elapsed().as_secs_f64()));
     }
     if a.write_metrics {
-        let dir = policy_dir.context("--write-metrics needs --policy")?;
-        let mut pol = Policy::load(&dir)?;
+        let mut pol = pol.context("--write-metrics needs --policy")?;
         pol.set_metric(a.task.as_str(), v.clone())?;
     }
     if a.json {
@@ -1120,8 +1102,7 @@ pub fn policies_cmd(json_out: bool) -> anyhow::Result<ExitCode> {
 /// Time the NNCS forward pass (and count heap allocations per call).
 pub fn bench_nncs(policy_name: &str, calls: u64, json_out: bool) -> anyhow::Result<ExitCode> {
     anyhow::ensure!(calls >= 1000, "--calls must be ≥ 1000");
-    let dir: PathBuf = policy::resolve(policy_name)?;
-    let nets = Nets::from_policy(&Policy::load(&dir)?)?;
+    let nets = Nets::from_policy(&Policy::open(policy_name)?)?;
     let net = nets.nncs.clone();
     let mut ws = Workspace::default();
     let n = halo_dynamics::constants::MEAN_MOTION_RADPS;

@@ -52,25 +52,25 @@ pub fn task_name(six_dof: bool) -> &'static str {
     }
 }
 
-/// Spec of a flat `inspection` network.
-pub fn inspection_spec(step_s: f64) -> NetworkSpec {
-    NetworkSpec {
-        obs: "inspection-v1".into(),
-        obs_len: OBS_LEN,
-        action: "thrust-3-levels-per-axis".into(),
-        heads: THRUST_HEADS.to_vec(),
-        step_s,
-    }
-}
-
-/// Spec of a flat `inspection-6dof` network.
-pub fn inspection6_spec(step_s: f64) -> NetworkSpec {
-    NetworkSpec {
-        obs: "inspection6-v1".into(),
-        obs_len: OBS6_LEN,
-        action: "thrust-3-levels-torque-3-levels-per-axis".into(),
-        heads: HEADS6.to_vec(),
-        step_s,
+/// Spec of a flat network: `inspection` (translational) or
+/// `inspection-6dof`.
+pub fn spec(six_dof: bool, step_s: f64) -> NetworkSpec {
+    if six_dof {
+        NetworkSpec {
+            obs: "inspection6-v1".into(),
+            obs_len: OBS6_LEN,
+            action: "thrust-3-levels-torque-3-levels-per-axis".into(),
+            heads: HEADS6.to_vec(),
+            step_s,
+        }
+    } else {
+        NetworkSpec {
+            obs: "inspection-v1".into(),
+            obs_len: OBS_LEN,
+            action: "thrust-3-levels-per-axis".into(),
+            heads: THRUST_HEADS.to_vec(),
+            step_s,
+        }
     }
 }
 
@@ -145,21 +145,22 @@ pub struct FlatOutcome {
     pub t_s: f64,
 }
 
-/// What a flat evaluation reads off an environment after each step.
-trait Progress: DiscreteEnv {
+/// A flat task's environment: what training steps and what an
+/// evaluation reads off after each step.
+pub trait FlatEnv: DiscreteEnv + Send {
     fn translational(&self) -> &InspectionEnv;
     fn rate_exceedances(&self) -> u32 {
         0
     }
 }
 
-impl Progress for InspectionEnv {
+impl FlatEnv for InspectionEnv {
     fn translational(&self) -> &InspectionEnv {
         self
     }
 }
 
-impl Progress for Inspection6Env {
+impl FlatEnv for Inspection6Env {
     fn translational(&self) -> &InspectionEnv {
         Inspection6Env::translational(self)
     }
@@ -168,13 +169,14 @@ impl Progress for Inspection6Env {
     }
 }
 
-fn fly<E: Progress>(env: &mut E, net: &Mlp, heads: &[usize], seed: u64) -> FlatOutcome {
+fn fly(env: &mut dyn FlatEnv, net: &Mlp, seed: u64) -> FlatOutcome {
+    let heads = env.heads();
     let mut ws = Workspace::default();
     let mut obs = vec![0.0; env.obs_len()];
     env.reset(seed, &mut obs);
     let mut t95 = None;
     loop {
-        let a = greedy_action(net.forward(&obs, &mut ws), heads);
+        let a = greedy_action(net.forward(&obs, &mut ws), &heads);
         let (_, term, trunc) = env.step(a, &mut obs);
         let t = env.translational();
         if t95.is_none() && t.points_seen() >= POINTS_95 {
@@ -205,7 +207,7 @@ pub fn make_env(
     six_dof: bool,
     cfg: &InspectionConfig,
     rta: Option<&str>,
-) -> Result<Box<dyn DiscreteEnv + Send>, RtaError> {
+) -> Result<Box<dyn FlatEnv>, RtaError> {
     Ok(match (six_dof, rta) {
         (false, None) => Box::new(InspectionEnv::new(cfg.clone())),
         (false, Some(set)) => Box::new(InspectionEnv::new(cfg.clone()).with_rta(set, RTA_WEIGHT)?),
@@ -223,27 +225,7 @@ pub fn flat_episode(
     rta: Option<&str>,
     seed: u64,
 ) -> Result<FlatOutcome, RtaError> {
-    Ok(match (six_dof, rta) {
-        (false, None) => fly(
-            &mut InspectionEnv::new(cfg.clone()),
-            net,
-            &THRUST_HEADS,
-            seed,
-        ),
-        (false, Some(set)) => fly(
-            &mut InspectionEnv::new(cfg.clone()).with_rta(set, RTA_WEIGHT)?,
-            net,
-            &THRUST_HEADS,
-            seed,
-        ),
-        (true, None) => fly(&mut Inspection6Env::new(cfg.clone()), net, &HEADS6, seed),
-        (true, Some(set)) => fly(
-            &mut Inspection6Env::new(cfg.clone()).with_rta(set, RTA_WEIGHT)?,
-            net,
-            &HEADS6,
-            seed,
-        ),
-    })
+    Ok(fly(make_env(six_dof, cfg, rta)?.as_mut(), net, seed))
 }
 
 #[cfg(test)]

@@ -126,7 +126,7 @@ impl Nets {
     /// Load policy `name` (a name under a models directory, or a path) and
     /// check both networks against this build's specs.
     pub fn load(name: &str) -> Result<Nets, PolicyError> {
-        let p = Policy::load(&crate::learn::policy::resolve(name)?)?;
+        let p = Policy::open(name)?;
         Self::from_policy(&p)
     }
 

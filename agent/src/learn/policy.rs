@@ -304,6 +304,12 @@ impl Policy {
         Ok(m)
     }
 
+    /// Load and verify policy `name`: a name under a models directory, or
+    /// a path ([`resolve`]).
+    pub fn open(name: &str) -> Result<Policy, PolicyError> {
+        Self::load(&resolve(name)?)
+    }
+
     /// Load and verify a policy directory.
     pub fn load(dir: &Path) -> Result<Policy, PolicyError> {
         let manifest = Self::read_manifest(dir)?;
