@@ -27,7 +27,7 @@ use crate::rta::constraints::{
     passively_safe_peer::PassivelySafePeer, speed_limit::SpeedLimit, sun_keep_out::SunKeepOut,
     temperature::Temperature, velocity_limit::VelocityLimit,
 };
-use halo_dynamics::constants::BODY_RATE_MAX_RADPS;
+use halo_dynamics::constants::{BODY_RATE_MAX_RADPS, COLLISION_DISTANCE_M, CRASH_RADIUS_M};
 
 pub const SET_NAMES: [&str; 4] = ["inspection-1v1", "multi", "docking", "off"];
 
@@ -38,7 +38,7 @@ const V_MAX_MPS: f64 = 1.0;
 const MARGIN_M: f64 = 0.5;
 /// The `multi` set's chief barrier: the 15 m inspection crash radius
 /// (reference §4) + `MARGIN_M`, over the 10 m contact distance.
-const CRASH_MARGIN_M: f64 = 5.0 + MARGIN_M;
+const CRASH_MARGIN_M: f64 = CRASH_RADIUS_M - COLLISION_DISTANCE_M + MARGIN_M;
 
 /// The barriers of set `name`, in default priority order (first = rank 1,
 /// relaxed last), and whether the fuel limit applies.

@@ -33,7 +33,7 @@ pub(crate) fn collision_params(
         c1,
         c3,
         bias,
-        Param::new("radius_m", "m", 10.0, 1.0, 1000.0, radius_doc),
+        Param::new("radius_m", "m", halo_dynamics::constants::COLLISION_DISTANCE_M, 1.0, 1000.0, radius_doc),
         Param::new("a_max_mps2", "m/s²", a_max, 1e-4, 1.0, a_doc),
         Param::new("margin_m", "m", margin_m, 0.0, 100.0, "extra distance the barrier keeps beyond radius_m (absorbs the 1 s hold of each command)"),
     ]
