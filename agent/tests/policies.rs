@@ -48,6 +48,13 @@ fn shipped_docking_policy_docks_within_the_speed_limit() {
     // The mean beats the published PPO docking Δv (13.1 m/s); single
     // episodes can chatter (BENCHMARKS.md gives the worst of 100).
     assert!(total_dv / 5.0 < 13.1, "mean Δv {}", total_dv / 5.0);
+    // The held-out episodes that grazed the speed limit before the RTA had
+    // its sampled-data guard (by up to 8.7 mm/s) keep it now.
+    for seed in [1037, 1039, 1059] {
+        let r = docking_episode(net, seed, &DockingConfig::default()).unwrap();
+        assert_eq!(r.outcome, DockingOutcome::Docked, "seed {seed}");
+        assert_eq!((r.violations, r.max_violation_mps), (0, 0.0), "seed {seed}");
+    }
 }
 
 #[test]

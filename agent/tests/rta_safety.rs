@@ -11,6 +11,9 @@
 //!
 //! Cases per test: 500 (2000 two-orbit
 //! episodes in all, each of 12 236 one-second steps).
+//!
+//! `sampled_data`: the speed limit is kept at every sample although the
+//! thrust is held for the whole step (the filter's sampled-data guard).
 
 use halo_agent::rta::constraint::{Model, RtaState};
 use halo_agent::rta::episode::{peers_of, run_episode, Episode, Primary};
@@ -218,6 +221,112 @@ mod attitude {
         #[test]
         fn spinning_up_is_held_at_the_rate_limit(e in prop::array::uniform3(-std::f64::consts::PI..std::f64::consts::PI), w in prop::array::uniform3(-0.02f64..0.02), th in 0.0f64..std::f64::consts::TAU) {
             run(UnitQuaternion::from_euler_angles(e[0], e[1] / 2.0, e[2]), Vector3::from(w), th, true)?;
+        }
+    }
+}
+
+/// The sampled-data guard: thrust is held for the 1 s step, and the
+/// continuous-time speed-limit row alone lets thrust across the velocity
+/// raise the speed past the limit between samples. From random states
+/// inside the limit, under bang-bang and full thrust at the chief, the
+/// speed-limit barrier is never negative at a sample unless the decision
+/// before it relaxed the constraint for one ranked above it.
+mod sampled_data {
+    use super::*;
+    use halo_dynamics::cwh::CwhStep;
+
+    fn speed_limit_h(rta: &mut Rta, s: &RtaState) -> f64 {
+        rta.evaluate(s)
+            .into_iter()
+            .find(|(n, _, _)| n == "speed_limit")
+            .map(|(_, h, _)| h)
+            .unwrap_or(f64::INFINITY)
+    }
+
+    fn run(
+        set: &str,
+        d: (f64, [f64; 3], f64, [f64; 3]),
+        inward: bool,
+        seed: u64,
+    ) -> Result<(), TestCaseError> {
+        let m = model();
+        let Some(initial) = safe_state(set, &[d], 0.0) else {
+            return Err(TestCaseError::reject("initial state outside the safe set"));
+        };
+        let mut x = initial[0];
+        let step = CwhStep::new(m.n, m.dt_s, m.mass_kg);
+        let mut rta = Rta::new(set, m, 1e9).map_err(|e| TestCaseError::fail(e.to_string()))?;
+        let mut rng = seed | 1;
+        let mut bang = Vector3::zeros();
+        let mut guarded = 0;
+        let at = |x: &State6, t: f64| RtaState {
+            r_hill_m: x.fixed_rows::<3>(0).into_owned(),
+            v_hill_mps: x.fixed_rows::<3>(3).into_owned(),
+            sun_hill: sun_hill(0.0, m.n, t),
+            ..Default::default()
+        };
+        for tick in 0..3000u32 {
+            let t = f64::from(tick) * m.dt_s;
+            let s = at(&x, t);
+            if tick % 20 == 0 {
+                // xorshift64: a fresh sign per axis every 20 s.
+                bang = Vector3::from_fn(|_, _| {
+                    rng ^= rng << 13;
+                    rng ^= rng >> 7;
+                    rng ^= rng << 17;
+                    if rng & 1 == 0 {
+                        1.0
+                    } else {
+                        -1.0
+                    }
+                });
+            }
+            let u_des = if inward {
+                -s.r_hill_m.normalize()
+            } else {
+                bang
+            };
+            let d = rta.filter(&s, &u_des).clone();
+            if d.fallback
+                .as_deref()
+                .is_some_and(|f| f.contains("sampled-data guard"))
+            {
+                guarded += 1;
+            }
+            let relaxed = d
+                .binding
+                .iter()
+                .any(|b| b.name == "speed_limit" && b.slack > 0.0);
+            x = step.step(&x, &Vector3::from(d.u_act));
+            let h = speed_limit_h(&mut rta, &at(&x, t + m.dt_s));
+            prop_assert!(
+                h >= 0.0 || relaxed,
+                "{set}: speed limit barrier {h:.2e} at t = {} s (path {:?}, binding {:?})",
+                t + m.dt_s,
+                d.path,
+                d.binding
+            );
+            if x.fixed_rows::<3>(0).norm() < 1.0 {
+                break;
+            }
+        }
+        // (How often the guard acted is printed for `--nocapture` runs.)
+        println!("{set} inward={inward}: guard acted {guarded} times");
+        Ok(())
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig { cases: 200, max_global_rejects: 100_000, ..ProptestConfig::default() })]
+
+        #[test]
+        fn the_speed_limit_holds_at_every_sample_under_bang_bang(d in draw(), seed in any::<u64>()) {
+            run("docking", d, false, seed)?;
+            run("inspection-1v1", d, false, seed)?;
+        }
+
+        #[test]
+        fn the_speed_limit_holds_at_every_sample_under_full_thrust_at_the_chief(d in draw(), seed in any::<u64>()) {
+            run("docking", d, true, seed)?;
         }
     }
 }

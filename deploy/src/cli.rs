@@ -144,6 +144,11 @@ pub struct TrainArgs {
     /// reference task). The waypoint and docking tasks always train with theirs.
     #[arg(long, value_name = "SET")]
     pub rta: Option<String>,
+    /// Docking: weight of the RTA-intervention penalty, per step, on
+    /// ‖u_act − u_des‖/u_max (default 0.1). Higher teaches the policy to keep
+    /// the speed limit itself instead of leaning on the filter.
+    #[arg(long, value_name = "W")]
+    pub rta_weight: Option<f64>,
 }
 
 /// `halo eval`: seeded missions flown in this process by the real flight
@@ -211,12 +216,18 @@ pub enum RtaCommand {
     /// (SI, Hill's frame; `sun` is the unit vector chief → sun; `others` optional). Writes one JSON line per case:
     /// {"u_act":[..],"intervened":bool,"active":[names],"fallback":bool,...}. A malformed line gets {"error":...} and the run continues.
     Filter {
-        /// Constraint set: inspection-1v1, multi or off.
+        /// Constraint set: inspection-1v1, multi, docking or off.
         #[arg(long, default_value = "inspection-1v1")]
         set: String,
         /// Control step the command is held for, s.
         #[arg(long, default_value_t = 1.0)]
         dt: f64,
+        /// Turn off the sampled-data guard (the one-step prediction that
+        /// keeps a barrier from being crossed while the command is held),
+        /// to compare case by case with the reference Python filter, which
+        /// has none.
+        #[arg(long)]
+        no_guard: bool,
     },
     /// Print the help card of every constraint in a set: what it keeps, how, and its parameters with units and ranges.
     Constraints {

@@ -375,6 +375,16 @@ pub fn train_cmd(a: TrainArgs) -> anyhow::Result<ExitCode> {
         a.agents.is_empty() || a.task == TrainTask::InspectionMulti,
         "--agents is for --task inspection-multi (the planner's missions)"
     );
+    if let Some(w) = a.rta_weight {
+        anyhow::ensure!(
+            a.task == TrainTask::Docking,
+            "--rta-weight is for --task docking; the NNCS and the planner take theirs from --objective"
+        );
+        anyhow::ensure!(
+            w.is_finite() && (0.0..=100.0).contains(&w),
+            "--rta-weight must be in [0, 100], got {w}"
+        );
+    }
     // The policy kind a task's network belongs to (the manifest's `task`).
     let kind = match a.task {
         TrainTask::Waypoint | TrainTask::InspectionMulti => "inspection-multi",
@@ -405,7 +415,11 @@ pub fn train_cmd(a: TrainArgs) -> anyhow::Result<ExitCode> {
         }
         (TrainTask::Docking, TrainAlgo::Ppo) => {
             use halo_agent::learn::docking::{docking_spec, DockingConfig, DockingEnv, DOCKING_OBS_LEN};
-            let cfg = DockingConfig::default();
+            let default = DockingConfig::default();
+            let cfg = DockingConfig {
+                rta_weight: a.rta_weight.unwrap_or(default.rta_weight),
+                ..default
+            };
             let env = DockingEnv::new(cfg.clone())?;
             let ppo = Ppo::new(DOCKING_OBS_LEN, &halo_agent::learn::nncs::NNCS_HEADS, train::nncs_ppo_config(a.seed));
             let training = json!({"task": "docking", "docking": cfg});

@@ -80,7 +80,7 @@ pub fn dispatch(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Eval(a) => crate::learn_cli::eval_cmd(a),
         Command::Policies { json } => crate::learn_cli::policies_cmd(json),
         Command::Rta(r) => match r.command {
-            RtaCommand::Filter { set, dt } => crate::rta_cli::filter(&set, dt),
+            RtaCommand::Filter { set, dt, no_guard } => crate::rta_cli::filter(&set, dt, !no_guard),
             RtaCommand::Constraints { set, json } => crate::rta_cli::help(&set, json),
         },
         Command::Scenario(s) => match s.command {

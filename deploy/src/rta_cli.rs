@@ -93,9 +93,10 @@ fn state_of(c: &Case) -> Result<(RtaState, Vector3<f64>), String> {
 }
 
 /// Filter JSON lines from stdin, one answer line per case.
-pub fn filter(set: &str, dt_s: f64) -> anyhow::Result<ExitCode> {
+pub fn filter(set: &str, dt_s: f64, guard: bool) -> anyhow::Result<ExitCode> {
     anyhow::ensure!(dt_s > 0.0 && dt_s.is_finite(), "--dt must be > 0");
     let mut rta = Rta::new(set, model(dt_s), 20.0)?;
+    rta.set_sampled_data_guard(guard);
     let stdin = std::io::stdin();
     let mut out = std::io::BufWriter::new(std::io::stdout().lock());
     let mut errors = 0u64;
@@ -116,6 +117,7 @@ pub fn filter(set: &str, dt_s: f64) -> anyhow::Result<ExitCode> {
                     "active": d.binding_names(),
                     "fallback": d.fallback.is_some(),
                     "fallback_reason": d.fallback,
+                    "guard_blend": d.guard_blend,
                     "solver": d.path,
                     "min_h": d.min_h,
                     "min_h_constraint": d.min_h_name,
@@ -231,6 +233,7 @@ struct ChannelTimes {
     paths: [u64; 4],
     max_by_path: [f64; 4],
     clarabel_solves: u64,
+    guarded: u64,
     episodes: u64,
 }
 
@@ -247,6 +250,7 @@ impl ChannelTimes {
                 *a += b;
             }
             self.clarabel_solves += t.clarabel_solves;
+            self.guarded += t.guarded;
             self.episodes += 1;
         }
         for (a, b) in self.max_by_path.iter_mut().zip(t.max_us_by_path) {
@@ -279,6 +283,7 @@ impl ChannelTimes {
             "paths": { "pass": self.paths[0], "exact": self.paths[1], "slack": self.paths[2], "backup": self.paths[3] },
             "max_us_by_path": { "pass": self.max_by_path[0], "exact": self.max_by_path[1], "slack": self.max_by_path[2], "backup": self.max_by_path[3] },
             "clarabel_solves": self.clarabel_solves,
+            "sampled_data_guard_steps": self.guarded,
         })
     }
 }

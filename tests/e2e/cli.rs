@@ -91,17 +91,33 @@ fn help_teaches_the_roles() {
     }
 }
 
-#[test]
-fn rta_filter_answers_every_line_and_reports_bad_ones() {
+/// Run `halo rta filter ARGS` on `input`; its answer lines.
+fn rta_filter(args: &[&str], input: &str) -> Vec<serde_json::Value> {
     use std::io::Write;
-    let dir = test_dir("rta-filter");
     let mut child = std::process::Command::new(HALO)
-        .args(["rta", "filter", "--set", "inspection-1v1"])
+        .args(["rta", "filter"])
+        .args(args)
         .stdin(std::process::Stdio::piped())
         .stdout(std::process::Stdio::piped())
         .stderr(std::process::Stdio::piped())
         .spawn()
         .expect("spawn");
+    child
+        .stdin
+        .take()
+        .unwrap()
+        .write_all(input.as_bytes())
+        .unwrap();
+    let out = child.wait_with_output().expect("wait");
+    assert!(out.status.success());
+    String::from_utf8_lossy(&out.stdout)
+        .lines()
+        .map(|l| serde_json::from_str(l).expect("json line"))
+        .collect()
+}
+
+#[test]
+fn rta_filter_answers_every_line_and_reports_bad_ones() {
     let input = concat!(
         // Safe: passes.
         r#"{"position":[60,0,0],"velocity":[0,-0.1233,0],"sun":[1,0,0],"u_des":[0.01,0,0]}"#,
@@ -117,18 +133,7 @@ fn rta_filter_answers_every_line_and_reports_bad_ones() {
         r#"{"position":[60,0,0],"velocity":[0,0,0],"sun":[1,0,0],"u_des":[0,0,0],"others":[{"position":[40,0,0],"velocity":[0,0,0]}]}"#,
         "\n",
     );
-    child
-        .stdin
-        .take()
-        .unwrap()
-        .write_all(input.as_bytes())
-        .unwrap();
-    let out = child.wait_with_output().expect("wait");
-    assert!(out.status.success());
-    let lines: Vec<serde_json::Value> = String::from_utf8_lossy(&out.stdout)
-        .lines()
-        .map(|l| serde_json::from_str(l).expect("json line"))
-        .collect();
+    let lines = rta_filter(&["--set", "inspection-1v1"], input);
     assert_eq!(lines.len(), 6, "one answer per line");
     assert_eq!(lines[0]["intervened"], false);
     assert_eq!(lines[0]["u_act"][0], 0.01);
@@ -140,7 +145,29 @@ fn rta_filter_answers_every_line_and_reports_bad_ones() {
     assert!(lines[3]["error"].as_str().unwrap().contains("unit vector"));
     assert!(lines[4]["error"].as_str().unwrap().contains("sun"));
     assert!(lines[5].get("u_act").is_some(), "{}", lines[5]);
-    let _ = dir;
+}
+
+#[test]
+fn rta_filter_guards_the_held_step_unless_told_not_to() {
+    // 100 m out, moving across the line of sight at 0.398 m/s, 5 mm/s under
+    // the docking set's speed limit; full thrust across the velocity would
+    // add ≈ 9 mm/s within the 1 s step, which the linear row cannot see.
+    let case = concat!(
+        r#"{"position":[0,100,0],"velocity":[0.398,0,0],"sun":[1,0,0],"u_des":[0,0,1]}"#,
+        "\n"
+    );
+    let guarded = &rta_filter(&["--set", "docking"], case)[0];
+    let blend = guarded["guard_blend"].as_f64().expect("the guard acts");
+    assert!(blend > 0.0 && blend < 1.0, "{guarded}");
+    assert_eq!(guarded["fallback"], true);
+    let why = guarded["fallback_reason"].as_str().unwrap();
+    assert!(why.starts_with("speed_limit: sampled-data guard"), "{why}");
+    assert!(guarded["u_act"][2].as_f64().unwrap() < 0.9, "{guarded}");
+    // --no-guard: the reference's continuous-time filter passes it.
+    let plain = &rta_filter(&["--set", "docking", "--no-guard"], case)[0];
+    assert!(plain["guard_blend"].is_null(), "{plain}");
+    assert_eq!(plain["intervened"], false, "{plain}");
+    assert_eq!(plain["u_act"][2], 1.0);
 }
 
 #[test]
@@ -443,6 +470,48 @@ fn flat_policies_train_on_the_reference_environments_and_evaluate_there() {
         ],
     );
     assert!(!ok && out.contains("--rta is for the flat tasks"), "{out}");
+    let (ok, out) = run(
+        &dir,
+        "train-rta-weight-waypoint",
+        &[
+            "train",
+            "--task",
+            "waypoint",
+            "--algo",
+            "ppo",
+            "--steps",
+            "10",
+            "--rta-weight",
+            "1",
+            "--out",
+            p,
+        ],
+    );
+    assert!(
+        !ok && out.contains("--rta-weight is for --task docking"),
+        "{out}"
+    );
+    let (ok, out) = run(
+        &dir,
+        "train-rta-weight-nan",
+        &[
+            "train",
+            "--task",
+            "docking",
+            "--algo",
+            "ppo",
+            "--steps",
+            "10",
+            "--rta-weight",
+            "NaN",
+            "--out",
+            p,
+        ],
+    );
+    assert!(
+        !ok && out.contains("--rta-weight must be in [0, 100]"),
+        "{out}"
+    );
     let (ok, out) = run(
         &dir,
         "train-agents-0",

@@ -273,10 +273,22 @@ fn late_joining_deputy_is_picked_up() {
 #[test]
 fn adversarial_deputies_are_kept_safe_by_the_rta() {
     let dir = test_dir("adversarial");
+    // Two whole orbits of attack, even once the chief is fully inspected.
+    let sc = scenario(
+        &dir,
+        "[mission]\nmax_time_s = 12236.0\nend_on_coverage = false\n",
+    );
     let mut p = up(
         "adversarial",
         &dir,
-        &["--controller", "adversarial", "--agents", "3"],
+        &[
+            "--scenario",
+            sc.to_str().unwrap(),
+            "--controller",
+            "adversarial",
+            "--agents",
+            "3",
+        ],
     );
     assert!(p.wait(LONG).success(), "{}", p.output());
     let s = read_json(&dir.join("run/summary.json"));

@@ -110,9 +110,10 @@ impl DockingEnv {
             Some(set) => {
                 let mut rta = Rta::new(set, Model::reference(DOCKING_STEP_S), 1e9)?;
                 if set == "docking" {
-                    // Fly the filter 0.01 m/s inside the task's limit: the
-                    // barrier is held at the 1 s step's zero-order hold, and
-                    // riding its boundary exactly grazes it by ~1 mm/s.
+                    // Fly the filter 0.01 m/s inside the task's limit, as
+                    // the shipped policy was trained: a margin for sensing
+                    // and model error (here the RTA's model is exact, and
+                    // its sampled-data guard keeps the barrier at every step).
                     rta.set_param("speed_limit", "v0_mps", V0_MPS - RTA_SPEED_MARGIN_MPS)?;
                 }
                 Some(rta)
@@ -371,10 +372,10 @@ mod tests {
             }
         }
         assert!(env.interventions > 0);
-        assert!(
-            env.violations <= 2,
-            "{} speed-limit violations",
-            env.violations
+        assert_eq!(
+            (env.violations, env.max_violation_mps),
+            (0, 0.0),
+            "speed-limit violations"
         );
     }
 }

@@ -63,6 +63,8 @@ pub struct StepTimes {
     pub max_us_by_path: [f64; 4],
     /// Slack QPs that needed clarabel (the exact active set did not conclude).
     pub clarabel_solves: u64,
+    /// Decisions in which the sampled-data guard moved the command.
+    pub guarded: u64,
 }
 
 impl StepTimes {
@@ -79,6 +81,7 @@ impl StepTimes {
         };
         self.paths[k] += 1;
         self.max_us_by_path[k] = self.max_us_by_path[k].max(d.solve_time_us);
+        self.guarded += u64::from(d.guard_blend.is_some());
     }
 }
 

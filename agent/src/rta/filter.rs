@@ -7,6 +7,7 @@ use crate::rta::backup::{
 use crate::rta::constraint::{Barrier, Channel, Hardness, Model, Param, ParamError, Row, RtaState};
 use crate::rta::qp::{box_rows, HalfSpace, Qp, Solved};
 use crate::rta::sets;
+use halo_dynamics::cwh::{CwhStep, State6};
 use nalgebra::Vector3;
 use serde::Serialize;
 use std::time::Instant;
@@ -23,6 +24,9 @@ const SLACK_WEIGHT_RATIO: f64 = 10.0;
 /// Slack weight on hard rows in the least-violation fallback (only used when
 /// the hard barriers cannot all hold).
 const HARD_FALLBACK_WEIGHT: f64 = 1e12;
+/// Bisection steps of the sampled-data guard's blend toward coasting or
+/// braking (resolution 2⁻¹⁰ of the way).
+const GUARD_BISECTIONS: u32 = 10;
 
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum RtaError {
@@ -79,6 +83,9 @@ pub struct Decision {
     pub path: Option<SolverPath>,
     /// Why a backup flew, if one did.
     pub fallback: Option<String>,
+    /// How far (0–1) the sampled-data guard moved the command toward
+    /// coasting or braking, if it acted.
+    pub guard_blend: Option<f64>,
     pub solve_time_us: f64,
     /// Lowest h among the rows, and whose.
     pub min_h: f64,
@@ -120,6 +127,15 @@ pub struct Rta {
     qp: Qp,
     /// Per slot: a switching constraint's backup is flying.
     switched: Vec<bool>,
+    /// The sampled-data guard: the exact one-step CWH transition of the
+    /// model, the predicted state and its rows (reused buffers).
+    cwh: CwhStep,
+    pred: RtaState,
+    pred_rows: Vec<Row>,
+    /// Rows (indices into `rows`) the guard holds: satisfied at the sample
+    /// and not relaxed by the QP.
+    guarded: Vec<usize>,
+    guard_on: bool,
 }
 
 /// Write a row's name into a reused buffer (no allocation once it has capacity).
@@ -165,6 +181,11 @@ impl Rta {
             torque_slack_buf: Vec::with_capacity(24),
             qp: Qp::default(),
             switched: Vec::new(),
+            cwh: CwhStep::new(model.n, model.dt_s, model.mass_kg),
+            pred: RtaState::default(),
+            pred_rows: Vec::with_capacity(32),
+            guarded: Vec::with_capacity(32),
+            guard_on: true,
         })
     }
 
@@ -181,6 +202,13 @@ impl Rta {
     }
     pub fn fuel_latched(&self) -> bool {
         self.fuel_latched
+    }
+
+    /// Turn the sampled-data guard on (the default) or off. Off, the
+    /// filter is exactly the continuous-time ASIF of the reference
+    /// run-time-assurance package (for case-by-case comparisons).
+    pub fn set_sampled_data_guard(&mut self, on: bool) {
+        self.guard_on = on;
     }
 
     /// Start a new episode of a training or evaluation environment: clear
@@ -220,6 +248,7 @@ impl Rta {
         serde_json::json!({
             "set": self.set,
             "constraints": constraints,
+            "sampled_data_guard": self.guard_on,
             "fuel_limit": {
                 "enabled": self.fuel_enabled,
                 "budget_mps": self.fuel_budget_mps,
@@ -325,6 +354,149 @@ impl Rta {
         let mut rows = std::mem::take(&mut self.rows);
         self.build(s, Channel::Thrust, &mut rows);
         self.rows = rows;
+    }
+
+    /// Fill `self.pred` with the model's state one step after `s` under
+    /// the thrust `u` held for `dt`: own motion by the exact CWH transition,
+    /// each sensed peer by free drift, the sun turned by −n·dt, the clock
+    /// and the Δv spent advanced. Attitude and the thermal/power state are
+    /// kept (no thrust-channel barrier reads them).
+    fn predict(&mut self, s: &RtaState, u: &Vector3<f64>) {
+        let m = self.model;
+        let x = State6::new(
+            s.r_hill_m[0],
+            s.r_hill_m[1],
+            s.r_hill_m[2],
+            s.v_hill_mps[0],
+            s.v_hill_mps[1],
+            s.v_hill_mps[2],
+        );
+        let x1 = self.cwh.step(&x, u);
+        let zero = Vector3::zeros();
+        let p = &mut self.pred;
+        p.r_hill_m = x1.fixed_rows::<3>(0).into_owned();
+        p.v_hill_mps = x1.fixed_rows::<3>(3).into_owned();
+        p.peers.clear();
+        p.peers.extend(s.peers.iter().map(|q| {
+            let xq = State6::new(
+                q.r_hill_m[0],
+                q.r_hill_m[1],
+                q.r_hill_m[2],
+                q.v_hill_mps[0],
+                q.v_hill_mps[1],
+                q.v_hill_mps[2],
+            );
+            let xq1 = self.cwh.step(&xq, &zero);
+            crate::rta::Peer {
+                r_hill_m: xq1.fixed_rows::<3>(0).into_owned(),
+                v_hill_mps: xq1.fixed_rows::<3>(3).into_owned(),
+                ..q.clone()
+            }
+        }));
+        // Reference sun model ŝ = (cos θ, −sin θ, 0), θ = θ0 + n·t: a turn by −n·dt about ẑ.
+        p.sun_hill =
+            nalgebra::Rotation3::from_axis_angle(&Vector3::z_axis(), -m.n * m.dt_s) * s.sun_hill;
+        // Per-axis Δv bookkeeping Σ‖u‖₁·dt/m (reference §2).
+        p.delta_v_used_mps = s.delta_v_used_mps + u.abs().sum() * m.dt_s / m.mass_kg;
+        p.t_s = s.t_s + m.dt_s;
+        p.q_body_to_hill = s.q_body_to_hill;
+        p.w_body_radps = s.w_body_radps;
+        p.h_wheel_nms = s.h_wheel_nms;
+        p.temperature_k = s.temperature_k;
+        p.battery_j = s.battery_j;
+        p.battery_capacity_j = s.battery_capacity_j;
+    }
+
+    /// The first guarded row whose barrier is negative one step after `s`
+    /// under `u`, if any; with `only`, among that constraint's rows alone.
+    fn breach(&mut self, s: &RtaState, u: &Vector3<f64>, only: Option<usize>) -> Option<usize> {
+        self.predict(s, u);
+        let mut pred_rows = std::mem::take(&mut self.pred_rows);
+        match only {
+            None => self.build(&self.pred, Channel::Thrust, &mut pred_rows),
+            Some(c) => {
+                pred_rows.clear();
+                self.slots[c]
+                    .barrier
+                    .rows(c, &self.pred, &self.model, &mut pred_rows);
+            }
+        }
+        let found = self.guarded.iter().copied().find(|&i| {
+            let r = &self.rows[i];
+            if only.is_some_and(|c| c != r.constraint) {
+                return false;
+            }
+            let same = |q: &&Row| q.constraint == r.constraint && q.peer == r.peer;
+            // Rows come in slot order, so the same index usually matches.
+            let at_next = pred_rows
+                .get(i)
+                .filter(same)
+                .or_else(|| pred_rows.iter().find(same));
+            at_next.is_some_and(|q| q.h < 0.0)
+        });
+        self.pred_rows = pred_rows;
+        found
+    }
+
+    /// The sampled-data guard. The barrier rows are continuous-time
+    /// conditions at the sample, but the thrust is held for `dt` (zero-order
+    /// hold). For a barrier on a norm, such as the speed limit, thrust across
+    /// the velocity raises ‖v‖ by about ‖a⊥‖²dt²/(2‖v‖) within the step, which
+    /// the linear row cannot see (≈ 14 mm/s at 0.5 m/s and full thrust). So:
+    /// predict the state one step ahead with the exact CWH transition; if a row
+    /// that held at the sample (h ≥ 0) and that the QP did not relax would be
+    /// negative there, blend `u` toward coasting (zero thrust), or toward the
+    /// braking backup if coasting breaks a row too, by the least fraction
+    /// (bisection) that keeps every such row non-negative. Returns the new
+    /// command, the fraction, the breached row and whether braking was the
+    /// target; `None` if nothing breaks, or if neither target mends it (the
+    /// QP's answer then stands).
+    fn sampled_data_guard(
+        &mut self,
+        s: &RtaState,
+        u: &Vector3<f64>,
+        slack: &[f64],
+    ) -> Option<(Vector3<f64>, f64, usize, bool)> {
+        self.guarded.clear();
+        for (i, r) in self.rows.iter().enumerate() {
+            let relaxed = slack.get(6 + i).is_some_and(|x| *x > 1e-9);
+            if r.h >= 0.0 && !relaxed && r.lg != Vector3::zeros() {
+                self.guarded.push(i);
+            }
+        }
+        if self.guarded.is_empty() {
+            return None;
+        }
+        let row = self.breach(s, u, None)?;
+        // Coasting first (it costs nothing), braking if coasting breaks a row too.
+        let target = [Vector3::zeros(), braking(s, &self.model)]
+            .into_iter()
+            .enumerate()
+            .find(|(_, t)| self.breach(s, t, None).is_none());
+        let Some((k, target)) = target else {
+            tracing::debug!(
+                row = %row_name(&self.slots, &self.rows[row]),
+                "sampled-data guard: neither coasting nor braking keeps the row; the QP's command stands"
+            );
+            return None;
+        };
+        // Bisect on the breached constraint's rows alone (breach at lo, none
+        // at hi), then check every guarded row at the answer; if another one
+        // breaks there, fly the target itself, which keeps them all.
+        let c = self.rows[row].constraint;
+        let (mut lo, mut hi) = (0.0, 1.0);
+        for _ in 0..GUARD_BISECTIONS {
+            let mid = 0.5 * (lo + hi);
+            if self.breach(s, &(u + (target - u) * mid), Some(c)).is_some() {
+                lo = mid;
+            } else {
+                hi = mid;
+            }
+        }
+        if hi < 1.0 && self.breach(s, &(u + (target - u) * hi), None).is_some() {
+            hi = 1.0;
+        }
+        Some((u + (target - u) * hi, hi, row, k == 1))
     }
 
     /// Does the set constrain torque at all?
@@ -608,6 +780,14 @@ impl Rta {
             fallback = Some("braking: non-finite filter output".to_string());
         }
         u = u.map(|x| x.clamp(-m.u_max_n, m.u_max_n));
+        let guard = if path == SolverPath::Backup || !self.guard_on {
+            None
+        } else {
+            self.sampled_data_guard(s, &u, &slack)
+        };
+        if let Some((u_guarded, ..)) = guard {
+            u = u_guarded;
+        }
         if self.fuel_latched && fallback.is_none() {
             // The natural-motion backup flies, still filtered: `path` keeps the solver used.
             fallback = Some(format!(
@@ -616,6 +796,19 @@ impl Rta {
                 if latched_now { " (latched now)" } else { "" }
             ));
         }
+        if let Some((_, lambda, i, brake)) = guard {
+            let why = format!(
+                "{}: sampled-data guard: the thrust held for {} s would cross the barrier before the next sample; blended {:.1} % toward {}",
+                row_name(&self.slots, &self.rows[i]),
+                m.dt_s,
+                100.0 * lambda,
+                if brake { "braking" } else { "coasting" }
+            );
+            fallback = Some(match fallback {
+                Some(f) => format!("{f}; {why}"),
+                None => why,
+            });
+        }
         let d = &mut self.decision;
         d.u_des = u_des_ok.into();
         d.u_act = u.into();
@@ -623,6 +816,7 @@ impl Rta {
         d.intervened = d.deviation_n > INTERVENTION_EPS_N || fallback.is_some();
         d.path = Some(path);
         d.fallback = fallback;
+        d.guard_blend = guard.map(|g| g.1);
         d.slack_used = slack.iter().sum();
         d.binding.clear();
         d.min_h = f64::INFINITY;
@@ -647,6 +841,16 @@ impl Rta {
         }
         if let Some(i) = min_row {
             write_row_name(&mut d.min_h_name, &self.slots, &self.rows[i]);
+        }
+        if let Some((_, _, i, _)) = guard {
+            let name = row_name(&self.slots, &self.rows[i]);
+            if !d.binding.iter().any(|b| b.name == name) {
+                d.binding.push(RowReport {
+                    name,
+                    h: self.rows[i].h,
+                    slack: 0.0,
+                });
+            }
         }
         // The thrust box (actuator limits) outranks every barrier: it is
         // binding when the command sits on it, or when it is what made a
@@ -700,6 +904,95 @@ mod tests {
             d.binding
         );
         assert!(d.solve_time_us > 0.0);
+    }
+
+    /// h of `name` at `s`.
+    fn h_of(rta: &mut Rta, s: &RtaState, name: &str) -> f64 {
+        rta.evaluate(s)
+            .into_iter()
+            .find(|(n, _, _)| n == name)
+            .map(|(_, h, _)| h)
+            .unwrap()
+    }
+
+    fn fly(s: &RtaState, u: &[f64; 3]) -> RtaState {
+        let m = model();
+        let x = State6::new(
+            s.r_hill_m[0],
+            s.r_hill_m[1],
+            s.r_hill_m[2],
+            s.v_hill_mps[0],
+            s.v_hill_mps[1],
+            s.v_hill_mps[2],
+        );
+        let x1 = CwhStep::new(m.n, m.dt_s, m.mass_kg).step(&x, &Vector3::from(*u));
+        state([x1[0], x1[1], x1[2]], [x1[3], x1[4], x1[5]])
+    }
+
+    #[test]
+    fn sampled_data_guard_keeps_the_speed_limit_under_thrust_across_the_velocity() {
+        let m = model();
+        let mut rta = Rta::new("docking", m, 1e9).unwrap();
+        // 100 m out on +y, closing at 0.1 mm/s under the speed limit's barrier.
+        let mut s = state([0.0, 100.0, 0.0], [0.0, 0.0, 0.0]);
+        // h = A − √(‖v‖² + 1e-5) (smoothed norm), so A = h(v = 0) + √1e-5.
+        let a = h_of(&mut rta, &s, "speed_limit") + 1e-5f64.sqrt();
+        let speed = ((a - 1e-4).powi(2) - 1e-5).sqrt();
+        s.v_hill_mps = Vector3::new(0.0, -speed, 0.0);
+        assert!((h_of(&mut rta, &s, "speed_limit") - 1e-4).abs() < 1e-9);
+        // Full thrust across the velocity: the continuous-time row has no
+        // objection (∇ᵥh·u = 0), but held for 1 s it raises the speed by
+        // ≈ (u/m·dt)²/(2‖v‖) ≈ 8.8 mm/s.
+        let u_des = Vector3::new(1.0, 0.0, 0.0);
+        let unguarded = h_of(&mut rta, &fly(&s, &[1.0, 0.0, 0.0]), "speed_limit");
+        assert!(unguarded < -5e-3, "{unguarded}");
+        let d = rta.filter(&s, &u_des).clone();
+        let why = d.fallback.clone().unwrap_or_default();
+        assert!(
+            // Coasting would not do: closing at 0.4 m/s, the limit itself
+            // shrinks by v1·‖v‖·dt ≈ 0.8 mm/s per step, more than h.
+            why.contains("speed_limit: sampled-data guard") && why.contains("toward braking"),
+            "{why}"
+        );
+        assert!(d.intervened);
+        assert!(d.binding_names().contains(&"speed_limit".to_string()));
+        let after = h_of(&mut rta, &fly(&s, &d.u_act), "speed_limit");
+        assert!(after >= 0.0, "h after the guarded step: {after}");
+        // The least blend: it keeps most of the command and lands on the boundary.
+        assert!(d.u_act[0] > 0.3, "{:?}", d.u_act);
+        assert!(after < 1e-3, "{after}");
+        // Moving across the line of sight instead, the limit does not shrink:
+        // coasting keeps it, and the guard blends toward coasting.
+        let s2 = state([0.0, 100.0, 0.0], [speed, 0.0, 0.0]);
+        let d = rta.filter(&s2, &Vector3::new(0.0, 0.0, 1.0)).clone();
+        let why = d.fallback.clone().unwrap_or_default();
+        assert!(why.contains("toward coasting"), "{why}");
+        assert!(h_of(&mut rta, &fly(&s2, &d.u_act), "speed_limit") >= 0.0);
+        // Closed form: ‖v + a·dt‖ − ‖v‖ ≈ (a·dt)²/(2‖v‖) ≤ h allows
+        // u ≤ m·√(2‖v‖h)/dt = 12·√(0.8·1e-4) ≈ 0.107 N across the velocity.
+        let u_max_cross = m.mass_kg * (2.0 * speed * 1e-4).sqrt() / m.dt_s;
+        assert!(
+            (d.u_act[2] - u_max_cross).abs() < 0.01 * u_max_cross,
+            "{:?} against {u_max_cross}",
+            d.u_act
+        );
+        // The prediction is the model's: the sun turns as the reference's sun model does.
+        let theta0 = 0.7;
+        s.sun_hill = halo_dynamics::sun::sun_hill(theta0, m.n, 0.0);
+        rta.predict(&s, &Vector3::zeros());
+        let sun1 = halo_dynamics::sun::sun_hill(theta0, m.n, m.dt_s);
+        assert!((rta.pred.sun_hill - sun1).norm() < 1e-15);
+    }
+
+    #[test]
+    fn sampled_data_guard_leaves_commands_that_keep_every_barrier() {
+        let mut rta = Rta::new("docking", model(), 1e9).unwrap();
+        // Well under the limit: the same cross-track thrust passes untouched.
+        let s = state([0.0, 100.0, 0.0], [0.0, -0.1, 0.0]);
+        let d = rta.filter(&s, &Vector3::new(1.0, 0.0, 0.0));
+        assert_eq!(d.path, Some(SolverPath::Pass));
+        assert!(d.fallback.is_none() && !d.intervened);
+        assert_eq!(d.u_act, [1.0, 0.0, 0.0]);
     }
 
     #[test]

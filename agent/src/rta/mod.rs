@@ -13,6 +13,10 @@
 //! 3. **Fallback**: if the QP is infeasible or the solver fails, the
 //!    command is never passed through: the braking backup flies instead and
 //!    the decision says so.
+//! 4. **Sampled-data guard**: the rows hold at the sample, but thrust is
+//!    held for the step; a one-step CWH prediction catches a row that would
+//!    be crossed before the next sample (the speed limit under thrust across
+//!    the velocity) and blends the command toward coasting or braking.
 //!
 //! Every step returns a [`Decision`] that explains itself: intervened or
 //! not, ‖u_act − u_des‖, the binding constraints with their h values, slack

@@ -9,9 +9,9 @@
 //!   one passively_safe_peer row per sensed neighbour, the fuel limit as a switching constraint, and the
 //!   torque-channel constraints angular_velocity, attitude_sun_exclusion,
 //!   temperature, battery and comm_pointing. Its deputy_collision barrier
-//!   keeps a 0.5 m margin over the 10 m collision distance (with a 1 s
-//!   zero-order-hold step, a deputy held on the exact barrier boundary
-//!   grazes it by millimetres). Its chief_collision barrier keeps the
+//!   keeps a 0.5 m margin over the 10 m collision distance (the filter's
+//!   one-step guard predicts a neighbour as coasting; the margin covers
+//!   the neighbour's own thrust). Its chief_collision barrier keeps the
 //!   inspection task's 15 m crash radius plus that 0.5 m (margin 5.5 m
 //!   over the 10 m contact distance; operators may lower `margin_m`).
 //! * `docking`: the reference docking constraints, speed_limit (slower
