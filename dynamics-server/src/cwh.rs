@@ -90,6 +90,29 @@ impl CwhStep {
     pub fn step(&self, x: &State6, u_hill_n: &Vector3<f64>) -> State6 {
         self.phi * x + self.gamma * u_hill_n
     }
+
+    /// The same step on position and velocity held apart: (r₁, v₁).
+    #[inline]
+    pub fn step_rv(
+        &self,
+        r_hill_m: &Vector3<f64>,
+        v_hill_mps: &Vector3<f64>,
+        u_hill_n: &Vector3<f64>,
+    ) -> (Vector3<f64>, Vector3<f64>) {
+        let x = State6::new(
+            r_hill_m[0],
+            r_hill_m[1],
+            r_hill_m[2],
+            v_hill_mps[0],
+            v_hill_mps[1],
+            v_hill_mps[2],
+        );
+        let x1 = self.step(&x, u_hill_n);
+        (
+            x1.fixed_rows::<3>(0).into_owned(),
+            x1.fixed_rows::<3>(3).into_owned(),
+        )
+    }
 }
 
 /// Velocity needed now at `r0` to arrive at `r1` after `t` s of free drift
@@ -117,6 +140,20 @@ pub fn transfer_velocity(
 mod tests {
     use super::*;
     use crate::constants::{DEPUTY_MASS_KG, MEAN_MOTION_RADPS, ORBIT_PERIOD_S};
+
+    #[test]
+    fn step_on_position_and_velocity_is_the_state_step() {
+        let c = CwhStep::new(MEAN_MOTION_RADPS, 1.0, DEPUTY_MASS_KG);
+        let (r, v, u) = (
+            Vector3::new(120.0, -40.0, 7.0),
+            Vector3::new(0.1, -0.2, 0.05),
+            Vector3::new(0.3, -1.0, 0.5),
+        );
+        let x1 = c.step(&State6::new(r.x, r.y, r.z, v.x, v.y, v.z), &u);
+        let (r1, v1) = c.step_rv(&r, &v, &u);
+        assert_eq!(r1.as_slice(), &x1.as_slice()[..3]);
+        assert_eq!(v1.as_slice(), &x1.as_slice()[3..]);
+    }
 
     fn rk4(n: f64, x: &State6, u: &Vector3<f64>, dt: f64, steps: usize) -> State6 {
         let m = DEPUTY_MASS_KG;

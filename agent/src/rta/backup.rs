@@ -106,17 +106,7 @@ mod tests {
         let step = CwhStep::new(m.n, m.dt_s, m.mass_kg);
         for _ in 0..steps {
             let u = ctl(&s, m);
-            let x = Vector6::new(
-                s.r_hill_m[0],
-                s.r_hill_m[1],
-                s.r_hill_m[2],
-                s.v_hill_mps[0],
-                s.v_hill_mps[1],
-                s.v_hill_mps[2],
-            );
-            let x = step.step(&x, &u);
-            s.r_hill_m = x.fixed_rows::<3>(0).into_owned();
-            s.v_hill_mps = x.fixed_rows::<3>(3).into_owned();
+            (s.r_hill_m, s.v_hill_mps) = step.step_rv(&s.r_hill_m, &s.v_hill_mps, &u);
         }
         s
     }

@@ -7,7 +7,7 @@ use crate::rta::backup::{
 use crate::rta::constraint::{Barrier, Channel, Hardness, Model, Param, ParamError, Row, RtaState};
 use crate::rta::qp::{box_rows, HalfSpace, Qp, Solved};
 use crate::rta::sets;
-use halo_dynamics::cwh::{CwhStep, State6};
+use halo_dynamics::cwh::CwhStep;
 use nalgebra::Vector3;
 use serde::Serialize;
 use std::time::Instant;
@@ -363,33 +363,15 @@ impl Rta {
     /// kept (no thrust-channel barrier reads them).
     fn predict(&mut self, s: &RtaState, u: &Vector3<f64>) {
         let m = self.model;
-        let x = State6::new(
-            s.r_hill_m[0],
-            s.r_hill_m[1],
-            s.r_hill_m[2],
-            s.v_hill_mps[0],
-            s.v_hill_mps[1],
-            s.v_hill_mps[2],
-        );
-        let x1 = self.cwh.step(&x, u);
         let zero = Vector3::zeros();
         let p = &mut self.pred;
-        p.r_hill_m = x1.fixed_rows::<3>(0).into_owned();
-        p.v_hill_mps = x1.fixed_rows::<3>(3).into_owned();
+        (p.r_hill_m, p.v_hill_mps) = self.cwh.step_rv(&s.r_hill_m, &s.v_hill_mps, u);
         p.peers.clear();
         p.peers.extend(s.peers.iter().map(|q| {
-            let xq = State6::new(
-                q.r_hill_m[0],
-                q.r_hill_m[1],
-                q.r_hill_m[2],
-                q.v_hill_mps[0],
-                q.v_hill_mps[1],
-                q.v_hill_mps[2],
-            );
-            let xq1 = self.cwh.step(&xq, &zero);
+            let (r_hill_m, v_hill_mps) = self.cwh.step_rv(&q.r_hill_m, &q.v_hill_mps, &zero);
             crate::rta::Peer {
-                r_hill_m: xq1.fixed_rows::<3>(0).into_owned(),
-                v_hill_mps: xq1.fixed_rows::<3>(3).into_owned(),
+                r_hill_m,
+                v_hill_mps,
                 ..q.clone()
             }
         }));
@@ -917,16 +899,12 @@ mod tests {
 
     fn fly(s: &RtaState, u: &[f64; 3]) -> RtaState {
         let m = model();
-        let x = State6::new(
-            s.r_hill_m[0],
-            s.r_hill_m[1],
-            s.r_hill_m[2],
-            s.v_hill_mps[0],
-            s.v_hill_mps[1],
-            s.v_hill_mps[2],
+        let (r, v) = CwhStep::new(m.n, m.dt_s, m.mass_kg).step_rv(
+            &s.r_hill_m,
+            &s.v_hill_mps,
+            &Vector3::from(*u),
         );
-        let x1 = CwhStep::new(m.n, m.dt_s, m.mass_kg).step(&x, &Vector3::from(*u));
-        state([x1[0], x1[1], x1[2]], [x1[3], x1[4], x1[5]])
+        state(r.into(), v.into())
     }
 
     #[test]
