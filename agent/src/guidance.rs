@@ -26,11 +26,11 @@ use crate::learn::nncs::{in_sun_cone, nncs_obs, nncs_thrust, NNCS_HEADS};
 use crate::learn::planner::{candidate_features, PlannerDecision, PLANNER_FEAT_LEN};
 use crate::learn::ppo::greedy_action;
 use crate::observation::Observation;
-use halo_dynamics::cwh::{free_drift, transfer_velocity};
+use halo_dynamics::cwh::{free_drift, state6, transfer_velocity};
 use halo_dynamics::inspection::{fibonacci_points, Camera};
 use halo_dynamics::scenario::Scenario;
 use halo_proto::DeputyId;
-use nalgebra::{UnitQuaternion, Vector3, Vector6};
+use nalgebra::{UnitQuaternion, Vector3};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use std::sync::Arc;
@@ -219,7 +219,7 @@ impl Guidance {
 
     /// Does the free-drift transfer from (r, v) stay clear of the chief?
     fn clear_path(&self, r: &Vector3<f64>, v: &Vector3<f64>, t: f64) -> bool {
-        let x0 = Vector6::new(r[0], r[1], r[2], v[0], v[1], v[2]);
+        let x0 = state6(r, v);
         (1..=30).all(|k| {
             free_drift(self.n, &x0, t * k as f64 / 30.0)
                 .fixed_rows::<3>(0)
@@ -232,16 +232,9 @@ impl Guidance {
     /// assuming they coast (they do between their own burns)?
     fn clear_of_neighbors(&self, obs: &Observation, v_req: &Vector3<f64>, hop_s: f64) -> bool {
         let r = obs.r_hill_m;
-        let me = Vector6::new(r[0], r[1], r[2], v_req[0], v_req[1], v_req[2]);
+        let me = state6(&r, v_req);
         obs.neighbors.iter().all(|nb| {
-            let x = Vector6::new(
-                nb.r_hill_m[0],
-                nb.r_hill_m[1],
-                nb.r_hill_m[2],
-                nb.v_hill_mps[0],
-                nb.v_hill_mps[1],
-                nb.v_hill_mps[2],
-            );
+            let x = state6(&nb.r_hill_m, &nb.v_hill_mps);
             (1..=30).all(|k| {
                 let t = hop_s * k as f64 / 30.0;
                 (free_drift(self.n, &me, t) - free_drift(self.n, &x, t))

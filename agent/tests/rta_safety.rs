@@ -233,6 +233,7 @@ mod attitude {
 /// before it relaxed the constraint for one ranked above it.
 mod sampled_data {
     use super::*;
+    use halo_agent::rta::episode::bang_bang;
     use halo_dynamics::cwh::CwhStep;
 
     fn speed_limit_h(rta: &mut Rta, s: &RtaState) -> f64 {
@@ -269,17 +270,8 @@ mod sampled_data {
             let t = f64::from(tick) * m.dt_s;
             let s = at(&x, t);
             if tick % 20 == 0 {
-                // xorshift64: a fresh sign per axis every 20 s.
-                bang = Vector3::from_fn(|_, _| {
-                    rng ^= rng << 13;
-                    rng ^= rng >> 7;
-                    rng ^= rng << 17;
-                    if rng & 1 == 0 {
-                        1.0
-                    } else {
-                        -1.0
-                    }
-                });
+                // A fresh sign per axis every 20 s, as the episodes' bang-bang primary.
+                bang = bang_bang(&mut rng, m.u_max_n);
             }
             let u_des = if inward {
                 -s.r_hill_m.normalize()

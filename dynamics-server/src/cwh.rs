@@ -71,6 +71,19 @@ pub fn free_drift(n: f64, x0: &State6, t: f64) -> State6 {
     )
 }
 
+/// The 6-state [r; v] from position and velocity (Hill's frame).
+#[inline]
+pub fn state6(r_hill_m: &Vector3<f64>, v_hill_mps: &Vector3<f64>) -> State6 {
+    State6::new(
+        r_hill_m[0],
+        r_hill_m[1],
+        r_hill_m[2],
+        v_hill_mps[0],
+        v_hill_mps[1],
+        v_hill_mps[2],
+    )
+}
+
 /// Exact discrete CWH step for a fixed `dt`: Φ and Γ precomputed once.
 #[derive(Debug, Clone)]
 pub struct CwhStep {
@@ -99,15 +112,7 @@ impl CwhStep {
         v_hill_mps: &Vector3<f64>,
         u_hill_n: &Vector3<f64>,
     ) -> (Vector3<f64>, Vector3<f64>) {
-        let x = State6::new(
-            r_hill_m[0],
-            r_hill_m[1],
-            r_hill_m[2],
-            v_hill_mps[0],
-            v_hill_mps[1],
-            v_hill_mps[2],
-        );
-        let x1 = self.step(&x, u_hill_n);
+        let x1 = self.step(&state6(r_hill_m, v_hill_mps), u_hill_n);
         (
             x1.fixed_rows::<3>(0).into_owned(),
             x1.fixed_rows::<3>(3).into_owned(),

@@ -9,11 +9,19 @@ fn run(dir: &std::path::Path, name: &str, args: &[&str]) -> (bool, String) {
     (ok, p.output())
 }
 
+/// Run `halo ARGS`: it must fail, say `expect`, and not panic.
+fn refused(dir: &std::path::Path, name: &str, args: &[&str], expect: &str) {
+    let (ok, out) = run(dir, name, args);
+    assert!(!ok, "{name}: succeeded\n{out}");
+    assert!(out.contains(expect), "{name}: no {expect:?} in\n{out}");
+    assert!(!out.contains("panicked"), "{name}: {out}");
+}
+
 #[test]
 fn bad_scenarios_and_flags_are_rejected_with_the_field_named() {
     let dir = test_dir("cli");
     let bad = scenario(&dir, "[mission]\ndt_s = -2.0\n");
-    let (ok, out) = run(
+    refused(
         &dir,
         "bad-range",
         &[
@@ -23,36 +31,33 @@ fn bad_scenarios_and_flags_are_rejected_with_the_field_named() {
             "--out",
             dir.join("x").to_str().unwrap(),
         ],
+        "mission.dt_s",
     );
-    assert!(!ok);
-    assert!(out.contains("mission.dt_s"), "{out}");
-    assert!(!out.contains("panicked"), "{out}");
 
     let unknown = dir.join("unknown.toml");
     std::fs::write(&unknown, "[chief]\ntumbel = \"spin\"\n").unwrap();
-    let (ok, out) = run(
+    refused(
         &dir,
         "unknown-key",
         &["scenario", "check", unknown.to_str().unwrap()],
+        "tumbel",
     );
-    assert!(!ok);
-    assert!(out.contains("tumbel"), "{out}");
 
-    let (ok, out) = run(&dir, "bad-clock", &["up", "--clock", "fast"]);
-    assert!(!ok);
-    assert!(out.contains("lockstep"), "{out}");
+    refused(&dir, "bad-clock", &["up", "--clock", "fast"], "lockstep");
 
-    let (ok, out) = run(
+    refused(
         &dir,
         "missing",
         &["up", "--scenario", "/nonexistent/x.toml"],
+        "/nonexistent/x.toml",
     );
-    assert!(!ok);
-    assert!(out.contains("/nonexistent/x.toml"), "{out}");
 
-    let (ok, out) = run(&dir, "bad-factor", &["up", "--clock", "realtime:-3"]);
-    assert!(!ok);
-    assert!(out.contains("factor"), "{out}");
+    refused(
+        &dir,
+        "bad-factor",
+        &["up", "--clock", "realtime:-3"],
+        "factor",
+    );
 }
 
 #[test]
@@ -269,7 +274,7 @@ fn train_checkpoints_and_resumes_and_eval_reports_every_metric() {
     assert_eq!(m["training"]["nncs"]["steps"], 8192);
     assert_eq!(m["weights_sha256"].as_str().unwrap().len(), 64);
     // Without a planner it is not a flyable set, and eval says why.
-    let (ok, out) = run(
+    refused(
         &dir,
         "eval-partial",
         &[
@@ -281,19 +286,17 @@ fn train_checkpoints_and_resumes_and_eval_reports_every_metric() {
             "--episodes",
             "1",
         ],
+        "no \"planner\" network",
     );
-    assert!(!ok);
-    assert!(out.contains("no \"planner\" network"), "{out}");
-    assert!(!out.contains("panicked"), "{out}");
     // A bad combination is explained.
-    let (ok, out) = run(
+    refused(
         &dir,
         "bad-combo",
         &[
             "train", "--task", "waypoint", "--algo", "dqn", "--steps", "10", "--out", p,
         ],
+        "--task waypoint --algo ppo",
     );
-    assert!(!ok && out.contains("--task waypoint --algo ppo"), "{out}");
 
     // The classical comparisons through the same evaluation.
     let (ok, out) = run(
@@ -407,7 +410,7 @@ fn flat_policies_train_on_the_reference_environments_and_evaluate_there() {
     // Wrong uses are explained, not crashed on.
     let (ok, out) = eval("eval-agents", &["--agents", "2"]);
     assert!(!ok && out.contains("flies one deputy"), "{out}");
-    let (ok, out) = run(
+    refused(
         &dir,
         "eval-task",
         &[
@@ -419,9 +422,9 @@ fn flat_policies_train_on_the_reference_environments_and_evaluate_there() {
             "--episodes",
             "1",
         ],
+        "--task inspection-6dof",
     );
-    assert!(!ok && out.contains("--task inspection-6dof"), "{out}");
-    let (ok, out) = run(
+    refused(
         &dir,
         "train-bad-rta",
         &[
@@ -437,11 +440,10 @@ fn flat_policies_train_on_the_reference_environments_and_evaluate_there() {
             "--out",
             p,
         ],
+        "nope",
     );
-    assert!(!ok && out.contains("nope"), "{out}");
-    assert!(!out.contains("panicked"), "{out}");
     // A flat network does not go into another kind of policy's directory.
-    let (ok, out) = run(
+    refused(
         &dir,
         "train-into-other",
         &[
@@ -455,22 +457,19 @@ fn flat_policies_train_on_the_reference_environments_and_evaluate_there() {
             "--out",
             p,
         ],
-    );
-    assert!(
-        !ok && out.contains("holds a policy of task inspection-6dof"),
-        "{out}"
+        "holds a policy of task inspection-6dof",
     );
     // Flags that do not apply to a task are refused, not ignored.
-    let (ok, out) = run(
+    refused(
         &dir,
         "train-rta-waypoint",
         &[
             "train", "--task", "waypoint", "--algo", "ppo", "--steps", "10", "--rta", "off",
             "--out", p,
         ],
+        "--rta is for the flat tasks",
     );
-    assert!(!ok && out.contains("--rta is for the flat tasks"), "{out}");
-    let (ok, out) = run(
+    refused(
         &dir,
         "train-rta-weight-waypoint",
         &[
@@ -486,12 +485,9 @@ fn flat_policies_train_on_the_reference_environments_and_evaluate_there() {
             "--out",
             p,
         ],
+        "--rta-weight is for --task docking",
     );
-    assert!(
-        !ok && out.contains("--rta-weight is for --task docking"),
-        "{out}"
-    );
-    let (ok, out) = run(
+    refused(
         &dir,
         "train-rta-weight-nan",
         &[
@@ -507,12 +503,9 @@ fn flat_policies_train_on_the_reference_environments_and_evaluate_there() {
             "--out",
             p,
         ],
+        "--rta-weight must be in [0, 100]",
     );
-    assert!(
-        !ok && out.contains("--rta-weight must be in [0, 100]"),
-        "{out}"
-    );
-    let (ok, out) = run(
+    refused(
         &dir,
         "train-agents-0",
         &[
@@ -528,6 +521,6 @@ fn flat_policies_train_on_the_reference_environments_and_evaluate_there() {
             "--out",
             dir.join("multi").to_str().unwrap(),
         ],
+        "0 deputies per mission",
     );
-    assert!(!ok && out.contains("0 deputies per mission"), "{out}");
 }

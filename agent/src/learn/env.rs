@@ -191,7 +191,7 @@ pub(crate) fn random_start(
 ) -> State6 {
     let r = unit_vector(rng) * rng.random_range(r0..=r1);
     let v = unit_vector(rng) * rng.random_range(v0..=v1);
-    State6::new(r.x, r.y, r.z, v.x, v.y, v.z)
+    halo_dynamics::cwh::state6(&r, &v)
 }
 
 impl InspectionEnv {

@@ -93,8 +93,7 @@ pub fn nmt_entry_cost(s: &RtaState, m: &Model) -> f64 {
 mod tests {
     use super::*;
     use crate::rta::constraint::test_support::{model, state};
-    use halo_dynamics::cwh::{free_drift, CwhStep};
-    use nalgebra::Vector6;
+    use halo_dynamics::cwh::{free_drift, state6, CwhStep};
     use proptest::prelude::*;
 
     fn fly(
@@ -125,7 +124,7 @@ mod tests {
             let m = model();
             let s = fly(state(p, v), &m, 30, nmt_entry);
             // No along-track drift: after one orbit of free flight it is back where it was.
-            let x = Vector6::new(s.r_hill_m[0], s.r_hill_m[1], s.r_hill_m[2], s.v_hill_mps[0], s.v_hill_mps[1], s.v_hill_mps[2]);
+            let x = state6(&s.r_hill_m, &s.v_hill_mps);
             let back = free_drift(m.n, &x, std::f64::consts::TAU / m.n);
             prop_assert!((back - x).fixed_rows::<3>(0).norm() < 1e-2, "drift {}", (back - x).fixed_rows::<3>(0).norm());
             prop_assert!(nmt_entry_cost(&s, &m) < 1e-3);

@@ -93,6 +93,11 @@ fn next(state: &mut u64) -> u64 {
     state.wrapping_mul(0x2545_F491_4F6C_DD1D)
 }
 
+/// The bang-bang primary's next command: ±`u_max` on each axis, signs from `rng`.
+pub fn bang_bang(rng: &mut u64, u_max: f64) -> Vector3<f64> {
+    Vector3::from_fn(|_, _| if next(rng) & 1 == 0 { u_max } else { -u_max })
+}
+
 fn full(dir: Vector3<f64>, u_max: f64) -> Vector3<f64> {
     let m = dir.amax();
     if m > 0.0 {
@@ -153,13 +158,7 @@ pub fn run_episode(e: &Episode, record_times: bool) -> Result<EpisodeResult, Rta
         let sun = sun_hill(e.sun_theta0_rad, m.n, tick as f64 * m.dt_s);
         if tick % 20 == 0 {
             for b in bang.iter_mut() {
-                *b = Vector3::from_fn(|_, _| {
-                    if next(&mut rng) & 1 == 0 {
-                        m.u_max_n
-                    } else {
-                        -m.u_max_n
-                    }
-                });
+                *b = bang_bang(&mut rng, m.u_max_n);
             }
         }
         for i in 0..xs.len() {

@@ -130,6 +130,8 @@ pub struct Rta {
     /// The sampled-data guard: the exact one-step CWH transition of the
     /// model, the predicted state and its rows (reused buffers).
     cwh: CwhStep,
+    /// The sun's turn over one step, −n·dt about ẑ.
+    sun_turn: nalgebra::Rotation3<f64>,
     pred: RtaState,
     pred_rows: Vec<Row>,
     /// Rows (indices into `rows`) the guard holds: satisfied at the sample
@@ -182,6 +184,11 @@ impl Rta {
             qp: Qp::default(),
             switched: Vec::new(),
             cwh: CwhStep::new(model.n, model.dt_s, model.mass_kg),
+            // Reference sun model ŝ = (cos θ, −sin θ, 0), θ = θ0 + n·t: a turn by −n·dt about ẑ per step.
+            sun_turn: nalgebra::Rotation3::from_axis_angle(
+                &Vector3::z_axis(),
+                -model.n * model.dt_s,
+            ),
             pred: RtaState::default(),
             pred_rows: Vec::with_capacity(32),
             guarded: Vec::with_capacity(32),
@@ -375,9 +382,7 @@ impl Rta {
                 ..q.clone()
             }
         }));
-        // Reference sun model ŝ = (cos θ, −sin θ, 0), θ = θ0 + n·t: a turn by −n·dt about ẑ.
-        p.sun_hill =
-            nalgebra::Rotation3::from_axis_angle(&Vector3::z_axis(), -m.n * m.dt_s) * s.sun_hill;
+        p.sun_hill = self.sun_turn * s.sun_hill;
         // Per-axis Δv bookkeeping Σ‖u‖₁·dt/m (reference §2).
         p.delta_v_used_mps = s.delta_v_used_mps + u.abs().sum() * m.dt_s / m.mass_kg;
         p.t_s = s.t_s + m.dt_s;
