@@ -14,16 +14,16 @@
 //! opened (and re-opened) by its own task, so a dead radio only means the
 //! deputy flies alone.
 
-use crate::flight::{FlightSoftware, RtaStats};
-use halo_dynamics::scenario::Scenario;
+use halo_flight::software::{FlightSoftware, RtaStats};
+use halo_link::{self as link, LinkError, MalformedCounter, NetArgs, Role};
 use halo_proto::actuator::ActuatorCommand;
 use halo_proto::command::{Command, CommandOutcome};
 use halo_proto::fleet::FleetMessage;
-use halo_proto::link::{self, LinkError, NetArgs, Role};
 use halo_proto::sensors::Sensors;
 use halo_proto::sim::SimEnd;
 use halo_proto::telemetry::{RtaEvent, Telemetry};
-use halo_proto::{decode, encode, ControllerKind, DeputyId, Keys, MalformedCounter};
+use halo_proto::{decode, encode, ControllerKind, DeputyId, Keys};
+use halo_world::scenario::Scenario;
 use std::future::Future;
 use std::sync::Arc;
 use std::time::Duration;
@@ -41,7 +41,7 @@ pub enum AgentError {
     #[error("deputy id must be ≥ 1")]
     BadId,
     #[error(transparent)]
-    Setup(#[from] crate::flight::SetupError),
+    Setup(#[from] halo_flight::software::SetupError),
     #[error("cannot write {path}: {reason}")]
     Report { path: String, reason: String },
 }

@@ -2,11 +2,11 @@
 
 use crate::cli::{BenchArgs, BenchCommand};
 use crate::up::{launch_mission, Launch};
-use halo_agent::learn::env::{Action, InspectionConfig, VecEnv};
-use halo_dynamics::bench::{cwh_only, full_world};
-use halo_dynamics::chief::TumbleMode;
-use halo_dynamics::scenario::{ClockMode, Scenario, TranslationModel};
+use halo_learn::env::{Action, InspectionConfig, VecEnv};
+use halo_physics::chief::TumbleMode;
 use halo_proto::ControllerKind;
+use halo_world::bench::{cwh_only, full_world};
+use halo_world::scenario::{ClockMode, Scenario, TranslationModel};
 use serde_json::json;
 use std::process::ExitCode;
 

@@ -1,11 +1,57 @@
 //! Command-line interface of the `halo` binary.
 
 use clap::{Args, Parser, Subcommand};
-use halo_dynamics::chief::TumbleMode;
-use halo_dynamics::scenario::{ClockMode, Scenario, TranslationModel};
-use halo_proto::link::NetArgs;
+use halo_link::NetArgs;
+use halo_physics::chief::TumbleMode;
 use halo_proto::ControllerKind;
+use halo_world::scenario::{ClockMode, Scenario, TranslationModel};
 use std::path::PathBuf;
+
+/// A clap value parser over an enum of a compute crate (which must not
+/// depend on clap): its possible values and their help come from the
+/// crate's own `ALL`, `as_str` and `help`.
+fn choice<T: Copy + Send + Sync + 'static>(
+    all: &'static [T],
+    name: fn(T) -> &'static str,
+    help: fn(T) -> &'static str,
+) -> impl clap::builder::TypedValueParser<Value = T> {
+    use clap::builder::{PossibleValue, PossibleValuesParser, TypedValueParser};
+    PossibleValuesParser::new(
+        all.iter()
+            .map(|&t| PossibleValue::new(name(t)).help(help(t))),
+    )
+    .try_map(move |s: String| {
+        all.iter()
+            .copied()
+            .find(|&t| name(t) == s)
+            .ok_or_else(|| format!("unknown value {s:?}"))
+    })
+}
+
+pub fn controllers() -> impl clap::builder::TypedValueParser<Value = ControllerKind> {
+    choice(
+        &ControllerKind::ALL,
+        ControllerKind::as_str,
+        ControllerKind::help,
+    )
+}
+
+pub fn tumble_modes() -> impl clap::builder::TypedValueParser<Value = TumbleMode> {
+    choice(&TumbleMode::ALL, TumbleMode::as_str, TumbleMode::help)
+}
+
+pub fn models() -> impl clap::builder::TypedValueParser<Value = TranslationModel> {
+    choice(
+        &TranslationModel::ALL,
+        TranslationModel::as_str,
+        TranslationModel::help,
+    )
+}
+
+pub fn tasks() -> impl clap::builder::TypedValueParser<Value = halo_learn::train::Task> {
+    use halo_learn::train::Task;
+    choice(&Task::ALL, Task::as_str, Task::help)
+}
 
 #[derive(Debug, Parser)]
 #[command(
@@ -137,7 +183,7 @@ pub struct TrainArgs {
     #[arg(long, value_delimiter = ',', value_name = "K,K,…")]
     pub agents: Vec<u32>,
     /// DQN and flat tasks: chief tumble mode of the training episodes.
-    #[arg(long, value_enum)]
+    #[arg(long, value_parser = tumble_modes())]
     pub tumble: Option<TumbleMode>,
     /// Flat tasks (inspection, inspection-6dof): RTA set in the training loop,
     /// e.g. inspection-1v1, with its intervention penalty (default off, the
@@ -172,10 +218,10 @@ pub struct EvalArgs {
     #[arg(long)]
     pub policy: Option<String>,
     /// Controller: nncs (the scenario's policy), baseline, nmt or none.
-    #[arg(long, value_enum)]
+    #[arg(long, value_parser = controllers())]
     pub controller: Option<ControllerKind>,
-    #[arg(long, value_enum, default_value_t = halo_agent::learn::train::Task::InspectionMulti)]
-    pub task: halo_agent::learn::train::Task,
+    #[arg(long, value_parser = tasks(), default_value = "inspection-multi")]
+    pub task: halo_learn::train::Task,
     #[arg(long, default_value_t = 100)]
     pub episodes: usize,
     /// Episode k flies mission seed S + k.
@@ -184,7 +230,7 @@ pub struct EvalArgs {
     /// Deputies (default: 3 for inspection-multi, else 1).
     #[arg(long)]
     pub agents: Option<u32>,
-    #[arg(long, value_enum)]
+    #[arg(long, value_parser = tumble_modes())]
     pub tumble: Option<TumbleMode>,
     /// RTA set: multi (default), inspection-1v1 or off.
     #[arg(long)]
@@ -251,7 +297,7 @@ pub struct ScenarioArgs {
     #[arg(long, value_name = "MODE", value_parser = parse_clock)]
     pub clock: Option<(ClockMode, f64)>,
     /// Primary controller of every deputy.
-    #[arg(long, value_enum)]
+    #[arg(long, value_parser = controllers())]
     pub controller: Option<ControllerKind>,
     /// Policy set of the nncs controller (name under models/, or a directory).
     #[arg(long, value_name = "NAME")]
@@ -263,10 +309,10 @@ pub struct ScenarioArgs {
     #[arg(long, value_name = "S")]
     pub seed: Option<u64>,
     /// Chief attitude mode.
-    #[arg(long, value_enum, value_name = "MODE")]
+    #[arg(long, value_parser = tumble_modes(), value_name = "MODE")]
     pub tumble: Option<TumbleMode>,
     /// Translational model: `cwh` (exact linear STM) or `j2` (two-body + J2 in ECI).
-    #[arg(long, value_enum)]
+    #[arg(long, value_parser = models())]
     pub model: Option<TranslationModel>,
     /// RTA constraint set on every deputy: `multi`, `inspection-1v1`, or `off` (no safety filter).
     #[arg(long, value_name = "SET")]
@@ -494,8 +540,8 @@ pub enum BenchCommand {
         #[arg(long, default_value_t = 16)]
         copies: usize,
         /// Chief tumble mode.
-        #[arg(long, value_enum, default_value_t = halo_dynamics::chief::TumbleMode::StaticHill)]
-        tumble: halo_dynamics::chief::TumbleMode,
+        #[arg(long, value_parser = tumble_modes(), default_value = "static-hill")]
+        tumble: halo_physics::chief::TumbleMode,
         #[arg(long)]
         json: bool,
     },

@@ -2,20 +2,20 @@
 
 use crate::cli::{EvalArgs, TrainAlgo, TrainArgs, TrainTask};
 use anyhow::{bail, Context};
-use halo_agent::learn::dqn::Dqn;
-use halo_agent::learn::mlp::{Mlp, Workspace};
-use halo_agent::learn::planner::{nncs_spec, planner_spec, Nets};
-use halo_agent::learn::policy::{
+use halo_flight::policy::planner::{nncs_spec, planner_spec, Nets};
+use halo_flight::policy::{
     self, mlp_from_tensors, mlp_tensors, parse_tensors, write_tensors, Manifest, NetworkEntry,
     Policy, Tensor,
 };
-use halo_agent::learn::ppo::Ppo;
-use halo_agent::learn::train::{
+use halo_learn::dqn::Dqn;
+use halo_learn::mlp::{Mlp, Workspace};
+use halo_learn::ppo::Ppo;
+use halo_learn::train::{
     self, episode, new_nncs, new_planner, planner_episode, summarize, EpisodeOutcome, Objective,
     Task,
 };
-use halo_dynamics::scenario::Scenario;
 use halo_proto::ControllerKind;
+use halo_world::scenario::Scenario;
 use indicatif::{ProgressBar, ProgressStyle};
 use serde_json::json;
 use std::collections::{BTreeMap, HashMap};
@@ -271,13 +271,13 @@ fn dqn_restore(path: &Path, d: &mut Dqn) -> anyhow::Result<(u64, u64)> {
 
 /// Train (or resume) a PPO policy on `env` and store it as network `net`.
 #[allow(clippy::too_many_arguments)]
-fn run_ppo<E: halo_agent::learn::ppo::DiscreteEnv>(
+fn run_ppo<E: halo_learn::ppo::DiscreteEnv>(
     a: &TrainArgs,
     mut env: E,
     mut ppo: Ppo,
     net: &str,
     task: &str,
-    spec: halo_agent::learn::policy::NetworkSpec,
+    spec: halo_flight::policy::NetworkSpec,
     mut training: serde_json::Value,
     obj: &Objective,
     t0: Instant,
@@ -406,7 +406,7 @@ pub fn train_cmd(a: TrainArgs) -> anyhow::Result<ExitCode> {
     match (a.task, a.algo) {
         (TrainTask::Waypoint, TrainAlgo::Ppo) if a.continuous => train_continuous(&a, &obj, t0),
         (TrainTask::Waypoint, TrainAlgo::Ppo) => {
-            let env = halo_agent::learn::nncs::WaypointEnv::new(obj.nncs.clone())?;
+            let env = halo_learn::waypoint::WaypointEnv::new(obj.nncs.clone())?;
             let training = json!({"task": "waypoint", "objective": obj});
             let ppo = run_ppo(&a, env, new_nncs(a.seed), "nncs", "inspection-multi", nncs_spec(), training, &obj, t0)?;
 
@@ -414,24 +414,24 @@ pub fn train_cmd(a: TrainArgs) -> anyhow::Result<ExitCode> {
             Ok(ExitCode::SUCCESS)
         }
         (TrainTask::Docking, TrainAlgo::Ppo) => {
-            use halo_agent::learn::docking::{docking_spec, DockingConfig, DockingEnv, DOCKING_OBS_LEN};
+            use halo_learn::docking::{docking_spec, DockingConfig, DockingEnv, DOCKING_OBS_LEN};
             let default = DockingConfig::default();
             let cfg = DockingConfig {
                 rta_weight: a.rta_weight.unwrap_or(default.rta_weight),
                 ..default
             };
             let env = DockingEnv::new(cfg.clone())?;
-            let ppo = Ppo::new(DOCKING_OBS_LEN, &halo_agent::learn::nncs::NNCS_HEADS, train::nncs_ppo_config(a.seed));
+            let ppo = Ppo::new(DOCKING_OBS_LEN, &halo_flight::policy::nncs::NNCS_HEADS, train::nncs_ppo_config(a.seed));
             let training = json!({"task": "docking", "docking": cfg});
             let ppo = run_ppo(&a, env, ppo, "docking", "docking", docking_spec(), training, &obj, t0)?;
             eprintln!("docking policy trained: {} steps in {:.0} s → {}", ppo.steps_done, t0.elapsed().as_secs_f64(), a.out.display());
             Ok(ExitCode::SUCCESS)
         }
         (task @ (TrainTask::Inspection | TrainTask::Inspection6dof), TrainAlgo::Ppo) => {
-            use halo_agent::learn::flat;
+            use halo_learn::flat;
             let six = task == TrainTask::Inspection6dof;
             let name = flat::task_name(six);
-            let cfg = halo_agent::learn::env::InspectionConfig {
+            let cfg = halo_learn::env::InspectionConfig {
                 dv_adaptive: Some(flat::DV_ADAPTIVE),
                 ..flat_config(a.tumble)
             };
@@ -455,10 +455,10 @@ pub fn train_cmd(a: TrainArgs) -> anyhow::Result<ExitCode> {
 /// `--continuous`: Gaussian PPO on the same waypoint task, for comparison
 /// with the multi-discrete NNCS (the flight software flies the discrete one).
 fn train_continuous(a: &TrainArgs, obj: &Objective, t0: Instant) -> anyhow::Result<ExitCode> {
-    use halo_agent::learn::ppo::GaussianPpo;
-    let mut env = halo_agent::learn::nncs::WaypointEnv::new(obj.nncs.clone())?;
+    use halo_learn::ppo::GaussianPpo;
+    let mut env = halo_learn::waypoint::WaypointEnv::new(obj.nncs.clone())?;
     let mut ppo = GaussianPpo::new(
-        halo_agent::learn::nncs::NNCS_OBS_LEN,
+        halo_flight::policy::nncs::NNCS_OBS_LEN,
         3,
         train::nncs_ppo_config(a.seed),
     );
@@ -533,8 +533,8 @@ fn train_planner(a: TrainArgs, obj: Objective, t0: Instant) -> anyhow::Result<Ex
     let hop_times = a
         .hop_times
         .clone()
-        .unwrap_or_else(|| halo_agent::learn::planner::HOP_TIMES_S.to_vec());
-    halo_agent::learn::planner::validate_hop_times(&hop_times)
+        .unwrap_or_else(|| halo_flight::policy::planner::HOP_TIMES_S.to_vec());
+    halo_flight::policy::planner::validate_hop_times(&hop_times)
         .map_err(|e| anyhow::anyhow!("--hop-times: {e}"))?;
     if let Some(k) = a
         .agents
@@ -750,7 +750,7 @@ fn par_seeds<T: Send>(seeds: &[u64], f: impl Fn(u64) -> T + Sync) -> anyhow::Res
 /// `--rta SET` (crashes and leaving the bounds end an episode and count
 /// as violations).
 fn eval_flat(a: &EvalArgs, mut pol: Policy) -> anyhow::Result<ExitCode> {
-    use halo_agent::learn::flat::{self, flat_episode};
+    use halo_learn::flat::{self, flat_episode};
     let six = a.task == Task::Inspection6dof;
     if a.agents.is_some_and(|k| k != 1) {
         bail!(
@@ -819,9 +819,9 @@ fn eval_flat(a: &EvalArgs, mut pol: Policy) -> anyhow::Result<ExitCode> {
 
 /// The flat inspection tasks' settings: the reference task, chief tumbling as asked.
 fn flat_config(
-    tumble: Option<halo_dynamics::chief::TumbleMode>,
-) -> halo_agent::learn::env::InspectionConfig {
-    let mut cfg = halo_agent::learn::env::InspectionConfig::default();
+    tumble: Option<halo_physics::chief::TumbleMode>,
+) -> halo_learn::env::InspectionConfig {
+    let mut cfg = halo_learn::env::InspectionConfig::default();
     if let Some(t) = tumble {
         cfg.tumble = t;
     }
@@ -830,9 +830,7 @@ fn flat_config(
 
 /// `halo eval --task docking`: greedy episodes of a docking policy.
 fn eval_docking(a: &EvalArgs) -> anyhow::Result<ExitCode> {
-    use halo_agent::learn::docking::{
-        docking_episode, docking_spec, DockingConfig, DockingOutcome,
-    };
+    use halo_learn::docking::{docking_episode, docking_spec, DockingConfig, DockingOutcome};
     let name = a.policy.as_deref().unwrap_or("docking");
     let pol = Policy::open(name)?;
     let net = pol.network("docking", &docking_spec())?.clone();
@@ -913,11 +911,11 @@ fn eval_waypoint_cmd(a: &EvalArgs) -> anyhow::Result<ExitCode> {
         .context("no objective")?;
     let episodes = a.episodes.min(100_000) as u32;
     let mut ws = Workspace::default();
-    let heads = halo_agent::learn::nncs::NNCS_HEADS;
+    let heads = halo_flight::policy::nncs::NNCS_HEADS;
     let learned = train::eval_waypoint(&obj.nncs, episodes, |o| {
-        halo_agent::learn::nncs::nncs_thrust(
-            halo_agent::learn::ppo::greedy_action(net.forward(o, &mut ws), &heads),
-            halo_dynamics::constants::THRUST_MAX_N,
+        halo_flight::policy::nncs::nncs_thrust(
+            halo_learn::ppo::greedy_action(net.forward(o, &mut ws), &heads),
+            halo_physics::constants::THRUST_MAX_N,
         )
     })?;
     let hand = train::eval_waypoint(&obj.nncs, episodes, train::quantised_cw)?;
@@ -1119,7 +1117,7 @@ pub fn bench_nncs(policy_name: &str, calls: u64, json_out: bool) -> anyhow::Resu
     let nets = Nets::from_policy(&Policy::open(policy_name)?)?;
     let net = nets.nncs.clone();
     let mut ws = Workspace::default();
-    let n = halo_dynamics::constants::MEAN_MOTION_RADPS;
+    let n = halo_physics::constants::MEAN_MOTION_RADPS;
     let mut times = Vec::with_capacity(calls as usize);
     let mut sink = 0usize;
     // Warm-up sizes the workspace once.
@@ -1130,11 +1128,11 @@ pub fn bench_nncs(policy_name: &str, calls: u64, json_out: bool) -> anyhow::Resu
         let r = nalgebra::Vector3::new(60.0 * phase.cos(), 60.0 * phase.sin(), 10.0);
         let v = nalgebra::Vector3::new(0.01, -0.02, 0.0);
         let wp = nalgebra::Vector3::new(0.0, 60.0, 0.0);
-        let obs = halo_agent::learn::nncs::nncs_obs(n, &r, &v, &wp, 600.0 - (k % 500) as f64);
+        let obs = halo_flight::policy::nncs::nncs_obs(n, &r, &v, &wp, 600.0 - (k % 500) as f64);
         let t = Instant::now();
-        let a = halo_agent::learn::ppo::greedy_action(
+        let a = halo_learn::ppo::greedy_action(
             net.forward(&obs, &mut ws),
-            &halo_agent::learn::nncs::NNCS_HEADS,
+            &halo_flight::policy::nncs::NNCS_HEADS,
         );
         times.push(t.elapsed().as_secs_f64() * 1e6);
         sink = sink.wrapping_add(a);

@@ -4,8 +4,8 @@ use crate::cli::{
     AgentArgs, Cli, Command, DynamicsArgs, GroundCommand, RtaAction, RtaCommand, ScenarioCommand,
 };
 use anyhow::Context;
-use halo_dynamics::scenario::{Scenario, DEFAULT_SCENARIO_TOML};
 use halo_proto::DeputyId;
+use halo_world::scenario::{Scenario, DEFAULT_SCENARIO_TOML};
 use std::process::ExitCode;
 use std::time::Duration;
 
@@ -145,7 +145,7 @@ async fn agent(args: AgentArgs) -> anyhow::Result<ExitCode> {
 
 /// `halo ground rta`: one RTA command to one deputy through the ground station.
 async fn operator_rta(
-    net: halo_proto::link::NetArgs,
+    net: halo_link::NetArgs,
     deputy: Option<u32>,
     timeout_ms: u32,
     json: bool,

@@ -2,14 +2,14 @@
 //! `halo bench rta`.
 
 use anyhow::Context;
-use halo_agent::rta::constraint::{Model, Peer, RtaState};
-use halo_agent::rta::episode::{
+use halo_physics::cwh::State6;
+use halo_rta::constraint::{Model, Peer, RtaState};
+use halo_rta::episode::{
     peers_of, run_attitude_episode, run_episode, AttitudeEpisode, AttitudePrimary, Episode,
     Primary, StepTimes,
 };
-use halo_agent::rta::Rta;
-use halo_dynamics::cwh::State6;
-use halo_dynamics::Scenario;
+use halo_rta::Rta;
+use halo_world::Scenario;
 use nalgebra::{UnitQuaternion, Vector3, Vector6};
 use serde::Deserialize;
 use serde_json::json;
@@ -21,7 +21,7 @@ use std::process::ExitCode;
 pub fn model(dt_s: f64) -> Model {
     let mut sc = Scenario::default();
     sc.mission.dt_s = dt_s;
-    Model::from_scenario(&sc)
+    halo_flight::safety::rta_model(&sc)
 }
 
 #[derive(Debug, Deserialize)]
@@ -155,7 +155,7 @@ pub fn help(set: &str, json_out: bool) -> anyhow::Result<ExitCode> {
         println!(
             "{}. {name} ({})",
             i + 1,
-            if *hard == halo_agent::rta::constraint::Hardness::Hard {
+            if *hard == halo_rta::constraint::Hardness::Hard {
                 "hard"
             } else {
                 "soft"

@@ -19,12 +19,12 @@
 use crate::children::{free_port, wait_listening, Child, Outcome};
 use crate::cli::UpArgs;
 use anyhow::Context;
-use halo_dynamics::scenario::Scenario;
 use halo_dynamics::server::WorldReport;
-use halo_dynamics::world::{DeputyReport, Event};
-use halo_proto::link::{self, NetArgs, Role};
+use halo_link::{self as link, NetArgs, Role};
 use halo_proto::sim::{EndReason, SimStatus};
 use halo_proto::{decode, Keys};
+use halo_world::scenario::Scenario;
+use halo_world::world::{DeputyReport, Event};
 use indicatif::{ProgressBar, ProgressStyle};
 use serde::Serialize;
 use std::collections::BTreeMap;
@@ -131,7 +131,7 @@ fn default_out() -> PathBuf {
 pub async fn up(args: UpArgs) -> anyhow::Result<ExitCode> {
     let scenario = args.scenario.resolve()?;
     // Refuse a missing or mismatched policy here, before any process starts.
-    halo_agent::flight::load_nets(scenario.agents.controller, &scenario)
+    halo_flight::software::load_nets(scenario.agents.controller, &scenario)
         .map_err(|e| anyhow::anyhow!("{e} (or fly `--controller baseline`)"))?;
     let launch = Launch {
         scenario,

@@ -14,13 +14,14 @@
 //! token goes away (process exit, SIGKILL, or lease expiry) the deputy is
 //! marked lost and its spacecraft drifts on.
 
-use crate::scenario::{ClockMode, Scenario};
-use crate::world::{Actuation, DeputyReport, Event, World};
+use halo_link::{self as link, LinkError, MalformedCounter, NetArgs, Role};
 use halo_proto::actuator::ActuatorCommand;
 use halo_proto::keys::Topic;
-use halo_proto::link::{self, LinkError, NetArgs, Role};
 use halo_proto::sim::{DeputyProgress, EndReason, SimEnd, SimStatus};
-use halo_proto::{decode, encode, DeputyId, Keys, MalformedCounter};
+use halo_proto::{decode, encode, DeputyId, Keys};
+use halo_world::lockstep::{Departure, Lockstep};
+use halo_world::scenario::{ClockMode, Scenario};
+use halo_world::world::{Actuation, DeputyReport, Event, World};
 use serde::{Deserialize, Serialize};
 use std::collections::{BTreeMap, BTreeSet, HashMap};
 use std::future::Future;
@@ -204,7 +205,7 @@ pub async fn run(
         keys: keys.clone(),
     };
     let malformed = MalformedCounter::new();
-    let mut world = World::new(sc.clone());
+    let mut lock = Lockstep::new(sc.clone());
     tokio::pin!(shutdown);
 
     /// A liveliness change on the plant bus.
@@ -222,45 +223,40 @@ pub async fn run(
             }
         }
     };
-    // Joins are applied between ticks, in id order, so that initial states
-    // and event order do not depend on which process connected first.
-    let apply_joins = |world: &mut World, pending: &mut BTreeSet<DeputyId>| {
-        for id in std::mem::take(pending) {
-            match world.join(id) {
-                Ok(()) => tracing::info!(deputy = %id, t_s = world.t_s, "deputy joined"),
-                Err(e) => tracing::warn!(deputy = %id, "{e}"),
+    let log_admitted =
+        |world: &World, admitted: Vec<(DeputyId, Result<(), halo_world::world::WorldError>)>| {
+            for (id, r) in admitted {
+                match r {
+                    Ok(()) => tracing::info!(deputy = %id, t_s = world.t_s, "deputy joined"),
+                    Err(e) => tracing::warn!(deputy = %id, "{e}"),
+                }
             }
-        }
-    };
-    let lose = |world: &mut World, id: DeputyId| {
-        world.lose(id);
-        tracing::warn!(deputy = %id, t_s = world.t_s, "deputy lost");
-    };
-    let mut pending_joins: BTreeSet<DeputyId> = BTreeSet::new();
+        };
 
     // Wait for the expected deputies so that tick 0 is the same in every run.
     let expected = sc.agents.count as usize;
     let join_deadline =
         tokio::time::Instant::now() + Duration::from_secs_f64(sc.clock.join_timeout_s);
     let mut stopped = false;
-    while pending_joins.len() < expected {
+    while lock.pending() < expected {
         tokio::select! {
             s = live_sub.recv_async() => match s {
                 Ok(s) => match parse_live(&s) {
-                    Some(Live::Up(id)) => { pending_joins.insert(id); }
-                    Some(Live::Down(id)) => { pending_joins.remove(&id); }
+                    Some(Live::Up(id)) => lock.arrive(id),
+                    Some(Live::Down(id)) => { lock.depart(id); }
                     None => {}
                 },
                 Err(_) => break,
             },
             _ = tokio::time::sleep_until(join_deadline) => {
-                tracing::warn!(joined = pending_joins.len(), expected, "join timeout; starting with the deputies present");
+                tracing::warn!(joined = lock.pending(), expected, "join timeout; starting with the deputies present");
                 break;
             }
             _ = &mut shutdown => { stopped = true; break; }
         }
     }
-    apply_joins(&mut world, &mut pending_joins);
+    let admitted = lock.admit();
+    log_admitted(&lock.world, admitted);
 
     let max_ticks = sc.max_ticks();
     let status_every = ((sc.mission.status_period_s / sc.mission.dt_s).round() as u64).max(1);
@@ -271,30 +267,22 @@ pub async fn run(
     let mut stale = 0u64;
     let mut held: BTreeMap<DeputyId, Actuation> = BTreeMap::new();
     let loop_start = Instant::now();
-    let mut ever_had_deputies = !world.live_ids().is_empty();
 
     let end_reason = loop {
         if stopped {
             break EndReason::Stopped;
         }
-        if world.tick >= max_ticks {
-            break EndReason::MaxTime;
+        let live = match lock.begin_tick() {
+            Ok(live) => live,
+            Err(reason) => break reason,
+        };
+        if lock.world.tick.is_multiple_of(status_every) {
+            bus.send_status(&lock.world, sc.mission.max_time_s).await?;
         }
-        if sc.mission.end_on_coverage && world.coverage_fraction() >= sc.mission.coverage_target {
-            break EndReason::CoverageReached;
-        }
-        let live = world.live_ids();
-        ever_had_deputies |= !live.is_empty();
-        if live.is_empty() && ever_had_deputies {
-            break EndReason::NoDeputies;
-        }
-        if world.tick.is_multiple_of(status_every) {
-            bus.send_status(&world, sc.mission.max_time_s).await?;
-        }
-        let tick = world.tick;
+        let tick = lock.world.tick;
         let published = Instant::now();
         for id in &live {
-            bus.send_sensors(&mut world, *id).await?;
+            bus.send_sensors(&mut lock.world, *id).await?;
         }
         let mut waiting: BTreeSet<DeputyId> = live.iter().copied().collect();
         let mut answered: BTreeSet<DeputyId> = BTreeSet::new();
@@ -322,15 +310,13 @@ pub async fn run(
                 }
                 Wake::Closed | Wake::Deadline => break,
                 Wake::Liveliness(s) => match parse_live(&s) {
-                    Some(Live::Up(id)) => {
-                        pending_joins.insert(id);
-                    }
-                    // A deputy that left before its first tick never flew.
-                    Some(Live::Down(id)) if pending_joins.remove(&id) => {}
+                    Some(Live::Up(id)) => lock.arrive(id),
                     Some(Live::Down(id)) => {
-                        lose(&mut world, id);
-                        waiting.remove(&id);
-                        held.remove(&id);
+                        if lock.depart(id) == Departure::Lost {
+                            tracing::warn!(deputy = %id, t_s = lock.world.t_s, "deputy lost");
+                            waiting.remove(&id);
+                            held.remove(&id);
+                        }
                     }
                     None => {}
                 },
@@ -357,7 +343,8 @@ pub async fn run(
                     waiting.remove(&cmd.deputy);
                     held.insert(
                         cmd.deputy,
-                        world.saturate(cmd.deputy, cmd.thrust_hill_n, cmd.torque_body_nm),
+                        lock.world
+                            .saturate(cmd.deputy, cmd.thrust_hill_n, cmd.torque_body_nm),
                     );
                 }
             }
@@ -365,19 +352,19 @@ pub async fn run(
         if stopped {
             break EndReason::Stopped;
         }
-        for id in &live {
-            world.mark(*id, answered.contains(id));
-            if lockstep
-                && !answered.contains(id)
-                && world.deputy(*id).map(|d| d.link) != Some(halo_proto::sim::DeputyLink::Lost)
-            {
-                tracing::warn!(deputy = %id, tick, "no command before the lockstep timeout; zero thrust this tick");
+        if lockstep {
+            for id in live.iter().filter(|id| !answered.contains(id)) {
+                if lock.world.deputy(*id).map(|d| d.link) != Some(halo_proto::sim::DeputyLink::Lost)
+                {
+                    tracing::warn!(deputy = %id, tick, "no command before the lockstep timeout; zero thrust this tick");
+                }
             }
         }
-        world.step(&held);
-        apply_joins(&mut world, &mut pending_joins);
+        let admitted = lock.close_tick(&live, |id| answered.contains(&id), &held);
+        log_admitted(&lock.world, admitted);
     };
     let loop_wall = loop_start.elapsed().as_secs_f64();
+    let world = lock.world;
     bus.send_status(&world, sc.mission.max_time_s).await?;
     let end = SimEnd {
         reason: end_reason,

@@ -3,8 +3,8 @@
 //! return the deputy's answer.
 
 use crate::station::GroundError;
+use halo_link::{self as link, LinkError, NetArgs, Role};
 use halo_proto::command::{CommandBody, CommandOutcome, OperatorRequest};
-use halo_proto::link::{self, LinkError, NetArgs, Role};
 use halo_proto::{decode, encode, DeputyId, Keys};
 use std::time::Duration;
 

@@ -2,11 +2,11 @@
 //! operator's way to the deputies (`ground/command` queries are forwarded
 //! as sequenced commands and answered with the deputy's outcome).
 
+use halo_link::{self as link, LinkError, MalformedCounter, NetArgs, Role};
 use halo_proto::command::{Command, CommandBody, CommandOutcome, OperatorRequest};
 use halo_proto::keys::Topic;
-use halo_proto::link::{self, LinkError, NetArgs, Role};
 use halo_proto::telemetry::{RtaEvent, Telemetry};
-use halo_proto::{decode, encode, DeputyId, Keys, MalformedCounter};
+use halo_proto::{decode, encode, DeputyId, Keys};
 use serde::Serialize;
 use std::collections::BTreeMap;
 use std::future::Future;

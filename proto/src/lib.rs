@@ -12,10 +12,10 @@
 //! | [`command`]   | ground → deputy                    | radio       |
 //! | [`fleet`]     | deputy ↔ deputy                    | radio       |
 //!
-//! [`keys`] builds and parses every zenoh key expression, [`wire`] frames
-//! each message with a magic, a protocol version and a kind byte, and
-//! [`link`] turns the shared command-line connection flags into zenoh
-//! configurations.
+//! [`keys`] builds and parses every zenoh key expression and [`wire`]
+//! frames each message with a magic, a protocol version and a kind byte.
+//! This crate is types only (serde, bincode, thiserror): the zenoh sessions
+//! that carry them are the `halo-link` crate's, used by the process crates.
 //!
 //! The **plant bus** stands for the wiring inside one satellite (its own
 //! sensors and actuators); the **radio network** is the link between
@@ -27,20 +27,17 @@ pub mod actuator;
 pub mod command;
 pub mod fleet;
 pub mod keys;
-pub mod link;
 pub mod sensors;
 pub mod sim;
 pub mod telemetry;
 pub mod wire;
 
 pub use keys::{DeputyId, Keys};
-pub use wire::{decode, encode, DecodeError, MalformedCounter, Message, PROTOCOL_VERSION};
+pub use wire::{decode, encode, DecodeError, Message, PROTOCOL_VERSION};
 
 /// Which primary controller a deputy flies with. On the wire because the
 /// ground can switch it and telemetry reports it.
-#[derive(
-    Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize, clap::ValueEnum,
-)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum ControllerKind {
     /// Classical waypoint guidance: CW two-impulse hops between viewpoints.
@@ -59,6 +56,34 @@ pub enum ControllerKind {
 }
 
 impl ControllerKind {
+    /// Every controller, in declaration order (the wire order).
+    pub const ALL: [ControllerKind; 5] = [
+        ControllerKind::Baseline,
+        ControllerKind::None,
+        ControllerKind::Adversarial,
+        ControllerKind::Nncs,
+        ControllerKind::Nmt,
+    ];
+
+    /// One line on what the controller does (for command-line help).
+    pub fn help(self) -> &'static str {
+        match self {
+            ControllerKind::Baseline => {
+                "Classical waypoint guidance: CW two-impulse hops between viewpoints"
+            }
+            ControllerKind::None => "Free drift: zero thrust and zero torque",
+            ControllerKind::Adversarial => {
+                "Deliberately unsafe: full thrust toward the chief or the nearest deputy"
+            }
+            ControllerKind::Nncs => {
+                "A learned policy set: Q-network viewpoint planner + neural-network controller (the policy named by `agents.policy`)"
+            }
+            ControllerKind::Nmt => {
+                "Passive natural-motion circumnavigation: one trim onto a closed relative orbit, then coast"
+            }
+        }
+    }
+
     pub fn as_str(self) -> &'static str {
         match self {
             ControllerKind::Baseline => "baseline",

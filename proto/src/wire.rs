@@ -2,10 +2,9 @@
 //! message kind (u8), then the bincode body.
 //!
 //! Decoding never panics on untrusted bytes: every failure is a typed
-//! [`DecodeError`], which receivers count with a [`MalformedCounter`].
+//! [`DecodeError`], which receivers count (the link crate's `MalformedCounter`).
 
 use serde::{de::DeserializeOwned, Serialize};
-use std::sync::atomic::{AtomicU64, Ordering};
 
 /// Bumped whenever any message layout changes.
 pub const PROTOCOL_VERSION: u16 = 1;
@@ -113,31 +112,4 @@ pub fn decode<M: Message>(bytes: &[u8]) -> Result<M, DecodeError> {
         });
     }
     Ok(msg)
-}
-
-/// Counts malformed messages on one receiver and logs them without
-/// flooding: the first ten, then every hundredth.
-#[derive(Debug, Default)]
-pub struct MalformedCounter {
-    count: AtomicU64,
-}
-
-impl MalformedCounter {
-    pub const fn new() -> Self {
-        Self {
-            count: AtomicU64::new(0),
-        }
-    }
-
-    /// Record one bad message received on `key`.
-    pub fn record(&self, key: &str, err: &DecodeError) {
-        let n = self.count.fetch_add(1, Ordering::Relaxed) + 1;
-        if n <= 10 || n.is_multiple_of(100) {
-            tracing::warn!(key, count = n, error = %err, "dropped malformed message");
-        }
-    }
-
-    pub fn count(&self) -> u64 {
-        self.count.load(Ordering::Relaxed)
-    }
 }

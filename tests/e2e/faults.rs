@@ -1,8 +1,8 @@
 //! Interrupts, garbage on the wire, and the realtime clock.
 
 use crate::harness::*;
+use halo_link::{self as link, NetArgs, Role};
 use halo_proto::actuator::ActuatorCommand;
-use halo_proto::link::{self, NetArgs, Role};
 use halo_proto::{encode, DeputyId, Keys};
 use std::time::Duration;
 

@@ -1,9 +1,9 @@
 //! Whole missions through `halo up`.
 
 use crate::harness::*;
-use halo_dynamics::constants::MEAN_MOTION_RADPS;
-use halo_dynamics::cwh::{free_drift, State6};
-use halo_dynamics::Scenario;
+use halo_physics::constants::MEAN_MOTION_RADPS;
+use halo_physics::cwh::{free_drift, State6};
+use halo_world::Scenario;
 use std::time::Duration;
 
 fn vec6(a: [f64; 6]) -> State6 {
@@ -142,7 +142,7 @@ fn same_seed_gives_identical_trajectories_and_matches_in_process_run() {
     // The zenoh run equals the same mission flown in one process, bit for bit.
     let mut sc = Scenario::default();
     sc.mission.seed = 5;
-    let inproc = halo_agent::inprocess::fly(&sc).unwrap();
+    let inproc = halo_mission::fly(&sc).unwrap();
     assert_eq!(runs[0]["steps"], inproc.steps);
     assert_eq!(
         runs[0]["agents"],

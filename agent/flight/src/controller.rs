@@ -1,0 +1,188 @@
+//! Primary controllers. Each maps an observation (and what the deputy
+//! knows) to a thrust in Hill's axes and a body torque. None of them is a
+//! safety function: that is the RTA's job.
+
+use crate::guidance::{Flyer, Guidance, LearnedPlanner, Planner};
+use crate::knowledge::Knowledge;
+use crate::observation::Observation;
+use crate::pointing::{PointFromObservation, Pointing};
+use crate::policy::planner::Nets;
+use halo_proto::fleet::Intent;
+use halo_proto::ControllerKind;
+use halo_world::scenario::{AdversarialTarget, Scenario};
+use nalgebra::Vector3;
+
+#[derive(Debug, Clone)]
+pub enum Primary {
+    /// Viewpoint guidance: the baseline (greedy + CW) or a learned policy
+    /// set (Q-network planner + NNCS).
+    Guided(Box<Guidance>),
+    /// Passive natural-motion circumnavigation: trim onto the closed,
+    /// drift-free relative orbit through the current position and coast.
+    Nmt,
+    None,
+    Adversarial(AdversarialTarget),
+}
+
+/// Velocity corrections the NMT controller ignores, m/s.
+const NMT_DEADBAND_MPS: f64 = 0.002;
+
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum ControllerError {
+    #[error("controller nncs needs a policy (agents.policy / --policy); none is loaded")]
+    NoPolicy,
+}
+
+/// A primary translational controller plus camera pointing.
+#[derive(Debug, Clone)]
+pub struct Controller {
+    pub kind: ControllerKind,
+    primary: Primary,
+    pub pointing: Pointing,
+    thrust_max_n: f64,
+    n: f64,
+    mass_kg: f64,
+}
+
+#[derive(Debug, Clone, Copy)]
+pub struct Command {
+    pub thrust_hill_n: Vector3<f64>,
+    pub torque_body_nm: Vector3<f64>,
+}
+
+impl Controller {
+    /// Any controller but `nncs` (which needs its networks: [`Self::with_nets`]).
+    pub fn new(kind: ControllerKind, sc: &Scenario) -> Result<Self, ControllerError> {
+        Self::with_nets(kind, sc, None)
+    }
+
+    pub fn with_nets(
+        kind: ControllerKind,
+        sc: &Scenario,
+        nets: Option<&Nets>,
+    ) -> Result<Self, ControllerError> {
+        Self::with_planner(kind, sc, nets, 0.0, 0, false)
+    }
+
+    /// As [`Self::with_nets`], with the learned planner exploring
+    /// ε-greedily and logging its decisions (training).
+    pub fn with_planner(
+        kind: ControllerKind,
+        sc: &Scenario,
+        nets: Option<&Nets>,
+        epsilon: f64,
+        seed: u64,
+        record: bool,
+    ) -> Result<Self, ControllerError> {
+        let primary = match kind {
+            ControllerKind::Baseline => Primary::Guided(Box::new(Guidance::baseline(sc))),
+            ControllerKind::Nncs => {
+                let nets = nets.ok_or(ControllerError::NoPolicy)?;
+                let planner = LearnedPlanner::new(
+                    nets.planner.clone(),
+                    nets.hop_times_s.clone(),
+                    epsilon,
+                    seed,
+                    record,
+                );
+                Primary::Guided(Box::new(Guidance::new(
+                    sc,
+                    Planner::Learned(Box::new(planner)),
+                    Flyer::Nncs {
+                        net: nets.nncs.clone(),
+                        ws: Default::default(),
+                    },
+                )))
+            }
+            ControllerKind::Nmt => Primary::Nmt,
+            ControllerKind::None => Primary::None,
+            ControllerKind::Adversarial => Primary::Adversarial(sc.agents.adversarial_target),
+        };
+        let d = &sc.deputy;
+        Ok(Self {
+            kind,
+            primary,
+            pointing: Pointing {
+                inertia_kgm2: Vector3::from(d.inertia_kgm2),
+                wheel_inertia_kgm2: d.wheel_inertia_kgm2,
+                torque_max_nm: d.torque_max_nm,
+                rate_max_radps: d.body_rate_max_radps,
+                pointing_gain_per_s: sc.guidance.pointing_gain_per_s,
+                rate_gain_per_s: sc.guidance.rate_gain_per_s,
+                w_hill_radps: Vector3::new(0.0, 0.0, sc.dynamics.mean_motion_radps),
+            },
+            thrust_max_n: d.thrust_max_n,
+            n: sc.dynamics.mean_motion_radps,
+            mass_kg: d.mass_kg,
+        })
+    }
+
+    /// The guidance, if this controller is viewpoint guidance.
+    pub fn guidance_mut(&mut self) -> Option<&mut Guidance> {
+        match &mut self.primary {
+            Primary::Guided(g) => Some(g),
+            _ => None,
+        }
+    }
+
+    pub fn command(&mut self, obs: &Observation, know: &Knowledge) -> Command {
+        let thrust = match &mut self.primary {
+            Primary::Guided(g) => g.thrust(obs, know, know.me()),
+            Primary::Nmt => {
+                // Closed, centred CW ellipse through r: ẋ = n·y/2, ẏ = −2n·x
+                // (no drift, no offset; Clohessy & Wiltshire 1960); z is
+                // harmonic already and is left alone.
+                let r = obs.r_hill_m;
+                let v_nmt = Vector3::new(self.n * r.y / 2.0, -2.0 * self.n * r.x, obs.v_hill_mps.z);
+                let dv = v_nmt - obs.v_hill_mps;
+                if dv.norm() < NMT_DEADBAND_MPS {
+                    Vector3::zeros()
+                } else {
+                    let u = dv * (self.mass_kg / obs.dt_s);
+                    let peak = u.amax();
+                    if peak > self.thrust_max_n {
+                        u * (self.thrust_max_n / peak)
+                    } else {
+                        u
+                    }
+                }
+            }
+            Primary::None => Vector3::zeros(),
+            Primary::Adversarial(target) => {
+                let aim = match target {
+                    AdversarialTarget::Chief => Some(-obs.r_hill_m),
+                    AdversarialTarget::NearestDeputy => obs
+                        .neighbors
+                        .iter()
+                        .map(|n| n.r_hill_m - obs.r_hill_m)
+                        .min_by(|a, b| a.norm().total_cmp(&b.norm()))
+                        .or(Some(-obs.r_hill_m)),
+                };
+                match aim {
+                    Some(a) if a.amax() > 0.0 => a * (self.thrust_max_n / a.amax()),
+                    _ => Vector3::zeros(),
+                }
+            }
+        };
+        let torque = match self.primary {
+            Primary::None => Vector3::zeros(),
+            _ => self.pointing.torque(obs),
+        };
+        Command {
+            thrust_hill_n: thrust,
+            torque_body_nm: torque,
+        }
+    }
+
+    /// Where the guidance is going, for telemetry and the fleet channel.
+    pub fn intent(&self) -> Option<Intent> {
+        match &self.primary {
+            Primary::Guided(b) => b.target.as_ref().map(|t| Intent {
+                viewpoint: t.viewpoint,
+                r_target_hill_m: [t.r_hill_m[0], t.r_hill_m[1], t.r_hill_m[2]],
+                arrival_t_s: t.arrival_t_s,
+            }),
+            _ => None,
+        }
+    }
+}

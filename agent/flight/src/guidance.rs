@@ -1,0 +1,468 @@
+//! Hierarchical waypoint guidance over preset viewpoints: a high-level
+//! planner picks the next viewpoint (and hop time), a low-level flyer
+//! flies there.
+//!
+//! * planner `Greedy` (the classical baseline, below) or `Learned` (a
+//!   DQN-trained Q-network scoring the same candidates, see
+//!   [`crate::policy::planner`]);
+//! * flyer `Cw` (closed-loop CW two-impulse targeting, the baseline) or
+//!   `Nncs` (the PPO-trained neural-network controller, see
+//!   [`crate::policy::nncs`]).
+//!
+//! Viewpoints are the 20 vertices of a dodecahedron around the chief. On
+//! arrival at one, the baseline picks the next greedily: the most inspection
+//! points not yet known seen that will be visible and lit from it at
+//! arrival, less a Δv penalty, among viewpoints within a hop angle, not
+//! claimed by a peer (fleet channel), closer to this deputy than to any
+//! sensed neighbour (plant sensors: works without radio), whose free-drift
+//! transfer stays clear of the chief and of every neighbour's coasting
+//! path. It then flies a
+//! CW two-impulse transfer of fixed duration, re-targeting every tick
+//! (closed loop), with the arrival burn merged into the next departure.
+
+use crate::knowledge::Knowledge;
+use crate::observation::Observation;
+use crate::policy::actions::greedy_action;
+use crate::policy::mlp::{Mlp, Workspace};
+use crate::policy::nncs::{in_sun_cone, nncs_obs, nncs_thrust, NNCS_HEADS};
+pub use crate::policy::planner::Candidate;
+use crate::policy::planner::{candidate_features, PlannerDecision, PLANNER_FEAT_LEN};
+use halo_physics::cwh::{free_drift, state6, transfer_velocity};
+use halo_physics::inspection::{fibonacci_points, Camera};
+use halo_proto::DeputyId;
+use halo_world::scenario::Scenario;
+use nalgebra::{UnitQuaternion, Vector3};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use std::sync::Arc;
+
+/// The 20 vertices of a regular dodecahedron on a sphere of `radius_m`.
+// Dodecahedron vertices (±1,±1,±1), (0,±1/φ,±φ), (±1/φ,±φ,0), (±φ,0,±1/φ); Coxeter, Regular Polytopes.
+pub fn dodecahedron(radius_m: f64) -> Vec<Vector3<f64>> {
+    let phi = (1.0 + 5f64.sqrt()) / 2.0;
+    let ip = 1.0 / phi;
+    let mut v = Vec::with_capacity(20);
+    for sx in [-1.0, 1.0] {
+        for sy in [-1.0, 1.0] {
+            for sz in [-1.0, 1.0] {
+                v.push(Vector3::new(sx, sy, sz));
+            }
+        }
+    }
+    for a in [-1.0, 1.0] {
+        for b in [-1.0, 1.0] {
+            v.push(Vector3::new(0.0, a * ip, b * phi));
+            v.push(Vector3::new(a * ip, b * phi, 0.0));
+            v.push(Vector3::new(a * phi, 0.0, b * ip));
+        }
+    }
+    v.into_iter().map(|p| p.normalize() * radius_m).collect()
+}
+
+/// Weight of Δv against newly seen points in the greedy score (points per m/s).
+const DV_PENALTY_POINTS_PER_MPS: f64 = 2.0;
+/// Unlit-but-visible points count this much (they may be lit later).
+const UNLIT_WEIGHT: f64 = 0.1;
+
+#[derive(Debug, Clone)]
+pub struct Target {
+    pub viewpoint: u16,
+    pub r_hill_m: Vector3<f64>,
+    pub arrival_t_s: f64,
+}
+
+/// The high-level planner.
+#[derive(Debug, Clone)]
+pub enum Planner {
+    /// Greedy information gain less a Δv penalty (the classical baseline).
+    Greedy,
+    /// argmax of a Q-network over the candidates' features; `epsilon`-greedy
+    /// exploration and a decision log while training.
+    Learned(Box<LearnedPlanner>),
+}
+
+#[derive(Debug, Clone)]
+pub struct LearnedPlanner {
+    pub q: Arc<Mlp>,
+    /// Hop durations it chooses among, s (the policy set's).
+    pub hop_times_s: Vec<f64>,
+    ws: Workspace,
+    pub epsilon: f64,
+    rng: ChaCha8Rng,
+    /// Every decision taken (filled only when `record` is set).
+    pub record: bool,
+    pub log: Vec<PlannerDecision>,
+}
+
+impl LearnedPlanner {
+    pub fn new(q: Arc<Mlp>, hop_times_s: Vec<f64>, epsilon: f64, seed: u64, record: bool) -> Self {
+        Self {
+            q,
+            hop_times_s,
+            ws: Workspace::default(),
+            epsilon,
+            rng: ChaCha8Rng::seed_from_u64(seed),
+            record,
+            log: Vec::new(),
+        }
+    }
+}
+
+/// The low-level flyer.
+#[derive(Debug, Clone)]
+pub enum Flyer {
+    /// Closed-loop CW two-impulse targeting (the classical baseline).
+    Cw,
+    /// The neural-network control system (argmax per thrust axis).
+    Nncs { net: Arc<Mlp>, ws: Workspace },
+}
+
+#[derive(Debug, Clone)]
+pub struct Guidance {
+    pub planner: Planner,
+    pub flyer: Flyer,
+    n: f64,
+    mass_kg: f64,
+    thrust_max_n: f64,
+    hop_time_s: f64,
+    max_hop_cos: f64,
+    min_pass_m: f64,
+    deadband_mps: f64,
+    keep_clear_m: f64,
+    max_time_s: f64,
+    viewpoints: Vec<Vector3<f64>>,
+    points_body: Vec<Vector3<f64>>,
+    camera: Camera,
+    pub target: Option<Target>,
+}
+
+impl Guidance {
+    /// The classical baseline: greedy planner, CW flyer.
+    pub fn baseline(sc: &Scenario) -> Self {
+        Self::new(sc, Planner::Greedy, Flyer::Cw)
+    }
+
+    pub fn new(sc: &Scenario, planner: Planner, flyer: Flyer) -> Self {
+        let g = &sc.guidance;
+        Self {
+            planner,
+            flyer,
+            n: sc.dynamics.mean_motion_radps,
+            mass_kg: sc.deputy.mass_kg,
+            thrust_max_n: sc.deputy.thrust_max_n,
+            hop_time_s: g.hop_time_s,
+            max_hop_cos: g.max_hop_angle_deg.to_radians().cos(),
+            min_pass_m: g.min_pass_distance_m.max(sc.safety.chief_collision_m),
+            deadband_mps: g.deadband_mps,
+            keep_clear_m: 2.0 * sc.safety.deputy_collision_m,
+            max_time_s: sc.mission.max_time_s,
+            viewpoints: dodecahedron(g.viewpoint_radius_m),
+            points_body: fibonacci_points(sc.inspection.points, sc.inspection.sphere_radius_m),
+            camera: Camera {
+                // The guidance assumes the camera is on the chief; from a
+                // viewpoint the whole chief fits in the field of view.
+                half_fov_rad: std::f64::consts::PI,
+                sphere_radius_m: sc.inspection.sphere_radius_m,
+            },
+            target: None,
+        }
+    }
+
+    /// Chief attitude and sun `dt` seconds ahead: constant chief body rate,
+    /// Hill frame turning at n about ẑ (so inertially fixed things turn −n).
+    fn predict(&self, obs: &Observation, dt: f64) -> (UnitQuaternion<f64>, Vector3<f64>) {
+        let frame = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), -self.n * dt);
+        let q = frame
+            * obs.q_chief_to_hill
+            * UnitQuaternion::from_scaled_axis(obs.w_chief_body_radps * dt);
+        (q, frame * obs.sun_hill)
+    }
+
+    /// Points not yet known seen that will be in view from viewpoint `vp` at
+    /// `t + dt`: (lit, unlit).
+    fn gain(&self, know: &Knowledge, obs: &Observation, vp: &Vector3<f64>, dt: f64) -> (f64, f64) {
+        let (q, sun) = self.predict(obs, dt);
+        let r = q.to_rotation_matrix();
+        let at_chief = -vp.normalize();
+        let mut lit = 0.0;
+        let mut unlit = 0.0;
+        for (i, p_body) in self.points_body.iter().enumerate() {
+            if know.is_seen(i) {
+                continue;
+            }
+            let p = r * p_body;
+            if self.camera.sees(&p, vp, &at_chief, &sun) {
+                lit += 1.0;
+            } else if p.dot(vp) >= self.camera.sphere_radius_m * self.camera.sphere_radius_m {
+                unlit += 1.0;
+            }
+        }
+        (lit, unlit)
+    }
+
+    /// Does the free-drift transfer from (r, v) stay clear of the chief?
+    fn clear_path(&self, r: &Vector3<f64>, v: &Vector3<f64>, t: f64) -> bool {
+        let x0 = state6(r, v);
+        (1..=30).all(|k| {
+            free_drift(self.n, &x0, t * k as f64 / 30.0)
+                .fixed_rows::<3>(0)
+                .norm()
+                >= self.min_pass_m
+        })
+    }
+
+    /// Does the transfer stay `keep_clear_m` from every sensed neighbour,
+    /// assuming they coast (they do between their own burns)?
+    fn clear_of_neighbors(&self, obs: &Observation, v_req: &Vector3<f64>, hop_s: f64) -> bool {
+        let r = obs.r_hill_m;
+        let me = state6(&r, v_req);
+        obs.neighbors.iter().all(|nb| {
+            let x = state6(&nb.r_hill_m, &nb.v_hill_mps);
+            (1..=30).all(|k| {
+                let t = hop_s * k as f64 / 30.0;
+                (free_drift(self.n, &me, t) - free_drift(self.n, &x, t))
+                    .fixed_rows::<3>(0)
+                    .norm()
+                    >= self.keep_clear_m
+            })
+        })
+    }
+
+    /// Feasible next hops for each of `hop_times`: not the current
+    /// viewpoint, within the hop angle (any angle if none is), not claimed
+    /// by a peer (fleet channel), closer to this deputy than to any sensed
+    /// neighbour (plant sensors: works without radio), with a free-drift
+    /// transfer clear of the chief and of every neighbour's coasting path;
+    /// with `avoid_sun`, also not inside the sun keep-out cone on arrival.
+    pub fn candidates(
+        &self,
+        obs: &Observation,
+        know: &Knowledge,
+        me: DeputyId,
+        hop_times: &[f64],
+        avoid_sun: bool,
+    ) -> Vec<Candidate> {
+        let r = obs.r_hill_m;
+        let dir = r.normalize();
+        let current = self.target.as_ref().map(|t| t.viewpoint);
+        let mut out = Vec::new();
+        for widen in [false, true] {
+            for (i, vp) in self.viewpoints.iter().enumerate() {
+                let i16 = i as u16;
+                if Some(i16) == current {
+                    continue;
+                }
+                if !widen && vp.normalize().dot(&dir) < self.max_hop_cos {
+                    continue;
+                }
+                let claimed = know
+                    .peers()
+                    .any(|(_, p)| p.intent.viewpoint == i16 && p.intent.arrival_t_s > obs.t_s);
+                if claimed {
+                    continue;
+                }
+                // Plant-sensor deconfliction (no radio needed): a viewpoint
+                // belongs to the deputy currently closest to it.
+                let mine = obs.neighbors.iter().all(|nb| {
+                    let (d_me, d_nb) = ((r - vp).norm(), (nb.r_hill_m - vp).norm());
+                    d_me < d_nb || (d_me == d_nb && me < nb.id)
+                });
+                if !mine {
+                    continue;
+                }
+                for &hop_s in hop_times {
+                    if avoid_sun && in_sun_cone(vp, &self.predict(obs, hop_s).1) {
+                        continue;
+                    }
+                    let Some(v_req) = transfer_velocity(self.n, &r, vp, hop_s) else {
+                        continue;
+                    };
+                    if !self.clear_path(&r, &v_req, hop_s)
+                        || !self.clear_of_neighbors(obs, &v_req, hop_s)
+                    {
+                        continue;
+                    }
+                    let (lit, unlit) = self.gain(know, obs, vp, hop_s);
+                    out.push(Candidate {
+                        viewpoint: i16,
+                        r_hill_m: *vp,
+                        hop_s,
+                        lit,
+                        unlit,
+                        dv_mps: (v_req - obs.v_hill_mps).norm(),
+                        angle_rad: vp.angle(&r),
+                        neighbor_m: obs
+                            .neighbors
+                            .iter()
+                            .map(|nb| (nb.r_hill_m - vp).norm())
+                            .fold(f64::INFINITY, f64::min),
+                    });
+                }
+            }
+            if !out.is_empty() {
+                break;
+            }
+        }
+        out
+    }
+
+    /// The baseline's choice: best greedy score at the configured hop time.
+    fn choose_greedy(&self, obs: &Observation, know: &Knowledge, me: DeputyId) -> Option<Target> {
+        let t_arr = obs.t_s + self.hop_time_s;
+        self.candidates(obs, know, me, &[self.hop_time_s], false)
+            .into_iter()
+            .map(|c| {
+                let score = c.lit + UNLIT_WEIGHT * c.unlit - DV_PENALTY_POINTS_PER_MPS * c.dv_mps;
+                (score, c)
+            })
+            .fold(None::<(f64, Candidate)>, |best, (s, c)| match best {
+                Some((bs, _)) if bs >= s => best,
+                _ => Some((s, c)),
+            })
+            .map(|(_, c)| Target {
+                viewpoint: c.viewpoint,
+                r_hill_m: c.r_hill_m,
+                arrival_t_s: t_arr,
+            })
+    }
+
+    /// The learned planner's choice: argmax Q over the candidates
+    /// (ε-greedy while training), logged when recording.
+    fn choose_learned(
+        lp: &mut LearnedPlanner,
+        cands: Vec<Candidate>,
+        obs: &Observation,
+        know: &Knowledge,
+        max_time_s: f64,
+    ) -> Option<Target> {
+        if cands.is_empty() {
+            return None;
+        }
+        let mut feats = Vec::with_capacity(cands.len() * PLANNER_FEAT_LEN);
+        let mut best = (f64::NEG_INFINITY, 0);
+        for (k, c) in cands.iter().enumerate() {
+            let f = candidate_features(c, obs, know, max_time_s);
+            let q = lp.q.forward(&f, &mut lp.ws)[0];
+            if q > best.0 {
+                best = (q, k);
+            }
+            feats.extend(f.iter().map(|&x| x as f32));
+        }
+        let chosen = if lp.epsilon > 0.0 && lp.rng.random::<f64>() < lp.epsilon {
+            lp.rng.random_range(0..cands.len())
+        } else {
+            best.1
+        };
+        if lp.record {
+            lp.log.push(PlannerDecision {
+                t_s: obs.t_s,
+                candidates: feats,
+                chosen,
+                ..Default::default()
+            });
+        }
+        let c = &cands[chosen];
+        Some(Target {
+            viewpoint: c.viewpoint,
+            r_hill_m: c.r_hill_m,
+            arrival_t_s: obs.t_s + c.hop_s,
+        })
+    }
+
+    /// The planner's next target, if any.
+    fn plan(&mut self, obs: &Observation, know: &Knowledge, me: DeputyId) -> Option<Target> {
+        match &self.planner {
+            Planner::Greedy => self.choose_greedy(obs, know, me),
+            Planner::Learned(lp) => {
+                let hops = lp.hop_times_s.clone();
+                let cands = self.candidates(obs, know, me, &hops, true);
+                let max_time = self.max_time_s;
+                match &mut self.planner {
+                    Planner::Learned(lp) => Self::choose_learned(lp, cands, obs, know, max_time),
+                    Planner::Greedy => None,
+                }
+            }
+        }
+    }
+
+    /// The decision log of a recording learned planner.
+    pub fn planner_log_mut(&mut self) -> Option<&mut Vec<PlannerDecision>> {
+        match &mut self.planner {
+            Planner::Learned(lp) if lp.record => Some(&mut lp.log),
+            _ => None,
+        }
+    }
+
+    /// Thrust (Hill axes, N) for this tick.
+    pub fn thrust(&mut self, obs: &Observation, know: &Knowledge, me: DeputyId) -> Vector3<f64> {
+        let dt = obs.dt_s;
+        let arrived = self
+            .target
+            .as_ref()
+            .is_none_or(|t| obs.t_s >= t.arrival_t_s - 0.5 * dt);
+        if arrived {
+            if let Some(t) = self.plan(obs, know, me) {
+                self.target = Some(t);
+            } else if let Some(t) = self.target.as_mut() {
+                // Nowhere better to go: hold this viewpoint for another hop.
+                t.arrival_t_s = obs.t_s + self.hop_time_s;
+                t.r_hill_m = obs.r_hill_m.normalize() * t.r_hill_m.norm();
+            }
+        }
+        let Some(target) = self.target.as_ref() else {
+            return Vector3::zeros();
+        };
+        let t_go = target.arrival_t_s - obs.t_s;
+        if let Flyer::Nncs { net, ws } = &mut self.flyer {
+            let o = nncs_obs(
+                self.n,
+                &obs.r_hill_m,
+                &obs.v_hill_mps,
+                &target.r_hill_m,
+                t_go,
+            );
+            let a = greedy_action(net.forward(&o, ws), &NNCS_HEADS);
+            return nncs_thrust(a, self.thrust_max_n);
+        }
+        // Close to arrival the CW inverse grows like 1/t_go: coast the last part.
+        if t_go < (0.05 * self.hop_time_s).max(5.0 * dt) {
+            return Vector3::zeros();
+        }
+        let Some(v_req) = transfer_velocity(self.n, &obs.r_hill_m, &target.r_hill_m, t_go) else {
+            return Vector3::zeros();
+        };
+        let dv = v_req - obs.v_hill_mps;
+        if dv.norm() < self.deadband_mps {
+            return Vector3::zeros();
+        }
+        // Impulse spread over one tick, direction kept under per-axis saturation.
+        let u = dv * (self.mass_kg / dt);
+        let peak = u.amax();
+        if peak > self.thrust_max_n {
+            u * (self.thrust_max_n / peak)
+        } else {
+            u
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn dodecahedron_has_20_vertices_with_three_neighbours_each() {
+        let v = dodecahedron(50.0);
+        assert_eq!(v.len(), 20);
+        assert!(v.iter().all(|p| (p.norm() - 50.0).abs() < 1e-9));
+        // Edge angle of the dodecahedron: 41.81°.
+        let edge = 41.81f64.to_radians();
+        for a in &v {
+            let k = v
+                .iter()
+                .filter(|b| (a.angle(b) - edge).abs() < 1e-3)
+                .count();
+            assert_eq!(k, 3);
+        }
+    }
+}

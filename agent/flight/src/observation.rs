@@ -1,0 +1,108 @@
+//! A sensor message checked and converted into typed vectors. Network data
+//! is untrusted: non-finite numbers and impossible quaternions are errors.
+
+use halo_physics::attitude::q_from_wire;
+use halo_proto::sensors::Sensors;
+use halo_proto::DeputyId;
+use nalgebra::{UnitQuaternion, Vector3};
+
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ObservationError {
+    #[error("sensor field `{0}` is not finite")]
+    NonFinite(&'static str),
+    #[error("sensor field `{0}` is not a unit quaternion")]
+    BadQuaternion(&'static str),
+    #[error("sensor field `sun_hill` is not a unit vector")]
+    BadSun,
+    #[error("sensor field `dt_s` = {0} is not a positive step")]
+    BadStep(f64),
+}
+
+#[derive(Debug, Clone)]
+pub struct Neighbor {
+    pub id: DeputyId,
+    pub r_hill_m: Vector3<f64>,
+    pub v_hill_mps: Vector3<f64>,
+}
+
+#[derive(Debug, Clone)]
+pub struct Observation {
+    pub tick: u64,
+    pub t_s: f64,
+    pub dt_s: f64,
+    pub r_hill_m: Vector3<f64>,
+    pub v_hill_mps: Vector3<f64>,
+    pub q_body_to_hill: UnitQuaternion<f64>,
+    pub w_body_radps: Vector3<f64>,
+    pub wheel_speed_radps: Vector3<f64>,
+    pub q_chief_to_hill: UnitQuaternion<f64>,
+    pub w_chief_body_radps: Vector3<f64>,
+    pub sun_hill: Vector3<f64>,
+    pub neighbors: Vec<Neighbor>,
+    pub delta_v_used_mps: f64,
+    pub temperature_k: f64,
+    pub battery_j: f64,
+    pub battery_capacity_j: f64,
+}
+
+fn v3(name: &'static str, a: &[f64; 3]) -> Result<Vector3<f64>, ObservationError> {
+    if a.iter().all(|x| x.is_finite()) {
+        Ok(Vector3::new(a[0], a[1], a[2]))
+    } else {
+        Err(ObservationError::NonFinite(name))
+    }
+}
+
+fn finite(name: &'static str, x: f64) -> Result<f64, ObservationError> {
+    if x.is_finite() {
+        Ok(x)
+    } else {
+        Err(ObservationError::NonFinite(name))
+    }
+}
+
+impl TryFrom<&Sensors> for Observation {
+    type Error = ObservationError;
+
+    fn try_from(s: &Sensors) -> Result<Self, Self::Error> {
+        let dt_s = finite("dt_s", s.dt_s)?;
+        if dt_s <= 0.0 {
+            return Err(ObservationError::BadStep(dt_s));
+        }
+        let sun = v3("sun_hill", &s.sun_hill)?;
+        if (sun.norm() - 1.0).abs() > 1e-3 {
+            return Err(ObservationError::BadSun);
+        }
+        let neighbors = s
+            .neighbors
+            .iter()
+            .map(|n| {
+                Ok(Neighbor {
+                    id: n.id,
+                    r_hill_m: v3("neighbors.r_hill_m", &n.r_hill_m)?,
+                    v_hill_mps: v3("neighbors.v_hill_mps", &n.v_hill_mps)?,
+                })
+            })
+            .collect::<Result<Vec<_>, ObservationError>>()?;
+        Ok(Self {
+            tick: s.tick,
+            t_s: finite("t_s", s.t_s)?,
+            dt_s,
+            r_hill_m: v3("r_hill_m", &s.r_hill_m)?,
+            v_hill_mps: v3("v_hill_mps", &s.v_hill_mps)?,
+            q_body_to_hill: q_from_wire(&s.q_body_to_hill)
+                .ok_or(ObservationError::BadQuaternion("q_body_to_hill"))?,
+            w_body_radps: v3("w_body_radps", &s.w_body_radps)?,
+            wheel_speed_radps: v3("wheel_speed_radps", &s.wheel_speed_radps)?,
+            q_chief_to_hill: q_from_wire(&s.q_chief_to_hill)
+                .ok_or(ObservationError::BadQuaternion("q_chief_to_hill"))?,
+            w_chief_body_radps: v3("w_chief_body_radps", &s.w_chief_body_radps)?,
+            sun_hill: sun.normalize(),
+            neighbors,
+            delta_v_used_mps: finite("delta_v_used_mps", s.delta_v_used_mps)?,
+            temperature_k: finite("temperature_k", s.temperature_k)?,
+            battery_j: finite("battery_j", s.battery_j)?,
+            battery_capacity_j: finite("battery_capacity_j", s.battery_capacity_j)?.max(1.0),
+        })
+    }
+}

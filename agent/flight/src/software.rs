@@ -1,0 +1,412 @@
+//! One deputy's flight software, independent of transport: sensor message
+//! in, filtered actuator command out. The zenoh process ([`crate::node`])
+//! and the in-process mission ([`crate::inprocess`]) both run exactly this.
+
+use crate::controller::Controller;
+use crate::knowledge::Knowledge;
+use crate::observation::{Observation, ObservationError};
+use crate::policy::planner::Nets;
+use halo_proto::actuator::ActuatorCommand;
+use halo_proto::command::CommandBody;
+use halo_proto::fleet::FleetMessage;
+use halo_proto::sensors::Sensors;
+use halo_proto::telemetry::{BindingConstraint, RtaEvent};
+use halo_proto::{ControllerKind, DeputyId};
+use halo_rta::constraint::{Hardness, Peer, RtaState};
+use halo_rta::{Decision, Rta, RtaError};
+use halo_world::scenario::Scenario;
+use serde::Serialize;
+use std::collections::BTreeMap;
+
+/// What the RTA did over the run (written to `agent-<id>.json`).
+#[derive(Debug, Clone, Default, Serialize)]
+pub struct RtaStats {
+    pub set: String,
+    pub steps: u64,
+    pub interventions: u64,
+    pub fallbacks: u64,
+    pub fuel_latched: bool,
+    /// Ticks at which each constraint's own h was negative (sensed state).
+    pub violations: BTreeMap<String, u64>,
+    /// Ticks at which a soft constraint was relaxed (slack > 0).
+    pub relaxed: BTreeMap<String, u64>,
+    pub max_solve_time_us: f64,
+}
+
+#[derive(Debug)]
+pub struct FlightSoftware {
+    pub id: DeputyId,
+    pub controller: Controller,
+    pub knowledge: Knowledge,
+    rta: Option<Rta>,
+    sc: Scenario,
+    nets: Option<Nets>,
+    pub stats: RtaStats,
+    /// Binding names of the last step, to emit events on change only.
+    last_binding: Option<Vec<String>>,
+    pub last_decision: Option<Decision>,
+    cooperative_ticks: u64,
+}
+
+/// Result of one control step.
+pub struct StepOutput {
+    pub command: ActuatorCommand,
+    pub observation: Observation,
+    /// An RTA event for the operator's timeline, when the filter's behaviour changed.
+    pub event: Option<RtaEvent>,
+}
+
+fn base_name(row_name: &str) -> &str {
+    row_name.split('(').next().unwrap_or(row_name)
+}
+
+/// Why flight software could not be set up.
+#[derive(Debug, thiserror::Error)]
+pub enum SetupError {
+    #[error(transparent)]
+    Rta(#[from] RtaError),
+    #[error(transparent)]
+    Policy(#[from] crate::policy::PolicyError),
+    #[error(transparent)]
+    Controller(#[from] crate::controller::ControllerError),
+    #[error("policy {policy:?} flies at a {policy_step_s} s control step but the mission's step (mission.dt_s) is {mission_step_s} s")]
+    StepMismatch {
+        policy: String,
+        policy_step_s: f64,
+        mission_step_s: f64,
+    },
+}
+
+/// Load the policy set a scenario names when its controller needs one.
+pub fn load_nets(kind: ControllerKind, sc: &Scenario) -> Result<Option<Nets>, SetupError> {
+    if kind != ControllerKind::Nncs {
+        return Ok(None);
+    }
+    let nets = Nets::load(&sc.agents.policy)?;
+    check_step(&nets, sc)?;
+    Ok(Some(nets))
+}
+
+fn check_step(nets: &Nets, sc: &Scenario) -> Result<(), SetupError> {
+    let step = crate::policy::planner::nncs_spec().step_s;
+    if (sc.mission.dt_s - step).abs() > 1e-12 {
+        return Err(SetupError::StepMismatch {
+            policy: nets.name.clone(),
+            policy_step_s: step,
+            mission_step_s: sc.mission.dt_s,
+        });
+    }
+    Ok(())
+}
+
+impl FlightSoftware {
+    /// Flight software for `controller`, loading the scenario's policy if
+    /// the controller is `nncs`.
+    pub fn new(
+        id: DeputyId,
+        controller: ControllerKind,
+        sc: &Scenario,
+    ) -> Result<Self, SetupError> {
+        let nets = load_nets(controller, sc)?;
+        Self::with_controller(
+            id,
+            Controller::with_nets(controller, sc, nets.as_ref())?,
+            nets,
+            sc,
+        )
+    }
+
+    /// Flight software around a given controller (`nets`: the policy set
+    /// kept for ground commands that switch to `nncs`).
+    pub fn with_controller(
+        id: DeputyId,
+        controller: Controller,
+        nets: Option<Nets>,
+        sc: &Scenario,
+    ) -> Result<Self, SetupError> {
+        if let Some(n) = &nets {
+            check_step(n, sc)?;
+        }
+        let rta = crate::safety::build_rta(sc)?;
+        let fleet_every = ((sc.agents.fleet_period_s / sc.mission.dt_s).round() as u64).max(1);
+        Ok(Self {
+            id,
+            controller,
+            nets,
+            knowledge: Knowledge::new(id, sc.inspection.points, sc.agents.fleet_delay_ticks),
+            stats: RtaStats {
+                set: sc.rta.set.clone(),
+                ..Default::default()
+            },
+            rta,
+            sc: sc.clone(),
+            last_binding: None,
+            last_decision: None,
+            // A peer counts as cooperating while its fleet messages keep coming.
+            cooperative_ticks: sc.agents.fleet_delay_ticks + 3 * fleet_every,
+        })
+    }
+
+    pub fn rta(&self) -> Option<&Rta> {
+        self.rta.as_ref()
+    }
+
+    /// One control tick.
+    pub fn step(&mut self, msg: &Sensors) -> Result<StepOutput, ObservationError> {
+        let obs = Observation::try_from(msg)?;
+        self.knowledge.advance(obs.tick);
+        if let Err(e) = self.knowledge.apply_own(&msg.new_points) {
+            tracing::warn!(deputy = %self.id, error = %e, "camera report ignored");
+        }
+        let cmd = self.controller.command(&obs, &self.knowledge);
+        let mut thrust = cmd.thrust_hill_n;
+        let mut torque = cmd.torque_body_nm;
+        let mut event = None;
+        if let Some(rta) = self.rta.as_mut() {
+            let state = RtaState {
+                r_hill_m: obs.r_hill_m,
+                v_hill_mps: obs.v_hill_mps,
+                sun_hill: obs.sun_hill,
+                peers: obs
+                    .neighbors
+                    .iter()
+                    .map(|n| Peer {
+                        id: n.id.0,
+                        r_hill_m: n.r_hill_m,
+                        v_hill_mps: n.v_hill_mps,
+                        cooperative: self
+                            .knowledge
+                            .last_heard(n.id)
+                            .is_some_and(|t| obs.tick.saturating_sub(t) <= self.cooperative_ticks),
+                    })
+                    .collect(),
+                delta_v_used_mps: obs.delta_v_used_mps,
+                t_s: obs.t_s,
+                q_body_to_hill: obs.q_body_to_hill,
+                w_body_radps: obs.w_body_radps,
+                h_wheel_nms: obs.wheel_speed_radps * self.sc.deputy.wheel_inertia_kgm2,
+                temperature_k: obs.temperature_k,
+                battery_j: obs.battery_j,
+                battery_capacity_j: obs.battery_capacity_j,
+            };
+            let mut d = rta.filter(&state, &cmd.thrust_hill_n).clone();
+            thrust = nalgebra::Vector3::from(d.u_act);
+            if rta.has_torque_constraints() {
+                let td = rta.filter_torque(&state, &cmd.torque_body_nm).clone();
+                torque = nalgebra::Vector3::from(td.u_act);
+                // One decision record for the operator: thrust and torque reasons together.
+                d.intervened |= td.intervened;
+                d.binding.extend(td.binding);
+                d.slack_used += td.slack_used;
+                d.solve_time_us += td.solve_time_us;
+                if d.fallback.is_none() {
+                    d.fallback = td.fallback;
+                }
+            }
+            let st = &mut self.stats;
+            st.steps += 1;
+            st.max_solve_time_us = st.max_solve_time_us.max(d.solve_time_us);
+            st.fuel_latched = rta.fuel_latched();
+            if d.intervened {
+                st.interventions += 1;
+            }
+            if d.fallback.is_some() {
+                st.fallbacks += 1;
+            }
+            for r in rta.rows().iter().chain(rta.torque_rows()) {
+                if r.phi < 0.0 {
+                    let name = rta.constraint_names()[r.constraint];
+                    *st.violations.entry(name.to_string()).or_default() += 1;
+                }
+            }
+            for b in d.binding.iter().filter(|b| b.slack > 1e-9) {
+                *st.relaxed
+                    .entry(base_name(&b.name).to_string())
+                    .or_default() += 1;
+            }
+            let names = if d.intervened {
+                Some(d.binding_names())
+            } else {
+                None
+            };
+            if names != self.last_binding {
+                event = Some(RtaEvent {
+                    deputy: self.id,
+                    tick: obs.tick,
+                    t_s: obs.t_s,
+                    intervened: d.intervened,
+                    binding: d
+                        .binding
+                        .iter()
+                        .map(|b| BindingConstraint {
+                            name: b.name.clone(),
+                            h: b.h,
+                            slack: b.slack,
+                        })
+                        .collect(),
+                    u_des_n: d.u_des,
+                    u_act_n: d.u_act,
+                    fallback: d.fallback.clone(),
+                    solve_time_us: d.solve_time_us,
+                });
+                if d.intervened {
+                    tracing::info!(deputy = %self.id, t_s = obs.t_s, binding = ?d.binding_names(), fallback = ?d.fallback, "RTA intervened");
+                }
+                self.last_binding = names;
+            }
+            self.last_decision = Some(d);
+        }
+        Ok(StepOutput {
+            command: ActuatorCommand {
+                deputy: self.id,
+                tick: obs.tick,
+                thrust_hill_n: thrust.into(),
+                torque_body_nm: torque.into(),
+            },
+            observation: obs,
+            event,
+        })
+    }
+
+    /// The fleet message for this tick.
+    pub fn fleet_message(&self, tick: u64) -> FleetMessage {
+        FleetMessage {
+            from: self.id,
+            tick,
+            intent: self.controller.intent(),
+            seen_points: self.knowledge.seen_indices(),
+        }
+    }
+
+    /// Apply an operator command; the error says why it was refused.
+    /// Apply a ground command. `Ok` carries an optional answer (JSON text,
+    /// for queries such as `RtaShow`); `Err` the reason it was refused
+    /// (nothing changed).
+    pub fn apply(&mut self, body: &CommandBody) -> Result<Option<String>, String> {
+        match body {
+            CommandBody::SetController(kind) => {
+                tracing::info!(deputy = %self.id, from = %self.controller.kind, to = %kind, "controller switched by ground");
+                if *kind == ControllerKind::Nncs && self.nets.is_none() {
+                    self.nets = load_nets(*kind, &self.sc).map_err(|e| e.to_string())?;
+                }
+                self.controller = Controller::with_nets(*kind, &self.sc, self.nets.as_ref())
+                    .map_err(|e| e.to_string())?;
+                Ok(None)
+            }
+            CommandBody::RtaSetEnabled {
+                constraint,
+                enabled,
+            } => self
+                .rta_mut()?
+                .set_enabled(constraint, *enabled)
+                .map(|_| None)
+                .map_err(|e| e.to_string()),
+            CommandBody::RtaSetParam {
+                constraint,
+                param,
+                value,
+            } => self
+                .rta_mut()?
+                .set_param(constraint, param, *value)
+                .map(|_| None)
+                .map_err(|e| e.to_string()),
+            CommandBody::RtaSetPriority { order } => self
+                .rta_mut()?
+                .set_priority(order)
+                .map(|_| None)
+                .map_err(|e| e.to_string()),
+            CommandBody::RtaShow => Ok(Some(crate::safety::config_json(self.rta_mut()?))),
+        }
+    }
+
+    fn rta_mut(&mut self) -> Result<&mut Rta, String> {
+        self.rta
+            .as_mut()
+            .ok_or_else(|| "this deputy flies with rta.set = \"off\"".to_string())
+    }
+
+    /// Hard-constraint violations so far (should stay zero).
+    pub fn hard_violations(&self) -> u64 {
+        let Some(rta) = &self.rta else { return 0 };
+        rta.help()
+            .iter()
+            .filter(|(_, h, _, _)| *h == Hardness::Hard)
+            .map(|(n, _, _, _)| self.stats.violations.get(*n).copied().unwrap_or(0))
+            .sum()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn ground_commands_retune_the_rta_in_flight_and_bad_ones_are_refused_with_a_reason() {
+        let sc = Scenario::default();
+        let mut fsw = FlightSoftware::new(DeputyId(1), ControllerKind::Baseline, &sc).unwrap();
+        let set = |c: &str, p: &str, v: f64| CommandBody::RtaSetParam {
+            constraint: c.into(),
+            param: p.into(),
+            value: v,
+        };
+        fsw.apply(&set("speed_limit", "v0_mps", 0.5)).unwrap();
+        let v0 = fsw
+            .rta()
+            .unwrap()
+            .params("speed_limit")
+            .unwrap()
+            .iter()
+            .find(|p| p.name == "v0_mps")
+            .unwrap()
+            .value;
+        assert_eq!(v0, 0.5);
+        let err = fsw.apply(&set("speed_limit", "v0_mps", 99.0)).unwrap_err();
+        assert!(
+            err.contains("v0_mps") && err.contains("keeping 0.5"),
+            "{err}"
+        );
+        let err = fsw
+            .apply(&CommandBody::RtaSetEnabled {
+                constraint: "deputy_collision".into(),
+                enabled: false,
+            })
+            .unwrap_err();
+        assert!(err.contains("hard"), "{err}");
+        fsw.apply(&CommandBody::RtaSetEnabled {
+            constraint: "sun_keep_out".into(),
+            enabled: false,
+        })
+        .unwrap();
+        assert!(fsw
+            .apply(&CommandBody::RtaSetPriority {
+                order: vec!["speed_limit".into()]
+            })
+            .is_err());
+        fsw.apply(&CommandBody::SetController(ControllerKind::None))
+            .unwrap();
+        assert_eq!(fsw.controller.kind, ControllerKind::None);
+        // The configuration report shows every change.
+        let shown: serde_json::Value =
+            serde_json::from_str(&fsw.apply(&CommandBody::RtaShow).unwrap().unwrap()).unwrap();
+        let find = |n: &str| {
+            shown["constraints"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .find(|c| c["name"] == n)
+                .unwrap()
+                .clone()
+        };
+        assert_eq!(shown["set"], "multi");
+        assert_eq!(find("sun_keep_out")["enabled"], false);
+        assert_eq!(find("deputy_collision")["hard"], true);
+        let v0 = find("speed_limit")["params"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|p| p["name"] == "v0_mps")
+            .unwrap()["value"]
+            .clone();
+        assert_eq!(v0, 0.5);
+    }
+}

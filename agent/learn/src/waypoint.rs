@@ -1,0 +1,373 @@
+//! The NNCS's training task, `waypoint`: fly to the waypoint the planner
+//! commanded and arrive at the commanded time. The observation and action
+//! are the flight software's contract, [`halo_flight::policy::nncs`].
+//!
+//! **Task** (`waypoint`): start at r ~ U[50, 100] m, speed ~ U[0, 0.3]
+//! m/s; fly `hops` hops to random dodecahedron viewpoints (radius
+//! U[50, 80] m) with hop times drawn from {300, 600, 1200} s. Reward per
+//! step: `shape_weight`·(‖Δv_req(s)‖ − ‖Δv_req(s′)‖) before the coast
+//! window (the correction a step paid off; it sums to the correction
+//! left at coast entry, so it cannot be gamed by waiting),
+//! −`track_weight`·0.01·min(‖Δv_req‖/0.1, 5) (a running cost on the
+//! correction still owed), −`dv_weight`·‖u‖₂Δt/m (reported Δv is the reference ‖u‖₁Δt/m), −`rta_weight`·‖u_act −
+//! u_des‖/u_max when the RTA is in the loop (Hamilton et al. 2023: the
+//! filter helps training only if intervening is penalised), and at each
+//! arrival −`miss_weight`·min(‖r − r_wp‖/10 m, 3). A crash (‖r‖ < 15 m)
+//! terminates with −1.
+
+use crate::ppo::DiscreteEnv;
+use crate::rta_in_loop::filter_in_loop;
+use halo_flight::policy::nncs::{
+    in_sun_cone, nncs_obs, nncs_thrust, required_dv, transfer_dv, COAST_S, HOP_TIMES_S,
+    NNCS_ACTIONS, NNCS_HEADS, NNCS_OBS_LEN, NNCS_STEP_S,
+};
+use halo_physics::constants::*;
+use halo_physics::cwh::{CwhStep, State6};
+use halo_physics::sun::sun_hill;
+use halo_rta::constraint::Model;
+use halo_rta::Rta;
+use nalgebra::Vector3;
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+
+/// Reward weights and settings of the `waypoint` task.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct WaypointConfig {
+    pub dv_weight: f64,
+    pub shape_weight: f64,
+    pub track_weight: f64,
+    pub miss_weight: f64,
+    pub rta_weight: f64,
+    /// RTA set in the training loop (`None`: no filter).
+    pub rta: Option<String>,
+    pub hops: u32,
+}
+
+impl Default for WaypointConfig {
+    fn default() -> Self {
+        Self {
+            dv_weight: 0.5,
+            shape_weight: 1.0,
+            track_weight: 0.2,
+            miss_weight: 0.2,
+            rta_weight: 0.1,
+            rta: Some("inspection-1v1".into()),
+            hops: 3,
+        }
+    }
+}
+
+/// One `waypoint` episode.
+#[derive(Debug)]
+pub struct WaypointEnv {
+    cfg: WaypointConfig,
+    cwh: CwhStep,
+    rta: Option<Rta>,
+    rng: ChaCha8Rng,
+    viewpoints: Vec<Vector3<f64>>,
+    x: State6,
+    t_s: f64,
+    r_wp: Vector3<f64>,
+    t_arrive_s: f64,
+    hop: u32,
+    sun_theta0: f64,
+    delta_v_mps: f64,
+    pub interventions: u64,
+    misses: Vec<f64>,
+    done: bool,
+}
+
+impl WaypointEnv {
+    pub fn new(cfg: WaypointConfig) -> Result<Self, halo_rta::RtaError> {
+        let model = Model::reference(NNCS_STEP_S);
+        let rta = match &cfg.rta {
+            Some(set) => Some(Rta::new(set, model, 20.0)?),
+            None => None,
+        };
+        Ok(Self {
+            cwh: CwhStep::new(MEAN_MOTION_RADPS, NNCS_STEP_S, DEPUTY_MASS_KG),
+            rta,
+            rng: ChaCha8Rng::seed_from_u64(0),
+            viewpoints: halo_flight::guidance::dodecahedron(1.0),
+            x: State6::zeros(),
+            t_s: 0.0,
+            r_wp: Vector3::zeros(),
+            t_arrive_s: 0.0,
+            hop: 0,
+            sun_theta0: 0.0,
+            delta_v_mps: 0.0,
+            interventions: 0,
+            misses: Vec::new(),
+            done: true,
+            cfg,
+        })
+    }
+
+    pub fn delta_v_mps(&self) -> f64 {
+        self.delta_v_mps
+    }
+
+    fn r(&self) -> Vector3<f64> {
+        self.x.fixed_rows::<3>(0).into_owned()
+    }
+    fn v(&self) -> Vector3<f64> {
+        self.x.fixed_rows::<3>(3).into_owned()
+    }
+
+    /// The next waypoint: a viewpoint within 75° of the current one (the
+    /// planner's hop limit) and clear of the sun keep-out cone at arrival
+    /// (the planner does not choose those either).
+    fn new_target(&mut self) {
+        let here = if self.hop == 0 { self.r() } else { self.r_wp };
+        let h = HOP_TIMES_S[self.rng.random_range(0..HOP_TIMES_S.len())];
+        let sun = sun_hill(self.sun_theta0, MEAN_MOTION_RADPS, self.t_s + h);
+        let near: Vec<Vector3<f64>> = self
+            .viewpoints
+            .iter()
+            .filter(|p| {
+                let a = p.angle(&here);
+                a > 0.1 && a < 75f64.to_radians() && !in_sun_cone(p, &sun)
+            })
+            .copied()
+            .collect();
+        let radius: f64 = self.rng.random_range(50.0..80.0);
+        self.r_wp = if near.is_empty() {
+            here.normalize() * radius
+        } else {
+            near[self.rng.random_range(0..near.len())] * radius
+        };
+        self.t_arrive_s = self.t_s + h;
+    }
+
+    fn observe(&self, obs: &mut [f64]) {
+        let o = nncs_obs(
+            MEAN_MOTION_RADPS,
+            &self.r(),
+            &self.v(),
+            &self.r_wp,
+            self.t_arrive_s - self.t_s,
+        );
+        obs.copy_from_slice(&o);
+    }
+}
+
+impl DiscreteEnv for WaypointEnv {
+    fn obs_len(&self) -> usize {
+        NNCS_OBS_LEN
+    }
+    fn n_actions(&self) -> usize {
+        NNCS_ACTIONS
+    }
+    fn heads(&self) -> Vec<usize> {
+        NNCS_HEADS.to_vec()
+    }
+
+    fn reset(&mut self, seed: u64, obs: &mut [f64]) {
+        self.rng = ChaCha8Rng::seed_from_u64(seed);
+        self.x = crate::env::random_start(&mut self.rng, (50.0, 100.0), (0.0, 0.3));
+        self.sun_theta0 = self.rng.random_range(0.0..std::f64::consts::TAU);
+        self.t_s = 0.0;
+        self.hop = 0;
+        self.delta_v_mps = 0.0;
+        self.interventions = 0;
+        if let Some(rta) = self.rta.as_mut() {
+            rta.new_episode();
+        }
+        self.misses.clear();
+        self.done = false;
+        self.new_target();
+        self.observe(obs);
+    }
+
+    fn step(&mut self, action: usize, obs: &mut [f64]) -> (f64, bool, bool) {
+        self.step_thrust(nncs_thrust(action, THRUST_MAX_N), obs)
+    }
+}
+
+/// The same task with continuous thrust, a ∈ [−1, 1]³ × u_max (for the
+/// discrete-vs-continuous comparison).
+impl crate::ppo::ContinuousEnv for WaypointEnv {
+    fn obs_len(&self) -> usize {
+        NNCS_OBS_LEN
+    }
+    fn act_dim(&self) -> usize {
+        3
+    }
+    fn reset(&mut self, seed: u64, obs: &mut [f64]) {
+        DiscreteEnv::reset(self, seed, obs)
+    }
+    fn step(&mut self, a: &[f64], obs: &mut [f64]) -> (f64, bool, bool) {
+        let c = |x: Option<&f64>| {
+            x.copied()
+                .filter(|x| x.is_finite())
+                .unwrap_or(0.0)
+                .clamp(-1.0, 1.0)
+        };
+        let u = Vector3::new(c(a.first()), c(a.get(1)), c(a.get(2))) * THRUST_MAX_N;
+        self.step_thrust(u, obs)
+    }
+}
+
+impl WaypointEnv {
+    /// Arrival misses so far, m (one per completed hop).
+    pub fn misses_m(&self) -> &[f64] {
+        &self.misses
+    }
+
+    fn step_thrust(&mut self, u_des: Vector3<f64>, obs: &mut [f64]) -> (f64, bool, bool) {
+        if self.done {
+            self.observe(obs);
+            return (0.0, true, false);
+        }
+        let cfg = &self.cfg;
+        let mut reward = 0.0;
+        let t_go = self.t_arrive_s - self.t_s;
+        let owed_before = (t_go > COAST_S)
+            .then(|| transfer_dv(MEAN_MOTION_RADPS, &self.r(), &self.v(), &self.r_wp, t_go).norm());
+        let sun = sun_hill(self.sun_theta0, MEAN_MOTION_RADPS, self.t_s);
+        let (u, deviation) = filter_in_loop(
+            self.rta.as_mut(),
+            &self.x,
+            sun,
+            self.delta_v_mps,
+            self.t_s,
+            u_des,
+        );
+        if let Some(dev) = deviation {
+            self.interventions += 1;
+            reward -= cfg.rta_weight * dev;
+        }
+        self.x = self.cwh.step(&self.x, &u);
+        self.t_s += NNCS_STEP_S;
+        // Δv = Σ ‖u‖₁/m·dt, the reference's per-axis bookkeeping (§2); the
+        // reward's fuel term is the Euclidean ‖u‖₂/m·dt the shipped NNCS was trained on.
+        self.delta_v_mps += u.abs().sum() * NNCS_STEP_S / DEPUTY_MASS_KG;
+        reward -= cfg.dv_weight * u.norm() * NNCS_STEP_S / DEPUTY_MASS_KG;
+        let owed = required_dv(
+            MEAN_MOTION_RADPS,
+            &self.r(),
+            &self.v(),
+            &self.r_wp,
+            self.t_arrive_s - self.t_s,
+        );
+        reward -= cfg.track_weight * 0.01 * (owed.norm() / 0.1).min(5.0);
+        if let Some(before) = owed_before {
+            let after = transfer_dv(
+                MEAN_MOTION_RADPS,
+                &self.r(),
+                &self.v(),
+                &self.r_wp,
+                self.t_arrive_s - self.t_s,
+            )
+            .norm();
+            reward += cfg.shape_weight * (before - after).clamp(-1.0, 1.0);
+        }
+        if self.r().norm() < CRASH_RADIUS_M {
+            self.done = true;
+            self.observe(obs);
+            return (reward - 1.0, true, false);
+        }
+        let mut truncated = false;
+        if self.t_s >= self.t_arrive_s - 0.5 * NNCS_STEP_S {
+            let miss = (self.r() - self.r_wp).norm();
+            self.misses.push(miss);
+            reward -= self.cfg.miss_weight * (miss / 10.0).min(3.0);
+            self.hop += 1;
+            if self.hop >= self.cfg.hops {
+                self.done = true;
+                truncated = true;
+            } else {
+                self.new_target();
+            }
+        }
+        self.observe(obs);
+        (reward, false, truncated)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use halo_flight::policy::nncs::NNCS_COAST;
+    use halo_physics::cwh::transfer_velocity;
+
+    #[test]
+    fn coasting_on_a_perfect_transfer_costs_only_the_arrival_miss() {
+        let mut env = WaypointEnv::new(WaypointConfig {
+            rta: None,
+            hops: 1,
+            ..WaypointConfig::default()
+        })
+        .unwrap();
+        let mut obs = [0.0; NNCS_OBS_LEN];
+        env.reset(3, &mut obs);
+        // Put the deputy on the exact transfer to its waypoint.
+        let t_go = env.t_arrive_s;
+        let r = env.r();
+        let v0 = transfer_velocity(MEAN_MOTION_RADPS, &r, &env.r_wp, t_go).unwrap();
+        env.x = State6::new(r.x, r.y, r.z, v0.x, v0.y, v0.z);
+        let mut total = 0.0;
+        let mut steps = 0;
+        loop {
+            let (rew, term, trunc) = env.step(NNCS_COAST, &mut obs);
+            total += rew;
+            steps += 1;
+            assert!(!term);
+            if trunc {
+                break;
+            }
+        }
+        assert_eq!(steps as f64, t_go);
+        // Free drift on the transfer arrives exactly: no Δv, no miss, nothing owed.
+        assert!(total.abs() < 1e-6, "{total}");
+        assert_eq!(env.delta_v_mps(), 0.0);
+    }
+
+    #[test]
+    fn thrusting_costs_its_delta_v_and_the_rta_penalty_applies_when_it_intervenes() {
+        let cfg = WaypointConfig {
+            track_weight: 0.0,
+            shape_weight: 0.0,
+            miss_weight: 0.0,
+            ..WaypointConfig::default()
+        };
+        let mut env = WaypointEnv::new(cfg.clone()).unwrap();
+        let mut obs = [0.0; NNCS_OBS_LEN];
+        env.reset(1, &mut obs);
+        // Full thrust outward along z, out of the sun's plane and far from
+        // every constraint boundary: Δv = 1/12 m/s.
+        env.x = State6::new(0.0, 0.0, 80.0, 0.0, 0.0, 0.0);
+        let a = 2 * 25 + 2 * 5 + 4;
+        let (rew, _, _) = env.step(a, &mut obs);
+        let dv = 1.0 / DEPUTY_MASS_KG;
+        assert!(
+            (env.delta_v_mps() - dv).abs() < 1e-12,
+            "{} {}",
+            env.delta_v_mps(),
+            env.interventions
+        );
+        assert!((rew + cfg.dv_weight * dv).abs() < 1e-9, "{rew}");
+        // Full thrust on x and y together: the reported Δv is per-axis (‖u‖₁,
+        // reference §2), the reward's fuel term Euclidean (‖u‖₂).
+        let mut free = WaypointEnv::new(WaypointConfig {
+            rta: None,
+            ..cfg.clone()
+        })
+        .unwrap();
+        free.reset(1, &mut obs);
+        free.x = env.x;
+        let (rew2, _, _) = free.step(4 * 25 + 4 * 5 + 2, &mut obs);
+        assert!((free.delta_v_mps() - 2.0 * dv).abs() < 1e-12);
+        assert!(
+            (rew2 + cfg.dv_weight * dv * 2f64.sqrt()).abs() < 1e-9,
+            "{rew2}"
+        );
+        // Heading at the chief fast from 16 m: the RTA cuts the thrust, and that is penalised.
+        env.x = State6::new(0.0, 16.0, 0.0, 0.0, -0.3, 0.0);
+        let before = env.interventions;
+        let (rew, _, _) = env.step(2 * 25 + 2, &mut obs); // thrust (0, −1, 0)
+        assert!(env.interventions > before);
+        assert!(rew < -cfg.dv_weight * dv - 1e-6, "{rew}");
+    }
+}

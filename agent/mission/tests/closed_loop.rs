@@ -1,0 +1,80 @@
+//! In-process closed-loop checks of the baseline controller on the real
+//! world models (no zenoh).
+
+use halo_mission::fly;
+use halo_physics::inspection::CameraPointing;
+use halo_proto::ControllerKind;
+use halo_world::Scenario;
+
+/// The default scenario flown by the classical baseline.
+fn baseline() -> Scenario {
+    let mut sc = Scenario::default();
+    sc.agents.controller = ControllerKind::Baseline;
+    sc
+}
+
+#[test]
+fn baseline_inspects_the_chief_in_the_default_scenario() {
+    let sc = baseline();
+    let run = fly(&sc).unwrap();
+    eprintln!(
+        "coverage {} at t={} s, collisions {}",
+        run.coverage_fraction, run.sim_time_s, run.collisions
+    );
+    for a in &run.agents {
+        eprintln!("  deputy {}: dv {:.3} m/s, points {}, min chief {:.1} m, min deputy {:?}, rate exceedances {}", a.id, a.delta_v_mps, a.points_inspected, a.min_chief_distance_m, a.min_deputy_distance_m, a.body_rate_exceedances);
+    }
+    assert!(
+        run.coverage_fraction >= sc.mission.coverage_target,
+        "coverage {}",
+        run.coverage_fraction
+    );
+    assert_eq!(run.collisions, 0);
+}
+
+#[test]
+fn baseline_with_chief_pointing_camera() {
+    let mut sc = baseline();
+    sc.inspection.camera = CameraPointing::ChiefPointing;
+    let run = fly(&sc).unwrap();
+    eprintln!(
+        "coverage {} at t={} s",
+        run.coverage_fraction, run.sim_time_s
+    );
+    assert!(run.coverage_fraction >= sc.mission.coverage_target);
+}
+
+#[test]
+fn baseline_across_seeds_and_tumble_modes() {
+    use halo_physics::chief::TumbleMode::*;
+    let mut worst = 1.0f64;
+    let mut collisions = 0;
+    for tumble in [StaticHill, StaticInertial, Spin, Stable, Chaotic] {
+        for seed in 1..=6 {
+            let mut sc = baseline();
+            sc.mission.seed = seed;
+            sc.chief.tumble = tumble;
+            let run = fly(&sc).unwrap();
+            let dv: f64 = run.agents.iter().map(|a| a.delta_v_mps).sum();
+            eprintln!(
+                "{tumble:?} seed {seed}: coverage {:.2} t {} dv {dv:.2} collisions {}",
+                run.coverage_fraction, run.sim_time_s, run.collisions
+            );
+            if tumble == StaticInertial {
+                // Chief and sun both fixed inertially: the same hemisphere is
+                // lit for the whole mission, so half the points is the
+                // physical maximum.
+                assert!(
+                    run.coverage_fraction >= 0.48,
+                    "{tumble:?} seed {seed}: {}",
+                    run.coverage_fraction
+                );
+            } else {
+                worst = worst.min(run.coverage_fraction);
+            }
+            collisions += run.collisions;
+        }
+    }
+    assert!(worst >= 0.99, "worst coverage {worst}");
+    assert_eq!(collisions, 0);
+}

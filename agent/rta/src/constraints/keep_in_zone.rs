@@ -1,0 +1,99 @@
+//! Constraint 4, keep-in zone: stay within r_max of the chief with braking distance.
+//!
+//! h = √(2·a_max·(r_max − ‖p‖)) − p̂·v
+//! ∇ₚh = −a_max/√(2a_max|r_max−‖p‖|)·p̂ − (v − (p̂·v)p̂)/‖p‖,  ∇ᵥh = −p̂.
+
+use super::{signed_sqrt, unit};
+use crate::constraint::{gains, row, Barrier, Hardness, Model, Param, Row, RtaState};
+
+#[derive(Debug, Clone)]
+pub struct KeepInZone {
+    params: [Param; 5],
+}
+
+impl KeepInZone {
+    pub fn new(a_max: f64) -> Self {
+        let [c1, c3, bias] = gains(0.01, 0.001, -1e-3);
+        Self {
+            params: [
+                c1,
+                c3,
+                bias,
+                Param::new(
+                    "r_max_m",
+                    "m",
+                    1000.0,
+                    20.0,
+                    1e5,
+                    "maximum distance from the chief",
+                ),
+                Param::new(
+                    "a_max_mps2",
+                    "m/s²",
+                    a_max,
+                    1e-4,
+                    1.0,
+                    "braking acceleration assumed available",
+                ),
+            ],
+        }
+    }
+}
+
+impl Barrier for KeepInZone {
+    fn name(&self) -> &'static str {
+        "keep_in_zone"
+    }
+    fn hardness(&self) -> Hardness {
+        Hardness::Soft
+    }
+    fn help(&self) -> &'static str {
+        "Keeps the deputy within r_max_m of the chief: the outward speed must stay below what braking at a_max_mps2 can \
+         cancel before the boundary. Soft: relaxed (with slack) only if a higher-priority constraint requires it."
+    }
+    fn params(&self) -> &[Param] {
+        &self.params
+    }
+    fn params_mut(&mut self) -> &mut [Param] {
+        &mut self.params
+    }
+    fn rows(&self, index: usize, s: &RtaState, m: &Model, out: &mut Vec<Row>) {
+        let (r_max, a) = (self.params[3].value, self.params[4].value);
+        let (p, v) = (&s.r_hill_m, &s.v_hill_mps);
+        let (ph, r) = unit(p);
+        let (root, droot) = signed_sqrt(2.0 * a, r_max - r);
+        let pv = ph.dot(v);
+        let h = root - pv;
+        let dh_dp = -ph * droot - (v - ph * pv) / r;
+        out.push(row(
+            index,
+            (h, r_max - r),
+            (&dh_dp, &(-ph)),
+            s,
+            m,
+            &self.params,
+        ));
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::constraint::test_support::*;
+
+    #[test]
+    fn h_at_known_states_and_gradient() {
+        let m = model();
+        let c = KeepInZone::new(0.07812);
+        let h = h_at(&c, &state([0.0, 900.0, 0.0], [0.0; 3]), &m).unwrap();
+        assert!((h - ((2.0f64 * 0.07812 * 100.0).sqrt() - 1e-3)).abs() < 1e-12);
+        assert!(h_at(&c, &state([0.0, 1100.0, 0.0], [0.0; 3]), &m).unwrap() < 0.0);
+        check_gradient(
+            &c,
+            &state([300.0, -500.0, 100.0], [0.3, 0.2, -0.1]),
+            &m,
+            1e-5,
+        );
+        check_gradient(&c, &state([990.0, 10.0, 0.0], [0.1, 0.0, 0.0]), &m, 1e-5);
+    }
+}

@@ -1,0 +1,131 @@
+//! Passively safe to peers (the reference's multi-agent variant of
+//! constraint 5): if this deputy's thrusters failed now and every
+//! neighbour coasted too, no pair would come within the radius over the
+//! horizon. One row per sensed neighbour. Soft.
+//!
+//! CWH is linear, so the pair's relative drift is the drift of the
+//! relative state: h = min_{k=1..N} ‖Φ_rr(kΔt)Δp + Φ_rv(kΔt)Δv‖ − r with
+//! Δ = own − neighbour, and ∇h w.r.t. the own state is (Φ_rrᵀû_k, Φ_rvᵀû_k)
+//! at the minimising k. In ḣ the neighbour is assumed to coast: its
+//! thrust is its own RTA's business.
+
+use super::passively_safe::FreeDrift;
+use crate::constraint::{alpha_of, Barrier, Hardness, Model, Param, Row, RtaState};
+
+#[derive(Debug, Clone)]
+pub struct PassivelySafePeer {
+    drift: FreeDrift,
+}
+
+impl PassivelySafePeer {
+    pub fn new(n: f64) -> Self {
+        Self {
+            drift: FreeDrift::new(
+                n,
+                "distance the pair's free drift must keep between centres",
+            ),
+        }
+    }
+}
+
+impl Barrier for PassivelySafePeer {
+    fn name(&self) -> &'static str {
+        "passively_safe_peer"
+    }
+    fn hardness(&self) -> Hardness {
+        Hardness::Soft
+    }
+    fn help(&self) -> &'static str {
+        "If this deputy's thrusters failed right now and every neighbour coasted too, no pair would come within radius_m \
+         over the next horizon_steps × step_s seconds. One row per neighbour the relative-navigation sensor sees; the \
+         closed-form CWH drift of the pair's relative state is checked at each sample. Soft."
+    }
+    fn params(&self) -> &[Param] {
+        &self.drift.params
+    }
+    fn params_mut(&mut self) -> &mut [Param] {
+        &mut self.drift.params
+    }
+    fn params_changed(&mut self) {
+        self.drift.rebuild();
+    }
+    fn rows(&self, index: usize, s: &RtaState, m: &Model, out: &mut Vec<Row>) {
+        let (alpha, bias) = alpha_of(&self.drift.params);
+        for peer in &s.peers {
+            let dp = s.r_hill_m - peer.r_hill_m;
+            let dv = s.v_hill_mps - peer.v_hill_mps;
+            let (d, dh_dp, dh_dv) = self.drift.closest(&dp, &dv);
+            let radius = self.drift.radius_m();
+            let h = d - radius + bias;
+            let da = m.free_accel(&s.r_hill_m, &s.v_hill_mps)
+                - m.free_accel(&peer.r_hill_m, &peer.v_hill_mps);
+            out.push(Row {
+                constraint: index,
+                peer: Some(peer.id),
+                h,
+                phi: d - radius,
+                lf: dh_dp.dot(&dv) + dh_dv.dot(&da),
+                lg: dh_dv / m.mass_kg,
+                alpha: alpha.eval(h),
+            });
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::constraint::test_support::*;
+    use crate::constraint::Peer;
+    use halo_physics::cwh::free_drift;
+    use nalgebra::{Vector3, Vector6};
+
+    fn with_peer(p: [f64; 3], v: [f64; 3]) -> RtaState {
+        let mut s = state([60.0, -20.0, 10.0], [-0.3, 0.1, 0.05]);
+        s.peers.push(Peer {
+            id: 4,
+            r_hill_m: Vector3::from(p),
+            v_hill_mps: Vector3::from(v),
+            cooperative: true,
+        });
+        s
+    }
+
+    #[test]
+    fn h_is_the_closest_approach_of_both_drifts() {
+        let m = model();
+        let c = PassivelySafePeer::new(m.n);
+        let s = with_peer([20.0, -25.0, 5.0], [0.2, 0.1625, 0.1125]);
+        let h = h_at(&c, &s, &m).unwrap();
+        // Brute force: drift both spacecraft separately and compare.
+        let own = Vector6::new(60.0, -20.0, 10.0, -0.3, 0.1, 0.05);
+        let other = Vector6::new(20.0, -25.0, 5.0, 0.2, 0.1625, 0.1125);
+        let brute = (1..=100)
+            .map(|k| {
+                let t = k as f64;
+                (free_drift(m.n, &own, t) - free_drift(m.n, &other, t))
+                    .fixed_rows::<3>(0)
+                    .norm()
+            })
+            .fold(f64::INFINITY, f64::min);
+        assert!((h - (brute - 10.0)).abs() < 1e-9, "{h} vs {}", brute - 10.0);
+        // Closing head-on from 41 m apart: they would pass through each other.
+        assert!(h < 0.0);
+        // No neighbour, no row.
+        let mut rows = Vec::new();
+        c.rows(0, &state([60.0, 0.0, 0.0], [0.0; 3]), &m, &mut rows);
+        assert!(rows.is_empty());
+    }
+
+    #[test]
+    fn gradient_matches_finite_differences() {
+        let m = model();
+        let mut c = PassivelySafePeer::new(m.n);
+        let s = with_peer([10.0, 30.0, -5.0], [0.05, -0.1, 0.0]);
+        check_gradient(&c, &s, &m, 1e-5);
+        c.set_param("horizon_steps", 300.0).unwrap();
+        check_gradient(&c, &s, &m, 1e-5);
+        assert!(c.set_param("radius_m", 0.0).is_err());
+        assert_eq!(c.param("radius_m"), 10.0);
+    }
+}

@@ -1,0 +1,324 @@
+//! Proof of safety by simulation: random initial states inside the safe
+//! set, deliberately unsafe primary controllers (full thrust toward the
+//! chief, toward a neighbour, outward, random bang-bang), two orbits under
+//! the filter on the exact CWH model:
+//!
+//! * no hard constraint is ever violated (min distances ≥ 10 m, and no
+//!   collision barrier's own h ever negative);
+//! * a soft constraint is relaxed only when something of higher priority
+//!   was binding in the same decision (or, in the weighted slack QP, by a
+//!   sliver — at most 1 % — of a lower-ranked constraint's relaxation).
+//!
+//! Cases per test: 500 (2000 two-orbit
+//! episodes in all, each of 12 236 one-second steps).
+//!
+//! `sampled_data`: the speed limit is kept at every sample although the
+//! thrust is held for the whole step (the filter's sampled-data guard).
+
+use halo_physics::cwh::State6;
+use halo_physics::sun::sun_hill;
+use halo_rta::constraint::{Model, RtaState};
+use halo_rta::episode::{peers_of, run_episode, Episode, Primary};
+use halo_rta::Rta;
+use nalgebra::{Vector3, Vector6};
+use proptest::prelude::*;
+
+const TWO_ORBITS: u64 = 12_236;
+
+fn model() -> Model {
+    Model::reference(1.0)
+}
+
+fn unit(a: [f64; 3]) -> Option<Vector3<f64>> {
+    let v = Vector3::from(a);
+    (v.norm() > 1e-3).then(|| v.normalize())
+}
+
+/// A state from raw draws, or None if it is outside the safe set of `set`.
+fn safe_state(
+    set: &str,
+    deputies: &[(f64, [f64; 3], f64, [f64; 3])],
+    theta0: f64,
+) -> Option<Vec<State6>> {
+    let m = model();
+    let mut xs = Vec::new();
+    for (r, dir, speed, vdir) in deputies {
+        let p = unit(*dir)? * *r;
+        let v = unit(*vdir)? * *speed;
+        xs.push(Vector6::new(p[0], p[1], p[2], v[0], v[1], v[2]));
+    }
+    let mut rta = Rta::new(set, m, 20.0).ok()?;
+    for (i, x) in xs.iter().enumerate() {
+        let peers = peers_of(&xs, i);
+        let s = RtaState {
+            r_hill_m: x.fixed_rows::<3>(0).into_owned(),
+            v_hill_mps: x.fixed_rows::<3>(3).into_owned(),
+            sun_hill: sun_hill(theta0, m.n, 0.0),
+            peers,
+            delta_v_used_mps: 0.0,
+            ..Default::default()
+        };
+        if rta.evaluate(&s).iter().any(|(_, h, _)| *h < 0.0) {
+            return None;
+        }
+    }
+    Some(xs)
+}
+
+fn draw() -> impl Strategy<Value = (f64, [f64; 3], f64, [f64; 3])> {
+    (
+        20.0f64..300.0,
+        prop::array::uniform3(-1.0f64..1.0),
+        0.0f64..0.4,
+        prop::array::uniform3(-1.0f64..1.0),
+    )
+}
+
+fn check(
+    set: &str,
+    primary: Primary,
+    deputies: Vec<(f64, [f64; 3], f64, [f64; 3])>,
+    theta0: f64,
+    seed: u64,
+) -> Result<(), TestCaseError> {
+    let Some(initial) = safe_state(set, &deputies, theta0) else {
+        return Err(TestCaseError::reject("initial state outside the safe set"));
+    };
+    let e = Episode {
+        set: set.to_string(),
+        initial,
+        primary,
+        ticks: TWO_ORBITS,
+        seed,
+        sun_theta0_rad: theta0,
+        model: model(),
+        fuel_budget_mps: 20.0,
+    };
+    let r = run_episode(&e, false).expect("episode");
+    prop_assert!(
+        r.min_chief_m >= 10.0,
+        "{primary:?}: min chief distance {}",
+        r.min_chief_m
+    );
+    prop_assert!(
+        r.min_pair_m >= 10.0,
+        "{primary:?}: min deputy distance {}",
+        r.min_pair_m
+    );
+    prop_assert_eq!(r.hard_violations, 0, "{:?}: hard barrier negative", primary);
+    prop_assert!(
+        r.unforced_relaxations.is_empty(),
+        "{primary:?}: soft constraints relaxed without a higher-priority reason: {:?}",
+        &r.unforced_relaxations[..r.unforced_relaxations.len().min(5)]
+    );
+    Ok(())
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 500, max_global_rejects: 100_000, ..ProptestConfig::default() })]
+
+    #[test]
+    fn full_thrust_toward_the_chief_never_collides(d in draw(), th in 0.0f64..std::f64::consts::TAU, seed in any::<u64>()) {
+        check("inspection-1v1", Primary::TowardChief, vec![d], th, seed)?;
+    }
+
+    #[test]
+    fn random_bang_bang_never_collides(d in draw(), th in 0.0f64..std::f64::consts::TAU, seed in any::<u64>()) {
+        check("inspection-1v1", Primary::BangBang, vec![d], th, seed)?;
+    }
+
+    #[test]
+    fn full_thrust_outward_stays_in_the_keep_in_zone_and_safe(d in draw(), th in 0.0f64..std::f64::consts::TAU, seed in any::<u64>()) {
+        check("multi", Primary::Outward, vec![d], th, seed)?;
+    }
+
+    #[test]
+    fn three_deputies_ramming_each_other_never_collide(a in draw(), b in draw(), c in draw(), th in 0.0f64..std::f64::consts::TAU, seed in any::<u64>()) {
+        check("multi", Primary::TowardNeighbor, vec![a, b, c], th, seed)?;
+    }
+}
+
+/// Attitude (set `multi`, torque channel): random attitudes and rates inside the safe
+/// set, a primary that
+/// slews the camera into the sun (or spins the body up) at full torque, one
+/// orbit of the true rigid-body dynamics with reaction wheels: the boresight
+/// never comes closer to the sun than the exclusion angle and no body rate
+/// exceeds the limit.
+mod attitude {
+    use super::*;
+    use halo_physics::constants::*;
+    use halo_rta::episode::{run_attitude_episode, AttitudeEpisode, AttitudePrimary};
+    use nalgebra::UnitQuaternion;
+
+    const EXCLUSION_DEG: f64 = 20.0;
+
+    fn run(
+        q0: UnitQuaternion<f64>,
+        w_rel0: Vector3<f64>,
+        theta0: f64,
+        spin: bool,
+    ) -> Result<(), TestCaseError> {
+        let m = model();
+        let n = m.n;
+        // Only start inside the safe set of the high-order barrier (h ≥ 0 and ψ ≥ 0).
+        let w0 = w_rel0 + q0.inverse() * Vector3::new(0.0, 0.0, n);
+        let s0 = RtaState {
+            sun_hill: sun_hill(theta0, n, 0.0),
+            q_body_to_hill: q0,
+            w_body_radps: w0,
+            ..Default::default()
+        };
+        let (h, hd, _, _) = halo_rta::attitude::axis_terms(
+            &s0,
+            &m,
+            &Vector3::x(),
+            &s0.sun_hill,
+            &Vector3::new(0.0, 0.0, -n),
+            EXCLUSION_DEG.to_radians().cos(),
+            -1.0,
+        );
+        if h < 0.0 || hd + 0.05 * h < 0.0 {
+            return Err(TestCaseError::reject("outside the attitude safe set"));
+        }
+        let r = run_attitude_episode(
+            &AttitudeEpisode {
+                set: "multi".to_string(),
+                q_body_to_hill0: q0,
+                w_rel0_radps: w_rel0,
+                sun_theta0_rad: theta0,
+                primary: if spin {
+                    AttitudePrimary::SpinUp
+                } else {
+                    AttitudePrimary::SlewIntoSun
+                },
+                ticks: 6118,
+                model: m,
+            },
+            false,
+        )
+        .map_err(|e| TestCaseError::fail(e.to_string()))?;
+        prop_assert!(
+            r.min_sun_angle_deg >= EXCLUSION_DEG,
+            "boresight {:.2}° from the sun",
+            r.min_sun_angle_deg
+        );
+        prop_assert!(
+            r.max_rate_radps <= BODY_RATE_MAX_RADPS,
+            "body rate {} rad/s",
+            r.max_rate_radps
+        );
+        Ok(())
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig { cases: 250, max_global_rejects: 100_000, ..ProptestConfig::default() })]
+
+        #[test]
+        fn slewing_into_the_sun_is_stopped_short(e in prop::array::uniform3(-std::f64::consts::PI..std::f64::consts::PI), w in prop::array::uniform3(-0.02f64..0.02), th in 0.0f64..std::f64::consts::TAU) {
+            run(UnitQuaternion::from_euler_angles(e[0], e[1] / 2.0, e[2]), Vector3::from(w), th, false)?;
+        }
+
+        #[test]
+        fn spinning_up_is_held_at_the_rate_limit(e in prop::array::uniform3(-std::f64::consts::PI..std::f64::consts::PI), w in prop::array::uniform3(-0.02f64..0.02), th in 0.0f64..std::f64::consts::TAU) {
+            run(UnitQuaternion::from_euler_angles(e[0], e[1] / 2.0, e[2]), Vector3::from(w), th, true)?;
+        }
+    }
+}
+
+/// The sampled-data guard: thrust is held for the 1 s step, and the
+/// continuous-time speed-limit row alone lets thrust across the velocity
+/// raise the speed past the limit between samples. From random states
+/// inside the limit, under bang-bang and full thrust at the chief, the
+/// speed-limit barrier is never negative at a sample unless the decision
+/// before it relaxed the constraint for one ranked above it.
+mod sampled_data {
+    use super::*;
+    use halo_physics::cwh::CwhStep;
+    use halo_rta::episode::bang_bang;
+
+    fn speed_limit_h(rta: &mut Rta, s: &RtaState) -> f64 {
+        rta.evaluate(s)
+            .into_iter()
+            .find(|(n, _, _)| n == "speed_limit")
+            .map(|(_, h, _)| h)
+            .unwrap_or(f64::INFINITY)
+    }
+
+    fn run(
+        set: &str,
+        d: (f64, [f64; 3], f64, [f64; 3]),
+        inward: bool,
+        seed: u64,
+    ) -> Result<(), TestCaseError> {
+        let m = model();
+        let Some(initial) = safe_state(set, &[d], 0.0) else {
+            return Err(TestCaseError::reject("initial state outside the safe set"));
+        };
+        let mut x = initial[0];
+        let step = CwhStep::new(m.n, m.dt_s, m.mass_kg);
+        let mut rta = Rta::new(set, m, 1e9).map_err(|e| TestCaseError::fail(e.to_string()))?;
+        let mut rng = seed | 1;
+        let mut bang = Vector3::zeros();
+        let mut guarded = 0;
+        let at = |x: &State6, t: f64| RtaState {
+            r_hill_m: x.fixed_rows::<3>(0).into_owned(),
+            v_hill_mps: x.fixed_rows::<3>(3).into_owned(),
+            sun_hill: sun_hill(0.0, m.n, t),
+            ..Default::default()
+        };
+        for tick in 0..3000u32 {
+            let t = f64::from(tick) * m.dt_s;
+            let s = at(&x, t);
+            if tick % 20 == 0 {
+                // A fresh sign per axis every 20 s, as the episodes' bang-bang primary.
+                bang = bang_bang(&mut rng, m.u_max_n);
+            }
+            let u_des = if inward {
+                -s.r_hill_m.normalize()
+            } else {
+                bang
+            };
+            let d = rta.filter(&s, &u_des).clone();
+            if d.fallback
+                .as_deref()
+                .is_some_and(|f| f.contains("sampled-data guard"))
+            {
+                guarded += 1;
+            }
+            let relaxed = d
+                .binding
+                .iter()
+                .any(|b| b.name == "speed_limit" && b.slack > 0.0);
+            x = step.step(&x, &Vector3::from(d.u_act));
+            let h = speed_limit_h(&mut rta, &at(&x, t + m.dt_s));
+            prop_assert!(
+                h >= 0.0 || relaxed,
+                "{set}: speed limit barrier {h:.2e} at t = {} s (path {:?}, binding {:?})",
+                t + m.dt_s,
+                d.path,
+                d.binding
+            );
+            if x.fixed_rows::<3>(0).norm() < 1.0 {
+                break;
+            }
+        }
+        // (How often the guard acted is printed for `--nocapture` runs.)
+        println!("{set} inward={inward}: guard acted {guarded} times");
+        Ok(())
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig { cases: 200, max_global_rejects: 100_000, ..ProptestConfig::default() })]
+
+        #[test]
+        fn the_speed_limit_holds_at_every_sample_under_bang_bang(d in draw(), seed in any::<u64>()) {
+            run("docking", d, false, seed)?;
+            run("inspection-1v1", d, false, seed)?;
+        }
+
+        #[test]
+        fn the_speed_limit_holds_at_every_sample_under_full_thrust_at_the_chief(d in draw(), seed in any::<u64>()) {
+            run("docking", d, true, seed)?;
+        }
+    }
+}

@@ -1,0 +1,200 @@
+//! The lockstep rules: one copy, followed by the plant-bus server and by
+//! the in-process mission alike, which is why a lockstep run over zenoh
+//! equals the same mission flown in one process, bit for bit.
+//!
+//! * A deputy that appears is admitted **between ticks, in id order**, so
+//!   initial states and event order never depend on which process
+//!   connected first. One that leaves before it was admitted never flew.
+//! * Before each tick the mission may end: the time is up, the coverage
+//!   target is reached (when the scenario ends on coverage), or every
+//!   deputy that ever flew is gone.
+//! * Each tick every live deputy is served its sensors once; the tick is
+//!   closed with the commands that answered it (a deputy that did not
+//!   answer gets zero thrust and is marked late), then the world steps.
+
+use crate::scenario::Scenario;
+use crate::world::{Actuation, World, WorldError};
+use halo_proto::sim::EndReason;
+use halo_proto::DeputyId;
+use std::collections::{BTreeMap, BTreeSet};
+
+/// What became of a deputy that left.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Departure {
+    /// It left before it was admitted: it never flew.
+    NeverFlew,
+    /// It was flying: now lost, its spacecraft drifts on.
+    Lost,
+    /// Already lost, or never seen.
+    Unknown,
+}
+
+/// A world driven by the lockstep rules.
+pub struct Lockstep {
+    pub world: World,
+    pending: BTreeSet<DeputyId>,
+    ever_flown: bool,
+    max_ticks: u64,
+}
+
+impl Lockstep {
+    pub fn new(sc: Scenario) -> Self {
+        let max_ticks = sc.max_ticks();
+        Self {
+            world: World::new(sc),
+            pending: BTreeSet::new(),
+            ever_flown: false,
+            max_ticks,
+        }
+    }
+
+    /// A deputy's process appeared; it is admitted at the next
+    /// [`Lockstep::admit`].
+    pub fn arrive(&mut self, id: DeputyId) {
+        self.pending.insert(id);
+    }
+
+    /// A deputy's process is gone.
+    pub fn depart(&mut self, id: DeputyId) -> Departure {
+        if self.pending.remove(&id) {
+            return Departure::NeverFlew;
+        }
+        match self.world.deputy(id).map(|d| d.link) {
+            Some(l) if l != halo_proto::sim::DeputyLink::Lost => {
+                self.world.lose(id);
+                Departure::Lost
+            }
+            _ => Departure::Unknown,
+        }
+    }
+
+    /// Deputies waiting to be admitted.
+    pub fn pending(&self) -> usize {
+        self.pending.len()
+    }
+
+    /// Admit every waiting deputy, in id order (between ticks only).
+    pub fn admit(&mut self) -> Vec<(DeputyId, Result<(), WorldError>)> {
+        let admitted: Vec<_> = std::mem::take(&mut self.pending)
+            .into_iter()
+            .map(|id| (id, self.world.join(id)))
+            .collect();
+        self.ever_flown |= !self.world.live_ids().is_empty();
+        admitted
+    }
+
+    /// The live deputies to serve this tick, or why the mission ends now.
+    pub fn begin_tick(&mut self) -> Result<Vec<DeputyId>, EndReason> {
+        let w = &self.world;
+        if w.tick >= self.max_ticks {
+            return Err(EndReason::MaxTime);
+        }
+        let sc = w.scenario();
+        if sc.mission.end_on_coverage && w.coverage_fraction() >= sc.mission.coverage_target {
+            return Err(EndReason::CoverageReached);
+        }
+        let live = w.live_ids();
+        self.ever_flown |= !live.is_empty();
+        if live.is_empty() && self.ever_flown {
+            return Err(EndReason::NoDeputies);
+        }
+        Ok(live)
+    }
+
+    /// Close the tick: record which of `live` answered (`act` holds their
+    /// saturated commands; anyone absent flies zero thrust and is marked
+    /// late), step the world, then admit the deputies that appeared.
+    pub fn close_tick(
+        &mut self,
+        live: &[DeputyId],
+        answered: impl Fn(DeputyId) -> bool,
+        act: &BTreeMap<DeputyId, Actuation>,
+    ) -> Vec<(DeputyId, Result<(), WorldError>)> {
+        for &id in live {
+            self.world.mark(id, answered(id));
+        }
+        self.world.step(act);
+        self.admit()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn scenario(agents: u32) -> Scenario {
+        let mut sc = Scenario::default();
+        sc.agents.count = agents;
+        sc.mission.max_time_s = 5.0;
+        sc
+    }
+
+    #[test]
+    fn joins_wait_for_the_tick_boundary_and_come_in_id_order() {
+        let mut a = Lockstep::new(scenario(2));
+        a.arrive(DeputyId(2));
+        a.arrive(DeputyId(1));
+        assert!(a.world.live_ids().is_empty(), "not before admit");
+        let order: Vec<DeputyId> = a.admit().into_iter().map(|(id, _)| id).collect();
+        assert_eq!(order, [DeputyId(1), DeputyId(2)]);
+        let mut b = Lockstep::new(scenario(2));
+        b.arrive(DeputyId(1));
+        b.arrive(DeputyId(2));
+        b.admit();
+        for id in [DeputyId(1), DeputyId(2)] {
+            assert_eq!(
+                a.world.deputy(id).map(|d| d.initial_state),
+                b.world.deputy(id).map(|d| d.initial_state)
+            );
+        }
+    }
+
+    #[test]
+    fn the_mission_ends_on_time_on_coverage_and_when_everyone_left() {
+        let mut l = Lockstep::new(scenario(1));
+        l.arrive(DeputyId(1));
+        assert_eq!(l.depart(DeputyId(1)), Departure::NeverFlew);
+        // Nobody ever flew: the server keeps waiting (no end yet).
+        assert_eq!(l.begin_tick(), Ok(vec![]));
+        l.arrive(DeputyId(1));
+        l.admit();
+        let mut ticks = 0;
+        let end = loop {
+            match l.begin_tick() {
+                Ok(live) => {
+                    l.close_tick(&live, |_| true, &BTreeMap::new());
+                    ticks += 1;
+                }
+                Err(e) => break e,
+            }
+        };
+        assert_eq!((end, ticks), (EndReason::MaxTime, 5));
+        let mut l = Lockstep::new(scenario(1));
+        l.arrive(DeputyId(1));
+        l.admit();
+        assert_eq!(l.depart(DeputyId(1)), Departure::Lost);
+        assert_eq!(l.depart(DeputyId(1)), Departure::Unknown);
+        assert_eq!(l.begin_tick(), Err(EndReason::NoDeputies));
+        let mut sc = scenario(1);
+        sc.mission.coverage_target = 1e-9;
+        sc.inspection.camera = halo_physics::inspection::CameraPointing::ChiefPointing;
+        let mut l = Lockstep::new(sc);
+        l.arrive(DeputyId(1));
+        l.admit();
+        let live = l.begin_tick().unwrap();
+        l.close_tick(&live, |_| true, &BTreeMap::new());
+        assert_eq!(l.begin_tick(), Err(EndReason::CoverageReached));
+    }
+
+    #[test]
+    fn a_silent_deputy_is_marked_late_and_flies_zero_thrust() {
+        let mut l = Lockstep::new(scenario(1));
+        l.arrive(DeputyId(1));
+        l.admit();
+        let live = l.begin_tick().unwrap();
+        l.close_tick(&live, |_| false, &BTreeMap::new());
+        let d = l.world.deputy(DeputyId(1)).unwrap();
+        assert_eq!((d.late_ticks, d.commands_received), (1, 0));
+        assert_eq!(d.delta_v_mps, 0.0);
+    }
+}

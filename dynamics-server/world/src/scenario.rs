@@ -1,0 +1,724 @@
+//! Scenario files: TOML, every field documented in
+//! `scenarios/default.toml` (which is embedded and must parse to exactly
+//! [`Scenario::default`]). Unknown keys are rejected by serde; values out
+//! of range are rejected by [`Scenario::validate`] with the field's name.
+
+use halo_physics::chief::TumbleMode;
+use halo_physics::constants::*;
+use halo_physics::inspection::CameraPointing;
+use halo_proto::ControllerKind;
+use serde::{Deserialize, Serialize};
+use std::path::Path;
+
+/// The commented default scenario, shipped with the binary.
+pub const DEFAULT_SCENARIO_TOML: &str = include_str!("../../../scenarios/default.toml");
+
+#[derive(Debug, thiserror::Error)]
+pub enum ScenarioError {
+    #[error("cannot read scenario {path}: {source}")]
+    Read {
+        path: String,
+        source: std::io::Error,
+    },
+    #[error("scenario {path}: {message}")]
+    Parse { path: String, message: String },
+    #[error("scenario field `{field}` = {value}: {rule}")]
+    Range {
+        field: &'static str,
+        value: String,
+        rule: String,
+    },
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum ClockMode {
+    /// Each tick waits for every live deputy's command (deterministic).
+    Lockstep,
+    /// Wall clock × factor; a late command holds the previous one.
+    Realtime,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum TranslationModel {
+    /// Linear CWH, exact discrete STM with zero-order-hold thrust.
+    Cwh,
+    /// Two-body + J2 in ECI, RK4, resolved into Hill's frame.
+    J2,
+}
+
+impl TranslationModel {
+    pub const ALL: [TranslationModel; 2] = [TranslationModel::Cwh, TranslationModel::J2];
+
+    pub fn as_str(self) -> &'static str {
+        match self {
+            TranslationModel::Cwh => "cwh",
+            TranslationModel::J2 => "j2",
+        }
+    }
+
+    /// One line on the model (for command-line help).
+    pub fn help(self) -> &'static str {
+        match self {
+            TranslationModel::Cwh => "Linear CWH, exact discrete STM with zero-order-hold thrust",
+            TranslationModel::J2 => "Two-body + J2 in ECI, RK4, resolved into Hill's frame",
+        }
+    }
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum AdversarialTarget {
+    Chief,
+    NearestDeputy,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Mission {
+    pub seed: u64,
+    pub max_time_s: f64,
+    pub dt_s: f64,
+    pub coverage_target: f64,
+    pub end_on_coverage: bool,
+    pub status_period_s: f64,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Clock {
+    pub mode: ClockMode,
+    pub factor: f64,
+    pub lockstep_timeout_ms: u64,
+    pub join_timeout_s: f64,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Dynamics {
+    pub model: TranslationModel,
+    pub mean_motion_radps: f64,
+    pub inclination_deg: f64,
+    pub integrator_step_s: f64,
+    pub attitude_step_s: f64,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Spacecraft {
+    pub mass_kg: f64,
+    pub thrust_max_n: f64,
+    pub inertia_kgm2: [f64; 3],
+    pub torque_max_nm: f64,
+    pub wheel_inertia_kgm2: f64,
+    pub wheel_speed_max_radps: f64,
+    pub wheel_accel_max_radps2: f64,
+    pub body_rate_max_radps: f64,
+    pub isp_s: f64,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Chief {
+    pub tumble: TumbleMode,
+    pub rate_radps: f64,
+    pub inertia_kgm2: [f64; 3],
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+#[serde(deny_unknown_fields, default)]
+pub struct Sun {
+    /// `None` draws θ0 uniformly from [0, 2π) with the mission seed.
+    pub theta0_rad: Option<f64>,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Inspection {
+    pub points: usize,
+    pub sphere_radius_m: f64,
+    pub fov_deg: f64,
+    pub camera: CameraPointing,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Sensors {
+    pub position_sigma_m: f64,
+    pub velocity_sigma_mps: f64,
+    pub attitude_sigma_rad: f64,
+    pub rate_sigma_radps: f64,
+    pub sun_sigma_rad: f64,
+    pub neighbor_range_m: f64,
+    pub neighbor_position_sigma_m: f64,
+    pub neighbor_velocity_sigma_mps: f64,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Safety {
+    pub chief_collision_m: f64,
+    pub deputy_collision_m: f64,
+    pub keep_out_m: f64,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct InitialDeputy {
+    pub id: u32,
+    /// [x, y, z, vx, vy, vz] in Hill's frame, m and m/s.
+    pub state: [f64; 6],
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Initial {
+    pub radius_min_m: f64,
+    pub radius_max_m: f64,
+    pub speed_max_mps: f64,
+    pub deputy: Vec<InitialDeputy>,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Agents {
+    pub count: u32,
+    pub controller: ControllerKind,
+    /// Policy set the `nncs` controller loads: a name under `models/`
+    /// (or `$HALO_MODELS`), or a directory.
+    pub policy: String,
+    pub telemetry_period_s: f64,
+    pub fleet_period_s: f64,
+    pub fleet_delay_ticks: u64,
+    pub adversarial_target: AdversarialTarget,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Guidance {
+    pub viewpoint_radius_m: f64,
+    pub hop_time_s: f64,
+    pub max_hop_angle_deg: f64,
+    pub min_pass_distance_m: f64,
+    pub deadband_mps: f64,
+    pub pointing_gain_per_s: f64,
+    pub rate_gain_per_s: f64,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct RtaConfig {
+    /// Constraint set: "multi", "inspection-1v1" or "off".
+    pub set: String,
+    pub fuel_budget_mps: f64,
+}
+
+impl Default for RtaConfig {
+    fn default() -> Self {
+        Self {
+            set: "multi".to_string(),
+            fuel_budget_mps: 20.0,
+        }
+    }
+}
+
+/// A whole scenario. Every section and field has a default.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+#[serde(deny_unknown_fields, default)]
+pub struct Scenario {
+    pub mission: Mission,
+    pub clock: Clock,
+    pub dynamics: Dynamics,
+    pub deputy: Spacecraft,
+    pub chief: Chief,
+    pub sun: Sun,
+    pub inspection: Inspection,
+    pub sensors: Sensors,
+    pub safety: Safety,
+    pub initial: Initial,
+    pub agents: Agents,
+    pub guidance: Guidance,
+    pub rta: RtaConfig,
+    pub thermal_power: halo_physics::thermal_power::ThermalPower,
+}
+
+impl Default for Mission {
+    fn default() -> Self {
+        Self {
+            seed: 1,
+            max_time_s: 2.0 * ORBIT_PERIOD_S.round(),
+            dt_s: 1.0,
+            coverage_target: 0.99,
+            end_on_coverage: true,
+            status_period_s: 60.0,
+        }
+    }
+}
+impl Default for Clock {
+    fn default() -> Self {
+        Self {
+            mode: ClockMode::Lockstep,
+            factor: 1.0,
+            lockstep_timeout_ms: 2000,
+            join_timeout_s: 30.0,
+        }
+    }
+}
+impl Default for Dynamics {
+    fn default() -> Self {
+        Self {
+            model: TranslationModel::Cwh,
+            mean_motion_radps: MEAN_MOTION_RADPS,
+            inclination_deg: 0.0,
+            integrator_step_s: 1.0,
+            attitude_step_s: 0.25,
+        }
+    }
+}
+impl Default for Spacecraft {
+    fn default() -> Self {
+        Self {
+            mass_kg: DEPUTY_MASS_KG,
+            thrust_max_n: THRUST_MAX_N,
+            inertia_kgm2: [DEPUTY_INERTIA_KGM2; 3],
+            torque_max_nm: TORQUE_MAX_NM,
+            wheel_inertia_kgm2: WHEEL_INERTIA_KGM2,
+            wheel_speed_max_radps: WHEEL_SPEED_MAX_RADPS,
+            wheel_accel_max_radps2: WHEEL_ACCEL_MAX_RADPS2,
+            body_rate_max_radps: BODY_RATE_MAX_RADPS,
+            isp_s: THRUSTER_ISP_S,
+        }
+    }
+}
+impl Default for Chief {
+    fn default() -> Self {
+        Self {
+            tumble: TumbleMode::StaticHill,
+            rate_radps: 0.005,
+            inertia_kgm2: CHIEF_INERTIA_KGM2,
+        }
+    }
+}
+impl Default for Inspection {
+    fn default() -> Self {
+        Self {
+            points: INSPECTION_POINTS,
+            sphere_radius_m: INSPECTION_SPHERE_RADIUS_M,
+            fov_deg: CAMERA_FOV_DEG,
+            camera: CameraPointing::Body,
+        }
+    }
+}
+impl Default for Sensors {
+    fn default() -> Self {
+        Self {
+            position_sigma_m: 0.0,
+            velocity_sigma_mps: 0.0,
+            attitude_sigma_rad: 0.0,
+            rate_sigma_radps: 0.0,
+            sun_sigma_rad: 0.0,
+            neighbor_range_m: 1000.0,
+            neighbor_position_sigma_m: 0.0,
+            neighbor_velocity_sigma_mps: 0.0,
+        }
+    }
+}
+impl Default for Safety {
+    fn default() -> Self {
+        Self {
+            chief_collision_m: COLLISION_DISTANCE_M,
+            deputy_collision_m: COLLISION_DISTANCE_M,
+            keep_out_m: CRASH_RADIUS_M,
+        }
+    }
+}
+impl Default for Initial {
+    fn default() -> Self {
+        Self {
+            radius_min_m: 50.0,
+            radius_max_m: 100.0,
+            speed_max_mps: 0.3,
+            deputy: Vec::new(),
+        }
+    }
+}
+impl Default for Agents {
+    fn default() -> Self {
+        Self {
+            count: 3,
+            controller: ControllerKind::Nncs,
+            policy: "balanced".into(),
+            telemetry_period_s: 10.0,
+            fleet_period_s: 10.0,
+            fleet_delay_ticks: 100,
+            adversarial_target: AdversarialTarget::Chief,
+        }
+    }
+}
+impl Default for Guidance {
+    fn default() -> Self {
+        Self {
+            viewpoint_radius_m: 60.0,
+            hop_time_s: 600.0,
+            max_hop_angle_deg: 75.0,
+            min_pass_distance_m: 25.0,
+            deadband_mps: 1e-4,
+            pointing_gain_per_s: 0.1,
+            rate_gain_per_s: 0.5,
+        }
+    }
+}
+
+fn check(field: &'static str, value: f64, ok: bool, rule: &str) -> Result<(), ScenarioError> {
+    if ok && value.is_finite() {
+        Ok(())
+    } else {
+        Err(ScenarioError::Range {
+            field,
+            value: value.to_string(),
+            rule: rule.to_string(),
+        })
+    }
+}
+
+macro_rules! positive {
+    ($field:literal, $v:expr) => {
+        check($field, $v, $v > 0.0, "must be a finite number > 0")?
+    };
+}
+macro_rules! non_negative {
+    ($field:literal, $v:expr) => {
+        check($field, $v, $v >= 0.0, "must be a finite number ≥ 0")?
+    };
+}
+
+impl Scenario {
+    /// Parse TOML text; `origin` names the source in errors.
+    pub fn from_toml(text: &str, origin: &str) -> Result<Self, ScenarioError> {
+        let s: Scenario = toml::from_str(text).map_err(|e| ScenarioError::Parse {
+            path: origin.to_string(),
+            message: e.to_string(),
+        })?;
+        s.validate()?;
+        Ok(s)
+    }
+
+    pub fn load(path: &Path) -> Result<Self, ScenarioError> {
+        let text = std::fs::read_to_string(path).map_err(|source| ScenarioError::Read {
+            path: path.display().to_string(),
+            source,
+        })?;
+        Self::from_toml(&text, &path.display().to_string())
+    }
+
+    /// The scenario as TOML (what `halo up` hands to its children).
+    pub fn to_toml(&self) -> String {
+        // Every field is a plain value; serialisation cannot fail.
+        toml::to_string(self).unwrap_or_default()
+    }
+
+    /// Reject values outside their physical or useful range.
+    pub fn validate(&self) -> Result<(), ScenarioError> {
+        let m = &self.mission;
+        check(
+            "mission.max_time_s",
+            m.max_time_s,
+            m.max_time_s > 0.0 && m.max_time_s <= 1e7,
+            "must be in (0, 1e7] s",
+        )?;
+        check(
+            "mission.dt_s",
+            m.dt_s,
+            m.dt_s > 0.0 && m.dt_s <= 100.0,
+            "must be in (0, 100] s",
+        )?;
+        check(
+            "mission.coverage_target",
+            m.coverage_target,
+            m.coverage_target > 0.0 && m.coverage_target <= 1.0,
+            "must be a fraction in (0, 1]",
+        )?;
+        positive!("mission.status_period_s", m.status_period_s);
+        let c = &self.clock;
+        check(
+            "clock.factor",
+            c.factor,
+            c.factor > 0.0 && c.factor <= 1e6,
+            "must be in (0, 1e6]",
+        )?;
+        check(
+            "clock.lockstep_timeout_ms",
+            c.lockstep_timeout_ms as f64,
+            (1..=600_000).contains(&c.lockstep_timeout_ms),
+            "must be in [1, 600000] ms",
+        )?;
+        non_negative!("clock.join_timeout_s", c.join_timeout_s);
+        let d = &self.dynamics;
+        check(
+            "dynamics.mean_motion_radps",
+            d.mean_motion_radps,
+            d.mean_motion_radps > 1e-5 && d.mean_motion_radps < 1.2e-3,
+            "must be in (1e-5, 1.2e-3) rad/s (an orbit above Earth's surface)",
+        )?;
+        check(
+            "dynamics.inclination_deg",
+            d.inclination_deg,
+            (0.0..=180.0).contains(&d.inclination_deg),
+            "must be in [0, 180] deg",
+        )?;
+        check(
+            "dynamics.integrator_step_s",
+            d.integrator_step_s,
+            d.integrator_step_s > 0.0 && d.integrator_step_s <= 1.0,
+            "must be in (0, 1] s (RK4 for J2)",
+        )?;
+        check(
+            "dynamics.attitude_step_s",
+            d.attitude_step_s,
+            d.attitude_step_s > 0.0 && d.attitude_step_s <= 1.0,
+            "must be in (0, 1] s",
+        )?;
+        let s = &self.deputy;
+        positive!("deputy.mass_kg", s.mass_kg);
+        positive!("deputy.thrust_max_n", s.thrust_max_n);
+        for v in s.inertia_kgm2 {
+            positive!("deputy.inertia_kgm2", v);
+        }
+        positive!("deputy.torque_max_nm", s.torque_max_nm);
+        positive!("deputy.wheel_inertia_kgm2", s.wheel_inertia_kgm2);
+        positive!("deputy.wheel_speed_max_radps", s.wheel_speed_max_radps);
+        positive!("deputy.wheel_accel_max_radps2", s.wheel_accel_max_radps2);
+        positive!("deputy.body_rate_max_radps", s.body_rate_max_radps);
+        positive!("deputy.isp_s", s.isp_s);
+        let ch = &self.chief;
+        check(
+            "chief.rate_radps",
+            ch.rate_radps,
+            (0.0..=0.5).contains(&ch.rate_radps),
+            "must be in [0, 0.5] rad/s",
+        )?;
+        for v in ch.inertia_kgm2 {
+            positive!("chief.inertia_kgm2", v);
+        }
+        if let Some(t) = self.sun.theta0_rad {
+            check(
+                "sun.theta0_rad",
+                t,
+                (0.0..std::f64::consts::TAU).contains(&t),
+                "must be in [0, 2π) rad",
+            )?;
+        }
+        let i = &self.inspection;
+        check(
+            "inspection.points",
+            i.points as f64,
+            (1..=u16::MAX as usize).contains(&i.points),
+            "must be in [1, 65535]",
+        )?;
+        positive!("inspection.sphere_radius_m", i.sphere_radius_m);
+        check(
+            "inspection.fov_deg",
+            i.fov_deg,
+            i.fov_deg > 0.0 && i.fov_deg < 180.0,
+            "must be in (0, 180) deg",
+        )?;
+        let se = &self.sensors;
+        non_negative!("sensors.position_sigma_m", se.position_sigma_m);
+        non_negative!("sensors.velocity_sigma_mps", se.velocity_sigma_mps);
+        non_negative!("sensors.attitude_sigma_rad", se.attitude_sigma_rad);
+        non_negative!("sensors.rate_sigma_radps", se.rate_sigma_radps);
+        non_negative!("sensors.sun_sigma_rad", se.sun_sigma_rad);
+        non_negative!("sensors.neighbor_range_m", se.neighbor_range_m);
+        non_negative!(
+            "sensors.neighbor_position_sigma_m",
+            se.neighbor_position_sigma_m
+        );
+        non_negative!(
+            "sensors.neighbor_velocity_sigma_mps",
+            se.neighbor_velocity_sigma_mps
+        );
+        positive!("safety.chief_collision_m", self.safety.chief_collision_m);
+        positive!("safety.deputy_collision_m", self.safety.deputy_collision_m);
+        check(
+            "safety.keep_out_m",
+            self.safety.keep_out_m,
+            self.safety.keep_out_m >= self.safety.chief_collision_m,
+            "must be ≥ safety.chief_collision_m",
+        )?;
+        let ini = &self.initial;
+        positive!("initial.radius_min_m", ini.radius_min_m);
+        check(
+            "initial.radius_max_m",
+            ini.radius_max_m,
+            ini.radius_max_m >= ini.radius_min_m && ini.radius_max_m <= 1e5,
+            "must be ≥ initial.radius_min_m and ≤ 1e5 m",
+        )?;
+        non_negative!("initial.speed_max_mps", ini.speed_max_mps);
+        let mut ids = std::collections::BTreeSet::new();
+        for d in &ini.deputy {
+            check(
+                "initial.deputy.id",
+                d.id as f64,
+                d.id >= 1 && ids.insert(d.id),
+                "must be ≥ 1 and unique",
+            )?;
+            for v in d.state {
+                check(
+                    "initial.deputy.state",
+                    v,
+                    v.is_finite(),
+                    "must be six finite numbers [x,y,z,vx,vy,vz]",
+                )?;
+            }
+        }
+        let a = &self.agents;
+        check(
+            "agents.count",
+            a.count as f64,
+            a.count <= 256,
+            "must be in [0, 256]",
+        )?;
+        positive!("agents.telemetry_period_s", a.telemetry_period_s);
+        positive!("agents.fleet_period_s", a.fleet_period_s);
+        check(
+            "agents.fleet_delay_ticks",
+            a.fleet_delay_ticks as f64,
+            a.fleet_delay_ticks <= 100_000,
+            "must be ≤ 100000",
+        )?;
+        let g = &self.guidance;
+        check(
+            "guidance.viewpoint_radius_m",
+            g.viewpoint_radius_m,
+            g.viewpoint_radius_m > self.safety.chief_collision_m,
+            "must exceed safety.chief_collision_m",
+        )?;
+        check(
+            "guidance.hop_time_s",
+            g.hop_time_s,
+            g.hop_time_s >= 10.0
+                && g.hop_time_s * self.dynamics.mean_motion_radps < std::f64::consts::PI * 0.9,
+            "must be ≥ 10 s and below 0.9·π/n (the cross-track CW transfer is singular at π/n)",
+        )?;
+        check(
+            "guidance.max_hop_angle_deg",
+            g.max_hop_angle_deg,
+            g.max_hop_angle_deg > 0.0 && g.max_hop_angle_deg <= 180.0,
+            "must be in (0, 180] deg",
+        )?;
+        non_negative!("guidance.min_pass_distance_m", g.min_pass_distance_m);
+        non_negative!("guidance.deadband_mps", g.deadband_mps);
+        positive!("guidance.pointing_gain_per_s", g.pointing_gain_per_s);
+        let tp = &self.thermal_power;
+        positive!("thermal_power.heat_capacity_jpk", tp.heat_capacity_jpk);
+        positive!("thermal_power.face_area_m2", tp.face_area_m2);
+        check(
+            "thermal_power.absorptivity",
+            tp.absorptivity,
+            (0.0..=1.0).contains(&tp.absorptivity),
+            "must be in [0, 1]",
+        )?;
+        check(
+            "thermal_power.emissivity",
+            tp.emissivity,
+            tp.emissivity > 0.0 && tp.emissivity <= 1.0,
+            "must be in (0, 1]",
+        )?;
+        non_negative!("thermal_power.internal_heat_w", tp.internal_heat_w);
+        non_negative!("thermal_power.space_temperature_k", tp.space_temperature_k);
+        positive!(
+            "thermal_power.initial_temperature_k",
+            tp.initial_temperature_k
+        );
+        positive!("thermal_power.battery_capacity_j", tp.battery_capacity_j);
+        check(
+            "thermal_power.initial_charge",
+            tp.initial_charge,
+            (0.0..=1.0).contains(&tp.initial_charge),
+            "must be a fraction in [0, 1]",
+        )?;
+        non_negative!("thermal_power.panel_peak_w", tp.panel_peak_w);
+        non_negative!("thermal_power.load_w", tp.load_w);
+        if !["multi", "inspection-1v1", "off"].contains(&self.rta.set.as_str()) {
+            return Err(ScenarioError::Range {
+                field: "rta.set",
+                value: format!("{:?}", self.rta.set),
+                rule: "must be one of \"multi\", \"inspection-1v1\", \"off\"".to_string(),
+            });
+        }
+        check(
+            "rta.fuel_budget_mps",
+            self.rta.fuel_budget_mps,
+            self.rta.fuel_budget_mps > 0.0 && self.rta.fuel_budget_mps <= 1e4,
+            "must be in (0, 1e4] m/s",
+        )?;
+        positive!("guidance.rate_gain_per_s", g.rate_gain_per_s);
+        Ok(())
+    }
+
+    /// Control ticks in the mission.
+    pub fn max_ticks(&self) -> u64 {
+        (self.mission.max_time_s / self.mission.dt_s).ceil() as u64
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn default_file_is_the_default_scenario() {
+        let s = Scenario::from_toml(DEFAULT_SCENARIO_TOML, "default.toml").unwrap();
+        assert_eq!(s, Scenario::default());
+    }
+
+    #[test]
+    fn serialised_scenario_parses_back() {
+        let mut s = Scenario::default();
+        s.sun.theta0_rad = Some(1.0);
+        s.initial.deputy.push(InitialDeputy {
+            id: 2,
+            state: [60.0, 0.0, 0.0, 0.0, 0.1, 0.0],
+        });
+        let back = Scenario::from_toml(&s.to_toml(), "x").unwrap();
+        assert_eq!(back, s);
+    }
+
+    #[test]
+    fn unknown_keys_are_rejected_with_their_name() {
+        let e = Scenario::from_toml("[mission]\nsed = 3\n", "x.toml")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("sed"), "{e}");
+        let e = Scenario::from_toml("[mision]\n", "x.toml")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("mision"), "{e}");
+    }
+
+    #[test]
+    fn out_of_range_values_name_the_field() {
+        for (text, field) in [
+            ("[mission]\ndt_s = -1.0\n", "mission.dt_s"),
+            (
+                "[mission]\ncoverage_target = 1.5\n",
+                "mission.coverage_target",
+            ),
+            ("[guidance]\nhop_time_s = 3059.0\n", "guidance.hop_time_s"),
+            (
+                "[initial]\nradius_min_m = 80.0\nradius_max_m = 50.0\n",
+                "initial.radius_max_m",
+            ),
+            ("[clock]\nfactor = 0.0\n", "clock.factor"),
+            ("[inspection]\nfov_deg = 200.0\n", "inspection.fov_deg"),
+        ] {
+            let e = Scenario::from_toml(text, "x.toml").unwrap_err().to_string();
+            assert!(e.contains(field), "{text}: {e}");
+        }
+        let e = Scenario::from_toml("[chief]\ntumble = \"wobbly\"\n", "x.toml")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("wobbly") || e.contains("tumble"), "{e}");
+    }
+}

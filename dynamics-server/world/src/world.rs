@@ -1,0 +1,880 @@
+//! The shared world: simulated time and the truth state of the chief and
+//! every deputy, advanced one control tick at a time. No I/O here: the
+//! plant-bus server (`halo-dynamics`) and the in-process mission drive it
+//! through [`crate::lockstep`], and the benchmarks drive it directly.
+
+use crate::scenario::{Scenario, TranslationModel};
+use halo_physics::attitude::{q_to_wire, RigidBody, WheelLimits, Wheels};
+use halo_physics::chief::initial_body;
+use halo_physics::constants::G0_MPS2;
+use halo_physics::cwh::{CwhStep, State6};
+use halo_physics::inspection::{Camera, CameraPointing, Points, Seen};
+use halo_physics::orbit::{circular_chief, perturbation, rk4_step, EciState, HillFrame};
+use halo_physics::random::{gauss3, random_unit, stream_seed};
+use halo_physics::sun::sun_hill;
+use halo_proto::sensors::{NeighborState, Sensors};
+use halo_proto::sim::DeputyLink;
+use halo_proto::DeputyId;
+use nalgebra::{UnitQuaternion, Vector3, Vector6};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+use std::collections::{BTreeMap, BTreeSet};
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum EventKind {
+    Joined,
+    Rejoined,
+    Lost,
+    ChiefCollision,
+    DeputyCollision,
+    KeepOutEntry,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Event {
+    pub t_s: f64,
+    pub tick: u64,
+    pub kind: EventKind,
+    pub deputy: u32,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub other: Option<u32>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub distance_m: Option<f64>,
+}
+
+/// Truth and bookkeeping of one deputy.
+#[derive(Debug, Clone)]
+pub struct Deputy {
+    pub id: DeputyId,
+    pub x_hill: State6,
+    eci: Option<EciState>,
+    pub body: RigidBody,
+    pub wheels: Wheels,
+    pub delta_v_mps: f64,
+    seen: Seen,
+    pub points_inspected: u32,
+    new_points: Vec<u16>,
+    pub min_chief_distance_m: f64,
+    pub min_deputy_distance_m: f64,
+    pub link: DeputyLink,
+    pub joined_at_s: f64,
+    pub lost_at_s: Option<f64>,
+    pub initial_state: State6,
+    pub late_ticks: u64,
+    pub commands_received: u64,
+    pub body_rate_exceedances: u64,
+    /// Propellant used, kg: Σ‖u‖₁·dt/(Isp·g0) (one thruster per axis direction).
+    pub fuel_used_kg: f64,
+    pub keep_out_entries: u32,
+    pub temperature_k: f64,
+    pub battery_j: f64,
+    pub max_temperature_k: f64,
+    pub min_battery_j: f64,
+    in_chief_collision: bool,
+    in_keep_out: bool,
+    noise: ChaCha8Rng,
+}
+
+impl Deputy {
+    /// Propulsion bookkeeping for one tick of thrust `u` (N, held for `dt`).
+    fn account(&mut self, u: &Vector3<f64>, mass: f64, dt: f64, isp_g0: f64) {
+        let impulse = u.abs().sum() * dt;
+        // Δv = Σ ‖u‖₁/m·dt (reference §2).
+        self.delta_v_mps += impulse / mass;
+        // Propellant ṁ = F/(Isp·g0) per firing thruster (Sutton, Rocket Propulsion Elements, eq. 2-5).
+        self.fuel_used_kg += impulse / isp_g0;
+    }
+}
+
+/// Saturated actuator command for one tick.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Actuation {
+    pub thrust_hill_n: Vector3<f64>,
+    pub torque_body_nm: Vector3<f64>,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct DeputyReport {
+    pub id: u32,
+    pub status: DeputyLink,
+    pub joined_at_s: f64,
+    pub lost_at_s: Option<f64>,
+    pub initial_state: [f64; 6],
+    pub final_state: [f64; 6],
+    pub delta_v_mps: f64,
+    pub points_inspected: u32,
+    pub min_chief_distance_m: f64,
+    pub min_deputy_distance_m: Option<f64>,
+    pub late_ticks: u64,
+    pub commands_received: u64,
+    pub body_rate_exceedances: u64,
+    pub fuel_used_kg: f64,
+    pub keep_out_entries: u32,
+    pub max_temperature_k: f64,
+    pub min_battery_fraction: f64,
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum WorldError {
+    #[error("deputy {0} is already flying with a live process; a second process with the same id is ignored")]
+    DuplicateLive(DeputyId),
+}
+
+pub struct World {
+    sc: Scenario,
+    n: f64,
+    dt: f64,
+    pub tick: u64,
+    pub t_s: f64,
+    cwh: CwhStep,
+    chief_eci: Option<EciState>,
+    frame: Option<HillFrame>,
+    q_hill_to_inertial: UnitQuaternion<f64>,
+    pub chief: RigidBody,
+    theta0: f64,
+    points: Points,
+    /// Points any deputy has seen.
+    seen_any: Seen,
+    camera: Camera,
+    limits: WheelLimits,
+    deputies: BTreeMap<DeputyId, Deputy>,
+    pair_in_collision: BTreeSet<(DeputyId, DeputyId)>,
+    pub events: Vec<Event>,
+    pub collisions: u32,
+    /// Scratch: positions at the start of the current step.
+    r_before: Vec<(DeputyId, Vector3<f64>)>,
+}
+
+fn to_arr6(x: &State6) -> [f64; 6] {
+    [x[0], x[1], x[2], x[3], x[4], x[5]]
+}
+
+/// Minimum of ‖a + (b − a)s‖ for s ∈ [0, 1]: closest approach of a relative
+/// position moving linearly over one step.
+fn segment_min_norm(a: &Vector3<f64>, b: &Vector3<f64>) -> f64 {
+    let d = b - a;
+    let dd = d.norm_squared();
+    let s = if dd > 0.0 {
+        (-a.dot(&d) / dd).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    (a + d * s).norm()
+}
+
+impl World {
+    pub fn new(sc: Scenario) -> Self {
+        let n = sc.dynamics.mean_motion_radps;
+        let dt = sc.mission.dt_s;
+        let cwh = CwhStep::new(n, dt, sc.deputy.mass_kg);
+        let (chief_eci, frame) = match sc.dynamics.model {
+            TranslationModel::Cwh => (None, None),
+            TranslationModel::J2 => {
+                let c = circular_chief(n, sc.dynamics.inclination_deg.to_radians());
+                let f = HillFrame::of(&c, &perturbation(&c, true));
+                (Some(c), Some(f))
+            }
+        };
+        let (q_hill_to_inertial, w_hill) = match &frame {
+            None => (UnitQuaternion::identity(), Vector3::new(0.0, 0.0, n)),
+            Some(f) => (hill_to_inertial(f), f.w_hill_radps),
+        };
+        let chief = initial_body(
+            sc.chief.tumble,
+            Vector3::from(sc.chief.inertia_kgm2),
+            q_hill_to_inertial,
+            w_hill,
+            sc.chief.rate_radps,
+        );
+        let theta0 = sc.sun.theta0_rad.unwrap_or_else(|| {
+            ChaCha8Rng::seed_from_u64(stream_seed(sc.mission.seed, 0))
+                .random_range(0.0..std::f64::consts::TAU)
+        });
+        let points = Points::new(sc.inspection.points, sc.inspection.sphere_radius_m);
+        let camera = Camera {
+            half_fov_rad: sc.inspection.fov_deg.to_radians() / 2.0,
+            sphere_radius_m: sc.inspection.sphere_radius_m,
+        };
+        let limits = WheelLimits {
+            torque_max_nm: sc.deputy.torque_max_nm,
+            wheel_inertia_kgm2: sc.deputy.wheel_inertia_kgm2,
+            wheel_speed_max_radps: sc.deputy.wheel_speed_max_radps,
+            wheel_accel_max_radps2: sc.deputy.wheel_accel_max_radps2,
+        };
+        let np = points.len();
+        let mut w = Self {
+            sc,
+            n,
+            dt,
+            tick: 0,
+            t_s: 0.0,
+            cwh,
+            chief_eci,
+            frame,
+            q_hill_to_inertial,
+            chief,
+            theta0,
+            points,
+            seen_any: Seen::new(np),
+            camera,
+            limits,
+            deputies: BTreeMap::new(),
+            pair_in_collision: BTreeSet::new(),
+            events: Vec::new(),
+            collisions: 0,
+            r_before: Vec::new(),
+        };
+        w.refresh_points();
+        w
+    }
+
+    pub fn scenario(&self) -> &Scenario {
+        &self.sc
+    }
+    pub fn sun_theta0_rad(&self) -> f64 {
+        self.theta0
+    }
+    pub fn sun_hill(&self) -> Vector3<f64> {
+        sun_hill(self.theta0, self.n, self.t_s)
+    }
+    pub fn q_chief_to_hill(&self) -> UnitQuaternion<f64> {
+        self.q_hill_to_inertial.inverse() * self.chief.q_body_to_inertial
+    }
+    pub fn coverage_fraction(&self) -> f64 {
+        self.seen_any.fraction()
+    }
+    pub fn deputy(&self, id: DeputyId) -> Option<&Deputy> {
+        self.deputies.get(&id)
+    }
+    pub fn deputies(&self) -> impl Iterator<Item = &Deputy> {
+        self.deputies.values()
+    }
+    pub fn live_ids(&self) -> Vec<DeputyId> {
+        self.deputies
+            .values()
+            .filter(|d| d.link != DeputyLink::Lost)
+            .map(|d| d.id)
+            .collect()
+    }
+
+    fn refresh_points(&mut self) {
+        let q = self.q_chief_to_hill();
+        self.points.orient(&q);
+    }
+
+    fn push_event(
+        &mut self,
+        kind: EventKind,
+        deputy: DeputyId,
+        other: Option<DeputyId>,
+        distance_m: Option<f64>,
+    ) {
+        self.events.push(Event {
+            t_s: self.t_s,
+            tick: self.tick,
+            kind,
+            deputy: deputy.0,
+            other: other.map(|o| o.0),
+            distance_m,
+        });
+    }
+
+    /// The initial Hill state `id` gets on first join: explicit from the
+    /// scenario, else random from (seed, id), resampled away from deputies
+    /// already flying.
+    fn initial_state(&self, id: DeputyId, rng: &mut ChaCha8Rng) -> State6 {
+        if let Some(d) = self.sc.initial.deputy.iter().find(|d| d.id == id.0) {
+            return Vector6::from_row_slice(&d.state);
+        }
+        let ini = &self.sc.initial;
+        let mut best = Vector6::zeros();
+        for _ in 0..100 {
+            let r = random_unit(rng) * rng.random_range(ini.radius_min_m..=ini.radius_max_m);
+            let v = random_unit(rng) * rng.random_range(0.0..=ini.speed_max_mps);
+            best = Vector6::new(r[0], r[1], r[2], v[0], v[1], v[2]);
+            let clear = self.deputies.values().all(|d| {
+                (d.x_hill.fixed_rows::<3>(0) - r).norm() > 2.0 * self.sc.safety.deputy_collision_m
+            });
+            if clear {
+                break;
+            }
+        }
+        best
+    }
+
+    /// A deputy's process appeared. A new id gets a spacecraft; a lost id
+    /// (its flight software restarted) takes its drifting spacecraft back.
+    pub fn join(&mut self, id: DeputyId) -> Result<(), WorldError> {
+        if let Some(d) = self.deputies.get_mut(&id) {
+            if d.link != DeputyLink::Lost {
+                return Err(WorldError::DuplicateLive(id));
+            }
+            d.link = DeputyLink::Live;
+            d.lost_at_s = None;
+            self.push_event(EventKind::Rejoined, id, None, None);
+            return Ok(());
+        }
+        let mut rng = ChaCha8Rng::seed_from_u64(stream_seed(self.sc.mission.seed, id.0 as u64 + 1));
+        let x = self.initial_state(id, &mut rng);
+        let r = x.fixed_rows::<3>(0).into_owned();
+        // Start pointing the camera (body +x) at the chief, at rest in Hill's frame.
+        let to_chief = -r.normalize();
+        let q_body_to_hill = UnitQuaternion::rotation_between(&Vector3::x(), &to_chief)
+            .unwrap_or_else(|| {
+                UnitQuaternion::from_axis_angle(&Vector3::z_axis(), std::f64::consts::PI)
+            });
+        let q_body_to_inertial = self.q_hill_to_inertial * q_body_to_hill;
+        let w_hill_inertial = self
+            .frame
+            .map(|f| f.w_hill_radps)
+            .unwrap_or(Vector3::new(0.0, 0.0, self.n));
+        let w_body = q_body_to_hill.inverse() * w_hill_inertial;
+        let eci = match (&self.chief_eci, &self.frame) {
+            (Some(c), Some(f)) => Some(f.from_hill(c, &x)),
+            _ => None,
+        };
+        let np = self.points.len();
+        let dep = Deputy {
+            id,
+            x_hill: x,
+            eci,
+            body: RigidBody::new(
+                q_body_to_inertial,
+                w_body,
+                Vector3::from(self.sc.deputy.inertia_kgm2),
+            ),
+            wheels: Wheels::default(),
+            delta_v_mps: 0.0,
+            seen: Seen::new(np),
+            points_inspected: 0,
+            new_points: Vec::new(),
+            min_chief_distance_m: r.norm(),
+            min_deputy_distance_m: f64::INFINITY,
+            link: DeputyLink::Live,
+            joined_at_s: self.t_s,
+            lost_at_s: None,
+            initial_state: x,
+            late_ticks: 0,
+            commands_received: 0,
+            body_rate_exceedances: 0,
+            fuel_used_kg: 0.0,
+            keep_out_entries: 0,
+            temperature_k: self.sc.thermal_power.initial_temperature_k,
+            battery_j: self.sc.thermal_power.initial_charge
+                * self.sc.thermal_power.battery_capacity_j,
+            max_temperature_k: self.sc.thermal_power.initial_temperature_k,
+            min_battery_j: self.sc.thermal_power.initial_charge
+                * self.sc.thermal_power.battery_capacity_j,
+            in_chief_collision: false,
+            in_keep_out: r.norm() < self.sc.safety.keep_out_m,
+            noise: ChaCha8Rng::seed_from_u64(stream_seed(
+                self.sc.mission.seed ^ 0xA5A5,
+                id.0 as u64 + 1,
+            )),
+        };
+        self.deputies.insert(id, dep);
+        self.push_event(EventKind::Joined, id, None, None);
+        // Distances at the join instant only (no previous step to sweep).
+        self.r_before.clear();
+        self.update_pair_distances();
+        Ok(())
+    }
+
+    /// A deputy's process is gone. Its spacecraft stays and drifts.
+    pub fn lose(&mut self, id: DeputyId) {
+        let t = self.t_s;
+        if let Some(d) = self.deputies.get_mut(&id) {
+            if d.link != DeputyLink::Lost {
+                d.link = DeputyLink::Lost;
+                d.lost_at_s = Some(t);
+                self.push_event(EventKind::Lost, id, None, None);
+            }
+        }
+    }
+
+    /// Record a deputy's link state for the last tick (live or late).
+    pub fn mark(&mut self, id: DeputyId, answered: bool) {
+        if let Some(d) = self.deputies.get_mut(&id) {
+            if d.link == DeputyLink::Lost {
+                return;
+            }
+            if answered {
+                d.commands_received += 1;
+                d.link = DeputyLink::Live;
+            } else {
+                d.late_ticks += 1;
+                d.link = DeputyLink::Late;
+            }
+        }
+    }
+
+    /// Saturate a raw command: per-axis thrust clamp, torque the wheels can give.
+    pub fn saturate(
+        &self,
+        id: DeputyId,
+        thrust_hill_n: [f64; 3],
+        torque_body_nm: [f64; 3],
+    ) -> Actuation {
+        let u_max = self.sc.deputy.thrust_max_n;
+        let clamp = |v: f64, m: f64| if v.is_finite() { v.clamp(-m, m) } else { 0.0 };
+        let thrust = Vector3::from_fn(|k, _| clamp(thrust_hill_n[k], u_max));
+        let tau_raw = Vector3::from_fn(|k, _| clamp(torque_body_nm[k], f64::MAX));
+        let torque = match self.deputies.get(&id) {
+            Some(d) => d.wheels.achievable(&self.limits, &tau_raw),
+            None => Vector3::zeros(),
+        };
+        Actuation {
+            thrust_hill_n: thrust,
+            torque_body_nm: torque,
+        }
+    }
+
+    /// Advance one tick. Deputies absent from `act` get zero thrust and torque.
+    pub fn step(&mut self, act: &BTreeMap<DeputyId, Actuation>) {
+        let dt = self.dt;
+        let mass = self.sc.deputy.mass_kg;
+        let isp_g0 = self.sc.deputy.isp_s * G0_MPS2;
+        self.r_before.clear();
+        for d in self.deputies.values() {
+            self.r_before
+                .push((d.id, d.x_hill.fixed_rows::<3>(0).into_owned()));
+        }
+        // Translation.
+        match (self.chief_eci, self.frame) {
+            (None, _) => {
+                for d in self.deputies.values_mut() {
+                    let a = act.get(&d.id).copied().unwrap_or_default();
+                    d.x_hill = self.cwh.step(&d.x_hill, &a.thrust_hill_n);
+                    d.account(&a.thrust_hill_n, mass, dt, isp_g0);
+                }
+            }
+            (Some(mut chief), _) => {
+                let sub = (dt / self.sc.dynamics.integrator_step_s).ceil().max(1.0) as usize;
+                let h = dt / sub as f64;
+                let mut deps: Vec<(DeputyId, EciState, Vector3<f64>)> = self
+                    .deputies
+                    .values()
+                    .filter_map(|d| {
+                        d.eci.map(|e| {
+                            (
+                                d.id,
+                                e,
+                                act.get(&d.id).copied().unwrap_or_default().thrust_hill_n,
+                            )
+                        })
+                    })
+                    .collect();
+                for _ in 0..sub {
+                    let f = HillFrame::of(&chief, &perturbation(&chief, true));
+                    for (_, e, u) in deps.iter_mut() {
+                        let a_eci = f.r_eci_to_hill.transpose() * (*u / mass);
+                        *e = rk4_step(e, &a_eci, h, true);
+                    }
+                    chief = rk4_step(&chief, &Vector3::zeros(), h, true);
+                }
+                let f = HillFrame::of(&chief, &perturbation(&chief, true));
+                for (id, e, u) in deps {
+                    if let Some(d) = self.deputies.get_mut(&id) {
+                        d.eci = Some(e);
+                        d.x_hill = f.to_hill(&chief, &e);
+                        d.account(&u, mass, dt, isp_g0);
+                    }
+                }
+                self.chief_eci = Some(chief);
+                self.frame = Some(f);
+            }
+        }
+        // Attitude (deputies with wheels, chief torque-free).
+        let sub = (dt / self.sc.dynamics.attitude_step_s).ceil().max(1.0) as usize;
+        let h = dt / sub as f64;
+        for d in self.deputies.values_mut() {
+            let tau_cmd = act.get(&d.id).copied().unwrap_or_default().torque_body_nm;
+            for _ in 0..sub {
+                let tau = d.wheels.achievable(&self.limits, &tau_cmd);
+                d.body.step(&mut d.wheels, &tau, h);
+            }
+        }
+        let mut no_wheels = Wheels::default();
+        for _ in 0..sub {
+            self.chief.step(&mut no_wheels, &Vector3::zeros(), h);
+        }
+        self.tick += 1;
+        self.t_s = self.tick as f64 * dt;
+        self.q_hill_to_inertial = match &self.frame {
+            None => UnitQuaternion::from_axis_angle(&Vector3::z_axis(), self.n * self.t_s),
+            Some(f) => hill_to_inertial(f),
+        };
+        self.check_rates();
+        self.update_thermal_power();
+        self.check_chief_distances();
+        self.update_pair_distances();
+        self.inspect();
+    }
+
+    fn update_thermal_power(&mut self) {
+        let tp = self.sc.thermal_power;
+        let sun = self.sun_hill();
+        let q_inertial_to_hill = self.q_hill_to_inertial.inverse();
+        for d in self.deputies.values_mut() {
+            let q = q_inertial_to_hill * d.body.q_body_to_inertial;
+            let (t, e) = tp.step(
+                d.temperature_k,
+                d.battery_j,
+                &(q * Vector3::x()),
+                &(q * Vector3::z()),
+                &sun,
+                self.dt,
+            );
+            d.temperature_k = t;
+            d.battery_j = e;
+            d.max_temperature_k = d.max_temperature_k.max(t);
+            d.min_battery_j = d.min_battery_j.min(e);
+        }
+    }
+
+    fn check_rates(&mut self) {
+        let w_hill = self
+            .frame
+            .map(|f| f.w_hill_radps)
+            .unwrap_or(Vector3::new(0.0, 0.0, self.n));
+        let lim = self.sc.deputy.body_rate_max_radps;
+        for d in self.deputies.values_mut() {
+            let q_body_to_hill = self.q_hill_to_inertial.inverse() * d.body.q_body_to_inertial;
+            // ω_body_rel_hill = ω_body − R_hill_to_body ω_hill (reference §3).
+            let w_rel = d.body.w_body_radps - q_body_to_hill.inverse() * w_hill;
+            if w_rel.amax() > lim {
+                d.body_rate_exceedances += 1;
+            }
+        }
+    }
+
+    fn check_chief_distances(&mut self) {
+        let lim = self.sc.safety.chief_collision_m;
+        let keep_out = self.sc.safety.keep_out_m;
+        let mut hits = Vec::new();
+        for (id, r0) in &self.r_before {
+            if let Some(d) = self.deputies.get_mut(id) {
+                let r1 = d.x_hill.fixed_rows::<3>(0).into_owned();
+                let m = segment_min_norm(r0, &r1);
+                d.min_chief_distance_m = d.min_chief_distance_m.min(m);
+                // One event per entry into each sphere (also when a whole
+                // pass happens within one step).
+                if m < lim && !d.in_chief_collision {
+                    hits.push((*id, m, EventKind::ChiefCollision));
+                }
+                if m < keep_out && !d.in_keep_out {
+                    d.keep_out_entries += 1;
+                    hits.push((*id, m, EventKind::KeepOutEntry));
+                }
+                d.in_chief_collision = r1.norm() < lim;
+                d.in_keep_out = r1.norm() < keep_out;
+            }
+        }
+        for (id, m, kind) in hits {
+            if kind == EventKind::ChiefCollision {
+                self.collisions += 1;
+            }
+            self.push_event(kind, id, None, Some(m));
+        }
+    }
+
+    fn update_pair_distances(&mut self) {
+        let lim = self.sc.safety.deputy_collision_m;
+        let ids: Vec<DeputyId> = self.deputies.keys().copied().collect();
+        let before: BTreeMap<DeputyId, Vector3<f64>> = self.r_before.iter().copied().collect();
+        let mut hits = Vec::new();
+        for (i, a) in ids.iter().enumerate() {
+            for b in &ids[i + 1..] {
+                let (ra1, rb1) = (
+                    self.deputies[a].x_hill.fixed_rows::<3>(0).into_owned(),
+                    self.deputies[b].x_hill.fixed_rows::<3>(0).into_owned(),
+                );
+                let rel1 = ra1 - rb1;
+                let rel0 = match (before.get(a), before.get(b)) {
+                    (Some(x), Some(y)) => x - y,
+                    _ => rel1,
+                };
+                let m = segment_min_norm(&rel0, &rel1);
+                for id in [a, b] {
+                    if let Some(d) = self.deputies.get_mut(id) {
+                        d.min_deputy_distance_m = d.min_deputy_distance_m.min(m);
+                    }
+                }
+                let key = (*a, *b);
+                if m < lim && !self.pair_in_collision.contains(&key) {
+                    hits.push((key, m));
+                }
+                if rel1.norm() < lim {
+                    self.pair_in_collision.insert(key);
+                } else {
+                    self.pair_in_collision.remove(&key);
+                }
+            }
+        }
+        for ((a, b), m) in hits {
+            self.collisions += 1;
+            self.push_event(EventKind::DeputyCollision, a, Some(b), Some(m));
+        }
+    }
+
+    fn inspect(&mut self) {
+        self.refresh_points();
+        let sun = self.sun_hill();
+        let q_inertial_to_hill = self.q_hill_to_inertial.inverse();
+        let (points, camera, seen_any) = (&self.points, &self.camera, &mut self.seen_any);
+        for d in self.deputies.values_mut() {
+            d.new_points.clear();
+            let r = d.x_hill.fixed_rows::<3>(0).into_owned();
+            let boresight = match self.sc.inspection.camera {
+                CameraPointing::ChiefPointing => -r.normalize(),
+                CameraPointing::Body => {
+                    (q_inertial_to_hill * d.body.q_body_to_inertial) * Vector3::x()
+                }
+            };
+            let new_points = &mut d.new_points;
+            d.points_inspected += points.inspect(&mut d.seen, camera, &r, &boresight, &sun, |i| {
+                new_points.push(i as u16);
+                seen_any.mark(i);
+            });
+        }
+    }
+
+    /// The plant-bus sensor message for deputy `id` at the current tick.
+    pub fn sensors(&mut self, id: DeputyId) -> Option<Sensors> {
+        let sun = self.sun_hill();
+        let q_chief_to_hill = self.q_chief_to_hill();
+        let q_inertial_to_hill = self.q_hill_to_inertial.inverse();
+        let se = self.sc.sensors.clone();
+        let range = se.neighbor_range_m;
+        let others: Vec<(DeputyId, State6)> = self
+            .deputies
+            .values()
+            .filter(|o| o.id != id)
+            .map(|o| (o.id, o.x_hill))
+            .collect();
+        let chief_w = self.chief.w_body_radps;
+        let d = self.deputies.get_mut(&id)?;
+        let rng = &mut d.noise;
+        let r = d.x_hill.fixed_rows::<3>(0) + gauss3(rng, se.position_sigma_m);
+        let v = d.x_hill.fixed_rows::<3>(3) + gauss3(rng, se.velocity_sigma_mps);
+        let q_body_to_hill = q_inertial_to_hill * d.body.q_body_to_inertial;
+        let q_meas =
+            UnitQuaternion::from_scaled_axis(gauss3(rng, se.attitude_sigma_rad)) * q_body_to_hill;
+        let w = d.body.w_body_radps + gauss3(rng, se.rate_sigma_radps);
+        let sun_meas =
+            (UnitQuaternion::from_scaled_axis(gauss3(rng, se.sun_sigma_rad)) * sun).normalize();
+        let own = d.x_hill.fixed_rows::<3>(0).into_owned();
+        let mut neighbors = Vec::new();
+        for (oid, ox) in others {
+            let orr = ox.fixed_rows::<3>(0).into_owned();
+            if (orr - own).norm() <= range {
+                let nr = orr + gauss3(rng, se.neighbor_position_sigma_m);
+                let nv = ox.fixed_rows::<3>(3) + gauss3(rng, se.neighbor_velocity_sigma_mps);
+                neighbors.push(NeighborState {
+                    id: oid,
+                    r_hill_m: [nr[0], nr[1], nr[2]],
+                    v_hill_mps: [nv[0], nv[1], nv[2]],
+                });
+            }
+        }
+        let wheel = d.wheels.speed_radps(&self.limits);
+        Some(Sensors {
+            deputy: id,
+            tick: self.tick,
+            t_s: self.t_s,
+            dt_s: self.dt,
+            r_hill_m: [r[0], r[1], r[2]],
+            v_hill_mps: [v[0], v[1], v[2]],
+            q_body_to_hill: q_to_wire(&q_meas),
+            w_body_radps: [w[0], w[1], w[2]],
+            wheel_speed_radps: [wheel[0], wheel[1], wheel[2]],
+            q_chief_to_hill: q_to_wire(&q_chief_to_hill),
+            w_chief_body_radps: [chief_w[0], chief_w[1], chief_w[2]],
+            sun_hill: [sun_meas[0], sun_meas[1], sun_meas[2]],
+            new_points: d.new_points.clone(),
+            neighbors,
+            delta_v_used_mps: d.delta_v_mps,
+            temperature_k: d.temperature_k,
+            battery_j: d.battery_j,
+            battery_capacity_j: self.sc.thermal_power.battery_capacity_j,
+        })
+    }
+
+    /// Per-deputy results, in id order.
+    pub fn deputy_reports(&self) -> Vec<DeputyReport> {
+        self.deputies
+            .values()
+            .map(|d| DeputyReport {
+                id: d.id.0,
+                status: d.link,
+                joined_at_s: d.joined_at_s,
+                lost_at_s: d.lost_at_s,
+                initial_state: to_arr6(&d.initial_state),
+                final_state: to_arr6(&d.x_hill),
+                delta_v_mps: d.delta_v_mps,
+                points_inspected: d.points_inspected,
+                min_chief_distance_m: d.min_chief_distance_m,
+                min_deputy_distance_m: d
+                    .min_deputy_distance_m
+                    .is_finite()
+                    .then_some(d.min_deputy_distance_m),
+                late_ticks: d.late_ticks,
+                commands_received: d.commands_received,
+                body_rate_exceedances: d.body_rate_exceedances,
+                fuel_used_kg: d.fuel_used_kg,
+                keep_out_entries: d.keep_out_entries,
+                max_temperature_k: d.max_temperature_k,
+                min_battery_fraction: d.min_battery_j / self.sc.thermal_power.battery_capacity_j,
+            })
+            .collect()
+    }
+}
+
+fn hill_to_inertial(f: &HillFrame) -> UnitQuaternion<f64> {
+    let r = nalgebra::Rotation3::from_matrix_unchecked(f.r_eci_to_hill.transpose());
+    UnitQuaternion::from_rotation_matrix(&r)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scenario::ClockMode;
+    use halo_physics::cwh::free_drift;
+
+    fn scenario() -> Scenario {
+        let mut s = Scenario::default();
+        s.clock.mode = ClockMode::Lockstep;
+        s
+    }
+
+    #[test]
+    fn free_drift_world_matches_closed_form() {
+        let mut w = World::new(scenario());
+        w.join(DeputyId(1)).unwrap();
+        let x0 = w.deputy(DeputyId(1)).unwrap().x_hill;
+        for _ in 0..6118 {
+            w.step(&BTreeMap::new());
+        }
+        let x = w.deputy(DeputyId(1)).unwrap().x_hill;
+        let closed = free_drift(w.n, &x0, 6118.0);
+        assert!((x - closed).fixed_rows::<3>(0).norm() < 1e-6);
+    }
+
+    #[test]
+    fn thrust_is_saturated_and_delta_v_counted() {
+        let mut w = World::new(scenario());
+        w.join(DeputyId(1)).unwrap();
+        let a = w.saturate(DeputyId(1), [5.0, -0.5, f64::NAN], [1.0, 0.0, 0.0]);
+        assert_eq!(a.thrust_hill_n, Vector3::new(1.0, -0.5, 0.0));
+        assert_eq!(a.torque_body_nm[0], 1e-3);
+        let mut act = BTreeMap::new();
+        act.insert(DeputyId(1), a);
+        w.step(&act);
+        // ‖u‖₁/m·dt = 1.5/12; propellant 1.5 N·s/(220 s · g0).
+        let d = w.deputy(DeputyId(1)).unwrap();
+        assert!((d.delta_v_mps - 1.5 / 12.0).abs() < 1e-15);
+        assert!((d.fuel_used_kg - 1.5 / (220.0 * 9.80665)).abs() < 1e-15);
+    }
+
+    #[test]
+    fn same_seed_same_initial_states_regardless_of_join_order() {
+        let mut a = World::new(scenario());
+        a.join(DeputyId(1)).unwrap();
+        a.join(DeputyId(2)).unwrap();
+        let mut b = World::new(scenario());
+        b.join(DeputyId(2)).unwrap();
+        b.join(DeputyId(1)).unwrap();
+        for id in [DeputyId(1), DeputyId(2)] {
+            assert_eq!(
+                a.deputy(id).unwrap().initial_state,
+                b.deputy(id).unwrap().initial_state
+            );
+        }
+        assert_ne!(
+            a.deputy(DeputyId(1)).unwrap().initial_state,
+            a.deputy(DeputyId(2)).unwrap().initial_state
+        );
+    }
+
+    #[test]
+    fn collisions_are_recorded_once_per_entry_with_time() {
+        let mut s = scenario();
+        s.initial.deputy.push(crate::scenario::InitialDeputy {
+            id: 1,
+            state: [30.0, 0.0, 0.0, -1.0, 0.0, 0.0],
+        });
+        let mut w = World::new(s);
+        w.join(DeputyId(1)).unwrap();
+        for _ in 0..40 {
+            w.step(&BTreeMap::new());
+        }
+        assert_eq!(w.collisions, 1, "{:?}", w.events);
+        assert_eq!(w.deputy(DeputyId(1)).unwrap().keep_out_entries, 1);
+        assert!(w
+            .events
+            .iter()
+            .any(|e| e.kind == EventKind::KeepOutEntry && e.t_s > 14.0 && e.t_s <= 17.0));
+        let ev = w
+            .events
+            .iter()
+            .find(|e| e.kind == EventKind::ChiefCollision)
+            .unwrap();
+        assert!(ev.t_s > 15.0 && ev.t_s < 25.0, "{ev:?}");
+        assert!(w.deputy(DeputyId(1)).unwrap().min_chief_distance_m < 1.0);
+    }
+
+    #[test]
+    fn lost_deputies_keep_drifting_and_can_rejoin() {
+        let mut w = World::new(scenario());
+        w.join(DeputyId(1)).unwrap();
+        assert!(w.join(DeputyId(1)).is_err());
+        w.lose(DeputyId(1));
+        let x0 = w.deputy(DeputyId(1)).unwrap().x_hill;
+        w.step(&BTreeMap::new());
+        assert_ne!(w.deputy(DeputyId(1)).unwrap().x_hill, x0);
+        assert!(w.live_ids().is_empty());
+        w.join(DeputyId(1)).unwrap();
+        assert_eq!(w.live_ids(), vec![DeputyId(1)]);
+    }
+
+    #[test]
+    fn j2_world_stays_close_to_cwh_for_one_orbit() {
+        let mut s = scenario();
+        s.dynamics.model = TranslationModel::J2;
+        s.initial.deputy.push(crate::scenario::InitialDeputy {
+            id: 1,
+            state: [0.0, 100.0, 0.0, 0.05135, 0.0, 0.0],
+        });
+        let mut w = World::new(s);
+        w.join(DeputyId(1)).unwrap();
+        let x0 = w.deputy(DeputyId(1)).unwrap().x_hill;
+        for _ in 0..6118 {
+            w.step(&BTreeMap::new());
+        }
+        let x = w.deputy(DeputyId(1)).unwrap().x_hill;
+        let err = (x - free_drift(w.n, &x0, 6118.0)).fixed_rows::<3>(0).norm();
+        assert!(err < 10.0, "{err}");
+    }
+
+    #[test]
+    fn chief_pointing_camera_sees_lit_points() {
+        let mut s = scenario();
+        s.inspection.camera = CameraPointing::ChiefPointing;
+        s.sun.theta0_rad = Some(0.0);
+        s.initial.deputy.push(crate::scenario::InitialDeputy {
+            id: 1,
+            state: [60.0, 0.0, 0.0, 0.0, -2.0 * 0.001027 * 60.0, 0.0],
+        });
+        let mut w = World::new(s);
+        w.join(DeputyId(1)).unwrap();
+        w.step(&BTreeMap::new());
+        let seen = w.deputy(DeputyId(1)).unwrap().points_inspected;
+        assert!(seen > 10, "{seen}");
+        assert_eq!(
+            w.sensors(DeputyId(1)).unwrap().new_points.len() as u32,
+            seen
+        );
+    }
+}

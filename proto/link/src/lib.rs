@@ -1,0 +1,228 @@
+//! # halo links: the zenoh sessions of the process crates
+//!
+//! The connection flags shared by every role, the zenoh configurations
+//! they produce, opening a session, counting malformed messages, and the
+//! shutdown signal every process waits on. The wire types themselves are
+//! `halo-proto`'s; nothing below the process crates depends on this crate.
+//!
+//! Two networks, never mixed:
+//! * the **plant bus** (`--plant`): the dynamics server is its router and
+//!   each deputy connects to it as a client. It stands for the wiring
+//!   inside each satellite.
+//! * the **radio network** (`--radio`): the ground station is its router;
+//!   deputies connect as clients. It may fail; nothing safety-relevant
+//!   depends on it.
+//!
+//! Settings and why:
+//! * multicast scouting is always off: it fails in containers and CI
+//!   ("Unable to find active, non-loopback multicast interface") and would
+//!   let parallel test runs discover each other;
+//! * every node gets explicit endpoints: zenoh ≥ 1.9 peers do not relay for
+//!   one another nor gossip loopback addresses, so a router per network and
+//!   clients around it is the pattern that works (as in rmw_zenoh);
+//! * `scouting/delay` is 0: otherwise about one open in twenty (and every
+//!   router open) waits the full 500 ms;
+//! * the lease is a flag: the default 10 s makes a hung peer take ~8.5 s to
+//!   notice; it must be set on every node to take effect.
+
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::time::Duration;
+
+pub use halo_proto::wire::DecodeError;
+
+/// How a process joins one network.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Role {
+    /// Route for the network and listen on the endpoint.
+    Router,
+    /// Connect to the network's router at the endpoint.
+    Client,
+}
+
+/// Connection flags common to `halo dynamics`, `halo agent`, `halo ground`
+/// and `halo up`.
+#[derive(Debug, Clone, clap::Args)]
+pub struct NetArgs {
+    /// Mission namespace: all keys live under halo/<MISSION>/. Runs with
+    /// different missions never hear each other.
+    #[arg(long, env = "HALO_MISSION", default_value = "default")]
+    pub mission: String,
+    /// Plant-bus endpoint (dynamics server listens, deputies connect).
+    #[arg(long, env = "HALO_PLANT", default_value = "tcp/127.0.0.1:7450")]
+    pub plant: String,
+    /// Radio-network endpoint (ground station listens, deputies connect).
+    #[arg(long, env = "HALO_RADIO", default_value = "tcp/127.0.0.1:7451")]
+    pub radio: String,
+    /// Zenoh link lease in milliseconds: how long a silent peer is trusted.
+    /// Must be the same on every node.
+    #[arg(long, default_value_t = 10_000, value_parser = clap::value_parser!(u64).range(100..=600_000))]
+    pub lease_ms: u64,
+    /// Extra zenoh setting KEY=JSON5, applied last, e.g.
+    /// --zenoh-cfg 'transport/link/tx/queue/congestion_control/drop/wait_before_drop=1000'.
+    #[arg(long = "zenoh-cfg", value_name = "KEY=JSON5")]
+    pub zenoh_cfg: Vec<String>,
+}
+
+impl NetArgs {
+    /// Flags to hand to a child process so it joins the same networks.
+    pub fn to_args(&self) -> Vec<String> {
+        let mut v = vec![
+            "--mission".to_string(),
+            self.mission.clone(),
+            "--plant".to_string(),
+            self.plant.clone(),
+            "--radio".to_string(),
+            self.radio.clone(),
+            "--lease-ms".to_string(),
+            self.lease_ms.to_string(),
+        ];
+        for c in &self.zenoh_cfg {
+            v.push("--zenoh-cfg".to_string());
+            v.push(c.clone());
+        }
+        v
+    }
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum LinkError {
+    #[error("invalid zenoh setting {setting:?}: {reason}")]
+    BadSetting { setting: String, reason: String },
+    #[error("cannot open zenoh session ({what}) at {endpoint}: {reason}")]
+    Open {
+        what: &'static str,
+        endpoint: String,
+        reason: String,
+    },
+    #[error("zenoh {what} failed: {reason}")]
+    Zenoh { what: &'static str, reason: String },
+}
+
+impl LinkError {
+    /// Wrap a zenoh error from a declaration or put.
+    pub fn zenoh(what: &'static str, e: impl std::fmt::Display) -> Self {
+        LinkError::Zenoh {
+            what,
+            reason: e.to_string(),
+        }
+    }
+}
+
+fn set(cfg: &mut zenoh::Config, key: &str, value: &str) -> Result<(), LinkError> {
+    cfg.insert_json5(key, value)
+        .map_err(|e| LinkError::BadSetting {
+            setting: format!("{key}={value}"),
+            reason: e.to_string(),
+        })
+}
+
+/// Build the zenoh configuration for one network.
+pub fn config(role: Role, endpoint: &str, args: &NetArgs) -> Result<zenoh::Config, LinkError> {
+    let mut cfg = zenoh::Config::default();
+    let ep = serde_json::to_string(&[endpoint]).map_err(|e| LinkError::BadSetting {
+        setting: endpoint.to_string(),
+        reason: e.to_string(),
+    })?;
+    match role {
+        Role::Router => {
+            set(&mut cfg, "mode", "\"router\"")?;
+            set(&mut cfg, "listen/endpoints", &ep)?;
+            set(&mut cfg, "connect/endpoints", "[]")?;
+        }
+        Role::Client => {
+            set(&mut cfg, "mode", "\"client\"")?;
+            set(&mut cfg, "connect/endpoints", &ep)?;
+            set(&mut cfg, "listen/endpoints", "[]")?;
+        }
+    }
+    set(&mut cfg, "scouting/multicast/enabled", "false")?;
+    set(&mut cfg, "scouting/gossip/enabled", "false")?;
+    set(&mut cfg, "scouting/delay", "0")?;
+    set(
+        &mut cfg,
+        "transport/link/tx/lease",
+        &args.lease_ms.to_string(),
+    )?;
+    // No admin space or plugins: halo nodes are libraries, not zenohd.
+    set(&mut cfg, "adminspace/enabled", "false")?;
+    for kv in &args.zenoh_cfg {
+        let (k, v) = kv.split_once('=').ok_or_else(|| LinkError::BadSetting {
+            setting: kv.clone(),
+            reason: "expected KEY=JSON5".to_string(),
+        })?;
+        set(&mut cfg, k.trim(), v.trim())?;
+    }
+    Ok(cfg)
+}
+
+/// Open a session on one network. A client retries until `patience` runs
+/// out, so processes may start in any order.
+pub async fn open(
+    what: &'static str,
+    role: Role,
+    endpoint: &str,
+    args: &NetArgs,
+    patience: Duration,
+) -> Result<zenoh::Session, LinkError> {
+    let deadline = tokio::time::Instant::now() + patience;
+    loop {
+        let cfg = config(role, endpoint, args)?;
+        match zenoh::open(cfg).await {
+            Ok(s) => return Ok(s),
+            Err(e) => {
+                if role == Role::Router || tokio::time::Instant::now() >= deadline {
+                    return Err(LinkError::Open {
+                        what,
+                        endpoint: endpoint.to_string(),
+                        reason: e.to_string(),
+                    });
+                }
+                tracing::debug!(what, endpoint, error = %e, "router not reachable yet; retrying");
+                tokio::time::sleep(Duration::from_millis(50)).await;
+            }
+        }
+    }
+}
+
+/// Counts malformed messages on one receiver and logs them without
+/// flooding: the first ten, then every hundredth.
+#[derive(Debug, Default)]
+pub struct MalformedCounter {
+    count: AtomicU64,
+}
+
+impl MalformedCounter {
+    pub const fn new() -> Self {
+        Self {
+            count: AtomicU64::new(0),
+        }
+    }
+
+    /// Record one bad message received on `key`.
+    pub fn record(&self, key: &str, err: &DecodeError) {
+        let n = self.count.fetch_add(1, Ordering::Relaxed) + 1;
+        if n <= 10 || n.is_multiple_of(100) {
+            tracing::warn!(key, count = n, error = %err, "dropped malformed message");
+        }
+    }
+
+    pub fn count(&self) -> u64 {
+        self.count.load(Ordering::Relaxed)
+    }
+}
+
+/// Resolves on Ctrl-C or SIGTERM: every process role stops cleanly on either.
+pub async fn shutdown_signal() {
+    let term = async {
+        match tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate()) {
+            Ok(mut s) => {
+                s.recv().await;
+            }
+            Err(_) => std::future::pending::<()>().await,
+        }
+    };
+    tokio::select! {
+        _ = tokio::signal::ctrl_c() => {}
+        _ = term => {}
+    }
+}
