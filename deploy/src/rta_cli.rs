@@ -3,12 +3,12 @@
 
 use anyhow::Context;
 use halo_physics::cwh::State6;
-use halo_rta::constraint::{Model, Peer, RtaState};
 use halo_rta::episode::{
     peers_of, run_attitude_episode, run_episode, AttitudeEpisode, AttitudePrimary, Episode,
     Primary, StepTimes,
 };
 use halo_rta::Rta;
+use halo_rta::{Model, Peer, RtaState};
 use halo_world::Scenario;
 use nalgebra::{UnitQuaternion, Vector3, Vector6};
 use serde::Deserialize;
@@ -155,7 +155,7 @@ pub fn help(set: &str, json_out: bool) -> anyhow::Result<ExitCode> {
         println!(
             "{}. {name} ({})",
             i + 1,
-            if *hard == halo_rta::constraint::Hardness::Hard {
+            if *hard == halo_rta::Hardness::Hard {
                 "hard"
             } else {
                 "soft"

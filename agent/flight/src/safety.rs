@@ -1,7 +1,7 @@
 //! The RTA in the flight software: its prediction model and constraint
 //! set from the scenario.
 
-use halo_rta::constraint::Model;
+use halo_rta::{Limits, Model};
 use halo_rta::{Rta, RtaError};
 use halo_world::scenario::Scenario;
 
@@ -17,6 +17,12 @@ pub fn rta_model(sc: &Scenario) -> Model {
         wheel_inertia_kgm2: sc.deputy.wheel_inertia_kgm2,
         wheel_speed_max_radps: sc.deputy.wheel_speed_max_radps,
         thermal_power: sc.thermal_power,
+        limits: Limits {
+            chief_collision_m: sc.safety.chief_collision_m,
+            deputy_collision_m: sc.safety.deputy_collision_m,
+            keep_out_m: sc.safety.keep_out_m,
+            body_rate_max_radps: sc.deputy.body_rate_max_radps,
+        },
     }
 }
 
@@ -35,7 +41,7 @@ pub fn config_json(rta: &Rta) -> String {
         "set": c.set,
         "constraints": c.constraints.iter().map(|k| serde_json::json!({
             "name": k.name,
-            "hard": k.hardness == halo_rta::constraint::Hardness::Hard,
+            "hard": k.hardness == halo_rta::Hardness::Hard,
             "enabled": k.enabled,
             "rank": k.rank,
             "params": k.params.iter().map(|p| serde_json::json!({

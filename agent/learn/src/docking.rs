@@ -28,7 +28,7 @@ use halo_flight::policy::nncs::{nncs_thrust, NNCS_ACTIONS, NNCS_HEADS};
 use halo_flight::policy::NetworkSpec;
 use halo_physics::constants::*;
 use halo_physics::cwh::{CwhStep, State6};
-use halo_rta::constraint::Model;
+use halo_rta::Model;
 use halo_rta::Rta;
 use nalgebra::Vector3;
 use rand::SeedableRng;

@@ -27,7 +27,7 @@ use halo_physics::cwh::{CwhStep, State6};
 use halo_physics::inspection::{fibonacci_points, Camera};
 use halo_physics::random::unit_z_phi;
 use halo_physics::sun::sun_hill;
-use halo_rta::constraint::Model;
+use halo_rta::Model;
 use halo_rta::{Rta, RtaError};
 use nalgebra::{UnitQuaternion, Vector3};
 use rand::{Rng, SeedableRng};

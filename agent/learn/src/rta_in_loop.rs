@@ -3,8 +3,8 @@
 
 use halo_physics::constants::THRUST_MAX_N;
 use halo_physics::cwh::State6;
-use halo_rta::constraint::RtaState;
 use halo_rta::Rta;
+use halo_rta::RtaState;
 use nalgebra::Vector3;
 
 /// The RTA in a training loop: filter `u_des` for the deputy at `x_hill`

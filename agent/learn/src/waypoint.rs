@@ -24,7 +24,7 @@ use halo_flight::policy::nncs::{
 use halo_physics::constants::*;
 use halo_physics::cwh::{CwhStep, State6};
 use halo_physics::sun::sun_hill;
-use halo_rta::constraint::Model;
+use halo_rta::Model;
 use halo_rta::Rta;
 use nalgebra::Vector3;
 use rand::{Rng, SeedableRng};

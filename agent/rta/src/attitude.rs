@@ -12,7 +12,7 @@
 //! on pointing are of relative degree 2, enforced as high-order CBFs
 //! (Xiao & Belta 2019): ψ = ḣ + k₁h ≥ 0 kept by ψ̇ + k₂ψ ≥ 0.
 
-use crate::constraint::{Model, RtaState};
+use crate::state::{Model, RtaState};
 use nalgebra::Vector3;
 
 /// Body rate relative to Hill's frame (body axes) and the drift of its derivative.
@@ -61,9 +61,9 @@ pub fn hocbf_row(
     k1: f64,
     k2: f64,
     phi: f64,
-) -> crate::constraint::Row {
+) -> crate::barrier::Row {
     let (h, h_dot, h_ddot_drift, lg) = terms;
-    crate::constraint::Row {
+    crate::barrier::Row {
         constraint: index,
         peer: None,
         h,
@@ -158,7 +158,7 @@ impl PointingLaw {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::constraint::test_support::{model, state};
+    use crate::barrier::test_support::{model, state};
     use halo_physics::attitude::{RigidBody, Wheels};
     use nalgebra::UnitQuaternion;
 

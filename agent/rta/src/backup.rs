@@ -9,7 +9,8 @@
 //!   cost: the passively safe parking orbit the fuel limit latches onto.
 
 use crate::attitude::PointingLaw;
-use crate::constraint::{AttitudeBackup, Model, RtaState};
+use crate::barrier::AttitudeBackup;
+use crate::state::{Model, RtaState};
 use nalgebra::Vector3;
 
 /// Torque of an attitude backup: the same pointing law the deputy flies,
@@ -19,7 +20,7 @@ pub fn attitude_backup_torque(b: AttitudeBackup, s: &RtaState, m: &Model) -> Vec
         inertia_kgm2: m.inertia_kgm2,
         wheel_inertia_kgm2: 1.0,
         torque_max_nm: m.torque_max_nm,
-        rate_max_radps: halo_physics::constants::BODY_RATE_MAX_RADPS,
+        rate_max_radps: m.limits.body_rate_max_radps,
         pointing_gain_per_s: 0.1,
         rate_gain_per_s: 0.5,
         w_hill_radps: Vector3::new(0.0, 0.0, m.n),
@@ -83,7 +84,7 @@ pub fn nmt_entry_cost(s: &RtaState, m: &Model) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::constraint::test_support::{model, state};
+    use crate::barrier::test_support::{model, state};
     use halo_physics::cwh::{free_drift, state6, CwhStep};
     use proptest::prelude::*;
 

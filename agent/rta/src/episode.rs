@@ -3,7 +3,8 @@
 //! the true rigid-body dynamics with reaction wheels. The harness of the
 //! safety property tests and of `halo bench rta`.
 
-use crate::constraint::{Hardness, Model, Peer, RtaState};
+use crate::barrier::Hardness;
+use crate::state::{Model, Peer, RtaState};
 use crate::{Decision, Rta, RtaError, SolverPath};
 use halo_physics::attitude::{RigidBody, WheelLimits, Wheels};
 use halo_physics::constants::WHEEL_ACCEL_MAX_RADPS2;

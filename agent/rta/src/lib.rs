@@ -22,8 +22,10 @@
 //! not, ‖u_act − u_des‖, the binding constraints with their h values, slack
 //! used, solver path and time, fallback taken.
 //!
-//! Layout: [`constraint`] (the common barrier interface, parameters and the
-//! class-κ function), [`constraints`] (one module per constraint),
+//! Layout: [`state`] (what the RTA reads: the sensed state, peers, the
+//! prediction model and the envelope), [`barrier`] (the common constraint
+//! interface, rows and the class-κ function), [`params`] (named, validated
+//! parameters), [`constraints`] (one module per constraint),
 //! [`qp`] (exact small-QP solver and the clarabel formulation),
 //! [`attitude`] (attitude kinematics and the pointing law), [`backup`]
 //! (verified backup controllers), [`sets`] (named constraint sets),
@@ -36,12 +38,16 @@
 
 pub mod attitude;
 pub mod backup;
-pub mod constraint;
+pub mod barrier;
 pub mod constraints;
 pub mod episode;
 pub mod filter;
+pub mod params;
 pub mod qp;
 pub mod sets;
+pub mod state;
 
-pub use constraint::{Alpha, Param, Peer, RtaState};
+pub use barrier::{Alpha, Barrier, Channel, Hardness};
 pub use filter::{Config, ConstraintConfig, Decision, FuelLimit, Rta, RtaError, SolverPath};
+pub use params::{Param, ParamError};
+pub use state::{Limits, Model, Peer, RtaState};

@@ -17,9 +17,9 @@
 
 use halo_physics::cwh::State6;
 use halo_physics::sun::sun_hill;
-use halo_rta::constraint::{Model, RtaState};
 use halo_rta::episode::{peers_of, run_episode, Episode, Primary};
 use halo_rta::Rta;
+use halo_rta::{Model, RtaState};
 use nalgebra::{Vector3, Vector6};
 use proptest::prelude::*;
 

@@ -5,53 +5,62 @@
 //! degree 1 in torque, one row per axis.
 
 use crate::attitude::relative_rate;
-use crate::constraint::{alpha_of, gains, Barrier, Channel, Hardness, Model, Param, Row, RtaState};
+use crate::barrier::{Channel, Constraint, Hardness, Kernel, Row, Spec};
+use crate::param_set;
+use crate::params::Gains;
+use crate::state::{Model, RtaState};
 use nalgebra::Vector3;
 
-#[derive(Debug, Clone)]
-pub struct AngularVelocity {
-    params: [Param; 5],
+static SPEC: Spec = Spec {
+    name: "angular_velocity",
+    hardness: Hardness::Soft,
+    channel: Channel::Torque,
+    help: "Keeps the body rate about each body axis (relative to Hill's frame) within ±w_max_radps, against aggressive \
+         slews. Enforced on the reaction-wheel torque. Soft.",
+};
+
+param_set! {
+    /// Parameters of [`AngularVelocity`].
+    pub struct AngularVelocityParams { @gains
+        w_max_radps: "rad/s" in [1e-4, 1.0] => "largest body rate about each body axis, relative to Hill's frame",
+        margin: "fraction" in [0.0, 0.5] => "the barrier keeps this fraction below w_max_radps (absorbs the 1 s hold of each torque)",
+    }
 }
+
+#[derive(Debug, Clone, Copy)]
+pub struct AngularVelocity;
 
 impl AngularVelocity {
-    pub fn new(w_max: f64) -> Self {
-        let [c1, c3, bias] = gains(0.5, 0.0, 0.0);
-        Self {
-            params: [
-                c1,
-                c3,
-                bias,
-                Param::new("w_max_radps", "rad/s", w_max, 1e-4, 1.0, "largest body rate about each body axis, relative to Hill's frame"),
-                Param::new("margin", "fraction", 0.1, 0.0, 0.5, "the barrier keeps this fraction below w_max_radps (absorbs the 1 s hold of each torque)"),
-            ],
-        }
+    pub fn new(w_max: f64) -> Constraint<Self> {
+        Constraint::new(
+            Self,
+            AngularVelocityParams {
+                c1: 0.5,
+                c3: 0.0,
+                bias: 0.0,
+                w_max_radps: w_max,
+                margin: 0.1,
+            },
+        )
     }
 }
 
-impl Barrier for AngularVelocity {
-    fn name(&self) -> &'static str {
-        "angular_velocity"
+impl Kernel for AngularVelocity {
+    type Params = AngularVelocityParams;
+    fn spec(&self) -> &'static Spec {
+        &SPEC
     }
-    fn hardness(&self) -> Hardness {
-        Hardness::Soft
-    }
-    fn channel(&self) -> Channel {
-        Channel::Torque
-    }
-    fn help(&self) -> &'static str {
-        "Keeps the body rate about each body axis (relative to Hill's frame) within ±w_max_radps, against aggressive \
-         slews. Enforced on the reaction-wheel torque. Soft."
-    }
-    fn params(&self) -> &[Param] {
-        &self.params
-    }
-    fn params_mut(&mut self) -> &mut [Param] {
-        &mut self.params
-    }
-    fn rows(&self, index: usize, s: &RtaState, m: &Model, out: &mut Vec<Row>) {
-        let w_max = self.params[3].value;
-        let w_keep = w_max * (1.0 - self.params[4].value);
-        let (alpha, bias) = alpha_of(&self.params);
+    fn rows(
+        &self,
+        p: &AngularVelocityParams,
+        index: usize,
+        s: &RtaState,
+        m: &Model,
+        out: &mut Vec<Row>,
+    ) {
+        let w_max = p.w_max_radps;
+        let w_keep = w_max * (1.0 - p.margin);
+        let (alpha, bias) = p.gains();
         let (w_rel, drift) = relative_rate(s, m);
         for k in 0..3 {
             let phi = w_max * w_max - w_rel[k] * w_rel[k];
@@ -81,7 +90,8 @@ impl Barrier for AngularVelocity {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::constraint::test_support::{model, state};
+    use crate::barrier::test_support::{model, state};
+    use crate::barrier::Barrier;
     use halo_physics::attitude::{RigidBody, Wheels};
     use nalgebra::UnitQuaternion;
 

@@ -5,83 +5,62 @@
 //! high-order CBF, ḧ + (k₁ + k₂)ḣ + k₁k₂h ≥ 0 (see [`crate::attitude`]).
 
 use crate::attitude::{axis_terms, hocbf_row};
-use crate::constraint::{Barrier, Channel, Hardness, Model, Param, Row, RtaState};
+use crate::barrier::{Channel, Constraint, Hardness, Kernel, Row, Spec};
+use crate::param_set;
+use crate::state::{Model, RtaState};
 use nalgebra::Vector3;
 
-#[derive(Debug, Clone)]
-pub struct AttitudeSunExclusion {
-    params: [Param; 4],
-}
-
-impl Default for AttitudeSunExclusion {
-    fn default() -> Self {
-        Self {
-            params: [
-                Param::new(
-                    "k1",
-                    "1/s",
-                    0.05,
-                    1e-4,
-                    10.0,
-                    "first high-order CBF gain (ψ = ḣ + k1·h)",
-                ),
-                Param::new(
-                    "k2",
-                    "1/s",
-                    0.2,
-                    1e-4,
-                    10.0,
-                    "second high-order CBF gain (ψ̇ + k2·ψ ≥ 0)",
-                ),
-                Param::new(
-                    "angle_deg",
-                    "deg",
-                    20.0,
-                    1.0,
-                    90.0,
-                    "smallest angle allowed between the boresight and the sun",
-                ),
-                Param::new(
-                    "margin_deg",
-                    "deg",
-                    2.0,
-                    0.0,
-                    30.0,
-                    "extra angle the barrier keeps (absorbs the 1 s hold of each torque)",
-                ),
-            ],
-        }
-    }
-}
-
-impl Barrier for AttitudeSunExclusion {
-    fn name(&self) -> &'static str {
-        "attitude_sun_exclusion"
-    }
-    fn hardness(&self) -> Hardness {
-        Hardness::Soft
-    }
-    fn channel(&self) -> Channel {
-        Channel::Torque
-    }
-    fn help(&self) -> &'static str {
-        "Keeps the camera boresight at least angle_deg away from the sun so the sensor is never blinded. The angle \
+static SPEC: Spec = Spec {
+    name: "attitude_sun_exclusion",
+    hardness: Hardness::Soft,
+    channel: Channel::Torque,
+    help: "Keeps the camera boresight at least angle_deg away from the sun so the sensor is never blinded. The angle \
          responds to torque only through the body rate (relative degree 2), so the filter keeps the angle and its rate \
-         of closure jointly in bounds (high-order barrier with gains k1, k2). Soft."
+         of closure jointly in bounds (high-order barrier with gains k1, k2). Soft.",
+};
+
+param_set! {
+    /// Parameters of [`AttitudeSunExclusion`].
+    pub struct SunExclusionParams {
+        k1: "1/s" in [1e-4, 10.0] => "first high-order CBF gain (ψ = ḣ + k1·h)",
+        k2: "1/s" in [1e-4, 10.0] => "second high-order CBF gain (ψ̇ + k2·ψ ≥ 0)",
+        angle_deg: "deg" in [1.0, 90.0] => "smallest angle allowed between the boresight and the sun",
+        margin_deg: "deg" in [0.0, 30.0] => "extra angle the barrier keeps (absorbs the 1 s hold of each torque)",
     }
-    fn params(&self) -> &[Param] {
-        &self.params
+}
+
+#[derive(Debug, Clone, Copy)]
+pub struct AttitudeSunExclusion;
+
+impl AttitudeSunExclusion {
+    pub fn new() -> Constraint<Self> {
+        Constraint::new(
+            Self,
+            SunExclusionParams {
+                k1: 0.05,
+                k2: 0.2,
+                angle_deg: 20.0,
+                margin_deg: 2.0,
+            },
+        )
     }
-    fn params_mut(&mut self) -> &mut [Param] {
-        &mut self.params
+}
+
+impl Kernel for AttitudeSunExclusion {
+    type Params = SunExclusionParams;
+    fn spec(&self) -> &'static Spec {
+        &SPEC
     }
-    fn rows(&self, index: usize, s: &RtaState, m: &Model, out: &mut Vec<Row>) {
-        let (k1, k2, angle) = (
-            self.params[0].value,
-            self.params[1].value,
-            self.params[2].value.to_radians(),
-        );
-        let keep = angle + self.params[3].value.to_radians();
+    fn rows(
+        &self,
+        p: &SunExclusionParams,
+        index: usize,
+        s: &RtaState,
+        m: &Model,
+        out: &mut Vec<Row>,
+    ) {
+        let (k1, k2, angle) = (p.k1, p.k2, p.angle_deg.to_radians());
+        let keep = angle + p.margin_deg.to_radians();
         let w_sun = Vector3::new(0.0, 0.0, -m.n);
         let terms = axis_terms(s, m, &Vector3::x(), &s.sun_hill, &w_sun, keep.cos(), -1.0);
         let b = s.q_body_to_hill * Vector3::x();
@@ -93,13 +72,14 @@ impl Barrier for AttitudeSunExclusion {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::constraint::test_support::{model, state};
+    use crate::barrier::test_support::{model, state};
+    use crate::barrier::Barrier;
     use nalgebra::UnitQuaternion;
 
     #[test]
     fn h_and_phi_at_known_attitudes() {
         let m = model();
-        let c = AttitudeSunExclusion::default();
+        let c = AttitudeSunExclusion::new();
         let mut s = state([50.0, 0.0, 0.0], [0.0; 3]);
         s.sun_hill = Vector3::x();
         // Boresight 90° from the sun, at rest in Hill's frame.

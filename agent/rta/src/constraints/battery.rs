@@ -7,8 +7,9 @@
 //! panel at the sun until the charge is `hysteresis` above the minimum.
 
 use crate::attitude::sun_over_horizon;
-use crate::constraint::AttitudeBackup;
-use crate::constraint::{Barrier, Channel, Hardness, Model, Param, Row, RtaState};
+use crate::barrier::{AttitudeBackup, Channel, Constraint, Hardness, Kernel, Row, Spec};
+use crate::param_set;
+use crate::state::{Model, RtaState};
 use nalgebra::Vector3;
 
 /// Samples of the prediction over the horizon.
@@ -17,30 +18,45 @@ const PREDICTION_STEPS: usize = 60;
 /// α of a monitoring row: always satisfied, never binding.
 const MONITOR_ONLY: f64 = 1e9;
 
-#[derive(Debug, Clone)]
-pub struct Battery {
-    params: [Param; 3],
-}
+static SPEC: Spec = Spec {
+    name: "battery",
+    hardness: Hardness::Soft,
+    channel: Channel::Torque,
+    help: "Keeps the battery above min_charge of its capacity. The filter predicts the charge horizon_s ahead from the solar \
+         panel's illumination and the load; if it would run low, it points the panel (body +z) at the sun (switching \
+         backup) until the charge is hysteresis above the minimum. Soft.",
+};
 
-impl Default for Battery {
-    fn default() -> Self {
-        Self {
-            params: [
-                Param::new("min_charge", "fraction", 0.3, 0.0, 1.0, "lowest battery state of charge allowed"),
-                Param::new("horizon_s", "s", 1800.0, 10.0, 50_000.0, "how far ahead the charge is predicted"),
-                Param::new("hysteresis", "fraction", 0.05, 0.0, 0.5, "how far above min_charge the battery must recharge before the panel may turn away"),
-            ],
-        }
+param_set! {
+    /// Parameters of [`Battery`].
+    pub struct BatteryParams {
+        min_charge: "fraction" in [0.0, 1.0] => "lowest battery state of charge allowed",
+        horizon_s: "s" in [10.0, 50_000.0] => "how far ahead the charge is predicted",
+        hysteresis: "fraction" in [0.0, 0.5] => "how far above min_charge the battery must recharge before the panel may turn away",
     }
 }
 
+#[derive(Debug, Clone, Copy)]
+pub struct Battery;
+
 impl Battery {
+    pub fn new() -> Constraint<Self> {
+        Constraint::new(
+            Self,
+            BatteryParams {
+                min_charge: 0.3,
+                horizon_s: 1800.0,
+                hysteresis: 0.05,
+            },
+        )
+    }
+
     /// Lowest charge (J) over the horizon with the attitude held in Hill's frame.
-    pub fn predicted_min(&self, s: &RtaState, m: &Model) -> f64 {
+    pub fn predicted_min(p: &BatteryParams, s: &RtaState, m: &Model) -> f64 {
         let tp = &m.thermal_power;
         let panel = s.q_body_to_hill * Vector3::z();
         let (mut e, mut low) = (s.battery_j, s.battery_j);
-        for (dt, sun) in sun_over_horizon(s, m, self.params[1].value, PREDICTION_STEPS) {
+        for (dt, sun) in sun_over_horizon(s, m, p.horizon_s, PREDICTION_STEPS) {
             e = (e + tp.power_balance(&panel, &sun) * dt).clamp(0.0, s.battery_capacity_j);
             low = low.min(e);
         }
@@ -48,29 +64,13 @@ impl Battery {
     }
 }
 
-impl Barrier for Battery {
-    fn name(&self) -> &'static str {
-        "battery"
+impl Kernel for Battery {
+    type Params = BatteryParams;
+    fn spec(&self) -> &'static Spec {
+        &SPEC
     }
-    fn hardness(&self) -> Hardness {
-        Hardness::Soft
-    }
-    fn channel(&self) -> Channel {
-        Channel::Torque
-    }
-    fn help(&self) -> &'static str {
-        "Keeps the battery above min_charge of its capacity. The filter predicts the charge horizon_s ahead from the solar \
-         panel's illumination and the load; if it would run low, it points the panel (body +z) at the sun (switching \
-         backup) until the charge is hysteresis above the minimum. Soft."
-    }
-    fn params(&self) -> &[Param] {
-        &self.params
-    }
-    fn params_mut(&mut self) -> &mut [Param] {
-        &mut self.params
-    }
-    fn rows(&self, index: usize, s: &RtaState, _m: &Model, out: &mut Vec<Row>) {
-        let phi = s.battery_j / s.battery_capacity_j.max(1.0) - self.params[0].value;
+    fn rows(&self, p: &BatteryParams, index: usize, s: &RtaState, _m: &Model, out: &mut Vec<Row>) {
+        let phi = s.battery_j / s.battery_capacity_j.max(1.0) - p.min_charge;
         out.push(Row {
             constraint: index,
             peer: None,
@@ -81,11 +81,17 @@ impl Barrier for Battery {
             alpha: MONITOR_ONLY,
         });
     }
-    fn switch(&self, s: &RtaState, m: &Model, latched: bool) -> Option<AttitudeBackup> {
+    fn switch(
+        &self,
+        p: &BatteryParams,
+        s: &RtaState,
+        m: &Model,
+        latched: bool,
+    ) -> Option<AttitudeBackup> {
         let cap = s.battery_capacity_j.max(1.0);
-        let (min, hyst) = (self.params[0].value, self.params[2].value);
+        let (min, hyst) = (p.min_charge, p.hysteresis);
         // Release only once recharged above the hysteresis band and clear over the horizon.
-        let predicted_low = self.predicted_min(s, m) < min * cap;
+        let predicted_low = Self::predicted_min(p, s, m) < min * cap;
         let low = predicted_low || (latched && s.battery_j < (min + hyst) * cap);
         low.then_some(AttitudeBackup::AxisToSun(Vector3::z()))
     }
@@ -94,18 +100,19 @@ impl Barrier for Battery {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::constraint::test_support::{model, state};
+    use crate::barrier::test_support::{model, state};
+    use crate::barrier::Barrier;
 
     #[test]
     fn switches_before_the_battery_runs_low_and_releases_with_hysteresis() {
         let m = model();
-        let c = Battery::default();
+        let c = Battery::new();
         let mut s = state([50.0, 0.0, 0.0], [0.0; 3]);
         // Panel (body +z) edge-on to the sun: the 8 W load drains 14 400 J in 1800 s.
         s.sun_hill = Vector3::x();
         s.battery_capacity_j = 360_000.0;
         s.battery_j = 0.3 * 360_000.0 + 10_000.0;
-        assert!(c.predicted_min(&s, &m) < 0.3 * 360_000.0);
+        assert!(Battery::predicted_min(&c.p, &s, &m) < 0.3 * 360_000.0);
         assert_eq!(
             c.switch(&s, &m, false),
             Some(AttitudeBackup::AxisToSun(Vector3::z()))

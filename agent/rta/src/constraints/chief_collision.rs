@@ -4,56 +4,49 @@
 //! h = √(2·a_max·(‖p‖ − r)) + p̂·v   (inside r: −√(2·a_max·(r − ‖p‖)) + p̂·v)
 //! ∇ₚh = a_max/√(2a_max|‖p‖−r|)·p̂ + (v − (p̂·v)p̂)/‖p‖,  ∇ᵥh = p̂.
 
-use super::{collision_params, signed_sqrt, unit};
-use crate::constraint::{row, Barrier, Hardness, Model, Param, Row, RtaState};
+use super::{signed_sqrt, unit, CollisionParams};
+use crate::barrier::{row, Channel, Constraint, Hardness, Kernel, Row, Spec};
+use crate::params::Gains;
+use crate::state::{Model, RtaState};
 
-#[derive(Debug, Clone)]
-pub struct ChiefCollision {
-    params: [Param; 6],
-}
+static SPEC: Spec = Spec {
+    name: "chief_collision",
+    hardness: Hardness::Hard,
+    channel: Channel::Thrust,
+    help: "Keeps the deputy outside radius_m of the chief's centre. The barrier is the speed toward the chief the deputy \
+         could still cancel by braking at a_max_mps2 before reaching radius_m; the filter removes just enough of the \
+         commanded thrust to keep it non-negative. Hard: never relaxed, cannot be disabled.",
+};
+
+#[derive(Debug, Clone, Copy)]
+pub struct ChiefCollision;
 
 impl ChiefCollision {
-    /// With a safety margin added to the radius the barrier keeps.
-    pub fn with_margin(a_max: f64, margin_m: f64) -> Self {
-        Self {
-            params: collision_params(
-                a_max,
-                margin_m,
-                "centre-to-centre collision distance (chief radius + deputy radius)",
-                "braking acceleration assumed available",
-            ),
-        }
+    /// Keep `radius_m` (+ `margin_m`) from the chief's centre, assuming
+    /// braking at `a_max`.
+    pub fn with_margin(radius_m: f64, a_max: f64, margin_m: f64) -> Constraint<Self> {
+        Constraint::new(Self, CollisionParams::new(radius_m, a_max, margin_m))
     }
 
-    pub fn new(a_max: f64) -> Self {
-        Self::with_margin(a_max, 0.0)
+    pub fn new(radius_m: f64, a_max: f64) -> Constraint<Self> {
+        Self::with_margin(radius_m, a_max, 0.0)
     }
 }
 
-impl Barrier for ChiefCollision {
-    fn name(&self) -> &'static str {
-        "chief_collision"
+impl Kernel for ChiefCollision {
+    type Params = CollisionParams;
+    fn spec(&self) -> &'static Spec {
+        &SPEC
     }
-    fn hardness(&self) -> Hardness {
-        Hardness::Hard
-    }
-    fn help(&self) -> &'static str {
-        "Keeps the deputy outside radius_m of the chief's centre. The barrier is the speed toward the chief the deputy \
-         could still cancel by braking at a_max_mps2 before reaching radius_m; the filter removes just enough of the \
-         commanded thrust to keep it non-negative. Hard: never relaxed, cannot be disabled."
-    }
-    fn params(&self) -> &[Param] {
-        &self.params
-    }
-    fn params_mut(&mut self) -> &mut [Param] {
-        &mut self.params
-    }
-    fn rows(&self, index: usize, s: &RtaState, m: &Model, out: &mut Vec<Row>) {
-        let (radius, a, margin) = (
-            self.params[3].value,
-            self.params[4].value,
-            self.params[5].value,
-        );
+    fn rows(
+        &self,
+        prm: &CollisionParams,
+        index: usize,
+        s: &RtaState,
+        m: &Model,
+        out: &mut Vec<Row>,
+    ) {
+        let (radius, a, margin) = (prm.radius_m, prm.a_max_mps2, prm.margin_m);
         let (p, v) = (&s.r_hill_m, &s.v_hill_mps);
         let (ph, r) = unit(p);
         let (root, droot) = signed_sqrt(2.0 * a, r - radius - margin);
@@ -66,7 +59,7 @@ impl Barrier for ChiefCollision {
             (&dh_dp, &ph),
             s,
             m,
-            &self.params,
+            prm.gains(),
         ));
     }
 }
@@ -74,12 +67,12 @@ impl Barrier for ChiefCollision {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::constraint::test_support::*;
+    use crate::barrier::test_support::*;
 
     #[test]
     fn h_at_known_states() {
         let m = model();
-        let c = ChiefCollision::new(0.07812);
+        let c = ChiefCollision::new(10.0, 0.07812);
         // At rest 60 m out: √(2·0.07812·50).
         let h = h_at(&c, &state([60.0, 0.0, 0.0], [0.0; 3]), &m).unwrap();
         assert!((h - (2.0f64 * 0.07812 * 50.0).sqrt()).abs() < 1e-12);
@@ -98,7 +91,7 @@ mod tests {
     #[test]
     fn gradient_matches_finite_differences() {
         let m = model();
-        let c = ChiefCollision::new(0.07812);
+        let c = ChiefCollision::new(10.0, 0.07812);
         for (p, v) in [
             ([60.0, 10.0, -5.0], [0.1, -0.3, 0.05]),
             ([12.0, -3.0, 4.0], [-0.2, 0.1, 0.0]),

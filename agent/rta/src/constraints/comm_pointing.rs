@@ -6,71 +6,76 @@
 //! 2: high-order CBF as for the sun exclusion.
 
 use crate::attitude::{axis_terms, hocbf_row};
-use crate::constraint::{Barrier, Channel, Hardness, Model, Param, Row, RtaState};
+use crate::barrier::{Channel, Constraint, Hardness, Kernel, Row, Spec};
+use crate::param_set;
+use crate::state::{Model, RtaState};
 use nalgebra::Vector3;
 
-#[derive(Debug, Clone)]
-pub struct CommPointing {
-    params: [Param; 6],
-}
+static SPEC: Spec = Spec {
+    name: "comm_pointing",
+    hardness: Hardness::Soft,
+    channel: Channel::Torque,
+    help: "During each scheduled ground-contact window (first_window_s, then every period_s, for window_s) keeps the \
+         antenna (body +y) within half_angle_deg of nadir. The camera may keep pointing at the chief: the filter uses \
+         the free roll about the boresight first. Soft.",
+};
 
-impl Default for CommPointing {
-    fn default() -> Self {
-        Self {
-            params: [
-                Param::new("k1", "1/s", 0.05, 1e-4, 10.0, "first high-order CBF gain"),
-                Param::new("k2", "1/s", 0.2, 1e-4, 10.0, "second high-order CBF gain"),
-                Param::new("half_angle_deg", "deg", 30.0, 1.0, 90.0, "largest angle between the antenna and the ground direction during a window"),
-                Param::new("first_window_s", "s", 2000.0, 0.0, 1e7, "start of the first contact window (mission time)"),
-                Param::new("window_s", "s", 0.0, 0.0, 1e7, "length of each contact window (0: no windows, the default; the operator schedules them)"),
-                Param::new("period_s", "s", 6118.0, 1.0, 1e7, "time between window starts"),
-            ],
-        }
+param_set! {
+    /// Parameters of [`CommPointing`].
+    pub struct CommPointingParams {
+        k1: "1/s" in [1e-4, 10.0] => "first high-order CBF gain",
+        k2: "1/s" in [1e-4, 10.0] => "second high-order CBF gain",
+        half_angle_deg: "deg" in [1.0, 90.0] => "largest angle between the antenna and the ground direction during a window",
+        first_window_s: "s" in [0.0, 1e7] => "start of the first contact window (mission time)",
+        window_s: "s" in [0.0, 1e7] => "length of each contact window (0: no windows, the default; the operator schedules them)",
+        period_s: "s" in [1.0, 1e7] => "time between window starts",
     }
 }
 
-impl CommPointing {
+impl CommPointingParams {
     /// Is `t_s` inside a contact window?
     pub fn in_window(&self, t_s: f64) -> bool {
-        let (start, len, period) = (
-            self.params[3].value,
-            self.params[4].value,
-            self.params[5].value,
-        );
+        let (start, len, period) = (self.first_window_s, self.window_s, self.period_s);
         t_s >= start && len > 0.0 && (t_s - start).rem_euclid(period) < len
     }
 }
 
-impl Barrier for CommPointing {
-    fn name(&self) -> &'static str {
-        "comm_pointing"
+#[derive(Debug, Clone, Copy)]
+pub struct CommPointing;
+
+impl CommPointing {
+    pub fn new() -> Constraint<Self> {
+        Constraint::new(
+            Self,
+            CommPointingParams {
+                k1: 0.05,
+                k2: 0.2,
+                half_angle_deg: 30.0,
+                first_window_s: 2000.0,
+                window_s: 0.0,
+                period_s: 6118.0,
+            },
+        )
     }
-    fn hardness(&self) -> Hardness {
-        Hardness::Soft
+}
+
+impl Kernel for CommPointing {
+    type Params = CommPointingParams;
+    fn spec(&self) -> &'static Spec {
+        &SPEC
     }
-    fn channel(&self) -> Channel {
-        Channel::Torque
-    }
-    fn help(&self) -> &'static str {
-        "During each scheduled ground-contact window (first_window_s, then every period_s, for window_s) keeps the \
-         antenna (body +y) within half_angle_deg of nadir. The camera may keep pointing at the chief: the filter uses \
-         the free roll about the boresight first. Soft."
-    }
-    fn params(&self) -> &[Param] {
-        &self.params
-    }
-    fn params_mut(&mut self) -> &mut [Param] {
-        &mut self.params
-    }
-    fn rows(&self, index: usize, s: &RtaState, m: &Model, out: &mut Vec<Row>) {
-        if !self.in_window(s.t_s) {
+    fn rows(
+        &self,
+        p: &CommPointingParams,
+        index: usize,
+        s: &RtaState,
+        m: &Model,
+        out: &mut Vec<Row>,
+    ) {
+        if !p.in_window(s.t_s) {
             return;
         }
-        let (k1, k2, angle) = (
-            self.params[0].value,
-            self.params[1].value,
-            self.params[2].value.to_radians(),
-        );
+        let (k1, k2, angle) = (p.k1, p.k2, p.half_angle_deg.to_radians());
         let nadir = -Vector3::x();
         let terms = axis_terms(
             s,
@@ -90,23 +95,24 @@ impl Barrier for CommPointing {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::constraint::test_support::{model, state};
+    use crate::barrier::test_support::{model, state};
+    use crate::barrier::Barrier;
 
     #[test]
     fn rows_only_inside_scheduled_windows() {
         let m = model();
-        let mut c = CommPointing::default();
+        let mut c = CommPointing::new();
         let mut rows = Vec::new();
         c.rows(0, &state([50.0, 0.0, 0.0], [0.0; 3]), &m, &mut rows);
         assert!(rows.is_empty(), "no windows by default");
         c.set_param("window_s", 300.0).unwrap();
         assert!(
-            !c.in_window(1999.0)
-                && c.in_window(2000.0)
-                && c.in_window(2299.0)
-                && !c.in_window(2300.0)
+            !c.p.in_window(1999.0)
+                && c.p.in_window(2000.0)
+                && c.p.in_window(2299.0)
+                && !c.p.in_window(2300.0)
         );
-        assert!(c.in_window(2000.0 + 6118.0 + 10.0));
+        assert!(c.p.in_window(2000.0 + 6118.0 + 10.0));
         let mut s = state([50.0, 0.0, 0.0], [0.0; 3]);
         s.t_s = 2100.0;
         // Antenna (body +y) turned onto nadir (−x): satisfied with margin.

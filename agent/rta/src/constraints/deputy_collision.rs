@@ -6,57 +6,43 @@
 //! radio link to that neighbour is lost. A cooperating pair splits the
 //! barrier condition: each enforces half of the drift term and of α(h).
 
-use super::{collision_params, signed_sqrt, unit};
-use crate::constraint::{Barrier, Hardness, Model, Param, Row, RtaState};
+use super::{signed_sqrt, unit, CollisionParams};
+use crate::barrier::{Channel, Constraint, Hardness, Kernel, Row, Spec};
+use crate::params::Gains;
+use crate::state::{Model, RtaState};
 
-#[derive(Debug, Clone)]
-pub struct DeputyCollision {
-    params: [Param; 6],
-}
+static SPEC: Spec = Spec {
+    name: "deputy_collision",
+    hardness: Hardness::Hard,
+    channel: Channel::Thrust,
+    help: "Keeps radius_m between this deputy and every neighbour its relative-navigation sensor sees (no radio needed). \
+         The barrier is the closing speed that braking can still cancel: with a cooperating neighbour both brake (4·a_max), \
+         otherwise only this deputy does (2·a_max). Hard: never relaxed, cannot be disabled.",
+};
+
+#[derive(Debug, Clone, Copy)]
+pub struct DeputyCollision;
 
 impl DeputyCollision {
-    /// With a safety margin added to the radius the barrier keeps.
-    pub fn with_margin(a_max: f64, margin_m: f64) -> Self {
-        Self {
-            params: collision_params(
-                a_max,
-                margin_m,
-                "centre-to-centre collision distance between two deputies",
-                "braking acceleration assumed available to each deputy",
-            ),
-        }
+    /// Keep `radius_m` (+ `margin_m`) from every sensed neighbour, assuming
+    /// braking at `a_max` each.
+    pub fn with_margin(radius_m: f64, a_max: f64, margin_m: f64) -> Constraint<Self> {
+        Constraint::new(Self, CollisionParams::new(radius_m, a_max, margin_m))
     }
 
-    pub fn new(a_max: f64) -> Self {
-        Self::with_margin(a_max, 0.0)
+    pub fn new(radius_m: f64, a_max: f64) -> Constraint<Self> {
+        Self::with_margin(radius_m, a_max, 0.0)
     }
 }
 
-impl Barrier for DeputyCollision {
-    fn name(&self) -> &'static str {
-        "deputy_collision"
+impl Kernel for DeputyCollision {
+    type Params = CollisionParams;
+    fn spec(&self) -> &'static Spec {
+        &SPEC
     }
-    fn hardness(&self) -> Hardness {
-        Hardness::Hard
-    }
-    fn help(&self) -> &'static str {
-        "Keeps radius_m between this deputy and every neighbour its relative-navigation sensor sees (no radio needed). \
-         The barrier is the closing speed that braking can still cancel: with a cooperating neighbour both brake (4·a_max), \
-         otherwise only this deputy does (2·a_max). Hard: never relaxed, cannot be disabled."
-    }
-    fn params(&self) -> &[Param] {
-        &self.params
-    }
-    fn params_mut(&mut self) -> &mut [Param] {
-        &mut self.params
-    }
-    fn rows(&self, index: usize, s: &RtaState, m: &Model, out: &mut Vec<Row>) {
-        let (radius, a, margin) = (
-            self.params[3].value,
-            self.params[4].value,
-            self.params[5].value,
-        );
-        let (alpha, bias) = crate::constraint::alpha_of(&self.params);
+    fn rows(&self, p: &CollisionParams, index: usize, s: &RtaState, m: &Model, out: &mut Vec<Row>) {
+        let (radius, a, margin) = (p.radius_m, p.a_max_mps2, p.margin_m);
+        let (alpha, bias) = p.gains();
         for peer in &s.peers {
             let dp = s.r_hill_m - peer.r_hill_m;
             let dv = s.v_hill_mps - peer.v_hill_mps;
@@ -91,8 +77,9 @@ impl Barrier for DeputyCollision {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::constraint::test_support::*;
-    use crate::constraint::Peer;
+    use crate::barrier::test_support::*;
+    use crate::barrier::Barrier;
+    use crate::state::Peer;
     use nalgebra::Vector3;
 
     fn with_peer(coop: bool) -> RtaState {
@@ -109,7 +96,7 @@ mod tests {
     #[test]
     fn factor_is_4_with_a_cooperating_peer_and_2_otherwise() {
         let m = model();
-        let c = DeputyCollision::new(0.07812);
+        let c = DeputyCollision::new(10.0, 0.07812);
         let mut s = state([30.0, 0.0, 0.0], [0.0; 3]);
         s.peers.push(Peer {
             id: 2,
@@ -127,7 +114,7 @@ mod tests {
     #[test]
     fn gradient_matches_finite_differences() {
         let m = model();
-        let c = DeputyCollision::new(0.07812);
+        let c = DeputyCollision::new(10.0, 0.07812);
         check_gradient(&c, &with_peer(false), &m, 1e-5);
         // Cooperating: same gradient, half the drift and α in the row.
         let mut coop = Vec::new();
@@ -155,7 +142,7 @@ mod tests {
     #[test]
     fn no_neighbours_no_rows() {
         let mut rows = Vec::new();
-        DeputyCollision::new(0.07812).rows(
+        DeputyCollision::new(10.0, 0.07812).rows(
             0,
             &state([50.0, 0.0, 0.0], [0.0; 3]),
             &model(),

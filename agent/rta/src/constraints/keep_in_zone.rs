@@ -4,61 +4,52 @@
 //! ∇ₚh = −a_max/√(2a_max|r_max−‖p‖|)·p̂ − (v − (p̂·v)p̂)/‖p‖,  ∇ᵥh = −p̂.
 
 use super::{signed_sqrt, unit};
-use crate::constraint::{gains, row, Barrier, Hardness, Model, Param, Row, RtaState};
+use crate::barrier::{row, Channel, Constraint, Hardness, Kernel, Row, Spec};
+use crate::param_set;
+use crate::params::Gains;
+use crate::state::{Model, RtaState};
 
-#[derive(Debug, Clone)]
-pub struct KeepInZone {
-    params: [Param; 5],
+static SPEC: Spec = Spec {
+    name: "keep_in_zone",
+    hardness: Hardness::Soft,
+    channel: Channel::Thrust,
+    help: "Keeps the deputy within r_max_m of the chief: the outward speed must stay below what braking at a_max_mps2 can \
+         cancel before the boundary. Soft: relaxed (with slack) only if a higher-priority constraint requires it.",
+};
+
+param_set! {
+    /// Parameters of [`KeepInZone`].
+    pub struct KeepInParams { @gains
+        r_max_m: "m" in [20.0, 1e5] => "maximum distance from the chief",
+        a_max_mps2: "m/s²" in [1e-4, 1.0] => "braking acceleration assumed available",
+    }
 }
+
+#[derive(Debug, Clone, Copy)]
+pub struct KeepInZone;
 
 impl KeepInZone {
-    pub fn new(a_max: f64) -> Self {
-        let [c1, c3, bias] = gains(0.01, 0.001, -1e-3);
-        Self {
-            params: [
-                c1,
-                c3,
-                bias,
-                Param::new(
-                    "r_max_m",
-                    "m",
-                    1000.0,
-                    20.0,
-                    1e5,
-                    "maximum distance from the chief",
-                ),
-                Param::new(
-                    "a_max_mps2",
-                    "m/s²",
-                    a_max,
-                    1e-4,
-                    1.0,
-                    "braking acceleration assumed available",
-                ),
-            ],
-        }
+    pub fn new(a_max: f64) -> Constraint<Self> {
+        Constraint::new(
+            Self,
+            KeepInParams {
+                c1: 0.01,
+                c3: 0.001,
+                bias: -1e-3,
+                r_max_m: 1000.0,
+                a_max_mps2: a_max,
+            },
+        )
     }
 }
 
-impl Barrier for KeepInZone {
-    fn name(&self) -> &'static str {
-        "keep_in_zone"
+impl Kernel for KeepInZone {
+    type Params = KeepInParams;
+    fn spec(&self) -> &'static Spec {
+        &SPEC
     }
-    fn hardness(&self) -> Hardness {
-        Hardness::Soft
-    }
-    fn help(&self) -> &'static str {
-        "Keeps the deputy within r_max_m of the chief: the outward speed must stay below what braking at a_max_mps2 can \
-         cancel before the boundary. Soft: relaxed (with slack) only if a higher-priority constraint requires it."
-    }
-    fn params(&self) -> &[Param] {
-        &self.params
-    }
-    fn params_mut(&mut self) -> &mut [Param] {
-        &mut self.params
-    }
-    fn rows(&self, index: usize, s: &RtaState, m: &Model, out: &mut Vec<Row>) {
-        let (r_max, a) = (self.params[3].value, self.params[4].value);
+    fn rows(&self, prm: &KeepInParams, index: usize, s: &RtaState, m: &Model, out: &mut Vec<Row>) {
+        let (r_max, a) = (prm.r_max_m, prm.a_max_mps2);
         let (p, v) = (&s.r_hill_m, &s.v_hill_mps);
         let (ph, r) = unit(p);
         let (root, droot) = signed_sqrt(2.0 * a, r_max - r);
@@ -71,7 +62,7 @@ impl Barrier for KeepInZone {
             (&dh_dp, &(-ph)),
             s,
             m,
-            &self.params,
+            prm.gains(),
         ));
     }
 }
@@ -79,7 +70,7 @@ impl Barrier for KeepInZone {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::constraint::test_support::*;
+    use crate::barrier::test_support::*;
 
     #[test]
     fn h_at_known_states_and_gradient() {

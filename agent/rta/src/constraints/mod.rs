@@ -17,26 +17,32 @@ pub mod sun_keep_out;
 pub mod temperature;
 pub mod velocity_limit;
 
-use crate::constraint::{gains, Param};
+use crate::param_set;
 use nalgebra::Vector3;
 
-/// Parameters shared by the collision barriers: α gains, radius, braking
-/// authority and the margin kept beyond the radius.
-pub(crate) fn collision_params(
-    a_max: f64,
-    margin_m: f64,
-    radius_doc: &'static str,
-    a_doc: &'static str,
-) -> [Param; 6] {
-    let [c1, c3, bias] = gains(0.01, 0.001, 0.0);
-    [
-        c1,
-        c3,
-        bias,
-        Param::new("radius_m", "m", halo_physics::constants::COLLISION_DISTANCE_M, 1.0, 1000.0, radius_doc),
-        Param::new("a_max_mps2", "m/s²", a_max, 1e-4, 1.0, a_doc),
-        Param::new("margin_m", "m", margin_m, 0.0, 100.0, "extra distance the barrier keeps beyond radius_m (absorbs the 1 s hold of each command)"),
-    ]
+param_set! {
+    /// Parameters of the collision barriers ([`chief_collision`],
+    /// [`deputy_collision`]): α gains, radius, braking authority and the
+    /// margin kept beyond the radius.
+    pub struct CollisionParams { @gains
+        radius_m: "m" in [1.0, 1000.0] => "centre-to-centre collision distance (the two bodies' radii together)",
+        a_max_mps2: "m/s²" in [1e-4, 1.0] => "braking acceleration assumed available to each deputy",
+        margin_m: "m" in [0.0, 100.0] => "extra distance the barrier keeps beyond radius_m (absorbs the 1 s hold of each command)",
+    }
+}
+
+impl CollisionParams {
+    /// The reference gains (c1 = 0.01, c3 = 0.001, no bias).
+    pub fn new(radius_m: f64, a_max_mps2: f64, margin_m: f64) -> Self {
+        Self {
+            c1: 0.01,
+            c3: 0.001,
+            bias: 0.0,
+            radius_m,
+            a_max_mps2,
+            margin_m,
+        }
+    }
 }
 
 /// √(2a·d) with the sign of d, and its derivative w.r.t. d. Used by the

@@ -6,50 +6,64 @@
 //! (Φ_rrᵀû_k, Φ_rvᵀû_k), û_k the unit drifted position. The Φ blocks are
 //! tabulated once per (n, horizon).
 
-use crate::constraint::{gains, row, Barrier, Hardness, Model, Param, Row, RtaState};
+use crate::barrier::{row, Channel, Constraint, Hardness, Kernel, Row, Spec};
+use crate::param_set;
+use crate::params::Gains;
+use crate::state::{Model, RtaState};
 use halo_physics::cwh::phi;
 use nalgebra::{Matrix3, Vector3};
 
-/// What the free-drift barriers share: their parameters (α gains, the
-/// distance to keep, the horizon sampling) and the CWH position blocks
-/// Φ_rr(kΔt), Φ_rv(kΔt), k = 1..N, tabulated for that horizon.
+static SPEC: Spec = Spec {
+    name: "passively_safe",
+    hardness: Hardness::Soft,
+    channel: Channel::Thrust,
+    help: "If every thruster failed right now, the deputy's natural drift would stay radius_m from the chief for the next \
+         horizon_steps × step_s seconds. The filter checks the closed-form CWH drift at each sample and keeps the closest \
+         approach outside the radius. Soft.",
+};
+
+param_set! {
+    /// Parameters of [`PassivelySafe`] and
+    /// [`super::passively_safe_peer::PassivelySafePeer`].
+    pub struct DriftParams { @gains
+        radius_m: "m" in [1.0, 1000.0] => "distance the free drift must keep (from the chief's centre, or between the pair's centres)",
+        horizon_steps: "steps" in [1.0, 10_000.0] => "number of drift samples checked",
+        step_s: "s" in [0.1, 600.0] => "time between drift samples",
+    }
+}
+
+impl DriftParams {
+    /// The reference gains and horizon (100 samples, 1 s apart) at `radius_m`.
+    pub fn new(radius_m: f64) -> Self {
+        Self {
+            c1: 0.01,
+            c3: 0.001,
+            bias: 0.0,
+            radius_m,
+            horizon_steps: 100.0,
+            step_s: 1.0,
+        }
+    }
+}
+
+/// The closed-form free drift over the horizon: Φ_rr, Φ_rv at each sample.
 #[derive(Debug, Clone)]
 pub(crate) struct FreeDrift {
-    pub(crate) params: [Param; 6],
     n: f64,
     table: Vec<(Matrix3<f64>, Matrix3<f64>)>,
 }
 
 impl FreeDrift {
-    pub(crate) fn new(n: f64, radius_doc: &'static str) -> Self {
-        let [c1, c3, bias] = gains(0.01, 0.001, 0.0);
-        let mut d = Self {
-            params: [
-                c1,
-                c3,
-                bias,
-                Param::new("radius_m", "m", 10.0, 1.0, 1000.0, radius_doc),
-                Param::new(
-                    "horizon_steps",
-                    "steps",
-                    100.0,
-                    1.0,
-                    10_000.0,
-                    "number of drift samples checked",
-                ),
-                Param::new("step_s", "s", 1.0, 0.1, 600.0, "time between drift samples"),
-            ],
+    pub(crate) fn new(n: f64) -> Self {
+        Self {
             n,
             table: Vec::new(),
-        };
-        d.rebuild();
-        d
+        }
     }
 
-    /// Re-tabulate after the horizon parameters changed.
-    pub(crate) fn rebuild(&mut self) {
-        let steps = self.params[4].value.round() as usize;
-        let dt = self.params[5].value;
+    pub(crate) fn rebuild(&mut self, p: &DriftParams) {
+        let steps = p.horizon_steps.round() as usize;
+        let dt = p.step_s;
         self.table = (1..=steps)
             .map(|k| {
                 let p = phi(self.n, k as f64 * dt);
@@ -61,13 +75,6 @@ impl FreeDrift {
             .collect();
     }
 
-    pub(crate) fn radius_m(&self) -> f64 {
-        self.params[3].value
-    }
-
-    /// Closest free-drift approach of relative state (p, v) to the origin
-    /// over the horizon, and its gradient w.r.t. p and v:
-    /// (d, Φ_rrᵀû, Φ_rvᵀû) at the minimising sample.
     pub(crate) fn closest(
         &self,
         p: &Vector3<f64>,
@@ -96,62 +103,44 @@ pub struct PassivelySafe {
 }
 
 impl PassivelySafe {
-    pub fn new(n: f64) -> Self {
-        Self {
-            drift: FreeDrift::new(
-                n,
-                "distance the free drift must keep from the chief's centre",
-            ),
-        }
+    /// Keep the free drift `radius_m` from the chief's centre (mean motion `n`).
+    pub fn new(n: f64, radius_m: f64) -> Constraint<Self> {
+        Constraint::new(
+            Self {
+                drift: FreeDrift::new(n),
+            },
+            DriftParams::new(radius_m),
+        )
     }
 }
 
-impl Barrier for PassivelySafe {
-    fn name(&self) -> &'static str {
-        "passively_safe"
+impl Kernel for PassivelySafe {
+    type Params = DriftParams;
+    fn spec(&self) -> &'static Spec {
+        &SPEC
     }
-    fn hardness(&self) -> Hardness {
-        Hardness::Soft
+    fn rebuild(&mut self, p: &DriftParams) {
+        self.drift.rebuild(p);
     }
-    fn help(&self) -> &'static str {
-        "If every thruster failed right now, the deputy's natural drift would stay radius_m from the chief for the next \
-         horizon_steps × step_s seconds. The filter checks the closed-form CWH drift at each sample and keeps the closest \
-         approach outside the radius. Soft."
-    }
-    fn params(&self) -> &[Param] {
-        &self.drift.params
-    }
-    fn params_mut(&mut self) -> &mut [Param] {
-        &mut self.drift.params
-    }
-    fn params_changed(&mut self) {
-        self.drift.rebuild();
-    }
-    fn rows(&self, index: usize, s: &RtaState, m: &Model, out: &mut Vec<Row>) {
+    fn rows(&self, p: &DriftParams, index: usize, s: &RtaState, m: &Model, out: &mut Vec<Row>) {
         let (d, dh_dp, dh_dv) = self.drift.closest(&s.r_hill_m, &s.v_hill_mps);
-        let h = d - self.drift.radius_m();
-        out.push(row(
-            index,
-            (h, h),
-            (&dh_dp, &dh_dv),
-            s,
-            m,
-            &self.drift.params,
-        ));
+        let h = d - p.radius_m;
+        out.push(row(index, (h, h), (&dh_dp, &dh_dv), s, m, p.gains()));
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::constraint::test_support::*;
+    use crate::barrier::test_support::*;
+    use crate::barrier::Barrier;
     use halo_physics::cwh::free_drift;
     use nalgebra::Vector6;
 
     #[test]
     fn h_is_the_closest_free_drift_approach() {
         let m = model();
-        let c = PassivelySafe::new(m.n);
+        let c = PassivelySafe::new(m.n, 10.0);
         // Heading straight at the chief at 0.5 m/s from 40 m: it would pass through.
         let s = state([40.0, 0.0, 0.0], [-0.5, 0.0, 0.0]);
         let h = h_at(&c, &s, &m).unwrap();
@@ -169,11 +158,11 @@ mod tests {
     #[test]
     fn gradient_matches_finite_differences_and_params_rebuild() {
         let m = model();
-        let mut c = PassivelySafe::new(m.n);
+        let mut c = PassivelySafe::new(m.n, 10.0);
         check_gradient(&c, &state([60.0, -20.0, 10.0], [-0.3, 0.1, 0.05]), &m, 1e-5);
         c.set_param("horizon_steps", 300.0).unwrap();
         check_gradient(&c, &state([60.0, -20.0, 10.0], [-0.3, 0.1, 0.05]), &m, 1e-5);
         assert!(c.set_param("step_s", -1.0).is_err());
-        assert_eq!(c.param("step_s"), 1.0);
+        assert_eq!(c.p.step_s, 1.0);
     }
 }

@@ -9,8 +9,19 @@
 //! at the minimising k. In ḣ the neighbour is assumed to coast: its
 //! thrust is its own RTA's business.
 
-use super::passively_safe::FreeDrift;
-use crate::constraint::{alpha_of, Barrier, Hardness, Model, Param, Row, RtaState};
+use super::passively_safe::{DriftParams, FreeDrift};
+use crate::barrier::{Channel, Constraint, Hardness, Kernel, Row, Spec};
+use crate::params::Gains;
+use crate::state::{Model, RtaState};
+
+static SPEC: Spec = Spec {
+    name: "passively_safe_peer",
+    hardness: Hardness::Soft,
+    channel: Channel::Thrust,
+    help: "If this deputy's thrusters failed right now and every neighbour coasted too, no pair would come within radius_m \
+         over the next horizon_steps × step_s seconds. One row per neighbour the relative-navigation sensor sees; the \
+         closed-form CWH drift of the pair's relative state is checked at each sample. Soft.",
+};
 
 #[derive(Debug, Clone)]
 pub struct PassivelySafePeer {
@@ -18,44 +29,32 @@ pub struct PassivelySafePeer {
 }
 
 impl PassivelySafePeer {
-    pub fn new(n: f64) -> Self {
-        Self {
-            drift: FreeDrift::new(
-                n,
-                "distance the pair's free drift must keep between centres",
-            ),
-        }
+    /// Keep every pair's free drift `radius_m` apart (mean motion `n`).
+    pub fn new(n: f64, radius_m: f64) -> Constraint<Self> {
+        Constraint::new(
+            Self {
+                drift: FreeDrift::new(n),
+            },
+            DriftParams::new(radius_m),
+        )
     }
 }
 
-impl Barrier for PassivelySafePeer {
-    fn name(&self) -> &'static str {
-        "passively_safe_peer"
+impl Kernel for PassivelySafePeer {
+    type Params = DriftParams;
+    fn spec(&self) -> &'static Spec {
+        &SPEC
     }
-    fn hardness(&self) -> Hardness {
-        Hardness::Soft
+    fn rebuild(&mut self, p: &DriftParams) {
+        self.drift.rebuild(p);
     }
-    fn help(&self) -> &'static str {
-        "If this deputy's thrusters failed right now and every neighbour coasted too, no pair would come within radius_m \
-         over the next horizon_steps × step_s seconds. One row per neighbour the relative-navigation sensor sees; the \
-         closed-form CWH drift of the pair's relative state is checked at each sample. Soft."
-    }
-    fn params(&self) -> &[Param] {
-        &self.drift.params
-    }
-    fn params_mut(&mut self) -> &mut [Param] {
-        &mut self.drift.params
-    }
-    fn params_changed(&mut self) {
-        self.drift.rebuild();
-    }
-    fn rows(&self, index: usize, s: &RtaState, m: &Model, out: &mut Vec<Row>) {
-        let (alpha, bias) = alpha_of(&self.drift.params);
+    fn rows(&self, p: &DriftParams, index: usize, s: &RtaState, m: &Model, out: &mut Vec<Row>) {
+        let (alpha, bias) = p.gains();
         for peer in &s.peers {
             let dp = s.r_hill_m - peer.r_hill_m;
             let dv = s.v_hill_mps - peer.v_hill_mps;
             let (d, dh_dp, dh_dv) = self.drift.closest(&dp, &dv);
-            let radius = self.drift.radius_m();
+            let radius = p.radius_m;
             let h = d - radius + bias;
             let da = m.free_accel(&s.r_hill_m, &s.v_hill_mps)
                 - m.free_accel(&peer.r_hill_m, &peer.v_hill_mps);
@@ -75,8 +74,9 @@ impl Barrier for PassivelySafePeer {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::constraint::test_support::*;
-    use crate::constraint::Peer;
+    use crate::barrier::test_support::*;
+    use crate::barrier::Barrier;
+    use crate::state::Peer;
     use halo_physics::cwh::free_drift;
     use nalgebra::{Vector3, Vector6};
 
@@ -94,7 +94,7 @@ mod tests {
     #[test]
     fn h_is_the_closest_approach_of_both_drifts() {
         let m = model();
-        let c = PassivelySafePeer::new(m.n);
+        let c = PassivelySafePeer::new(m.n, 10.0);
         let s = with_peer([20.0, -25.0, 5.0], [0.2, 0.1625, 0.1125]);
         let h = h_at(&c, &s, &m).unwrap();
         // Brute force: drift both spacecraft separately and compare.
@@ -120,12 +120,12 @@ mod tests {
     #[test]
     fn gradient_matches_finite_differences() {
         let m = model();
-        let mut c = PassivelySafePeer::new(m.n);
+        let mut c = PassivelySafePeer::new(m.n, 10.0);
         let s = with_peer([10.0, 30.0, -5.0], [0.05, -0.1, 0.0]);
         check_gradient(&c, &s, &m, 1e-5);
         c.set_param("horizon_steps", 300.0).unwrap();
         check_gradient(&c, &s, &m, 1e-5);
         assert!(c.set_param("radius_m", 0.0).is_err());
-        assert_eq!(c.param("radius_m"), 10.0);
+        assert_eq!(c.p.radius_m, 10.0);
     }
 }

@@ -3,74 +3,72 @@
 //! h = v0 + v1·‖p‖_δ − ‖v‖_δ with ‖x‖_δ = √(Σx² + 1e-5) (smooth at 0).
 //! ∇ₚh = v1·p/‖p‖_δ, ∇ᵥh = −v/‖v‖_δ.
 
-use crate::constraint::{gains, row, Barrier, Hardness, Model, Param, Row, RtaState};
+use crate::barrier::{row, Channel, Constraint, Hardness, Kernel, Row, Spec};
+use crate::param_set;
+use crate::params::Gains;
+use crate::state::{Model, RtaState};
 
 const SMOOTH: f64 = 1e-5;
 
-#[derive(Debug, Clone)]
-pub struct SpeedLimit {
-    params: [Param; 5],
+static SPEC: Spec = Spec {
+    name: "speed_limit",
+    hardness: Hardness::Soft,
+    channel: Channel::Thrust,
+    help: "Limits the deputy's speed to v0_mps + v1_per_s × distance from the chief, so it slows down as it gets close and a \
+         fault near the chief is slow. Soft.",
+};
+
+param_set! {
+    /// Parameters of [`SpeedLimit`].
+    pub struct SpeedLimitParams { @gains
+        v0_mps: "m/s" in [0.0, 10.0] => "speed allowed at the chief",
+        v1_per_s: "1/s" in [0.0, 1.0] => "extra speed allowed per metre of distance (reference: 2n)",
+    }
 }
+
+#[derive(Debug, Clone, Copy)]
+pub struct SpeedLimit;
 
 impl SpeedLimit {
-    pub fn new(n: f64) -> Self {
-        let [c1, c3, bias] = gains(0.05, 0.005, -1e-3);
-        Self {
-            params: [
-                c1,
-                c3,
-                bias,
-                Param::new(
-                    "v0_mps",
-                    "m/s",
-                    0.2,
-                    0.0,
-                    10.0,
-                    "speed allowed at the chief",
-                ),
-                Param::new(
-                    "v1_per_s",
-                    "1/s",
-                    2.0 * n,
-                    0.0,
-                    1.0,
-                    "extra speed allowed per metre of distance (reference: 2n)",
-                ),
-            ],
-        }
+    pub fn new(n: f64) -> Constraint<Self> {
+        Constraint::new(
+            Self,
+            SpeedLimitParams {
+                c1: 0.05,
+                c3: 0.005,
+                bias: -1e-3,
+                v0_mps: 0.2,
+                v1_per_s: 2.0 * n,
+            },
+        )
     }
 }
 
-impl Barrier for SpeedLimit {
-    fn name(&self) -> &'static str {
-        "speed_limit"
+impl Kernel for SpeedLimit {
+    type Params = SpeedLimitParams;
+    fn spec(&self) -> &'static Spec {
+        &SPEC
     }
-    fn hardness(&self) -> Hardness {
-        Hardness::Soft
-    }
-    fn help(&self) -> &'static str {
-        "Limits the deputy's speed to v0_mps + v1_per_s × distance from the chief, so it slows down as it gets close and a \
-         fault near the chief is slow. Soft."
-    }
-    fn params(&self) -> &[Param] {
-        &self.params
-    }
-    fn params_mut(&mut self) -> &mut [Param] {
-        &mut self.params
-    }
-    fn rows(&self, index: usize, s: &RtaState, m: &Model, out: &mut Vec<Row>) {
-        let (v0, v1) = (self.params[3].value, self.params[4].value);
-        let (p, v) = (&s.r_hill_m, &s.v_hill_mps);
-        let pn = (p.norm_squared() + SMOOTH).sqrt();
+    fn rows(
+        &self,
+        p: &SpeedLimitParams,
+        index: usize,
+        s: &RtaState,
+        m: &Model,
+        out: &mut Vec<Row>,
+    ) {
+        let (v0, v1) = (p.v0_mps, p.v1_per_s);
+        let (r, v) = (&s.r_hill_m, &s.v_hill_mps);
+        let pn = (r.norm_squared() + SMOOTH).sqrt();
         let vn = (v.norm_squared() + SMOOTH).sqrt();
         let h = v0 + v1 * pn - vn;
         out.push(row(
             index,
             (h, h),
-            (&(p * (v1 / pn)), &(-v / vn)),
+            (&(r * (v1 / pn)), &(-v / vn)),
             s,
             m,
-            &self.params,
+            p.gains(),
         ));
     }
 }
@@ -78,7 +76,7 @@ impl Barrier for SpeedLimit {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::constraint::test_support::*;
+    use crate::barrier::test_support::*;
 
     #[test]
     fn h_at_known_states_and_gradient() {

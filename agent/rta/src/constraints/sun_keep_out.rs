@@ -8,43 +8,47 @@
 //! The gradient, including ∂h/∂θ_sun for the drift term, comes from
 //! forward-mode automatic differentiation (num-dual) of this formula.
 
-use crate::constraint::{alpha_of, gains, Barrier, Hardness, Model, Param, Row, RtaState};
+use crate::barrier::{Channel, Constraint, Hardness, Kernel, Row, Spec};
+use crate::param_set;
+use crate::params::Gains;
+use crate::state::{Model, RtaState};
 use nalgebra::SVector;
 use num_dual::{gradient, DualNum, DualSVec64};
 
 type D = DualSVec64<7>;
 
-#[derive(Debug, Clone)]
-pub struct SunKeepOut {
-    params: [Param; 5],
+static SPEC: Spec = Spec {
+    name: "sun_keep_out",
+    hardness: Hardness::Soft,
+    channel: Channel::Thrust,
+    help: "Keeps the deputy out of the cone (half-angle half_angle_deg) behind the chief as seen from the sun: from there \
+         the camera, pointed at the chief, would look into the sun. The cone turns with the sun; the barrier is the speed \
+         toward the cone surface that braking at a_max_mps2 can still cancel. Soft.",
+};
+
+param_set! {
+    /// Parameters of [`SunKeepOut`].
+    pub struct SunKeepOutParams { @gains
+        half_angle_deg: "deg" in [1.0, 89.0] => "half-angle of the keep-out cone (half the camera field of view)",
+        a_max_mps2: "m/s²" in [1e-4, 1.0] => "braking acceleration assumed available",
+    }
 }
 
+#[derive(Debug, Clone, Copy)]
+pub struct SunKeepOut;
+
 impl SunKeepOut {
-    pub fn new(a_max: f64) -> Self {
-        let [c1, c3, bias] = gains(0.001, 0.0001, -1e-3);
-        Self {
-            params: [
-                c1,
-                c3,
-                bias,
-                Param::new(
-                    "half_angle_deg",
-                    "deg",
-                    30.0,
-                    1.0,
-                    89.0,
-                    "half-angle of the keep-out cone (half the camera field of view)",
-                ),
-                Param::new(
-                    "a_max_mps2",
-                    "m/s²",
-                    a_max,
-                    1e-4,
-                    1.0,
-                    "braking acceleration assumed available",
-                ),
-            ],
-        }
+    pub fn new(a_max: f64) -> Constraint<Self> {
+        Constraint::new(
+            Self,
+            SunKeepOutParams {
+                c1: 0.001,
+                c3: 0.0001,
+                bias: -1e-3,
+                half_angle_deg: 30.0,
+                a_max_mps2: a_max,
+            },
+        )
     }
 }
 
@@ -81,27 +85,21 @@ fn h_of(x: &SVector<D, 7>, half: f64, n: f64, two_a: f64) -> D {
     (mag * two_a).sqrt() * sign + dot(&dp, &dv) / (mag * sign)
 }
 
-impl Barrier for SunKeepOut {
-    fn name(&self) -> &'static str {
-        "sun_keep_out"
+impl Kernel for SunKeepOut {
+    type Params = SunKeepOutParams;
+    fn spec(&self) -> &'static Spec {
+        &SPEC
     }
-    fn hardness(&self) -> Hardness {
-        Hardness::Soft
-    }
-    fn help(&self) -> &'static str {
-        "Keeps the deputy out of the cone (half-angle half_angle_deg) behind the chief as seen from the sun: from there \
-         the camera, pointed at the chief, would look into the sun. The cone turns with the sun; the barrier is the speed \
-         toward the cone surface that braking at a_max_mps2 can still cancel. Soft."
-    }
-    fn params(&self) -> &[Param] {
-        &self.params
-    }
-    fn params_mut(&mut self) -> &mut [Param] {
-        &mut self.params
-    }
-    fn rows(&self, index: usize, s: &RtaState, m: &Model, out: &mut Vec<Row>) {
-        let half = self.params[3].value.to_radians();
-        let two_a = 2.0 * self.params[4].value;
+    fn rows(
+        &self,
+        prm: &SunKeepOutParams,
+        index: usize,
+        s: &RtaState,
+        m: &Model,
+        out: &mut Vec<Row>,
+    ) {
+        let half = prm.half_angle_deg.to_radians();
+        let two_a = 2.0 * prm.a_max_mps2;
         let (p, v) = (&s.r_hill_m, &s.v_hill_mps);
         let theta = s.sun_hill[1].atan2(s.sun_hill[0]);
         // On the cone axis the nearest surface point is not unique (and the
@@ -116,7 +114,7 @@ impl Barrier for SunKeepOut {
         let p = &p;
         let x = SVector::<f64, 7>::from([p[0], p[1], p[2], v[0], v[1], v[2], theta]);
         let (h, g) = gradient(|x| h_of(&x, half, m.n, two_a), &x);
-        let (alpha, bias) = alpha_of(&self.params);
+        let (alpha, bias) = prm.gains();
         let a = m.free_accel(p, v);
         let dh_dp = nalgebra::Vector3::new(g[0], g[1], g[2]);
         let dh_dv = nalgebra::Vector3::new(g[3], g[4], g[5]);
@@ -140,7 +138,7 @@ impl Barrier for SunKeepOut {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::constraint::test_support::*;
+    use crate::barrier::test_support::*;
     use nalgebra::Vector3;
 
     #[test]

@@ -2,65 +2,88 @@
 //!
 //! h = v_lim² − v_k², ∇ᵥh = −2v_k·ê_k.
 
-use crate::constraint::{gains, row, Barrier, Hardness, Model, Param, Row, RtaState};
+use crate::barrier::{row, Channel, Constraint, Hardness, Kernel, Row, Spec};
+use crate::param_set;
+use crate::params::Gains;
+use crate::state::{Model, RtaState};
 use nalgebra::Vector3;
 
-#[derive(Debug, Clone)]
+const HELP: &str =
+    "Keeps the velocity component along this Hill axis within ±v_lim_mps, against aggressive manoeuvring. Soft.";
+
+static SPECS: [Spec; 3] = [
+    Spec {
+        name: "velocity_x",
+        hardness: Hardness::Soft,
+        channel: Channel::Thrust,
+        help: HELP,
+    },
+    Spec {
+        name: "velocity_y",
+        hardness: Hardness::Soft,
+        channel: Channel::Thrust,
+        help: HELP,
+    },
+    Spec {
+        name: "velocity_z",
+        hardness: Hardness::Soft,
+        channel: Channel::Thrust,
+        help: HELP,
+    },
+];
+
+param_set! {
+    /// Parameters of [`VelocityLimit`].
+    pub struct VelocityLimitParams { @gains
+        v_lim_mps: "m/s" in [0.01, 100.0] => "largest speed along this Hill axis",
+    }
+}
+
+/// The limit on one Hill axis (0 = x, 1 = y, 2 = z).
+#[derive(Debug, Clone, Copy)]
 pub struct VelocityLimit {
     axis: usize,
-    params: [Param; 4],
 }
 
 impl VelocityLimit {
-    pub fn new(axis: usize) -> Self {
-        let [c1, c3, bias] = gains(0.1, 0.01, -1e-3);
-        Self {
-            axis: axis.min(2),
-            params: [
-                c1,
-                c3,
-                bias,
-                Param::new(
-                    "v_lim_mps",
-                    "m/s",
-                    1.0,
-                    0.01,
-                    100.0,
-                    "largest speed along this Hill axis",
-                ),
-            ],
-        }
+    pub fn new(axis: usize) -> Constraint<Self> {
+        Constraint::new(
+            Self { axis: axis.min(2) },
+            VelocityLimitParams {
+                c1: 0.1,
+                c3: 0.01,
+                bias: -1e-3,
+                v_lim_mps: 1.0,
+            },
+        )
     }
 }
 
-impl Barrier for VelocityLimit {
-    fn name(&self) -> &'static str {
-        ["velocity_x", "velocity_y", "velocity_z"][self.axis]
+impl Kernel for VelocityLimit {
+    type Params = VelocityLimitParams;
+    fn spec(&self) -> &'static Spec {
+        &SPECS[self.axis]
     }
-    fn hardness(&self) -> Hardness {
-        Hardness::Soft
-    }
-    fn help(&self) -> &'static str {
-        "Keeps the velocity component along this Hill axis within ±v_lim_mps, against aggressive manoeuvring. Soft."
-    }
-    fn params(&self) -> &[Param] {
-        &self.params
-    }
-    fn params_mut(&mut self) -> &mut [Param] {
-        &mut self.params
-    }
-    fn rows(&self, index: usize, s: &RtaState, m: &Model, out: &mut Vec<Row>) {
-        let lim = self.params[3].value;
+    fn rows(
+        &self,
+        p: &VelocityLimitParams,
+        index: usize,
+        s: &RtaState,
+        m: &Model,
+        out: &mut Vec<Row>,
+    ) {
+        let lim = p.v_lim_mps;
         let vk = s.v_hill_mps[self.axis];
         let mut dv = Vector3::zeros();
         dv[self.axis] = -2.0 * vk;
+        let h = lim * lim - vk * vk;
         out.push(row(
             index,
-            (lim * lim - vk * vk, lim * lim - vk * vk),
+            (h, h),
             (&Vector3::zeros(), &dv),
             s,
             m,
-            &self.params,
+            p.gains(),
         ));
     }
 }
@@ -68,7 +91,7 @@ impl Barrier for VelocityLimit {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::constraint::test_support::*;
+    use crate::barrier::test_support::*;
 
     #[test]
     fn h_at_known_states_and_gradient() {

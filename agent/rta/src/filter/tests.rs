@@ -1,0 +1,236 @@
+//! The filter against hand-derived cases and closed forms.
+
+use super::*;
+use crate::backup::braking;
+use crate::barrier::test_support::{model, state};
+
+#[test]
+fn safe_commands_pass_through_untouched() {
+    let mut rta = Rta::new("inspection-1v1", model(), 20.0).unwrap();
+    let s = state([60.0, 0.0, 0.0], [0.0, -0.1233, 0.0]);
+    let d = rta.filter(&s, &Vector3::new(0.01, 0.0, 0.0));
+    assert!(!d.intervened);
+    assert_eq!(d.path, Some(SolverPath::Pass));
+    assert_eq!(d.u_act, [0.01, 0.0, 0.0]);
+}
+
+#[test]
+fn thrust_at_the_chief_is_cut_and_explained() {
+    let mut rta = Rta::new("inspection-1v1", model(), 20.0).unwrap();
+    // 15 m out, closing at 0.6 m/s, commanding full thrust inward.
+    let s = state([15.0, 0.0, 0.0], [-0.6, 0.0, 0.0]);
+    let d = rta.filter(&s, &Vector3::new(-1.0, 0.0, 0.0)).clone();
+    assert!(d.intervened);
+    assert!(d.u_act[0] > -1.0 + 1e-3, "{:?}", d.u_act);
+    assert!(
+        d.binding.iter().any(|b| b.name == "chief_collision"
+            || b.name == "passively_safe"
+            || b.name == "speed_limit"),
+        "{:?}",
+        d.binding
+    );
+    assert!(d.solve_time_us > 0.0);
+}
+
+/// h of `name` at `s`.
+fn h_of(rta: &mut Rta, s: &RtaState, name: &str) -> f64 {
+    rta.evaluate(s)
+        .into_iter()
+        .find(|(n, _, _)| n == name)
+        .map(|(_, h, _)| h)
+        .unwrap()
+}
+
+fn fly(s: &RtaState, u: &[f64; 3]) -> RtaState {
+    let m = model();
+    let (r, v) = CwhStep::new(m.n, m.dt_s, m.mass_kg).step_rv(
+        &s.r_hill_m,
+        &s.v_hill_mps,
+        &Vector3::from(*u),
+    );
+    state(r.into(), v.into())
+}
+
+#[test]
+fn sampled_data_guard_keeps_the_speed_limit_under_thrust_across_the_velocity() {
+    let m = model();
+    let mut rta = Rta::new("docking", m, 1e9).unwrap();
+    // 100 m out on +y, closing at 0.1 mm/s under the speed limit's barrier.
+    let mut s = state([0.0, 100.0, 0.0], [0.0, 0.0, 0.0]);
+    // h = A − √(‖v‖² + 1e-5) (smoothed norm), so A = h(v = 0) + √1e-5.
+    let a = h_of(&mut rta, &s, "speed_limit") + 1e-5f64.sqrt();
+    let speed = ((a - 1e-4).powi(2) - 1e-5).sqrt();
+    s.v_hill_mps = Vector3::new(0.0, -speed, 0.0);
+    assert!((h_of(&mut rta, &s, "speed_limit") - 1e-4).abs() < 1e-9);
+    // Full thrust across the velocity: the continuous-time row has no
+    // objection (∇ᵥh·u = 0), but held for 1 s it raises the speed by
+    // ≈ (u/m·dt)²/(2‖v‖) ≈ 8.8 mm/s.
+    let u_des = Vector3::new(1.0, 0.0, 0.0);
+    let unguarded = h_of(&mut rta, &fly(&s, &[1.0, 0.0, 0.0]), "speed_limit");
+    assert!(unguarded < -5e-3, "{unguarded}");
+    let d = rta.filter(&s, &u_des).clone();
+    let why = d.fallback.clone().unwrap_or_default();
+    assert!(
+        // Coasting would not do: closing at 0.4 m/s, the limit itself
+        // shrinks by v1·‖v‖·dt ≈ 0.8 mm/s per step, more than h.
+        why.contains("speed_limit: sampled-data guard") && why.contains("toward braking"),
+        "{why}"
+    );
+    assert!(d.intervened);
+    assert!(d.binding_names().contains(&"speed_limit".to_string()));
+    let after = h_of(&mut rta, &fly(&s, &d.u_act), "speed_limit");
+    assert!(after >= 0.0, "h after the guarded step: {after}");
+    // The least blend: it keeps most of the command and lands on the boundary.
+    assert!(d.u_act[0] > 0.3, "{:?}", d.u_act);
+    assert!(after < 1e-3, "{after}");
+    // Moving across the line of sight instead, the limit does not shrink:
+    // coasting keeps it, and the guard blends toward coasting.
+    let s2 = state([0.0, 100.0, 0.0], [speed, 0.0, 0.0]);
+    let d = rta.filter(&s2, &Vector3::new(0.0, 0.0, 1.0)).clone();
+    let why = d.fallback.clone().unwrap_or_default();
+    assert!(why.contains("toward coasting"), "{why}");
+    assert!(h_of(&mut rta, &fly(&s2, &d.u_act), "speed_limit") >= 0.0);
+    // Closed form: ‖v + a·dt‖ − ‖v‖ ≈ (a·dt)²/(2‖v‖) ≤ h allows
+    // u ≤ m·√(2‖v‖h)/dt = 12·√(0.8·1e-4) ≈ 0.107 N across the velocity.
+    let u_max_cross = m.mass_kg * (2.0 * speed * 1e-4).sqrt() / m.dt_s;
+    assert!(
+        (d.u_act[2] - u_max_cross).abs() < 0.01 * u_max_cross,
+        "{:?} against {u_max_cross}",
+        d.u_act
+    );
+    // The prediction is the model's: the sun turns as the reference's sun model does.
+    let theta0 = 0.7;
+    s.sun_hill = halo_physics::sun::sun_hill(theta0, m.n, 0.0);
+    rta.predict(&s, &Vector3::zeros());
+    let sun1 = halo_physics::sun::sun_hill(theta0, m.n, m.dt_s);
+    assert!((rta.pred.sun_hill - sun1).norm() < 1e-15);
+}
+
+#[test]
+fn sampled_data_guard_leaves_commands_that_keep_every_barrier() {
+    let mut rta = Rta::new("docking", model(), 1e9).unwrap();
+    // Well under the limit: the same cross-track thrust passes untouched.
+    let s = state([0.0, 100.0, 0.0], [0.0, -0.1, 0.0]);
+    let d = rta.filter(&s, &Vector3::new(1.0, 0.0, 0.0));
+    assert_eq!(d.path, Some(SolverPath::Pass));
+    assert!(d.fallback.is_none() && !d.intervened);
+    assert_eq!(d.u_act, [1.0, 0.0, 0.0]);
+}
+
+#[test]
+fn infeasible_qp_falls_back_never_passes_the_command() {
+    let mut rta = Rta::new("inspection-1v1", model(), 20.0).unwrap();
+    // Inside the collision sphere at high closing speed: no thrust satisfies the hard barrier.
+    let s = state([10.5, 0.0, 0.0], [-3.0, 0.0, 0.0]);
+    let d = rta.filter(&s, &Vector3::new(-1.0, 0.0, 0.0)).clone();
+    assert_eq!(d.path, Some(SolverPath::Backup));
+    assert!(
+        d.fallback
+            .as_deref()
+            .unwrap_or("")
+            .starts_with("least-violation"),
+        "{:?}",
+        d.fallback
+    );
+    assert!(
+        (d.u_act[0] - 1.0).abs() < 1e-6,
+        "the backup pushes outward at full thrust: {:?}",
+        d.u_act
+    );
+    // The braking backup itself also pushes outward.
+    assert_eq!(braking(&s, &model())[0], 1.0);
+}
+
+#[test]
+fn fuel_limit_latches_the_parking_orbit() {
+    let mut rta = Rta::new("multi", model(), 20.0).unwrap();
+    let mut s = state([60.0, 0.0, 0.0], [0.0, 0.05, 0.0]);
+    s.delta_v_used_mps = 19.99;
+    let d = rta.filter(&s, &Vector3::new(0.5, 0.5, 0.0)).clone();
+    assert!(d
+        .fallback
+        .as_deref()
+        .unwrap_or("")
+        .starts_with("fuel_limit"));
+    assert!(rta.fuel_latched());
+    s.delta_v_used_mps = 0.0;
+    let d = rta.filter(&s, &Vector3::zeros()).clone();
+    assert!(d.fallback.is_some(), "the latch holds");
+}
+
+#[test]
+fn directability_validates_and_keeps_old_values() {
+    let mut rta = Rta::new("multi", model(), 20.0).unwrap();
+    assert!(matches!(
+        rta.set_enabled("chief_collision", false),
+        Err(RtaError::HardCannotBeDisabled(_))
+    ));
+    rta.set_enabled("sun_keep_out", false).unwrap();
+    let e = rta
+        .set_param("speed_limit", "v0_mps", -4.0)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("v0_mps") && e.contains("keeping 0.2"), "{e}");
+    rta.set_param("speed_limit", "v0_mps", 0.3).unwrap();
+    assert_eq!(
+        rta.params("speed_limit")
+            .unwrap()
+            .iter()
+            .find(|p| p.name == "v0_mps")
+            .unwrap()
+            .value,
+        0.3
+    );
+    assert!(rta.set_param("nope", "x", 1.0).is_err());
+    let mut order: Vec<String> = [
+        "sun_keep_out",
+        "speed_limit",
+        "passively_safe",
+        "passively_safe_peer",
+        "keep_in_zone",
+        "velocity_x",
+        "velocity_y",
+        "velocity_z",
+        "angular_velocity",
+        "attitude_sun_exclusion",
+        "temperature",
+        "battery",
+        "comm_pointing",
+    ]
+    .iter()
+    .map(|s| s.to_string())
+    .collect();
+    rta.set_priority(&order).unwrap();
+    assert_eq!(rta.constraint_names()[2], "sun_keep_out");
+    order.pop();
+    assert!(rta.set_priority(&order).is_err());
+    assert!(Rta::new("bogus", model(), 20.0).is_err());
+}
+
+#[test]
+fn inspection_1v1_is_the_reference_set() {
+    let rta = Rta::new("inspection-1v1", model(), 20.0).unwrap();
+    let mut names = rta.constraint_names();
+    names.sort();
+    assert_eq!(
+        names,
+        [
+            "chief_collision",
+            "keep_in_zone",
+            "passively_safe",
+            "speed_limit",
+            "sun_keep_out",
+            "velocity_x",
+            "velocity_y",
+            "velocity_z"
+        ]
+    );
+    let a = rta
+        .params("chief_collision")
+        .unwrap()
+        .into_iter()
+        .find(|p| p.name == "a_max_mps2")
+        .unwrap()
+        .value;
+    assert!((a - 0.07812).abs() < 1e-5);
+}

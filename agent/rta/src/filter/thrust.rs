@@ -1,0 +1,161 @@
+//! One step of the thrust channel: the barrier rows and the thrust box,
+//! the fuel limit's switching to the natural-motion backup, the fallbacks
+//! when the hard barriers cannot all hold, and the sampled-data guard.
+
+use super::channel::{self, ChannelSpec};
+use super::{row_name, Decision, RowReport, Rta, SolverPath};
+use super::{HARD_FALLBACK_WEIGHT, INTERVENTION_EPS_N};
+use crate::backup::{braking, nmt_entry, nmt_entry_cost};
+use crate::qp::{box_rows, HalfSpace, Solved};
+use crate::state::RtaState;
+use nalgebra::Vector3;
+use std::time::Instant;
+
+/// The thrust channel's scale: 0.01 N counts as intervening (the
+/// reference's epsilon), 1e-6 N as active.
+const THRUST: ChannelSpec = ChannelSpec {
+    intervene_eps: INTERVENTION_EPS_N,
+    active_tol: 1e-6,
+};
+
+impl Rta {
+    /// Filter one command.
+    pub fn filter(&mut self, s: &RtaState, u_des: &Vector3<f64>) -> &Decision {
+        let t0 = Instant::now();
+        let m = self.model;
+        self.build_rows(s);
+        let u_des_ok = if u_des.iter().all(|x| x.is_finite()) {
+            *u_des
+        } else {
+            Vector3::zeros()
+        };
+        // Thrust box (6 rows), then one row per barrier.
+        self.half.clear();
+        box_rows(m.u_max_n, &mut self.half);
+        channel::sanitize(&mut self.rows, &self.slots);
+        channel::push_rows(&self.rows, &self.slots, &mut self.half);
+        // Switching fuel limit: once latched, the natural-motion backup is the
+        // command — still filtered below, so collisions stay impossible.
+        let mut latched_now = false;
+        if self.fuel_enabled && !self.fuel_latched {
+            let after = s.delta_v_used_mps + u_des_ok.abs().sum() / m.mass_kg * m.dt_s;
+            if after + nmt_entry_cost(s, &m) > self.fuel_budget_mps {
+                self.fuel_latched = true;
+                latched_now = true;
+            }
+        }
+        let target = if self.fuel_latched {
+            nmt_entry(s, &m)
+        } else {
+            u_des_ok
+        };
+        let mut slack = std::mem::take(&mut self.slack_buf);
+        let (mut u, mut path, mut fallback) = match self.qp.solve(&target, &self.half, &mut slack) {
+            Solved::Pass(u) => (u, SolverPath::Pass, None),
+            Solved::Exact(u) => (u, SolverPath::Exact, None),
+            Solved::Slack(u) => (u, SolverPath::Slack, None),
+            Solved::Failed(e) => {
+                // The hard barriers cannot all hold (e.g. squeezed between
+                // neighbours): fly the thrust that violates them least, with
+                // slack even on the hard rows at a weight far above any soft
+                // one; only if that fails too, brake.
+                let mut all = self.half[..6].to_vec();
+                all.extend(self.half[6..].iter().map(|h| HalfSpace {
+                    slack_weight: Some(h.slack_weight.unwrap_or(HARD_FALLBACK_WEIGHT)),
+                    ..*h
+                }));
+                match self.qp.solve(&target, &all, &mut slack) {
+                    Solved::Pass(u) | Solved::Exact(u) | Solved::Slack(u) => (
+                        u,
+                        SolverPath::Backup,
+                        Some(format!(
+                            "least-violation: hard barriers cannot all hold ({e})"
+                        )),
+                    ),
+                    Solved::Failed(e2) => (
+                        braking(s, &m),
+                        SolverPath::Backup,
+                        Some(format!("braking: {e}; {e2}")),
+                    ),
+                }
+            }
+        };
+        // Never pass an unbounded command, whatever produced it.
+        if !u.iter().all(|x| x.is_finite()) {
+            u = braking(s, &m);
+            path = SolverPath::Backup;
+            fallback = Some("braking: non-finite filter output".to_string());
+        }
+        u = u.map(|x| x.clamp(-m.u_max_n, m.u_max_n));
+        let guard = if path == SolverPath::Backup || !self.guard_on {
+            None
+        } else {
+            self.sampled_data_guard(s, &u, &slack)
+        };
+        if let Some((u_guarded, ..)) = guard {
+            u = u_guarded;
+        }
+        if self.fuel_latched && fallback.is_none() {
+            // The natural-motion backup flies, still filtered: `path` keeps the solver used.
+            fallback = Some(format!(
+                "fuel_limit: predicted Δv exceeds the {:.1} m/s budget{}; parking on a natural-motion trajectory",
+                self.fuel_budget_mps,
+                if latched_now { " (latched now)" } else { "" }
+            ));
+        }
+        if let Some((_, lambda, i, brake)) = guard {
+            let why = format!(
+                "{}: sampled-data guard: the thrust held for {} s would cross the barrier before the next sample; blended {:.1} % toward {}",
+                row_name(&self.slots, &self.rows[i]),
+                m.dt_s,
+                100.0 * lambda,
+                if brake { "braking" } else { "coasting" }
+            );
+            fallback = Some(match fallback {
+                Some(f) => format!("{f}; {why}"),
+                None => why,
+            });
+        }
+        let d = &mut self.decision;
+        channel::begin(d, THRUST, &u_des_ok, &u, path, fallback, &slack);
+        d.guard_blend = guard.map(|g| g.1);
+        channel::record_rows(
+            d,
+            THRUST,
+            &self.rows,
+            &self.half,
+            &slack,
+            &u,
+            &u_des_ok,
+            &self.slots,
+        );
+        if let Some((_, _, i, _)) = guard {
+            let name = row_name(&self.slots, &self.rows[i]);
+            if !d.binding.iter().any(|b| b.name == name) {
+                d.binding.push(RowReport {
+                    name,
+                    h: self.rows[i].h,
+                    slack: 0.0,
+                });
+            }
+        }
+        // The thrust box (actuator limits) outranks every barrier: it is
+        // binding when the command sits on it, or when it is what made a
+        // relaxation necessary (every barrier row could hold without it).
+        let box_forced =
+            path == SolverPath::Slack && crate::qp::project(&target, &self.half[6..]).is_some();
+        if d.intervened
+            && path != SolverPath::Backup
+            && (u.amax() >= m.u_max_n * (1.0 - 1e-6) || box_forced)
+        {
+            d.binding.push(RowReport {
+                name: "thrust_limit".to_string(),
+                h: 0.0,
+                slack: 0.0,
+            });
+        }
+        d.solve_time_us = t0.elapsed().as_secs_f64() * 1e6;
+        self.slack_buf = slack;
+        &self.decision
+    }
+}

@@ -1,0 +1,206 @@
+//! What the RTA reads: the deputy's sensed state ([`RtaState`]), the
+//! neighbours it senses ([`Peer`]), and its prediction model with the
+//! safety envelope it keeps ([`Model`], [`Limits`]).
+
+use halo_physics::constants::*;
+use halo_physics::cwh::State6;
+use halo_physics::thermal_power::ThermalPower;
+use nalgebra::{UnitQuaternion, Vector3};
+
+/// The RTA's view of the deputy (sensed, Hill's frame, SI).
+#[derive(Debug, Clone, Default)]
+pub struct RtaState {
+    pub r_hill_m: Vector3<f64>,
+    pub v_hill_mps: Vector3<f64>,
+    /// Unit vector from the chief to the sun; it turns at −n about ẑ.
+    pub sun_hill: Vector3<f64>,
+    /// Other deputies seen by the relative-navigation sensor.
+    pub peers: Vec<Peer>,
+    /// Δv spent so far, m/s.
+    pub delta_v_used_mps: f64,
+    /// Simulated time, s (for scheduled constraints).
+    pub t_s: f64,
+    /// Attitude: body → Hill, inertial body rate (body axes), wheel momentum (body axes).
+    pub q_body_to_hill: UnitQuaternion<f64>,
+    pub w_body_radps: Vector3<f64>,
+    pub h_wheel_nms: Vector3<f64>,
+    /// Camera-face temperature, K; battery charge and capacity, J.
+    pub temperature_k: f64,
+    pub battery_j: f64,
+    pub battery_capacity_j: f64,
+}
+
+impl RtaState {
+    /// A deputy at `r_hill_m` moving at `v_hill_mps` with the sun along
+    /// `sun_hill`, nothing else known (no peers, no Δv spent, t = 0, the
+    /// attitude and thermal/power state zero: what the thrust channel
+    /// needs). The `with_*` methods add the rest.
+    pub fn at(r_hill_m: Vector3<f64>, v_hill_mps: Vector3<f64>, sun_hill: Vector3<f64>) -> Self {
+        Self {
+            r_hill_m,
+            v_hill_mps,
+            sun_hill,
+            ..Default::default()
+        }
+    }
+
+    /// As [`RtaState::at`], from a 6-state [x, y, z, vx, vy, vz].
+    pub fn of_state6(x_hill: &State6, sun_hill: Vector3<f64>) -> Self {
+        Self::at(
+            x_hill.fixed_rows::<3>(0).into_owned(),
+            x_hill.fixed_rows::<3>(3).into_owned(),
+            sun_hill,
+        )
+    }
+
+    pub fn with_peers(mut self, peers: Vec<Peer>) -> Self {
+        self.peers = peers;
+        self
+    }
+
+    pub fn with_delta_v_used(mut self, delta_v_used_mps: f64) -> Self {
+        self.delta_v_used_mps = delta_v_used_mps;
+        self
+    }
+
+    pub fn at_time(mut self, t_s: f64) -> Self {
+        self.t_s = t_s;
+        self
+    }
+
+    pub fn with_attitude(
+        mut self,
+        q_body_to_hill: UnitQuaternion<f64>,
+        w_body_radps: Vector3<f64>,
+        h_wheel_nms: Vector3<f64>,
+    ) -> Self {
+        self.q_body_to_hill = q_body_to_hill;
+        self.w_body_radps = w_body_radps;
+        self.h_wheel_nms = h_wheel_nms;
+        self
+    }
+
+    pub fn with_thermal_power(
+        mut self,
+        temperature_k: f64,
+        battery_j: f64,
+        battery_capacity_j: f64,
+    ) -> Self {
+        self.temperature_k = temperature_k;
+        self.battery_j = battery_j;
+        self.battery_capacity_j = battery_capacity_j;
+        self
+    }
+}
+
+#[derive(Debug, Clone)]
+pub struct Peer {
+    pub id: u32,
+    pub r_hill_m: Vector3<f64>,
+    pub v_hill_mps: Vector3<f64>,
+    /// True while the peer is known to cooperate (it will brake too); the
+    /// deputy–deputy barrier then assumes twice the braking authority.
+    pub cooperative: bool,
+}
+
+/// The safety envelope the constraints keep, from the scenario's
+/// `[safety]` and `[deputy]` sections.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Limits {
+    /// Chief–deputy collision distance, centre to centre, m.
+    pub chief_collision_m: f64,
+    /// Deputy–deputy collision distance, centre to centre, m.
+    pub deputy_collision_m: f64,
+    /// The inspection crash radius around the chief, m (keep-out sphere).
+    pub keep_out_m: f64,
+    /// Body-rate limit about each body axis, relative to Hill's frame, rad/s.
+    pub body_rate_max_radps: f64,
+}
+
+impl Limits {
+    /// The reference envelope (reference §4, §6): 10 m collisions, the
+    /// 15 m crash radius, 2°/s.
+    pub fn reference() -> Self {
+        Self {
+            chief_collision_m: COLLISION_DISTANCE_M,
+            deputy_collision_m: COLLISION_DISTANCE_M,
+            keep_out_m: CRASH_RADIUS_M,
+            body_rate_max_radps: BODY_RATE_MAX_RADPS,
+        }
+    }
+}
+
+/// The RTA's prediction model: CWH with thrust in Hill's axes, rigid-body
+/// attitude with reaction wheels, and the thermal/power models; and the
+/// envelope it must keep.
+#[derive(Debug, Clone, Copy)]
+pub struct Model {
+    pub n: f64,
+    pub mass_kg: f64,
+    pub u_max_n: f64,
+    pub dt_s: f64,
+    pub inertia_kgm2: Vector3<f64>,
+    pub torque_max_nm: f64,
+    pub wheel_inertia_kgm2: f64,
+    pub wheel_speed_max_radps: f64,
+    pub thermal_power: ThermalPower,
+    pub limits: Limits,
+}
+
+impl Model {
+    /// The reference deputy (12 kg, 1 N, 0.0573 kg·m², 1 mN·m) at step
+    /// `dt_s`, with the reference envelope.
+    pub fn reference(dt_s: f64) -> Self {
+        Self {
+            n: MEAN_MOTION_RADPS,
+            mass_kg: DEPUTY_MASS_KG,
+            u_max_n: THRUST_MAX_N,
+            dt_s,
+            inertia_kgm2: Vector3::repeat(DEPUTY_INERTIA_KGM2),
+            torque_max_nm: TORQUE_MAX_NM,
+            wheel_inertia_kgm2: WHEEL_INERTIA_KGM2,
+            wheel_speed_max_radps: WHEEL_SPEED_MAX_RADPS,
+            thermal_power: Default::default(),
+            limits: Limits::reference(),
+        }
+    }
+
+    /// Free (unforced) acceleration at (p, v).
+    // CWH equations (Clohessy & Wiltshire 1960): f(x) = [v; 3n²x + 2nẏ, −2nẋ, −n²z].
+    #[inline]
+    pub fn free_accel(&self, p: &Vector3<f64>, v: &Vector3<f64>) -> Vector3<f64> {
+        let n = self.n;
+        Vector3::new(
+            3.0 * n * n * p[0] + 2.0 * n * v[1],
+            -2.0 * n * v[0],
+            -n * n * p[2],
+        )
+    }
+
+    /// The reference braking authority for barrier design:
+    /// a_max = u_max/m − 3n²·r_max − 2n·v_max.
+    // run-time-assurance Inspection1v1RTA (reference §6): 0.07812 m/s² for r_max = 1000 m, v_max = 1 m/s.
+    pub fn reference_a_max(&self, r_max_m: f64, v_max_mps: f64) -> f64 {
+        self.u_max_n / self.mass_kg - 3.0 * self.n * self.n * r_max_m - 2.0 * self.n * v_max_mps
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn reference_a_max_is_0_07812() {
+        let m = Model::reference(1.0);
+        assert!((m.reference_a_max(1000.0, 1.0) - 0.07812).abs() < 1e-5);
+    }
+
+    #[test]
+    fn free_accel_is_the_cwh_drift() {
+        let m = Model::reference(1.0);
+        let n = m.n;
+        let a = m.free_accel(&Vector3::new(2.0, 5.0, -3.0), &Vector3::new(0.1, -0.2, 0.3));
+        let expected = Vector3::new(3.0 * n * n * 2.0 - 0.4 * n, -0.2 * n, 3.0 * n * n);
+        assert!((a - expected).norm() < 1e-18);
+    }
+}
