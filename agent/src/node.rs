@@ -17,7 +17,7 @@
 use halo_flight::software::{FlightSoftware, RtaStats};
 use halo_link::{self as link, LinkError, MalformedCounter, NetArgs, Role};
 use halo_proto::actuator::ActuatorCommand;
-use halo_proto::command::{Command, CommandOutcome};
+use halo_proto::command::{Command, CommandOutcome, Outcome, Refusal};
 use halo_proto::fleet::FleetMessage;
 use halo_proto::sensors::Sensors;
 use halo_proto::sim::SimEnd;
@@ -223,24 +223,26 @@ pub async fn run(
             m = in_rx.recv() => match m {
                 Some(RadioIn::Fleet(f)) => { fsw.knowledge.receive(f); }
                 Some(RadioIn::Command(c)) => {
-                    let mut outcome = CommandOutcome { deputy: id, seq: c.seq, answered: true, applied: false, reason: None, detail: None };
-                    if last_cmd_seq.is_some_and(|s| c.seq <= s) {
-                        tracing::debug!(deputy = %id, seq = c.seq, "duplicate command ignored");
-                        outcome.reason = Some(format!("duplicate or stale command (seq {} ≤ last applied)", c.seq));
-                    } else {
-                        last_cmd_seq = Some(c.seq);
-                        match fsw.apply(&c.body) {
-                            Ok(detail) => {
-                                tracing::info!(deputy = %id, seq = c.seq, command = ?c.body, "ground command applied");
-                                outcome.applied = true;
-                                outcome.detail = detail;
-                            }
-                            Err(reason) => {
-                                tracing::warn!(deputy = %id, seq = c.seq, command = ?c.body, reason, "ground command refused");
-                                outcome.reason = Some(reason);
+                    let outcome = match last_cmd_seq {
+                        Some(last) if c.seq <= last => {
+                            tracing::debug!(deputy = %id, seq = c.seq, "duplicate command ignored");
+                            Outcome::Refused(Refusal::Duplicate { seq: c.seq, last_applied: last })
+                        }
+                        _ => {
+                            last_cmd_seq = Some(c.seq);
+                            match fsw.apply(&c.body) {
+                                Ok(answer) => {
+                                    tracing::info!(deputy = %id, seq = c.seq, command = ?c.body, "ground command applied");
+                                    Outcome::Applied(answer)
+                                }
+                                Err(refusal) => {
+                                    tracing::warn!(deputy = %id, seq = c.seq, command = ?c.body, reason = %refusal, "ground command refused");
+                                    Outcome::Refused(refusal)
+                                }
                             }
                         }
-                    }
+                    };
+                    let outcome = CommandOutcome { deputy: id, seq: c.seq, outcome };
                     send_radio(RadioOut::Ack(outcome), &mut radio_dropped);
                 }
                 None => {}
@@ -344,7 +346,19 @@ async fn radio_task(
             s = cmd_sub.recv_async() => {
                 let Ok(s) = s else { break };
                 match decode::<Command>(&s.payload().to_bytes()) {
-                    Ok(c) => { let _ = in_tx.try_send(RadioIn::Command(c)); }
+                    Ok(c) => {
+                        // A command is never lost without an answer: if the
+                        // flight loop's queue is full, say so at once.
+                        if let Err(mpsc::error::TrySendError::Full(RadioIn::Command(c))) = in_tx.try_send(RadioIn::Command(c)) {
+                            tracing::warn!(deputy = %id, seq = c.seq, "command queue full; answering busy");
+                            let busy = CommandOutcome { deputy: id, seq: c.seq, outcome: Outcome::Refused(Refusal::Busy) };
+                            if let Ok(b) = encode(&busy) {
+                                if let Err(e) = ack.put(b).await {
+                                    tracing::debug!(deputy = %id, error = %e, "radio put failed");
+                                }
+                            }
+                        }
+                    }
                     Err(e) => malformed.record(s.key_expr().as_str(), &e),
                 }
             }

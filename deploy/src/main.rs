@@ -1,12 +1,9 @@
 //! `halo`: one binary, one subcommand per role. See `halo --help`.
 
-mod bench;
-mod children;
 mod cli;
-mod learn_cli;
-mod roles;
-mod rta_cli;
-mod up;
+mod cmd;
+mod launch;
+mod progress;
 
 use clap::Parser;
 use std::sync::atomic::{AtomicU64, Ordering};
@@ -42,16 +39,17 @@ pub fn alloc_count() -> u64 {
 }
 
 fn main() -> std::process::ExitCode {
+    use cli::Command;
     let cli = cli::Cli::parse();
     let default_filter = match &cli.command {
         // The launcher shows a progress bar; keep its own log quiet.
-        cli::Command::Up(_)
-        | cli::Command::Bench(_)
-        | cli::Command::Train(_)
-        | cli::Command::Eval(_)
-        | cli::Command::Policies { .. } => "warn",
+        Command::Up(_)
+        | Command::Bench(_)
+        | Command::Train(_)
+        | Command::Eval(_)
+        | Command::Policies(_) => "warn",
         // An operator command prints its outcome; zenoh's session chatter is noise.
-        cli::Command::Ground(g) if matches!(g.command, cli::GroundCommand::Rta { .. }) => {
+        Command::Ground(g) if matches!(g.command, cmd::ground::GroundCommand::Rta { .. }) => {
             "warn,zenoh=error"
         }
         _ => "info",
@@ -67,11 +65,40 @@ fn main() -> std::process::ExitCode {
         .with_writer(std::io::stderr)
         .with_ansi(std::io::IsTerminal::is_terminal(&std::io::stderr()))
         .init();
-    match roles::dispatch(cli) {
+    if matches!(
+        cli.command,
+        Command::Scenario(_) | Command::Rta(_) | Command::Policies(_)
+    ) {
+        quiet_on_broken_pipe();
+    }
+    let result = match cli.command {
+        Command::Up(a) => cmd::up::run(a),
+        Command::Dynamics(a) => cmd::dynamics::run(a),
+        Command::Agent(a) => cmd::agent::run(a),
+        Command::Ground(a) => cmd::ground::run(a),
+        Command::Bench(a) => cmd::bench::run(a),
+        Command::Scenario(a) => cmd::scenario::run(a),
+        Command::Rta(a) => cmd::rta::run(a),
+        Command::Train(a) => cmd::train::run(a),
+        Command::Eval(a) => cmd::eval::run(a),
+        Command::Policies(a) => cmd::policies::run(a),
+    };
+    match result {
         Ok(code) => code,
         Err(e) => {
             eprintln!("error: {e:#}");
             std::process::ExitCode::FAILURE
         }
+    }
+}
+
+/// For commands that only print (no network): die quietly on a closed pipe
+/// (`halo rta constraints | head`) instead of panicking in println!. Network
+/// roles keep Rust's default (SIGPIPE ignored) so a dropped TCP peer is an
+/// error, not a signal.
+fn quiet_on_broken_pipe() {
+    // SAFETY: resetting a signal disposition before any thread is started.
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
     }
 }

@@ -8,9 +8,12 @@
 //!   operator commands (`ground/command` queries) to deputies with a
 //!   sequence number and answers with each deputy's outcome; writes a
 //!   per-deputy digest and the command log to `ground.json` when it stops.
-//! * [`operator`]: the client side of a command (`halo ground rta`).
+//! * [`operator`]: the client side of a command (`halo ground rta`);
+//! * [`views`]: what the operator sees, rendered from typed reports (the
+//!   command line's tables and JSON; a web interface can share them).
 //!
 //! Authentication and access control come in a later release.
 
 pub mod operator;
 pub mod station;
+pub mod views;

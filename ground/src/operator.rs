@@ -4,7 +4,8 @@
 
 use crate::station::GroundError;
 use halo_link::{self as link, LinkError, NetArgs, Role};
-use halo_proto::command::{CommandBody, CommandOutcome, OperatorRequest};
+use halo_proto::command::{CommandBody, CommandOutcome};
+use halo_proto::operator::OperatorRequest;
 use halo_proto::{decode, encode, DeputyId, Keys};
 use std::time::Duration;
 

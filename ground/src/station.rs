@@ -3,8 +3,9 @@
 //! as sequenced commands and answered with the deputy's outcome).
 
 use halo_link::{self as link, LinkError, MalformedCounter, NetArgs, Role};
-use halo_proto::command::{Command, CommandBody, CommandOutcome, OperatorRequest};
+use halo_proto::command::{Command, CommandBody, CommandOutcome, NoAnswer, Outcome};
 use halo_proto::keys::Topic;
+use halo_proto::operator::OperatorRequest;
 use halo_proto::telemetry::{RtaEvent, Telemetry};
 use halo_proto::{decode, encode, DeputyId, Keys};
 use serde::Serialize;
@@ -55,7 +56,7 @@ pub struct TimelineEntry {
     pub fallback: Option<String>,
 }
 
-/// One operator command and what became of it.
+/// One operator command and what became of it (`ground.json` → `commands`).
 #[derive(Debug, Clone, Serialize)]
 pub struct CommandRecord {
     pub seq: u64,
@@ -63,10 +64,37 @@ pub struct CommandRecord {
     /// Telemetry time of the deputy when the command was sent, if heard.
     pub sent_at_t_s: Option<f64>,
     pub command: CommandBody,
-    /// The deputy answered (false: no answer in time, not sent, or the station stopped first).
-    pub answered: bool,
+    /// `applied`, `refused` (by the deputy) or `no-answer`.
+    pub status: &'static str,
     pub applied: bool,
+    /// Why it was not applied, in words.
     pub reason: Option<String>,
+    /// The typed outcome (refusal or missing answer), for scripts.
+    pub outcome: Outcome,
+}
+
+/// A command sent, before its outcome is known.
+#[derive(Debug, Clone)]
+struct Sent {
+    seq: u64,
+    deputy: u32,
+    sent_at_t_s: Option<f64>,
+    command: CommandBody,
+}
+
+impl Sent {
+    fn record(self, outcome: Outcome) -> CommandRecord {
+        CommandRecord {
+            seq: self.seq,
+            deputy: self.deputy,
+            sent_at_t_s: self.sent_at_t_s,
+            command: self.command,
+            status: outcome.status(),
+            applied: outcome.applied(),
+            reason: outcome.reason(),
+            outcome,
+        }
+    }
 }
 
 #[derive(Debug, Clone, Default, Serialize)]
@@ -80,7 +108,8 @@ pub struct GroundReport {
 /// A forwarded command waiting for its deputy's answer.
 struct Pending {
     query: Query,
-    record: CommandRecord,
+    sent: Sent,
+    waited_ms: u32,
     deadline: tokio::time::Instant,
 }
 
@@ -219,30 +248,27 @@ pub async fn run(
                     }
                 };
                 seq += 1;
-                let record = CommandRecord {
+                let sent = Sent {
                     seq,
                     deputy: req.deputy.0,
                     sent_at_t_s: fleet.get(&req.deputy).and_then(|d| d.last.as_ref()).map(|t| t.t_s),
                     command: req.body.clone(),
-                    answered: false,
-                    applied: false,
-                    reason: None,
                 };
                 let cmd = Command { seq, body: req.body };
-                let sent = match encode(&cmd) {
+                let put = match encode(&cmd) {
                     Ok(bytes) => session.put(keys.command(req.deputy), bytes).await.map_err(|e| e.to_string()),
                     Err(e) => Err(e.to_string()),
                 };
-                if let Err(e) = sent {
-                    let mut record = record;
-                    record.reason = Some(format!("could not send: {e}"));
-                    reply_outcome(&query, &keys, &record, None).await;
+                if let Err(reason) = put {
+                    let record = sent.record(Outcome::NoAnswer(NoAnswer::NotSent { reason }));
+                    reply_outcome(&query, &keys, &record).await;
                     commands.push(record);
                     continue;
                 }
                 tracing::info!(deputy = %req.deputy, seq, command = ?cmd.body, "operator command sent");
-                let wait = Duration::from_millis(req.timeout_ms.clamp(1, MAX_COMMAND_TIMEOUT_MS) as u64);
-                pending.insert(seq, Pending { query, record, deadline: tokio::time::Instant::now() + wait });
+                let waited_ms = req.timeout_ms.clamp(1, MAX_COMMAND_TIMEOUT_MS);
+                let deadline = tokio::time::Instant::now() + Duration::from_millis(waited_ms as u64);
+                pending.insert(seq, Pending { query, sent, waited_ms, deadline });
             }
             s = ack_sub.recv_async() => {
                 let Ok(s) = s else { break };
@@ -255,33 +281,29 @@ pub async fn run(
                     tracing::warn!(key, deputy = %ack.deputy, "acknowledgement on another deputy's key; dropped");
                     continue;
                 }
-                let Some(mut p) = pending.remove(&ack.seq) else {
+                let Some(p) = pending.remove(&ack.seq) else {
                     tracing::debug!(deputy = %ack.deputy, seq = ack.seq, "acknowledgement for no pending command");
                     continue;
                 };
-                if p.record.deputy != ack.deputy.0 {
+                if p.sent.deputy != ack.deputy.0 {
                     tracing::warn!(deputy = %ack.deputy, seq = ack.seq, "acknowledgement from the wrong deputy; dropped");
                     pending.insert(ack.seq, p);
                     continue;
                 }
-                p.record.answered = ack.answered;
-                p.record.applied = ack.applied;
-                p.record.reason = ack.reason.clone();
-                reply_outcome(&p.query, &keys, &p.record, ack.detail).await;
-                commands.push(p.record);
+                let record = p.sent.record(ack.outcome);
+                reply_outcome(&p.query, &keys, &record).await;
+                commands.push(record);
             }
             _ = sweep.tick() => {
                 let now = tokio::time::Instant::now();
                 let late: Vec<u64> = pending.iter().filter(|(_, p)| p.deadline <= now).map(|(s, _)| *s).collect();
                 for s in late {
-                    if let Some(mut p) = pending.remove(&s) {
-                        p.record.reason = Some(format!(
-                            "no answer from deputy {} in time: it may be off the radio (the command may still arrive and be applied)",
-                            p.record.deputy
-                        ));
-                        tracing::warn!(deputy = p.record.deputy, seq = s, "operator command unanswered");
-                        reply_outcome(&p.query, &keys, &p.record, None).await;
-                        commands.push(p.record);
+                    if let Some(p) = pending.remove(&s) {
+                        let deputy = DeputyId(p.sent.deputy);
+                        tracing::warn!(deputy = %deputy, seq = s, "operator command unanswered");
+                        let record = p.sent.record(Outcome::NoAnswer(NoAnswer::Timeout { deputy, waited_ms: p.waited_ms }));
+                        reply_outcome(&p.query, &keys, &record).await;
+                        commands.push(record);
                     }
                 }
             }
@@ -300,10 +322,10 @@ pub async fn run(
             }
         }
     }
-    for (_, mut p) in std::mem::take(&mut pending) {
-        p.record.reason = Some("the ground station stopped before the deputy answered".to_string());
-        reply_outcome(&p.query, &keys, &p.record, None).await;
-        commands.push(p.record);
+    for (_, p) in std::mem::take(&mut pending) {
+        let record = p.sent.record(Outcome::NoAnswer(NoAnswer::StationStopped));
+        reply_outcome(&p.query, &keys, &record).await;
+        commands.push(record);
     }
     let report = GroundReport {
         deputies: fleet.into_values().collect(),
@@ -327,14 +349,11 @@ pub async fn run(
 }
 
 /// Answer an operator's query with the outcome of its command.
-async fn reply_outcome(query: &Query, keys: &Keys, r: &CommandRecord, detail: Option<String>) {
+async fn reply_outcome(query: &Query, keys: &Keys, r: &CommandRecord) {
     let outcome = CommandOutcome {
         deputy: DeputyId(r.deputy),
         seq: r.seq,
-        answered: r.answered,
-        applied: r.applied,
-        reason: r.reason.clone(),
-        detail,
+        outcome: r.outcome.clone(),
     };
     match encode(&outcome) {
         Ok(bytes) => {

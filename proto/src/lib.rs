@@ -9,7 +9,8 @@
 //! | [`actuator`]  | one deputy → dynamics server       | plant bus   |
 //! | [`sim`]       | dynamics server → launcher/observers | plant bus (simulation harness) |
 //! | [`telemetry`] | deputy → ground                    | radio       |
-//! | [`command`]   | ground → deputy                    | radio       |
+//! | [`command`]   | ground station ↔ deputy (commands, outcomes) | radio |
+//! | [`operator`]  | operator CLI ↔ ground station      | radio       |
 //! | [`fleet`]     | deputy ↔ deputy                    | radio       |
 //!
 //! [`keys`] builds and parses every zenoh key expression and [`wire`]
@@ -27,6 +28,7 @@ pub mod actuator;
 pub mod command;
 pub mod fleet;
 pub mod keys;
+pub mod operator;
 pub mod sensors;
 pub mod sim;
 pub mod telemetry;

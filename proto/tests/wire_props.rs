@@ -3,8 +3,12 @@
 //! decoder.
 
 use halo_proto::actuator::ActuatorCommand;
-use halo_proto::command::{Command, CommandBody, CommandOutcome, OperatorRequest};
+use halo_proto::command::{
+    Answer, Command, CommandBody, CommandOutcome, ConstraintReport, FuelLimitReport, NoAnswer,
+    Outcome, ParamReport, Refusal, RtaReport,
+};
 use halo_proto::fleet::{FleetMessage, Intent};
+use halo_proto::operator::OperatorRequest;
 use halo_proto::sensors::{NeighborState, Sensors};
 use halo_proto::sim::{DeputyLink, DeputyProgress, EndReason, SimEnd, SimStatus};
 use halo_proto::telemetry::{BindingConstraint, RtaEvent, Telemetry};
@@ -87,10 +91,76 @@ prop_compose! {
         OperatorRequest { deputy, body: c.body, timeout_ms }
     }
 }
+fn names() -> impl Strategy<Value = Vec<String>> {
+    prop::collection::vec("[a-z_]{1,16}", 0..5)
+}
+fn refusal() -> impl Strategy<Value = Refusal> {
+    let name = || "[a-z_()0-9]{1,20}";
+    prop_oneof![
+        Just(Refusal::RtaOff),
+        (name(), names())
+            .prop_map(|(constraint, known)| Refusal::UnknownConstraint { constraint, known }),
+        (name(), name(), names()).prop_map(|(constraint, param, known)| {
+            Refusal::UnknownParameter {
+                constraint,
+                param,
+                known,
+            }
+        }),
+        (name(), name(), f(), "[ -~]{0,8}", f(), f(), f()).prop_map(
+            |(constraint, param, value, unit, min, max, kept)| {
+                Refusal::OutOfRange {
+                    constraint,
+                    param,
+                    value,
+                    unit,
+                    min,
+                    max,
+                    kept,
+                }
+            }
+        ),
+        name().prop_map(|constraint| Refusal::HardConstraint { constraint }),
+        (names(), names()).prop_map(|(expected, got)| Refusal::BadPriority { expected, got }),
+        (any::<u64>(), any::<u64>())
+            .prop_map(|(seq, last_applied)| Refusal::Duplicate { seq, last_applied }),
+        (controller(), "[ -~]{0,60}")
+            .prop_map(|(controller, reason)| Refusal::ControllerUnavailable { controller, reason }),
+        Just(Refusal::Busy),
+    ]
+}
 prop_compose! {
-    fn outcome()(deputy in id(), seq in any::<u64>(), answered in any::<bool>(), applied in any::<bool>(),
-        reason in prop::option::of("[ -~]{0,60}"), detail in prop::option::of("[ -~]{0,200}")) -> CommandOutcome {
-        CommandOutcome { deputy, seq, answered, applied, reason, detail }
+    fn report()(set in "[a-z0-9-]{1,16}",
+        cs in prop::collection::vec(("[a-z_]{1,20}", any::<bool>(), any::<bool>(), prop::option::of(1u32..20), "[ -~]{0,80}",
+            prop::collection::vec(("[a-z_0-9]{1,16}", "[ -~]{0,8}", f(), f(), f(), f(), "[ -~]{0,40}"), 0..6)), 0..15),
+        guard in any::<bool>(), fuel in (any::<bool>(), f(), any::<bool>())) -> RtaReport {
+        RtaReport {
+            set,
+            constraints: cs.into_iter().map(|(name, hard, enabled, rank, help, ps)| ConstraintReport {
+                name, hard, enabled, rank, help,
+                params: ps.into_iter().map(|(name, unit, value, default, min, max, doc)| ParamReport { name, unit, value, default, min, max, doc }).collect(),
+            }).collect(),
+            sampled_data_guard: guard,
+            fuel_limit: FuelLimitReport { enabled: fuel.0, budget_mps: fuel.1, latched: fuel.2 },
+        }
+    }
+}
+fn typed_outcome() -> impl Strategy<Value = Outcome> {
+    prop_oneof![
+        Just(Outcome::Applied(None)),
+        report().prop_map(|r| Outcome::Applied(Some(Answer::RtaConfig(r)))),
+        refusal().prop_map(Outcome::Refused),
+        (id(), any::<u32>()).prop_map(|(deputy, waited_ms)| Outcome::NoAnswer(NoAnswer::Timeout {
+            deputy,
+            waited_ms
+        })),
+        "[ -~]{0,60}".prop_map(|reason| Outcome::NoAnswer(NoAnswer::NotSent { reason })),
+        Just(Outcome::NoAnswer(NoAnswer::StationStopped)),
+    ]
+}
+prop_compose! {
+    fn outcome()(deputy in id(), seq in any::<u64>(), outcome in typed_outcome()) -> CommandOutcome {
+        CommandOutcome { deputy, seq, outcome }
     }
 }
 prop_compose! {

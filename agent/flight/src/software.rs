@@ -6,20 +6,21 @@ use crate::controller::Controller;
 use crate::knowledge::Knowledge;
 use crate::observation::{Observation, ObservationError};
 use crate::policy::planner::Nets;
+use crate::safety;
 use halo_proto::actuator::ActuatorCommand;
-use halo_proto::command::CommandBody;
+use halo_proto::command::{Answer, CommandBody, Refusal};
 use halo_proto::fleet::FleetMessage;
 use halo_proto::sensors::Sensors;
 use halo_proto::telemetry::{BindingConstraint, RtaEvent};
 use halo_proto::{ControllerKind, DeputyId};
-use halo_rta::{Decision, Rta, RtaError};
-use halo_rta::{Hardness, Peer, RtaState};
+use halo_rta::{Decision, Rta};
+use halo_rta::{Hardness, Peer};
 use halo_world::scenario::Scenario;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 
 /// What the RTA did over the run (written to `agent-<id>.json`).
-#[derive(Debug, Clone, Default, Serialize)]
+#[derive(Debug, Clone, Default, Serialize, Deserialize)]
 pub struct RtaStats {
     pub set: String,
     pub steps: u64,
@@ -64,7 +65,7 @@ fn base_name(row_name: &str) -> &str {
 #[derive(Debug, thiserror::Error)]
 pub enum SetupError {
     #[error(transparent)]
-    Rta(#[from] RtaError),
+    Rta(#[from] crate::safety::ScenarioRtaError),
     #[error(transparent)]
     Policy(#[from] crate::policy::PolicyError),
     #[error(transparent)]
@@ -163,32 +164,20 @@ impl FlightSoftware {
         let mut torque = cmd.torque_body_nm;
         let mut event = None;
         if let Some(rta) = self.rta.as_mut() {
-            let state = RtaState {
-                r_hill_m: obs.r_hill_m,
-                v_hill_mps: obs.v_hill_mps,
-                sun_hill: obs.sun_hill,
-                peers: obs
-                    .neighbors
-                    .iter()
-                    .map(|n| Peer {
-                        id: n.id.0,
-                        r_hill_m: n.r_hill_m,
-                        v_hill_mps: n.v_hill_mps,
-                        cooperative: self
-                            .knowledge
-                            .last_heard(n.id)
-                            .is_some_and(|t| obs.tick.saturating_sub(t) <= self.cooperative_ticks),
-                    })
-                    .collect(),
-                delta_v_used_mps: obs.delta_v_used_mps,
-                t_s: obs.t_s,
-                q_body_to_hill: obs.q_body_to_hill,
-                w_body_radps: obs.w_body_radps,
-                h_wheel_nms: obs.wheel_speed_radps * self.sc.deputy.wheel_inertia_kgm2,
-                temperature_k: obs.temperature_k,
-                battery_j: obs.battery_j,
-                battery_capacity_j: obs.battery_capacity_j,
-            };
+            let peers = obs
+                .neighbors
+                .iter()
+                .map(|n| Peer {
+                    id: n.id.0,
+                    r_hill_m: n.r_hill_m,
+                    v_hill_mps: n.v_hill_mps,
+                    cooperative: self
+                        .knowledge
+                        .last_heard(n.id)
+                        .is_some_and(|t| obs.tick.saturating_sub(t) <= self.cooperative_ticks),
+                })
+                .collect();
+            let state = safety::rta_state(&obs, peers, self.sc.deputy.wheel_inertia_kgm2);
             let mut d = rta.filter(&state, &cmd.thrust_hill_n).clone();
             thrust = nalgebra::Vector3::from(d.u_act);
             if rta.has_torque_constraints() {
@@ -278,51 +267,55 @@ impl FlightSoftware {
         }
     }
 
-    /// Apply an operator command; the error says why it was refused.
-    /// Apply a ground command. `Ok` carries an optional answer (JSON text,
-    /// for queries such as `RtaShow`); `Err` the reason it was refused
+    /// Apply a ground command. `Ok` carries the answer of a query (the RTA
+    /// configuration for `RtaShow`); `Err` the reason it was refused
     /// (nothing changed).
-    pub fn apply(&mut self, body: &CommandBody) -> Result<Option<String>, String> {
+    pub fn apply(&mut self, body: &CommandBody) -> Result<Option<Answer>, Refusal> {
         match body {
             CommandBody::SetController(kind) => {
                 tracing::info!(deputy = %self.id, from = %self.controller.kind, to = %kind, "controller switched by ground");
+                let unavailable = |e: &dyn std::fmt::Display| Refusal::ControllerUnavailable {
+                    controller: *kind,
+                    reason: e.to_string(),
+                };
                 if *kind == ControllerKind::Nncs && self.nets.is_none() {
-                    self.nets = load_nets(*kind, &self.sc).map_err(|e| e.to_string())?;
+                    self.nets = load_nets(*kind, &self.sc).map_err(|e| unavailable(&e))?;
                 }
                 self.controller = Controller::with_nets(*kind, &self.sc, self.nets.as_ref())
-                    .map_err(|e| e.to_string())?;
+                    .map_err(|e| unavailable(&e))?;
                 Ok(None)
             }
             CommandBody::RtaSetEnabled {
                 constraint,
                 enabled,
-            } => self
-                .rta_mut()?
-                .set_enabled(constraint, *enabled)
-                .map(|_| None)
-                .map_err(|e| e.to_string()),
+            } => {
+                let rta = self.rta_mut()?;
+                rta.set_enabled(constraint, *enabled)
+                    .map_err(|e| safety::refusal(rta, e))?;
+                Ok(None)
+            }
             CommandBody::RtaSetParam {
                 constraint,
                 param,
                 value,
-            } => self
-                .rta_mut()?
-                .set_param(constraint, param, *value)
-                .map(|_| None)
-                .map_err(|e| e.to_string()),
-            CommandBody::RtaSetPriority { order } => self
-                .rta_mut()?
-                .set_priority(order)
-                .map(|_| None)
-                .map_err(|e| e.to_string()),
-            CommandBody::RtaShow => Ok(Some(crate::safety::config_json(self.rta_mut()?))),
+            } => {
+                let rta = self.rta_mut()?;
+                rta.set_param(constraint, param, *value)
+                    .map_err(|e| safety::refusal(rta, e))?;
+                Ok(None)
+            }
+            CommandBody::RtaSetPriority { order } => {
+                let rta = self.rta_mut()?;
+                rta.set_priority(order)
+                    .map_err(|e| safety::refusal(rta, e))?;
+                Ok(None)
+            }
+            CommandBody::RtaShow => Ok(Some(Answer::RtaConfig(safety::report(self.rta_mut()?)))),
         }
     }
 
-    fn rta_mut(&mut self) -> Result<&mut Rta, String> {
-        self.rta
-            .as_mut()
-            .ok_or_else(|| "this deputy flies with rta.set = \"off\"".to_string())
+    fn rta_mut(&mut self) -> Result<&mut Rta, Refusal> {
+        self.rta.as_mut().ok_or(Refusal::RtaOff)
     }
 
     /// Hard-constraint violations so far (should stay zero).
@@ -362,8 +355,15 @@ mod tests {
         assert_eq!(v0, 0.5);
         let err = fsw.apply(&set("speed_limit", "v0_mps", 99.0)).unwrap_err();
         assert!(
-            err.contains("v0_mps") && err.contains("keeping 0.5"),
-            "{err}"
+            matches!(&err, Refusal::OutOfRange { param, kept, min, max, .. }
+                if param == "v0_mps" && *kept == 0.5 && *min == 0.0 && *max == 10.0),
+            "{err:?}"
+        );
+        assert!(err.to_string().contains("keeping 0.5"), "{err}");
+        let err = fsw.apply(&set("speed_limit", "v9", 1.0)).unwrap_err();
+        assert!(
+            matches!(&err, Refusal::UnknownParameter { known, .. } if known.contains(&"v1_per_s".to_string())),
+            "{err:?}"
         );
         let err = fsw
             .apply(&CommandBody::RtaSetEnabled {
@@ -371,42 +371,46 @@ mod tests {
                 enabled: false,
             })
             .unwrap_err();
-        assert!(err.contains("hard"), "{err}");
+        assert_eq!(
+            err,
+            Refusal::HardConstraint {
+                constraint: "deputy_collision".into()
+            }
+        );
+        assert!(err.to_string().contains("hard"), "{err}");
         fsw.apply(&CommandBody::RtaSetEnabled {
             constraint: "sun_keep_out".into(),
             enabled: false,
         })
         .unwrap();
-        assert!(fsw
-            .apply(&CommandBody::RtaSetPriority {
+        assert!(matches!(
+            fsw.apply(&CommandBody::RtaSetPriority {
                 order: vec!["speed_limit".into()]
-            })
-            .is_err());
+            }),
+            Err(Refusal::BadPriority { .. })
+        ));
         fsw.apply(&CommandBody::SetController(ControllerKind::None))
             .unwrap();
         assert_eq!(fsw.controller.kind, ControllerKind::None);
         // The configuration report shows every change.
-        let shown: serde_json::Value =
-            serde_json::from_str(&fsw.apply(&CommandBody::RtaShow).unwrap().unwrap()).unwrap();
-        let find = |n: &str| {
-            shown["constraints"]
-                .as_array()
-                .unwrap()
-                .iter()
-                .find(|c| c["name"] == n)
-                .unwrap()
-                .clone()
+        let Some(Answer::RtaConfig(shown)) = fsw.apply(&CommandBody::RtaShow).unwrap() else {
+            panic!("RtaShow answers with the configuration");
         };
-        assert_eq!(shown["set"], "multi");
-        assert_eq!(find("sun_keep_out")["enabled"], false);
-        assert_eq!(find("deputy_collision")["hard"], true);
-        let v0 = find("speed_limit")["params"]
-            .as_array()
-            .unwrap()
+        let find = |n: &str| shown.constraints.iter().find(|c| c.name == n).unwrap();
+        assert_eq!(shown.set, "multi");
+        assert!(!find("sun_keep_out").enabled);
+        assert!(find("deputy_collision").hard);
+        assert!(find("deputy_collision").help.contains("neighbour"));
+        let v0 = find("speed_limit")
+            .params
             .iter()
-            .find(|p| p["name"] == "v0_mps")
-            .unwrap()["value"]
-            .clone();
-        assert_eq!(v0, 0.5);
+            .find(|p| p.name == "v0_mps")
+            .unwrap();
+        assert_eq!((v0.value, v0.default, v0.unit.as_str()), (0.5, 0.2, "m/s"));
+        // An RTA-less deputy refuses RTA commands with the reason.
+        let mut sc = Scenario::default();
+        sc.rta.set = "off".into();
+        let mut off = FlightSoftware::new(DeputyId(2), ControllerKind::Baseline, &sc).unwrap();
+        assert_eq!(off.apply(&CommandBody::RtaShow), Err(Refusal::RtaOff));
     }
 }

@@ -20,16 +20,39 @@
 //! * [`ppo`]: PPO, multi-discrete ([`ppo::Ppo`]) and Gaussian
 //!   ([`ppo::GaussianPpo`]);
 //! * [`dqn`]: double DQN with an action-in Q-network;
-//! * [`train`]: objectives, training of both levels on full missions, and
-//!   the evaluation `halo eval` prints.
+//! * [`objective`]: the reward weighting of a policy set and the learners'
+//!   settings;
+//! * [`train`]: training orchestration (one request trains one network:
+//!   checkpoints, CSV log, manifest); [`planner`]: the planner's DQN on full
+//!   missions;
+//! * [`eval`]: seeded evaluation episodes and the metrics `halo eval`
+//!   prints;
+//! * [`store`], [`checkpoint`]: policy directories and training
+//!   checkpoints; [`progress`]: progress reporting; [`error`]: what can fail.
+//!
+//! Any front end (the `halo` command line, a Python binding) trains and
+//! evaluates through [`train::train`] and [`eval::evaluate`].
 
+pub mod checkpoint;
 pub mod docking;
 pub mod dqn;
 pub mod env;
 pub mod env6;
+pub mod error;
+pub mod eval;
 pub mod flat;
 pub mod mlp;
+pub mod objective;
+pub mod planner;
 pub mod ppo;
+pub mod progress;
 pub mod rta_in_loop;
+pub mod store;
 pub mod train;
 pub mod waypoint;
+
+pub use error::LearnError;
+pub use eval::{evaluate, EvalReport, EvalRequest, Task};
+pub use progress::{Progress, Quiet};
+pub use store::Provenance;
+pub use train::{train, TrainAlgo, TrainRequest, TrainTask};

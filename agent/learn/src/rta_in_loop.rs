@@ -21,17 +21,10 @@ pub fn filter_in_loop(
     let Some(rta) = rta else {
         return (u_des, None);
     };
-    let s = RtaState {
-        r_hill_m: x_hill.fixed_rows::<3>(0).into_owned(),
-        v_hill_mps: x_hill.fixed_rows::<3>(3).into_owned(),
-        sun_hill,
-        delta_v_used_mps,
-        t_s,
-        temperature_k: 290.0,
-        battery_j: 1.0,
-        battery_capacity_j: 1.0,
-        ..Default::default()
-    };
+    let s = RtaState::of_state6(x_hill, sun_hill)
+        .with_delta_v_used(delta_v_used_mps)
+        .at_time(t_s)
+        .with_thermal_power(290.0, 1.0, 1.0);
     let d = rta.filter(&s, &u_des);
     let deviation = d.intervened.then(|| d.deviation_n / THRUST_MAX_N);
     (Vector3::from(d.u_act), deviation)

@@ -5,7 +5,7 @@ use halo_flight::policy::planner::Nets;
 use halo_flight::policy::{self, Policy, PolicyError};
 use halo_flight::software::{FlightSoftware, SetupError};
 use halo_learn::docking::{docking_episode, docking_spec, DockingConfig, DockingOutcome};
-use halo_learn::train::{episode, Task};
+use halo_learn::eval::{episode, Task};
 use halo_proto::{ControllerKind, DeputyId};
 use halo_world::scenario::Scenario;
 

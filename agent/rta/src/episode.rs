@@ -94,6 +94,17 @@ fn next(state: &mut u64) -> u64 {
     state.wrapping_mul(0x2545_F491_4F6C_DD1D)
 }
 
+/// Is every deputy of `xs` inside the safe set of `rta`'s constraints (no
+/// barrier negative), each seeing the others as peers and the sun along
+/// `sun_hill`? The safe starts of the proof-of-safety tests and of the
+/// benchmark are drawn until this holds.
+pub fn inside_safe_set(rta: &mut Rta, xs: &[State6], sun_hill: Vector3<f64>) -> bool {
+    xs.iter().enumerate().all(|(i, x)| {
+        let s = RtaState::of_state6(x, sun_hill).with_peers(peers_of(xs, i));
+        !rta.evaluate(&s).iter().any(|(_, h, _)| *h < 0.0)
+    })
+}
+
 /// The bang-bang primary's next command: ±`u_max` on each axis, signs from `rng`.
 pub fn bang_bang(rng: &mut u64, u_max: f64) -> Vector3<f64> {
     Vector3::from_fn(|_, _| if next(rng) & 1 == 0 { u_max } else { -u_max })
@@ -179,17 +190,10 @@ pub fn run_episode(e: &Episode, record_times: bool) -> Result<EpisodeResult, Rta
                     full(aim, m.u_max_n)
                 }
             };
-            let s = RtaState {
-                r_hill_m: p,
-                v_hill_mps: v,
-                sun_hill: sun,
-                peers,
-                delta_v_used_mps: dv[i],
-                temperature_k: 290.0,
-                battery_j: 1.0,
-                battery_capacity_j: 1.0,
-                ..Default::default()
-            };
+            let s = RtaState::at(p, v, sun)
+                .with_peers(peers)
+                .with_delta_v_used(dv[i])
+                .with_thermal_power(290.0, 1.0, 1.0);
             let rta = &mut rtas[i];
             let d = rta.filter(&s, &u_des);
             out.timing.record(d, record_times);
@@ -316,18 +320,14 @@ pub fn run_attitude_episode(
         let t = tick as f64 * m.dt_s;
         let q =
             UnitQuaternion::from_axis_angle(&Vector3::z_axis(), -n * t) * body.q_body_to_inertial;
-        let s = RtaState {
-            sun_hill: sun_hill(e.sun_theta0_rad, n, t),
-            t_s: t,
-            q_body_to_hill: q,
-            w_body_radps: body.w_body_radps,
-            h_wheel_nms: wheels.h_wheel_nms,
-            temperature_k: 290.0,
-            battery_j: 300_000.0,
-            battery_capacity_j: 360_000.0,
-            r_hill_m: Vector3::new(100.0, 0.0, 0.0),
-            ..Default::default()
-        };
+        let s = RtaState::at(
+            Vector3::new(100.0, 0.0, 0.0),
+            Vector3::zeros(),
+            sun_hill(e.sun_theta0_rad, n, t),
+        )
+        .at_time(t)
+        .with_attitude(q, body.w_body_radps, wheels.h_wheel_nms)
+        .with_thermal_power(290.0, 300_000.0, 360_000.0);
         let b = s.q_body_to_hill * Vector3::x();
         let angle = b.dot(&s.sun_hill).clamp(-1.0, 1.0).acos().to_degrees();
         out.min_sun_angle_deg = out.min_sun_angle_deg.min(angle);

@@ -17,7 +17,7 @@
 
 use halo_physics::cwh::State6;
 use halo_physics::sun::sun_hill;
-use halo_rta::episode::{peers_of, run_episode, Episode, Primary};
+use halo_rta::episode::{inside_safe_set, run_episode, Episode, Primary};
 use halo_rta::Rta;
 use halo_rta::{Model, RtaState};
 use nalgebra::{Vector3, Vector6};
@@ -48,19 +48,8 @@ fn safe_state(
         xs.push(Vector6::new(p[0], p[1], p[2], v[0], v[1], v[2]));
     }
     let mut rta = Rta::new(set, m, 20.0).ok()?;
-    for (i, x) in xs.iter().enumerate() {
-        let peers = peers_of(&xs, i);
-        let s = RtaState {
-            r_hill_m: x.fixed_rows::<3>(0).into_owned(),
-            v_hill_mps: x.fixed_rows::<3>(3).into_owned(),
-            sun_hill: sun_hill(theta0, m.n, 0.0),
-            peers,
-            delta_v_used_mps: 0.0,
-            ..Default::default()
-        };
-        if rta.evaluate(&s).iter().any(|(_, h, _)| *h < 0.0) {
-            return None;
-        }
+    if !inside_safe_set(&mut rta, &xs, sun_hill(theta0, m.n, 0.0)) {
+        return None;
     }
     Some(xs)
 }
@@ -162,12 +151,8 @@ mod attitude {
         let n = m.n;
         // Only start inside the safe set of the high-order barrier (h ≥ 0 and ψ ≥ 0).
         let w0 = w_rel0 + q0.inverse() * Vector3::new(0.0, 0.0, n);
-        let s0 = RtaState {
-            sun_hill: sun_hill(theta0, n, 0.0),
-            q_body_to_hill: q0,
-            w_body_radps: w0,
-            ..Default::default()
-        };
+        let s0 = RtaState::at(Vector3::zeros(), Vector3::zeros(), sun_hill(theta0, n, 0.0))
+            .with_attitude(q0, w0, Vector3::zeros());
         let (h, hd, _, _) = halo_rta::attitude::axis_terms(
             &s0,
             &m,
@@ -260,12 +245,7 @@ mod sampled_data {
         let mut rng = seed | 1;
         let mut bang = Vector3::zeros();
         let mut guarded = 0;
-        let at = |x: &State6, t: f64| RtaState {
-            r_hill_m: x.fixed_rows::<3>(0).into_owned(),
-            v_hill_mps: x.fixed_rows::<3>(3).into_owned(),
-            sun_hill: sun_hill(0.0, m.n, t),
-            ..Default::default()
-        };
+        let at = |x: &State6, t: f64| RtaState::of_state6(x, sun_hill(0.0, m.n, t));
         for tick in 0..3000u32 {
             let t = f64::from(tick) * m.dt_s;
             let s = at(&x, t);

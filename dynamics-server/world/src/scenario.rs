@@ -8,6 +8,7 @@ use halo_physics::constants::*;
 use halo_physics::inspection::CameraPointing;
 use halo_proto::ControllerKind;
 use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
 use std::path::Path;
 
 /// The commented default scenario, shipped with the binary.
@@ -22,6 +23,8 @@ pub enum ScenarioError {
     },
     #[error("scenario {path}: {message}")]
     Parse { path: String, message: String },
+    #[error("--set {set}: {why}")]
+    Set { set: String, why: String },
     #[error("scenario field `{field}` = {value}: {rule}")]
     Range {
         field: &'static str,
@@ -212,6 +215,11 @@ pub struct RtaConfig {
     /// Constraint set: "multi", "inspection-1v1" or "off".
     pub set: String,
     pub fuel_budget_mps: f64,
+    /// Constraint parameters, `[rta.params.<constraint>] <param> = value`
+    /// (units, defaults and ranges: `halo rta constraints`). The RTA checks
+    /// them when it is built: an unknown name or a value out of range is an
+    /// error naming the field.
+    pub params: BTreeMap<String, BTreeMap<String, f64>>,
 }
 
 impl Default for RtaConfig {
@@ -219,6 +227,7 @@ impl Default for RtaConfig {
         Self {
             set: "multi".to_string(),
             fuel_budget_mps: 20.0,
+            params: BTreeMap::new(),
         }
     }
 }
@@ -370,6 +379,48 @@ impl Default for Guidance {
     }
 }
 
+/// Apply one `SECTION.KEY=VALUE` override to a parsed scenario table.
+fn apply_set(table: &mut toml::Table, set: &str) -> Result<(), ScenarioError> {
+    let bad = |why: &str| ScenarioError::Set {
+        set: set.to_string(),
+        why: why.to_string(),
+    };
+    let (key, text) = set
+        .split_once('=')
+        .ok_or_else(|| bad("expected SECTION.KEY=VALUE, e.g. mission.seed=7"))?;
+    let path: Vec<&str> = key.trim().split('.').map(str::trim).collect();
+    let valid = |k: &&str| {
+        !k.is_empty()
+            && k.bytes()
+                .all(|b| b.is_ascii_alphanumeric() || b == b'_' || b == b'-')
+    };
+    if path.len() < 2 || !path.iter().all(valid) {
+        return Err(bad(
+            "the key must name a section and a field, e.g. mission.seed or rta.params.speed_limit.v0_mps",
+        ));
+    }
+    let text = text.trim();
+    let value = toml::from_str::<toml::Table>(&format!("v = {text}"))
+        .ok()
+        .and_then(|mut t| t.remove("v"))
+        .unwrap_or_else(|| toml::Value::String(text.to_string()));
+    let (last, sections) = path.split_last().ok_or_else(|| bad("empty key"))?;
+    let mut t = table;
+    for (i, sec) in sections.iter().enumerate() {
+        let entry = t
+            .entry(sec.to_string())
+            .or_insert_with(|| toml::Value::Table(toml::Table::new()));
+        t = entry.as_table_mut().ok_or_else(|| {
+            bad(&format!(
+                "`{}` is a value, not a section",
+                path[..=i].join(".")
+            ))
+        })?;
+    }
+    t.insert(last.to_string(), value);
+    Ok(())
+}
+
 fn check(field: &'static str, value: f64, ok: bool, rule: &str) -> Result<(), ScenarioError> {
     if ok && value.is_finite() {
         Ok(())
@@ -405,11 +456,42 @@ impl Scenario {
     }
 
     pub fn load(path: &Path) -> Result<Self, ScenarioError> {
-        let text = std::fs::read_to_string(path).map_err(|source| ScenarioError::Read {
-            path: path.display().to_string(),
-            source,
-        })?;
-        Self::from_toml(&text, &path.display().to_string())
+        Self::load_with(Some(path), &[])
+    }
+
+    /// The scenario of `path` (the defaults without one) with every
+    /// `SECTION.KEY=VALUE` of `sets` applied in order, then validated.
+    /// VALUE is TOML (`1.5`, `true`, `[1, 2]`, `{ id = 1 }`, `"text"`); a
+    /// bare word that is not TOML is taken as a string (`--set rta.set=off`).
+    pub fn load_with(path: Option<&Path>, sets: &[String]) -> Result<Self, ScenarioError> {
+        let (text, mut origin) = match path {
+            Some(p) => (
+                std::fs::read_to_string(p).map_err(|source| ScenarioError::Read {
+                    path: p.display().to_string(),
+                    source,
+                })?,
+                p.display().to_string(),
+            ),
+            None if sets.is_empty() => return Ok(Self::default()),
+            None => (String::new(), "the built-in defaults".to_string()),
+        };
+        if sets.is_empty() {
+            return Self::from_toml(&text, &origin);
+        }
+        let parse = |origin: &str, e: &dyn std::fmt::Display| ScenarioError::Parse {
+            path: origin.to_string(),
+            message: e.to_string(),
+        };
+        let mut table: toml::Table = toml::from_str(&text).map_err(|e| parse(&origin, &e))?;
+        for set in sets {
+            apply_set(&mut table, set)?;
+        }
+        origin.push_str(" with --set");
+        let s: Scenario = toml::Value::Table(table)
+            .try_into()
+            .map_err(|e| parse(&origin, &e))?;
+        s.validate()?;
+        Ok(s)
     }
 
     /// The scenario as TOML (what `halo up` hands to its children).
@@ -683,6 +765,48 @@ mod tests {
         });
         let back = Scenario::from_toml(&s.to_toml(), "x").unwrap();
         assert_eq!(back, s);
+    }
+
+    #[test]
+    fn set_overrides_any_field_and_refuses_what_is_not_a_field() {
+        let sets = |v: &[&str]| v.iter().map(|s| s.to_string()).collect::<Vec<_>>();
+        let sc = Scenario::load_with(
+            None,
+            &sets(&[
+                "mission.seed=7",
+                "sensors.position_sigma_m = 1.5",
+                "rta.set=inspection-1v1",
+                "rta.params.speed_limit.v0_mps=0.3",
+                "initial.deputy=[{id = 2, state = [60.0, 0.0, 0.0, 0.0, 0.0, 0.0]}]",
+            ]),
+        )
+        .unwrap();
+        assert_eq!(sc.mission.seed, 7);
+        assert_eq!(sc.sensors.position_sigma_m, 1.5);
+        assert_eq!(sc.rta.set, "inspection-1v1");
+        assert_eq!(sc.rta.params["speed_limit"]["v0_mps"], 0.3);
+        assert_eq!(sc.initial.deputy[0].id, 2);
+        // Everything else is the default.
+        let mut d = Scenario::default();
+        d.mission.seed = 7;
+        assert_eq!(
+            Scenario::load_with(None, &sets(&["mission.seed=7"])).unwrap(),
+            d
+        );
+        for (set, expect) in [
+            ("mission.sed=7", "sed"),
+            ("mision.seed=7", "mision"),
+            ("mission.dt_s=-1", "mission.dt_s"),
+            ("seed=7", "section and a field"),
+            ("mission.seed", "SECTION.KEY=VALUE"),
+            ("mission.seed.x=1", "mission.seed"),
+            ("mission.seed=\"seven\"", "seed"),
+        ] {
+            let e = Scenario::load_with(None, &sets(&[set]))
+                .unwrap_err()
+                .to_string();
+            assert!(e.contains(expect), "{set}: {e}");
+        }
     }
 
     #[test]

@@ -426,15 +426,24 @@ impl Policy {
     }
 }
 
-/// Where policies are looked for: `$HALO_MODELS`, `./models`, and
-/// `models/` beside (or above) the running executable, in that order.
+/// Where policies are looked for, in order: `$HALO_MODELS`, `./models`, the
+/// `models/` folder of the checkout this binary was built from,
+/// `<bin>/../share/halo/models`, and `models/` beside (or above) the
+/// running executable. A name found in none of them is an error listing
+/// every place searched. [`list`] shows the first folder that holds any.
 pub fn model_dirs() -> Vec<PathBuf> {
     let mut v = Vec::new();
     if let Some(d) = std::env::var_os("HALO_MODELS").filter(|d| !d.is_empty()) {
         v.push(PathBuf::from(d));
     }
     v.push(PathBuf::from("models"));
+    // The checkout this build came from: an installed binary
+    // (`cargo install --path deploy`) still finds the shipped sets.
+    v.push(Path::new(env!("CARGO_MANIFEST_DIR")).join("../../models"));
     if let Ok(exe) = std::env::current_exe() {
+        if let Some(bin) = exe.parent() {
+            v.push(bin.join("../share/halo/models"));
+        }
         for a in exe.ancestors().skip(1).take(4) {
             v.push(a.join("models"));
         }

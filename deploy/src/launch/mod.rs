@@ -1,4 +1,8 @@
-//! `halo up`: the local launcher.
+//! The local launcher: start a whole mission as separate processes
+//! (dynamics server, ground station, N deputies) on this machine, follow
+//! it, stop it in order, and combine what every process wrote into
+//! `summary.json`.
+//!
 //!
 //! ```text
 //!            plant bus (tcp/127.0.0.1:P)            radio (tcp/127.0.0.1:R)
@@ -16,10 +20,12 @@
 //! station is stopped last. summary.json combines the world report with
 //! the processes' exit states.
 
-use crate::children::{free_port, wait_listening, Child, Outcome};
-use crate::cli::UpArgs;
+pub mod children;
+
 use anyhow::Context;
+use children::{free_port, wait_listening, Child, Outcome};
 use halo_dynamics::server::WorldReport;
+use halo_flight::software::RtaStats;
 use halo_link::{self as link, NetArgs, Role};
 use halo_proto::sim::{EndReason, SimStatus};
 use halo_proto::{decode, Keys};
@@ -28,8 +34,7 @@ use halo_world::world::{DeputyReport, Event};
 use indicatif::{ProgressBar, ProgressStyle};
 use serde::Serialize;
 use std::collections::BTreeMap;
-use std::path::{Path, PathBuf};
-use std::process::ExitCode;
+use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
 /// What one run of the launcher needs.
@@ -73,10 +78,18 @@ pub struct Summary {
     /// (from each deputy's own record; hard constraints must stay at 0).
     pub violations: BTreeMap<String, u64>,
     /// Per deputy: what its RTA did (interventions, fallbacks, violations, relaxations).
-    pub rta: Vec<serde_json::Value>,
+    pub rta: Vec<AgentRta>,
     pub processes: Vec<ProcessRecord>,
     /// True when every process started by the launcher exited cleanly.
     pub ok: bool,
+}
+
+/// One deputy's RTA record (its `agent-<id>.json`).
+#[derive(Debug, Serialize)]
+pub struct AgentRta {
+    pub id: u32,
+    #[serde(flatten)]
+    pub stats: RtaStats,
 }
 
 /// `processes.json`, written once every process has started: how to reach
@@ -103,7 +116,7 @@ fn records(dynamics: &Child, ground: &Child, agents: &[Child]) -> Vec<ProcessRec
         .collect()
 }
 
-fn default_out() -> PathBuf {
+pub fn default_out() -> PathBuf {
     let secs = std::time::SystemTime::now()
         .duration_since(std::time::UNIX_EPOCH)
         .map(|d| d.as_secs())
@@ -126,78 +139,6 @@ fn default_out() -> PathBuf {
         rem % 60,
         std::process::id()
     ))
-}
-
-pub async fn up(args: UpArgs) -> anyhow::Result<ExitCode> {
-    let scenario = args.scenario.resolve()?;
-    // Refuse a missing or mismatched policy here, before any process starts.
-    halo_flight::software::load_nets(scenario.agents.controller, &scenario)
-        .map_err(|e| anyhow::anyhow!("{e} (or fly `--controller baseline`)"))?;
-    let launch = Launch {
-        scenario,
-        out: args.out.clone().unwrap_or_else(default_out),
-        mission: args
-            .mission
-            .clone()
-            .unwrap_or_else(|| format!("up-{}", std::process::id())),
-        lease_ms: args.lease_ms,
-        progress: true,
-    };
-    let summary = launch_mission(&launch).await?;
-    if args.json {
-        println!("{}", serde_json::to_string_pretty(&summary)?);
-    } else {
-        print_human(&summary, &launch.out);
-    }
-    Ok(if summary.ok {
-        ExitCode::SUCCESS
-    } else {
-        ExitCode::FAILURE
-    })
-}
-
-fn print_human(s: &Summary, out: &Path) {
-    println!(
-        "mission ended ({}) at t = {:.0} s after {} steps, {:.1} s wall ({})",
-        s.end_reason.as_str(),
-        s.sim_time_s,
-        s.steps,
-        s.wall_time_s,
-        s.clock
-    );
-    println!(
-        "coverage {:.1} %   collisions {}",
-        100.0 * s.coverage_fraction,
-        s.collisions
-    );
-    println!(
-        "{:>6}  {:>6}  {:>9}  {:>6}  {:>13}  {:>14}",
-        "deputy", "status", "Δv [m/s]", "points", "min chief [m]", "min deputy [m]"
-    );
-    for a in &s.agents {
-        let status = serde_json::to_value(a.status)
-            .ok()
-            .and_then(|v| v.as_str().map(str::to_string))
-            .unwrap_or_default();
-        let md = a
-            .min_deputy_distance_m
-            .map(|d| format!("{d:.1}"))
-            .unwrap_or_else(|| "-".into());
-        println!(
-            "{:>6}  {:>6}  {:>9.3}  {:>6}  {:>13.1}  {:>14}",
-            a.id, status, a.delta_v_mps, a.points_inspected, a.min_chief_distance_m, md
-        );
-    }
-    for p in s.processes.iter().filter(|p| p.outcome.failed()) {
-        println!(
-            "process {}{} failed: {:?} (log: {})",
-            p.role,
-            p.id.map(|i| format!(" {i}")).unwrap_or_default(),
-            p.outcome,
-            p.log
-        );
-    }
-    println!("summary: {}", out.join("summary.json").display());
 }
 
 /// Run a whole mission and write `out/summary.json`.
@@ -292,7 +233,7 @@ pub async fn launch_mission(l: &Launch) -> anyhow::Result<Summary> {
     }
     let mut interrupted = false;
     let mut poll = tokio::time::interval(Duration::from_millis(250));
-    let ctrl_c = crate::roles::shutdown_signal();
+    let ctrl_c = halo_link::shutdown_signal();
     tokio::pin!(ctrl_c);
     loop {
         tokio::select! {
@@ -355,22 +296,16 @@ pub async fn launch_mission(l: &Launch) -> anyhow::Result<Summary> {
     let mut violations: BTreeMap<String, u64> = BTreeMap::new();
     for a in &world.agents {
         let path = out.join(format!("agent-{}.json", a.id));
-        let Some(v) = std::fs::read_to_string(&path)
-            .ok()
-            .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
-        else {
-            continue;
+        let stats: RtaStats = match std::fs::read_to_string(&path) {
+            Ok(t) => serde_json::from_str(&t)
+                .with_context(|| format!("{} is not a deputy's RTA record", path.display()))?,
+            // A deputy that was killed writes no record.
+            Err(_) => continue,
         };
-        if let Some(obj) = v.get("violations").and_then(|x| x.as_object()) {
-            for (k, n) in obj {
-                *violations.entry(k.clone()).or_default() += n.as_u64().unwrap_or(0);
-            }
+        for (k, n) in &stats.violations {
+            *violations.entry(k.clone()).or_default() += n;
         }
-        let mut v = v;
-        if let Some(o) = v.as_object_mut() {
-            o.insert("id".to_string(), serde_json::json!(a.id));
-        }
-        rta.push(v);
+        rta.push(AgentRta { id: a.id, stats });
     }
     let summary = Summary {
         seed: world.seed,

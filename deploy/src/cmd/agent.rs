@@ -1,0 +1,59 @@
+//! `halo agent`: one deputy's flight software on the plant bus and the radio.
+
+use crate::cli::ScenarioArgs;
+use clap::Args;
+use halo_link::NetArgs;
+use halo_proto::DeputyId;
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::time::Duration;
+
+#[derive(Debug, Args)]
+pub struct AgentArgs {
+    /// Deputy id (≥ 1), unique in the mission.
+    #[arg(long)]
+    pub id: u32,
+    #[command(flatten)]
+    pub scenario: ScenarioArgs,
+    #[command(flatten)]
+    pub net: NetArgs,
+    /// Seconds to keep trying to reach the plant bus at start.
+    #[arg(long, default_value_t = 30.0)]
+    pub plant_patience_s: f64,
+    /// Write agent-<id>.json (RTA statistics) here at exit.
+    #[arg(long, value_name = "DIR")]
+    pub out: Option<PathBuf>,
+}
+
+pub fn run(args: AgentArgs) -> anyhow::Result<ExitCode> {
+    let sc = args.scenario.resolve()?;
+    anyhow::ensure!(args.id >= 1, "--id must be ≥ 1");
+    anyhow::ensure!(
+        args.plant_patience_s.is_finite() && args.plant_patience_s >= 0.0,
+        "--plant-patience-s must be a number ≥ 0"
+    );
+    let opts = halo_agent::AgentOptions {
+        id: DeputyId(args.id),
+        controller: sc.agents.controller,
+        plant_patience: Duration::from_secs_f64(args.plant_patience_s),
+        out: args.out.clone(),
+    };
+    let s = super::runtime()?.block_on(halo_agent::run(
+        opts,
+        sc,
+        &args.net,
+        halo_link::shutdown_signal(),
+    ))?;
+    tracing::info!(
+        deputy = %s.id,
+        ticks = s.ticks,
+        end = ?s.end.map(|e| e.reason),
+        malformed = s.malformed_messages,
+        late_fleet = s.late_fleet_messages,
+        radio_dropped = s.radio_dropped,
+        rta_interventions = s.rta.interventions,
+        rta_fallbacks = s.rta.fallbacks,
+        "deputy stopped"
+    );
+    Ok(ExitCode::SUCCESS)
+}

@@ -1,0 +1,40 @@
+//! `halo dynamics`: the dynamics server (plant-bus router, world, clock).
+
+use crate::cli::ScenarioArgs;
+use anyhow::Context;
+use clap::Args;
+use halo_link::NetArgs;
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+#[derive(Debug, Args)]
+pub struct DynamicsArgs {
+    #[command(flatten)]
+    pub scenario: ScenarioArgs,
+    #[command(flatten)]
+    pub net: NetArgs,
+    /// Write world.json here when the mission ends.
+    #[arg(long, value_name = "DIR")]
+    pub out: Option<PathBuf>,
+}
+
+pub fn run(args: DynamicsArgs) -> anyhow::Result<ExitCode> {
+    let sc = args.scenario.resolve()?;
+    if let Some(dir) = &args.out {
+        std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+    }
+    let report = super::runtime()?.block_on(halo_dynamics::server::run(
+        sc,
+        &args.net,
+        args.out.as_deref(),
+        halo_link::shutdown_signal(),
+    ))?;
+    tracing::info!(
+        reason = report.end_reason.as_str(),
+        sim_time_s = report.sim_time_s,
+        coverage = report.coverage_fraction,
+        tick_rate_hz = report.timing.tick_rate_hz,
+        "dynamics server stopped"
+    );
+    Ok(ExitCode::SUCCESS)
+}

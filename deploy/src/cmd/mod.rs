@@ -1,0 +1,41 @@
+//! One module per `halo` subcommand: its arguments and its handler.
+
+pub mod agent;
+pub mod bench;
+pub mod dynamics;
+pub mod eval;
+pub mod ground;
+pub mod policies;
+pub mod rta;
+pub mod scenario;
+pub mod train;
+pub mod up;
+
+use anyhow::Context;
+
+/// The async runtime of the network roles (zenoh needs the multi-thread flavour).
+pub fn runtime() -> anyhow::Result<tokio::runtime::Runtime> {
+    tokio::runtime::Builder::new_multi_thread()
+        .enable_all()
+        .build()
+        .context("cannot start the tokio runtime")
+}
+
+/// Warn when a benchmark runs in a debug build.
+pub fn warn_if_debug(what: &str) {
+    if cfg!(debug_assertions) {
+        eprintln!("warning: debug build; benchmark with `cargo run --release -- {what} ...`");
+    }
+}
+
+/// Print `value` as one JSON line, or pretty for people.
+pub fn emit(value: &serde_json::Value, json_out: bool) {
+    if json_out {
+        println!("{value}");
+    } else {
+        println!(
+            "{}",
+            serde_json::to_string_pretty(value).unwrap_or_default()
+        );
+    }
+}

@@ -1,0 +1,143 @@
+//! `halo train`: train one network of a policy set (the work is the
+//! learning crate's, [`halo_learn::train`]).
+
+use crate::cli::{train_algos, train_tasks, tumble_modes};
+use clap::Args;
+use halo_learn::{Provenance, TrainAlgo, TrainRequest, TrainTask};
+use halo_physics::chief::TumbleMode;
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+/// `halo train`. A policy set is a directory (e.g. models/balanced); train
+/// its NNCS first, then its planner, which flies every hop with that NNCS:
+///
+///   halo train --task waypoint --algo ppo --steps 1000000 --objective balanced --out models/balanced
+///   halo train --task inspection-multi --algo dqn --steps 15000 --agents 1,2,3 --out models/balanced
+///
+/// Each writes a checkpoint every few updates (`--resume` continues from it
+/// and its CSV log; a fresh run starts the log afresh), writes a CSV log
+/// (train-<network>.csv) and updates manifest.json + weights.safetensors.
+#[derive(Debug, Args)]
+#[command(
+    verbatim_doc_comment,
+    after_help = "Examples (a policy set is a directory; train its NNCS first, then its planner):\n  \
+halo train --task waypoint --algo ppo --steps 1000000 --objective balanced --out models/balanced\n  \
+halo train --task inspection-multi --algo dqn --steps 15000 --objective balanced --agents 1,2,3 --out models/balanced\n  \
+halo train --task inspection-multi --algo dqn --steps 12000 --objective fuel-saver --hop-times 1200,2400 \\\n      \
+--agents 1,2,3 --nncs-from models/balanced --out models/fuel-saver\n  \
+halo train --task docking --algo ppo --steps 3000000 --out models/docking\n\n\
+Flat comparisons (one network from observation to action, the reference task and reward):\n  \
+halo train --task inspection --algo ppo --steps 5000000 --out models/ppo-inspection\n  \
+halo train --task inspection-6dof --algo ppo --steps 5000000 --rta inspection-1v1 --out models/ppo-6dof-rta\n\n\
+Each run checkpoints (--resume continues), writes train-<net>.csv and updates manifest.json + weights.safetensors."
+)]
+pub struct TrainArgs {
+    #[arg(long, value_parser = train_tasks())]
+    pub task: TrainTask,
+    #[arg(long, value_parser = train_algos())]
+    pub algo: TrainAlgo,
+    /// PPO: environment steps (1 s each). DQN: planner decisions (one hop each).
+    #[arg(long)]
+    pub steps: u64,
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Policy directory to create or update.
+    #[arg(long, value_name = "DIR")]
+    pub out: PathBuf,
+    /// Reward weighting: balanced, fuel-saver or fast.
+    #[arg(long, default_value = "balanced")]
+    pub objective: String,
+    /// Continue from the checkpoint in --out, if there is one.
+    #[arg(long)]
+    pub resume: bool,
+    /// Waypoint task only: train a continuous-action (Gaussian) PPO policy for
+    /// comparison and write its held-out evaluation to continuous-eval.json.
+    #[arg(long)]
+    pub continuous: bool,
+    /// Checkpoint every this many updates (PPO) or mission batches (DQN).
+    #[arg(long, default_value_t = 10)]
+    pub checkpoint_every: u64,
+    /// DQN gradient steps per new decision.
+    #[arg(long, default_value_t = 4)]
+    pub grad_steps_per_decision: u64,
+    /// DQN: fly the NNCS of this policy set (copied into --out) instead of one trained in --out.
+    #[arg(long, value_name = "DIR")]
+    pub nncs_from: Option<PathBuf>,
+    /// DQN: hop durations the planner chooses among, s (default 300,600,1200).
+    #[arg(long, value_delimiter = ',', value_name = "S,S,…")]
+    pub hop_times: Option<Vec<f64>>,
+    /// DQN: deputies per training mission (default 3). A list (e.g. 1,2,3)
+    /// cycles through its counts mission by mission, so one planner learns
+    /// to fly alone and in a fleet.
+    #[arg(long, value_delimiter = ',', value_name = "K,K,…")]
+    pub agents: Vec<u32>,
+    /// DQN and flat tasks: chief tumble mode of the training episodes.
+    #[arg(long, value_parser = tumble_modes())]
+    pub tumble: Option<TumbleMode>,
+    /// Flat tasks (inspection, inspection-6dof): RTA set in the training loop,
+    /// e.g. inspection-1v1, with its intervention penalty (default off, the
+    /// reference task). The waypoint and docking tasks always train with theirs.
+    #[arg(long, value_name = "SET")]
+    pub rta: Option<String>,
+    /// Docking: weight of the RTA-intervention penalty, per step, on
+    /// ‖u_act − u_des‖/u_max (default 0.1). Higher teaches the policy to keep
+    /// the speed limit itself instead of leaning on the filter.
+    #[arg(long, value_name = "W")]
+    pub rta_weight: Option<f64>,
+}
+
+pub fn run(a: TrainArgs) -> anyhow::Result<ExitCode> {
+    let req = TrainRequest {
+        task: a.task,
+        algo: a.algo,
+        steps: a.steps,
+        seed: a.seed,
+        out: a.out,
+        objective: a.objective,
+        resume: a.resume,
+        continuous: a.continuous,
+        checkpoint_every: a.checkpoint_every,
+        grad_steps_per_decision: a.grad_steps_per_decision,
+        nncs_from: a.nncs_from,
+        hop_times: a.hop_times,
+        agents: a.agents,
+        tumble: a.tumble,
+        rta: a.rta,
+        rta_weight: a.rta_weight,
+    };
+    let prov = Provenance {
+        git_rev: git_rev(),
+        command: std::env::args().collect::<Vec<_>>().join(" "),
+    };
+    let line = halo_learn::train(&req, &prov, &crate::progress::Bars::default())?;
+    eprintln!("{line}");
+    Ok(ExitCode::SUCCESS)
+}
+
+/// The git revision of the checkout this binary was built from (not the
+/// working directory's), with `+dirty` when it has uncommitted changes;
+/// `unknown` without git or the checkout.
+fn git_rev() -> String {
+    let src = env!("CARGO_MANIFEST_DIR");
+    let git = |args: &[&str]| {
+        std::process::Command::new("git")
+            .arg("-C")
+            .arg(src)
+            .args(args)
+            .output()
+            .ok()
+    };
+    let Some(rev) = git(&["rev-parse", "--short=12", "HEAD"])
+        .filter(|o| o.status.success())
+        .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string())
+    else {
+        return "unknown".into();
+    };
+    let dirty = git(&["status", "--porcelain", "--untracked-files=no"])
+        .is_some_and(|o| o.status.success() && !o.stdout.is_empty());
+    if dirty {
+        format!("{rev}+dirty")
+    } else {
+        rev
+    }
+}

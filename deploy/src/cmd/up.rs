@@ -1,0 +1,107 @@
+//! `halo up`: fly a whole mission on this machine (see [`crate::launch`]).
+
+use crate::cli::ScenarioArgs;
+use crate::launch::{default_out, launch_mission, Launch, Summary};
+use clap::Args;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+#[derive(Debug, Args)]
+#[command(after_help = "Examples:\n  \
+halo up                                   the default mission: 3 deputies, shipped policy `balanced`, lockstep\n  \
+halo up --agents 5 --tumble chaotic --seed 7\n  \
+halo up --controller baseline --model j2\n  \
+halo up --clock realtime:20 --max-time 3600   watch it fly (and command it: `halo ground rta ...`)\n  \
+halo up --set sensors.position_sigma_m=1 --set rta.params.speed_limit.v0_mps=0.3\n\n\
+Writes runs/<UTC time>-<pid>/ (or --out DIR): summary.json, world.json, ground.json, telemetry, logs.\n\
+Exit status: 0 when every process stopped cleanly.")]
+pub struct UpArgs {
+    #[command(flatten)]
+    pub scenario: ScenarioArgs,
+    /// Output folder for summary.json, world.json, telemetry and logs (default: runs/<UTC timestamp>).
+    #[arg(long, value_name = "DIR")]
+    pub out: Option<PathBuf>,
+    /// Print summary.json on stdout instead of the human summary.
+    #[arg(long)]
+    pub json: bool,
+    /// Zenoh namespace of this run (default: unique per run).
+    #[arg(long)]
+    pub mission: Option<String>,
+    /// Zenoh lease, ms, for every process of the run.
+    #[arg(long, default_value_t = 10_000)]
+    pub lease_ms: u64,
+}
+
+pub fn run(args: UpArgs) -> anyhow::Result<ExitCode> {
+    let scenario = args.scenario.resolve()?;
+    // Refuse a missing or mismatched policy, or an RTA the scenario
+    // misconfigures, here, before any process starts.
+    halo_flight::software::load_nets(scenario.agents.controller, &scenario)
+        .map_err(|e| anyhow::anyhow!("{e} (or fly `--controller baseline`)"))?;
+    halo_flight::safety::build_rta(&scenario)?;
+    let launch = Launch {
+        scenario,
+        out: args.out.clone().unwrap_or_else(default_out),
+        mission: args
+            .mission
+            .clone()
+            .unwrap_or_else(|| format!("up-{}", std::process::id())),
+        lease_ms: args.lease_ms,
+        progress: true,
+    };
+    let summary = super::runtime()?.block_on(launch_mission(&launch))?;
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&summary)?);
+    } else {
+        print_human(&summary, &launch.out);
+    }
+    Ok(if summary.ok {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::FAILURE
+    })
+}
+
+fn print_human(s: &Summary, out: &Path) {
+    println!(
+        "mission ended ({}) at t = {:.0} s after {} steps, {:.1} s wall ({})",
+        s.end_reason.as_str(),
+        s.sim_time_s,
+        s.steps,
+        s.wall_time_s,
+        s.clock
+    );
+    println!(
+        "coverage {:.1} %   collisions {}",
+        100.0 * s.coverage_fraction,
+        s.collisions
+    );
+    println!(
+        "{:>6}  {:>6}  {:>9}  {:>6}  {:>13}  {:>14}",
+        "deputy", "status", "Δv [m/s]", "points", "min chief [m]", "min deputy [m]"
+    );
+    for a in &s.agents {
+        let status = serde_json::to_value(a.status)
+            .ok()
+            .and_then(|v| v.as_str().map(str::to_string))
+            .unwrap_or_default();
+        let md = a
+            .min_deputy_distance_m
+            .map(|d| format!("{d:.1}"))
+            .unwrap_or_else(|| "-".into());
+        println!(
+            "{:>6}  {:>6}  {:>9.3}  {:>6}  {:>13.1}  {:>14}",
+            a.id, status, a.delta_v_mps, a.points_inspected, a.min_chief_distance_m, md
+        );
+    }
+    for p in s.processes.iter().filter(|p| p.outcome.failed()) {
+        println!(
+            "process {}{} failed: {:?} (log: {})",
+            p.role,
+            p.id.map(|i| format!(" {i}")).unwrap_or_default(),
+            p.outcome,
+            p.log
+        );
+    }
+    println!("summary: {}", out.join("summary.json").display());
+}

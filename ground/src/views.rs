@@ -1,0 +1,195 @@
+//! What the operator sees, built from the typed reports of `halo-proto`:
+//! pure functions shared by the command line and (later) a web interface.
+
+use halo_proto::command::{Answer, CommandOutcome, Outcome, RtaReport};
+use std::fmt::Write;
+
+/// A deputy's RTA configuration as a table: rank, constraint, kind, on,
+/// parameters with units; then the fuel limit.
+pub fn rta_table(deputy: u32, r: &RtaReport) -> String {
+    let mut s = String::new();
+    let _ = writeln!(s, "deputy {deputy}: constraint set `{}`", r.set);
+    let _ = writeln!(
+        s,
+        "{:<4} {:<24} {:<5} {:<4} parameters",
+        "rank", "constraint", "kind", "on"
+    );
+    for c in &r.constraints {
+        let rank = c.rank.map(|r| r.to_string()).unwrap_or_else(|| "-".into());
+        let kind = if c.hard { "hard" } else { "soft" };
+        let on = if c.enabled { "yes" } else { "no" };
+        let params: Vec<String> = c
+            .params
+            .iter()
+            .map(|p| {
+                let unit = if p.unit.is_empty() {
+                    String::new()
+                } else {
+                    format!(" {}", p.unit)
+                };
+                format!("{}={}{unit}", p.name, p.value)
+            })
+            .collect();
+        let _ = writeln!(
+            s,
+            "{rank:<4} {:<24} {kind:<5} {on:<4} {}",
+            c.name,
+            params.join(", ")
+        );
+    }
+    let f = &r.fuel_limit;
+    if f.enabled {
+        let _ = writeln!(
+            s,
+            "fuel limit: {} m/s budget{}",
+            f.budget_mps,
+            if f.latched {
+                " (latched: parked on a natural-motion trajectory)"
+            } else {
+                ""
+            }
+        );
+    }
+    s
+}
+
+/// One line on an outcome: `deputy 2: applied (seq 17)`,
+/// `deputy 2: refused: …`, `deputy 7: not applied: no answer …`.
+pub fn outcome_line(o: &CommandOutcome) -> String {
+    let d = o.deputy;
+    match &o.outcome {
+        Outcome::Applied(_) => format!("deputy {d}: applied (seq {})", o.seq),
+        Outcome::Refused(r) => format!("deputy {d}: refused: {r}"),
+        Outcome::NoAnswer(n) => format!("deputy {d}: not applied: {n}"),
+    }
+}
+
+/// An outcome as one JSON object for scripts: `status` (applied, refused,
+/// no-answer), `applied`, `answered`, `reason` in words, the typed
+/// `refusal` or `no_answer`, and `detail` (a query's answer).
+pub fn outcome_json(o: &CommandOutcome) -> serde_json::Value {
+    let (refusal, no_answer, detail) = match &o.outcome {
+        Outcome::Applied(Some(Answer::RtaConfig(r))) => (None, None, serde_json::to_value(r).ok()),
+        Outcome::Applied(None) => (None, None, None),
+        Outcome::Refused(r) => (serde_json::to_value(r).ok(), None, None),
+        Outcome::NoAnswer(n) => (None, serde_json::to_value(n).ok(), None),
+    };
+    serde_json::json!({
+        "deputy": o.deputy.0,
+        "seq": o.seq,
+        "status": o.outcome.status(),
+        "applied": o.outcome.applied(),
+        "answered": o.outcome.answered(),
+        "reason": o.outcome.reason(),
+        "refusal": refusal,
+        "no_answer": no_answer,
+        "detail": detail,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use halo_proto::command::{ConstraintReport, FuelLimitReport, NoAnswer, ParamReport, Refusal};
+    use halo_proto::DeputyId;
+
+    fn report() -> RtaReport {
+        RtaReport {
+            set: "multi".into(),
+            constraints: vec![
+                ConstraintReport {
+                    name: "chief_collision".into(),
+                    hard: true,
+                    enabled: true,
+                    rank: None,
+                    help: "keeps out".into(),
+                    params: vec![ParamReport {
+                        name: "radius_m".into(),
+                        unit: "m".into(),
+                        value: 10.0,
+                        default: 10.0,
+                        min: 1.0,
+                        max: 1000.0,
+                        doc: "radius".into(),
+                    }],
+                },
+                ConstraintReport {
+                    name: "sun_keep_out".into(),
+                    hard: false,
+                    enabled: false,
+                    rank: Some(3),
+                    help: String::new(),
+                    params: vec![],
+                },
+            ],
+            sampled_data_guard: true,
+            fuel_limit: FuelLimitReport {
+                enabled: true,
+                budget_mps: 20.0,
+                latched: true,
+            },
+        }
+    }
+
+    #[test]
+    fn the_rta_table_shows_rank_kind_state_parameters_and_the_fuel_latch() {
+        let t = rta_table(2, &report());
+        let lines: Vec<&str> = t.lines().collect();
+        assert_eq!(lines[0], "deputy 2: constraint set `multi`");
+        assert!(
+            lines[2].starts_with("-    chief_collision")
+                && lines[2].contains("hard  yes  radius_m=10 m")
+        );
+        assert!(lines[3].starts_with("3    sun_keep_out") && lines[3].contains("soft  no"));
+        assert!(lines[4].contains("20 m/s budget (latched"));
+    }
+
+    #[test]
+    fn outcomes_read_the_same_in_words_and_in_json() {
+        let refused = CommandOutcome {
+            deputy: DeputyId(2),
+            seq: 5,
+            outcome: Outcome::Refused(Refusal::HardConstraint {
+                constraint: "deputy_collision".into(),
+            }),
+        };
+        assert!(
+            outcome_line(&refused).starts_with("deputy 2: refused: `deputy_collision` is a hard")
+        );
+        let j = outcome_json(&refused);
+        assert_eq!(
+            (
+                j["status"].as_str(),
+                j["applied"].as_bool(),
+                j["answered"].as_bool()
+            ),
+            (Some("refused"), Some(false), Some(true))
+        );
+        assert_eq!(
+            j["refusal"]["HardConstraint"]["constraint"],
+            "deputy_collision"
+        );
+        let silent = CommandOutcome {
+            deputy: DeputyId(7),
+            seq: 6,
+            outcome: Outcome::NoAnswer(NoAnswer::Timeout {
+                deputy: DeputyId(7),
+                waited_ms: 300,
+            }),
+        };
+        let j = outcome_json(&silent);
+        assert_eq!(j["answered"], false);
+        assert!(j["reason"]
+            .as_str()
+            .unwrap()
+            .contains("no answer from deputy 7"));
+        let shown = CommandOutcome {
+            deputy: DeputyId(1),
+            seq: 7,
+            outcome: Outcome::Applied(Some(Answer::RtaConfig(report()))),
+        };
+        let j = outcome_json(&shown);
+        assert_eq!(j["detail"]["constraints"][1]["enabled"], false);
+        assert_eq!(outcome_line(&shown), "deputy 1: applied (seq 7)");
+    }
+}
