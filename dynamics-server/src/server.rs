@@ -311,13 +311,15 @@ pub async fn run(
                 Wake::Closed | Wake::Deadline => break,
                 Wake::Liveliness(s) => match parse_live(&s) {
                     Some(Live::Up(id)) => lock.arrive(id),
-                    Some(Live::Down(id)) => {
-                        if lock.depart(id) == Departure::Lost {
+                    Some(Live::Down(id)) => match lock.depart(id) {
+                        Departure::Lost => {
                             tracing::warn!(deputy = %id, t_s = lock.world.t_s, "deputy lost");
                             waiting.remove(&id);
                             held.remove(&id);
                         }
-                    }
+                        // It left before it flew, or was already gone.
+                        Departure::NeverFlew | Departure::Unknown => {}
+                    },
                     None => {}
                 },
                 Wake::Command(s) => {

@@ -524,3 +524,127 @@ fn flat_policies_train_on_the_reference_environments_and_evaluate_there() {
         "0 deputies per mission",
     );
 }
+
+#[test]
+fn set_overrides_fields_and_bad_ones_name_the_field_before_anything_starts() {
+    let dir = test_dir("set");
+    let f = scenario(&dir, "[mission]\nseed = 3\n");
+    let f = f.to_str().unwrap();
+    let (ok, out) = run(
+        &dir,
+        "check-set",
+        &[
+            "scenario",
+            "check",
+            f,
+            "--set",
+            "sensors.position_sigma_m=1.5",
+            "--set",
+            "rta.params.speed_limit.v0_mps=0.3",
+        ],
+    );
+    assert!(ok, "{out}");
+    assert!(
+        out.contains("seed = 3") && out.contains("position_sigma_m = 1.5"),
+        "{out}"
+    );
+    assert!(
+        out.contains("[rta.params.speed_limit]") && out.contains("v0_mps = 0.3"),
+        "{out}"
+    );
+    refused(
+        &dir,
+        "check-set-unknown",
+        &["scenario", "check", f, "--set", "sensors.sigma=1"],
+        "sigma",
+    );
+    refused(
+        &dir,
+        "check-set-param",
+        &[
+            "scenario",
+            "check",
+            f,
+            "--set",
+            "rta.params.speed_limit.v9=1",
+        ],
+        "v0_mps, v1_per_s",
+    );
+    // A bad RTA parameter stops `halo up` before any process starts.
+    let out_dir = dir.join("up-out");
+    refused(
+        &dir,
+        "up-bad-param",
+        &[
+            "up",
+            "--set",
+            "rta.params.speed_limit.v0_mps=99",
+            "--out",
+            out_dir.to_str().unwrap(),
+        ],
+        "rta.params.speed_limit.v0_mps",
+    );
+    assert!(!out_dir.join("processes.json").exists());
+    refused(
+        &dir,
+        "up-agents-0",
+        &["up", "--agents", "0"],
+        "--agents must be ≥ 1",
+    );
+    refused(
+        &dir,
+        "up-bad-set",
+        &["up", "--set", "seed=7"],
+        "section and a field",
+    );
+}
+
+#[test]
+fn every_subcommand_help_describes_itself() {
+    let dir = test_dir("sub-help");
+    let (ok, out) = run(&dir, "bench-nncs-help", &["bench", "nncs", "--help"]);
+    assert!(ok, "{out}");
+    assert!(out.contains("NNCS forward pass"), "{out}");
+    assert!(!out.contains("environment steps"), "{out}");
+    let (ok, out) = run(&dir, "bench-env-help", &["bench", "env", "--help"]);
+    assert!(ok && out.contains("environment steps per second"), "{out}");
+    let (ok, out) = run(&dir, "eval-help", &["eval", "--help"]);
+    assert!(ok, "{out}");
+    for value in ["inspection-multi", "inspection-6dof", "baseline", "chaotic"] {
+        assert!(out.contains(value), "eval --help lacks {value}: {out}");
+    }
+    let (ok, out) = run(&dir, "up-help-set", &["up", "--help"]);
+    assert!(ok && out.contains("--set"), "{out}");
+}
+
+#[test]
+fn an_installed_binary_finds_the_shipped_policies_without_halo_models() {
+    let dir = test_dir("installed");
+    let bin = dir.join("bin");
+    std::fs::create_dir_all(&bin).unwrap();
+    let exe = bin.join("halo");
+    std::fs::copy(HALO, &exe).unwrap();
+    let out = std::process::Command::new(&exe)
+        .args(["policies", "--json"])
+        .current_dir(&dir)
+        .env_remove("HALO_MODELS")
+        .output()
+        .expect("run the copied binary");
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{text}{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_str(&text).expect("json");
+    let names: Vec<&str> = v
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter_map(|p| p["name"].as_str())
+        .collect();
+    assert!(
+        names.contains(&"balanced") && names.contains(&"docking"),
+        "{names:?}"
+    );
+}

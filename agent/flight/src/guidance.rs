@@ -28,7 +28,7 @@ use crate::policy::nncs::{in_sun_cone, nncs_obs, nncs_thrust, NNCS_HEADS};
 pub use crate::policy::planner::Candidate;
 use crate::policy::planner::{candidate_features, PlannerDecision, PLANNER_FEAT_LEN};
 use halo_physics::cwh::{free_drift, state6, transfer_velocity};
-use halo_physics::inspection::{fibonacci_points, Camera};
+use halo_physics::inspection::{Camera, Points};
 use halo_proto::DeputyId;
 use halo_world::scenario::Scenario;
 use nalgebra::{UnitQuaternion, Vector3};
@@ -131,7 +131,8 @@ pub struct Guidance {
     keep_clear_m: f64,
     max_time_s: f64,
     viewpoints: Vec<Vector3<f64>>,
-    points_body: Vec<Vector3<f64>>,
+    /// The chief's inspection points (body axes) the gain is predicted over.
+    points: Points,
     camera: Camera,
     pub target: Option<Target>,
 }
@@ -157,7 +158,7 @@ impl Guidance {
             keep_clear_m: 2.0 * sc.safety.deputy_collision_m,
             max_time_s: sc.mission.max_time_s,
             viewpoints: dodecahedron(g.viewpoint_radius_m),
-            points_body: fibonacci_points(sc.inspection.points, sc.inspection.sphere_radius_m),
+            points: Points::new(sc.inspection.points, sc.inspection.sphere_radius_m),
             camera: Camera {
                 // The guidance assumes the camera is on the chief; from a
                 // viewpoint the whole chief fits in the field of view.
@@ -186,7 +187,7 @@ impl Guidance {
         let at_chief = -vp.normalize();
         let mut lit = 0.0;
         let mut unlit = 0.0;
-        for (i, p_body) in self.points_body.iter().enumerate() {
+        for (i, p_body) in self.points.body().iter().enumerate() {
             if know.is_seen(i) {
                 continue;
             }

@@ -8,6 +8,7 @@
 //! stay deterministic. A message that arrives after its scheduled tick is
 //! applied at once and counted as late.
 
+use halo_physics::inspection::Seen;
 use halo_proto::fleet::{FleetMessage, Intent};
 use halo_proto::DeputyId;
 use std::collections::BTreeMap;
@@ -28,10 +29,10 @@ pub struct PeerIntent {
 #[derive(Debug, Clone)]
 pub struct Knowledge {
     me: DeputyId,
-    seen: Vec<bool>,
-    seen_count: usize,
-    own: Vec<bool>,
-    own_count: usize,
+    /// Points known seen: own camera and peers' reports.
+    seen: Seen,
+    /// Points this deputy's own camera saw.
+    own: Seen,
     delay_ticks: u64,
     pending: BTreeMap<u64, Vec<FleetMessage>>,
     peers: BTreeMap<DeputyId, PeerIntent>,
@@ -45,10 +46,8 @@ impl Knowledge {
     pub fn new(me: DeputyId, points: usize, delay_ticks: u64) -> Self {
         Self {
             me,
-            seen: vec![false; points],
-            seen_count: 0,
-            own: vec![false; points],
-            own_count: 0,
+            seen: Seen::new(points),
+            own: Seen::new(points),
             delay_ticks,
             pending: BTreeMap::new(),
             peers: BTreeMap::new(),
@@ -63,21 +62,16 @@ impl Knowledge {
         self.me
     }
     pub fn is_seen(&self, i: usize) -> bool {
-        self.seen.get(i).copied().unwrap_or(true)
+        self.seen.is_seen(i)
     }
     pub fn coverage(&self) -> f64 {
-        self.seen_count as f64 / self.seen.len().max(1) as f64
+        self.seen.fraction()
     }
     pub fn own_count(&self) -> usize {
-        self.own_count
+        self.own.count()
     }
     pub fn seen_indices(&self) -> Vec<u16> {
-        self.seen
-            .iter()
-            .enumerate()
-            .filter(|(_, s)| **s)
-            .map(|(i, _)| i as u16)
-            .collect()
+        self.seen.indices().map(|i| i as u16).collect()
     }
     pub fn peers(&self) -> impl Iterator<Item = (&DeputyId, &PeerIntent)> {
         self.peers.iter()
@@ -91,10 +85,7 @@ impl Knowledge {
                 count: self.seen.len(),
             });
         }
-        if !self.seen[idx] {
-            self.seen[idx] = true;
-            self.seen_count += 1;
-        }
+        self.seen.mark(idx);
         Ok(())
     }
 
@@ -102,11 +93,7 @@ impl Knowledge {
     pub fn apply_own(&mut self, new_points: &[u16]) -> Result<(), PointIndexError> {
         for &i in new_points {
             self.mark(i)?;
-            let idx = i as usize;
-            if !self.own[idx] {
-                self.own[idx] = true;
-                self.own_count += 1;
-            }
+            self.own.mark(i as usize);
         }
         Ok(())
     }

@@ -178,17 +178,17 @@ mod tests {
         env.body.q_body_to_inertial = UnitQuaternion::identity();
         env.inner.set_boresight_hill(Some(env.boresight_hill(0.0)));
         env.inner.reset_to(x, 0.0);
-        assert_eq!(env.inner.seen().iter().filter(|s| **s).count(), 0);
+        assert_eq!(env.inner.seen().count(), 0);
         // Pointing at the chief (−x, a half turn about z; Hill = inertial at t = 0):
         // the lit cap in view is seen, as in the translational task.
         env.body.q_body_to_inertial =
             UnitQuaternion::from_axis_angle(&Vector3::z_axis(), std::f64::consts::PI);
         env.inner.set_boresight_hill(Some(env.boresight_hill(0.0)));
         env.inner.reset_to(x, 0.0);
-        let six = env.inner.seen().iter().filter(|s| **s).count();
+        let six = env.inner.seen().count();
         let mut trans = InspectionEnv::new(InspectionConfig::default());
         trans.reset_to(x, 0.0);
-        let three = trans.seen().iter().filter(|s| **s).count();
+        let three = trans.seen().count();
         assert!(six > 0);
         assert_eq!(six, three);
     }

@@ -21,8 +21,11 @@ pub struct Provenance {
     pub command: String,
 }
 
+/// A policy directory's manifest and networks by name.
+pub type PolicyDir = (Manifest, BTreeMap<String, Mlp>);
+
 /// The networks and manifest already in `dir` (no spec check), if any.
-pub fn existing(dir: &Path) -> Result<Option<(Manifest, BTreeMap<String, Mlp>)>, LearnError> {
+pub fn existing(dir: &Path) -> Result<Option<PolicyDir>, LearnError> {
     if !dir.join(policy::MANIFEST_FILE).is_file() {
         return Ok(None);
     }

@@ -129,7 +129,7 @@ pub struct InProcessRun {
 
 /// A message held back by the hook.
 enum Held {
-    Sensors(Sensors),
+    Sensors(Box<Sensors>),
     Actuator(ActuatorCommand),
     Fleet(DeputyId, FleetMessage),
 }
@@ -261,7 +261,7 @@ impl<'a> Mission<'a> {
         let mut radio: Vec<(DeputyId, FleetMessage)> = Vec::new();
         for h in self.held.remove(&tick).unwrap_or_default() {
             match h {
-                Held::Sensors(s) => sensors.push(s),
+                Held::Sensors(s) => sensors.push(*s),
                 Held::Actuator(c) => commands.push(c),
                 Held::Fleet(to, m) => radio.push((to, m)),
             }
@@ -275,7 +275,7 @@ impl<'a> Mission<'a> {
         for id in &live {
             if let Some(msg) = self.lock.world.sensors(*id) {
                 let fate = self.hook.sensors(tick, msg);
-                if let Some(m) = self.route(fate, Held::Sensors) {
+                if let Some(m) = self.route(fate, |m| Held::Sensors(Box::new(m))) {
                     sensors.push(m);
                 }
             }

@@ -43,13 +43,24 @@ pub enum RtaCommand {
         set: String,
         #[arg(long)]
         json: bool,
+        /// Print the commented `[rta.params]` block of the default scenario
+        /// file instead (every parameter, default, unit and range).
+        #[arg(long, conflicts_with = "json")]
+        toml: bool,
     },
 }
 
 pub fn run(args: RtaArgs) -> anyhow::Result<ExitCode> {
     match args.command {
         RtaCommand::Filter { set, dt, no_guard } => filter(&set, dt, !no_guard),
-        RtaCommand::Constraints { set, json } => help(&set, json),
+        RtaCommand::Constraints { toml: true, .. } => {
+            print!(
+                "{}",
+                halo_flight::safety::params_toml(&Scenario::default())?
+            );
+            Ok(ExitCode::SUCCESS)
+        }
+        RtaCommand::Constraints { set, json, .. } => help(&set, json),
     }
 }
 

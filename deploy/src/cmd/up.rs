@@ -34,6 +34,10 @@ pub struct UpArgs {
 
 pub fn run(args: UpArgs) -> anyhow::Result<ExitCode> {
     let scenario = args.scenario.resolve()?;
+    anyhow::ensure!(
+        scenario.agents.count >= 1,
+        "agents.count = 0: `halo up` needs at least one deputy (--agents N)"
+    );
     // Refuse a missing or mismatched policy, or an RTA the scenario
     // misconfigures, here, before any process starts.
     halo_flight::software::load_nets(scenario.agents.controller, &scenario)

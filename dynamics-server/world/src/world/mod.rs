@@ -4,15 +4,14 @@
 //! through [`crate::lockstep`], and the benchmarks drive it directly.
 
 use crate::scenario::{Scenario, TranslationModel};
-use halo_physics::attitude::{q_to_wire, RigidBody, WheelLimits, Wheels};
+use halo_physics::attitude::{RigidBody, WheelLimits, Wheels};
 use halo_physics::chief::initial_body;
 use halo_physics::constants::G0_MPS2;
 use halo_physics::cwh::{CwhStep, State6};
 use halo_physics::inspection::{Camera, CameraPointing, Points, Seen};
 use halo_physics::orbit::{circular_chief, perturbation, rk4_step, EciState, HillFrame};
-use halo_physics::random::{gauss3, random_unit, stream_seed};
+use halo_physics::random::{random_unit, stream_seed};
 use halo_physics::sun::sun_hill;
-use halo_proto::sensors::{NeighborState, Sensors};
 use halo_proto::sim::DeputyLink;
 use halo_proto::DeputyId;
 use nalgebra::{UnitQuaternion, Vector3, Vector6};
@@ -20,6 +19,10 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 use std::collections::{BTreeMap, BTreeSet};
+
+mod sensors;
+#[cfg(test)]
+mod tests;
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
@@ -641,67 +644,6 @@ impl World {
         }
     }
 
-    /// The plant-bus sensor message for deputy `id` at the current tick.
-    pub fn sensors(&mut self, id: DeputyId) -> Option<Sensors> {
-        let sun = self.sun_hill();
-        let q_chief_to_hill = self.q_chief_to_hill();
-        let q_inertial_to_hill = self.q_hill_to_inertial.inverse();
-        let se = self.sc.sensors.clone();
-        let range = se.neighbor_range_m;
-        let others: Vec<(DeputyId, State6)> = self
-            .deputies
-            .values()
-            .filter(|o| o.id != id)
-            .map(|o| (o.id, o.x_hill))
-            .collect();
-        let chief_w = self.chief.w_body_radps;
-        let d = self.deputies.get_mut(&id)?;
-        let rng = &mut d.noise;
-        let r = d.x_hill.fixed_rows::<3>(0) + gauss3(rng, se.position_sigma_m);
-        let v = d.x_hill.fixed_rows::<3>(3) + gauss3(rng, se.velocity_sigma_mps);
-        let q_body_to_hill = q_inertial_to_hill * d.body.q_body_to_inertial;
-        let q_meas =
-            UnitQuaternion::from_scaled_axis(gauss3(rng, se.attitude_sigma_rad)) * q_body_to_hill;
-        let w = d.body.w_body_radps + gauss3(rng, se.rate_sigma_radps);
-        let sun_meas =
-            (UnitQuaternion::from_scaled_axis(gauss3(rng, se.sun_sigma_rad)) * sun).normalize();
-        let own = d.x_hill.fixed_rows::<3>(0).into_owned();
-        let mut neighbors = Vec::new();
-        for (oid, ox) in others {
-            let orr = ox.fixed_rows::<3>(0).into_owned();
-            if (orr - own).norm() <= range {
-                let nr = orr + gauss3(rng, se.neighbor_position_sigma_m);
-                let nv = ox.fixed_rows::<3>(3) + gauss3(rng, se.neighbor_velocity_sigma_mps);
-                neighbors.push(NeighborState {
-                    id: oid,
-                    r_hill_m: [nr[0], nr[1], nr[2]],
-                    v_hill_mps: [nv[0], nv[1], nv[2]],
-                });
-            }
-        }
-        let wheel = d.wheels.speed_radps(&self.limits);
-        Some(Sensors {
-            deputy: id,
-            tick: self.tick,
-            t_s: self.t_s,
-            dt_s: self.dt,
-            r_hill_m: [r[0], r[1], r[2]],
-            v_hill_mps: [v[0], v[1], v[2]],
-            q_body_to_hill: q_to_wire(&q_meas),
-            w_body_radps: [w[0], w[1], w[2]],
-            wheel_speed_radps: [wheel[0], wheel[1], wheel[2]],
-            q_chief_to_hill: q_to_wire(&q_chief_to_hill),
-            w_chief_body_radps: [chief_w[0], chief_w[1], chief_w[2]],
-            sun_hill: [sun_meas[0], sun_meas[1], sun_meas[2]],
-            new_points: d.new_points.clone(),
-            neighbors,
-            delta_v_used_mps: d.delta_v_mps,
-            temperature_k: d.temperature_k,
-            battery_j: d.battery_j,
-            battery_capacity_j: self.sc.thermal_power.battery_capacity_j,
-        })
-    }
-
     /// Per-deputy results, in id order.
     pub fn deputy_reports(&self) -> Vec<DeputyReport> {
         self.deputies
@@ -735,146 +677,4 @@ impl World {
 fn hill_to_inertial(f: &HillFrame) -> UnitQuaternion<f64> {
     let r = nalgebra::Rotation3::from_matrix_unchecked(f.r_eci_to_hill.transpose());
     UnitQuaternion::from_rotation_matrix(&r)
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use crate::scenario::ClockMode;
-    use halo_physics::cwh::free_drift;
-
-    fn scenario() -> Scenario {
-        let mut s = Scenario::default();
-        s.clock.mode = ClockMode::Lockstep;
-        s
-    }
-
-    #[test]
-    fn free_drift_world_matches_closed_form() {
-        let mut w = World::new(scenario());
-        w.join(DeputyId(1)).unwrap();
-        let x0 = w.deputy(DeputyId(1)).unwrap().x_hill;
-        for _ in 0..6118 {
-            w.step(&BTreeMap::new());
-        }
-        let x = w.deputy(DeputyId(1)).unwrap().x_hill;
-        let closed = free_drift(w.n, &x0, 6118.0);
-        assert!((x - closed).fixed_rows::<3>(0).norm() < 1e-6);
-    }
-
-    #[test]
-    fn thrust_is_saturated_and_delta_v_counted() {
-        let mut w = World::new(scenario());
-        w.join(DeputyId(1)).unwrap();
-        let a = w.saturate(DeputyId(1), [5.0, -0.5, f64::NAN], [1.0, 0.0, 0.0]);
-        assert_eq!(a.thrust_hill_n, Vector3::new(1.0, -0.5, 0.0));
-        assert_eq!(a.torque_body_nm[0], 1e-3);
-        let mut act = BTreeMap::new();
-        act.insert(DeputyId(1), a);
-        w.step(&act);
-        // ‖u‖₁/m·dt = 1.5/12; propellant 1.5 N·s/(220 s · g0).
-        let d = w.deputy(DeputyId(1)).unwrap();
-        assert!((d.delta_v_mps - 1.5 / 12.0).abs() < 1e-15);
-        assert!((d.fuel_used_kg - 1.5 / (220.0 * 9.80665)).abs() < 1e-15);
-    }
-
-    #[test]
-    fn same_seed_same_initial_states_regardless_of_join_order() {
-        let mut a = World::new(scenario());
-        a.join(DeputyId(1)).unwrap();
-        a.join(DeputyId(2)).unwrap();
-        let mut b = World::new(scenario());
-        b.join(DeputyId(2)).unwrap();
-        b.join(DeputyId(1)).unwrap();
-        for id in [DeputyId(1), DeputyId(2)] {
-            assert_eq!(
-                a.deputy(id).unwrap().initial_state,
-                b.deputy(id).unwrap().initial_state
-            );
-        }
-        assert_ne!(
-            a.deputy(DeputyId(1)).unwrap().initial_state,
-            a.deputy(DeputyId(2)).unwrap().initial_state
-        );
-    }
-
-    #[test]
-    fn collisions_are_recorded_once_per_entry_with_time() {
-        let mut s = scenario();
-        s.initial.deputy.push(crate::scenario::InitialDeputy {
-            id: 1,
-            state: [30.0, 0.0, 0.0, -1.0, 0.0, 0.0],
-        });
-        let mut w = World::new(s);
-        w.join(DeputyId(1)).unwrap();
-        for _ in 0..40 {
-            w.step(&BTreeMap::new());
-        }
-        assert_eq!(w.collisions, 1, "{:?}", w.events);
-        assert_eq!(w.deputy(DeputyId(1)).unwrap().keep_out_entries, 1);
-        assert!(w
-            .events
-            .iter()
-            .any(|e| e.kind == EventKind::KeepOutEntry && e.t_s > 14.0 && e.t_s <= 17.0));
-        let ev = w
-            .events
-            .iter()
-            .find(|e| e.kind == EventKind::ChiefCollision)
-            .unwrap();
-        assert!(ev.t_s > 15.0 && ev.t_s < 25.0, "{ev:?}");
-        assert!(w.deputy(DeputyId(1)).unwrap().min_chief_distance_m < 1.0);
-    }
-
-    #[test]
-    fn lost_deputies_keep_drifting_and_can_rejoin() {
-        let mut w = World::new(scenario());
-        w.join(DeputyId(1)).unwrap();
-        assert!(w.join(DeputyId(1)).is_err());
-        w.lose(DeputyId(1));
-        let x0 = w.deputy(DeputyId(1)).unwrap().x_hill;
-        w.step(&BTreeMap::new());
-        assert_ne!(w.deputy(DeputyId(1)).unwrap().x_hill, x0);
-        assert!(w.live_ids().is_empty());
-        w.join(DeputyId(1)).unwrap();
-        assert_eq!(w.live_ids(), vec![DeputyId(1)]);
-    }
-
-    #[test]
-    fn j2_world_stays_close_to_cwh_for_one_orbit() {
-        let mut s = scenario();
-        s.dynamics.model = TranslationModel::J2;
-        s.initial.deputy.push(crate::scenario::InitialDeputy {
-            id: 1,
-            state: [0.0, 100.0, 0.0, 0.05135, 0.0, 0.0],
-        });
-        let mut w = World::new(s);
-        w.join(DeputyId(1)).unwrap();
-        let x0 = w.deputy(DeputyId(1)).unwrap().x_hill;
-        for _ in 0..6118 {
-            w.step(&BTreeMap::new());
-        }
-        let x = w.deputy(DeputyId(1)).unwrap().x_hill;
-        let err = (x - free_drift(w.n, &x0, 6118.0)).fixed_rows::<3>(0).norm();
-        assert!(err < 10.0, "{err}");
-    }
-
-    #[test]
-    fn chief_pointing_camera_sees_lit_points() {
-        let mut s = scenario();
-        s.inspection.camera = CameraPointing::ChiefPointing;
-        s.sun.theta0_rad = Some(0.0);
-        s.initial.deputy.push(crate::scenario::InitialDeputy {
-            id: 1,
-            state: [60.0, 0.0, 0.0, 0.0, -2.0 * 0.001027 * 60.0, 0.0],
-        });
-        let mut w = World::new(s);
-        w.join(DeputyId(1)).unwrap();
-        w.step(&BTreeMap::new());
-        let seen = w.deputy(DeputyId(1)).unwrap().points_inspected;
-        assert!(seen > 10, "{seen}");
-        assert_eq!(
-            w.sensors(DeputyId(1)).unwrap().new_points.len() as u32,
-            seen
-        );
-    }
 }

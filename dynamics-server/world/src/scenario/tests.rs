@@ -1,0 +1,100 @@
+//! Scenario files: the embedded default, strictness, ranges and `--set`.
+
+use super::*;
+
+#[test]
+fn default_file_is_the_default_scenario() {
+    let s = Scenario::from_toml(DEFAULT_SCENARIO_TOML, "default.toml").unwrap();
+    assert_eq!(s, Scenario::default());
+}
+
+#[test]
+fn serialised_scenario_parses_back() {
+    let mut s = Scenario::default();
+    s.sun.theta0_rad = Some(1.0);
+    s.initial.deputy.push(InitialDeputy {
+        id: 2,
+        state: [60.0, 0.0, 0.0, 0.0, 0.1, 0.0],
+    });
+    let back = Scenario::from_toml(&s.to_toml(), "x").unwrap();
+    assert_eq!(back, s);
+}
+
+#[test]
+fn set_overrides_any_field_and_refuses_what_is_not_a_field() {
+    let sets = |v: &[&str]| v.iter().map(|s| s.to_string()).collect::<Vec<_>>();
+    let sc = Scenario::load_with(
+        None,
+        &sets(&[
+            "mission.seed=7",
+            "sensors.position_sigma_m = 1.5",
+            "rta.set=inspection-1v1",
+            "rta.params.speed_limit.v0_mps=0.3",
+            "initial.deputy=[{id = 2, state = [60.0, 0.0, 0.0, 0.0, 0.0, 0.0]}]",
+        ]),
+    )
+    .unwrap();
+    assert_eq!(sc.mission.seed, 7);
+    assert_eq!(sc.sensors.position_sigma_m, 1.5);
+    assert_eq!(sc.rta.set, "inspection-1v1");
+    assert_eq!(sc.rta.params["speed_limit"]["v0_mps"], 0.3);
+    assert_eq!(sc.initial.deputy[0].id, 2);
+    // Everything else is the default.
+    let mut d = Scenario::default();
+    d.mission.seed = 7;
+    assert_eq!(
+        Scenario::load_with(None, &sets(&["mission.seed=7"])).unwrap(),
+        d
+    );
+    for (set, expect) in [
+        ("mission.sed=7", "sed"),
+        ("mision.seed=7", "mision"),
+        ("mission.dt_s=-1", "mission.dt_s"),
+        ("seed=7", "section and a field"),
+        ("mission.seed", "SECTION.KEY=VALUE"),
+        ("mission.seed.x=1", "mission.seed"),
+        ("mission.seed=\"seven\"", "seed"),
+    ] {
+        let e = Scenario::load_with(None, &sets(&[set]))
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains(expect), "{set}: {e}");
+    }
+}
+
+#[test]
+fn unknown_keys_are_rejected_with_their_name() {
+    let e = Scenario::from_toml("[mission]\nsed = 3\n", "x.toml")
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("sed"), "{e}");
+    let e = Scenario::from_toml("[mision]\n", "x.toml")
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("mision"), "{e}");
+}
+
+#[test]
+fn out_of_range_values_name_the_field() {
+    for (text, field) in [
+        ("[mission]\ndt_s = -1.0\n", "mission.dt_s"),
+        (
+            "[mission]\ncoverage_target = 1.5\n",
+            "mission.coverage_target",
+        ),
+        ("[guidance]\nhop_time_s = 3059.0\n", "guidance.hop_time_s"),
+        (
+            "[initial]\nradius_min_m = 80.0\nradius_max_m = 50.0\n",
+            "initial.radius_max_m",
+        ),
+        ("[clock]\nfactor = 0.0\n", "clock.factor"),
+        ("[inspection]\nfov_deg = 200.0\n", "inspection.fov_deg"),
+    ] {
+        let e = Scenario::from_toml(text, "x.toml").unwrap_err().to_string();
+        assert!(e.contains(field), "{text}: {e}");
+    }
+    let e = Scenario::from_toml("[chief]\ntumble = \"wobbly\"\n", "x.toml")
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("wobbly") || e.contains("tumble"), "{e}");
+}

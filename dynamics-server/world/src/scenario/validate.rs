@@ -1,0 +1,267 @@
+//! Every scenario field's range, checked with the field's name.
+
+use super::{Scenario, ScenarioError};
+
+fn check(field: &'static str, value: f64, ok: bool, rule: &str) -> Result<(), ScenarioError> {
+    if ok && value.is_finite() {
+        Ok(())
+    } else {
+        Err(ScenarioError::Range {
+            field,
+            value: value.to_string(),
+            rule: rule.to_string(),
+        })
+    }
+}
+
+macro_rules! positive {
+    ($field:literal, $v:expr) => {
+        check($field, $v, $v > 0.0, "must be a finite number > 0")?
+    };
+}
+macro_rules! non_negative {
+    ($field:literal, $v:expr) => {
+        check($field, $v, $v >= 0.0, "must be a finite number ≥ 0")?
+    };
+}
+
+impl Scenario {
+    /// Reject values outside their physical or useful range.
+    pub fn validate(&self) -> Result<(), ScenarioError> {
+        let m = &self.mission;
+        check(
+            "mission.max_time_s",
+            m.max_time_s,
+            m.max_time_s > 0.0 && m.max_time_s <= 1e7,
+            "must be in (0, 1e7] s",
+        )?;
+        check(
+            "mission.dt_s",
+            m.dt_s,
+            m.dt_s > 0.0 && m.dt_s <= 100.0,
+            "must be in (0, 100] s",
+        )?;
+        check(
+            "mission.coverage_target",
+            m.coverage_target,
+            m.coverage_target > 0.0 && m.coverage_target <= 1.0,
+            "must be a fraction in (0, 1]",
+        )?;
+        positive!("mission.status_period_s", m.status_period_s);
+        let c = &self.clock;
+        check(
+            "clock.factor",
+            c.factor,
+            c.factor > 0.0 && c.factor <= 1e6,
+            "must be in (0, 1e6]",
+        )?;
+        check(
+            "clock.lockstep_timeout_ms",
+            c.lockstep_timeout_ms as f64,
+            (1..=600_000).contains(&c.lockstep_timeout_ms),
+            "must be in [1, 600000] ms",
+        )?;
+        non_negative!("clock.join_timeout_s", c.join_timeout_s);
+        let d = &self.dynamics;
+        check(
+            "dynamics.mean_motion_radps",
+            d.mean_motion_radps,
+            d.mean_motion_radps > 1e-5 && d.mean_motion_radps < 1.2e-3,
+            "must be in (1e-5, 1.2e-3) rad/s (an orbit above Earth's surface)",
+        )?;
+        check(
+            "dynamics.inclination_deg",
+            d.inclination_deg,
+            (0.0..=180.0).contains(&d.inclination_deg),
+            "must be in [0, 180] deg",
+        )?;
+        check(
+            "dynamics.integrator_step_s",
+            d.integrator_step_s,
+            d.integrator_step_s > 0.0 && d.integrator_step_s <= 1.0,
+            "must be in (0, 1] s (RK4 for J2)",
+        )?;
+        check(
+            "dynamics.attitude_step_s",
+            d.attitude_step_s,
+            d.attitude_step_s > 0.0 && d.attitude_step_s <= 1.0,
+            "must be in (0, 1] s",
+        )?;
+        let s = &self.deputy;
+        positive!("deputy.mass_kg", s.mass_kg);
+        positive!("deputy.thrust_max_n", s.thrust_max_n);
+        for v in s.inertia_kgm2 {
+            positive!("deputy.inertia_kgm2", v);
+        }
+        positive!("deputy.torque_max_nm", s.torque_max_nm);
+        positive!("deputy.wheel_inertia_kgm2", s.wheel_inertia_kgm2);
+        positive!("deputy.wheel_speed_max_radps", s.wheel_speed_max_radps);
+        positive!("deputy.wheel_accel_max_radps2", s.wheel_accel_max_radps2);
+        positive!("deputy.body_rate_max_radps", s.body_rate_max_radps);
+        positive!("deputy.isp_s", s.isp_s);
+        let ch = &self.chief;
+        check(
+            "chief.rate_radps",
+            ch.rate_radps,
+            (0.0..=0.5).contains(&ch.rate_radps),
+            "must be in [0, 0.5] rad/s",
+        )?;
+        for v in ch.inertia_kgm2 {
+            positive!("chief.inertia_kgm2", v);
+        }
+        if let Some(t) = self.sun.theta0_rad {
+            check(
+                "sun.theta0_rad",
+                t,
+                (0.0..std::f64::consts::TAU).contains(&t),
+                "must be in [0, 2π) rad",
+            )?;
+        }
+        let i = &self.inspection;
+        check(
+            "inspection.points",
+            i.points as f64,
+            (1..=u16::MAX as usize).contains(&i.points),
+            "must be in [1, 65535]",
+        )?;
+        positive!("inspection.sphere_radius_m", i.sphere_radius_m);
+        check(
+            "inspection.fov_deg",
+            i.fov_deg,
+            i.fov_deg > 0.0 && i.fov_deg < 180.0,
+            "must be in (0, 180) deg",
+        )?;
+        let se = &self.sensors;
+        non_negative!("sensors.position_sigma_m", se.position_sigma_m);
+        non_negative!("sensors.velocity_sigma_mps", se.velocity_sigma_mps);
+        non_negative!("sensors.attitude_sigma_rad", se.attitude_sigma_rad);
+        non_negative!("sensors.rate_sigma_radps", se.rate_sigma_radps);
+        non_negative!("sensors.sun_sigma_rad", se.sun_sigma_rad);
+        non_negative!("sensors.neighbor_range_m", se.neighbor_range_m);
+        non_negative!(
+            "sensors.neighbor_position_sigma_m",
+            se.neighbor_position_sigma_m
+        );
+        non_negative!(
+            "sensors.neighbor_velocity_sigma_mps",
+            se.neighbor_velocity_sigma_mps
+        );
+        positive!("safety.chief_collision_m", self.safety.chief_collision_m);
+        positive!("safety.deputy_collision_m", self.safety.deputy_collision_m);
+        check(
+            "safety.keep_out_m",
+            self.safety.keep_out_m,
+            self.safety.keep_out_m >= self.safety.chief_collision_m,
+            "must be ≥ safety.chief_collision_m",
+        )?;
+        let ini = &self.initial;
+        positive!("initial.radius_min_m", ini.radius_min_m);
+        check(
+            "initial.radius_max_m",
+            ini.radius_max_m,
+            ini.radius_max_m >= ini.radius_min_m && ini.radius_max_m <= 1e5,
+            "must be ≥ initial.radius_min_m and ≤ 1e5 m",
+        )?;
+        non_negative!("initial.speed_max_mps", ini.speed_max_mps);
+        let mut ids = std::collections::BTreeSet::new();
+        for d in &ini.deputy {
+            check(
+                "initial.deputy.id",
+                d.id as f64,
+                d.id >= 1 && ids.insert(d.id),
+                "must be ≥ 1 and unique",
+            )?;
+            for v in d.state {
+                check(
+                    "initial.deputy.state",
+                    v,
+                    v.is_finite(),
+                    "must be six finite numbers [x,y,z,vx,vy,vz]",
+                )?;
+            }
+        }
+        let a = &self.agents;
+        check(
+            "agents.count",
+            a.count as f64,
+            a.count <= 256,
+            "must be in [0, 256]",
+        )?;
+        positive!("agents.telemetry_period_s", a.telemetry_period_s);
+        positive!("agents.fleet_period_s", a.fleet_period_s);
+        check(
+            "agents.fleet_delay_ticks",
+            a.fleet_delay_ticks as f64,
+            a.fleet_delay_ticks <= 100_000,
+            "must be ≤ 100000",
+        )?;
+        let g = &self.guidance;
+        check(
+            "guidance.viewpoint_radius_m",
+            g.viewpoint_radius_m,
+            g.viewpoint_radius_m > self.safety.chief_collision_m,
+            "must exceed safety.chief_collision_m",
+        )?;
+        check(
+            "guidance.hop_time_s",
+            g.hop_time_s,
+            g.hop_time_s >= 10.0
+                && g.hop_time_s * self.dynamics.mean_motion_radps < std::f64::consts::PI * 0.9,
+            "must be ≥ 10 s and below 0.9·π/n (the cross-track CW transfer is singular at π/n)",
+        )?;
+        check(
+            "guidance.max_hop_angle_deg",
+            g.max_hop_angle_deg,
+            g.max_hop_angle_deg > 0.0 && g.max_hop_angle_deg <= 180.0,
+            "must be in (0, 180] deg",
+        )?;
+        non_negative!("guidance.min_pass_distance_m", g.min_pass_distance_m);
+        non_negative!("guidance.deadband_mps", g.deadband_mps);
+        positive!("guidance.pointing_gain_per_s", g.pointing_gain_per_s);
+        let tp = &self.thermal_power;
+        positive!("thermal_power.heat_capacity_jpk", tp.heat_capacity_jpk);
+        positive!("thermal_power.face_area_m2", tp.face_area_m2);
+        check(
+            "thermal_power.absorptivity",
+            tp.absorptivity,
+            (0.0..=1.0).contains(&tp.absorptivity),
+            "must be in [0, 1]",
+        )?;
+        check(
+            "thermal_power.emissivity",
+            tp.emissivity,
+            tp.emissivity > 0.0 && tp.emissivity <= 1.0,
+            "must be in (0, 1]",
+        )?;
+        non_negative!("thermal_power.internal_heat_w", tp.internal_heat_w);
+        non_negative!("thermal_power.space_temperature_k", tp.space_temperature_k);
+        positive!(
+            "thermal_power.initial_temperature_k",
+            tp.initial_temperature_k
+        );
+        positive!("thermal_power.battery_capacity_j", tp.battery_capacity_j);
+        check(
+            "thermal_power.initial_charge",
+            tp.initial_charge,
+            (0.0..=1.0).contains(&tp.initial_charge),
+            "must be a fraction in [0, 1]",
+        )?;
+        non_negative!("thermal_power.panel_peak_w", tp.panel_peak_w);
+        non_negative!("thermal_power.load_w", tp.load_w);
+        if !["multi", "inspection-1v1", "off"].contains(&self.rta.set.as_str()) {
+            return Err(ScenarioError::Range {
+                field: "rta.set",
+                value: format!("{:?}", self.rta.set),
+                rule: "must be one of \"multi\", \"inspection-1v1\", \"off\"".to_string(),
+            });
+        }
+        check(
+            "rta.fuel_budget_mps",
+            self.rta.fuel_budget_mps,
+            self.rta.fuel_budget_mps > 0.0 && self.rta.fuel_budget_mps <= 1e4,
+            "must be in (0, 1e4] m/s",
+        )?;
+        positive!("guidance.rate_gain_per_s", g.rate_gain_per_s);
+        Ok(())
+    }
+}

@@ -1,0 +1,140 @@
+//! The world against closed forms and its bookkeeping rules.
+
+use super::*;
+use crate::scenario::ClockMode;
+use halo_physics::cwh::free_drift;
+
+fn scenario() -> Scenario {
+    let mut s = Scenario::default();
+    s.clock.mode = ClockMode::Lockstep;
+    s
+}
+
+#[test]
+fn free_drift_world_matches_closed_form() {
+    let mut w = World::new(scenario());
+    w.join(DeputyId(1)).unwrap();
+    let x0 = w.deputy(DeputyId(1)).unwrap().x_hill;
+    for _ in 0..6118 {
+        w.step(&BTreeMap::new());
+    }
+    let x = w.deputy(DeputyId(1)).unwrap().x_hill;
+    let closed = free_drift(w.n, &x0, 6118.0);
+    assert!((x - closed).fixed_rows::<3>(0).norm() < 1e-6);
+}
+
+#[test]
+fn thrust_is_saturated_and_delta_v_counted() {
+    let mut w = World::new(scenario());
+    w.join(DeputyId(1)).unwrap();
+    let a = w.saturate(DeputyId(1), [5.0, -0.5, f64::NAN], [1.0, 0.0, 0.0]);
+    assert_eq!(a.thrust_hill_n, Vector3::new(1.0, -0.5, 0.0));
+    assert_eq!(a.torque_body_nm[0], 1e-3);
+    let mut act = BTreeMap::new();
+    act.insert(DeputyId(1), a);
+    w.step(&act);
+    // ‖u‖₁/m·dt = 1.5/12; propellant 1.5 N·s/(220 s · g0).
+    let d = w.deputy(DeputyId(1)).unwrap();
+    assert!((d.delta_v_mps - 1.5 / 12.0).abs() < 1e-15);
+    assert!((d.fuel_used_kg - 1.5 / (220.0 * 9.80665)).abs() < 1e-15);
+}
+
+#[test]
+fn same_seed_same_initial_states_regardless_of_join_order() {
+    let mut a = World::new(scenario());
+    a.join(DeputyId(1)).unwrap();
+    a.join(DeputyId(2)).unwrap();
+    let mut b = World::new(scenario());
+    b.join(DeputyId(2)).unwrap();
+    b.join(DeputyId(1)).unwrap();
+    for id in [DeputyId(1), DeputyId(2)] {
+        assert_eq!(
+            a.deputy(id).unwrap().initial_state,
+            b.deputy(id).unwrap().initial_state
+        );
+    }
+    assert_ne!(
+        a.deputy(DeputyId(1)).unwrap().initial_state,
+        a.deputy(DeputyId(2)).unwrap().initial_state
+    );
+}
+
+#[test]
+fn collisions_are_recorded_once_per_entry_with_time() {
+    let mut s = scenario();
+    s.initial.deputy.push(crate::scenario::InitialDeputy {
+        id: 1,
+        state: [30.0, 0.0, 0.0, -1.0, 0.0, 0.0],
+    });
+    let mut w = World::new(s);
+    w.join(DeputyId(1)).unwrap();
+    for _ in 0..40 {
+        w.step(&BTreeMap::new());
+    }
+    assert_eq!(w.collisions, 1, "{:?}", w.events);
+    assert_eq!(w.deputy(DeputyId(1)).unwrap().keep_out_entries, 1);
+    assert!(w
+        .events
+        .iter()
+        .any(|e| e.kind == EventKind::KeepOutEntry && e.t_s > 14.0 && e.t_s <= 17.0));
+    let ev = w
+        .events
+        .iter()
+        .find(|e| e.kind == EventKind::ChiefCollision)
+        .unwrap();
+    assert!(ev.t_s > 15.0 && ev.t_s < 25.0, "{ev:?}");
+    assert!(w.deputy(DeputyId(1)).unwrap().min_chief_distance_m < 1.0);
+}
+
+#[test]
+fn lost_deputies_keep_drifting_and_can_rejoin() {
+    let mut w = World::new(scenario());
+    w.join(DeputyId(1)).unwrap();
+    assert!(w.join(DeputyId(1)).is_err());
+    w.lose(DeputyId(1));
+    let x0 = w.deputy(DeputyId(1)).unwrap().x_hill;
+    w.step(&BTreeMap::new());
+    assert_ne!(w.deputy(DeputyId(1)).unwrap().x_hill, x0);
+    assert!(w.live_ids().is_empty());
+    w.join(DeputyId(1)).unwrap();
+    assert_eq!(w.live_ids(), vec![DeputyId(1)]);
+}
+
+#[test]
+fn j2_world_stays_close_to_cwh_for_one_orbit() {
+    let mut s = scenario();
+    s.dynamics.model = TranslationModel::J2;
+    s.initial.deputy.push(crate::scenario::InitialDeputy {
+        id: 1,
+        state: [0.0, 100.0, 0.0, 0.05135, 0.0, 0.0],
+    });
+    let mut w = World::new(s);
+    w.join(DeputyId(1)).unwrap();
+    let x0 = w.deputy(DeputyId(1)).unwrap().x_hill;
+    for _ in 0..6118 {
+        w.step(&BTreeMap::new());
+    }
+    let x = w.deputy(DeputyId(1)).unwrap().x_hill;
+    let err = (x - free_drift(w.n, &x0, 6118.0)).fixed_rows::<3>(0).norm();
+    assert!(err < 10.0, "{err}");
+}
+
+#[test]
+fn chief_pointing_camera_sees_lit_points() {
+    let mut s = scenario();
+    s.inspection.camera = CameraPointing::ChiefPointing;
+    s.sun.theta0_rad = Some(0.0);
+    s.initial.deputy.push(crate::scenario::InitialDeputy {
+        id: 1,
+        state: [60.0, 0.0, 0.0, 0.0, -2.0 * 0.001027 * 60.0, 0.0],
+    });
+    let mut w = World::new(s);
+    w.join(DeputyId(1)).unwrap();
+    w.step(&BTreeMap::new());
+    let seen = w.deputy(DeputyId(1)).unwrap().points_inspected;
+    assert!(seen > 10, "{seen}");
+    assert_eq!(
+        w.sensors(DeputyId(1)).unwrap().new_points.len() as u32,
+        seen
+    );
+}
