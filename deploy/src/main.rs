@@ -1,5 +1,6 @@
 //! `halo`: one binary, one subcommand per role. See `halo --help`.
 
+mod args;
 mod cli;
 mod cmd;
 mod launch;

@@ -22,7 +22,8 @@
 //! * [`dqn`]: double DQN with an action-in Q-network;
 //! * [`objective`]: the reward weighting of a policy set and the learners'
 //!   settings;
-//! * [`train`]: training orchestration (one request trains one network:
+//! * [`request`], [`train`]: what a training run is asked, and the
+//!   orchestration (one request trains one network:
 //!   checkpoints, CSV log, manifest); [`planner`]: the planner's DQN on full
 //!   missions;
 //! * [`eval`]: seeded evaluation episodes and the metrics `halo eval`
@@ -46,6 +47,7 @@ pub mod objective;
 pub mod planner;
 pub mod ppo;
 pub mod progress;
+pub mod request;
 pub mod rta_in_loop;
 pub mod store;
 pub mod train;
@@ -54,5 +56,6 @@ pub mod waypoint;
 pub use error::LearnError;
 pub use eval::{evaluate, EvalReport, EvalRequest, Task};
 pub use progress::{Progress, Quiet};
+pub use request::{TrainAlgo, TrainRequest, TrainTask};
 pub use store::Provenance;
-pub use train::{train, TrainAlgo, TrainRequest, TrainTask};
+pub use train::train;

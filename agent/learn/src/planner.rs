@@ -9,8 +9,8 @@ use crate::eval::Task;
 use crate::mlp::Mlp;
 use crate::objective::{new_planner, Objective, PlannerReward};
 use crate::progress::Progress;
+use crate::request::TrainRequest;
 use crate::store::{csv_log, existing, store_network, Provenance, Stored};
-use crate::train::TrainRequest;
 use halo_flight::controller::Controller;
 use halo_flight::policy::planner::{
     planner_spec, validate_hop_times, Nets, PlannerDecision, HOP_TIMES_S, PLANNER_FEAT_LEN,

@@ -11,193 +11,22 @@
 
 use crate::checkpoint::{ppo_checkpoint, ppo_restore};
 use crate::docking::{docking_spec, DockingConfig, DockingEnv, DOCKING_OBS_LEN};
-use crate::error::{ensure, LearnError};
+use crate::error::LearnError;
 use crate::eval::{eval_waypoint, flat_config};
 use crate::flat;
 use crate::mlp::Workspace;
-use crate::objective::{flat_ppo_config, new_nncs, nncs_ppo_config, Objective, OBJECTIVES};
+use crate::objective::{flat_ppo_config, new_nncs, nncs_ppo_config, Objective};
 use crate::ppo::{DiscreteEnv, GaussianPpo, Ppo};
 use crate::progress::Progress;
-use crate::store::{csv_log, existing, store_network, Provenance, Stored};
+use crate::request::{TrainAlgo, TrainRequest, TrainTask};
+use crate::store::{csv_log, store_network, Provenance, Stored};
 use crate::waypoint::WaypointEnv;
 use halo_flight::policy::nncs::{NNCS_HEADS, NNCS_OBS_LEN};
 use halo_flight::policy::planner::nncs_spec;
 use halo_flight::policy::{NetworkEntry, NetworkSpec};
-use halo_physics::chief::TumbleMode;
 use serde_json::json;
 use std::io::Write;
-use std::path::PathBuf;
 use std::time::Instant;
-
-/// What a training run learns.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum TrainTask {
-    /// Low level: fly to commanded viewpoints on time (the `nncs` network).
-    Waypoint,
-    /// High level: choose viewpoints in multi-deputy inspection missions (the `planner` network).
-    InspectionMulti,
-    /// Dock with the chief under the speed limit (the `docking` network).
-    Docking,
-    /// Flat comparison: one PPO network flies the whole single-deputy
-    /// translational inspection (the `inspection` network).
-    Inspection,
-    /// Flat comparison: one PPO network flies thrust and reaction-wheel
-    /// torque of the 6-DOF inspection (the `inspection-6dof` network).
-    Inspection6dof,
-}
-
-impl TrainTask {
-    pub const ALL: [TrainTask; 5] = [
-        TrainTask::Waypoint,
-        TrainTask::InspectionMulti,
-        TrainTask::Docking,
-        TrainTask::Inspection,
-        TrainTask::Inspection6dof,
-    ];
-
-    pub fn as_str(self) -> &'static str {
-        match self {
-            TrainTask::Waypoint => "waypoint",
-            TrainTask::InspectionMulti => "inspection-multi",
-            TrainTask::Docking => "docking",
-            TrainTask::Inspection => "inspection",
-            TrainTask::Inspection6dof => "inspection-6dof",
-        }
-    }
-
-    /// One line on the task (for command-line help).
-    pub fn help(self) -> &'static str {
-        match self {
-            TrainTask::Waypoint => {
-                "Low level: fly to commanded viewpoints on time (trains the `nncs` network)"
-            }
-            TrainTask::InspectionMulti => {
-                "High level: choose viewpoints in multi-deputy inspection missions (trains the `planner` network)"
-            }
-            TrainTask::Docking => {
-                "Dock with the chief under the speed limit (trains the `docking` network of a docking policy)"
-            }
-            TrainTask::Inspection => {
-                "Flat comparison: one PPO network flies the whole single-deputy translational inspection (reference reward, 10 s steps; trains the `inspection` network)"
-            }
-            TrainTask::Inspection6dof => {
-                "Flat comparison: one PPO network flies thrust and reaction-wheel torque of the 6-DOF inspection (body camera; trains the `inspection-6dof` network)"
-            }
-        }
-    }
-
-    /// The policy kind its network belongs to (the manifest's `task`).
-    pub fn policy_kind(self) -> &'static str {
-        match self {
-            TrainTask::Waypoint | TrainTask::InspectionMulti => "inspection-multi",
-            TrainTask::Docking => "docking",
-            TrainTask::Inspection => "inspection",
-            TrainTask::Inspection6dof => "inspection-6dof",
-        }
-    }
-}
-
-/// The learning algorithm.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum TrainAlgo {
-    Ppo,
-    Dqn,
-}
-
-impl TrainAlgo {
-    pub const ALL: [TrainAlgo; 2] = [TrainAlgo::Ppo, TrainAlgo::Dqn];
-
-    pub fn as_str(self) -> &'static str {
-        match self {
-            TrainAlgo::Ppo => "ppo",
-            TrainAlgo::Dqn => "dqn",
-        }
-    }
-
-    pub fn help(self) -> &'static str {
-        match self {
-            TrainAlgo::Ppo => "Proximal policy optimisation (the NNCS, docking, flat policies)",
-            TrainAlgo::Dqn => "Double DQN with replay (the planner)",
-        }
-    }
-}
-
-/// One training run: the options of `halo train` (errors name them as
-/// its flags).
-#[derive(Debug, Clone)]
-pub struct TrainRequest {
-    pub task: TrainTask,
-    pub algo: TrainAlgo,
-    /// PPO: environment steps (1 s each). DQN: planner decisions (one hop each).
-    pub steps: u64,
-    pub seed: u64,
-    /// The policy directory to create or update.
-    pub out: PathBuf,
-    /// Reward weighting: one of [`OBJECTIVES`].
-    pub objective: String,
-    /// Continue from the checkpoint in `out`, if there is one.
-    pub resume: bool,
-    /// Waypoint only: a continuous-action (Gaussian) PPO policy, for comparison.
-    pub continuous: bool,
-    /// Checkpoint every this many updates (PPO) or mission batches (DQN).
-    pub checkpoint_every: u64,
-    /// DQN gradient steps per new decision.
-    pub grad_steps_per_decision: u64,
-    /// DQN: fly this policy set's NNCS (copied into `out`).
-    pub nncs_from: Option<PathBuf>,
-    /// DQN: hop durations the planner chooses among, s.
-    pub hop_times: Option<Vec<f64>>,
-    /// DQN: deputies per mission, cycled mission by mission.
-    pub agents: Vec<u32>,
-    /// DQN and flat tasks: chief tumble mode.
-    pub tumble: Option<TumbleMode>,
-    /// Flat tasks: RTA set in the loop.
-    pub rta: Option<String>,
-    /// Docking: weight of the RTA-intervention penalty.
-    pub rta_weight: Option<f64>,
-}
-
-impl TrainRequest {
-    /// The objective, once every option has been checked against the task.
-    fn check(&self) -> Result<Objective, LearnError> {
-        let a = self;
-        let obj = Objective::preset(&a.objective).ok_or_else(|| {
-            LearnError::Invalid(format!(
-                "unknown objective {:?}; expected one of {}",
-                a.objective,
-                OBJECTIVES.join(", ")
-            ))
-        })?;
-        ensure(a.steps >= 1, || "--steps must be ≥ 1".into())?;
-        let flat = matches!(a.task, TrainTask::Inspection | TrainTask::Inspection6dof);
-        ensure(a.rta.is_none() || flat, || {
-            "--rta is for the flat tasks (inspection, inspection-6dof); waypoint trains with inspection-1v1 and docking with docking in the loop".into()
-        })?;
-        ensure(
-            a.agents.is_empty() || a.task == TrainTask::InspectionMulti,
-            || "--agents is for --task inspection-multi (the planner's missions)".into(),
-        )?;
-        if let Some(w) = a.rta_weight {
-            ensure(a.task == TrainTask::Docking, || {
-                "--rta-weight is for --task docking; the NNCS and the planner take theirs from --objective".into()
-            })?;
-            ensure(w.is_finite() && (0.0..=100.0).contains(&w), || {
-                format!("--rta-weight must be in [0, 100], got {w}")
-            })?;
-        }
-        let kind = a.task.policy_kind();
-        if let Some((m, _)) = existing(&a.out)? {
-            ensure(m.task == kind, || {
-                format!(
-                    "{} holds a policy of task {}; train this {kind} network into another --out directory",
-                    a.out.display(),
-                    m.task
-                )
-            })?;
-        }
-        Ok(obj)
-    }
-}
 
 /// Train what `a` asks for; returns one line on what was trained.
 pub fn train(

@@ -1,10 +1,10 @@
 //! What every constraint shares: its specification (name, hardness,
-//! channel, help card), the rows it contributes to the filter's QP, the
-//! class-κ strengthening function, and the interface the filter drives
+//! channel, help card), the rows it contributes to the filter's QP, and
+//! the interface the filter drives
 //! ([`Barrier`]). A constraint itself is a [`Kernel`] (its h, gradient and
 //! rows over a typed parameter set) wrapped in [`Constraint`].
 
-use crate::params::{self, Param, ParamError, ParamSet};
+use crate::params::{self, Alpha, Param, ParamError, ParamSet};
 use crate::state::{Model, RtaState};
 use nalgebra::Vector3;
 
@@ -32,27 +32,6 @@ pub struct Spec {
     pub channel: Channel,
     /// One paragraph for the operator's help card: what is kept, how.
     pub help: &'static str,
-}
-
-/// Class-κ strengthening function α(h) = c₁h + c₃h³, with the reference's
-/// steeper branch outside the safe set: 10·α(h) − 0.01 for h < 0.
-// Polynomial strengthener, run-time-assurance (ACT3); negative branch per reference §6.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Alpha {
-    pub c1: f64,
-    pub c3: f64,
-}
-
-impl Alpha {
-    #[inline]
-    pub fn eval(&self, h: f64) -> f64 {
-        let a = self.c1 * h + self.c3 * h * h * h;
-        if h < 0.0 {
-            10.0 * a - 0.01
-        } else {
-            a
-        }
-    }
 }
 
 /// One barrier row: ḣ = lf + lg·u, constraint lg·u ≥ −lf − α(h).
@@ -265,24 +244,5 @@ pub mod test_support {
             Vector3::new(0.6, -0.8, 0.0),
         )
         .with_thermal_power(290.0, 288_000.0, 360_000.0)
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn alpha_is_class_kappa_with_a_steeper_negative_branch() {
-        let a = Alpha {
-            c1: 0.01,
-            c3: 0.001,
-        };
-        assert_eq!(a.eval(0.0), 0.0);
-        assert!((a.eval(2.0) - (0.02 + 0.008)).abs() < 1e-15);
-        // Strictly increasing across the boundary.
-        let xs: Vec<f64> = (-50..=50).map(|i| i as f64 * 0.1).collect();
-        assert!(xs.windows(2).all(|w| a.eval(w[1]) > a.eval(w[0])));
-        assert!((a.eval(-1.0) - (10.0 * (-0.011) - 0.01)).abs() < 1e-15);
     }
 }

@@ -47,7 +47,7 @@ pub mod qp;
 pub mod sets;
 pub mod state;
 
-pub use barrier::{Alpha, Barrier, Channel, Hardness};
+pub use barrier::{Barrier, Channel, Hardness};
 pub use filter::{Config, ConstraintConfig, Decision, FuelLimit, Rta, RtaError, SolverPath};
-pub use params::{Param, ParamError};
+pub use params::{Alpha, Param, ParamError};
 pub use state::{Limits, Model, Peer, RtaState};

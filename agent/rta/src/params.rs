@@ -6,7 +6,26 @@
 //! range and meaning (what operators see and what `set` validates). The
 //! class-κ gains most barriers share are one `@gains` line.
 
-use crate::barrier::Alpha;
+/// Class-κ strengthening function α(h) = c₁h + c₃h³, with the reference's
+/// steeper branch outside the safe set: 10·α(h) − 0.01 for h < 0.
+// Polynomial strengthener, run-time-assurance (ACT3); negative branch per reference §6.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Alpha {
+    pub c1: f64,
+    pub c3: f64,
+}
+
+impl Alpha {
+    #[inline]
+    pub fn eval(&self, h: f64) -> f64 {
+        let a = self.c1 * h + self.c3 * h * h * h;
+        if h < 0.0 {
+            10.0 * a - 0.01
+        } else {
+            a
+        }
+    }
+}
 
 /// Unit, range and meaning of one parameter.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -142,8 +161,8 @@ macro_rules! param_set {
         }
         impl $crate::params::Gains for $name {
             #[inline]
-            fn gains(&self) -> ($crate::barrier::Alpha, f64) {
-                ($crate::barrier::Alpha { c1: self.c1, c3: self.c3 }, self.bias)
+            fn gains(&self) -> ($crate::params::Alpha, f64) {
+                ($crate::params::Alpha { c1: self.c1, c3: self.c3 }, self.bias)
             }
         }
     };
@@ -199,6 +218,20 @@ mod tests {
             bias: -1e-3,
             radius_m: 10.0,
         }
+    }
+
+    #[test]
+    fn alpha_is_class_kappa_with_a_steeper_negative_branch() {
+        let a = Alpha {
+            c1: 0.01,
+            c3: 0.001,
+        };
+        assert_eq!(a.eval(0.0), 0.0);
+        assert!((a.eval(2.0) - (0.02 + 0.008)).abs() < 1e-15);
+        // Strictly increasing across the boundary.
+        let xs: Vec<f64> = (-50..=50).map(|i| i as f64 * 0.1).collect();
+        assert!(xs.windows(2).all(|w| a.eval(w[1]) > a.eval(w[0])));
+        assert!((a.eval(-1.0) - (10.0 * (-0.011) - 0.01)).abs() < 1e-15);
     }
 
     #[test]

@@ -1,6 +1,6 @@
 //! `halo agent`: one deputy's flight software on the plant bus and the radio.
 
-use crate::cli::ScenarioArgs;
+use crate::args::ScenarioArgs;
 use clap::Args;
 use halo_link::NetArgs;
 use halo_proto::DeputyId;

@@ -2,7 +2,7 @@
 //! BENCHMARKS.md for what each measures and the figures).
 
 use super::emit;
-use crate::cli::tumble_modes;
+use crate::args::tumble_modes;
 use crate::launch::{launch_mission, Launch};
 use clap::{Args, Subcommand};
 use halo_flight::policy::nncs::{nncs_obs, NNCS_HEADS};

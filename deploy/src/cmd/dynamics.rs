@@ -1,6 +1,6 @@
 //! `halo dynamics`: the dynamics server (plant-bus router, world, clock).
 
-use crate::cli::ScenarioArgs;
+use crate::args::ScenarioArgs;
 use anyhow::Context;
 use clap::Args;
 use halo_link::NetArgs;

@@ -2,7 +2,7 @@
 //! seeded episodes, in process (the work is the learning crate's,
 //! [`halo_learn::evaluate`]).
 
-use crate::cli::{controllers, eval_tasks, tumble_modes};
+use crate::args::{controllers, eval_tasks, tumble_modes};
 use clap::Args;
 use halo_learn::{EvalRequest, Task};
 use halo_physics::chief::TumbleMode;

@@ -1,7 +1,7 @@
 //! `halo train`: train one network of a policy set (the work is the
 //! learning crate's, [`halo_learn::train`]).
 
-use crate::cli::{train_algos, train_tasks, tumble_modes};
+use crate::args::{train_algos, train_tasks, tumble_modes};
 use clap::Args;
 use halo_learn::{Provenance, TrainAlgo, TrainRequest, TrainTask};
 use halo_physics::chief::TumbleMode;

@@ -1,6 +1,6 @@
 //! `halo up`: fly a whole mission on this machine (see [`crate::launch`]).
 
-use crate::cli::ScenarioArgs;
+use crate::args::ScenarioArgs;
 use crate::launch::{default_out, launch_mission, Launch, Summary};
 use clap::Args;
 use std::path::{Path, PathBuf};

@@ -1,0 +1,168 @@
+//! Argument groups and value parsers several subcommands share: the
+//! scenario flags every role takes, and parsers for the compute crates'
+//! enums (which do not depend on clap).
+
+use clap::Args;
+use halo_physics::chief::TumbleMode;
+use halo_proto::ControllerKind;
+use halo_world::scenario::{ClockMode, Scenario, TranslationModel};
+use std::path::PathBuf;
+
+/// A clap value parser over an enum of a compute crate (which must not
+/// depend on clap): its possible values and their help come from the
+/// crate's own `ALL`, `as_str` and `help`.
+fn choice<T: Copy + Send + Sync + 'static>(
+    all: &'static [T],
+    name: fn(T) -> &'static str,
+    help: fn(T) -> &'static str,
+) -> impl clap::builder::TypedValueParser<Value = T> {
+    use clap::builder::{PossibleValue, PossibleValuesParser, TypedValueParser};
+    PossibleValuesParser::new(
+        all.iter()
+            .map(|&t| PossibleValue::new(name(t)).help(help(t))),
+    )
+    .try_map(move |s: String| {
+        all.iter()
+            .copied()
+            .find(|&t| name(t) == s)
+            .ok_or_else(|| format!("unknown value {s:?}"))
+    })
+}
+
+pub fn controllers() -> impl clap::builder::TypedValueParser<Value = ControllerKind> {
+    choice(
+        &ControllerKind::ALL,
+        ControllerKind::as_str,
+        ControllerKind::help,
+    )
+}
+
+pub fn tumble_modes() -> impl clap::builder::TypedValueParser<Value = TumbleMode> {
+    choice(&TumbleMode::ALL, TumbleMode::as_str, TumbleMode::help)
+}
+
+pub fn models() -> impl clap::builder::TypedValueParser<Value = TranslationModel> {
+    choice(
+        &TranslationModel::ALL,
+        TranslationModel::as_str,
+        TranslationModel::help,
+    )
+}
+
+pub fn eval_tasks() -> impl clap::builder::TypedValueParser<Value = halo_learn::Task> {
+    use halo_learn::Task;
+    choice(&Task::ALL, Task::as_str, Task::help)
+}
+
+pub fn train_tasks() -> impl clap::builder::TypedValueParser<Value = halo_learn::TrainTask> {
+    use halo_learn::TrainTask;
+    choice(&TrainTask::ALL, TrainTask::as_str, TrainTask::help)
+}
+
+pub fn train_algos() -> impl clap::builder::TypedValueParser<Value = halo_learn::TrainAlgo> {
+    use halo_learn::TrainAlgo;
+    choice(&TrainAlgo::ALL, TrainAlgo::as_str, TrainAlgo::help)
+}
+
+/// Scenario file plus the overrides every role accepts.
+#[derive(Debug, Clone, Args)]
+pub struct ScenarioArgs {
+    /// Scenario TOML file (default: the built-in reference scenario; see `halo scenario default`).
+    #[arg(long, value_name = "FILE")]
+    pub scenario: Option<PathBuf>,
+    /// Set any scenario field, e.g. `--set sensors.position_sigma_m=1`,
+    /// `--set rta.params.speed_limit.v0_mps=0.3` or
+    /// `--set 'initial.deputy=[{id=1, state=[60,0,0,0,0,0]}]'` (the value is
+    /// TOML; a bare word is a string). Applied after the file, before the
+    /// flags below; repeat it for several fields.
+    #[arg(long = "set", value_name = "SECTION.KEY=VALUE")]
+    pub set: Vec<String>,
+    /// Number of deputies (≥ 1).
+    #[arg(long, value_name = "N")]
+    pub agents: Option<u32>,
+    /// Clock: `lockstep` (deterministic) or `realtime[:FACTOR]` (wall clock × FACTOR).
+    #[arg(long, value_name = "MODE", value_parser = parse_clock)]
+    pub clock: Option<(ClockMode, f64)>,
+    /// Primary controller of every deputy.
+    #[arg(long, value_parser = controllers())]
+    pub controller: Option<ControllerKind>,
+    /// Policy set of the nncs controller (name under models/, or a directory).
+    #[arg(long, value_name = "NAME")]
+    pub policy: Option<String>,
+    /// Stop after this much simulated time, seconds.
+    #[arg(long, value_name = "SECONDS")]
+    pub max_time: Option<f64>,
+    /// Master random seed.
+    #[arg(long, value_name = "S")]
+    pub seed: Option<u64>,
+    /// Chief attitude mode.
+    #[arg(long, value_parser = tumble_modes(), value_name = "MODE")]
+    pub tumble: Option<TumbleMode>,
+    /// Translational model: `cwh` (exact linear STM) or `j2` (two-body + J2 in ECI).
+    #[arg(long, value_parser = models())]
+    pub model: Option<TranslationModel>,
+    /// RTA constraint set on every deputy: `multi`, `inspection-1v1`, or `off` (no safety filter).
+    #[arg(long, value_name = "SET")]
+    pub rta: Option<String>,
+}
+
+pub fn parse_clock(s: &str) -> Result<(ClockMode, f64), String> {
+    match s.split_once(':') {
+        None if s == "lockstep" => Ok((ClockMode::Lockstep, 1.0)),
+        None if s == "realtime" => Ok((ClockMode::Realtime, 1.0)),
+        Some(("realtime", f)) => {
+            let factor: f64 = f
+                .parse()
+                .map_err(|_| format!("realtime factor {f:?} is not a number"))?;
+            if factor > 0.0 && factor.is_finite() {
+                Ok((ClockMode::Realtime, factor))
+            } else {
+                Err(format!("realtime factor must be > 0, got {factor}"))
+            }
+        }
+        _ => Err(format!(
+            "unknown clock {s:?}; expected lockstep, realtime or realtime:FACTOR"
+        )),
+    }
+}
+
+impl ScenarioArgs {
+    /// Load the scenario, apply `--set` and then the flags, validate.
+    pub fn resolve(&self) -> anyhow::Result<Scenario> {
+        let mut sc = Scenario::load_with(self.scenario.as_deref(), &self.set)?;
+        if let Some(n) = self.agents {
+            anyhow::ensure!(
+                n >= 1,
+                "--agents must be ≥ 1 (a mission needs a deputy to fly)"
+            );
+            sc.agents.count = n;
+        }
+        if let Some((mode, factor)) = self.clock {
+            sc.clock.mode = mode;
+            sc.clock.factor = factor;
+        }
+        if let Some(c) = self.controller {
+            sc.agents.controller = c;
+        }
+        if let Some(p) = &self.policy {
+            sc.agents.policy = p.clone();
+        }
+        if let Some(t) = self.max_time {
+            sc.mission.max_time_s = t;
+        }
+        if let Some(s) = self.seed {
+            sc.mission.seed = s;
+        }
+        if let Some(t) = self.tumble {
+            sc.chief.tumble = t;
+        }
+        if let Some(m) = self.model {
+            sc.dynamics.model = m;
+        }
+        if let Some(r) = &self.rta {
+            sc.rta.set = r.clone();
+        }
+        sc.validate()?;
+        Ok(sc)
+    }
+}
