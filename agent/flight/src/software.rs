@@ -1,6 +1,6 @@
 //! One deputy's flight software, independent of transport: sensor message
-//! in, filtered actuator command out. The zenoh process ([`crate::node`])
-//! and the in-process mission ([`crate::inprocess`]) both run exactly this.
+//! in, filtered actuator command out. The deputy process (`halo-agent`)
+//! and the in-process mission (`halo-mission`) both run exactly this.
 
 use crate::controller::Controller;
 use crate::knowledge::Knowledge;
