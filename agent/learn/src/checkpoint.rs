@@ -147,3 +147,45 @@ pub fn dqn_restore(path: &Path, d: &mut Dqn) -> Result<(u64, u64), LearnError> {
         meta_u64(&meta, "episodes", path)?,
     ))
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::objective::{new_nncs, new_planner};
+
+    fn temp(name: &str) -> std::path::PathBuf {
+        std::env::temp_dir().join(format!("halo-ckpt-{}-{name}", std::process::id()))
+    }
+
+    #[test]
+    fn checkpoints_restore_networks_moments_and_counters_exactly() {
+        let mut a = new_nncs(3);
+        (a.steps_done, a.episodes_done, a.pi_opt.t, a.v_opt.t) = (4096, 7, 5, 6);
+        for (i, m) in a.pi_opt.m.iter_mut().enumerate() {
+            *m = i as f64 * 1e-3;
+        }
+        let path = temp("ppo");
+        ppo_checkpoint(&path, &a).unwrap();
+        let mut b = new_nncs(9);
+        ppo_restore(&path, &mut b).unwrap();
+        assert_eq!((&b.policy, &b.value), (&a.policy, &a.value));
+        assert_eq!((&b.pi_opt.m, &b.v_opt.v), (&a.pi_opt.m, &a.v_opt.v));
+        assert_eq!(
+            (b.steps_done, b.episodes_done, b.pi_opt.t, b.v_opt.t),
+            (4096, 7, 5, 6)
+        );
+        // A truncated file is an error, not a panic.
+        let bytes = std::fs::read(&path).unwrap();
+        std::fs::write(&path, &bytes[..bytes.len() / 2]).unwrap();
+        assert!(ppo_restore(&path, &mut b).is_err());
+        let mut d = new_planner(4);
+        d.grad_steps = 11;
+        let path = temp("dqn");
+        dqn_checkpoint(&path, &d, 300, 12).unwrap();
+        let mut e = new_planner(5);
+        assert_eq!(dqn_restore(&path, &mut e).unwrap(), (300, 12));
+        assert_eq!((&e.q, &e.target, e.grad_steps), (&d.q, &d.target, 11));
+        let _ = std::fs::remove_file(temp("ppo"));
+        let _ = std::fs::remove_file(path);
+    }
+}

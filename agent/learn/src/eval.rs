@@ -403,7 +403,7 @@ fn eval_flat(a: &EvalRequest, mut pol: Policy) -> Result<EvalReport, LearnError>
         )
     })?;
     ensure(a.scenario.is_none() && a.controller.is_none(), || {
-        "a flat policy flies its training environment, not a mission: drop --scenario and --controller".into()
+        "a flat policy flies its training environment, not a mission: drop --scenario, --set and --controller".into()
     })?;
     let rta = a.rta.as_deref().filter(|s| *s != "off");
     let cfg = flat_config(a.tumble);

@@ -63,6 +63,23 @@ impl Row {
     }
 }
 
+/// A monitoring row: the condition φ reported (h = φ), nothing demanded of
+/// the actuator and never binding. The switching constraints (temperature,
+/// battery) act through their backups instead.
+pub fn monitor_row(index: usize, phi: f64) -> Row {
+    /// α of a monitoring row: always satisfied.
+    const MONITOR_ONLY: f64 = 1e9;
+    Row {
+        constraint: index,
+        peer: None,
+        h: phi,
+        phi,
+        lf: 0.0,
+        lg: Vector3::zeros(),
+        alpha: MONITOR_ONLY,
+    }
+}
+
 /// What a switching constraint asks the attitude to do instead of the
 /// primary command (temperature, battery): the backup controllers
 /// ([`crate::backup`]) fly it.

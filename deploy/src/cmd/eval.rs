@@ -52,6 +52,10 @@ pub struct EvalArgs {
     /// Scenario TOML to start from (default: the built-in reference scenario).
     #[arg(long, value_name = "FILE")]
     pub scenario: Option<PathBuf>,
+    /// Set a scenario field as `halo up --set` does, e.g.
+    /// `--set sensors.position_sigma_m=1` (mission tasks only).
+    #[arg(long = "set", value_name = "SECTION.KEY=VALUE")]
+    pub set: Vec<String>,
     /// Store the result in the policy's manifest (metrics.<task>).
     #[arg(long)]
     pub write_metrics: bool,
@@ -73,7 +77,9 @@ pub fn run(a: EvalArgs) -> anyhow::Result<ExitCode> {
         agents: a.agents,
         tumble: a.tumble,
         rta: a.rta,
-        scenario: a.scenario.as_deref().map(Scenario::load).transpose()?,
+        scenario: (a.scenario.is_some() || !a.set.is_empty())
+            .then(|| Scenario::load_with(a.scenario.as_deref(), &a.set))
+            .transpose()?,
         write_metrics: a.write_metrics,
         per_episode: a.per_episode,
     };

@@ -7,16 +7,15 @@
 //! panel at the sun until the charge is `hysteresis` above the minimum.
 
 use crate::attitude::sun_over_horizon;
-use crate::barrier::{AttitudeBackup, Channel, Constraint, Hardness, Kernel, Row, Spec};
+use crate::barrier::{
+    monitor_row, AttitudeBackup, Channel, Constraint, Hardness, Kernel, Row, Spec,
+};
 use crate::param_set;
 use crate::state::{Model, RtaState};
 use nalgebra::Vector3;
 
 /// Samples of the prediction over the horizon.
 const PREDICTION_STEPS: usize = 60;
-
-/// α of a monitoring row: always satisfied, never binding.
-const MONITOR_ONLY: f64 = 1e9;
 
 static SPEC: Spec = Spec {
     name: "battery",
@@ -71,15 +70,7 @@ impl Kernel for Battery {
     }
     fn rows(&self, p: &BatteryParams, index: usize, s: &RtaState, _m: &Model, out: &mut Vec<Row>) {
         let phi = s.battery_j / s.battery_capacity_j.max(1.0) - p.min_charge;
-        out.push(Row {
-            constraint: index,
-            peer: None,
-            h: phi,
-            phi,
-            lf: 0.0,
-            lg: Vector3::zeros(),
-            alpha: MONITOR_ONLY,
-        });
+        out.push(monitor_row(index, phi));
     }
     fn switch(
         &self,

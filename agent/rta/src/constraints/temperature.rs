@@ -9,16 +9,15 @@
 //! `hysteresis_k` below the limit.
 
 use crate::attitude::sun_over_horizon;
-use crate::barrier::{AttitudeBackup, Channel, Constraint, Hardness, Kernel, Row, Spec};
+use crate::barrier::{
+    monitor_row, AttitudeBackup, Channel, Constraint, Hardness, Kernel, Row, Spec,
+};
 use crate::param_set;
 use crate::state::{Model, RtaState};
 use nalgebra::Vector3;
 
 /// Samples of the prediction over the horizon.
 const PREDICTION_STEPS: usize = 60;
-
-/// α of a monitoring row: always satisfied, never binding.
-const MONITOR_ONLY: f64 = 1e9;
 
 static SPEC: Spec = Spec {
     name: "temperature",
@@ -81,15 +80,7 @@ impl Kernel for Temperature {
     ) {
         // Monitoring row only (no torque coefficients): φ = T_max − T.
         let phi = p.t_max_k - s.temperature_k;
-        out.push(Row {
-            constraint: index,
-            peer: None,
-            h: phi,
-            phi,
-            lf: 0.0,
-            lg: Vector3::zeros(),
-            alpha: MONITOR_ONLY,
-        });
+        out.push(monitor_row(index, phi));
     }
     fn switch(
         &self,
