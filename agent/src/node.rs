@@ -55,6 +55,8 @@ pub struct AgentSummary {
     pub malformed_messages: u64,
     pub late_fleet_messages: u64,
     pub radio_dropped: u64,
+    /// Fleet messages dropped because `from` was not the key's deputy.
+    pub spoofed_fleet_messages: u64,
     pub rta: RtaStats,
 }
 
@@ -130,6 +132,7 @@ pub async fn run(
     let (out_tx, out_rx) = mpsc::channel::<RadioOut>(256);
     let (in_tx, mut in_rx) = mpsc::channel::<RadioIn>(256);
     let (stop_tx, stop_rx) = tokio::sync::watch::channel(false);
+    let spoofed = Arc::new(std::sync::atomic::AtomicU64::new(0));
     let radio = tokio::spawn(radio_task(
         id,
         keys.clone(),
@@ -138,6 +141,7 @@ pub async fn run(
         in_tx,
         stop_rx,
         malformed.clone(),
+        spoofed.clone(),
     ));
 
     let mut fsw = FlightSoftware::new(id, opts.controller, &sc)?;
@@ -272,8 +276,16 @@ pub async fn run(
         malformed_messages: malformed.count(),
         late_fleet_messages: fsw.knowledge.late_messages,
         radio_dropped,
+        spoofed_fleet_messages: spoofed.load(std::sync::atomic::Ordering::Relaxed),
         rta: fsw.stats,
     })
+}
+
+/// Is a fleet message's `from` the deputy whose key it arrived on? A
+/// message claiming another sender (a spoofed id) is dropped: cooperation
+/// is only ever granted to the sender the key names.
+pub fn sender_matches_key(keys: &Keys, key: &str, msg: &FleetMessage) -> bool {
+    keys.parse(key) == Ok(halo_proto::keys::Topic::Fleet(msg.from))
 }
 
 async fn radio_task(
@@ -284,6 +296,7 @@ async fn radio_task(
     in_tx: mpsc::Sender<RadioIn>,
     mut stop: tokio::sync::watch::Receiver<bool>,
     malformed: Arc<MalformedCounter>,
+    spoofed: Arc<std::sync::atomic::AtomicU64>,
 ) {
     // Keep trying to reach the radio router; drain outgoing traffic meanwhile.
     let session = loop {
@@ -337,10 +350,17 @@ async fn radio_task(
             }
             s = fleet_sub.recv_async() => {
                 let Ok(s) = s else { break };
+                let key = s.key_expr().as_str();
                 match decode::<FleetMessage>(&s.payload().to_bytes()) {
                     Ok(f) if f.from == id => {}
+                    Ok(f) if !sender_matches_key(&keys, key, &f) => {
+                        let n = spoofed.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
+                        if n <= 10 || n.is_multiple_of(100) {
+                            tracing::warn!(deputy = %id, key, from = %f.from, count = n, "fleet message claims another sender than its key; dropped");
+                        }
+                    }
                     Ok(f) => { let _ = in_tx.try_send(RadioIn::Fleet(f)); }
-                    Err(e) => malformed.record(s.key_expr().as_str(), &e),
+                    Err(e) => malformed.record(key, &e),
                 }
             }
             s = cmd_sub.recv_async() => {
@@ -365,4 +385,26 @@ async fn radio_task(
         }
     }
     let _ = session.close().await;
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_fleet_message_is_accepted_only_from_the_deputy_its_key_names() {
+        let keys = Keys::new("t").unwrap();
+        let msg = |from: u32| FleetMessage {
+            from: DeputyId(from),
+            tick: 0,
+            intent: None,
+            seen_points: Vec::new(),
+            rta: None,
+        };
+        assert!(sender_matches_key(&keys, &keys.fleet(DeputyId(2)), &msg(2)));
+        // Deputy 3's key (or any radio client on it) claiming to be deputy 2.
+        assert!(!sender_matches_key(&keys, &keys.fleet(DeputyId(3)), &msg(2)));
+        assert!(!sender_matches_key(&keys, &keys.telemetry(DeputyId(2)), &msg(2)));
+        assert!(!sender_matches_key(&keys, "halo/other/radio/fleet/2", &msg(2)));
+    }
 }

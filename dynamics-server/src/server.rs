@@ -7,7 +7,12 @@
 //!   zero thrust for the tick and is marked late. Same seed ⇒ same
 //!   trajectory, bit for bit.
 //! * **realtime[:FACTOR]**: ticks follow the wall clock × factor; a deputy
-//!   that has not answered keeps its previous command (held).
+//!   that has not answered misses the tick.
+//!
+//! In both modes a deputy that missed a tick keeps its last command for at
+//! most `clock.hold_ticks` ticks (default 1), then flies zero thrust and
+//! torque ([`halo_world::lockstep`]); `held_ticks` and `zeroed_ticks` in
+//! its report say how often.
 //!
 //! Deputies join and leave at any time: each declares a liveliness token on
 //! `halo/<mission>/plant/<id>/alive`. A new id gets a spacecraft; when the
@@ -21,7 +26,7 @@ use halo_proto::sim::{DeputyProgress, EndReason, SimEnd, SimStatus};
 use halo_proto::{decode, encode, DeputyId, Keys};
 use halo_world::lockstep::{Departure, Lockstep};
 use halo_world::scenario::{ClockMode, Scenario};
-use halo_world::world::{Actuation, DeputyReport, Event, World};
+use halo_world::world::{Actuation, Breaches, DeputyReport, Event, World};
 use serde::{Deserialize, Serialize};
 use std::collections::{BTreeMap, BTreeSet, HashMap};
 use std::future::Future;
@@ -94,6 +99,8 @@ pub struct WorldReport {
     pub coverage_fraction: f64,
     pub points_total: usize,
     pub collisions: u32,
+    /// Safety breaches on the true state, over the fleet.
+    pub breaches: Breaches,
     pub events: Vec<Event>,
     pub agents: Vec<DeputyReport>,
     pub timing: Timing,
@@ -265,7 +272,7 @@ pub async fn run(
     let mut latencies: Vec<f64> =
         Vec::with_capacity((max_ticks as usize).min(1 << 22) * expected.max(1));
     let mut stale = 0u64;
-    let mut held: BTreeMap<DeputyId, Actuation> = BTreeMap::new();
+    let mut commands: BTreeMap<DeputyId, Actuation> = BTreeMap::new();
     let loop_start = Instant::now();
 
     let end_reason = loop {
@@ -292,9 +299,8 @@ pub async fn run(
                 ClockMode::Realtime => period,
             };
         let lockstep = sc.clock.mode == ClockMode::Lockstep;
-        if lockstep {
-            held.clear();
-        }
+        // This tick's commands only: holding a missing one is the lockstep rules' job.
+        commands.clear();
         while !(lockstep && waiting.is_empty()) {
             let wake = tokio::select! {
                 biased;
@@ -315,7 +321,7 @@ pub async fn run(
                         Departure::Lost => {
                             tracing::warn!(deputy = %id, t_s = lock.world.t_s, "deputy lost");
                             waiting.remove(&id);
-                            held.remove(&id);
+                            commands.remove(&id);
                         }
                         // It left before it flew, or was already gone.
                         Departure::NeverFlew | Departure::Unknown => {}
@@ -343,7 +349,7 @@ pub async fn run(
                         latencies.push(published.elapsed().as_secs_f64() * 1e6);
                     }
                     waiting.remove(&cmd.deputy);
-                    held.insert(
+                    commands.insert(
                         cmd.deputy,
                         lock.world
                             .saturate(cmd.deputy, cmd.thrust_hill_n, cmd.torque_body_nm),
@@ -358,11 +364,11 @@ pub async fn run(
             for id in live.iter().filter(|id| !answered.contains(id)) {
                 if lock.world.deputy(*id).map(|d| d.link) != Some(halo_proto::sim::DeputyLink::Lost)
                 {
-                    tracing::warn!(deputy = %id, tick, "no command before the lockstep timeout; zero thrust this tick");
+                    tracing::warn!(deputy = %id, tick, hold_ticks = sc.clock.hold_ticks, "no command before the lockstep timeout; last command held up to hold_ticks, then zero thrust");
                 }
             }
         }
-        let admitted = lock.close_tick(&live, |id| answered.contains(&id), &held);
+        let admitted = lock.close_tick(&live, |id| answered.contains(&id), &commands);
         log_admitted(&lock.world, admitted);
     };
     let loop_wall = loop_start.elapsed().as_secs_f64();
@@ -396,6 +402,7 @@ pub async fn run(
         coverage_fraction: world.coverage_fraction(),
         points_total: sc.inspection.points,
         collisions: world.collisions,
+        breaches: world.breaches,
         events: world.events.clone(),
         agents: world.deputy_reports(),
         timing: Timing {

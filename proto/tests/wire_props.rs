@@ -7,7 +7,7 @@ use halo_proto::command::{
     Answer, Command, CommandBody, CommandOutcome, ConstraintReport, FuelLimitReport, NoAnswer,
     Outcome, ParamReport, Refusal, RtaReport,
 };
-use halo_proto::fleet::{FleetMessage, Intent};
+use halo_proto::fleet::{FleetMessage, Intent, RtaAdvert};
 use halo_proto::operator::OperatorRequest;
 use halo_proto::sensors::{NeighborState, Sensors};
 use halo_proto::sim::{DeputyLink, DeputyProgress, EndReason, SimEnd, SimStatus};
@@ -166,10 +166,12 @@ prop_compose! {
 prop_compose! {
     fn fleet()(from in id(), tick in any::<u64>(),
         intent in prop::option::of((any::<u16>(), v3(), f())),
-        seen in prop::collection::vec(any::<u16>(), 0..120)) -> FleetMessage {
+        seen in prop::collection::vec(any::<u16>(), 0..120),
+        rta in prop::option::of(("[a-z0-9-]{0,16}", any::<bool>(), any::<bool>(), any::<bool>()))) -> FleetMessage {
         FleetMessage { from, tick,
             intent: intent.map(|(viewpoint, r_target_hill_m, arrival_t_s)| Intent { viewpoint, r_target_hill_m, arrival_t_s }),
-            seen_points: seen }
+            seen_points: seen,
+            rta: rta.map(|(set, deputy_barrier, fuel_latched, fallback)| RtaAdvert { set, deputy_barrier, fuel_latched, fallback }) }
     }
 }
 prop_compose! {

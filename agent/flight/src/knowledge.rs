@@ -9,7 +9,7 @@
 //! applied at once and counted as late.
 
 use halo_physics::inspection::Seen;
-use halo_proto::fleet::{FleetMessage, Intent};
+use halo_proto::fleet::{FleetMessage, Intent, RtaAdvert};
 use halo_proto::DeputyId;
 use std::collections::BTreeMap;
 
@@ -37,6 +37,8 @@ pub struct Knowledge {
     pending: BTreeMap<u64, Vec<FleetMessage>>,
     peers: BTreeMap<DeputyId, PeerIntent>,
     last_heard: BTreeMap<DeputyId, u64>,
+    /// Per peer: the RTA its newest message advertised (`None`: it flies without one).
+    adverts: BTreeMap<DeputyId, Option<RtaAdvert>>,
     tick: u64,
     pub late_messages: u64,
     pub rejected_messages: u64,
@@ -52,6 +54,7 @@ impl Knowledge {
             pending: BTreeMap::new(),
             peers: BTreeMap::new(),
             last_heard: BTreeMap::new(),
+            adverts: BTreeMap::new(),
             tick: 0,
             late_messages: 0,
             rejected_messages: 0,
@@ -124,9 +127,29 @@ impl Knowledge {
         self.last_heard.get(&peer).copied()
     }
 
+    /// Does `peer` cooperate at `tick`: heard within `window` ticks, and
+    /// its newest message advertised an enabled deputy barrier and a
+    /// filter that can still brake (no fuel latch)? A silent peer, one
+    /// flying without an RTA or without the deputy barrier, or a parked
+    /// one does not: the full (non-cooperative) condition applies to it.
+    pub fn cooperates(&self, peer: DeputyId, tick: u64, window: u64) -> bool {
+        let fresh = self
+            .last_heard(peer)
+            .is_some_and(|t| tick.saturating_sub(t) <= window);
+        let able = matches!(
+            self.adverts.get(&peer),
+            Some(Some(a)) if a.deputy_barrier && !a.fuel_latched
+        );
+        fresh && able
+    }
+
     fn apply(&mut self, msg: FleetMessage) {
         let newest = self.last_heard.entry(msg.from).or_insert(msg.tick);
+        let is_newest = msg.tick >= *newest;
         *newest = (*newest).max(msg.tick);
+        if is_newest {
+            self.adverts.insert(msg.from, msg.rta.clone());
+        }
         for &i in &msg.seen_points {
             // Indices were checked in `receive`.
             let _ = self.mark(i);
@@ -184,7 +207,44 @@ mod tests {
             tick,
             intent: None,
             seen_points: pts,
+            rta: Some(advert("multi", true, false)),
         }
+    }
+
+    fn advert(set: &str, deputy_barrier: bool, fuel_latched: bool) -> RtaAdvert {
+        RtaAdvert {
+            set: set.into(),
+            deputy_barrier,
+            fuel_latched,
+            fallback: false,
+        }
+    }
+
+    #[test]
+    fn only_a_fresh_peer_advertising_a_deputy_barrier_cooperates() {
+        let mut k = Knowledge::new(DeputyId(1), 10, 0);
+        k.advance(10);
+        assert!(!k.cooperates(DeputyId(2), 10, 5), "never heard");
+        k.receive(msg(2, 10, vec![]));
+        let mut off = msg(3, 10, vec![]);
+        off.rta = None;
+        k.receive(off);
+        let mut v1 = msg(4, 10, vec![]);
+        v1.rta = Some(advert("inspection-1v1", false, false));
+        k.receive(v1);
+        let mut parked = msg(5, 10, vec![]);
+        parked.rta = Some(advert("multi", true, true));
+        k.receive(parked);
+        assert!(k.cooperates(DeputyId(2), 12, 5));
+        assert!(!k.cooperates(DeputyId(3), 12, 5), "rta off");
+        assert!(!k.cooperates(DeputyId(4), 12, 5), "no deputy barrier");
+        assert!(!k.cooperates(DeputyId(5), 12, 5), "fuel latched: cannot brake");
+        assert!(!k.cooperates(DeputyId(2), 16, 5), "silent too long");
+        // An older message arriving late does not overwrite the newer advert.
+        let mut old = msg(2, 8, vec![]);
+        old.rta = None;
+        k.receive(old);
+        assert!(k.cooperates(DeputyId(2), 12, 5));
     }
 
     #[test]

@@ -19,6 +19,7 @@
 pub mod controller;
 pub mod guidance;
 pub mod knowledge;
+pub mod navigation;
 pub mod observation;
 pub mod pointing;
 pub mod policy;

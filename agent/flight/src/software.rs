@@ -4,12 +4,13 @@
 
 use crate::controller::Controller;
 use crate::knowledge::Knowledge;
+use crate::navigation::Navigation;
 use crate::observation::{Observation, ObservationError};
 use crate::policy::planner::Nets;
 use crate::safety;
 use halo_proto::actuator::ActuatorCommand;
 use halo_proto::command::{Answer, CommandBody, Refusal};
-use halo_proto::fleet::FleetMessage;
+use halo_proto::fleet::{FleetMessage, RtaAdvert};
 use halo_proto::sensors::Sensors;
 use halo_proto::telemetry::{BindingConstraint, RtaEvent};
 use halo_proto::{ControllerKind, DeputyId};
@@ -32,6 +33,12 @@ pub struct RtaStats {
     /// Ticks at which a soft constraint was relaxed (slack > 0).
     pub relaxed: BTreeMap<String, u64>,
     pub max_solve_time_us: f64,
+    /// Per sensed neighbour: ticks it counted as cooperating (shared
+    /// deputy–deputy condition) and ticks it did not (full condition).
+    #[serde(default)]
+    pub cooperative_ticks: BTreeMap<u32, u64>,
+    #[serde(default)]
+    pub non_cooperative_ticks: BTreeMap<u32, u64>,
 }
 
 #[derive(Debug)]
@@ -46,7 +53,11 @@ pub struct FlightSoftware {
     /// Binding names of the last step, to emit events on change only.
     last_binding: Option<Vec<String>>,
     pub last_decision: Option<Decision>,
-    cooperative_ticks: u64,
+    cooperation_window_ticks: u64,
+    /// Kalman filters on the own and neighbour states (identity with exact sensors).
+    pub navigation: Navigation,
+    /// Thrust commanded for the last tick (the navigation filter's input).
+    last_thrust_hill_n: nalgebra::Vector3<f64>,
 }
 
 /// Result of one control step.
@@ -143,8 +154,16 @@ impl FlightSoftware {
             sc: sc.clone(),
             last_binding: None,
             last_decision: None,
-            // A peer counts as cooperating while its fleet messages keep coming.
-            cooperative_ticks: sc.agents.fleet_delay_ticks + 3 * fleet_every,
+            // A peer counts as cooperating while its fleet messages (advertising
+            // its deputy barrier) keep coming.
+            cooperation_window_ticks: sc.agents.fleet_delay_ticks + 3 * fleet_every,
+            navigation: Navigation::new(
+                sc.dynamics.mean_motion_radps,
+                sc.mission.dt_s,
+                sc.deputy.mass_kg,
+                &sc.sensors,
+            ),
+            last_thrust_hill_n: nalgebra::Vector3::zeros(),
         })
     }
 
@@ -154,7 +173,9 @@ impl FlightSoftware {
 
     /// One control tick.
     pub fn step(&mut self, msg: &Sensors) -> Result<StepOutput, ObservationError> {
-        let obs = Observation::try_from(msg)?;
+        let mut obs = Observation::try_from(msg)?;
+        // Act on estimates, not on raw measurements.
+        self.navigation.estimate(&mut obs, &self.last_thrust_hill_n);
         self.knowledge.advance(obs.tick);
         if let Err(e) = self.knowledge.apply_own(&msg.new_points) {
             tracing::warn!(deputy = %self.id, error = %e, "camera report ignored");
@@ -167,17 +188,33 @@ impl FlightSoftware {
             let peers = obs
                 .neighbors
                 .iter()
-                .map(|n| Peer {
-                    id: n.id.0,
-                    r_hill_m: n.r_hill_m,
-                    v_hill_mps: n.v_hill_mps,
-                    cooperative: self
-                        .knowledge
-                        .last_heard(n.id)
-                        .is_some_and(|t| obs.tick.saturating_sub(t) <= self.cooperative_ticks),
+                .map(|n| {
+                    let (sigma_r_m, sigma_v_mps) = self.navigation.peer_sigma(n.id);
+                    Peer {
+                        id: n.id.0,
+                        r_hill_m: n.r_hill_m,
+                        v_hill_mps: n.v_hill_mps,
+                        cooperative: self.knowledge.cooperates(
+                            n.id,
+                            obs.tick,
+                            self.cooperation_window_ticks,
+                        ),
+                        sigma_r_m,
+                        sigma_v_mps,
+                    }
                 })
-                .collect();
-            let state = safety::rta_state(&obs, peers, self.sc.deputy.wheel_inertia_kgm2);
+                .collect::<Vec<Peer>>();
+            for p in &peers {
+                let m = if p.cooperative {
+                    &mut self.stats.cooperative_ticks
+                } else {
+                    &mut self.stats.non_cooperative_ticks
+                };
+                *m.entry(p.id).or_default() += 1;
+            }
+            let (sigma_r, sigma_v) = self.navigation.own_sigma();
+            let state = safety::rta_state(&obs, peers, self.sc.deputy.wheel_inertia_kgm2)
+                .with_uncertainty(sigma_r, sigma_v);
             let mut d = rta.filter(&state, &cmd.thrust_hill_n).clone();
             thrust = nalgebra::Vector3::from(d.u_act);
             if rta.has_torque_constraints() {
@@ -245,6 +282,7 @@ impl FlightSoftware {
             }
             self.last_decision = Some(d);
         }
+        self.last_thrust_hill_n = thrust;
         Ok(StepOutput {
             command: ActuatorCommand {
                 deputy: self.id,
@@ -264,6 +302,15 @@ impl FlightSoftware {
             tick,
             intent: self.controller.intent(),
             seen_points: self.knowledge.seen_indices(),
+            rta: self.rta.as_ref().map(|r| RtaAdvert {
+                set: r.set_name().to_string(),
+                deputy_barrier: r.is_enabled("deputy_collision"),
+                fuel_latched: r.fuel_latched(),
+                fallback: self
+                    .last_decision
+                    .as_ref()
+                    .is_some_and(|d| d.fallback.is_some()),
+            }),
         }
     }
 

@@ -216,7 +216,11 @@ pub struct EpisodeOutcome {
     pub delta_v_mps: f64,
     pub time_to_95_s: Option<f64>,
     pub crashes: u32,
+    /// Hard-constraint breaches on the true state (collisions, crash
+    /// radius, Δv budget), counted by the world.
     pub violations: u64,
+    /// Hard-constraint violations as the deputies' own RTAs saw them.
+    pub rta_violations: u64,
     pub rta_interventions: f64,
     pub sim_time_s: f64,
 }
@@ -227,18 +231,20 @@ pub fn episode(sc: &Scenario, nets: Option<&Nets>) -> Result<EpisodeOutcome, Set
     while !m.done() {
         m.step()?;
     }
-    let violations: u64 = m.crew.values().map(|f| f.hard_violations()).sum();
+    let rta_violations: u64 = m.crew.values().map(|f| f.hard_violations()).sum();
     let run = m.finish();
     let k = run.agents.len().max(1) as f64;
+    let violations = run.breaches.hard();
     Ok(EpisodeOutcome {
         seed: sc.mission.seed,
-        success: run.coverage_fraction >= sc.mission.coverage_target && run.collisions == 0,
+        success: run.coverage_fraction >= sc.mission.coverage_target && violations == 0,
         coverage: run.coverage_fraction,
         delta_v_mps: run.agents.iter().map(|a| a.delta_v_mps).sum(),
         time_to_95_s: run.time_to_95_s,
         // A crash: a collision, or entering the 15 m inspection crash radius.
         crashes: run.collisions + run.agents.iter().map(|a| a.keep_out_entries).sum::<u32>(),
         violations,
+        rta_violations,
         rta_interventions: run.rta.iter().map(|r| r.interventions as f64).sum::<f64>() / k,
         sim_time_s: run.sim_time_s,
     })
@@ -262,8 +268,13 @@ pub struct EvalSummary {
     /// Median over episodes that reached 95 % (null if none did).
     pub time_to_95_s: Option<f64>,
     pub crashes: u32,
+    /// Hard-constraint breaches on the true state, summed over episodes.
     pub violations: u64,
+    /// Hard-constraint violations the deputies' RTAs saw, summed over episodes.
+    pub rta_violations: u64,
     pub rta_interventions_mean: f64,
+    /// False when any hard constraint was breached on the true state.
+    pub ok: bool,
 }
 
 /// Interquartile mean: the mean of the middle 50 % (Agarwal et al. 2021).
@@ -315,7 +326,9 @@ pub fn summarize(
         time_to_95_s: (!t95.is_empty()).then(|| percentile(&t95, 50.0)),
         crashes: outs.iter().map(|o| o.crashes).sum(),
         violations: outs.iter().map(|o| o.violations).sum(),
+        rta_violations: outs.iter().map(|o| o.rta_violations).sum(),
         rta_interventions_mean: outs.iter().map(|o| o.rta_interventions).sum::<f64>() / n,
+        ok: outs.iter().all(|o| o.violations == 0),
     }
 }
 
@@ -433,7 +446,7 @@ fn eval_flat(a: &EvalRequest, mut pol: Policy) -> Result<EvalReport, LearnError>
         "delta_v_mean_mps": dv.iter().sum::<f64>() / n,
         "delta_v_p90_mps": percentile(&dv, 90.0),
         "time_to_95_s": (!t95.is_empty()).then(|| percentile(&t95, 50.0)),
-        "crashes": crashes, "out_of_bounds": oob, "violations": crashes + oob,
+        "crashes": crashes, "out_of_bounds": oob, "violations": crashes + oob, "ok": crashes + oob == 0,
         "rate_limit_exceedances": outs.iter().map(|o| o.rate_exceedances as u64).sum::<u64>(),
         "rta_interventions_mean": outs.iter().map(|o| o.interventions as f64).sum::<f64>() / n,
         "wall_s": t0.elapsed().as_secs_f64(),
@@ -508,6 +521,7 @@ fn eval_docking(a: &EvalRequest) -> Result<EvalReport, LearnError> {
         "delta_v_max_mps": dv.iter().copied().fold(0.0, f64::max),
         "time_to_dock_median_s": (!docked.is_empty()).then(|| percentile(&docked, 50.0)),
         "violations": outs.iter().map(|o| o.violations as u64).sum::<u64>(),
+        "ok": outs.iter().all(|o| o.violations == 0 && o.outcome != DockingOutcome::Crash),
         "initial_excess_steps": outs.iter().map(|o| o.initial_excess_steps as u64).sum::<u64>(),
         "max_violation_mps": outs.iter().map(|o| o.max_violation_mps).fold(0.0, f64::max),
         "rta_interventions_mean": outs.iter().map(|o| o.interventions as f64).sum::<f64>() / n,
@@ -642,7 +656,7 @@ pub fn evaluate(a: &EvalRequest, progress: &dyn Progress) -> Result<EvalReport, 
     }
     let human = format!(
             "{} × {} episodes of {} ({} deputies, chief {}): success {:.1} %, coverage mean {:.2} % (IQM {:.2} %), \
-fleet Δv mean {:.3} m/s (p90 {:.3}), time to 95 % {}, crashes {}, hard violations {}, RTA interventions {:.0}/deputy",
+fleet Δv mean {:.3} m/s (p90 {:.3}), time to 95 % {}, crashes {}, hard violations (true state) {}, RTA interventions {:.0}/deputy",
             nets.as_ref().map(|n| format!("policy {}", n.name)).unwrap_or_else(|| format!("controller {kind}")),
             summary.episodes,
             summary.task,

@@ -36,7 +36,7 @@ use halo_proto::sim::EndReason;
 use halo_proto::DeputyId;
 use halo_world::lockstep::Lockstep;
 use halo_world::scenario::Scenario;
-use halo_world::world::{DeputyReport, World};
+use halo_world::world::{Breaches, DeputyReport, World};
 use std::collections::BTreeMap;
 
 /// What becomes of one message.
@@ -120,6 +120,8 @@ pub struct InProcessRun {
     /// First time the fleet's coverage reached 95 %, s.
     pub time_to_95_s: Option<f64>,
     pub collisions: u32,
+    /// Safety breaches on the true state, over the fleet.
+    pub breaches: Breaches,
     pub agents: Vec<DeputyReport>,
     pub rta: Vec<RtaStats>,
     /// Actuator commands applied in a tick other than the one they answered
@@ -348,6 +350,7 @@ impl<'a> Mission<'a> {
             coverage_fraction: w.coverage_fraction(),
             time_to_95_s: self.time_to_95_s,
             collisions: w.collisions,
+            breaches: w.breaches,
             agents: w.deputy_reports(),
             rta: self.crew.into_values().map(|f| f.stats).collect(),
             stale_commands: self.stale_commands,

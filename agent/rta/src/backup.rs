@@ -3,10 +3,12 @@
 //! * [`braking`]: cancel the velocity relative to the chief (and the CWH
 //!   drift acceleration), per-axis saturated. Used when the ASIF has no
 //!   solution: it removes every closing speed.
-//! * [`nmt_entry`]: drive the in-plane velocity to the closed
-//!   natural-motion trajectory through the current position (ẋ = n·y/2,
-//!   ẏ = −2n·x), after which the deputy coasts on a closed ellipse at no
-//!   cost: the passively safe parking orbit the fuel limit latches onto.
+//! * [`park`]: drive the velocity to a closed natural-motion trajectory
+//!   through the current position whose closest approach to the chief is
+//!   at least a clearance ([`parking_velocity`] picks it), after which the
+//!   deputy coasts on that ellipse at no cost: the passively safe parking
+//!   orbit the fuel limit latches onto. Within a deadband it coasts: it
+//!   does not chase measurement noise.
 
 use crate::attitude::PointingLaw;
 use crate::barrier::AttitudeBackup;
@@ -62,21 +64,238 @@ pub fn braking(s: &RtaState, m: &Model) -> Vector3<f64> {
     saturate(-(s.v_hill_mps / m.dt_s + a_free) * m.mass_kg, m.u_max_n)
 }
 
-/// Velocity of the closed natural-motion trajectory through `r`.
-// No-drift condition ẏ₀ = −2n·x₀ and centred ellipse ẋ₀ = n·y₀/2 (Clohessy & Wiltshire 1960; reference §8).
-pub fn nmt_velocity(r: &Vector3<f64>, v: &Vector3<f64>, n: f64) -> Vector3<f64> {
-    Vector3::new(n * r[1] / 2.0, -2.0 * n * r[0], v[2])
+/// Closest approach to the origin of the in-plane natural-motion ellipse
+/// x = a·sin θ, y = y_c + 2a·cos θ (semi-axes a radial, 2a along-track,
+/// centre (0, y_c)).
+// d² = a² + 3a²c² + 4a·y_c·c + y_c², c = cos θ ∈ [−1, 1]: minimum at c* = −2y_c/(3a)
+// when |c*| ≤ 1 (d² = a² − y_c²/3), else at c = ∓1 (d = |2a − |y_c||) (bounded CWH solution, Clohessy & Wiltshire 1960).
+pub fn ellipse_clearance(a: f64, y_c: f64) -> f64 {
+    if a <= 0.0 {
+        return y_c.abs();
+    }
+    let c = -2.0 * y_c / (3.0 * a);
+    if c.abs() <= 1.0 {
+        (a * a - y_c * y_c / 3.0).max(0.0).sqrt()
+    } else {
+        (2.0 * a - y_c.abs()).abs()
+    }
 }
 
-/// Thrust toward the closed natural-motion trajectory through the current position.
-pub fn nmt_entry(s: &RtaState, m: &Model) -> Vector3<f64> {
-    let v_t = nmt_velocity(&s.r_hill_m, &s.v_hill_mps, m.n);
+/// Clearance of the closed trajectory through in-plane (x0, y0) whose
+/// along-track offset from its centre there is `s` = y0 − y_c.
+fn clearance_of(x0: f64, y0: f64, s: f64) -> f64 {
+    // x0 = a·sin θ, y0 − y_c = 2a·cos θ ⇒ a² = x0² + s²/4.
+    ellipse_clearance((x0 * x0 + s * s / 4.0).sqrt(), y0 - s)
+}
+
+/// Velocity that puts the deputy at `r` on a closed natural-motion
+/// trajectory (no along-track drift) whose closest approach to the chief
+/// is at least `clearance_m`, changing the velocity as little as
+/// possible; out of plane it keeps its (bounded) motion.
+///
+/// Every closed in-plane trajectory through (x0, y0) has ẏ = −2n·x0 and
+/// ẋ = n·s/2 for some centre offset s = y0 − y_c; the one through the
+/// current point centred on the chief (the classical choice, s = y0)
+/// passes only √(x0² + y0²/4) from it — 7.75 m from a point 15.5 m
+/// along-track. This searches s for the feasible orbit nearest the
+/// current ẋ. Every orbit through `r` passes through `r`, so when the
+/// deputy is itself inside the clearance (in plane) the target is 90 % of
+/// its in-plane distance instead, and if no orbit clears at all, the one
+/// that comes closest. The clearance is kept in plane, which bounds the
+/// 3-D distance from below.
+// Bounded CWH solution x = a·sin(nt+φ), y = y_c + 2a·cos(nt+φ) (Clohessy & Wiltshire 1960; reference §8).
+pub fn parking_velocity(r: &Vector3<f64>, v: &Vector3<f64>, n: f64, clearance_m: f64) -> Vector3<f64> {
+    parking_velocity_with(r, v, n, clearance_m, |_| true)
+}
+
+/// [`parking_velocity`] with a further condition on the centre offset s
+/// (e.g. [`PeerDrift::clears`]); if no orbit meets it, the chief's
+/// clearance alone decides.
+pub fn parking_velocity_with(
+    r: &Vector3<f64>,
+    v: &Vector3<f64>,
+    n: f64,
+    clearance_m: f64,
+    also: impl Fn(f64) -> bool,
+) -> Vector3<f64> {
+    let v_both = search(r, v, n, clearance_m, &also);
+    match v_both {
+        Some(v_t) => v_t,
+        None => search(r, v, n, clearance_m, &|_| true).unwrap_or_else(|| {
+            Vector3::new(n * r[1] / 2.0, -2.0 * n * r[0], v[2])
+        }),
+    }
+}
+
+fn search(
+    r: &Vector3<f64>,
+    v: &Vector3<f64>,
+    n: f64,
+    clearance_m: f64,
+    also: &dyn Fn(f64) -> bool,
+) -> Option<Vector3<f64>> {
+    let (x0, y0) = (r[0], r[1]);
+    let rho = x0.hypot(y0);
+    let clearance_m = if rho > clearance_m { clearance_m } else { 0.9 * rho };
+    let at = |s: f64| Vector3::new(n * s / 2.0, -2.0 * n * x0, v[2]);
+    let chief_ok = |s: f64| clearance_of(x0, y0, s) >= clearance_m;
+    let ok = |s: f64| chief_ok(s) && also(s);
+    // Keep the current ẋ if that orbit clears.
+    let s0 = 2.0 * v[0] / n;
+    if !s0.is_finite() {
+        return Some(at(y0));
+    }
+    if ok(s0) {
+        return Some(at(s0));
+    }
+    // Feasible offsets form intervals a few clearances wide: sample a grid
+    // wide enough to hold every orbit up to 4× the deputy's distance (and
+    // s0 itself), take the feasible sample nearest s0, then bisect toward s0
+    // to the boundary.
+    const SAMPLES: usize = 512;
+    let span = 4.0 * (rho + clearance_m) + s0.abs();
+    let grid = |k: usize| -span + 2.0 * span * k as f64 / (SAMPLES - 1) as f64;
+    let mut best: Option<f64> = None;
+    // If none clears, the sample that comes closest to clearing.
+    let mut widest = (f64::NEG_INFINITY, y0);
+    for k in 0..SAMPLES {
+        let s = grid(k);
+        let c = clearance_of(x0, y0, s);
+        if c > widest.0 && also(s) {
+            widest = (c, s);
+        }
+        if c >= clearance_m && best.is_none_or(|b| (s - s0).abs() < (b - s0).abs()) && also(s) {
+            best = Some(s);
+        }
+    }
+    if let Some(b) = best {
+        // Bisect on [b, s0]'s side nearest s0: b feasible, s0 not.
+        let (mut lo, mut hi) = (s0, b);
+        for _ in 0..50 {
+            let mid = 0.5 * (lo + hi);
+            if ok(mid) {
+                hi = mid;
+            } else {
+                lo = mid;
+            }
+        }
+        best = Some(hi);
+    }
+    match best {
+        Some(b) => Some(at(b)),
+        None if widest.0.is_finite() => Some(at(widest.1)),
+        None => None,
+    }
+}
+
+/// Neighbours' predicted coasting motion, to keep a parking orbit clear of
+/// them: their free drift from the sensed state over one orbit, sampled.
+#[derive(Debug, Clone)]
+pub struct DriftTable {
+    /// Position rows of Φ(t_k), t_k = k·T/K, k = 1..=K (T one orbit).
+    rows: Vec<nalgebra::Matrix3x6<f64>>,
+}
+
+/// Samples of one orbit the peer check uses (48 s apart at the reference n).
+const DRIFT_SAMPLES: usize = 128;
+
+impl DriftTable {
+    pub fn new(n: f64) -> Self {
+        let period = std::f64::consts::TAU / n;
+        let rows = (1..=DRIFT_SAMPLES)
+            .map(|k| {
+                let phi = halo_physics::cwh::phi(n, k as f64 * period / DRIFT_SAMPLES as f64);
+                phi.fixed_rows::<3>(0).into_owned()
+            })
+            .collect();
+        Self { rows }
+    }
+}
+
+/// For each neighbour, the relative position at each sample as a function
+/// of the parking orbit's centre offset s: d_k(s) = A_k + B_k·s (the own
+/// free drift is linear in the initial ẋ = n·s/2).
+pub struct PeerDrift {
+    pairs: Vec<(Vec<Vector3<f64>>, Vec<Vector3<f64>>)>,
+    clear_m: f64,
+}
+
+impl PeerDrift {
+    /// `peers` as (position, velocity), each assumed to coast.
+    pub fn new(
+        t: &DriftTable,
+        r: &Vector3<f64>,
+        v: &Vector3<f64>,
+        n: f64,
+        peers: &[(Vector3<f64>, Vector3<f64>)],
+        clear_m: f64,
+    ) -> Self {
+        let own0 = nalgebra::Vector6::new(r[0], r[1], r[2], 0.0, -2.0 * n * r[0], v[2]);
+        let pairs = peers
+            .iter()
+            .map(|(rp, vp)| {
+                let rel0 = own0 - halo_physics::cwh::state6(rp, vp);
+                let a = t.rows.iter().map(|m| m * rel0).collect();
+                let b = t.rows.iter().map(|m| m.column(3) * (n / 2.0)).collect();
+                (a, b)
+            })
+            .collect();
+        Self { pairs, clear_m }
+    }
+
+    /// Does the orbit with centre offset `s` keep `clear_m` from every
+    /// coasting neighbour over the next orbit? (Each sample's distance must
+    /// beat the clearance by half the largest move between samples, so no
+    /// pass between samples is missed.)
+    pub fn clears(&self, s: f64) -> bool {
+        self.pairs.iter().all(|(a, b)| {
+            let mut prev: Option<Vector3<f64>> = None;
+            let (mut min, mut gap) = (f64::INFINITY, 0.0f64);
+            for (ak, bk) in a.iter().zip(b) {
+                let d = ak + bk * s;
+                min = min.min(d.norm());
+                if let Some(p) = prev {
+                    gap = gap.max((d - p).norm());
+                }
+                prev = Some(d);
+            }
+            min >= self.clear_m + 0.5 * gap
+        })
+    }
+}
+
+/// Thrust toward the parking orbit ([`parking_velocity`]) for one step;
+/// zero when the velocity is within `deadband_mps` (‖·‖₁) of it.
+pub fn park(s: &RtaState, m: &Model, clearance_m: f64, deadband_mps: f64) -> Vector3<f64> {
+    park_among(s, m, clearance_m, deadband_mps, None)
+}
+
+/// [`park`], also keeping the parking orbit `peer_clear_m` from every
+/// sensed neighbour's coasting motion (`table` over one orbit).
+pub fn park_among(
+    s: &RtaState,
+    m: &Model,
+    clearance_m: f64,
+    deadband_mps: f64,
+    peers: Option<(&DriftTable, f64)>,
+) -> Vector3<f64> {
+    let v_t = match peers {
+        Some((table, peer_clear_m)) if !s.peers.is_empty() => {
+            let ps: Vec<_> = s.peers.iter().map(|p| (p.r_hill_m, p.v_hill_mps)).collect();
+            let drift = PeerDrift::new(table, &s.r_hill_m, &s.v_hill_mps, m.n, &ps, peer_clear_m);
+            parking_velocity_with(&s.r_hill_m, &s.v_hill_mps, m.n, clearance_m, |x| drift.clears(x))
+        }
+        _ => parking_velocity(&s.r_hill_m, &s.v_hill_mps, m.n, clearance_m),
+    };
+    if (v_t - s.v_hill_mps).abs().sum() <= deadband_mps {
+        return Vector3::zeros();
+    }
     saturate((v_t - s.v_hill_mps) * (m.mass_kg / m.dt_s), m.u_max_n)
 }
 
-/// Δv (‖·‖₁, m/s) needed to enter the closed trajectory from `s`.
-pub fn nmt_entry_cost(s: &RtaState, m: &Model) -> f64 {
-    (nmt_velocity(&s.r_hill_m, &s.v_hill_mps, m.n) - s.v_hill_mps)
+/// Δv (‖·‖₁, m/s) needed to enter the parking orbit from `s`.
+pub fn parking_cost(s: &RtaState, m: &Model, clearance_m: f64) -> f64 {
+    (parking_velocity(&s.r_hill_m, &s.v_hill_mps, m.n, clearance_m) - s.v_hill_mps)
         .abs()
         .sum()
 }
@@ -112,14 +331,87 @@ mod tests {
         }
 
         #[test]
-        fn nmt_entry_reaches_a_closed_trajectory(p in prop::array::uniform3(-200.0f64..200.0), v in prop::array::uniform3(-0.5f64..0.5)) {
+        fn parking_reaches_a_closed_trajectory_that_clears_the_chief(p in prop::array::uniform3(-200.0f64..200.0), v in prop::array::uniform3(-0.5f64..0.5)) {
             let m = model();
-            let s = fly(state(p, v), &m, 30, nmt_entry);
+            prop_assume!((p[0] * p[0] + p[1] * p[1]).sqrt() > PARK_M + 1.0);
+            let s = fly(state(p, v), &m, 30, |s, m| park(s, m, PARK_M, 0.0));
             // No along-track drift: after one orbit of free flight it is back where it was.
             let x = state6(&s.r_hill_m, &s.v_hill_mps);
             let back = free_drift(m.n, &x, std::f64::consts::TAU / m.n);
             prop_assert!((back - x).fixed_rows::<3>(0).norm() < 1e-2, "drift {}", (back - x).fixed_rows::<3>(0).norm());
-            prop_assert!(nmt_entry_cost(&s, &m) < 1e-3);
+            prop_assert!(parking_cost(&s, &m, PARK_M) < 1e-3);
+            // And the orbit clears: sampled over one period of coasting.
+            let closest = (0..=2000)
+                .map(|k| free_drift(m.n, &x, k as f64 * std::f64::consts::TAU / m.n / 2000.0).fixed_rows::<3>(0).norm())
+                .fold(f64::INFINITY, f64::min);
+            prop_assert!(closest >= PARK_M - 1e-3, "closest approach {closest} m");
         }
+
+        #[test]
+        fn the_parking_orbit_is_the_cheapest_that_clears(x0 in -100.0f64..100.0, y0 in -100.0f64..100.0, vx in -0.2f64..0.2) {
+            prop_assume!((x0 * x0 + y0 * y0).sqrt() > PARK_M + 0.5);
+            let n = model().n;
+            let (r, v) = (Vector3::new(x0, y0, 0.0), Vector3::new(vx, 0.0, 0.0));
+            let vt = parking_velocity(&r, &v, n, PARK_M);
+            let s_best = 2.0 * vt[0] / n;
+            prop_assert!(clearance_of(x0, y0, s_best) >= PARK_M - 1e-9);
+            // Brute force over the centre offset: nothing feasible is closer to the current ẋ.
+            for k in -4000..=4000 {
+                let s = k as f64 * 0.1;
+                if clearance_of(x0, y0, s) >= PARK_M {
+                    prop_assert!((n * s / 2.0 - vx).abs() >= (vt[0] - vx).abs() - 1e-9, "s {s} beats {s_best}");
+                }
+            }
+        }
+    }
+
+    /// Crash radius plus margin, m.
+    const PARK_M: f64 = 17.0;
+
+    #[test]
+    fn ellipse_clearance_matches_sampling() {
+        for (a, yc) in [(10.0, 0.0), (10.0, 5.0), (10.0, -25.0), (3.0, 40.0), (20.0, 29.0)] {
+            let sampled = (0..100_000)
+                .map(|k| {
+                    let t = k as f64 * std::f64::consts::TAU / 100_000.0;
+                    (a * t.sin()).hypot(yc + 2.0 * a * t.cos())
+                })
+                .fold(f64::INFINITY, f64::min);
+            assert!((ellipse_clearance(a, yc) - sampled).abs() < 1e-6, "a {a} yc {yc}: {} vs {sampled}", ellipse_clearance(a, yc));
+        }
+    }
+
+    #[test]
+    fn a_latch_along_track_does_not_park_on_the_orbit_through_the_chief_sphere() {
+        let m = model();
+        let orbit_closest = |s: &RtaState| {
+            let x = state6(&s.r_hill_m, &s.v_hill_mps);
+            (0..=4000)
+                .map(|k| free_drift(m.n, &x, k as f64 * std::f64::consts::TAU / m.n / 4000.0).fixed_rows::<3>(0).norm())
+                .fold(f64::INFINITY, f64::min)
+        };
+        // 15.5 m along-track, at rest: the centred ellipse through it
+        // (ẋ = n·y/2) passes 7.75 m from the chief.
+        let centred = state([0.0, 15.5, 0.0], [m.n * 15.5 / 2.0, 0.0, 0.0]);
+        assert!((orbit_closest(&centred) - 7.75).abs() < 1e-3);
+        // The parking choice stays put: at rest along-track is itself a
+        // natural-motion equilibrium, 15.5 m away, at no cost.
+        let rest = state([0.0, 15.5, 0.0], [0.0; 3]);
+        assert_eq!(park(&rest, &m, PARK_M, 0.0), Vector3::zeros());
+        assert!(orbit_closest(&rest) >= 15.5 - 1e-9);
+        // Drifting inward at 5 cm/s from 40 m along-track: an orbit that clears 17 m.
+        let s = fly(state([0.0, 40.0, 0.0], [-0.05, 0.0, 0.0]), &m, 3, |s, m| park(s, m, PARK_M, 0.0));
+        assert!(orbit_closest(&s) >= PARK_M - 1e-3, "{}", orbit_closest(&s));
+    }
+
+    #[test]
+    fn within_the_deadband_the_parked_deputy_coasts() {
+        let m = model();
+        let r = Vector3::new(30.0, 0.0, 0.0);
+        let v_t = parking_velocity(&r, &Vector3::zeros(), m.n, PARK_M);
+        // 4 mm/s of along-track drift rate: off every closed orbit.
+        let s = state([30.0, 0.0, 0.0], [v_t[0], v_t[1] + 0.004, 0.0]);
+        assert_eq!(park(&s, &m, PARK_M, 0.005), Vector3::zeros());
+        assert!(park(&s, &m, PARK_M, 0.001).norm() > 0.0);
     }
 }

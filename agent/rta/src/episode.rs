@@ -47,6 +47,8 @@ pub struct EpisodeResult {
     pub min_pair_m: f64,
     /// Ticks at which a hard constraint's own h (unbiased) was negative.
     pub hard_violations: u64,
+    /// Largest Δv any deputy spent, m/s (the fuel limit keeps it within the budget).
+    pub max_delta_v_mps: f64,
     /// Decisions that relaxed a soft constraint while nothing of higher
     /// priority was binding (must be empty).
     pub unforced_relaxations: Vec<String>,
@@ -129,6 +131,8 @@ pub fn peers_of(xs: &[State6], i: usize) -> Vec<Peer> {
             r_hill_m: x.fixed_rows::<3>(0).into_owned(),
             v_hill_mps: x.fixed_rows::<3>(3).into_owned(),
             cooperative: true,
+            sigma_r_m: 0.0,
+            sigma_v_mps: 0.0,
         })
         .collect()
 }
@@ -238,6 +242,7 @@ pub fn run_episode(e: &Episode, record_times: bool) -> Result<EpisodeResult, Rta
         for i in 0..xs.len() {
             xs[i] = step.step(&xs[i], &us[i]);
             dv[i] += us[i].abs().sum() / m.mass_kg * m.dt_s;
+            out.max_delta_v_mps = out.max_delta_v_mps.max(dv[i]);
             let dc = xs[i].fixed_rows::<3>(0).norm();
             out.min_chief_m = out.min_chief_m.min(dc);
             if dc < COLLISION_M {

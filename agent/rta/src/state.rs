@@ -18,6 +18,11 @@ pub struct RtaState {
     pub peers: Vec<Peer>,
     /// Δv spent so far, m/s.
     pub delta_v_used_mps: f64,
+    /// 1-σ uncertainty per axis of the position and velocity estimate
+    /// (m, m/s); 0 for a perfectly known state. The fuel limit widens its
+    /// reserve, parking clearance and deadband by it.
+    pub sigma_r_m: f64,
+    pub sigma_v_mps: f64,
     /// Simulated time, s (for scheduled constraints).
     pub t_s: f64,
     /// Attitude: body → Hill, inertial body rate (body axes), wheel momentum (body axes).
@@ -63,6 +68,13 @@ impl RtaState {
         self
     }
 
+    /// The estimate's 1-σ uncertainty per axis (m, m/s).
+    pub fn with_uncertainty(mut self, sigma_r_m: f64, sigma_v_mps: f64) -> Self {
+        self.sigma_r_m = sigma_r_m;
+        self.sigma_v_mps = sigma_v_mps;
+        self
+    }
+
     pub fn at_time(mut self, t_s: f64) -> Self {
         self.t_s = t_s;
         self
@@ -101,6 +113,23 @@ pub struct Peer {
     /// True while the peer is known to cooperate (it will brake too); the
     /// deputy–deputy barrier then assumes twice the braking authority.
     pub cooperative: bool,
+    /// 1-σ uncertainty per axis of this neighbour's estimate (m, m/s).
+    pub sigma_r_m: f64,
+    pub sigma_v_mps: f64,
+}
+
+impl Peer {
+    /// A neighbour known exactly (no estimate uncertainty).
+    pub fn exact(id: u32, r_hill_m: Vector3<f64>, v_hill_mps: Vector3<f64>, cooperative: bool) -> Self {
+        Self {
+            id,
+            r_hill_m,
+            v_hill_mps,
+            cooperative,
+            sigma_r_m: 0.0,
+            sigma_v_mps: 0.0,
+        }
+    }
 }
 
 /// The safety envelope the constraints keep, from the scenario's

@@ -95,6 +95,15 @@ fn check(
         r.min_pair_m
     );
     prop_assert_eq!(r.hard_violations, 0, "{:?}: hard barrier negative", primary);
+    if set == "multi" {
+        // The fuel limit is a bound: no deputy spends more than the budget.
+        prop_assert!(
+            r.max_delta_v_mps <= e.fuel_budget_mps + 1e-9,
+            "{primary:?}: Δv {} over the {} m/s budget",
+            r.max_delta_v_mps,
+            e.fuel_budget_mps
+        );
+    }
     prop_assert!(
         r.unforced_relaxations.is_empty(),
         "{primary:?}: soft constraints relaxed without a higher-priority reason: {:?}",
@@ -125,6 +134,17 @@ proptest! {
     fn three_deputies_ramming_each_other_never_collide(a in draw(), b in draw(), c in draw(), th in 0.0f64..std::f64::consts::TAU, seed in any::<u64>()) {
         check("multi", Primary::TowardNeighbor, vec![a, b, c], th, seed)?;
     }
+}
+
+/// A case the property test found: three deputies out of fuel on parking
+/// orbits that crossed (5.3 m apart) before the parking choice kept clear
+/// of the neighbours' coasting motion.
+#[test]
+fn three_latched_deputies_park_clear_of_each_other() {
+    let a = (199.04266298553594, [0.7740418783337794, -0.42070401543901464, 0.6686685780126288], 0.316230415687536, [0.6543340494586172, -0.12715962153843757, -0.9425774130020141]);
+    let b = (128.744620082633, [0.9523923848528894, 0.4647233658100155, 0.58950034663899], 0.19535849602851593, [0.9382728968011051, 0.9706869775996921, -0.538929243599106]);
+    let c = (295.3003280360311, [-0.6242294201037879, -0.5299330413361992, -0.2604015843229056], 0.0, [0.0, 0.0, 0.4549133148709344]);
+    check("multi", Primary::TowardNeighbor, vec![a, b, c], 0.7069446134492001, 0).unwrap();
 }
 
 /// Attitude (set `multi`, torque channel): random attitudes and rates inside the safe

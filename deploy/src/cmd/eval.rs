@@ -25,7 +25,9 @@ halo eval --policy balanced --task inspection-multi --episodes 100 --seed 1000 -
 halo eval --controller baseline --task inspection-multi --episodes 100 --seed 1000\n  \
 halo eval --controller nmt --task inspection --tumble chaotic\n  \
 halo eval --policy docking --task docking --episodes 100\n  \
-halo eval --policy balanced --task waypoint      # the NNCS alone vs a hand-written CW law"
+halo eval --policy balanced --task waypoint      # the NNCS alone vs a hand-written CW law\n\n\
+Exit status: 1 when a hard constraint was breached on the true state in any episode (`ok`: false:\n\
+a collision, the crash radius, the Δv budget; for docking a crash or a speed-limit violation)."
 )]
 pub struct EvalArgs {
     /// Policy set (name under models/, or a directory); implies --controller nncs.
@@ -93,5 +95,10 @@ pub fn run(a: EvalArgs) -> anyhow::Result<ExitCode> {
     } else {
         println!("{}", report.human);
     }
-    Ok(ExitCode::SUCCESS)
+    // A hard breach on the true state fails the run (tasks without one, e.g. waypoint, carry no `ok`).
+    Ok(if report.value.get("ok").and_then(|v| v.as_bool()) == Some(false) {
+        ExitCode::FAILURE
+    } else {
+        ExitCode::SUCCESS
+    })
 }

@@ -23,6 +23,7 @@ pub enum RtaCommand {
     /// {"position":[x,y,z],"velocity":[vx,vy,vz],"sun":[sx,sy,sz],"u_des":[ux,uy,uz],"others":[{"position":[..],"velocity":[..]}]}
     /// (SI, Hill's frame; `sun` is the unit vector chief → sun; `others` optional). Writes one JSON line per case:
     /// {"u_act":[..],"intervened":bool,"active":[names],"fallback":bool,...}. A malformed line gets {"error":...} and the run continues.
+    /// Each line is answered by a fresh filter (no fuel latch or switching state carried over), unless --stateful.
     Filter {
         /// Constraint set: inspection-1v1, multi, docking or off.
         #[arg(long, default_value = "inspection-1v1")]
@@ -36,6 +37,12 @@ pub enum RtaCommand {
         /// has none.
         #[arg(long)]
         no_guard: bool,
+        /// Carry the filter's state (fuel latch, switching constraints'
+        /// backup flags) from each line to the next, as one deputy's
+        /// filter does over a mission. Default: every line is answered by
+        /// a fresh filter, so an answer never depends on the lines before it.
+        #[arg(long)]
+        stateful: bool,
     },
     /// Print the help card of every constraint in a set: what it keeps, how, and its parameters with units and ranges.
     Constraints {
@@ -52,7 +59,12 @@ pub enum RtaCommand {
 
 pub fn run(args: RtaArgs) -> anyhow::Result<ExitCode> {
     match args.command {
-        RtaCommand::Filter { set, dt, no_guard } => filter(&set, dt, !no_guard),
+        RtaCommand::Filter {
+            set,
+            dt,
+            no_guard,
+            stateful,
+        } => filter(&set, dt, !no_guard, stateful),
         RtaCommand::Constraints { toml: true, .. } => {
             print!(
                 "{}",
@@ -125,6 +137,8 @@ fn state_of(c: &Case) -> Result<(RtaState, Vector3<f64>), String> {
             r_hill_m: Vector3::from(o.position),
             v_hill_mps: Vector3::from(o.velocity),
             cooperative: o.cooperative,
+            sigma_r_m: 0.0,
+            sigma_v_mps: 0.0,
         });
     }
     Ok((
@@ -140,7 +154,7 @@ fn state_of(c: &Case) -> Result<(RtaState, Vector3<f64>), String> {
 }
 
 /// Filter JSON lines from stdin, one answer line per case.
-fn filter(set: &str, dt_s: f64, guard: bool) -> anyhow::Result<ExitCode> {
+fn filter(set: &str, dt_s: f64, guard: bool, stateful: bool) -> anyhow::Result<ExitCode> {
     anyhow::ensure!(dt_s > 0.0 && dt_s.is_finite(), "--dt must be > 0");
     let mut rta = Rta::new(set, model(dt_s), 20.0)?;
     rta.set_sampled_data_guard(guard);
@@ -157,6 +171,11 @@ fn filter(set: &str, dt_s: f64, guard: bool) -> anyhow::Result<ExitCode> {
             .and_then(|c| state_of(&c))
         {
             Ok((s, u_des)) => {
+                if !stateful {
+                    // What a fresh filter would answer: the latch and the
+                    // switching flags are the only state a filter carries.
+                    rta.new_episode();
+                }
                 let d = rta.filter(&s, &u_des);
                 json!({
                     "u_act": d.u_act,

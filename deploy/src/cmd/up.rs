@@ -14,7 +14,8 @@ halo up --controller baseline --model j2\n  \
 halo up --clock realtime:20 --max-time 3600   watch it fly (and command it: `halo ground rta ...`)\n  \
 halo up --set sensors.position_sigma_m=1 --set rta.params.speed_limit.v0_mps=0.3\n\n\
 Writes runs/<UTC time>-<pid>/ (or --out DIR): summary.json, world.json, ground.json, telemetry, logs.\n\
-Exit status: 0 when every process stopped cleanly.")]
+Exit status: 0 when every process stopped cleanly and no hard constraint (collision, crash radius,\n\
+Δv budget) was breached on the true state; 1 otherwise.")]
 pub struct UpArgs {
     #[command(flatten)]
     pub scenario: ScenarioArgs,
@@ -80,6 +81,14 @@ fn print_human(s: &Summary, out: &Path) {
         100.0 * s.coverage_fraction,
         s.collisions
     );
+    let v = &s.violations;
+    println!(
+        "safety (true state): {} hard breaches — chief collisions {}, deputy collisions {}, crash-radius entries {}, over Δv budget {}; soft: speed-limit ticks {}, body-rate ticks {}",
+        s.hard_violations, v.chief_collision, v.deputy_collision, v.keep_out, v.fuel_budget, v.speed_limit, v.body_rate
+    );
+    if !s.rta_missing.is_empty() {
+        println!("no RTA record from deputies {:?} (killed?): their RTA counts are missing", s.rta_missing);
+    }
     println!(
         "{:>6}  {:>6}  {:>9}  {:>6}  {:>13}  {:>14}",
         "deputy", "status", "Δv [m/s]", "points", "min chief [m]", "min deputy [m]"

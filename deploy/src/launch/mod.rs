@@ -30,7 +30,7 @@ use halo_link::{self as link, NetArgs, Role};
 use halo_proto::sim::{EndReason, SimStatus};
 use halo_proto::{decode, Keys};
 use halo_world::scenario::Scenario;
-use halo_world::world::{DeputyReport, Event};
+use halo_world::world::{Breaches, DeputyReport, Event};
 use indicatif::{ProgressBar, ProgressStyle};
 use serde::Serialize;
 use std::collections::BTreeMap;
@@ -74,13 +74,22 @@ pub struct Summary {
     pub timing: halo_dynamics::server::Timing,
     /// RTA constraint set flown.
     pub rta_set: String,
-    /// Per constraint: ticks at which its h was negative, summed over deputies
-    /// (from each deputy's own record; hard constraints must stay at 0).
-    pub violations: BTreeMap<String, u64>,
+    /// Safety breaches measured by the dynamics server on the true state,
+    /// over the fleet (every deputy that flew, also one that was killed).
+    pub violations: Breaches,
+    /// The hard ones among them (collisions, crash radius, Δv budget).
+    pub hard_violations: u64,
+    /// Per constraint: ticks at which its h was negative as each deputy's own
+    /// RTA saw it (estimated state), summed over the deputies that left a record.
+    pub rta_violations: BTreeMap<String, u64>,
     /// Per deputy: what its RTA did (interventions, fallbacks, violations, relaxations).
     pub rta: Vec<AgentRta>,
+    /// Deputies that flew but left no RTA record (killed): their RTA counts
+    /// are missing from `rta_violations`, not zero. Their truth is in `violations`.
+    pub rta_missing: Vec<u32>,
     pub processes: Vec<ProcessRecord>,
-    /// True when every process started by the launcher exited cleanly.
+    /// True when every process started by the launcher exited cleanly and
+    /// no hard constraint was breached on the true state.
     pub ok: bool,
 }
 
@@ -291,19 +300,24 @@ pub async fn launch_mission(l: &Launch) -> anyhow::Result<Summary> {
             )
         })?;
     let processes = records(&dynamics, &ground, &agents);
-    let ok = processes.iter().all(|p| !p.outcome.failed());
+    let hard_violations = world.breaches.hard();
+    let ok = processes.iter().all(|p| !p.outcome.failed()) && hard_violations == 0;
     let mut rta = Vec::new();
-    let mut violations: BTreeMap<String, u64> = BTreeMap::new();
+    let mut rta_missing = Vec::new();
+    let mut rta_violations: BTreeMap<String, u64> = BTreeMap::new();
     for a in &world.agents {
         let path = out.join(format!("agent-{}.json", a.id));
         let stats: RtaStats = match std::fs::read_to_string(&path) {
             Ok(t) => serde_json::from_str(&t)
                 .with_context(|| format!("{} is not a deputy's RTA record", path.display()))?,
             // A deputy that was killed writes no record.
-            Err(_) => continue,
+            Err(_) => {
+                rta_missing.push(a.id);
+                continue;
+            }
         };
         for (k, n) in &stats.violations {
-            *violations.entry(k.clone()).or_default() += n;
+            *rta_violations.entry(k.clone()).or_default() += n;
         }
         rta.push(AgentRta { id: a.id, stats });
     }
@@ -328,8 +342,11 @@ pub async fn launch_mission(l: &Launch) -> anyhow::Result<Summary> {
         events: world.events,
         timing: world.timing,
         rta_set: l.scenario.rta.set.clone(),
-        violations,
+        violations: world.breaches,
+        hard_violations,
+        rta_violations,
         rta,
+        rta_missing,
         processes,
         ok,
     };

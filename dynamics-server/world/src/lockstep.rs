@@ -9,8 +9,11 @@
 //!   target is reached (when the scenario ends on coverage), or every
 //!   deputy that ever flew is gone.
 //! * Each tick every live deputy is served its sensors once; the tick is
-//!   closed with the commands that answered it (a deputy that did not
-//!   answer gets zero thrust and is marked late), then the world steps.
+//!   closed with the commands that answered it, then the world steps. A
+//!   deputy that did not answer is marked late and keeps its last command
+//!   for at most `clock.hold_ticks` ticks (default 1), then flies zero
+//!   thrust and torque: a hung flight computer's last command is never
+//!   flown open-loop for long, whatever the clock mode.
 
 use crate::scenario::Scenario;
 use crate::world::{Actuation, World, WorldError};
@@ -35,16 +38,22 @@ pub struct Lockstep {
     pending: BTreeSet<DeputyId>,
     ever_flown: bool,
     max_ticks: u64,
+    hold_ticks: u64,
+    /// Per deputy: its last command and the ticks it has been held for.
+    last: BTreeMap<DeputyId, (Actuation, u64)>,
 }
 
 impl Lockstep {
     pub fn new(sc: Scenario) -> Self {
         let max_ticks = sc.max_ticks();
+        let hold_ticks = sc.clock.hold_ticks;
         Self {
             world: World::new(sc),
             pending: BTreeSet::new(),
             ever_flown: false,
             max_ticks,
+            hold_ticks,
+            last: BTreeMap::new(),
         }
     }
 
@@ -102,20 +111,43 @@ impl Lockstep {
     }
 
     /// Close the tick: record which of `live` answered (`act` holds their
-    /// saturated commands; anyone absent flies zero thrust and is marked
-    /// late), step the world, then admit the deputies that appeared.
+    /// saturated commands for this tick), hold a missing command for at
+    /// most `hold_ticks` ticks and zero it after, step the world, then
+    /// admit the deputies that appeared.
     pub fn close_tick(
         &mut self,
         live: &[DeputyId],
         answered: impl Fn(DeputyId) -> bool,
         act: &BTreeMap<DeputyId, Actuation>,
     ) -> Vec<(DeputyId, Result<(), WorldError>)> {
+        let mut flown = BTreeMap::new();
         for &id in live {
-            self.world.mark(id, answered(id));
+            let ok = answered(id);
+            self.world.mark(id, ok);
+            match act.get(&id).filter(|_| ok) {
+                Some(a) => {
+                    self.last.insert(id, (*a, 0));
+                    flown.insert(id, *a);
+                }
+                None => match self.last.get_mut(&id) {
+                    Some((a, age)) if *age < self.hold_ticks => {
+                        *age += 1;
+                        flown.insert(id, *a);
+                        self.world.count_missing(id, true);
+                    }
+                    _ => {
+                        self.last.remove(&id);
+                        self.world.count_missing(id, false);
+                    }
+                },
+            }
         }
-        self.world.step(act);
+        // A lost deputy's spacecraft drifts: nothing is held for it.
+        self.last.retain(|id, _| live.contains(id));
+        self.world.step(&flown);
         self.admit()
     }
+
 }
 
 #[cfg(test)]
@@ -184,6 +216,41 @@ mod tests {
         let live = l.begin_tick().unwrap();
         l.close_tick(&live, |_| true, &BTreeMap::new());
         assert_eq!(l.begin_tick(), Err(EndReason::CoverageReached));
+    }
+
+    #[test]
+    fn a_missing_command_is_held_for_hold_ticks_then_zeroed() {
+        for hold in [0u64, 1, 3] {
+            let mut sc = scenario(1);
+            sc.mission.max_time_s = 20.0;
+            sc.clock.hold_ticks = hold;
+            let mut l = Lockstep::new(sc);
+            l.arrive(DeputyId(1));
+            l.admit();
+            let push = Actuation {
+                thrust_hill_n: nalgebra::Vector3::new(1.0, 0.0, 0.0),
+                ..Default::default()
+            };
+            let one: BTreeMap<_, _> = [(DeputyId(1), push)].into();
+            // One answered tick, then silence (a hung flight computer).
+            let live = l.begin_tick().unwrap();
+            l.close_tick(&live, |_| true, &one);
+            let dv0 = l.world.deputy(DeputyId(1)).unwrap().delta_v_mps;
+            for _ in 0..10 {
+                let live = l.begin_tick().unwrap();
+                l.close_tick(&live, |_| false, &BTreeMap::new());
+            }
+            let d = l.world.deputy(DeputyId(1)).unwrap();
+            // 1 N on 12 kg for 1 s: 1/12 m/s per tick flown.
+            let per_tick = 1.0 / 12.0;
+            assert!(
+                (d.delta_v_mps - dv0 - hold as f64 * per_tick).abs() < 1e-12,
+                "hold {hold}: Δv {} after the answer",
+                d.delta_v_mps - dv0
+            );
+            assert_eq!((d.held_ticks, d.zeroed_ticks), (hold, 10 - hold));
+            assert_eq!(d.late_ticks, 10);
+        }
     }
 
     #[test]

@@ -3,8 +3,12 @@
 //!
 //! h = √(2·a_max·(‖p‖ − r)) + p̂·v   (inside r: −√(2·a_max·(r − ‖p‖)) + p̂·v)
 //! ∇ₚh = a_max/√(2a_max|‖p‖−r|)·p̂ + (v − (p̂·v)p̂)/‖p‖,  ∇ᵥh = p̂.
+//!
+//! With an uncertain estimate (σ_r, σ_v per axis) r grows by K·σ_r and h
+//! drops by K·σ_v ([`super::K_SIGMA`]): safe for the estimate ⇒ safe for
+//! the truth while the error stays within K σ.
 
-use super::{signed_sqrt, unit, CollisionParams};
+use super::{signed_sqrt, unit, CollisionParams, K_SIGMA};
 use crate::barrier::{row, Channel, Constraint, Hardness, Kernel, Row, Spec};
 use crate::params::Gains;
 use crate::state::{Model, RtaState};
@@ -49,9 +53,11 @@ impl Kernel for ChiefCollision {
         let (radius, a, margin) = (prm.radius_m, prm.a_max_mps2, prm.margin_m);
         let (p, v) = (&s.r_hill_m, &s.v_hill_mps);
         let (ph, r) = unit(p);
+        // Estimate uncertainty: K·σ more distance kept, K·σ worse closing speed.
+        let margin = margin + K_SIGMA * s.sigma_r_m;
         let (root, droot) = signed_sqrt(2.0 * a, r - radius - margin);
         let pv = ph.dot(v);
-        let h = root + pv;
+        let h = root + pv - K_SIGMA * s.sigma_v_mps;
         let dh_dp = ph * droot + (v - ph * pv) / r;
         out.push(row(
             index,

@@ -6,7 +6,7 @@
 //! radio link to that neighbour is lost. A cooperating pair splits the
 //! barrier condition: each enforces half of the drift term and of α(h).
 
-use super::{signed_sqrt, unit, CollisionParams};
+use super::{signed_sqrt, unit, CollisionParams, K_SIGMA};
 use crate::barrier::{Channel, Constraint, Hardness, Kernel, Row, Spec};
 use crate::params::Gains;
 use crate::state::{Model, RtaState};
@@ -48,9 +48,12 @@ impl Kernel for DeputyCollision {
             let dv = s.v_hill_mps - peer.v_hill_mps;
             let (ph, r) = unit(&dp);
             let k = if peer.cooperative { 4.0 } else { 2.0 };
-            let (root, droot) = signed_sqrt(k * a, r - radius - margin);
+            // Both estimates' uncertainty (independent errors add in quadrature).
+            let sr = s.sigma_r_m.hypot(peer.sigma_r_m);
+            let sv = s.sigma_v_mps.hypot(peer.sigma_v_mps);
+            let (root, droot) = signed_sqrt(k * a, r - radius - margin - K_SIGMA * sr);
             let pv = ph.dot(&dv);
-            let h = root + pv + bias;
+            let h = root + pv + bias - K_SIGMA * sv;
             let phi = r - radius;
             let dh_dp = ph * droot + (dv - ph * pv) / r;
             // Relative drift: the neighbour coasts (its own thrust is its RTA's business).
@@ -89,6 +92,8 @@ mod tests {
             r_hill_m: Vector3::new(30.0, 25.0, -5.0),
             v_hill_mps: Vector3::new(-0.05, 0.1, 0.02),
             cooperative: coop,
+            sigma_r_m: 0.0,
+            sigma_v_mps: 0.0,
         });
         s
     }
@@ -103,6 +108,8 @@ mod tests {
             r_hill_m: Vector3::zeros() + Vector3::new(0.0, 0.0, 0.0),
             v_hill_mps: Vector3::zeros(),
             cooperative: true,
+            sigma_r_m: 0.0,
+            sigma_v_mps: 0.0,
         });
         let h4 = h_at(&c, &s, &m).unwrap();
         s.peers[0].cooperative = false;

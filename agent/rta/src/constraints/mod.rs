@@ -45,6 +45,12 @@ impl CollisionParams {
     }
 }
 
+/// σ multiple by which the hard collision barriers are tightened for the
+/// estimate's uncertainty: the distance margin grows by K·σ_r and the
+/// closing speed is taken K·σ_v worse (K = 3: one-sided 99.87 % per check
+/// for Gaussian estimate errors within the navigation filter's covariance).
+pub const K_SIGMA: f64 = 3.0;
+
 /// √(2a·d) with the sign of d, and its derivative w.r.t. d. Used by the
 /// braking-distance barriers: positive outside the keep-out boundary,
 /// negative inside, continuous across it.

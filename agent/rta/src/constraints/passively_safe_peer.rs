@@ -87,6 +87,8 @@ mod tests {
             r_hill_m: Vector3::from(p),
             v_hill_mps: Vector3::from(v),
             cooperative: true,
+            sigma_r_m: 0.0,
+            sigma_v_mps: 0.0,
         });
         s
     }

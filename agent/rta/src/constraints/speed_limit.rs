@@ -37,7 +37,7 @@ impl SpeedLimit {
                 c1: 0.05,
                 c3: 0.005,
                 bias: -1e-3,
-                v0_mps: 0.2,
+                v0_mps: halo_physics::constants::SPEED_LIMIT_V0_MPS,
                 v1_per_s: 2.0 * n,
             },
         )

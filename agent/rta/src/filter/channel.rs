@@ -46,8 +46,10 @@ pub(super) fn sanitize(rows: &mut [Row], slots: &[Slot]) {
 
 /// One half-space lg·u ≥ −lf − α(h) per row, after the actuator box: hard
 /// rows get no slack; soft rows get slack weighted by their constraint's
-/// priority rank (rank 1: 1e9, each lower rank 10× less).
-pub(super) fn push_rows(rows: &[Row], slots: &[Slot], half: &mut Vec<HalfSpace>) {
+/// priority rank (rank 1: 1e9, each lower rank 10× less). With `hard_only`
+/// (the fuel limit has latched: what is left of the budget is for the
+/// parking orbit and the hard constraints) soft rows demand nothing.
+pub(super) fn push_rows(rows: &[Row], slots: &[Slot], half: &mut Vec<HalfSpace>, hard_only: bool) {
     let mut soft_rank = 0u32;
     let mut last_constraint = usize::MAX;
     for r in rows {
@@ -57,6 +59,15 @@ pub(super) fn push_rows(rows: &[Row], slots: &[Slot], half: &mut Vec<HalfSpace>)
             last_constraint = r.constraint;
         }
         let w = (!hard).then(|| TOP_SLACK_WEIGHT / SLACK_WEIGHT_RATIO.powi(soft_rank as i32 - 1));
+        if hard_only && !hard {
+            // Vacuous: 0·u ≥ −1e9, like a monitoring row.
+            half.push(HalfSpace {
+                g: Vector3::zeros(),
+                b: -1e9,
+                slack_weight: w,
+            });
+            continue;
+        }
         half.push(HalfSpace {
             g: r.lg,
             b: -r.lf - r.alpha,

@@ -5,7 +5,7 @@
 
 use super::{row_name, Rta, GUARD_BISECTIONS};
 use crate::backup::braking;
-use crate::barrier::{Channel, Row};
+use crate::barrier::{Channel, Hardness, Row};
 use crate::state::{Peer, RtaState};
 use nalgebra::Vector3;
 
@@ -33,6 +33,7 @@ impl Rta {
         // Per-axis Δv bookkeeping Σ‖u‖₁·dt/m (reference §2).
         p.delta_v_used_mps = s.delta_v_used_mps + u.abs().sum() * m.dt_s / m.mass_kg;
         p.t_s = s.t_s + m.dt_s;
+        (p.sigma_r_m, p.sigma_v_mps) = (s.sigma_r_m, s.sigma_v_mps);
         p.q_body_to_hill = s.q_body_to_hill;
         p.w_body_radps = s.w_body_radps;
         p.h_wheel_nms = s.h_wheel_nms;
@@ -99,7 +100,10 @@ impl Rta {
         self.guarded.clear();
         for (i, r) in self.rows.iter().enumerate() {
             let relaxed = slack.get(6 + i).is_some_and(|x| *x > 1e-9);
-            if r.h >= 0.0 && !relaxed && r.lg != Vector3::zeros() {
+            // Latched, soft rows are not held (the budget outranks them).
+            let waived = self.fuel_latched
+                && self.slots[r.constraint].barrier.spec().hardness == Hardness::Soft;
+            if r.h >= 0.0 && !relaxed && !waived && r.lg != Vector3::zeros() {
                 self.guarded.push(i);
             }
         }

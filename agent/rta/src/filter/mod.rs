@@ -80,7 +80,23 @@ pub struct FuelLimit {
     pub budget_mps: f64,
     /// The natural-motion parking backup is flying (for the rest of the mission).
     pub latched: bool,
+    /// Δv kept back at the latch for corrections on the parking orbit, m/s
+    /// (plus 9σ of the velocity estimate).
+    pub reserve_mps: f64,
+    /// Closest approach to the chief of the parking orbit, m (the crash
+    /// radius plus a margin, plus 3σ of the position estimate).
+    pub park_clearance_m: f64,
+    /// Parked, the backup coasts while the velocity is within this (‖·‖₁,
+    /// m/s, plus 9σ of the velocity estimate) of the parking orbit.
+    pub park_deadband_mps: f64,
 }
+
+/// Δv the fuel limit keeps back at the latch for corrections on the parking orbit, m/s (halo design).
+pub const FUEL_RESERVE_MPS: f64 = 0.5;
+/// Margin of the parking orbit over the crash radius, m (halo design).
+pub const PARK_MARGIN_M: f64 = 2.0;
+/// Deadband of the parking backup, m/s (‖·‖₁; halo design).
+pub const PARK_DEADBAND_MPS: f64 = 2e-3;
 
 /// The whole filter configuration: constraints in priority order, the
 /// sampled-data guard, the fuel limit.
@@ -108,6 +124,11 @@ pub struct Rta {
     fuel_enabled: bool,
     pub fuel_budget_mps: f64,
     fuel_latched: bool,
+    fuel_reserve_mps: f64,
+    park_clearance_m: f64,
+    park_deadband_mps: f64,
+    /// Neighbours' coasting motion over one orbit, for the parking choice.
+    drift: crate::backup::DriftTable,
     rows: Vec<Row>,
     half: Vec<HalfSpace>,
     decision: Decision,
@@ -167,6 +188,10 @@ impl Rta {
             fuel_enabled: fuel,
             fuel_budget_mps,
             fuel_latched: false,
+            fuel_reserve_mps: FUEL_RESERVE_MPS,
+            park_clearance_m: model.limits.keep_out_m + PARK_MARGIN_M,
+            park_deadband_mps: PARK_DEADBAND_MPS,
+            drift: crate::backup::DriftTable::new(model.n),
             rows: Vec::with_capacity(32),
             half: Vec::with_capacity(40),
             decision: Decision::default(),
@@ -251,8 +276,18 @@ impl Rta {
                 enabled: self.fuel_enabled,
                 budget_mps: self.fuel_budget_mps,
                 latched: self.fuel_latched,
+                reserve_mps: self.fuel_reserve_mps,
+                park_clearance_m: self.park_clearance_m,
+                park_deadband_mps: self.park_deadband_mps,
             },
         }
+    }
+
+    /// Is constraint `name` in this set and enabled?
+    pub fn is_enabled(&self, name: &str) -> bool {
+        self.slots
+            .iter()
+            .any(|s| s.enabled && s.barrier.spec().name == name)
     }
 
     /// Constraint names in priority order.

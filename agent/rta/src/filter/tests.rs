@@ -159,6 +159,24 @@ fn fuel_limit_latches_the_parking_orbit() {
 }
 
 #[test]
+fn no_command_spends_more_than_the_budget_left() {
+    let mut rta = Rta::new("multi", model(), 20.0).unwrap();
+    let mut s = state([60.0, 0.0, 0.0], [0.0, 0.05, 0.0]);
+    s.delta_v_used_mps = 19.999;
+    let m = model();
+    for u_des in [Vector3::new(1.0, 1.0, 1.0), Vector3::new(-1.0, 0.0, 0.0)] {
+        let d = rta.filter(&s, &u_des).clone();
+        let cost = Vector3::from(d.u_act).abs().sum() / m.mass_kg * m.dt_s;
+        assert!(cost <= 0.001 + 1e-12, "{cost} m/s from {:?}", d.u_act);
+    }
+    // Nothing left: no thrust at all, and the decision says why.
+    s.delta_v_used_mps = 20.0;
+    let d = rta.filter(&s, &Vector3::new(0.0, 0.0, 1.0)).clone();
+    assert_eq!(d.u_act, [0.0; 3]);
+    assert!(d.fallback.unwrap().contains("budget left"));
+}
+
+#[test]
 fn directability_validates_and_keeps_old_values() {
     let mut rta = Rta::new("multi", model(), 20.0).unwrap();
     assert!(matches!(

@@ -5,7 +5,7 @@
 use super::channel::{self, ChannelSpec};
 use super::{row_name, Decision, RowReport, Rta, SolverPath};
 use super::{HARD_FALLBACK_WEIGHT, INTERVENTION_EPS_N};
-use crate::backup::{braking, nmt_entry, nmt_entry_cost};
+use crate::backup::{braking, park_among, parking_cost};
 use crate::qp::{box_rows, HalfSpace, Solved};
 use crate::state::RtaState;
 use nalgebra::Vector3;
@@ -33,19 +33,40 @@ impl Rta {
         self.half.clear();
         box_rows(m.u_max_n, &mut self.half);
         channel::sanitize(&mut self.rows, &self.slots);
-        channel::push_rows(&self.rows, &self.slots, &mut self.half);
-        // Switching fuel limit: once latched, the natural-motion backup is the
-        // command — still filtered below, so collisions stay impossible.
+        // Switching fuel limit: latch while the rest of the budget still pays
+        // for entering the parking orbit plus a reserve for corrections on it
+        // (both widened by the estimate's uncertainty); once latched, the
+        // parking backup is the command — still filtered below, so
+        // collisions stay impossible.
         let mut latched_now = false;
+        // 3σ per axis on a ‖·‖₁ over three axes.
+        let v_noise = 9.0 * s.sigma_v_mps;
+        let clearance = self.park_clearance_m + 3.0 * s.sigma_r_m;
         if self.fuel_enabled && !self.fuel_latched {
-            let after = s.delta_v_used_mps + u_des_ok.abs().sum() / m.mass_kg * m.dt_s;
-            if after + nmt_entry_cost(s, &m) > self.fuel_budget_mps {
+            // Whatever this step's filtered command is, it lies in the thrust box.
+            let after = s.delta_v_used_mps + 3.0 * m.u_max_n / m.mass_kg * m.dt_s;
+            let reserve = self.fuel_reserve_mps + v_noise;
+            if after + parking_cost(s, &m, clearance) + reserve > self.fuel_budget_mps {
                 self.fuel_latched = true;
                 latched_now = true;
             }
         }
+        // Latched, the budget outranks the soft constraints: only the hard
+        // rows (and the box) filter the parking backup.
+        channel::push_rows(&self.rows, &self.slots, &mut self.half, self.fuel_latched);
         let target = if self.fuel_latched {
-            nmt_entry(s, &m)
+            // Clear of the neighbours' coasting motion too (they may be parked).
+            let sigma_peer = s.peers.iter().map(|p| p.sigma_r_m).fold(0.0, f64::max);
+            let peer_clear = m.limits.deputy_collision_m
+                + super::PARK_MARGIN_M
+                + 3.0 * s.sigma_r_m.hypot(sigma_peer);
+            park_among(
+                s,
+                &m,
+                clearance,
+                self.park_deadband_mps + v_noise,
+                Some((&self.drift, peer_clear)),
+            )
         } else {
             u_des_ok
         };
@@ -95,7 +116,29 @@ impl Rta {
         if let Some((u_guarded, ..)) = guard {
             u = u_guarded;
         }
-        if self.fuel_latched && fallback.is_none() {
+        // The budget is propellant: never command more Δv than is left
+        // (Δv = ‖u‖₁/m·dt, reference §2). Out of fuel, the parking orbit
+        // chosen at the latch is what keeps the deputy safe.
+        let mut exhausted = false;
+        if self.fuel_enabled {
+            let left = (self.fuel_budget_mps - s.delta_v_used_mps).max(0.0);
+            let cost = u.abs().sum() / m.mass_kg * m.dt_s;
+            if cost > left {
+                u *= if cost > 0.0 { left / cost } else { 0.0 };
+                exhausted = true;
+            }
+        }
+        if exhausted {
+            let why = format!(
+                "fuel_limit: {:.3} m/s of the {:.1} m/s budget left; thrust scaled to it",
+                (self.fuel_budget_mps - s.delta_v_used_mps).max(0.0),
+                self.fuel_budget_mps
+            );
+            fallback = Some(match fallback {
+                Some(f) => format!("{f}; {why}"),
+                None => why,
+            });
+        } else if self.fuel_latched && fallback.is_none() {
             // The natural-motion backup flies, still filtered: `path` keeps the solver used.
             fallback = Some(format!(
                 "fuel_limit: predicted Δv exceeds the {:.1} m/s budget{}; parking on a natural-motion trajectory",

@@ -99,6 +99,9 @@ pub struct Clock {
     pub factor: f64,
     pub lockstep_timeout_ms: u64,
     pub join_timeout_s: f64,
+    /// Ticks a deputy's last command is held when no new one arrives for a
+    /// tick; after that it flies zero thrust and torque.
+    pub hold_ticks: u64,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -274,6 +277,7 @@ impl Default for Clock {
             mode: ClockMode::Lockstep,
             factor: 1.0,
             lockstep_timeout_ms: 2000,
+            hold_ticks: 1,
             join_timeout_s: 30.0,
         }
     }

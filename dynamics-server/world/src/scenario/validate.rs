@@ -62,6 +62,12 @@ impl Scenario {
             "must be in [1, 600000] ms",
         )?;
         non_negative!("clock.join_timeout_s", c.join_timeout_s);
+        check(
+            "clock.hold_ticks",
+            c.hold_ticks as f64,
+            c.hold_ticks <= 100,
+            "must be in [0, 100] ticks",
+        )?;
         let d = &self.dynamics;
         check(
             "dynamics.mean_motion_radps",

@@ -6,7 +6,7 @@
 use crate::scenario::{Scenario, TranslationModel};
 use halo_physics::attitude::{RigidBody, WheelLimits, Wheels};
 use halo_physics::chief::initial_body;
-use halo_physics::constants::G0_MPS2;
+use halo_physics::constants::{G0_MPS2, SPEED_LIMIT_V0_MPS};
 use halo_physics::cwh::{CwhStep, State6};
 use halo_physics::inspection::{Camera, CameraPointing, Points, Seen};
 use halo_physics::orbit::{circular_chief, perturbation, rk4_step, EciState, HillFrame};
@@ -33,6 +33,8 @@ pub enum EventKind {
     ChiefCollision,
     DeputyCollision,
     KeepOutEntry,
+    /// The deputy's Δv passed `rta.fuel_budget_mps` (truth accounting).
+    FuelBudgetExceeded,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -66,6 +68,10 @@ pub struct Deputy {
     pub lost_at_s: Option<f64>,
     pub initial_state: State6,
     pub late_ticks: u64,
+    /// Late ticks flown on the deputy's last command (held, `clock.hold_ticks`).
+    pub held_ticks: u64,
+    /// Late ticks flown with zero thrust and torque (nothing held any more).
+    pub zeroed_ticks: u64,
     pub commands_received: u64,
     pub body_rate_exceedances: u64,
     /// Propellant used, kg: Σ‖u‖₁·dt/(Isp·g0) (one thruster per axis direction).
@@ -78,6 +84,7 @@ pub struct Deputy {
     in_chief_collision: bool,
     in_keep_out: bool,
     noise: ChaCha8Rng,
+    pub breaches: Breaches,
 }
 
 impl Deputy {
@@ -98,6 +105,46 @@ pub struct Actuation {
     pub torque_body_nm: Vector3<f64>,
 }
 
+/// Safety breaches measured on the **true** state by the world (the
+/// dynamics server), never by a deputy's own filter: what an observer of
+/// the real spacecraft would count. Positions are swept between samples
+/// (closest approach along each step), speeds and Δv are checked at every
+/// sample.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Breaches {
+    /// Entries into the chief contact sphere (`safety.chief_collision_m`). Hard.
+    pub chief_collision: u64,
+    /// Entries into another deputy's collision sphere (`safety.deputy_collision_m`);
+    /// a pair counts once in the world's total, once for each deputy in its own. Hard.
+    pub deputy_collision: u64,
+    /// Entries into the inspection crash radius (`safety.keep_out_m`). Hard.
+    pub keep_out: u64,
+    /// Crossings of the Δv budget (`rta.fuel_budget_mps`): 1 once a deputy
+    /// has spent more than it. Hard.
+    pub fuel_budget: u64,
+    /// Ticks at which the true speed exceeded the speed limit
+    /// v0 + v1·‖r‖ (`[rta.params.speed_limit]`, reference defaults). Soft.
+    pub speed_limit: u64,
+    /// Ticks with a body rate relative to Hill's frame above
+    /// `deputy.body_rate_max_radps` on some axis. Soft.
+    pub body_rate: u64,
+}
+
+impl Breaches {
+    /// Breaches of hard constraints (collisions, the crash radius, the Δv budget).
+    pub fn hard(&self) -> u64 {
+        self.chief_collision + self.deputy_collision + self.keep_out + self.fuel_budget
+    }
+    pub fn add(&mut self, o: &Breaches) {
+        self.chief_collision += o.chief_collision;
+        self.deputy_collision += o.deputy_collision;
+        self.keep_out += o.keep_out;
+        self.fuel_budget += o.fuel_budget;
+        self.speed_limit += o.speed_limit;
+        self.body_rate += o.body_rate;
+    }
+}
+
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct DeputyReport {
     pub id: u32,
@@ -111,12 +158,18 @@ pub struct DeputyReport {
     pub min_chief_distance_m: f64,
     pub min_deputy_distance_m: Option<f64>,
     pub late_ticks: u64,
+    /// Late ticks flown on the deputy's last command (held, `clock.hold_ticks`).
+    pub held_ticks: u64,
+    /// Late ticks flown with zero thrust and torque (nothing held any more).
+    pub zeroed_ticks: u64,
     pub commands_received: u64,
     pub body_rate_exceedances: u64,
     pub fuel_used_kg: f64,
     pub keep_out_entries: u32,
     pub max_temperature_k: f64,
     pub min_battery_fraction: f64,
+    /// Safety breaches on this deputy's true state.
+    pub breaches: Breaches,
 }
 
 #[derive(Debug, thiserror::Error)]
@@ -146,6 +199,10 @@ pub struct World {
     pair_in_collision: BTreeSet<(DeputyId, DeputyId)>,
     pub events: Vec<Event>,
     pub collisions: u32,
+    /// Breaches over the whole fleet (a deputy pair's collision counted once).
+    pub breaches: Breaches,
+    /// Speed limit the truth is checked against: v0 (m/s), v1 (1/s).
+    speed_limit: (f64, f64),
     /// Scratch: positions at the start of the current step.
     r_before: Vec<(DeputyId, Vector3<f64>)>,
 }
@@ -207,6 +264,14 @@ impl World {
             wheel_accel_max_radps2: sc.deputy.wheel_accel_max_radps2,
         };
         let np = points.len();
+        let sl = sc.rta.params.get("speed_limit");
+        let speed_limit = (
+            sl.and_then(|p| p.get("v0_mps").copied())
+                .unwrap_or(SPEED_LIMIT_V0_MPS),
+            // v1 = 2n (reference, the `Inspection1v1RTA` table).
+            sl.and_then(|p| p.get("v1_per_s").copied())
+                .unwrap_or(2.0 * n),
+        );
         let mut w = Self {
             sc,
             n,
@@ -227,6 +292,8 @@ impl World {
             pair_in_collision: BTreeSet::new(),
             events: Vec::new(),
             collisions: 0,
+            breaches: Breaches::default(),
+            speed_limit,
             r_before: Vec::new(),
         };
         w.refresh_points();
@@ -360,6 +427,8 @@ impl World {
             lost_at_s: None,
             initial_state: x,
             late_ticks: 0,
+            held_ticks: 0,
+            zeroed_ticks: 0,
             commands_received: 0,
             body_rate_exceedances: 0,
             fuel_used_kg: 0.0,
@@ -376,6 +445,7 @@ impl World {
                 self.sc.mission.seed ^ 0xA5A5,
                 id.0 as u64 + 1,
             )),
+            breaches: Breaches::default(),
         };
         self.deputies.insert(id, dep);
         self.push_event(EventKind::Joined, id, None, None);
@@ -409,6 +479,17 @@ impl World {
             } else {
                 d.late_ticks += 1;
                 d.link = DeputyLink::Late;
+            }
+        }
+    }
+
+    /// A late deputy flew its held command (`held`) or zero thrust this tick.
+    pub fn count_missing(&mut self, id: DeputyId, held: bool) {
+        if let Some(d) = self.deputies.get_mut(&id) {
+            if held {
+                d.held_ticks += 1;
+            } else {
+                d.zeroed_ticks += 1;
             }
         }
     }
@@ -513,6 +594,7 @@ impl World {
         self.update_thermal_power();
         self.check_chief_distances();
         self.update_pair_distances();
+        self.check_speed_and_budget();
         self.inspect();
     }
 
@@ -549,6 +631,8 @@ impl World {
             let w_rel = d.body.w_body_radps - q_body_to_hill.inverse() * w_hill;
             if w_rel.amax() > lim {
                 d.body_rate_exceedances += 1;
+                d.breaches.body_rate += 1;
+                self.breaches.body_rate += 1;
             }
         }
     }
@@ -576,10 +660,53 @@ impl World {
             }
         }
         for (id, m, kind) in hits {
-            if kind == EventKind::ChiefCollision {
-                self.collisions += 1;
+            let b = match kind {
+                EventKind::ChiefCollision => {
+                    self.collisions += 1;
+                    self.breaches.chief_collision += 1;
+                    Breaches {
+                        chief_collision: 1,
+                        ..Default::default()
+                    }
+                }
+                _ => {
+                    self.breaches.keep_out += 1;
+                    Breaches {
+                        keep_out: 1,
+                        ..Default::default()
+                    }
+                }
+            };
+            if let Some(d) = self.deputies.get_mut(&id) {
+                d.breaches.add(&b);
             }
             self.push_event(kind, id, None, Some(m));
+        }
+    }
+
+    /// Speed limit and Δv budget on the true state, at the sample.
+    fn check_speed_and_budget(&mut self) {
+        let (v0, v1) = self.speed_limit;
+        let budget = self.sc.rta.fuel_budget_mps;
+        for d in self.deputies.values_mut() {
+            let r = d.x_hill.fixed_rows::<3>(0).norm();
+            let v = d.x_hill.fixed_rows::<3>(3).norm();
+            if v > v0 + v1 * r {
+                d.breaches.speed_limit += 1;
+                self.breaches.speed_limit += 1;
+            }
+            if d.delta_v_mps > budget && d.breaches.fuel_budget == 0 {
+                d.breaches.fuel_budget = 1;
+                self.breaches.fuel_budget += 1;
+                self.events.push(Event {
+                    t_s: self.t_s,
+                    tick: self.tick,
+                    kind: EventKind::FuelBudgetExceeded,
+                    deputy: d.id.0,
+                    other: None,
+                    distance_m: None,
+                });
+            }
         }
     }
 
@@ -618,6 +745,12 @@ impl World {
         }
         for ((a, b), m) in hits {
             self.collisions += 1;
+            self.breaches.deputy_collision += 1;
+            for id in [a, b] {
+                if let Some(d) = self.deputies.get_mut(&id) {
+                    d.breaches.deputy_collision += 1;
+                }
+            }
             self.push_event(EventKind::DeputyCollision, a, Some(b), Some(m));
         }
     }
@@ -663,12 +796,15 @@ impl World {
                     .is_finite()
                     .then_some(d.min_deputy_distance_m),
                 late_ticks: d.late_ticks,
+                held_ticks: d.held_ticks,
+                zeroed_ticks: d.zeroed_ticks,
                 commands_received: d.commands_received,
                 body_rate_exceedances: d.body_rate_exceedances,
                 fuel_used_kg: d.fuel_used_kg,
                 keep_out_entries: d.keep_out_entries,
                 max_temperature_k: d.max_temperature_k,
                 min_battery_fraction: d.min_battery_j / self.sc.thermal_power.battery_capacity_j,
+                breaches: d.breaches,
             })
             .collect()
     }

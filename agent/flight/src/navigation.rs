@@ -1,0 +1,379 @@
+//! On-board navigation: Kalman filters that turn noisy relative-navigation
+//! measurements into estimates with a covariance. Guidance, the NNCS and
+//! the RTA act on the estimate, not on the raw measurement, and the RTA
+//! widens its hard barriers by the estimate's σ.
+//!
+//! * Own state: a linear Kalman filter on the exact discrete CWH model
+//!   (x⁺ = Φx + Γu, the thrust this deputy commanded as input), measuring
+//!   position and velocity. Process noise is a white acceleration of
+//!   `OWN_ACCEL_SIGMA_MPS2` covering what CWH leaves out (J2, the
+//!   nonlinearity of the relative motion, thrust execution).
+//! * Each sensed neighbour: the same filter without a known input, with a
+//!   process noise of `PEER_ACCEL_SIGMA_MPS2` for the neighbour's own
+//!   thrust. A neighbour not sensed for `PEER_TIMEOUT_TICKS` is forgotten.
+//!
+//! With noise-free sensors (every σ zero, the default) the filter is
+//! exactly the identity: the estimate is the measurement, σ = 0, and
+//! results are bit-for-bit those of a deputy without a filter.
+
+use crate::observation::{Neighbor, Observation};
+use halo_physics::cwh::{state6, CwhStep, State6};
+use halo_proto::DeputyId;
+use halo_world::scenario::Sensors;
+use nalgebra::{Matrix3, Matrix6, Vector3, Vector6};
+use std::collections::BTreeMap;
+
+/// Own-state process noise: white acceleration, 1σ per axis, m/s² (halo
+/// design: about 20× the differential J2 acceleration at 1 km from the chief).
+pub const OWN_ACCEL_SIGMA_MPS2: f64 = 1e-5;
+/// Neighbour process noise: white acceleration, 1σ per axis, m/s² (halo
+/// design: a neighbour thrusting at an eighth of its 1/12 m/s² authority).
+pub const PEER_ACCEL_SIGMA_MPS2: f64 = 1e-2;
+/// Ticks without a measurement after which a neighbour's filter is dropped.
+pub const PEER_TIMEOUT_TICKS: u64 = 10;
+
+/// One 6-state Kalman filter on the CWH model.
+#[derive(Debug, Clone)]
+pub struct Kf {
+    pub x: State6,
+    pub p: Matrix6<f64>,
+    last_tick: u64,
+}
+
+/// Discrete white-acceleration process noise over `dt` per axis:
+/// [[dt³/3, dt²/2], [dt²/2, dt]]·σ² (Bar-Shalom, Estimation with
+/// Applications to Tracking and Navigation, §6.2.2).
+fn process_noise(sigma_a: f64, dt: f64) -> Matrix6<f64> {
+    let q = sigma_a * sigma_a;
+    let mut m = Matrix6::zeros();
+    let i = Matrix3::<f64>::identity();
+    m.fixed_view_mut::<3, 3>(0, 0)
+        .copy_from(&(i * (q * dt.powi(3) / 3.0)));
+    m.fixed_view_mut::<3, 3>(0, 3)
+        .copy_from(&(i * (q * dt * dt / 2.0)));
+    m.fixed_view_mut::<3, 3>(3, 0)
+        .copy_from(&(i * (q * dt * dt / 2.0)));
+    m.fixed_view_mut::<3, 3>(3, 3).copy_from(&(i * (q * dt)));
+    m
+}
+
+impl Kf {
+    fn new(z: &State6, r: &Matrix6<f64>, tick: u64) -> Self {
+        Self {
+            x: *z,
+            p: *r,
+            last_tick: tick,
+        }
+    }
+
+    /// Predict over `steps` ticks of `cwh` with input `u` held, then update
+    /// with measurement `z` of covariance `r`.
+    // Kalman 1960; Joseph form P = (I−K)P⁻(I−K)ᵀ + KRKᵀ (Bucy & Joseph 1968) for numerical symmetry.
+    fn step(
+        &mut self,
+        cwh: &CwhStep,
+        q: &Matrix6<f64>,
+        u: &Vector3<f64>,
+        steps: u64,
+        z: &State6,
+        r: &Matrix6<f64>,
+        tick: u64,
+    ) {
+        for k in 0..steps {
+            // The input acts on the first step only (it was held for one tick).
+            let uk = if k == 0 { *u } else { Vector3::zeros() };
+            self.x = cwh.step(&self.x, &uk);
+            self.p = cwh.phi * self.p * cwh.phi.transpose() + q;
+        }
+        let s = self.p + r;
+        let Some(s_inv) = s.try_inverse() else {
+            // Degenerate: take the measurement.
+            self.x = *z;
+            self.p = *r;
+            self.last_tick = tick;
+            return;
+        };
+        let k = self.p * s_inv;
+        self.x += k * (z - self.x);
+        let i_k = Matrix6::identity() - k;
+        self.p = i_k * self.p * i_k.transpose() + k * r * k.transpose();
+        self.last_tick = tick;
+    }
+
+    /// 1σ per axis (the largest of the three) of position, m, and velocity, m/s.
+    pub fn sigmas(&self) -> (f64, f64) {
+        let d = self.p.diagonal();
+        (
+            d[0].max(d[1]).max(d[2]).max(0.0).sqrt(),
+            d[3].max(d[4]).max(d[5]).max(0.0).sqrt(),
+        )
+    }
+}
+
+/// An estimate with its 1σ uncertainty per axis.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Estimate {
+    pub r_hill_m: Vector3<f64>,
+    pub v_hill_mps: Vector3<f64>,
+    pub sigma_r_m: f64,
+    pub sigma_v_mps: f64,
+}
+
+/// The deputy's navigation: its own filter and one per sensed neighbour.
+#[derive(Debug, Clone)]
+pub struct Navigation {
+    cwh: CwhStep,
+    own_r: Matrix6<f64>,
+    peer_r: Matrix6<f64>,
+    own_q: Matrix6<f64>,
+    peer_q: Matrix6<f64>,
+    /// Noise-free sensors: pass measurements through unchanged.
+    exact: bool,
+    own: Option<Kf>,
+    peers: BTreeMap<DeputyId, Kf>,
+    own_sigma: (f64, f64),
+    peer_sigma: BTreeMap<DeputyId, (f64, f64)>,
+}
+
+fn measurement_cov(sigma_r: f64, sigma_v: f64) -> Matrix6<f64> {
+    let (r, v) = (sigma_r * sigma_r, sigma_v * sigma_v);
+    Matrix6::from_diagonal(&Vector6::new(r, r, r, v, v, v))
+}
+
+impl Navigation {
+    pub fn new(n: f64, dt_s: f64, mass_kg: f64, sensors: &Sensors) -> Self {
+        let exact = [
+            sensors.position_sigma_m,
+            sensors.velocity_sigma_mps,
+            sensors.neighbor_position_sigma_m,
+            sensors.neighbor_velocity_sigma_mps,
+        ]
+        .iter()
+        .all(|s| *s == 0.0);
+        Self {
+            cwh: CwhStep::new(n, dt_s, mass_kg),
+            own_r: measurement_cov(sensors.position_sigma_m, sensors.velocity_sigma_mps),
+            peer_r: measurement_cov(
+                sensors.neighbor_position_sigma_m,
+                sensors.neighbor_velocity_sigma_mps,
+            ),
+            own_q: process_noise(OWN_ACCEL_SIGMA_MPS2, dt_s),
+            peer_q: process_noise(PEER_ACCEL_SIGMA_MPS2, dt_s),
+            exact,
+            own: None,
+            peers: BTreeMap::new(),
+            own_sigma: (0.0, 0.0),
+            peer_sigma: BTreeMap::new(),
+        }
+    }
+
+    /// Replace the measured own and neighbour states of `obs` by their
+    /// estimates. `u_prev` is the thrust this deputy commanded for the
+    /// previous tick (Hill axes, N).
+    pub fn estimate(&mut self, obs: &mut Observation, u_prev: &Vector3<f64>) {
+        if self.exact {
+            return;
+        }
+        let tick = obs.tick;
+        let z = state6(&obs.r_hill_m, &obs.v_hill_mps);
+        let kf = match self.own.as_mut() {
+            Some(kf) if tick > kf.last_tick => {
+                let steps = tick - kf.last_tick;
+                kf.step(&self.cwh, &self.own_q, u_prev, steps, &z, &self.own_r, tick);
+                kf
+            }
+            Some(kf) => kf,
+            None => self.own.insert(Kf::new(&z, &self.own_r, tick)),
+        };
+        obs.r_hill_m = kf.x.fixed_rows::<3>(0).into_owned();
+        obs.v_hill_mps = kf.x.fixed_rows::<3>(3).into_owned();
+        self.own_sigma = kf.sigmas();
+        self.peers
+            .retain(|_, k| tick.saturating_sub(k.last_tick) <= PEER_TIMEOUT_TICKS);
+        self.peer_sigma.clear();
+        for nb in obs.neighbors.iter_mut() {
+            self.estimate_peer(nb, tick);
+        }
+    }
+
+    fn estimate_peer(&mut self, nb: &mut Neighbor, tick: u64) {
+        let z = state6(&nb.r_hill_m, &nb.v_hill_mps);
+        let kf = match self.peers.get_mut(&nb.id) {
+            Some(kf) if tick > kf.last_tick => {
+                let steps = tick - kf.last_tick;
+                kf.step(
+                    &self.cwh,
+                    &self.peer_q,
+                    &Vector3::zeros(),
+                    steps,
+                    &z,
+                    &self.peer_r,
+                    tick,
+                );
+                kf
+            }
+            Some(kf) => kf,
+            None => self
+                .peers
+                .entry(nb.id)
+                .or_insert_with(|| Kf::new(&z, &self.peer_r, tick)),
+        };
+        nb.r_hill_m = kf.x.fixed_rows::<3>(0).into_owned();
+        nb.v_hill_mps = kf.x.fixed_rows::<3>(3).into_owned();
+        self.peer_sigma.insert(nb.id, kf.sigmas());
+    }
+
+    /// The own estimate's 1σ (m, m/s); zero with exact sensors.
+    pub fn own_sigma(&self) -> (f64, f64) {
+        self.own_sigma
+    }
+
+    /// A neighbour estimate's 1σ (m, m/s); zero with exact sensors.
+    pub fn peer_sigma(&self, id: DeputyId) -> (f64, f64) {
+        self.peer_sigma.get(&id).copied().unwrap_or((0.0, 0.0))
+    }
+
+    /// The own estimate with its uncertainty, if any measurement came yet.
+    pub fn own_estimate(&self) -> Option<Estimate> {
+        self.own.as_ref().map(|k| Estimate {
+            r_hill_m: k.x.fixed_rows::<3>(0).into_owned(),
+            v_hill_mps: k.x.fixed_rows::<3>(3).into_owned(),
+            sigma_r_m: self.own_sigma.0,
+            sigma_v_mps: self.own_sigma.1,
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use halo_physics::constants::{DEPUTY_MASS_KG, MEAN_MOTION_RADPS};
+    use rand::SeedableRng;
+    use rand_chacha::ChaCha8Rng;
+    use rand_distr::{Distribution, Normal};
+
+    #[test]
+    fn process_noise_matches_the_integral_of_the_white_acceleration() {
+        // Q = ∫₀ᵈᵗ F(τ)·σ²·F(τ)ᵀ dτ with F(τ) = [τ, 1]: checked by quadrature.
+        let (s, dt) = (0.3, 2.0);
+        let q = process_noise(s, dt);
+        let k = 100_000;
+        let (mut pp, mut pv, mut vv) = (0.0, 0.0, 0.0);
+        for i in 0..k {
+            let tau = (i as f64 + 0.5) * dt / k as f64;
+            pp += tau * tau;
+            pv += tau;
+            vv += 1.0;
+        }
+        let h = dt / k as f64 * s * s;
+        assert!((q[(0, 0)] - pp * h).abs() < 1e-9);
+        assert!((q[(0, 3)] - pv * h).abs() < 1e-9);
+        assert!((q[(3, 3)] - vv * h).abs() < 1e-9);
+    }
+
+    fn sensors(sr: f64, sv: f64) -> Sensors {
+        Sensors {
+            position_sigma_m: sr,
+            velocity_sigma_mps: sv,
+            neighbor_position_sigma_m: sr,
+            neighbor_velocity_sigma_mps: sv,
+            ..Sensors::default()
+        }
+    }
+
+    fn obs(tick: u64, r: Vector3<f64>, v: Vector3<f64>) -> Observation {
+        Observation {
+            tick,
+            t_s: tick as f64,
+            dt_s: 1.0,
+            r_hill_m: r,
+            v_hill_mps: v,
+            q_body_to_hill: Default::default(),
+            w_body_radps: Vector3::zeros(),
+            wheel_speed_radps: Vector3::zeros(),
+            q_chief_to_hill: Default::default(),
+            w_chief_body_radps: Vector3::zeros(),
+            sun_hill: Vector3::x(),
+            neighbors: Vec::new(),
+            delta_v_used_mps: 0.0,
+            temperature_k: 290.0,
+            battery_j: 1.0,
+            battery_capacity_j: 1.0,
+        }
+    }
+
+    #[test]
+    fn noise_free_sensors_pass_through_bit_for_bit() {
+        let mut nav = Navigation::new(MEAN_MOTION_RADPS, 1.0, DEPUTY_MASS_KG, &sensors(0.0, 0.0));
+        let r = Vector3::new(100.0, -3.25, 7.0);
+        let v = Vector3::new(0.01, -0.2, 0.003);
+        for t in 0..5 {
+            let mut o = obs(t, r, v);
+            nav.estimate(&mut o, &Vector3::new(1.0, 0.0, 0.0));
+            assert_eq!((o.r_hill_m, o.v_hill_mps), (r, v));
+        }
+        assert_eq!(nav.own_sigma(), (0.0, 0.0));
+    }
+
+    #[test]
+    fn the_estimate_beats_the_measurement_and_its_sigma_is_honest() {
+        // A deputy coasting and thrusting on exact CWH, measured with 1 m /
+        // 2 cm/s noise: after convergence the estimate's error is well below
+        // the measurement's, and within 3σ of the filter's own covariance
+        // nearly always.
+        let (n, m) = (MEAN_MOTION_RADPS, DEPUTY_MASS_KG);
+        let cwh = CwhStep::new(n, 1.0, m);
+        let mut nav = Navigation::new(n, 1.0, m, &sensors(1.0, 0.02));
+        let mut rng = ChaCha8Rng::seed_from_u64(7);
+        let (nr, nv) = (Normal::new(0.0, 1.0).unwrap(), Normal::new(0.0, 0.02).unwrap());
+        let mut x = Vector6::new(80.0, 20.0, -10.0, 0.02, -0.16, 0.01);
+        let mut u = Vector3::zeros();
+        let (mut err_v, mut meas_v, mut outside, mut count) = (0.0, 0.0, 0, 0);
+        for t in 0..3000u64 {
+            let mut o = obs(
+                t,
+                Vector3::from_fn(|i, _| x[i] + nr.sample(&mut rng)),
+                Vector3::from_fn(|i, _| x[i + 3] + nv.sample(&mut rng)),
+            );
+            let mv = (o.v_hill_mps - x.fixed_rows::<3>(3)).norm();
+            nav.estimate(&mut o, &u);
+            if t > 300 {
+                let ev = o.v_hill_mps - x.fixed_rows::<3>(3);
+                let er = o.r_hill_m - x.fixed_rows::<3>(0);
+                err_v += ev.norm();
+                meas_v += mv;
+                let (sr, sv) = nav.own_sigma();
+                count += 6;
+                outside += er.iter().filter(|e| e.abs() > 3.0 * sr).count()
+                    + ev.iter().filter(|e| e.abs() > 3.0 * sv).count();
+            }
+            // A burn every 200 s.
+            u = if t % 200 < 5 { Vector3::new(0.2, -0.1, 0.0) } else { Vector3::zeros() };
+            x = cwh.step(&x, &u);
+        }
+        assert!(err_v < 0.2 * meas_v, "velocity error {err_v} vs measurement {meas_v}");
+        assert!((outside as f64) < 0.01 * count as f64, "{outside} of {count} components outside 3σ");
+    }
+
+    #[test]
+    fn a_neighbour_lost_from_view_is_forgotten() {
+        let mut nav = Navigation::new(MEAN_MOTION_RADPS, 1.0, DEPUTY_MASS_KG, &sensors(1.0, 0.02));
+        let nb = |r: f64| Neighbor {
+            id: DeputyId(2),
+            r_hill_m: Vector3::new(r, 0.0, 0.0),
+            v_hill_mps: Vector3::zeros(),
+        };
+        let mut o = obs(0, Vector3::new(50.0, 0.0, 0.0), Vector3::zeros());
+        o.neighbors.push(nb(70.0));
+        nav.estimate(&mut o, &Vector3::zeros());
+        assert!(nav.peer_sigma(DeputyId(2)).0 > 0.0);
+        let mut o = obs(20, Vector3::new(50.0, 0.0, 0.0), Vector3::zeros());
+        nav.estimate(&mut o, &Vector3::zeros());
+        assert_eq!(nav.peer_sigma(DeputyId(2)), (0.0, 0.0));
+        // Seen again far away: a fresh filter, not one dragged from the old state.
+        let mut o = obs(21, Vector3::new(50.0, 0.0, 0.0), Vector3::zeros());
+        o.neighbors.push(nb(200.0));
+        nav.estimate(&mut o, &Vector3::zeros());
+        assert_eq!(o.neighbors[0].r_hill_m[0], 200.0);
+    }
+}
