@@ -140,8 +140,10 @@ pub async fn run(
         out_rx,
         in_tx,
         stop_rx,
-        malformed.clone(),
-        spoofed.clone(),
+        RadioCounters {
+            malformed: malformed.clone(),
+            spoofed: spoofed.clone(),
+        },
     ));
 
     let mut fsw = FlightSoftware::new(id, opts.controller, &sc)?;
@@ -281,6 +283,13 @@ pub async fn run(
     })
 }
 
+/// What the radio task counts: malformed messages, and fleet messages whose
+/// sender is not their key's deputy.
+struct RadioCounters {
+    malformed: Arc<MalformedCounter>,
+    spoofed: Arc<std::sync::atomic::AtomicU64>,
+}
+
 /// Is a fleet message's `from` the deputy whose key it arrived on? A
 /// message claiming another sender (a spoofed id) is dropped: cooperation
 /// is only ever granted to the sender the key names.
@@ -295,9 +304,9 @@ async fn radio_task(
     mut out_rx: mpsc::Receiver<RadioOut>,
     in_tx: mpsc::Sender<RadioIn>,
     mut stop: tokio::sync::watch::Receiver<bool>,
-    malformed: Arc<MalformedCounter>,
-    spoofed: Arc<std::sync::atomic::AtomicU64>,
+    counters: RadioCounters,
 ) {
+    let RadioCounters { malformed, spoofed } = counters;
     // Keep trying to reach the radio router; drain outgoing traffic meanwhile.
     let session = loop {
         tokio::select! {
@@ -403,8 +412,20 @@ mod tests {
         };
         assert!(sender_matches_key(&keys, &keys.fleet(DeputyId(2)), &msg(2)));
         // Deputy 3's key (or any radio client on it) claiming to be deputy 2.
-        assert!(!sender_matches_key(&keys, &keys.fleet(DeputyId(3)), &msg(2)));
-        assert!(!sender_matches_key(&keys, &keys.telemetry(DeputyId(2)), &msg(2)));
-        assert!(!sender_matches_key(&keys, "halo/other/radio/fleet/2", &msg(2)));
+        assert!(!sender_matches_key(
+            &keys,
+            &keys.fleet(DeputyId(3)),
+            &msg(2)
+        ));
+        assert!(!sender_matches_key(
+            &keys,
+            &keys.telemetry(DeputyId(2)),
+            &msg(2)
+        ));
+        assert!(!sender_matches_key(
+            &keys,
+            "halo/other/radio/fleet/2",
+            &msg(2)
+        ));
     }
 }

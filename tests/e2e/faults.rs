@@ -143,3 +143,66 @@ fn realtime_clock_paces_the_mission() {
         assert!(a["commands_received"].as_u64().unwrap() >= 700, "{a}");
     }
 }
+
+#[test]
+fn a_hung_deputy_is_zeroed_after_the_hold_not_flown_open_loop() {
+    // Real time ×400: SIGSTOP deputy 2 for 1 s of wall time (≈ 400 ticks,
+    // far inside the 10 s lease). Its last command is held for
+    // `clock.hold_ticks` = 1 tick, then it flies zero thrust.
+    let dir = test_dir("sigstop");
+    let mut p = up(
+        "sigstop",
+        &dir,
+        &[
+            "--clock",
+            "realtime:400",
+            "--max-time",
+            "3000",
+            "--agents",
+            "2",
+            "--controller",
+            "adversarial",
+        ],
+    );
+    let procs = wait_json(&dir.join("run/processes.json"), Duration::from_secs(60));
+    wait_for_log(
+        &dir.join("run/logs/dynamics.log"),
+        "deputy joined deputy=2",
+        Duration::from_secs(60),
+    );
+    std::thread::sleep(Duration::from_millis(500));
+    let victim = procs["processes"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|p| p["role"] == "agent" && p["id"] == 2)
+        .and_then(|p| p["pid"].as_i64())
+        .expect("agent 2 pid") as i32;
+    // SAFETY: kill(2) on a pid our own launcher started.
+    assert_eq!(unsafe { libc::kill(victim, libc::SIGSTOP) }, 0);
+    std::thread::sleep(Duration::from_secs(1));
+    // SAFETY: as above.
+    assert_eq!(unsafe { libc::kill(victim, libc::SIGCONT) }, 0);
+    assert!(p.wait(LONG).success(), "{}", p.output());
+    let s = read_json(&dir.join("run/summary.json"));
+    let a = s["agents"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|a| a["id"] == 2)
+        .unwrap()
+        .clone();
+    let (late, held, zeroed) = (
+        a["late_ticks"].as_u64().unwrap(),
+        a["held_ticks"].as_u64().unwrap(),
+        a["zeroed_ticks"].as_u64().unwrap(),
+    );
+    assert!(late >= 100, "the stop was not seen: {a}");
+    assert_eq!(late, held + zeroed, "{a}");
+    // One held tick per silent stretch, never hundreds.
+    assert!(
+        held <= 10 && zeroed >= 90,
+        "held {held}, zeroed {zeroed}: {a}"
+    );
+    assert_eq!(a["status"], "live", "{a}");
+}

@@ -135,7 +135,7 @@ impl Controller {
                 let r = obs.r_hill_m;
                 let v_nmt = Vector3::new(self.n * r.y / 2.0, -2.0 * self.n * r.x, obs.v_hill_mps.z);
                 let dv = v_nmt - obs.v_hill_mps;
-                if dv.norm() < NMT_DEADBAND_MPS {
+                if dv.norm() < obs.deadband_mps(NMT_DEADBAND_MPS) {
                     Vector3::zeros()
                 } else {
                     let u = dv * (self.mass_kg / obs.dt_s);

@@ -433,7 +433,10 @@ impl Guidance {
             return Vector3::zeros();
         };
         let dv = v_req - obs.v_hill_mps;
-        if dv.norm() < self.deadband_mps {
+        // The transfer's required velocity inherits the position error over
+        // the time to go (δv ≈ δr/t_go): widen the deadband by it too.
+        let position_noise_mps = 3.0 * 3f64.sqrt() * obs.sigma_r_m / t_go;
+        if dv.norm() < obs.deadband_mps(self.deadband_mps) + position_noise_mps {
             return Vector3::zeros();
         }
         // Impulse spread over one tick, direction kept under per-axis saturation.

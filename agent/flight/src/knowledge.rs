@@ -238,7 +238,10 @@ mod tests {
         assert!(k.cooperates(DeputyId(2), 12, 5));
         assert!(!k.cooperates(DeputyId(3), 12, 5), "rta off");
         assert!(!k.cooperates(DeputyId(4), 12, 5), "no deputy barrier");
-        assert!(!k.cooperates(DeputyId(5), 12, 5), "fuel latched: cannot brake");
+        assert!(
+            !k.cooperates(DeputyId(5), 12, 5),
+            "fuel latched: cannot brake"
+        );
         assert!(!k.cooperates(DeputyId(2), 16, 5), "silent too long");
         // An older message arriving late does not overwrite the newer advert.
         let mut old = msg(2, 8, vec![]);

@@ -32,6 +32,13 @@ pub const PEER_ACCEL_SIGMA_MPS2: f64 = 1e-2;
 /// Ticks without a measurement after which a neighbour's filter is dropped.
 pub const PEER_TIMEOUT_TICKS: u64 = 10;
 
+/// Process noise Q per step and measurement noise R of one filter.
+#[derive(Debug, Clone)]
+pub struct Noise {
+    pub q: Matrix6<f64>,
+    pub r: Matrix6<f64>,
+}
+
 /// One 6-state Kalman filter on the CWH model.
 #[derive(Debug, Clone)]
 pub struct Kf {
@@ -72,13 +79,13 @@ impl Kf {
     fn step(
         &mut self,
         cwh: &CwhStep,
-        q: &Matrix6<f64>,
+        noise: &Noise,
         u: &Vector3<f64>,
         steps: u64,
         z: &State6,
-        r: &Matrix6<f64>,
         tick: u64,
     ) {
+        let (q, r) = (&noise.q, &noise.r);
         for k in 0..steps {
             // The input acts on the first step only (it was held for one tick).
             let uk = if k == 0 { *u } else { Vector3::zeros() };
@@ -123,10 +130,8 @@ pub struct Estimate {
 #[derive(Debug, Clone)]
 pub struct Navigation {
     cwh: CwhStep,
-    own_r: Matrix6<f64>,
-    peer_r: Matrix6<f64>,
-    own_q: Matrix6<f64>,
-    peer_q: Matrix6<f64>,
+    own_noise: Noise,
+    peer_noise: Noise,
     /// Noise-free sensors: pass measurements through unchanged.
     exact: bool,
     own: Option<Kf>,
@@ -152,13 +157,17 @@ impl Navigation {
         .all(|s| *s == 0.0);
         Self {
             cwh: CwhStep::new(n, dt_s, mass_kg),
-            own_r: measurement_cov(sensors.position_sigma_m, sensors.velocity_sigma_mps),
-            peer_r: measurement_cov(
-                sensors.neighbor_position_sigma_m,
-                sensors.neighbor_velocity_sigma_mps,
-            ),
-            own_q: process_noise(OWN_ACCEL_SIGMA_MPS2, dt_s),
-            peer_q: process_noise(PEER_ACCEL_SIGMA_MPS2, dt_s),
+            own_noise: Noise {
+                q: process_noise(OWN_ACCEL_SIGMA_MPS2, dt_s),
+                r: measurement_cov(sensors.position_sigma_m, sensors.velocity_sigma_mps),
+            },
+            peer_noise: Noise {
+                q: process_noise(PEER_ACCEL_SIGMA_MPS2, dt_s),
+                r: measurement_cov(
+                    sensors.neighbor_position_sigma_m,
+                    sensors.neighbor_velocity_sigma_mps,
+                ),
+            },
             exact,
             own: None,
             peers: BTreeMap::new(),
@@ -179,15 +188,16 @@ impl Navigation {
         let kf = match self.own.as_mut() {
             Some(kf) if tick > kf.last_tick => {
                 let steps = tick - kf.last_tick;
-                kf.step(&self.cwh, &self.own_q, u_prev, steps, &z, &self.own_r, tick);
+                kf.step(&self.cwh, &self.own_noise, u_prev, steps, &z, tick);
                 kf
             }
             Some(kf) => kf,
-            None => self.own.insert(Kf::new(&z, &self.own_r, tick)),
+            None => self.own.insert(Kf::new(&z, &self.own_noise.r, tick)),
         };
         obs.r_hill_m = kf.x.fixed_rows::<3>(0).into_owned();
         obs.v_hill_mps = kf.x.fixed_rows::<3>(3).into_owned();
         self.own_sigma = kf.sigmas();
+        (obs.sigma_r_m, obs.sigma_v_mps) = self.own_sigma;
         self.peers
             .retain(|_, k| tick.saturating_sub(k.last_tick) <= PEER_TIMEOUT_TICKS);
         self.peer_sigma.clear();
@@ -203,11 +213,10 @@ impl Navigation {
                 let steps = tick - kf.last_tick;
                 kf.step(
                     &self.cwh,
-                    &self.peer_q,
+                    &self.peer_noise,
                     &Vector3::zeros(),
                     steps,
                     &z,
-                    &self.peer_r,
                     tick,
                 );
                 kf
@@ -216,7 +225,7 @@ impl Navigation {
             None => self
                 .peers
                 .entry(nb.id)
-                .or_insert_with(|| Kf::new(&z, &self.peer_r, tick)),
+                .or_insert_with(|| Kf::new(&z, &self.peer_noise.r, tick)),
         };
         nb.r_hill_m = kf.x.fixed_rows::<3>(0).into_owned();
         nb.v_hill_mps = kf.x.fixed_rows::<3>(3).into_owned();
@@ -299,6 +308,8 @@ mod tests {
             temperature_k: 290.0,
             battery_j: 1.0,
             battery_capacity_j: 1.0,
+            sigma_r_m: 0.0,
+            sigma_v_mps: 0.0,
         }
     }
 
@@ -325,7 +336,10 @@ mod tests {
         let cwh = CwhStep::new(n, 1.0, m);
         let mut nav = Navigation::new(n, 1.0, m, &sensors(1.0, 0.02));
         let mut rng = ChaCha8Rng::seed_from_u64(7);
-        let (nr, nv) = (Normal::new(0.0, 1.0).unwrap(), Normal::new(0.0, 0.02).unwrap());
+        let (nr, nv) = (
+            Normal::new(0.0, 1.0).unwrap(),
+            Normal::new(0.0, 0.02).unwrap(),
+        );
         let mut x = Vector6::new(80.0, 20.0, -10.0, 0.02, -0.16, 0.01);
         let mut u = Vector3::zeros();
         let (mut err_v, mut meas_v, mut outside, mut count) = (0.0, 0.0, 0, 0);
@@ -348,11 +362,21 @@ mod tests {
                     + ev.iter().filter(|e| e.abs() > 3.0 * sv).count();
             }
             // A burn every 200 s.
-            u = if t % 200 < 5 { Vector3::new(0.2, -0.1, 0.0) } else { Vector3::zeros() };
+            u = if t % 200 < 5 {
+                Vector3::new(0.2, -0.1, 0.0)
+            } else {
+                Vector3::zeros()
+            };
             x = cwh.step(&x, &u);
         }
-        assert!(err_v < 0.2 * meas_v, "velocity error {err_v} vs measurement {meas_v}");
-        assert!((outside as f64) < 0.01 * count as f64, "{outside} of {count} components outside 3σ");
+        assert!(
+            err_v < 0.2 * meas_v,
+            "velocity error {err_v} vs measurement {meas_v}"
+        );
+        assert!(
+            (outside as f64) < 0.01 * count as f64,
+            "{outside} of {count} components outside 3σ"
+        );
     }
 
     #[test]

@@ -43,6 +43,19 @@ pub struct Observation {
     pub temperature_k: f64,
     pub battery_j: f64,
     pub battery_capacity_j: f64,
+    /// 1σ per axis of the own position and velocity (m, m/s): 0 for a raw
+    /// measurement, the navigation filter's once it has estimated them.
+    pub sigma_r_m: f64,
+    pub sigma_v_mps: f64,
+}
+
+impl Observation {
+    /// A velocity deadband widened by the estimate's uncertainty: a
+    /// correction smaller than 3σ of the estimate's speed error (√3 σ per
+    /// axis) is noise, not a command.
+    pub fn deadband_mps(&self, base_mps: f64) -> f64 {
+        base_mps + 3.0 * 3f64.sqrt() * self.sigma_v_mps
+    }
 }
 
 fn v3(name: &'static str, a: &[f64; 3]) -> Result<Vector3<f64>, ObservationError> {
@@ -103,6 +116,8 @@ impl TryFrom<&Sensors> for Observation {
             temperature_k: finite("temperature_k", s.temperature_k)?,
             battery_j: finite("battery_j", s.battery_j)?,
             battery_capacity_j: finite("battery_capacity_j", s.battery_capacity_j)?.max(1.0),
+            sigma_r_m: 0.0,
+            sigma_v_mps: 0.0,
         })
     }
 }

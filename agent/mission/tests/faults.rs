@@ -140,3 +140,36 @@ fn delayed_sensor_readings_are_flown_late_and_their_commands_counted_stale() {
     // Three ticks got no fresh reading (the delayed ones had not arrived yet).
     assert_eq!(run.agents[0].late_ticks, 3);
 }
+
+#[test]
+fn only_peers_advertising_a_deputy_barrier_count_as_cooperating() {
+    // A mixed fleet: deputy 2 flies without an RTA; 1 and 3 fly `multi`.
+    let sc = scenario(3, 600.0);
+    let mut off = sc.clone();
+    off.rta.set = "off".into();
+    let run = Mission::new(&sc, |id| {
+        let s = if id == DeputyId(2) { &off } else { &sc };
+        halo_flight::software::FlightSoftware::new(id, ControllerKind::Baseline, s)
+    })
+    .unwrap()
+    .run()
+    .unwrap();
+    let by_id = |i: usize| &run.rta[i - 1];
+    for (me, other) in [(1, 3), (3, 1)] {
+        let st = by_id(me);
+        assert_eq!(
+            st.cooperative_ticks.get(&2).copied().unwrap_or(0),
+            0,
+            "deputy {me} treated the RTA-less deputy 2 as cooperating: {st:?}"
+        );
+        assert!(
+            st.non_cooperative_ticks.get(&2).copied().unwrap_or(0) > 500,
+            "deputy {me} never sensed deputy 2: {st:?}"
+        );
+        // The other `multi` deputy cooperates once its first fleet messages arrive.
+        assert!(
+            st.cooperative_ticks.get(&other).copied().unwrap_or(0) >= 400,
+            "deputy {me} never cooperated with {other}: {st:?}"
+        );
+    }
+}

@@ -104,26 +104,36 @@ fn clearance_of(x0: f64, y0: f64, s: f64) -> f64 {
 /// that comes closest. The clearance is kept in plane, which bounds the
 /// 3-D distance from below.
 // Bounded CWH solution x = a·sin(nt+φ), y = y_c + 2a·cos(nt+φ) (Clohessy & Wiltshire 1960; reference §8).
-pub fn parking_velocity(r: &Vector3<f64>, v: &Vector3<f64>, n: f64, clearance_m: f64) -> Vector3<f64> {
-    parking_velocity_with(r, v, n, clearance_m, |_| true)
+pub fn parking_velocity(
+    r: &Vector3<f64>,
+    v: &Vector3<f64>,
+    n: f64,
+    clearance_m: f64,
+) -> Vector3<f64> {
+    parking_velocity_with(r, v, n, clearance_m, |_, _| true)
 }
 
-/// [`parking_velocity`] with a further condition on the centre offset s
-/// (e.g. [`PeerDrift::clears`]); if no orbit meets it, the chief's
-/// clearance alone decides.
+/// A deputy already on an orbit that keeps the clearances stays on it; a
+/// new orbit is chosen to keep this much more (m), so that the deadband's
+/// small velocity errors (2 mm/s in ẋ moves the centre offset by ≈ 4 m)
+/// do not send a parked deputy back to re-plan every tick.
+pub const PARK_HEADROOM_M: f64 = 5.0;
+
+/// [`parking_velocity`] with a further condition on the centre offset s,
+/// given extra clearance in metres to keep (e.g. [`PeerDrift::clears`]); if
+/// no orbit meets it, the chief's clearance alone decides.
 pub fn parking_velocity_with(
     r: &Vector3<f64>,
     v: &Vector3<f64>,
     n: f64,
     clearance_m: f64,
-    also: impl Fn(f64) -> bool,
+    also: impl Fn(f64, f64) -> bool,
 ) -> Vector3<f64> {
     let v_both = search(r, v, n, clearance_m, &also);
     match v_both {
         Some(v_t) => v_t,
-        None => search(r, v, n, clearance_m, &|_| true).unwrap_or_else(|| {
-            Vector3::new(n * r[1] / 2.0, -2.0 * n * r[0], v[2])
-        }),
+        None => search(r, v, n, clearance_m, &|_, _| true)
+            .unwrap_or_else(|| Vector3::new(n * r[1] / 2.0, -2.0 * n * r[0], v[2])),
     }
 }
 
@@ -132,22 +142,33 @@ fn search(
     v: &Vector3<f64>,
     n: f64,
     clearance_m: f64,
-    also: &dyn Fn(f64) -> bool,
+    also: &dyn Fn(f64, f64) -> bool,
 ) -> Option<Vector3<f64>> {
     let (x0, y0) = (r[0], r[1]);
     let rho = x0.hypot(y0);
-    let clearance_m = if rho > clearance_m { clearance_m } else { 0.9 * rho };
+    let clearance_m = if rho > clearance_m {
+        clearance_m
+    } else {
+        0.9 * rho
+    };
     let at = |s: f64| Vector3::new(n * s / 2.0, -2.0 * n * x0, v[2]);
-    let chief_ok = |s: f64| clearance_of(x0, y0, s) >= clearance_m;
-    let ok = |s: f64| chief_ok(s) && also(s);
     // Keep the current ẋ if that orbit clears.
     let s0 = 2.0 * v[0] / n;
     if !s0.is_finite() {
         return Some(at(y0));
     }
-    if ok(s0) {
+    if clearance_of(x0, y0, s0) >= clearance_m && also(s0, 0.0) {
         return Some(at(s0));
     }
+    // A new orbit keeps the headroom too (unless the deputy is itself too
+    // close for it: then what the point allows).
+    let clearance_m = if rho > clearance_m + PARK_HEADROOM_M {
+        clearance_m + PARK_HEADROOM_M
+    } else {
+        clearance_m
+    };
+    let chief_ok = |s: f64| clearance_of(x0, y0, s) >= clearance_m;
+    let ok = |s: f64| chief_ok(s) && also(s, PARK_HEADROOM_M);
     // Feasible offsets form intervals a few clearances wide: sample a grid
     // wide enough to hold every orbit up to 4× the deputy's distance (and
     // s0 itself), take the feasible sample nearest s0, then bisect toward s0
@@ -155,23 +176,40 @@ fn search(
     const SAMPLES: usize = 512;
     let span = 4.0 * (rho + clearance_m) + s0.abs();
     let grid = |k: usize| -span + 2.0 * span * k as f64 / (SAMPLES - 1) as f64;
-    let mut best: Option<f64> = None;
-    // If none clears, the sample that comes closest to clearing.
+    // Samples that clear the chief, nearest s0 first; the first that also
+    // meets `also` wins. If none clears, the sample that comes closest.
+    let mut feasible: Vec<f64> = Vec::new();
     let mut widest = (f64::NEG_INFINITY, y0);
     for k in 0..SAMPLES {
         let s = grid(k);
         let c = clearance_of(x0, y0, s);
-        if c > widest.0 && also(s) {
+        if c >= clearance_m {
+            feasible.push(s);
+        } else if c > widest.0 {
             widest = (c, s);
         }
-        if c >= clearance_m && best.is_none_or(|b| (s - s0).abs() < (b - s0).abs()) && also(s) {
-            best = Some(s);
-        }
     }
+    let any_feasible = !feasible.is_empty();
+    let dist = |a: &f64, b: &f64| (a - s0).abs().total_cmp(&(b - s0).abs());
+    let nearest = feasible.iter().copied().min_by(dist);
+    let mut best = match nearest {
+        Some(s) if also(s, PARK_HEADROOM_M) => Some(s),
+        Some(_) => {
+            // (At most the 32 nearest: farther orbits cost more than they
+            // are worth checking every tick.)
+            feasible.sort_by(dist);
+            feasible
+                .into_iter()
+                .skip(1)
+                .take(31)
+                .find(|&s| also(s, PARK_HEADROOM_M))
+        }
+        None => None,
+    };
     if let Some(b) = best {
-        // Bisect on [b, s0]'s side nearest s0: b feasible, s0 not.
+        // Bisect toward s0 to the boundary: b meets both conditions, s0 not.
         let (mut lo, mut hi) = (s0, b);
-        for _ in 0..50 {
+        for _ in 0..40 {
             let mid = 0.5 * (lo + hi);
             if ok(mid) {
                 hi = mid;
@@ -183,7 +221,9 @@ fn search(
     }
     match best {
         Some(b) => Some(at(b)),
-        None if widest.0.is_finite() => Some(at(widest.1)),
+        // Nothing clears the chief: the orbit that comes closest to it.
+        None if !any_feasible && widest.0.is_finite() => Some(at(widest.1)),
+        // Orbits clear the chief but none the neighbours: the caller decides.
         None => None,
     }
 }
@@ -216,8 +256,17 @@ impl DriftTable {
 /// of the parking orbit's centre offset s: d_k(s) = A_k + B_k·s (the own
 /// free drift is linear in the initial ẋ = n·s/2).
 pub struct PeerDrift {
-    pairs: Vec<(Vec<Vector3<f64>>, Vec<Vector3<f64>>)>,
+    pairs: Vec<PairDrift>,
     clear_m: f64,
+}
+
+/// One neighbour: A_k, B_k, and bounds on the move between samples,
+/// max‖A_{k+1} − A_k‖ and max‖B_{k+1} − B_k‖.
+struct PairDrift {
+    a: Vec<Vector3<f64>>,
+    b: Vec<Vector3<f64>>,
+    ga: f64,
+    gb: f64,
 }
 
 impl PeerDrift {
@@ -235,31 +284,34 @@ impl PeerDrift {
             .iter()
             .map(|(rp, vp)| {
                 let rel0 = own0 - halo_physics::cwh::state6(rp, vp);
-                let a = t.rows.iter().map(|m| m * rel0).collect();
-                let b = t.rows.iter().map(|m| m.column(3) * (n / 2.0)).collect();
-                (a, b)
+                let a: Vec<Vector3<f64>> = t.rows.iter().map(|m| m * rel0).collect();
+                let b: Vec<Vector3<f64>> = t.rows.iter().map(|m| m.column(3) * (n / 2.0)).collect();
+                let step = |v: &[Vector3<f64>]| {
+                    v.windows(2)
+                        .map(|w| (w[1] - w[0]).norm())
+                        .fold(0.0, f64::max)
+                };
+                let (ga, gb) = (step(&a), step(&b));
+                PairDrift { a, b, ga, gb }
             })
             .collect();
         Self { pairs, clear_m }
     }
 
-    /// Does the orbit with centre offset `s` keep `clear_m` from every
-    /// coasting neighbour over the next orbit? (Each sample's distance must
-    /// beat the clearance by half the largest move between samples, so no
-    /// pass between samples is missed.)
-    pub fn clears(&self, s: f64) -> bool {
-        self.pairs.iter().all(|(a, b)| {
-            let mut prev: Option<Vector3<f64>> = None;
-            let (mut min, mut gap) = (f64::INFINITY, 0.0f64);
-            for (ak, bk) in a.iter().zip(b) {
-                let d = ak + bk * s;
-                min = min.min(d.norm());
-                if let Some(p) = prev {
-                    gap = gap.max((d - p).norm());
-                }
-                prev = Some(d);
-            }
-            min >= self.clear_m + 0.5 * gap
+    /// Does the orbit with centre offset `s` keep `clear_m + extra_m` from
+    /// every coasting neighbour over the next orbit? (Each sample's distance
+    /// must beat the clearance by half the largest move between samples, so
+    /// no pass between samples is missed; the path between samples bends by
+    /// under 0.1 m at 48 s spacing.)
+    pub fn clears(&self, s: f64, extra_m: f64) -> bool {
+        self.pairs.iter().all(|PairDrift { a, b, ga, gb }| {
+            // Between samples d moves at most ga + gb·|s|: a sample must beat
+            // the clearance by half of that.
+            let need = self.clear_m + extra_m + 0.5 * (ga + gb * s.abs());
+            let need2 = need * need;
+            a.iter()
+                .zip(b)
+                .all(|(ak, bk)| (ak + bk * s).norm_squared() >= need2)
         })
     }
 }
@@ -283,7 +335,9 @@ pub fn park_among(
         Some((table, peer_clear_m)) if !s.peers.is_empty() => {
             let ps: Vec<_> = s.peers.iter().map(|p| (p.r_hill_m, p.v_hill_mps)).collect();
             let drift = PeerDrift::new(table, &s.r_hill_m, &s.v_hill_mps, m.n, &ps, peer_clear_m);
-            parking_velocity_with(&s.r_hill_m, &s.v_hill_mps, m.n, clearance_m, |x| drift.clears(x))
+            parking_velocity_with(&s.r_hill_m, &s.v_hill_mps, m.n, clearance_m, |x, extra| {
+                drift.clears(x, extra)
+            })
         }
         _ => parking_velocity(&s.r_hill_m, &s.v_hill_mps, m.n, clearance_m),
     };
@@ -355,10 +409,13 @@ mod tests {
             let vt = parking_velocity(&r, &v, n, PARK_M);
             let s_best = 2.0 * vt[0] / n;
             prop_assert!(clearance_of(x0, y0, s_best) >= PARK_M - 1e-9);
-            // Brute force over the centre offset: nothing feasible is closer to the current ẋ.
+            // Brute force over the centre offset: nothing that keeps the
+            // clearance (with the headroom a new orbit keeps) is closer to the current ẋ.
+            let rho = x0.hypot(y0);
+            let need = if rho > PARK_M + PARK_HEADROOM_M { PARK_M + PARK_HEADROOM_M } else { PARK_M };
             for k in -4000..=4000 {
                 let s = k as f64 * 0.1;
-                if clearance_of(x0, y0, s) >= PARK_M {
+                if clearance_of(x0, y0, s) >= need {
                     prop_assert!((n * s / 2.0 - vx).abs() >= (vt[0] - vx).abs() - 1e-9, "s {s} beats {s_best}");
                 }
             }
@@ -370,14 +427,24 @@ mod tests {
 
     #[test]
     fn ellipse_clearance_matches_sampling() {
-        for (a, yc) in [(10.0, 0.0), (10.0, 5.0), (10.0, -25.0), (3.0, 40.0), (20.0, 29.0)] {
+        for (a, yc) in [
+            (10.0, 0.0),
+            (10.0, 5.0),
+            (10.0, -25.0),
+            (3.0, 40.0),
+            (20.0, 29.0),
+        ] {
             let sampled = (0..100_000)
                 .map(|k| {
                     let t = k as f64 * std::f64::consts::TAU / 100_000.0;
                     (a * t.sin()).hypot(yc + 2.0 * a * t.cos())
                 })
                 .fold(f64::INFINITY, f64::min);
-            assert!((ellipse_clearance(a, yc) - sampled).abs() < 1e-6, "a {a} yc {yc}: {} vs {sampled}", ellipse_clearance(a, yc));
+            assert!(
+                (ellipse_clearance(a, yc) - sampled).abs() < 1e-6,
+                "a {a} yc {yc}: {} vs {sampled}",
+                ellipse_clearance(a, yc)
+            );
         }
     }
 
@@ -387,7 +454,11 @@ mod tests {
         let orbit_closest = |s: &RtaState| {
             let x = state6(&s.r_hill_m, &s.v_hill_mps);
             (0..=4000)
-                .map(|k| free_drift(m.n, &x, k as f64 * std::f64::consts::TAU / m.n / 4000.0).fixed_rows::<3>(0).norm())
+                .map(|k| {
+                    free_drift(m.n, &x, k as f64 * std::f64::consts::TAU / m.n / 4000.0)
+                        .fixed_rows::<3>(0)
+                        .norm()
+                })
                 .fold(f64::INFINITY, f64::min)
         };
         // 15.5 m along-track, at rest: the centred ellipse through it
@@ -400,7 +471,9 @@ mod tests {
         assert_eq!(park(&rest, &m, PARK_M, 0.0), Vector3::zeros());
         assert!(orbit_closest(&rest) >= 15.5 - 1e-9);
         // Drifting inward at 5 cm/s from 40 m along-track: an orbit that clears 17 m.
-        let s = fly(state([0.0, 40.0, 0.0], [-0.05, 0.0, 0.0]), &m, 3, |s, m| park(s, m, PARK_M, 0.0));
+        let s = fly(state([0.0, 40.0, 0.0], [-0.05, 0.0, 0.0]), &m, 3, |s, m| {
+            park(s, m, PARK_M, 0.0)
+        });
         assert!(orbit_closest(&s) >= PARK_M - 1e-3, "{}", orbit_closest(&s));
     }
 

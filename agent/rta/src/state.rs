@@ -120,7 +120,12 @@ pub struct Peer {
 
 impl Peer {
     /// A neighbour known exactly (no estimate uncertainty).
-    pub fn exact(id: u32, r_hill_m: Vector3<f64>, v_hill_mps: Vector3<f64>, cooperative: bool) -> Self {
+    pub fn exact(
+        id: u32,
+        r_hill_m: Vector3<f64>,
+        v_hill_mps: Vector3<f64>,
+        cooperative: bool,
+    ) -> Self {
         Self {
             id,
             r_hill_m,

@@ -96,9 +96,11 @@ pub fn run(a: EvalArgs) -> anyhow::Result<ExitCode> {
         println!("{}", report.human);
     }
     // A hard breach on the true state fails the run (tasks without one, e.g. waypoint, carry no `ok`).
-    Ok(if report.value.get("ok").and_then(|v| v.as_bool()) == Some(false) {
-        ExitCode::FAILURE
-    } else {
-        ExitCode::SUCCESS
-    })
+    Ok(
+        if report.value.get("ok").and_then(|v| v.as_bool()) == Some(false) {
+            ExitCode::FAILURE
+        } else {
+            ExitCode::SUCCESS
+        },
+    )
 }

@@ -87,7 +87,10 @@ fn print_human(s: &Summary, out: &Path) {
         s.hard_violations, v.chief_collision, v.deputy_collision, v.keep_out, v.fuel_budget, v.speed_limit, v.body_rate
     );
     if !s.rta_missing.is_empty() {
-        println!("no RTA record from deputies {:?} (killed?): their RTA counts are missing", s.rta_missing);
+        println!(
+            "no RTA record from deputies {:?} (killed?): their RTA counts are missing",
+            s.rta_missing
+        );
     }
     println!(
         "{:>6}  {:>6}  {:>9}  {:>6}  {:>13}  {:>14}",

@@ -147,7 +147,6 @@ impl Lockstep {
         self.world.step(&flown);
         self.admit()
     }
-
 }
 
 #[cfg(test)]

@@ -95,6 +95,22 @@ mod tests {
     }
 
     #[test]
+    fn the_estimate_uncertainty_tightens_the_barrier() {
+        let m = model();
+        let c = ChiefCollision::new(10.0, 0.07812);
+        let exact = state([60.0, 0.0, 0.0], [-0.1, 0.0, 0.0]);
+        let h0 = h_at(&c, &exact, &m).unwrap();
+        let noisy = exact.clone().with_uncertainty(1.0, 0.02);
+        let h1 = h_at(&c, &noisy, &m).unwrap();
+        // √(2a(50 − 3·1)) − 0.1 − 3·0.02.
+        let want = (2.0f64 * 0.07812 * 47.0).sqrt() - 0.1 - 0.06;
+        assert!((h1 - want).abs() < 1e-12, "{h1} vs {want}");
+        assert!(h1 < h0);
+        // The gradient is unchanged by constant margins.
+        check_gradient(&c, &noisy, &m, 1e-5);
+    }
+
+    #[test]
     fn gradient_matches_finite_differences() {
         let m = model();
         let c = ChiefCollision::new(10.0, 0.07812);

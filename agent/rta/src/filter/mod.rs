@@ -97,6 +97,9 @@ pub const FUEL_RESERVE_MPS: f64 = 0.5;
 pub const PARK_MARGIN_M: f64 = 2.0;
 /// Deadband of the parking backup, m/s (‖·‖₁; halo design).
 pub const PARK_DEADBAND_MPS: f64 = 2e-3;
+/// Steps a parked deputy coasts before it re-verifies its parking orbit
+/// against the chief and the neighbours' coasting motion (halo design).
+pub const PARK_RECHECK_STEPS: u64 = 10;
 
 /// The whole filter configuration: constraints in priority order, the
 /// sampled-data guard, the fuel limit.
@@ -129,6 +132,8 @@ pub struct Rta {
     park_deadband_mps: f64,
     /// Neighbours' coasting motion over one orbit, for the parking choice.
     drift: crate::backup::DriftTable,
+    /// Steps left before a coasting parked deputy re-verifies its orbit.
+    park_coast_steps: u64,
     rows: Vec<Row>,
     half: Vec<HalfSpace>,
     decision: Decision,
@@ -192,6 +197,7 @@ impl Rta {
             park_clearance_m: model.limits.keep_out_m + PARK_MARGIN_M,
             park_deadband_mps: PARK_DEADBAND_MPS,
             drift: crate::backup::DriftTable::new(model.n),
+            park_coast_steps: 0,
             rows: Vec::with_capacity(32),
             half: Vec::with_capacity(40),
             decision: Decision::default(),
@@ -243,6 +249,7 @@ impl Rta {
     /// this: a latch holds for the rest of a mission.)
     pub fn new_episode(&mut self) {
         self.fuel_latched = false;
+        self.park_coast_steps = 0;
         self.switched.iter_mut().for_each(|s| *s = false);
     }
 

@@ -60,13 +60,25 @@ impl Rta {
             let peer_clear = m.limits.deputy_collision_m
                 + super::PARK_MARGIN_M
                 + 3.0 * s.sigma_r_m.hypot(sigma_peer);
-            park_among(
-                s,
-                &m,
-                clearance,
-                self.park_deadband_mps + v_noise,
-                Some((&self.drift, peer_clear)),
-            )
+            // Coasting on a verified parking orbit: re-verify it every
+            // PARK_RECHECK_STEPS steps only (the hard rows still filter every
+            // step in between).
+            if self.park_coast_steps > 0 {
+                self.park_coast_steps -= 1;
+                Vector3::zeros()
+            } else {
+                let u = park_among(
+                    s,
+                    &m,
+                    clearance,
+                    self.park_deadband_mps + v_noise,
+                    Some((&self.drift, peer_clear)),
+                );
+                if u == Vector3::zeros() {
+                    self.park_coast_steps = super::PARK_RECHECK_STEPS - 1;
+                }
+                u
+            }
         } else {
             u_des_ok
         };
