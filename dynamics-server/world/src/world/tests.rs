@@ -138,3 +138,39 @@ fn chief_pointing_camera_sees_lit_points() {
         seen
     );
 }
+
+#[test]
+fn breaches_are_counted_on_the_true_state_once_per_entry() {
+    // A deputy 40 m out flying full thrust at the chief, through it and out
+    // the other side, with a 1 m/s budget: one crash-radius entry, one
+    // chief collision (swept: the pass is faster than a sample), one
+    // budget crossing, and speed-limit ticks near the chief.
+    let mut sc = scenario();
+    sc.rta.fuel_budget_mps = 1.0;
+    sc.initial.deputy.push(crate::scenario::InitialDeputy {
+        id: 1,
+        state: [40.0, 0.0, 0.0, -3.0, 0.0, 0.0],
+    });
+    let mut w = World::new(sc);
+    w.join(DeputyId(1)).unwrap();
+    let push = Actuation {
+        thrust_hill_n: Vector3::new(-1.0, 0.0, 0.0),
+        ..Default::default()
+    };
+    for _ in 0..40 {
+        w.step(&[(DeputyId(1), push)].into());
+    }
+    let b = w.deputy(DeputyId(1)).unwrap().breaches;
+    assert_eq!(
+        (b.chief_collision, b.keep_out, b.fuel_budget),
+        (1, 1, 1),
+        "{b:?}"
+    );
+    assert!(b.speed_limit > 0);
+    assert_eq!(b.hard(), 3);
+    assert_eq!(w.breaches, b, "one deputy: the fleet total is its own");
+    assert!(w
+        .events
+        .iter()
+        .any(|e| e.kind == EventKind::FuelBudgetExceeded));
+}
