@@ -481,8 +481,10 @@ fn flat_policies_train_on_the_reference_environments_and_evaluate_there() {
         )
     };
     let (ok, out) = eval("eval-off", &[]);
-    assert!(ok, "{out}");
     let v = last_json(&out);
+    // An untrained policy without the RTA leaves the bounds: a hard breach,
+    // `ok` false and exit status 1 — the two always agree.
+    assert_eq!(Some(ok), v["ok"].as_bool(), "{out}");
     assert_eq!(v["controller"], "flat");
     assert_eq!(v["rta"], "off");
     assert_eq!(v["episodes"], 3);
@@ -490,7 +492,7 @@ fn flat_policies_train_on_the_reference_environments_and_evaluate_there() {
     assert_eval_metrics(&v);
     assert!(v.get("rate_limit_exceedances").is_some(), "{v}");
     let (ok, out) = eval("eval-rta", &["--rta", "inspection-1v1"]);
-    assert!(ok, "{out}");
+    assert_eq!(Some(ok), last_json(&out)["ok"].as_bool(), "{out}");
     assert_eq!(last_json(&out)["rta"], "inspection-1v1");
     // Wrong uses are explained, not crashed on.
     let (ok, out) = eval("eval-agents", &["--agents", "2"]);

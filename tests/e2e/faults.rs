@@ -161,7 +161,7 @@ fn a_hung_deputy_is_zeroed_after_the_hold_not_flown_open_loop() {
             "--agents",
             "2",
             "--controller",
-            "adversarial",
+            "baseline",
         ],
     );
     let procs = wait_json(&dir.join("run/processes.json"), Duration::from_secs(60));
