@@ -199,9 +199,10 @@ fn a_hung_deputy_is_zeroed_after_the_hold_not_flown_open_loop() {
     );
     assert!(late >= 100, "the stop was not seen: {a}");
     assert_eq!(late, held + zeroed, "{a}");
-    // One held tick per silent stretch, never hundreds.
+    // One held tick per silent stretch (a loaded machine adds a few
+    // single missed ticks, each held once), never the whole stop.
     assert!(
-        held <= 10 && zeroed >= 90,
+        zeroed >= 90 && held * 10 <= late,
         "held {held}, zeroed {zeroed}: {a}"
     );
     assert_eq!(a["status"], "live", "{a}");

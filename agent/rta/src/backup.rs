@@ -322,8 +322,10 @@ pub fn park(s: &RtaState, m: &Model, clearance_m: f64, deadband_mps: f64) -> Vec
     park_among(s, m, clearance_m, deadband_mps, None)
 }
 
-/// [`park`], also keeping the parking orbit `peer_clear_m` from every
-/// sensed neighbour's coasting motion (`table` over one orbit).
+/// [`park`], checked on the whole 3-D coasting motion over one orbit
+/// (`table`): clear of the chief by `clearance_m` and of every sensed
+/// neighbour's coasting motion by `peer_clear_m`; out of plane it keeps ż
+/// if that clears, else stops it.
 pub fn park_among(
     s: &RtaState,
     m: &Model,
@@ -332,14 +334,44 @@ pub fn park_among(
     peers: Option<(&DriftTable, f64)>,
 ) -> Vector3<f64> {
     let v_t = match peers {
-        Some((table, peer_clear_m)) if !s.peers.is_empty() => {
+        Some((table, peer_clear_m)) => {
             let ps: Vec<_> = s.peers.iter().map(|p| (p.r_hill_m, p.v_hill_mps)).collect();
-            let drift = PeerDrift::new(table, &s.r_hill_m, &s.v_hill_mps, m.n, &ps, peer_clear_m);
-            parking_velocity_with(&s.r_hill_m, &s.v_hill_mps, m.n, clearance_m, |x, extra| {
-                drift.clears(x, extra)
-            })
+            let chief = [(Vector3::zeros(), Vector3::zeros())];
+            // The in-plane clearance bounds the 3-D distance only away from
+            // the orbit normal: check the whole 3-D coasting motion against
+            // the chief too (sampled over one orbit, like the neighbours).
+            // Out of plane, keep ż if that clears, else stop it. In order of
+            // preference: chief and neighbours, then the chief alone.
+            let mut chief_only = None;
+            let mut both = None;
+            'search: for vz in [s.v_hill_mps[2], 0.0] {
+                let v = Vector3::new(s.v_hill_mps[0], s.v_hill_mps[1], vz);
+                let c = PeerDrift::new(table, &s.r_hill_m, &v, m.n, &chief, clearance_m);
+                let p = PeerDrift::new(table, &s.r_hill_m, &v, m.n, &ps, peer_clear_m);
+                let v_t = parking_velocity_with(&s.r_hill_m, &v, m.n, clearance_m, |x, extra| {
+                    c.clears(x, extra) && p.clears(x, extra)
+                });
+                let x = 2.0 * v_t[0] / m.n;
+                if c.clears(x, 0.0) {
+                    if p.clears(x, 0.0) {
+                        both = Some(v_t);
+                        break 'search;
+                    }
+                    chief_only.get_or_insert(v_t);
+                } else if chief_only.is_none() {
+                    let v_c =
+                        parking_velocity_with(&s.r_hill_m, &v, m.n, clearance_m, |x, extra| {
+                            c.clears(x, extra)
+                        });
+                    if c.clears(2.0 * v_c[0] / m.n, 0.0) {
+                        chief_only = Some(v_c);
+                    }
+                }
+            }
+            both.or(chief_only)
+                .unwrap_or_else(|| parking_velocity(&s.r_hill_m, &s.v_hill_mps, m.n, clearance_m))
         }
-        _ => parking_velocity(&s.r_hill_m, &s.v_hill_mps, m.n, clearance_m),
+        None => parking_velocity(&s.r_hill_m, &s.v_hill_mps, m.n, clearance_m),
     };
     if (v_t - s.v_hill_mps).abs().sum() <= deadband_mps {
         return Vector3::zeros();

@@ -177,6 +177,46 @@ fn three_latched_deputies_park_clear_of_each_other() {
     .unwrap();
 }
 
+/// A second case the property test found: a deputy out of fuel coasting
+/// into the chief.
+#[test]
+fn a_latched_deputy_never_coasts_into_the_chief() {
+    let a = (
+        291.8536102260269,
+        [0.5101754744260351, 0.6005809974787432, 0.2241620057324179],
+        0.35930548776015064,
+        [0.0, -0.9219439395842446, 0.0],
+    );
+    let b = (
+        259.8695871472454,
+        [
+            -0.27180647297794225,
+            -0.3979413592772402,
+            -0.861252679235978,
+        ],
+        0.36838156758204604,
+        [0.6487460459892218, -0.11516188152562486, 0.7284217955430514],
+    );
+    let c = (
+        81.16399574669559,
+        [
+            -0.05746321617964439,
+            -0.7018684938611959,
+            -0.7385481929060643,
+        ],
+        0.0,
+        [0.0, 0.0, -0.7073887396776636],
+    );
+    check(
+        "multi",
+        Primary::TowardNeighbor,
+        vec![a, b, c],
+        4.899315095781338,
+        0,
+    )
+    .unwrap();
+}
+
 /// Attitude (set `multi`, torque channel): random attitudes and rates inside the safe
 /// set, a primary that
 /// slews the camera into the sun (or spins the body up) at full torque, one
