@@ -171,13 +171,7 @@ fn a_hung_deputy_is_zeroed_after_the_hold_not_flown_open_loop() {
         Duration::from_secs(60),
     );
     std::thread::sleep(Duration::from_millis(500));
-    let victim = procs["processes"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .find(|p| p["role"] == "agent" && p["id"] == 2)
-        .and_then(|p| p["pid"].as_i64())
-        .expect("agent 2 pid") as i32;
+    let victim = agent_pid(&procs, 2);
     // SAFETY: kill(2) on a pid our own launcher started.
     assert_eq!(unsafe { libc::kill(victim, libc::SIGSTOP) }, 0);
     std::thread::sleep(Duration::from_secs(1));
@@ -185,13 +179,7 @@ fn a_hung_deputy_is_zeroed_after_the_hold_not_flown_open_loop() {
     assert_eq!(unsafe { libc::kill(victim, libc::SIGCONT) }, 0);
     assert!(p.wait(LONG).success(), "{}", p.output());
     let s = read_json(&dir.join("run/summary.json"));
-    let a = s["agents"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .find(|a| a["id"] == 2)
-        .unwrap()
-        .clone();
+    let a = agent(&s, 2);
     let (late, held, zeroed) = (
         a["late_ticks"].as_u64().unwrap(),
         a["held_ticks"].as_u64().unwrap(),

@@ -127,6 +127,23 @@ pub fn agent(summary: &Value, id: u64) -> &Value {
         .unwrap_or_else(|| panic!("no agent {id} in summary"))
 }
 
+/// Deputy `id`'s record in `processes` (of `processes.json` or `summary.json`).
+pub fn agent_process(processes: &Value, id: u64) -> &Value {
+    processes["processes"]
+        .as_array()
+        .expect("processes")
+        .iter()
+        .find(|p| p["role"] == "agent" && p["id"].as_u64() == Some(id))
+        .unwrap_or_else(|| panic!("no agent {id} in processes"))
+}
+
+/// Deputy `id`'s pid, for a test that signals it.
+pub fn agent_pid(processes: &Value, id: u64) -> i32 {
+    agent_process(processes, id)["pid"]
+        .as_i64()
+        .unwrap_or_else(|| panic!("agent {id} has no pid")) as i32
+}
+
 pub fn state(v: &Value) -> [f64; 6] {
     let a = v.as_array().expect("state array");
     assert_eq!(a.len(), 6);

@@ -165,15 +165,9 @@ fn sigkilled_deputy_is_marked_lost_and_the_others_continue() {
         Duration::from_secs(60),
     );
     std::thread::sleep(Duration::from_millis(500));
-    let victim = procs["processes"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .find(|p| p["role"] == "agent" && p["id"] == 2)
-        .and_then(|p| p["pid"].as_i64())
-        .expect("agent 2 pid");
+    let victim = agent_pid(&procs, 2);
     // SAFETY: kill(2) on a pid our own launcher started.
-    assert_eq!(unsafe { libc::kill(victim as i32, libc::SIGKILL) }, 0);
+    assert_eq!(unsafe { libc::kill(victim, libc::SIGKILL) }, 0);
     let st = p.wait(LONG);
     // A process died, so the launcher reports failure — but the mission finished.
     assert!(!st.success());
@@ -197,12 +191,7 @@ fn sigkilled_deputy_is_marked_lost_and_the_others_continue() {
         .unwrap()
         .iter()
         .any(|e| e["kind"] == "lost" && e["deputy"] == 2));
-    let rec = s["processes"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .find(|p| p["role"] == "agent" && p["id"] == 2)
-        .unwrap();
+    let rec = agent_process(&s, 2);
     assert_eq!(rec["outcome"]["kind"], "signaled");
     assert_eq!(rec["outcome"]["signal"], 9);
 }

@@ -16,7 +16,7 @@
 //! exactly the identity: the estimate is the measurement, σ = 0, and
 //! results are bit-for-bit those of a deputy without a filter.
 
-use crate::observation::{Neighbor, Observation};
+use crate::observation::Observation;
 use halo_physics::cwh::{state6, CwhStep, State6};
 use halo_proto::DeputyId;
 use halo_world::scenario::Sensors;
@@ -107,6 +107,14 @@ impl Kf {
         self.last_tick = tick;
     }
 
+    /// Predict to `tick` (the input `u` held over its first step) and update
+    /// with `z`; nothing if `tick` is not newer than the last update.
+    fn track(&mut self, cwh: &CwhStep, noise: &Noise, u: &Vector3<f64>, z: &State6, tick: u64) {
+        if tick > self.last_tick {
+            self.step(cwh, noise, u, tick - self.last_tick, z, tick);
+        }
+    }
+
     /// 1σ per axis (the largest of the three) of position, m, and velocity, m/s.
     pub fn sigmas(&self) -> (f64, f64) {
         let d = self.p.diagonal();
@@ -115,15 +123,6 @@ impl Kf {
             d[3].max(d[4]).max(d[5]).max(0.0).sqrt(),
         )
     }
-}
-
-/// An estimate with its 1σ uncertainty per axis.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Estimate {
-    pub r_hill_m: Vector3<f64>,
-    pub v_hill_mps: Vector3<f64>,
-    pub sigma_r_m: f64,
-    pub sigma_v_mps: f64,
 }
 
 /// The deputy's navigation: its own filter and one per sensed neighbour.
@@ -136,8 +135,8 @@ pub struct Navigation {
     exact: bool,
     own: Option<Kf>,
     peers: BTreeMap<DeputyId, Kf>,
-    own_sigma: (f64, f64),
-    peer_sigma: BTreeMap<DeputyId, (f64, f64)>,
+    /// Tick of the last estimate.
+    tick: u64,
 }
 
 fn measurement_cov(sigma_r: f64, sigma_v: f64) -> Matrix6<f64> {
@@ -171,8 +170,7 @@ impl Navigation {
             exact,
             own: None,
             peers: BTreeMap::new(),
-            own_sigma: (0.0, 0.0),
-            peer_sigma: BTreeMap::new(),
+            tick: 0,
         }
     }
 
@@ -184,78 +182,48 @@ impl Navigation {
             return;
         }
         let tick = obs.tick;
+        self.tick = tick;
         let z = state6(&obs.r_hill_m, &obs.v_hill_mps);
-        let kf = match self.own.as_mut() {
-            Some(kf) if tick > kf.last_tick => {
-                let steps = tick - kf.last_tick;
-                kf.step(&self.cwh, &self.own_noise, u_prev, steps, &z, tick);
-                kf
-            }
-            Some(kf) => kf,
-            None => self.own.insert(Kf::new(&z, &self.own_noise.r, tick)),
-        };
+        let kf = self
+            .own
+            .get_or_insert_with(|| Kf::new(&z, &self.own_noise.r, tick));
+        kf.track(&self.cwh, &self.own_noise, u_prev, &z, tick);
         obs.r_hill_m = kf.x.fixed_rows::<3>(0).into_owned();
         obs.v_hill_mps = kf.x.fixed_rows::<3>(3).into_owned();
-        self.own_sigma = kf.sigmas();
-        (obs.sigma_r_m, obs.sigma_v_mps) = self.own_sigma;
+        (obs.sigma_r_m, obs.sigma_v_mps) = kf.sigmas();
         self.peers
             .retain(|_, k| tick.saturating_sub(k.last_tick) <= PEER_TIMEOUT_TICKS);
-        self.peer_sigma.clear();
         for nb in obs.neighbors.iter_mut() {
-            self.estimate_peer(nb, tick);
-        }
-    }
-
-    fn estimate_peer(&mut self, nb: &mut Neighbor, tick: u64) {
-        let z = state6(&nb.r_hill_m, &nb.v_hill_mps);
-        let kf = match self.peers.get_mut(&nb.id) {
-            Some(kf) if tick > kf.last_tick => {
-                let steps = tick - kf.last_tick;
-                kf.step(
-                    &self.cwh,
-                    &self.peer_noise,
-                    &Vector3::zeros(),
-                    steps,
-                    &z,
-                    tick,
-                );
-                kf
-            }
-            Some(kf) => kf,
-            None => self
+            let z = state6(&nb.r_hill_m, &nb.v_hill_mps);
+            let kf = self
                 .peers
                 .entry(nb.id)
-                .or_insert_with(|| Kf::new(&z, &self.peer_noise.r, tick)),
-        };
-        nb.r_hill_m = kf.x.fixed_rows::<3>(0).into_owned();
-        nb.v_hill_mps = kf.x.fixed_rows::<3>(3).into_owned();
-        self.peer_sigma.insert(nb.id, kf.sigmas());
+                .or_insert_with(|| Kf::new(&z, &self.peer_noise.r, tick));
+            kf.track(&self.cwh, &self.peer_noise, &Vector3::zeros(), &z, tick);
+            nb.r_hill_m = kf.x.fixed_rows::<3>(0).into_owned();
+            nb.v_hill_mps = kf.x.fixed_rows::<3>(3).into_owned();
+        }
     }
 
     /// The own estimate's 1σ (m, m/s); zero with exact sensors.
     pub fn own_sigma(&self) -> (f64, f64) {
-        self.own_sigma
+        self.own.as_ref().map_or((0.0, 0.0), Kf::sigmas)
     }
 
-    /// A neighbour estimate's 1σ (m, m/s); zero with exact sensors.
+    /// The 1σ (m, m/s) of a neighbour's estimate as of the last tick; zero
+    /// with exact sensors or for a neighbour not sensed that tick.
     pub fn peer_sigma(&self, id: DeputyId) -> (f64, f64) {
-        self.peer_sigma.get(&id).copied().unwrap_or((0.0, 0.0))
-    }
-
-    /// The own estimate with its uncertainty, if any measurement came yet.
-    pub fn own_estimate(&self) -> Option<Estimate> {
-        self.own.as_ref().map(|k| Estimate {
-            r_hill_m: k.x.fixed_rows::<3>(0).into_owned(),
-            v_hill_mps: k.x.fixed_rows::<3>(3).into_owned(),
-            sigma_r_m: self.own_sigma.0,
-            sigma_v_mps: self.own_sigma.1,
-        })
+        self.peers
+            .get(&id)
+            .filter(|k| k.last_tick == self.tick)
+            .map_or((0.0, 0.0), Kf::sigmas)
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::observation::Neighbor;
     use halo_physics::constants::{DEPUTY_MASS_KG, MEAN_MOTION_RADPS};
     use rand::SeedableRng;
     use rand_chacha::ChaCha8Rng;

@@ -47,6 +47,8 @@ pub const COLLISION_DISTANCE_M: f64 = 10.0;
 pub const CRASH_RADIUS_M: f64 = 15.0;
 /// Speed limit near the chief: ‖v‖ ≤ v0 + v1·‖r‖ with v1 = 2n (reference, the `Inspection1v1RTA` table).
 pub const SPEED_LIMIT_V0_MPS: f64 = 0.2;
+/// v1 of that speed limit per unit of mean motion (v1 = 2n), 1/s per rad/s.
+pub const SPEED_LIMIT_V1_PER_N: f64 = 2.0;
 /// Inspection points on the chief and the radius of their sphere.
 pub const INSPECTION_POINTS: usize = 100;
 pub const INSPECTION_SPHERE_RADIUS_M: f64 = 10.0;

@@ -38,7 +38,7 @@ impl SpeedLimit {
                 c3: 0.005,
                 bias: -1e-3,
                 v0_mps: halo_physics::constants::SPEED_LIMIT_V0_MPS,
-                v1_per_s: 2.0 * n,
+                v1_per_s: halo_physics::constants::SPEED_LIMIT_V1_PER_N * n,
             },
         )
     }

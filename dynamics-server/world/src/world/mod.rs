@@ -6,7 +6,7 @@
 use crate::scenario::{Scenario, TranslationModel};
 use halo_physics::attitude::{RigidBody, WheelLimits, Wheels};
 use halo_physics::chief::initial_body;
-use halo_physics::constants::{G0_MPS2, SPEED_LIMIT_V0_MPS};
+use halo_physics::constants::{G0_MPS2, SPEED_LIMIT_V0_MPS, SPEED_LIMIT_V1_PER_N};
 use halo_physics::cwh::{CwhStep, State6};
 use halo_physics::inspection::{Camera, CameraPointing, Points, Seen};
 use halo_physics::orbit::{circular_chief, perturbation, rk4_step, EciState, HillFrame};
@@ -231,9 +231,8 @@ impl World {
         let speed_limit = (
             sl.and_then(|p| p.get("v0_mps").copied())
                 .unwrap_or(SPEED_LIMIT_V0_MPS),
-            // v1 = 2n (reference, the `Inspection1v1RTA` table).
             sl.and_then(|p| p.get("v1_per_s").copied())
-                .unwrap_or(2.0 * n),
+                .unwrap_or(SPEED_LIMIT_V1_PER_N * n),
         );
         let mut w = Self {
             sc,
