@@ -117,30 +117,32 @@ fn malformed_messages_are_counted_and_never_fatal() {
 
 #[test]
 fn realtime_clock_paces_the_mission() {
+    // ×100 (10 ms a tick): enough slack that a loaded 2-core machine
+    // running the other tests still answers nearly every tick.
     let dir = test_dir("realtime");
     let mut p = up(
         "realtime",
         &dir,
         &[
             "--clock",
-            "realtime:400",
+            "realtime:100",
             "--max-time",
-            "800",
+            "400",
             "--agents",
             "2",
         ],
     );
     assert!(p.wait(LONG).success(), "{}", p.output());
     let s = read_json(&dir.join("run/summary.json"));
-    assert_eq!(s["clock"], "realtime:400");
-    assert_eq!(s["steps"], 800);
+    assert_eq!(s["clock"], "realtime:100");
+    assert_eq!(s["steps"], 400);
     let loop_wall = s["timing"]["loop_wall_time_s"].as_f64().unwrap();
     assert!(
-        loop_wall >= 1.9,
-        "800 s at ×400 must take ≥ 2 s of wall time, took {loop_wall}"
+        loop_wall >= 3.9,
+        "400 s at ×100 must take ≥ 4 s of wall time, took {loop_wall}"
     );
     for a in s["agents"].as_array().unwrap() {
-        assert!(a["commands_received"].as_u64().unwrap() >= 700, "{a}");
+        assert!(a["commands_received"].as_u64().unwrap() >= 360, "{a}");
     }
 }
 
@@ -180,18 +182,15 @@ fn a_hung_deputy_is_zeroed_after_the_hold_not_flown_open_loop() {
     assert!(p.wait(LONG).success(), "{}", p.output());
     let s = read_json(&dir.join("run/summary.json"));
     let a = agent(&s, 2);
-    let (late, held, zeroed) = (
-        a["late_ticks"].as_u64().unwrap(),
-        a["held_ticks"].as_u64().unwrap(),
-        a["zeroed_ticks"].as_u64().unwrap(),
-    );
-    assert!(late >= 100, "the stop was not seen: {a}");
+    let n = |k: &str| a[k].as_u64().unwrap_or_else(|| panic!("{k} missing: {a}"));
+    let (late, held, zeroed) = (n("late_ticks"), n("held_ticks"), n("zeroed_ticks"));
     assert_eq!(late, held + zeroed, "{a}");
-    // One held tick per silent stretch (a loaded machine adds a few
-    // single missed ticks, each held once), never the whole stop.
-    assert!(
-        zeroed >= 90 && held * 10 <= late,
-        "held {held}, zeroed {zeroed}: {a}"
-    );
+    // The stop is one long silent stretch (a loaded machine adds short
+    // ones of its own: each is held once, whatever their number). The
+    // rule under test is per stretch: never more than hold_ticks = 1
+    // consecutive ticks on a held command, zero thrust for the rest.
+    assert!(n("longest_late_run") >= 100, "the stop was not seen: {a}");
+    assert_eq!(n("longest_held_run"), 1, "{a}");
+    assert!(zeroed + 1 >= n("longest_late_run"), "{a}");
     assert_eq!(a["status"], "live", "{a}");
 }

@@ -249,6 +249,18 @@ mod tests {
             );
             assert_eq!((d.held_ticks, d.zeroed_ticks), (hold, 10 - hold));
             assert_eq!(d.late_ticks, 10);
+            assert_eq!((d.longest_late_run, d.longest_held_run), (10, hold));
+            // An answer ends the stretch; a second, shorter one is held
+            // again from its start and the longest runs stay.
+            let live = l.begin_tick().unwrap();
+            l.close_tick(&live, |_| true, &one);
+            for _ in 0..4 {
+                let live = l.begin_tick().unwrap();
+                l.close_tick(&live, |_| false, &BTreeMap::new());
+            }
+            let d = l.world.deputy(DeputyId(1)).unwrap();
+            assert_eq!(d.held_ticks, 2 * hold, "hold {hold}");
+            assert_eq!((d.longest_late_run, d.longest_held_run), (10, hold));
         }
     }
 

@@ -75,6 +75,12 @@ pub struct Deputy {
     pub held_ticks: u64,
     /// Late ticks flown with zero thrust and torque (nothing held any more).
     pub zeroed_ticks: u64,
+    /// Longest run of consecutive late ticks, and of consecutive held ones
+    /// (the hold rule bounds the second by `clock.hold_ticks`).
+    pub longest_late_run: u64,
+    pub longest_held_run: u64,
+    late_run: u64,
+    held_run: u64,
     pub commands_received: u64,
     pub body_rate_exceedances: u64,
     /// Propellant used, kg: Σ‖u‖₁·dt/(Isp·g0) (one thruster per axis direction).
@@ -125,6 +131,13 @@ pub struct DeputyReport {
     pub held_ticks: u64,
     /// Late ticks flown with zero thrust and torque (nothing held any more).
     pub zeroed_ticks: u64,
+    /// Longest run of consecutive late ticks (a hung or stopped deputy).
+    #[serde(default)]
+    pub longest_late_run: u64,
+    /// Longest run of consecutive ticks flown on a held command
+    /// (never more than `clock.hold_ticks`).
+    #[serde(default)]
+    pub longest_held_run: u64,
     pub commands_received: u64,
     pub body_rate_exceedances: u64,
     pub fuel_used_kg: f64,
@@ -391,6 +404,10 @@ impl World {
             late_ticks: 0,
             held_ticks: 0,
             zeroed_ticks: 0,
+            longest_late_run: 0,
+            longest_held_run: 0,
+            late_run: 0,
+            held_run: 0,
             commands_received: 0,
             body_rate_exceedances: 0,
             fuel_used_kg: 0.0,
@@ -438,8 +455,12 @@ impl World {
             if answered {
                 d.commands_received += 1;
                 d.link = DeputyLink::Live;
+                d.late_run = 0;
+                d.held_run = 0;
             } else {
                 d.late_ticks += 1;
+                d.late_run += 1;
+                d.longest_late_run = d.longest_late_run.max(d.late_run);
                 d.link = DeputyLink::Late;
             }
         }
@@ -450,6 +471,8 @@ impl World {
         if let Some(d) = self.deputies.get_mut(&id) {
             if held {
                 d.held_ticks += 1;
+                d.held_run += 1;
+                d.longest_held_run = d.longest_held_run.max(d.held_run);
             } else {
                 d.zeroed_ticks += 1;
             }
@@ -734,6 +757,8 @@ impl World {
                 late_ticks: d.late_ticks,
                 held_ticks: d.held_ticks,
                 zeroed_ticks: d.zeroed_ticks,
+                longest_late_run: d.longest_late_run,
+                longest_held_run: d.longest_held_run,
                 commands_received: d.commands_received,
                 body_rate_exceedances: d.body_rate_exceedances,
                 fuel_used_kg: d.fuel_used_kg,
