@@ -16,7 +16,7 @@
 
 use halo_flight::software::{FlightSoftware, RtaStats};
 use halo_link::{self as link, LinkError, MalformedCounter, NetArgs, Role};
-use halo_proto::actuator::ActuatorCommand;
+use halo_proto::actuator::{ActuatorCommand, PlantKey};
 use halo_proto::command::{Command, CommandOutcome, Outcome, Refusal};
 use halo_proto::fleet::FleetMessage;
 use halo_proto::sensors::Sensors;
@@ -81,6 +81,9 @@ pub struct AgentOptions {
     pub plant_patience: Duration,
     /// Write `agent-<id>.json` (RTA statistics) here at exit.
     pub out: Option<std::path::PathBuf>,
+    /// Tags every actuator command with this deputy's origin (the server
+    /// refuses untagged ones when it holds the mission secret).
+    pub plant_key: Option<PlantKey>,
 }
 
 /// Fly one deputy until the mission ends or `shutdown` resolves.
@@ -192,12 +195,15 @@ pub async fn run(
                     Ok(o) => o,
                     Err(e) => {
                         tracing::warn!(deputy = %id, tick = msg.tick, error = %e, "invalid sensor reading; commanding zero this tick");
-                        let zero = ActuatorCommand { deputy: id, tick: msg.tick, thrust_hill_n: [0.0; 3], torque_body_nm: [0.0; 3] };
+                        let mut zero = ActuatorCommand::new(id, msg.tick, [0.0; 3], [0.0; 3]);
+                        if let Some(k) = &opts.plant_key { k.sign(&mut zero); }
                         act_pub.put(encode(&zero)?).await.map_err(|e| LinkError::zenoh("put actuator", e))?;
                         continue;
                     }
                 };
-                act_pub.put(encode(&out.command)?).await.map_err(|e| LinkError::zenoh("put actuator", e))?;
+                let mut cmd = out.command.clone();
+                if let Some(k) = &opts.plant_key { k.sign(&mut cmd); }
+                act_pub.put(encode(&cmd)?).await.map_err(|e| LinkError::zenoh("put actuator", e))?;
                 ticks += 1;
                 let obs = &out.observation;
                 if let Some(ev) = out.event {

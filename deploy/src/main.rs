@@ -83,6 +83,7 @@ fn main() -> std::process::ExitCode {
         Command::Train(a) => cmd::train::run(a),
         Command::Eval(a) => cmd::eval::run(a),
         Command::Policies(a) => cmd::policies::run(a),
+        Command::Keys(a) => cmd::keys::run(a),
     };
     match result {
         Ok(code) => code,

@@ -14,13 +14,20 @@
 //! torque ([`halo_world::lockstep`]); `held_ticks` and `zeroed_ticks` in
 //! its report say how often.
 //!
+//! Only deputy *k*'s own process may command spacecraft *k*: given the
+//! mission's [`PlantSecret`], the server verifies every actuator command's
+//! origin tag ([`halo_proto::actuator`]) and drops and counts the rest
+//! ([`PlantBusReport`]). Without a secret the plant bus is open (warned at
+//! start, `authenticated: false` in the report); `halo up` always sets one.
+//! Within a tick the first accepted command for a deputy is the one flown.
+//!
 //! Deputies join and leave at any time: each declares a liveliness token on
 //! `halo/<mission>/plant/<id>/alive`. A new id gets a spacecraft; when the
 //! token goes away (process exit, SIGKILL, or lease expiry) the deputy is
 //! marked lost and its spacecraft drifts on.
 
 use halo_link::{self as link, LinkError, MalformedCounter, NetArgs, Role};
-use halo_proto::actuator::ActuatorCommand;
+use halo_proto::actuator::{ActuatorCommand, PlantSecret};
 use halo_proto::keys::Topic;
 use halo_proto::sim::{DeputyProgress, EndReason, SimEnd, SimStatus};
 use halo_proto::{decode, encode, DeputyId, Keys};
@@ -85,6 +92,17 @@ pub struct Timing {
     pub malformed_messages: u64,
 }
 
+/// Who commanded the spacecraft on the plant bus.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct PlantBusReport {
+    /// Were actuator commands' origin tags checked (a mission secret set)?
+    pub authenticated: bool,
+    /// Commands dropped because their tag did not verify, in total and by
+    /// the deputy they claimed to command.
+    pub refused_commands: u64,
+    pub refused_by_deputy: BTreeMap<String, u64>,
+}
+
 /// What the dynamics server knows at the end of a mission.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct WorldReport {
@@ -104,6 +122,8 @@ pub struct WorldReport {
     pub events: Vec<Event>,
     pub agents: Vec<DeputyReport>,
     pub timing: Timing,
+    #[serde(default)]
+    pub plant_bus: PlantBusReport,
 }
 
 fn clock_label(sc: &Scenario) -> String {
@@ -189,9 +209,19 @@ pub async fn run(
     sc: Scenario,
     net: &NetArgs,
     out: Option<&Path>,
+    secret: Option<PlantSecret>,
     shutdown: impl Future<Output = ()>,
 ) -> Result<WorldReport, ServerError> {
     let keys = Keys::new(&net.mission)?;
+    let mut plant_bus = PlantBusReport {
+        authenticated: secret.is_some(),
+        ..Default::default()
+    };
+    if secret.is_none() {
+        tracing::warn!("plant bus unauthenticated: any client that reaches it can command any spacecraft (give the server the mission secret: --plant-secret-file or HALO_PLANT_SECRET; `halo up` does)");
+    }
+    // K_k derived once per deputy.
+    let mut plant_keys = HashMap::new();
     let session = link::open("plant bus", Role::Router, &net.plant, net, Duration::ZERO).await?;
     tracing::info!(endpoint = %net.plant, mission = %net.mission, "plant bus router up");
     let act_sub = session
@@ -341,13 +371,27 @@ pub async fn run(
                         tracing::warn!(key, deputy = %cmd.deputy, "actuator command on another deputy's key; dropped");
                         continue;
                     }
+                    if let Some(s) = &secret {
+                        let k = plant_keys.entry(cmd.deputy).or_insert_with(|| s.key_for(cmd.deputy));
+                        if !k.verify(&cmd) {
+                            plant_bus.refused_commands += 1;
+                            let n = plant_bus.refused_by_deputy.entry(cmd.deputy.to_string()).or_insert(0);
+                            *n += 1;
+                            if n.is_power_of_two() {
+                                tracing::warn!(deputy = %cmd.deputy, refused = *n, "actuator command without the deputy's origin tag; refused (not its own process)");
+                            }
+                            continue;
+                        }
+                    }
                     if cmd.tick != tick || !live.contains(&cmd.deputy) {
                         stale += 1;
                         continue;
                     }
-                    if answered.insert(cmd.deputy) {
-                        latencies.push(published.elapsed().as_secs_f64() * 1e6);
+                    if !answered.insert(cmd.deputy) {
+                        // A second accepted command for this tick: the first is flown.
+                        continue;
                     }
+                    latencies.push(published.elapsed().as_secs_f64() * 1e6);
                     waiting.remove(&cmd.deputy);
                     commands.insert(
                         cmd.deputy,
@@ -416,6 +460,7 @@ pub async fn run(
             stale_commands: stale,
             malformed_messages: malformed.count(),
         },
+        plant_bus,
     };
     if let Some(dir) = out {
         let path = dir.join("world.json");

@@ -15,7 +15,8 @@
 //!
 //! [`keys`] builds and parses every zenoh key expression and [`wire`]
 //! frames each message with a magic, a protocol version and a kind byte.
-//! This crate is types only (serde, bincode, thiserror): the zenoh sessions
+//! This crate is types only (serde, bincode, thiserror, and HMAC-SHA256 for
+//! the plant bus's origin tags in [`actuator`]): the zenoh sessions
 //! that carry them are the `halo-link` crate's, used by the process crates.
 //!
 //! The **plant bus** stands for the wiring inside one satellite (its own

@@ -51,8 +51,8 @@ prop_compose! {
     }
 }
 prop_compose! {
-    fn actuator()(deputy in id(), tick in any::<u64>(), u in v3(), tau in v3()) -> ActuatorCommand {
-        ActuatorCommand { deputy, tick, thrust_hill_n: u, torque_body_nm: tau }
+    fn actuator()(deputy in id(), tick in any::<u64>(), u in v3(), tau in v3(), tag in any::<[u8; 32]>()) -> ActuatorCommand {
+        ActuatorCommand { deputy, tick, thrust_hill_n: u, torque_body_nm: tau, tag }
     }
 }
 prop_compose! {

@@ -735,3 +735,31 @@ fn an_installed_binary_finds_the_shipped_policies_without_halo_models() {
         "{names:?}"
     );
 }
+
+#[test]
+fn plant_keys_are_private_files_and_bad_ones_are_refused_by_name() {
+    use std::os::unix::fs::PermissionsExt;
+    let dir = test_dir("keys");
+    let out = dir.join("k");
+    let (ok, text) = run(&dir, "keys", &["keys", "--out", out.to_str().unwrap(), "--agents", "2", "--json"]);
+    assert!(ok, "{text}");
+    let v = last_json(&text);
+    assert_eq!(v["keys"].as_array().unwrap().len(), 2, "{v}");
+    for f in ["plant-secret", "plant-key-1", "plant-key-2"] {
+        let meta = std::fs::metadata(out.join(f)).unwrap();
+        assert_eq!(meta.permissions().mode() & 0o777, 0o600, "{f}");
+        assert_eq!(std::fs::read_to_string(out.join(f)).unwrap().trim().len(), 64, "{f}");
+    }
+    let bad = dir.join("bad-secret");
+    std::fs::write(&bad, "not hex\n").unwrap();
+    refused(&dir, "bad-secret", &["dynamics", "--plant-secret-file", bad.to_str().unwrap()], "bad plant-bus secret");
+    refused(
+        &dir,
+        "missing-key",
+        &["agent", "--id", "1", "--plant-key-file", dir.join("nope").to_str().unwrap()],
+        "cannot read",
+    );
+    let bad_dir = dir.join("empty");
+    std::fs::create_dir_all(&bad_dir).unwrap();
+    refused(&dir, "up-no-secret", &["up", "--plant-keys", bad_dir.to_str().unwrap()], "plant-secret");
+}

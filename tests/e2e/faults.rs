@@ -3,7 +3,8 @@
 use crate::harness::*;
 use halo_link::{self as link, NetArgs, Role};
 use halo_proto::actuator::ActuatorCommand;
-use halo_proto::{encode, DeputyId, Keys};
+use halo_proto::sensors::Sensors;
+use halo_proto::{decode, encode, DeputyId, Keys};
 use std::time::Duration;
 
 #[test]
@@ -71,13 +72,7 @@ fn malformed_messages_are_counted_and_never_fatal() {
         .unwrap();
         let d1 = DeputyId(1);
         // Random bytes, a future protocol version, and a truncated message.
-        let mut future = encode(&ActuatorCommand {
-            deputy: d1,
-            tick: 0,
-            thrust_hill_n: [1.0; 3],
-            torque_body_nm: [0.0; 3],
-        })
-        .unwrap();
+        let mut future = encode(&ActuatorCommand::new(d1, 0, [1.0; 3], [0.0; 3])).unwrap();
         future[2] = 0xEE;
         let truncated = future[..future.len() - 3].to_vec();
         for bytes in [vec![0xde, 0xad, 0xbe, 0xef], future.clone(), truncated] {
@@ -193,4 +188,77 @@ fn a_hung_deputy_is_zeroed_after_the_hold_not_flown_open_loop() {
     assert_eq!(n("longest_held_run"), 1, "{a}");
     assert!(zeroed + 1 >= n("longest_late_run"), "{a}");
     assert_eq!(a["status"], "live", "{a}");
+}
+
+#[test]
+fn a_rogue_plant_bus_client_is_refused_and_counted() {
+    // A client on the plant bus hears deputy 1's sensors and races it with
+    // full thrust for the same tick: untagged, and with a made-up tag. The
+    // server must refuse and count every one, and deputy 1 must fly
+    // exactly as it does with nobody else on the bus (lockstep, one deputy:
+    // bit for bit).
+    let text = "[mission]\nmax_time_s = 3000.0\nend_on_coverage = false\n[agents]\ncount = 1\n";
+    let run = |name: &str, rogue: bool| {
+        let dir = test_dir(name);
+        let sc = scenario(&dir, text);
+        let mut p = up(name, &dir, &["--scenario", sc.to_str().unwrap()]);
+        let mut sent = 0u64;
+        if rogue {
+            let procs = wait_json(&dir.join("run/processes.json"), Duration::from_secs(60));
+            let net = NetArgs {
+                mission: procs["mission"].as_str().unwrap().to_string(),
+                plant: procs["plant"].as_str().unwrap().to_string(),
+                radio: procs["radio"].as_str().unwrap().to_string(),
+                lease_ms: 10_000,
+                zenoh_cfg: Vec::new(),
+            };
+            let rt = tokio::runtime::Builder::new_multi_thread()
+                .enable_all()
+                .build()
+                .unwrap();
+            sent = rt.block_on(async {
+                let keys = Keys::new(&net.mission).unwrap();
+                let s = link::open("rogue", Role::Client, &net.plant, &net, Duration::from_secs(10))
+                    .await
+                    .unwrap();
+                let d1 = DeputyId(1);
+                let sensors = s.declare_subscriber(keys.sensors(d1)).await.unwrap();
+                let end = s.declare_subscriber(keys.sim_end()).await.unwrap();
+                let mut sent = 0u64;
+                loop {
+                    tokio::select! {
+                        _ = end.recv_async() => break,
+                        m = tokio::time::timeout(Duration::from_secs(60), sensors.recv_async()) => {
+                            let Ok(Ok(m)) = m else { break };
+                            let Ok(m) = decode::<Sensors>(&m.payload().to_bytes()) else { continue };
+                            let mut c = ActuatorCommand::new(d1, m.tick, [1.0, -1.0, 1.0], [0.0; 3]);
+                            if m.tick % 2 == 1 {
+                                c.tag = [0x5a; 32];
+                            }
+                            s.put(keys.actuator(d1), encode(&c).unwrap()).await.unwrap();
+                            sent += 1;
+                        }
+                    }
+                }
+                s.close().await.unwrap();
+                sent
+            });
+        }
+        assert!(p.wait(LONG).success(), "{}", p.output());
+        (read_json(&dir.join("run/summary.json")), sent, dir)
+    };
+    let (clean, _, _) = run("rogue-clean", false);
+    let (attacked, sent, dir) = run("rogue", true);
+    assert!(sent >= 100, "the rogue raced only {sent} ticks");
+    let bus = &attacked["plant_bus"];
+    assert_eq!(bus["authenticated"], true, "{bus}");
+    assert_eq!(bus["refused_commands"], sent, "{bus}");
+    assert_eq!(bus["refused_by_deputy"]["1"], sent, "{bus}");
+    assert_eq!(clean["plant_bus"]["refused_commands"], 0);
+    let (a, c) = (agent(&attacked, 1), agent(&clean, 1));
+    assert_eq!(a["commands_received"], 3000, "{a}");
+    assert_eq!(state(&a["final_state"]), state(&c["final_state"]));
+    assert_eq!(a["delta_v_mps"], c["delta_v_mps"]);
+    let log = std::fs::read_to_string(dir.join("run/logs/dynamics.log")).unwrap();
+    assert!(log.contains("refused (not its own process)"), "{log}");
 }

@@ -203,10 +203,27 @@ fn late_joining_deputy_is_picked_up() {
         &dir,
         "[mission]\nmax_time_s = 8000.0\nend_on_coverage = false\n",
     );
+    // A deputy started by hand needs its plant key: the run's secret comes
+    // from `halo keys`, deputy 3 gets only plant-key-3.
+    let keys = dir.join("keys");
+    let mut k = Proc::spawn(
+        "keys",
+        &["keys", "--out", keys.to_str().unwrap(), "--agents", "3", "--json"],
+        None,
+        &dir.join("keys.out"),
+    );
+    assert!(k.wait(Duration::from_secs(30)).success(), "{}", k.output());
     let mut p = up(
         "late-join",
         &dir,
-        &["--scenario", sc.to_str().unwrap(), "--agents", "2"],
+        &[
+            "--scenario",
+            sc.to_str().unwrap(),
+            "--agents",
+            "2",
+            "--plant-keys",
+            keys.to_str().unwrap(),
+        ],
     );
     let procs = wait_json(&dir.join("run/processes.json"), Duration::from_secs(60));
     wait_for_log(
@@ -235,6 +252,8 @@ fn late_joining_deputy_is_picked_up() {
             &plant,
             "--radio",
             &radio,
+            "--plant-key-file",
+            keys.join("plant-key-3").to_str().unwrap(),
         ],
         None,
         &dir.join("agent3.out"),

@@ -284,12 +284,7 @@ impl FlightSoftware {
         }
         self.last_thrust_hill_n = thrust;
         Ok(StepOutput {
-            command: ActuatorCommand {
-                deputy: self.id,
-                tick: obs.tick,
-                thrust_hill_n: thrust.into(),
-                torque_body_nm: torque.into(),
-            },
+            command: ActuatorCommand::new(self.id, obs.tick, thrust.into(), torque.into()),
             observation: obs,
             event,
         })

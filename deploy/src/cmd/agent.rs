@@ -23,6 +23,9 @@ pub struct AgentArgs {
     /// Write agent-<id>.json (RTA statistics) here at exit.
     #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
+    /// This deputy's plant key (`plant-key-<id>` from `halo keys`), which tags its actuator commands so the dynamics server accepts them. Or set HALO_PLANT_KEY.
+    #[arg(long, value_name = "FILE")]
+    pub plant_key_file: Option<PathBuf>,
 }
 
 pub fn run(args: AgentArgs) -> anyhow::Result<ExitCode> {
@@ -37,6 +40,7 @@ pub fn run(args: AgentArgs) -> anyhow::Result<ExitCode> {
         controller: sc.agents.controller,
         plant_patience: Duration::from_secs_f64(args.plant_patience_s),
         out: args.out.clone(),
+        plant_key: super::keys::load_key(args.plant_key_file.as_deref())?,
     };
     let s = super::runtime()?.block_on(halo_agent::run(
         opts,

@@ -203,6 +203,7 @@ pub fn run(args: BenchArgs) -> anyhow::Result<ExitCode> {
                     mission: format!("bench-{}-{n}", std::process::id()),
                     lease_ms: 10_000,
                     progress: false,
+                    plant_secret: None,
                 };
                 let s = super::runtime()?.block_on(launch_mission(&launch))?;
                 anyhow::ensure!(

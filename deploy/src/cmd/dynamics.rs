@@ -16,10 +16,14 @@ pub struct DynamicsArgs {
     /// Write world.json here when the mission ends.
     #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
+    /// Mission secret (from `halo keys`): only a deputy's own process, holding the key derived from it, may command its spacecraft. Or set HALO_PLANT_SECRET. Without either the plant bus is open (warned).
+    #[arg(long, value_name = "FILE")]
+    pub plant_secret_file: Option<PathBuf>,
 }
 
 pub fn run(args: DynamicsArgs) -> anyhow::Result<ExitCode> {
     let sc = args.scenario.resolve()?;
+    let secret = super::keys::load_secret(args.plant_secret_file.as_deref())?;
     if let Some(dir) = &args.out {
         std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
     }
@@ -27,6 +31,7 @@ pub fn run(args: DynamicsArgs) -> anyhow::Result<ExitCode> {
         sc,
         &args.net,
         args.out.as_deref(),
+        secret,
         halo_link::shutdown_signal(),
     ))?;
     tracing::info!(

@@ -12,7 +12,9 @@ halo up                                   the default mission: 3 deputies, shipp
 halo up --agents 5 --tumble chaotic --seed 7\n  \
 halo up --controller baseline --model j2\n  \
 halo up --clock realtime:20 --max-time 3600   watch it fly (and command it: `halo ground rta ...`)\n  \
-halo up --set sensors.position_sigma_m=1 --set rta.params.speed_limit.v0_mps=0.3\n\n\
+halo up --set sensors.position_sigma_m=1 --set rta.params.speed_limit.v0_mps=0.3\n  \
+halo keys --out k --agents 4 && halo up --plant-keys k   a 4th deputy may join by hand:\n  \
+    halo agent --id 4 --plant-key-file k/plant-key-4 --mission … --plant … --radio … (see processes.json)\n\n\
 Writes runs/<UTC time>-<pid>/ (or --out DIR): summary.json, world.json, ground.json, telemetry, logs.\n\
 Exit status: 0 when every process stopped cleanly and no hard constraint (collision, crash radius,\n\
 Δv budget) was breached on the true state; 1 otherwise.")]
@@ -31,6 +33,9 @@ pub struct UpArgs {
     /// Zenoh lease, ms, for every process of the run.
     #[arg(long, default_value_t = 10_000)]
     pub lease_ms: u64,
+    /// Use the plant-bus secret in DIR/plant-secret (from `halo keys`) instead of a fresh one, so a deputy started by hand (`halo agent --plant-key-file DIR/plant-key-<id>`) can join the run.
+    #[arg(long, value_name = "DIR")]
+    pub plant_keys: Option<PathBuf>,
 }
 
 pub fn run(args: UpArgs) -> anyhow::Result<ExitCode> {
@@ -53,6 +58,10 @@ pub fn run(args: UpArgs) -> anyhow::Result<ExitCode> {
             .unwrap_or_else(|| format!("up-{}", std::process::id())),
         lease_ms: args.lease_ms,
         progress: true,
+        plant_secret: match &args.plant_keys {
+            Some(d) => super::keys::load_secret(Some(&d.join("plant-secret")))?,
+            None => None,
+        },
     };
     let summary = super::runtime()?.block_on(launch_mission(&launch))?;
     if args.json {
@@ -86,6 +95,12 @@ fn print_human(s: &Summary, out: &Path) {
         "safety (true state): {} hard breaches — chief collisions {}, deputy collisions {}, crash-radius entries {}, over Δv budget {}; soft: speed-limit ticks {}, body-rate ticks {}",
         s.hard_violations, v.chief_collision, v.deputy_collision, v.keep_out, v.fuel_budget, v.speed_limit, v.body_rate
     );
+    if s.plant_bus.refused_commands > 0 {
+        println!(
+            "plant bus: refused {} actuator commands that did not come from the commanded deputy's own process {:?}",
+            s.plant_bus.refused_commands, s.plant_bus.refused_by_deputy
+        );
+    }
     if !s.rta_missing.is_empty() {
         println!(
             "no RTA record from deputies {:?} (killed?): their RTA counts are missing",

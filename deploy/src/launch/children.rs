@@ -52,6 +52,7 @@ impl Child {
         role: &'static str,
         id: Option<u32>,
         args: &[String],
+        env: &[(&str, String)],
         log: &Path,
     ) -> anyhow::Result<Self> {
         let exe = std::env::current_exe().context("cannot find the halo executable")?;
@@ -65,6 +66,9 @@ impl Child {
             .stderr(err)
             .kill_on_drop(true)
             .process_group(0);
+        for (k, v) in env {
+            cmd.env(k, v);
+        }
         if std::env::var("RUST_LOG").map_or(true, |v| v.trim().is_empty()) {
             cmd.env("RUST_LOG", "info");
         }

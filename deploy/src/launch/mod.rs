@@ -44,6 +44,8 @@ pub struct Launch {
     pub mission: String,
     pub lease_ms: u64,
     pub progress: bool,
+    /// Plant-bus mission secret; `None` draws a fresh one for this launch.
+    pub plant_secret: Option<halo_proto::actuator::PlantSecret>,
 }
 
 #[derive(Debug, Serialize)]
@@ -72,6 +74,9 @@ pub struct Summary {
     pub agents: Vec<DeputyReport>,
     pub events: Vec<Event>,
     pub timing: halo_dynamics::server::Timing,
+    /// Plant-bus origin checks: commands refused because they did not come
+    /// from the commanded deputy's own process.
+    pub plant_bus: halo_dynamics::server::PlantBusReport,
     /// RTA constraint set flown.
     pub rta_set: String,
     /// Safety breaches measured by the dynamics server on the true state,
@@ -175,13 +180,25 @@ pub async fn launch_mission(l: &Launch) -> anyhow::Result<Summary> {
     dyn_args.extend(sc_arg.clone());
     dyn_args.extend(net.to_args());
     dyn_args.extend(["--out".to_string(), out.display().to_string()]);
-    let mut dynamics = Child::spawn("dynamics", None, &dyn_args, &logs.join("dynamics.log"))?;
+    // The mission secret goes to the server, each deputy gets only its own
+    // key (environment, never the command line or the run folder).
+    let secret = match &l.plant_secret {
+        Some(s) => s.clone(),
+        None => crate::cmd::keys::fresh_secret()?,
+    };
+    let mut dynamics = Child::spawn(
+        "dynamics",
+        None,
+        &dyn_args,
+        &[(crate::cmd::keys::SECRET_ENV, secret.to_hex())],
+        &logs.join("dynamics.log"),
+    )?;
     wait_listening(&mut dynamics, plant_port, Duration::from_secs(20)).await?;
 
     let mut ground_args = vec!["ground".to_string(), "serve".to_string()];
     ground_args.extend(net.to_args());
     ground_args.extend(["--out".to_string(), out.display().to_string()]);
-    let mut ground = Child::spawn("ground", None, &ground_args, &logs.join("ground.log"))?;
+    let mut ground = Child::spawn("ground", None, &ground_args, &[], &logs.join("ground.log"))?;
     wait_listening(&mut ground, radio_port, Duration::from_secs(20)).await?;
 
     let mut agents = Vec::new();
@@ -194,6 +211,10 @@ pub async fn launch_mission(l: &Launch) -> anyhow::Result<Summary> {
             "agent",
             Some(i),
             &a,
+            &[(
+                crate::cmd::keys::KEY_ENV,
+                secret.key_for(halo_proto::DeputyId(i)).to_hex(),
+            )],
             &logs.join(format!("agent-{i}.log")),
         )?);
     }
@@ -341,6 +362,7 @@ pub async fn launch_mission(l: &Launch) -> anyhow::Result<Summary> {
         agents: world.agents,
         events: world.events,
         timing: world.timing,
+        plant_bus: world.plant_bus,
         rta_set: l.scenario.rta.set.clone(),
         violations: world.breaches,
         hard_violations,
