@@ -48,6 +48,7 @@ fn main() -> std::process::ExitCode {
         | Command::Bench(_)
         | Command::Train(_)
         | Command::Eval(_)
+        | Command::Montecarlo(_)
         | Command::Policies(_) => "warn",
         // An operator command prints its outcome; zenoh's session chatter is noise.
         Command::Ground(g) if matches!(g.command, cmd::ground::GroundCommand::Rta { .. }) => {
@@ -84,6 +85,7 @@ fn main() -> std::process::ExitCode {
         Command::Eval(a) => cmd::eval::run(a),
         Command::Policies(a) => cmd::policies::run(a),
         Command::Keys(a) => cmd::keys::run(a),
+        Command::Montecarlo(a) => cmd::montecarlo::run(a),
     };
     match result {
         Ok(code) => code,

@@ -21,8 +21,15 @@ pub enum Primary {
     /// drift-free relative orbit through the current position and coast.
     Nmt,
     None,
-    Adversarial(AdversarialTarget),
+    /// Deliberately unsafe; `held` is the first command of `HoldFirst`.
+    Adversarial {
+        target: AdversarialTarget,
+        held: Option<Vector3<f64>>,
+    },
 }
+
+/// Half-period of the bang-bang adversary, s.
+const BANG_BANG_HALF_PERIOD_S: f64 = 60.0;
 
 /// Velocity corrections the NMT controller ignores, m/s.
 const NMT_DEADBAND_MPS: f64 = 0.002;
@@ -96,7 +103,10 @@ impl Controller {
             }
             ControllerKind::Nmt => Primary::Nmt,
             ControllerKind::None => Primary::None,
-            ControllerKind::Adversarial => Primary::Adversarial(sc.agents.adversarial_target),
+            ControllerKind::Adversarial => Primary::Adversarial {
+                target: sc.agents.adversarial_target,
+                held: None,
+            },
         };
         let d = &sc.deputy;
         Ok(Self {
@@ -148,19 +158,30 @@ impl Controller {
                 }
             }
             Primary::None => Vector3::zeros(),
-            Primary::Adversarial(target) => {
-                let aim = match target {
-                    AdversarialTarget::Chief => Some(-obs.r_hill_m),
-                    AdversarialTarget::NearestDeputy => obs
-                        .neighbors
-                        .iter()
-                        .map(|n| n.r_hill_m - obs.r_hill_m)
-                        .min_by(|a, b| a.norm().total_cmp(&b.norm()))
-                        .or(Some(-obs.r_hill_m)),
+            Primary::Adversarial { target, held } => {
+                let full = |a: Vector3<f64>| {
+                    if a.amax() > 0.0 {
+                        a * (self.thrust_max_n / a.amax())
+                    } else {
+                        Vector3::zeros()
+                    }
                 };
-                match aim {
-                    Some(a) if a.amax() > 0.0 => a * (self.thrust_max_n / a.amax()),
-                    _ => Vector3::zeros(),
+                match target {
+                    AdversarialTarget::Chief => full(-obs.r_hill_m),
+                    AdversarialTarget::NearestDeputy => full(
+                        obs.neighbors
+                            .iter()
+                            .map(|n| n.r_hill_m - obs.r_hill_m)
+                            .min_by(|a, b| a.norm().total_cmp(&b.norm()))
+                            .unwrap_or(-obs.r_hill_m),
+                    ),
+                    AdversarialTarget::Outward => full(obs.r_hill_m),
+                    AdversarialTarget::BangBang => {
+                        let t_s = obs.tick as f64 * obs.dt_s;
+                        let inward = (t_s / BANG_BANG_HALF_PERIOD_S).floor() as u64 % 2 == 0;
+                        full(if inward { -obs.r_hill_m } else { obs.r_hill_m })
+                    }
+                    AdversarialTarget::HoldFirst => *held.get_or_insert_with(|| full(-obs.r_hill_m)),
                 }
             }
         };

@@ -23,6 +23,7 @@
 //! instead.
 
 mod faults;
+pub mod montecarlo;
 
 pub use faults::Faults;
 
@@ -354,6 +355,17 @@ impl<'a> Mission<'a> {
             agents: w.deputy_reports(),
             rta: self.crew.into_values().map(|f| f.stats).collect(),
             stale_commands: self.stale_commands,
+        }
+    }
+
+    /// Every thruster lost: step the world on for `ticks` with zero thrust
+    /// and torque, the flight software no longer acting, calling `each`
+    /// with the world after every step (truth-side breaches keep counting).
+    pub fn coast(&mut self, ticks: u64, mut each: impl FnMut(&World)) {
+        let none = BTreeMap::new();
+        for _ in 0..ticks {
+            self.lock.world.step(&none);
+            each(&self.lock.world);
         }
     }
 

@@ -5,6 +5,7 @@ pub mod bench;
 pub mod dynamics;
 pub mod eval;
 pub mod keys;
+pub mod montecarlo;
 pub mod ground;
 pub mod policies;
 pub mod rta;

@@ -127,6 +127,10 @@ pub struct Rta {
     fuel_enabled: bool,
     pub fuel_budget_mps: f64,
     fuel_latched: bool,
+    /// Δv this filter has commanded so far (‖u‖₁/m·dt summed), m/s: the
+    /// spend it counts is the larger of this and the sensed one, so
+    /// commands still in flight (actuator latency) are never spent twice.
+    dv_commanded_mps: f64,
     fuel_reserve_mps: f64,
     park_clearance_m: f64,
     park_deadband_mps: f64,
@@ -193,6 +197,7 @@ impl Rta {
             fuel_enabled: fuel,
             fuel_budget_mps,
             fuel_latched: false,
+            dv_commanded_mps: 0.0,
             fuel_reserve_mps: FUEL_RESERVE_MPS,
             park_clearance_m: model.limits.keep_out_m + PARK_MARGIN_M,
             park_deadband_mps: PARK_DEADBAND_MPS,
@@ -249,6 +254,7 @@ impl Rta {
     /// this: a latch holds for the rest of a mission.)
     pub fn new_episode(&mut self) {
         self.fuel_latched = false;
+        self.dv_commanded_mps = 0.0;
         self.park_coast_steps = 0;
         self.switched.iter_mut().for_each(|s| *s = false);
     }

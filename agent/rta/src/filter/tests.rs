@@ -177,6 +177,24 @@ fn no_command_spends_more_than_the_budget_left() {
 }
 
 #[test]
+fn commands_still_on_their_way_are_not_spent_twice() {
+    // One-tick actuator latency: the sensed Δv lags what the filter has
+    // already commanded. Ten steps against a sensed 19.9 m/s that never
+    // moves must not command more than the 0.1 m/s left in total.
+    let mut rta = Rta::new("multi", model(), 20.0).unwrap();
+    let m = model();
+    let mut s = state([-60.0, 0.0, 0.0], [0.0, 0.0, 0.0]);
+    s.delta_v_used_mps = 19.9;
+    let mut total = 0.0;
+    for _ in 0..10 {
+        let d = rta.filter(&s, &Vector3::new(1.0, 1.0, 1.0)).clone();
+        total += Vector3::from(d.u_act).abs().sum() / m.mass_kg * m.dt_s;
+    }
+    assert!(total <= 0.1 + 1e-9, "{total} m/s commanded against 0.1 left");
+    assert!(total > 0.05, "the budget left is still usable: {total}");
+}
+
+#[test]
 fn directability_validates_and_keeps_old_values() {
     let mut rta = Rta::new("multi", model(), 20.0).unwrap();
     assert!(matches!(

@@ -39,12 +39,16 @@ impl Rta {
         // parking backup is the command — still filtered below, so
         // collisions stay impossible.
         let mut latched_now = false;
+        // Spent so far: the sensed Δv, or what this filter has commanded if
+        // more (a command delayed on its way to the thrusters is not yet
+        // in the sensed figure but will be spent).
+        let spent = s.delta_v_used_mps.max(self.dv_commanded_mps);
         // 3σ per axis on a ‖·‖₁ over three axes.
         let v_noise = 9.0 * s.sigma_v_mps;
         let clearance = self.park_clearance_m + 3.0 * s.sigma_r_m;
         if self.fuel_enabled && !self.fuel_latched {
             // Whatever this step's filtered command is, it lies in the thrust box.
-            let after = s.delta_v_used_mps + 3.0 * m.u_max_n / m.mass_kg * m.dt_s;
+            let after = spent + 3.0 * m.u_max_n / m.mass_kg * m.dt_s;
             let reserve = self.fuel_reserve_mps + v_noise;
             if after + parking_cost(s, &m, clearance) + reserve > self.fuel_budget_mps {
                 self.fuel_latched = true;
@@ -133,17 +137,18 @@ impl Rta {
         // chosen at the latch is what keeps the deputy safe.
         let mut exhausted = false;
         if self.fuel_enabled {
-            let left = (self.fuel_budget_mps - s.delta_v_used_mps).max(0.0);
+            let left = (self.fuel_budget_mps - spent).max(0.0);
             let cost = u.abs().sum() / m.mass_kg * m.dt_s;
             if cost > left {
                 u *= if cost > 0.0 { left / cost } else { 0.0 };
                 exhausted = true;
             }
         }
+        self.dv_commanded_mps = spent + u.abs().sum() / m.mass_kg * m.dt_s;
         if exhausted {
             let why = format!(
                 "fuel_limit: {:.3} m/s of the {:.1} m/s budget left; thrust scaled to it",
-                (self.fuel_budget_mps - s.delta_v_used_mps).max(0.0),
+                (self.fuel_budget_mps - spent).max(0.0),
                 self.fuel_budget_mps
             );
             fallback = Some(match fallback {

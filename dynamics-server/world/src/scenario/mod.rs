@@ -77,8 +77,37 @@ impl TranslationModel {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum AdversarialTarget {
+    /// Full thrust at the chief.
     Chief,
+    /// Full thrust at the nearest sensed deputy (the chief when none).
     NearestDeputy,
+    /// Full thrust away from the chief (runs out the fuel and the speed limit).
+    Outward,
+    /// Full thrust along the line to the chief, reversing every 60 s.
+    BangBang,
+    /// The first command (full thrust at the chief) held for ever in
+    /// Hill's axes: a stuck guidance loop.
+    HoldFirst,
+}
+
+impl AdversarialTarget {
+    pub const ALL: [AdversarialTarget; 5] = [
+        AdversarialTarget::Chief,
+        AdversarialTarget::NearestDeputy,
+        AdversarialTarget::Outward,
+        AdversarialTarget::BangBang,
+        AdversarialTarget::HoldFirst,
+    ];
+
+    pub fn as_str(self) -> &'static str {
+        match self {
+            AdversarialTarget::Chief => "chief",
+            AdversarialTarget::NearestDeputy => "nearest-deputy",
+            AdversarialTarget::Outward => "outward",
+            AdversarialTarget::BangBang => "bang-bang",
+            AdversarialTarget::HoldFirst => "hold-first",
+        }
+    }
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
