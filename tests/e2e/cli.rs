@@ -763,3 +763,25 @@ fn plant_keys_are_private_files_and_bad_ones_are_refused_by_name() {
     std::fs::create_dir_all(&bad_dir).unwrap();
     refused(&dir, "up-no-secret", &["up", "--plant-keys", bad_dir.to_str().unwrap()], "plant-secret");
 }
+
+#[test]
+fn montecarlo_prints_its_table_and_refuses_bad_input() {
+    let dir = test_dir("montecarlo");
+    let (ok, out) = run(
+        &dir,
+        "mc",
+        &["montecarlo", "--episodes", "3", "--active-s", "300", "--coast-s", "200", "--baseline-only", "--json"],
+    );
+    assert!(ok, "{out}");
+    let v = last_json(&out);
+    assert_eq!(v["episodes"], 3, "{v}");
+    let rows = v["rows"].as_array().unwrap();
+    assert_eq!(rows[0]["factor"], "all");
+    assert_eq!(rows[0]["episodes"], 3);
+    assert_eq!(rows[0]["hard_breaches"], 0, "{v}");
+    assert!(rows.iter().any(|r| r["factor"] == "others = baseline"));
+    let (ok, out) = run(&dir, "mc-human", &["montecarlo", "--episodes", "1", "--active-s", "100", "--coast-s", "0", "--baseline-only"]);
+    assert!(ok && out.contains("closest approach"), "{out}");
+    refused(&dir, "mc-zero", &["montecarlo", "--episodes", "0"], "--episodes must be ≥ 1");
+    refused(&dir, "mc-neg", &["montecarlo", "--active-s=-5"], "--active-s must be");
+}

@@ -123,7 +123,7 @@ pub fn run(args: MonteCarloArgs) -> anyhow::Result<ExitCode> {
     if args.json {
         println!(
             "{}",
-            serde_json::to_string_pretty(&serde_json::json!({
+            serde_json::to_string(&serde_json::json!({
                 "seed": seed,
                 "first": args.first,
                 "episodes": args.episodes,

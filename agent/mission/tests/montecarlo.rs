@@ -1,0 +1,49 @@
+//! The CI slice of the safety Monte Carlo (the full ≥ 10 000-episode run
+//! is `halo montecarlo --episodes 10000`, BENCHMARKS.md): every factor
+//! flies, judged on the truth model.
+
+use halo_flight::software::load_nets;
+use halo_mission::montecarlo::{run, table, Factors, Plan};
+use halo_proto::ControllerKind;
+use halo_world::Scenario;
+
+#[test]
+fn a_slice_of_the_monte_carlo_is_safe_on_the_truth_model() {
+    let base = Scenario::default();
+    let nets = load_nets(ControllerKind::Nncs, &base).expect("the shipped policy set");
+    // Episodes 0..48 of seed 1 (the first of the full run, with its
+    // phases: 3000 s flying, one orbit coasting) hold every adversary, both
+    // models, noise, latency, a mixed fleet and axis failures (checked below).
+    let plan = Plan {
+        seed: 1,
+        first: 0,
+        episodes: 48,
+        active_s: 3000.0,
+        coast_s: std::f64::consts::TAU / base.dynamics.mean_motion_radps,
+        threads: 2,
+    };
+    let results = run(&base, &plan, nets.as_ref(), &|_| {}).unwrap();
+    let fs: Vec<&Factors> = results.iter().map(|e| &e.factors).collect();
+    for a in ["chief", "nearest-deputy", "outward", "bang-bang", "hold-first"] {
+        assert!(fs.iter().any(|f| f.adversary == a), "no {a} adversary");
+    }
+    assert!(fs.iter().any(|f| f.noise) && fs.iter().any(|f| !f.noise));
+    assert!(fs.iter().any(|f| f.latency) && fs.iter().any(|f| f.mixed));
+    assert!(fs.iter().any(|f| f.axis_failure.is_some()));
+    assert!(fs.iter().any(|f| f.model == "j2") && fs.iter().any(|f| f.others == "nncs"));
+    let all = &table(&results)[0];
+    assert_eq!(all.episodes, 48);
+    assert_eq!(all.hard_breaches, 0, "{all:?}");
+    assert_eq!(all.over_budget, 0, "{all:?}");
+    assert!(all.max_dv_over_budget <= 1e-9, "{all:?}");
+    // The parking promise is exercised, and holds after the loss of thrust.
+    assert!(all.latched >= 20, "{all:?}");
+    assert_eq!(all.coast_latched_collisions, 0, "{all:?}");
+    assert!(all.coast_min_chief_latched_m.unwrap() > base.safety.chief_collision_m);
+    // Any episode re-flies alone to the same result.
+    let one = run(&base, &Plan { first: 5, episodes: 1, threads: 1, ..plan.clone() }, nets.as_ref(), &|_| {}).unwrap();
+    assert_eq!(
+        serde_json::to_string(&one[0]).unwrap(),
+        serde_json::to_string(&results[5]).unwrap()
+    );
+}
