@@ -13,6 +13,10 @@ use halo_world::scenario::Scenario;
 pub fn rta_model(sc: &Scenario) -> Model {
     Model {
         n: sc.dynamics.mean_motion_radps,
+        truth: match sc.dynamics.model {
+            halo_world::scenario::TranslationModel::Cwh => halo_rta::state::Truth::Cwh,
+            halo_world::scenario::TranslationModel::J2 => halo_rta::state::Truth::TwoBodyJ2,
+        },
         mass_kg: sc.deputy.mass_kg,
         u_max_n: sc.deputy.thrust_max_n,
         dt_s: sc.mission.dt_s,

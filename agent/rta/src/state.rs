@@ -170,6 +170,9 @@ impl Limits {
 #[derive(Debug, Clone, Copy)]
 pub struct Model {
     pub n: f64,
+    /// What the truth does beyond the CWH prediction; the thrust rows keep
+    /// a margin for it ([`Truth::mismatch_mps2`]).
+    pub truth: Truth,
     pub mass_kg: f64,
     pub u_max_n: f64,
     pub dt_s: f64,
@@ -181,12 +184,38 @@ pub struct Model {
     pub limits: Limits,
 }
 
+/// The truth model the RTA's CWH prediction must cover.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Truth {
+    /// Exact CWH: no mismatch.
+    #[default]
+    Cwh,
+    /// Two-body gravity (the linearisation error of CWH).
+    TwoBody,
+    /// Two-body + J2 (adds the J2 gradient and the chief frame's wander).
+    TwoBodyJ2,
+}
+
+impl Truth {
+    /// Bound on the truth's extra relative acceleration at distance `rho_m`
+    /// from the chief and speed `v_mps`, m/s²
+    /// ([`halo_physics::orbit::cwh_mismatch_mps2`], derived and tested there).
+    pub fn mismatch_mps2(self, n: f64, rho_m: f64, v_mps: f64) -> f64 {
+        match self {
+            Truth::Cwh => 0.0,
+            Truth::TwoBody => halo_physics::orbit::cwh_mismatch_mps2(n, rho_m, v_mps, false),
+            Truth::TwoBodyJ2 => halo_physics::orbit::cwh_mismatch_mps2(n, rho_m, v_mps, true),
+        }
+    }
+}
+
 impl Model {
     /// The reference deputy (12 kg, 1 N, 0.0573 kg·m², 1 mN·m) at step
     /// `dt_s`, with the reference envelope.
     pub fn reference(dt_s: f64) -> Self {
         Self {
             n: MEAN_MOTION_RADPS,
+            truth: Truth::Cwh,
             mass_kg: DEPUTY_MASS_KG,
             u_max_n: THRUST_MAX_N,
             dt_s,

@@ -122,6 +122,35 @@ pub fn perturbation(s: &EciState, j2: bool) -> Vector3<f64> {
     gravity(&s.r_eci_m, j2) - gravity(&s.r_eci_m, false)
 }
 
+/// Bound on |a_truth − a_CWH|, m/s², for a deputy at distance `rho_m` from
+/// the chief moving at `v_mps` relative to it, when the truth is two-body
+/// gravity (+ J2 when `j2`) and the model is CWH at mean motion `n` (the
+/// chief on the circular orbit of radius r = (μ/n²)^⅓ at the start).
+///
+/// Three terms, each a first-order Taylor bound:
+/// * two-body nonlinearity: the second-order term of μ(r+ρ)/|r+ρ|³ is at
+///   most 3μρ²/r⁴ = 3n²ρ²/r;
+/// * the J2 gravity gradient: |∂a_J2/∂r| ≤ 4·(3/2)·J2·μR²/r⁵·3 = 18·J2·n²(R/r)²
+///   (the factor 4 from r⁻⁴, 3 bounding the latitude terms), times ρ;
+/// * the Hill frame of the J2 chief turning at ω ≠ n: |ω − n| ≤ εn and
+///   |ω̇| ≤ 2εn² with ε = 3·J2·(R/r)², which leaves Coriolis 2εn·v and
+///   centrifugal, tidal and Euler terms ≤ (6 + 1 + 2)·εn²·ρ.
+// Two-body and J2 accelerations: Vallado, Fundamentals of Astrodynamics, eqs. 8-28 (J2) and 6-? (relative motion);
+// the LVLH rate and its J2 variation: Schaub & Junkins, Analytical Mechanics of Space Systems, §14.2, §14.8.
+pub fn cwh_mismatch_mps2(n: f64, rho_m: f64, v_mps: f64, j2: bool) -> f64 {
+    let r = circular_radius(n);
+    // (with the third-order term, ≤ 5n²ρ³/r², for a bound rather than an estimate)
+    let nonlinear = 3.0 * n * n * rho_m * rho_m / r * (1.0 + 5.0 * rho_m / (3.0 * r));
+    if !j2 {
+        return nonlinear;
+    }
+    let k = J2_EARTH * (R_EARTH_M / r).powi(2);
+    let gradient = 18.0 * k * n * n * rho_m;
+    let eps = 3.0 * k;
+    let frame = eps * n * (2.0 * v_mps + 9.0 * n * rho_m);
+    nonlinear + gradient + frame
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -188,6 +217,63 @@ mod tests {
             e_j2 > e_2b,
             "J2 should perturb more than two-body nonlinearity"
         );
+    }
+
+    #[test]
+    fn the_cwh_mismatch_bound_covers_the_truth_models_acceleration() {
+        // Relative acceleration of the truth in the chief's Hill frame,
+        // ρ̈ = R·(g(r_d) − g(r_c)) − 2ω×ρ̇ − ω̇×ρ − ω×(ω×ρ) (transport theorem;
+        // ω̇ by a central difference of the frame rate, h = 1 s), against
+        // CWH's at the same state; sampled over two orbits of an inclined J2
+        // chief (its frame rate and radius wander with J2) and over deputies
+        // 5–1000 m away at up to 1 m/s.
+        use rand::{Rng, SeedableRng};
+        let n = MEAN_MOTION_RADPS;
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
+        for j2 in [false, true] {
+            let mut chief = circular_chief(n, 51.6f64.to_radians());
+            let mut worst: f64 = 0.0;
+            for _ in 0..40 {
+                for _ in 0..300 {
+                    chief = rk4_step(&chief, &Vector3::zeros(), 1.0, j2);
+                }
+                for _ in 0..25 {
+                    let rho = rng.random_range(5.0..1000.0);
+                    let v = rng.random_range(0.0..1.0);
+                    let dir = |rng: &mut rand_chacha::ChaCha8Rng| {
+                        crate::random::unit_by_rejection(|| rng.random_range(-1.0..1.0), 0.1)
+                    };
+                    let (p, w) = (dir(&mut rng) * rho, dir(&mut rng) * v);
+                    let x0 = Vector6::new(p[0], p[1], p[2], w[0], w[1], w[2]);
+                    let f0 = HillFrame::of(&chief, &perturbation(&chief, j2));
+                    let dep = f0.from_hill(&chief, &x0);
+                    let w_at = |dt: f64| {
+                        let c = rk4_step(&chief, &Vector3::zeros(), dt, j2);
+                        HillFrame::of(&c, &perturbation(&c, j2)).w_hill_radps
+                    };
+                    let om = f0.w_hill_radps;
+                    let om_dot = (w_at(1.0) - w_at(-1.0)) / 2.0;
+                    let da = f0.r_eci_to_hill
+                        * (gravity(&dep.r_eci_m, j2) - gravity(&chief.r_eci_m, j2));
+                    let a_true = da
+                        - 2.0 * om.cross(&w)
+                        - om_dot.cross(&p)
+                        - om.cross(&om.cross(&p));
+                    let a_cwh = Vector3::new(
+                        3.0 * n * n * p[0] + 2.0 * n * w[1],
+                        -2.0 * n * w[0],
+                        -n * n * p[2],
+                    );
+                    let err = (a_true - a_cwh).norm();
+                    let bound = cwh_mismatch_mps2(n, rho, v, j2);
+                    assert!(err <= bound, "j2 {j2}: |Δa| {err:e} > bound {bound:e} at ρ {rho}, v {v}");
+                    worst = worst.max(err / bound);
+                }
+            }
+            // Not vacuous: the bound is within two orders of the worst case.
+            assert!(worst > 0.01, "j2 {j2}: the bound is {:.0}× the worst case", 1.0 / worst);
+            eprintln!("j2 {j2}: worst |Δa| / bound = {worst:.3}");
+        }
     }
 
     #[test]

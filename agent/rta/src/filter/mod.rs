@@ -399,6 +399,22 @@ impl Rta {
     fn build_rows(&mut self, s: &RtaState) {
         let mut rows = std::mem::take(&mut self.rows);
         self.build(s, Channel::Thrust, &mut rows);
+        // Model mismatch: an unmodelled acceleration d (‖d‖ ≤ d_max) adds
+        // ∇ᵥh·d to ḣ, so each row keeps |∇ᵥh|·d_max = ‖L_g h‖·m·d_max in
+        // hand (robust CBF, Jankovic, Automatica 96, 2018, eq. 9). A row
+        // about a neighbour covers its mismatch too (relative motion).
+        let m = &self.model;
+        if m.truth != crate::state::Truth::Cwh {
+            let d = |r: &Vector3<f64>, v: &Vector3<f64>| m.truth.mismatch_mps2(m.n, r.norm(), v.norm());
+            let own = d(&s.r_hill_m, &s.v_hill_mps);
+            for row in rows.iter_mut() {
+                let peer = row
+                    .peer
+                    .and_then(|id| s.peers.iter().find(|p| p.id == id))
+                    .map_or(0.0, |p| d(&p.r_hill_m, &p.v_hill_mps));
+                row.lf -= row.lg.norm() * m.mass_kg * (own + peer);
+            }
+        }
         self.rows = rows;
     }
 

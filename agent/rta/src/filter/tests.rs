@@ -270,3 +270,24 @@ fn inspection_1v1_is_the_reference_set() {
         .value;
     assert!((a - 0.07812).abs() < 1e-5);
 }
+
+#[test]
+fn a_j2_truth_tightens_every_thrust_row_by_its_mismatch_bound() {
+    let s = state([-40.0, 30.0, 5.0], [0.05, -0.1, 0.02]);
+    let mut exact = Rta::new("multi", model(), 20.0).unwrap();
+    let mut m = model();
+    m.truth = crate::state::Truth::TwoBodyJ2;
+    let mut j2 = Rta::new("multi", m, 20.0).unwrap();
+    exact.evaluate(&s);
+    j2.evaluate(&s);
+    let d = m.truth.mismatch_mps2(m.n, s.r_hill_m.norm(), s.v_hill_mps.norm());
+    assert!(d > 0.0);
+    assert_eq!(exact.rows().len(), j2.rows().len());
+    for (a, b) in exact.rows().iter().zip(j2.rows()) {
+        let want = a.lg.norm() * m.mass_kg * d;
+        assert!((a.lf - b.lf - want).abs() <= 1e-12 * (1.0 + want), "{a:?} vs {b:?}");
+        assert_eq!((a.h, a.lg), (b.h, b.lg));
+    }
+    // Exact CWH truth: no margin at all (the reference comparison holds).
+    assert_eq!(crate::state::Truth::Cwh.mismatch_mps2(m.n, 50.0, 0.1), 0.0);
+}
