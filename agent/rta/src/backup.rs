@@ -176,36 +176,37 @@ fn search(
     const SAMPLES: usize = 512;
     let span = 4.0 * (rho + clearance_m) + s0.abs();
     let grid = |k: usize| -span + 2.0 * span * k as f64 / (SAMPLES - 1) as f64;
-    // Samples that clear the chief, nearest s0 first; the first that also
-    // meets `also` wins. If none clears, the sample that comes closest.
-    let mut feasible: Vec<f64> = Vec::new();
-    let mut widest = (f64::NEG_INFINITY, y0);
-    for k in 0..SAMPLES {
-        let s = grid(k);
-        let c = clearance_of(x0, y0, s);
-        if c >= clearance_m {
-            feasible.push(s);
-        } else if c > widest.0 {
-            widest = (c, s);
+    // Samples that clear the chief, nearest s0 first (walking outward from
+    // s0, equal distances lower sample first); of the 32 nearest, the first
+    // that also meets `also` wins (farther orbits cost more than they are
+    // worth checking every tick). If none clears, the sample that comes
+    // closest (a full scan, in that rare case only).
+    let mut best = None;
+    let mut any_feasible = false;
+    let mut checked = 0;
+    for s in outward(SAMPLES, s0, grid) {
+        if clearance_of(x0, y0, s) >= clearance_m {
+            any_feasible = true;
+            if also(s, PARK_HEADROOM_M) {
+                best = Some(s);
+                break;
+            }
+            checked += 1;
+            if checked == 32 {
+                break;
+            }
         }
     }
-    let any_feasible = !feasible.is_empty();
-    let dist = |a: &f64, b: &f64| (a - s0).abs().total_cmp(&(b - s0).abs());
-    let nearest = feasible.iter().copied().min_by(dist);
-    let mut best = match nearest {
-        Some(s) if also(s, PARK_HEADROOM_M) => Some(s),
-        Some(_) => {
-            // (At most the 32 nearest: farther orbits cost more than they
-            // are worth checking every tick.)
-            feasible.sort_by(dist);
-            feasible
-                .into_iter()
-                .skip(1)
-                .take(31)
-                .find(|&s| also(s, PARK_HEADROOM_M))
+    let mut widest = (f64::NEG_INFINITY, y0);
+    if !any_feasible {
+        for k in 0..SAMPLES {
+            let s = grid(k);
+            let c = clearance_of(x0, y0, s);
+            if c > widest.0 {
+                widest = (c, s);
+            }
         }
-        None => None,
-    };
+    }
     if let Some(b) = best {
         // Bisect toward s0 to the boundary: b meets both conditions, s0 not.
         let (mut lo, mut hi) = (s0, b);
@@ -226,6 +227,33 @@ fn search(
         // Orbits clear the chief but none the neighbours: the caller decides.
         None => None,
     }
+}
+
+/// The grid samples `grid(0..len)` (increasing) in order of distance from
+/// `s0`, equal distances the lower sample first.
+fn outward(len: usize, s0: f64, grid: impl Fn(usize) -> f64) -> impl Iterator<Item = f64> {
+    // First sample above s0 (the grid increases).
+    let split = (0..len).find(|&k| grid(k) > s0).unwrap_or(len);
+    let (mut lo, mut hi) = (split, split);
+    std::iter::from_fn(move || {
+        let below = (lo > 0).then(|| grid(lo - 1));
+        let above = (hi < len).then(|| grid(hi));
+        match (below, above) {
+            (Some(b), Some(a)) if (b - s0).abs() <= (a - s0).abs() => {
+                lo -= 1;
+                Some(b)
+            }
+            (_, Some(a)) => {
+                hi += 1;
+                Some(a)
+            }
+            (Some(b), None) => {
+                lo -= 1;
+                Some(b)
+            }
+            (None, None) => None,
+        }
+    })
 }
 
 /// Neighbours' predicted coasting motion, to keep a parking orbit clear of
