@@ -262,3 +262,65 @@ fn a_rogue_plant_bus_client_is_refused_and_counted() {
     let log = std::fs::read_to_string(dir.join("run/logs/dynamics.log")).unwrap();
     assert!(log.contains("refused (not its own process)"), "{log}");
 }
+
+#[test]
+fn a_fleet_message_on_another_deputys_key_is_dropped_and_counted() {
+    // A radio client publishes, on deputy 1's fleet key, messages claiming
+    // to come from deputy 2 and advertising a cooperating RTA. Deputies 1
+    // and 3 must drop and count every one (deputy 2 ignores its own id).
+    use halo_proto::fleet::{FleetMessage, RtaAdvert};
+    let dir = test_dir("spoof");
+    let sc = scenario(
+        &dir,
+        "[mission]\nmax_time_s = 4000.0\nend_on_coverage = false\n",
+    );
+    let mut p = up("spoof", &dir, &["--scenario", sc.to_str().unwrap()]);
+    let procs = wait_json(&dir.join("run/processes.json"), Duration::from_secs(60));
+    wait_for_log(
+        &dir.join("run/logs/dynamics.log"),
+        "deputy joined deputy=3",
+        Duration::from_secs(60),
+    );
+    let net = NetArgs {
+        mission: procs["mission"].as_str().unwrap().to_string(),
+        plant: procs["plant"].as_str().unwrap().to_string(),
+        radio: procs["radio"].as_str().unwrap().to_string(),
+        lease_ms: 10_000,
+        zenoh_cfg: Vec::new(),
+    };
+    let rt = tokio::runtime::Builder::new_multi_thread()
+        .enable_all()
+        .build()
+        .unwrap();
+    rt.block_on(async {
+        let keys = Keys::new(&net.mission).unwrap();
+        let s = link::open("spoofer", Role::Client, &net.radio, &net, Duration::from_secs(10))
+            .await
+            .unwrap();
+        // Let the deputies' fleet subscriptions reach the spoofer's router.
+        tokio::time::sleep(Duration::from_millis(300)).await;
+        for tick in 0..5 {
+            let m = FleetMessage {
+                from: DeputyId(2),
+                tick,
+                intent: None,
+                seen_points: Vec::new(),
+                rta: Some(RtaAdvert {
+                    set: "multi".into(),
+                    deputy_barrier: true,
+                    fuel_latched: false,
+                    fallback: false,
+                }),
+            };
+            s.put(keys.fleet(DeputyId(1)), encode(&m).unwrap()).await.unwrap();
+        }
+        tokio::time::sleep(Duration::from_millis(200)).await;
+        s.close().await.unwrap();
+    });
+    assert!(p.wait(LONG).success(), "{}", p.output());
+    for id in [1, 3] {
+        let log = std::fs::read_to_string(dir.join(format!("run/logs/agent-{id}.log"))).unwrap();
+        assert!(log.contains("fleet message claims another sender than its key"), "deputy {id}: {log}");
+        assert!(log.contains("spoofed_fleet_messages=5"), "deputy {id}: {log}");
+    }
+}
