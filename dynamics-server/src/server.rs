@@ -372,10 +372,15 @@ pub async fn run(
                         continue;
                     }
                     if let Some(s) = &secret {
-                        let k = plant_keys.entry(cmd.deputy).or_insert_with(|| s.key_for(cmd.deputy));
+                        let k = plant_keys
+                            .entry(cmd.deputy)
+                            .or_insert_with(|| s.key_for(cmd.deputy));
                         if !k.verify(&cmd) {
                             plant_bus.refused_commands += 1;
-                            let n = plant_bus.refused_by_deputy.entry(cmd.deputy.to_string()).or_insert(0);
+                            let n = plant_bus
+                                .refused_by_deputy
+                                .entry(cmd.deputy.to_string())
+                                .or_insert(0);
                             *n += 1;
                             if n.is_power_of_two() {
                                 tracing::warn!(deputy = %cmd.deputy, refused = *n, "actuator command without the deputy's origin tag; refused (not its own process)");

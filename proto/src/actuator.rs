@@ -54,7 +54,12 @@ impl ActuatorCommand {
         let mut b = [0u8; 60];
         b[..4].copy_from_slice(&self.deputy.0.to_le_bytes());
         b[4..12].copy_from_slice(&self.tick.to_le_bytes());
-        for (i, v) in self.thrust_hill_n.iter().chain(&self.torque_body_nm).enumerate() {
+        for (i, v) in self
+            .thrust_hill_n
+            .iter()
+            .chain(&self.torque_body_nm)
+            .enumerate()
+        {
             b[12 + 8 * i..20 + 8 * i].copy_from_slice(&v.to_le_bytes());
         }
         b
@@ -84,7 +89,11 @@ fn parse_hex32(text: &str) -> Result<[u8; 32], KeyParseError> {
     let mut out = [0u8; 32];
     let digits: Vec<u8> = t
         .chars()
-        .map(|c| c.to_digit(16).map(|d| d as u8).ok_or(KeyParseError::NotHex(c)))
+        .map(|c| {
+            c.to_digit(16)
+                .map(|d| d as u8)
+                .ok_or(KeyParseError::NotHex(c))
+        })
         .collect::<Result<_, _>>()?;
     for (o, pair) in out.iter_mut().zip(digits.chunks(2)) {
         *o = pair[0] << 4 | pair[1];

@@ -294,9 +294,15 @@ fn a_fleet_message_on_another_deputys_key_is_dropped_and_counted() {
         .unwrap();
     rt.block_on(async {
         let keys = Keys::new(&net.mission).unwrap();
-        let s = link::open("spoofer", Role::Client, &net.radio, &net, Duration::from_secs(10))
-            .await
-            .unwrap();
+        let s = link::open(
+            "spoofer",
+            Role::Client,
+            &net.radio,
+            &net,
+            Duration::from_secs(10),
+        )
+        .await
+        .unwrap();
         // Let the deputies' fleet subscriptions reach the spoofer's router.
         tokio::time::sleep(Duration::from_millis(300)).await;
         for tick in 0..5 {
@@ -312,7 +318,9 @@ fn a_fleet_message_on_another_deputys_key_is_dropped_and_counted() {
                     fallback: false,
                 }),
             };
-            s.put(keys.fleet(DeputyId(1)), encode(&m).unwrap()).await.unwrap();
+            s.put(keys.fleet(DeputyId(1)), encode(&m).unwrap())
+                .await
+                .unwrap();
         }
         tokio::time::sleep(Duration::from_millis(200)).await;
         s.close().await.unwrap();
@@ -320,7 +328,13 @@ fn a_fleet_message_on_another_deputys_key_is_dropped_and_counted() {
     assert!(p.wait(LONG).success(), "{}", p.output());
     for id in [1, 3] {
         let log = std::fs::read_to_string(dir.join(format!("run/logs/agent-{id}.log"))).unwrap();
-        assert!(log.contains("fleet message claims another sender than its key"), "deputy {id}: {log}");
-        assert!(log.contains("spoofed_fleet_messages=5"), "deputy {id}: {log}");
+        assert!(
+            log.contains("fleet message claims another sender than its key"),
+            "deputy {id}: {log}"
+        );
+        assert!(
+            log.contains("spoofed_fleet_messages=5"),
+            "deputy {id}: {log}"
+        );
     }
 }

@@ -208,7 +208,14 @@ fn late_joining_deputy_is_picked_up() {
     let keys = dir.join("keys");
     let mut k = Proc::spawn(
         "keys",
-        &["keys", "--out", keys.to_str().unwrap(), "--agents", "3", "--json"],
+        &[
+            "keys",
+            "--out",
+            keys.to_str().unwrap(),
+            "--agents",
+            "3",
+            "--json",
+        ],
         None,
         &dir.join("keys.out"),
     );

@@ -181,7 +181,9 @@ impl Controller {
                         let inward = (t_s / BANG_BANG_HALF_PERIOD_S).floor() as u64 % 2 == 0;
                         full(if inward { -obs.r_hill_m } else { obs.r_hill_m })
                     }
-                    AdversarialTarget::HoldFirst => *held.get_or_insert_with(|| full(-obs.r_hill_m)),
+                    AdversarialTarget::HoldFirst => {
+                        *held.get_or_insert_with(|| full(-obs.r_hill_m))
+                    }
                 }
             }
         };

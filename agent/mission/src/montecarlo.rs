@@ -81,7 +81,11 @@ impl Factors {
             seed: u(0),
             agents,
             adversary: AdversarialTarget::ALL[(u(2) % 5) as usize].as_str(),
-            others: if nncs && u(3) % 2 == 0 { "nncs" } else { "baseline" },
+            others: if nncs && u(3) % 2 == 0 {
+                "nncs"
+            } else {
+                "baseline"
+            },
             model: if u(4) % 2 == 0 { "cwh" } else { "j2" },
             noise: u(5) % 2 == 0,
             latency: u(6) % 2 == 0,
@@ -215,7 +219,11 @@ pub fn run_episode(
     let mut m = Mission::new(&sc, |id| {
         let own = if f.protected(id) { &sc } else { &off };
         let kind = f.kind(id);
-        let nets = if kind == ControllerKind::Nncs { nets } else { None };
+        let nets = if kind == ControllerKind::Nncs {
+            nets
+        } else {
+            None
+        };
         let c = Controller::with_nets(kind, own, nets)?;
         FlightSoftware::with_controller(id, c, nets.cloned(), own)
     })?
@@ -229,11 +237,8 @@ pub fn run_episode(
         .filter(|(id, fsw)| f.protected(**id) && fsw.stats.fuel_latched)
         .map(|(id, _)| *id)
         .collect();
-    let before: BTreeMap<u32, Breaches> = m
-        .world()
-        .deputies()
-        .map(|d| (d.id.0, d.breaches))
-        .collect();
+    let before: BTreeMap<u32, Breaches> =
+        m.world().deputies().map(|d| (d.id.0, d.breaches)).collect();
     let mut coast_min_chief_m = f64::INFINITY;
     let mut coast_min_latched = f64::INFINITY;
     let mut coast_min_deputy = f64::INFINITY;
@@ -388,7 +393,8 @@ pub struct Row {
 
 fn row(factor: String, eps: &[&EpisodeResult]) -> Row {
     let min_opt = |it: &mut dyn Iterator<Item = Option<f64>>| {
-        it.flatten().fold(None, |a: Option<f64>, x| Some(a.map_or(x, |a| a.min(x))))
+        it.flatten()
+            .fold(None, |a: Option<f64>, x| Some(a.map_or(x, |a| a.min(x))))
     };
     Row {
         factor,
@@ -474,7 +480,9 @@ mod tests {
             let n = fs.iter().filter(|f| pred(f)).count();
             assert!(n > 40 && n < 360, "{n}");
         }
-        assert!(fs.iter().all(|f| f.axis_failure.is_none_or(|(d, a, _)| d <= f.agents && a < 3)));
+        assert!(fs.iter().all(|f| f
+            .axis_failure
+            .is_none_or(|(d, a, _)| d <= f.agents && a < 3)));
         assert!(Factors::draw(1, 0, false).others == "baseline");
     }
 
@@ -486,12 +494,26 @@ mod tests {
         };
         let cmd = |d| ActuatorCommand::new(DeputyId(d), 3, [1.0, -1.0, 0.5], [0.0; 3]);
         // Deputy 2's −y thruster is dead; +x and +z still fire; deputy 1 untouched.
-        assert_eq!(p.actuator(3, cmd(2)), Fate::Deliver(ActuatorCommand::new(DeputyId(2), 3, [1.0, 0.0, 0.5], [0.0; 3])));
+        assert_eq!(
+            p.actuator(3, cmd(2)),
+            Fate::Deliver(ActuatorCommand::new(
+                DeputyId(2),
+                3,
+                [1.0, 0.0, 0.5],
+                [0.0; 3]
+            ))
+        );
         assert_eq!(p.actuator(3, cmd(1)), Fate::Deliver(cmd(1)));
         let mut up = cmd(2);
         up.thrust_hill_n[1] = 1.0;
         assert_eq!(p.actuator(3, up.clone()), Fate::Deliver(up));
         p.latency = true;
-        assert_eq!(p.actuator(11, cmd(1)), Fate::Delay { ticks: 1, msg: cmd(1) });
+        assert_eq!(
+            p.actuator(11, cmd(1)),
+            Fate::Delay {
+                ticks: 1,
+                msg: cmd(1)
+            }
+        );
     }
 }

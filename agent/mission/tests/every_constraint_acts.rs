@@ -66,7 +66,11 @@ fn scenario(edit: impl FnOnce(&mut Scenario)) -> Scenario {
 }
 
 fn param(sc: &mut Scenario, c: &str, p: &str, v: f64) {
-    sc.rta.params.entry(c.into()).or_default().insert(p.into(), v);
+    sc.rta
+        .params
+        .entry(c.into())
+        .or_default()
+        .insert(p.into(), v);
 }
 
 #[test]
@@ -74,7 +78,10 @@ fn every_constraint_acts_in_a_closed_loop_and_the_switches_release() {
     let mut all: BTreeSet<String> = BTreeSet::new();
     let mut check = |what: &str, a: &Acted, expect: &[&str]| {
         for e in expect {
-            assert!(a.ticks.get(*e).copied().unwrap_or(0) > 0, "{what}: {e} never acted: {a:?}");
+            assert!(
+                a.ticks.get(*e).copied().unwrap_or(0) > 0,
+                "{what}: {e} never acted: {a:?}"
+            );
         }
         all.extend(a.ticks.keys().cloned());
     };
@@ -88,10 +95,23 @@ fn every_constraint_acts_in_a_closed_loop_and_the_switches_release() {
     check(
         "adversary at the chief",
         &a,
-        &["chief_collision", "deputy_collision", "passively_safe", "passively_safe_peer", "speed_limit", "sun_keep_out", "attitude_sun_exclusion", "fuel_limit"],
+        &[
+            "chief_collision",
+            "deputy_collision",
+            "passively_safe",
+            "passively_safe_peer",
+            "speed_limit",
+            "sun_keep_out",
+            "attitude_sun_exclusion",
+            "fuel_limit",
+        ],
     );
     let (a, _) = fly(&adversary(AdversarialTarget::Outward));
-    check("adversary outward", &a, &["keep_in_zone", "velocity_x", "velocity_y", "velocity_z"]);
+    check(
+        "adversary outward",
+        &a,
+        &["keep_in_zone", "velocity_x", "velocity_y", "velocity_z"],
+    );
 
     // A ground-contact window from t = 500 s for 600 s; a battery allowed no
     // lower than 78 % (it starts at 80 %); and the body-rate limit.
@@ -100,22 +120,50 @@ fn every_constraint_acts_in_a_closed_loop_and_the_switches_release() {
         param(sc, "comm_pointing", "window_s", 600.0);
         param(sc, "battery", "min_charge", 0.78);
     }));
-    check("contact window, low battery", &a, &["comm_pointing", "battery", "angular_velocity"]);
-    assert!(a.released.contains("battery"), "the battery switch never released: {a:?}");
-    assert!(a.released.contains("comm_pointing"), "the window never closed: {a:?}");
+    check(
+        "contact window, low battery",
+        &a,
+        &["comm_pointing", "battery", "angular_velocity"],
+    );
+    assert!(
+        a.released.contains("battery"),
+        "the battery switch never released: {a:?}"
+    );
+    assert!(
+        a.released.contains("comm_pointing"),
+        "the window never closed: {a:?}"
+    );
     for d in &agents {
-        assert!(d.min_battery_fraction >= 0.78, "deputy {} ran its battery to {}", d.id, d.min_battery_fraction);
+        assert!(
+            d.min_battery_fraction >= 0.78,
+            "deputy {} ran its battery to {}",
+            d.id,
+            d.min_battery_fraction
+        );
     }
 
     // A hot start: the camera face at 329 K against the 330 K limit.
-    let (a, agents) = fly(&scenario(|sc| sc.thermal_power.initial_temperature_k = 329.0));
+    let (a, agents) = fly(&scenario(|sc| {
+        sc.thermal_power.initial_temperature_k = 329.0
+    }));
     check("hot start", &a, &["temperature"]);
-    assert!(a.released.contains("temperature"), "the temperature switch never released: {a:?}");
+    assert!(
+        a.released.contains("temperature"),
+        "the temperature switch never released: {a:?}"
+    );
     for d in &agents {
-        assert!(d.max_temperature_k <= 330.0, "deputy {} reached {} K", d.id, d.max_temperature_k);
+        assert!(
+            d.max_temperature_k <= 330.0,
+            "deputy {} reached {} K",
+            d.id,
+            d.max_temperature_k
+        );
     }
 
     for c in CONSTRAINT_NAMES.iter().chain(&["fuel_limit"]) {
-        assert!(all.contains(*c), "{c} acted in no closed-loop case: {all:?}");
+        assert!(
+            all.contains(*c),
+            "{c} acted in no closed-loop case: {all:?}"
+        );
     }
 }

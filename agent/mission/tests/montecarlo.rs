@@ -24,7 +24,13 @@ fn a_slice_of_the_monte_carlo_is_safe_on_the_truth_model() {
     };
     let results = run(&base, &plan, nets.as_ref(), &|_| {}).unwrap();
     let fs: Vec<&Factors> = results.iter().map(|e| &e.factors).collect();
-    for a in ["chief", "nearest-deputy", "outward", "bang-bang", "hold-first"] {
+    for a in [
+        "chief",
+        "nearest-deputy",
+        "outward",
+        "bang-bang",
+        "hold-first",
+    ] {
         assert!(fs.iter().any(|f| f.adversary == a), "no {a} adversary");
     }
     assert!(fs.iter().any(|f| f.noise) && fs.iter().any(|f| !f.noise));
@@ -41,7 +47,18 @@ fn a_slice_of_the_monte_carlo_is_safe_on_the_truth_model() {
     assert_eq!(all.coast_latched_collisions, 0, "{all:?}");
     assert!(all.coast_min_chief_latched_m.unwrap() > base.safety.chief_collision_m);
     // Any episode re-flies alone to the same result.
-    let one = run(&base, &Plan { first: 5, episodes: 1, threads: 1, ..plan.clone() }, nets.as_ref(), &|_| {}).unwrap();
+    let one = run(
+        &base,
+        &Plan {
+            first: 5,
+            episodes: 1,
+            threads: 1,
+            ..plan.clone()
+        },
+        nets.as_ref(),
+        &|_| {},
+    )
+    .unwrap();
     assert_eq!(
         serde_json::to_string(&one[0]).unwrap(),
         serde_json::to_string(&results[5]).unwrap()

@@ -2,22 +2,19 @@
 //! where the dynamics server and a deputy find theirs.
 //!
 //! `halo up` needs none of this: it draws a fresh secret per launch and
-//! hands it over in the environment ([`SECRET_ENV`], [`KEY_ENV`]).
+//! hands it over in the environment ([`crate::launch::plant_keys`]).
 
+use crate::launch::plant_keys::fresh_secret;
+pub use crate::launch::plant_keys::{load_key, load_secret};
 use anyhow::Context;
 use clap::Args;
-use halo_proto::actuator::{PlantKey, PlantSecret};
 use halo_proto::DeputyId;
-use std::io::{Read, Write};
+use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
-/// The dynamics server's mission secret, 64 hex digits.
-pub const SECRET_ENV: &str = "HALO_PLANT_SECRET";
-/// One deputy's plant key, 64 hex digits.
-pub const KEY_ENV: &str = "HALO_PLANT_KEY";
-
-const ABOUT: &str = "Write plant-bus credentials for a mission run by hand or over several hosts.\n\n\
+const ABOUT: &str =
+    "Write plant-bus credentials for a mission run by hand or over several hosts.\n\n\
 Only deputy k's own process may command spacecraft k. The dynamics server holds the mission \
 secret (`plant-secret`, give it with `halo dynamics --plant-secret-file`); deputy k holds only \
 its key (`plant-key-<k>`, `halo agent --id k --plant-key-file`), which tags each actuator \
@@ -37,40 +34,6 @@ pub struct KeysArgs {
     /// Print the written paths as JSON.
     #[arg(long)]
     pub json: bool,
-}
-
-/// 32 bytes from the kernel's CSPRNG.
-pub fn fresh_secret() -> anyhow::Result<PlantSecret> {
-    let mut b = [0u8; 32];
-    std::fs::File::open("/dev/urandom")
-        .and_then(|mut f| f.read_exact(&mut b))
-        .context("cannot read /dev/urandom for the plant-bus secret")?;
-    Ok(PlantSecret::from_bytes(b))
-}
-
-fn read_hex(file: Option<&Path>, env: &str) -> anyhow::Result<Option<String>> {
-    let from_env = std::env::var(env).ok().filter(|v| !v.trim().is_empty());
-    match (file, from_env) {
-        (Some(_), Some(_)) => anyhow::bail!("give the plant credential once: both a file and {env} are set"),
-        (Some(f), None) => std::fs::read_to_string(f)
-            .with_context(|| format!("cannot read {}", f.display()))
-            .map(Some),
-        (None, v) => Ok(v),
-    }
-}
-
-/// The server's secret from `--plant-secret-file` or [`SECRET_ENV`].
-pub fn load_secret(file: Option<&Path>) -> anyhow::Result<Option<PlantSecret>> {
-    read_hex(file, SECRET_ENV)?
-        .map(|t| PlantSecret::from_hex(&t).context("bad plant-bus secret"))
-        .transpose()
-}
-
-/// A deputy's key from `--plant-key-file` or [`KEY_ENV`].
-pub fn load_key(file: Option<&Path>) -> anyhow::Result<Option<PlantKey>> {
-    read_hex(file, KEY_ENV)?
-        .map(|t| PlantKey::from_hex(&t).context("bad plant key"))
-        .transpose()
 }
 
 fn write_private(path: &Path, text: &str) -> anyhow::Result<()> {
@@ -104,9 +67,16 @@ pub fn run(args: KeysArgs) -> anyhow::Result<ExitCode> {
             serde_json::json!({ "secret": secret_path, "keys": keys })
         );
     } else {
-        println!("mission secret (dynamics server only): {}", secret_path.display());
+        println!(
+            "mission secret (dynamics server only): {}",
+            secret_path.display()
+        );
         for (k, p) in keys.iter().enumerate() {
-            println!("deputy {} key (its host only):        {}", k + 1, p.display());
+            println!(
+                "deputy {} key (its host only):        {}",
+                k + 1,
+                p.display()
+            );
         }
     }
     Ok(ExitCode::SUCCESS)

@@ -9,7 +9,8 @@ use std::io::Write;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-const ABOUT: &str = "Seeded safety Monte Carlo off the nominal model, judged on the truth model.\n\n\
+const ABOUT: &str =
+    "Seeded safety Monte Carlo off the nominal model, judged on the truth model.\n\n\
 Each episode draws, from --seed and its index only: 2–4 deputies; deputy 1 flying an adversarial \
 primary (at the chief, at the nearest deputy, outward, bang-bang, or its first command held for \
 ever); the others flying the baseline or the learned policy set; CWH or J2 truth; exact or \
@@ -100,8 +101,8 @@ pub fn run(args: MonteCarloArgs) -> anyhow::Result<ExitCode> {
     let hard = std::sync::atomic::AtomicU64::new(0);
     let started = std::time::Instant::now();
     let results = montecarlo::run(&base, &plan, nets.as_ref(), &|e: &EpisodeResult| {
-        let h = hard.fetch_add(e.hard_breaches, std::sync::atomic::Ordering::Relaxed)
-            + e.hard_breaches;
+        let h =
+            hard.fetch_add(e.hard_breaches, std::sync::atomic::Ordering::Relaxed) + e.hard_breaches;
         bar.set_message(format!("hard breaches {h}"));
         bar.inc(1);
     })?;

@@ -21,6 +21,7 @@
 //! the processes' exit states.
 
 pub mod children;
+pub mod plant_keys;
 
 use anyhow::Context;
 use children::{free_port, wait_listening, Child, Outcome};
@@ -184,13 +185,13 @@ pub async fn launch_mission(l: &Launch) -> anyhow::Result<Summary> {
     // key (environment, never the command line or the run folder).
     let secret = match &l.plant_secret {
         Some(s) => s.clone(),
-        None => crate::cmd::keys::fresh_secret()?,
+        None => plant_keys::fresh_secret()?,
     };
     let mut dynamics = Child::spawn(
         "dynamics",
         None,
         &dyn_args,
-        &[(crate::cmd::keys::SECRET_ENV, secret.to_hex())],
+        &[(plant_keys::SECRET_ENV, secret.to_hex())],
         &logs.join("dynamics.log"),
     )?;
     wait_listening(&mut dynamics, plant_port, Duration::from_secs(20)).await?;
@@ -212,7 +213,7 @@ pub async fn launch_mission(l: &Launch) -> anyhow::Result<Summary> {
             Some(i),
             &a,
             &[(
-                crate::cmd::keys::KEY_ENV,
+                plant_keys::KEY_ENV,
                 secret.key_for(halo_proto::DeputyId(i)).to_hex(),
             )],
             &logs.join(format!("agent-{i}.log")),

@@ -255,10 +255,8 @@ mod tests {
                     let om_dot = (w_at(1.0) - w_at(-1.0)) / 2.0;
                     let da = f0.r_eci_to_hill
                         * (gravity(&dep.r_eci_m, j2) - gravity(&chief.r_eci_m, j2));
-                    let a_true = da
-                        - 2.0 * om.cross(&w)
-                        - om_dot.cross(&p)
-                        - om.cross(&om.cross(&p));
+                    let a_true =
+                        da - 2.0 * om.cross(&w) - om_dot.cross(&p) - om.cross(&om.cross(&p));
                     let a_cwh = Vector3::new(
                         3.0 * n * n * p[0] + 2.0 * n * w[1],
                         -2.0 * n * w[0],
@@ -266,12 +264,19 @@ mod tests {
                     );
                     let err = (a_true - a_cwh).norm();
                     let bound = cwh_mismatch_mps2(n, rho, v, j2);
-                    assert!(err <= bound, "j2 {j2}: |Δa| {err:e} > bound {bound:e} at ρ {rho}, v {v}");
+                    assert!(
+                        err <= bound,
+                        "j2 {j2}: |Δa| {err:e} > bound {bound:e} at ρ {rho}, v {v}"
+                    );
                     worst = worst.max(err / bound);
                 }
             }
             // Not vacuous: the bound is within two orders of the worst case.
-            assert!(worst > 0.01, "j2 {j2}: the bound is {:.0}× the worst case", 1.0 / worst);
+            assert!(
+                worst > 0.01,
+                "j2 {j2}: the bound is {:.0}× the worst case",
+                1.0 / worst
+            );
             eprintln!("j2 {j2}: worst |Δa| / bound = {worst:.3}");
         }
     }

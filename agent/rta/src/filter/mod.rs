@@ -405,7 +405,8 @@ impl Rta {
         // about a neighbour covers its mismatch too (relative motion).
         let m = &self.model;
         if m.truth != crate::state::Truth::Cwh {
-            let d = |r: &Vector3<f64>, v: &Vector3<f64>| m.truth.mismatch_mps2(m.n, r.norm(), v.norm());
+            let d =
+                |r: &Vector3<f64>, v: &Vector3<f64>| m.truth.mismatch_mps2(m.n, r.norm(), v.norm());
             let own = d(&s.r_hill_m, &s.v_hill_mps);
             for row in rows.iter_mut() {
                 let peer = row

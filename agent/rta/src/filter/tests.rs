@@ -190,7 +190,10 @@ fn commands_still_on_their_way_are_not_spent_twice() {
         let d = rta.filter(&s, &Vector3::new(1.0, 1.0, 1.0)).clone();
         total += Vector3::from(d.u_act).abs().sum() / m.mass_kg * m.dt_s;
     }
-    assert!(total <= 0.1 + 1e-9, "{total} m/s commanded against 0.1 left");
+    assert!(
+        total <= 0.1 + 1e-9,
+        "{total} m/s commanded against 0.1 left"
+    );
     assert!(total > 0.05, "the budget left is still usable: {total}");
 }
 
@@ -280,12 +283,17 @@ fn a_j2_truth_tightens_every_thrust_row_by_its_mismatch_bound() {
     let mut j2 = Rta::new("multi", m, 20.0).unwrap();
     exact.evaluate(&s);
     j2.evaluate(&s);
-    let d = m.truth.mismatch_mps2(m.n, s.r_hill_m.norm(), s.v_hill_mps.norm());
+    let d = m
+        .truth
+        .mismatch_mps2(m.n, s.r_hill_m.norm(), s.v_hill_mps.norm());
     assert!(d > 0.0);
     assert_eq!(exact.rows().len(), j2.rows().len());
     for (a, b) in exact.rows().iter().zip(j2.rows()) {
         let want = a.lg.norm() * m.mass_kg * d;
-        assert!((a.lf - b.lf - want).abs() <= 1e-12 * (1.0 + want), "{a:?} vs {b:?}");
+        assert!(
+            (a.lf - b.lf - want).abs() <= 1e-12 * (1.0 + want),
+            "{a:?} vs {b:?}"
+        );
         assert_eq!((a.h, a.lg), (b.h, b.lg));
     }
     // Exact CWH truth: no margin at all (the reference comparison holds).
