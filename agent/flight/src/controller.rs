@@ -178,7 +178,7 @@ impl Controller {
                     AdversarialTarget::Outward => full(obs.r_hill_m),
                     AdversarialTarget::BangBang => {
                         let t_s = obs.tick as f64 * obs.dt_s;
-                        let inward = (t_s / BANG_BANG_HALF_PERIOD_S).floor() as u64 % 2 == 0;
+                        let inward = ((t_s / BANG_BANG_HALF_PERIOD_S).floor() as u64).is_multiple_of(2);
                         full(if inward { -obs.r_hill_m } else { obs.r_hill_m })
                     }
                     AdversarialTarget::HoldFirst => {
