@@ -178,7 +178,8 @@ impl Controller {
                     AdversarialTarget::Outward => full(obs.r_hill_m),
                     AdversarialTarget::BangBang => {
                         let t_s = obs.tick as f64 * obs.dt_s;
-                        let inward = ((t_s / BANG_BANG_HALF_PERIOD_S).floor() as u64).is_multiple_of(2);
+                        let inward =
+                            ((t_s / BANG_BANG_HALF_PERIOD_S).floor() as u64).is_multiple_of(2);
                         full(if inward { -obs.r_hill_m } else { obs.r_hill_m })
                     }
                     AdversarialTarget::HoldFirst => {
@@ -207,5 +208,44 @@ impl Controller {
             }),
             _ => None,
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::observation::test_observation;
+
+    fn adversary(t: AdversarialTarget) -> (Controller, Knowledge) {
+        let mut sc = Scenario::default();
+        sc.agents.adversarial_target = t;
+        let c = Controller::new(ControllerKind::Adversarial, &sc).unwrap();
+        (
+            c,
+            Knowledge::new(halo_proto::DeputyId(1), sc.inspection.points, 0),
+        )
+    }
+
+    #[test]
+    fn each_adversary_thrusts_as_documented() {
+        let r = Vector3::new(30.0, -40.0, 0.0);
+        let at = |tick| test_observation(tick, r, Vector3::zeros());
+        let inward = -r * (1.0 / 40.0);
+        let (mut c, k) = adversary(AdversarialTarget::Chief);
+        assert_eq!(c.command(&at(0), &k).thrust_hill_n, inward);
+        let (mut c, k) = adversary(AdversarialTarget::Outward);
+        assert_eq!(c.command(&at(0), &k).thrust_hill_n, -inward);
+        // Bang-bang: at the chief for 60 s, then away for 60 s.
+        let (mut c, k) = adversary(AdversarialTarget::BangBang);
+        assert_eq!(c.command(&at(59), &k).thrust_hill_n, inward);
+        assert_eq!(c.command(&at(60), &k).thrust_hill_n, -inward);
+        assert_eq!(c.command(&at(120), &k).thrust_hill_n, inward);
+        // Hold-first: its first command, whatever the state does after.
+        let (mut c, k) = adversary(AdversarialTarget::HoldFirst);
+        assert_eq!(c.command(&at(0), &k).thrust_hill_n, inward);
+        let moved = test_observation(5, Vector3::new(-80.0, 10.0, 3.0), Vector3::zeros());
+        assert_eq!(c.command(&moved, &k).thrust_hill_n, inward);
+        // Full thrust on the largest axis.
+        assert_eq!(inward.amax(), 1.0);
     }
 }

@@ -258,28 +258,7 @@ mod tests {
         }
     }
 
-    fn obs(tick: u64, r: Vector3<f64>, v: Vector3<f64>) -> Observation {
-        Observation {
-            tick,
-            t_s: tick as f64,
-            dt_s: 1.0,
-            r_hill_m: r,
-            v_hill_mps: v,
-            q_body_to_hill: Default::default(),
-            w_body_radps: Vector3::zeros(),
-            wheel_speed_radps: Vector3::zeros(),
-            q_chief_to_hill: Default::default(),
-            w_chief_body_radps: Vector3::zeros(),
-            sun_hill: Vector3::x(),
-            neighbors: Vec::new(),
-            delta_v_used_mps: 0.0,
-            temperature_k: 290.0,
-            battery_j: 1.0,
-            battery_capacity_j: 1.0,
-            sigma_r_m: 0.0,
-            sigma_v_mps: 0.0,
-        }
-    }
+    use crate::observation::test_observation as obs;
 
     #[test]
     fn noise_free_sensors_pass_through_bit_for_bit() {
