@@ -33,7 +33,7 @@ use halo_world::scenario::{AdversarialTarget, Scenario, TranslationModel};
 use halo_world::world::Breaches;
 use std::collections::BTreeMap;
 
-/// The scenario's documented "realistic" sensor noise (1σ): position, m.
+/// halo's documented "realistic" sensor noise (1σ, `scenarios/realistic-sensors.toml`): position, m.
 pub const REALISTIC_POSITION_SIGMA_M: f64 = 1.0;
 /// … and velocity, m/s (own state and sensed neighbours alike).
 pub const REALISTIC_VELOCITY_SIGMA_MPS: f64 = 0.02;

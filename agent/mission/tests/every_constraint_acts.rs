@@ -65,12 +65,12 @@ fn scenario(edit: impl FnOnce(&mut Scenario)) -> Scenario {
     sc
 }
 
-fn param(sc: &mut Scenario, c: &str, p: &str, v: f64) {
-    sc.rta
-        .params
-        .entry(c.into())
-        .or_default()
-        .insert(p.into(), v);
+/// A scenario shipped in `scenarios/` (what a user runs is what is tested).
+fn shipped(name: &str) -> Scenario {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../scenarios")
+        .join(name);
+    Scenario::load(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
 }
 
 #[test]
@@ -115,11 +115,7 @@ fn every_constraint_acts_in_a_closed_loop_and_the_switches_release() {
 
     // A ground-contact window from t = 500 s for 600 s; a battery allowed no
     // lower than 78 % (it starts at 80 %); and the body-rate limit.
-    let (a, agents) = fly(&scenario(|sc| {
-        param(sc, "comm_pointing", "first_window_s", 500.0);
-        param(sc, "comm_pointing", "window_s", 600.0);
-        param(sc, "battery", "min_charge", 0.78);
-    }));
+    let (a, agents) = fly(&shipped("contact-and-low-battery.toml"));
     check(
         "contact window, low battery",
         &a,
@@ -143,9 +139,7 @@ fn every_constraint_acts_in_a_closed_loop_and_the_switches_release() {
     }
 
     // A hot start: the camera face at 329 K against the 330 K limit.
-    let (a, agents) = fly(&scenario(|sc| {
-        sc.thermal_power.initial_temperature_k = 329.0
-    }));
+    let (a, agents) = fly(&shipped("hot-camera.toml"));
     check("hot start", &a, &["temperature"]);
     assert!(
         a.released.contains("temperature"),
