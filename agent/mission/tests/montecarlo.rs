@@ -8,6 +8,20 @@ use halo_proto::ControllerKind;
 use halo_world::Scenario;
 
 #[test]
+fn the_realistic_noise_is_the_shipped_scenarios() {
+    use halo_mission::montecarlo::{REALISTIC_POSITION_SIGMA_M, REALISTIC_VELOCITY_SIGMA_MPS};
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../scenarios/realistic-sensors.toml");
+    let s = Scenario::load(&path).unwrap().sensors;
+    let (r, v) = (REALISTIC_POSITION_SIGMA_M, REALISTIC_VELOCITY_SIGMA_MPS);
+    assert_eq!((s.position_sigma_m, s.neighbor_position_sigma_m), (r, r));
+    assert_eq!(
+        (s.velocity_sigma_mps, s.neighbor_velocity_sigma_mps),
+        (v, v)
+    );
+}
+
+#[test]
 fn a_slice_of_the_monte_carlo_is_safe_on_the_truth_model() {
     let base = Scenario::default();
     let nets = load_nets(ControllerKind::Nncs, &base).expect("the shipped policy set");
