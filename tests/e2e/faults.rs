@@ -1,7 +1,7 @@
 //! Interrupts, garbage on the wire, and the realtime clock.
 
 use crate::harness::*;
-use halo_link::{self as link, NetArgs, Role};
+use halo_link::{self as link, Role};
 use halo_proto::actuator::ActuatorCommand;
 use halo_proto::sensors::Sensors;
 use halo_proto::{decode, encode, DeputyId, Keys};
@@ -48,17 +48,8 @@ fn malformed_messages_are_counted_and_never_fatal() {
         "deputy joined deputy=3",
         Duration::from_secs(60),
     );
-    let net = NetArgs {
-        mission: procs["mission"].as_str().unwrap().to_string(),
-        plant: procs["plant"].as_str().unwrap().to_string(),
-        radio: procs["radio"].as_str().unwrap().to_string(),
-        lease_ms: 10_000,
-        zenoh_cfg: Vec::new(),
-    };
-    let rt = tokio::runtime::Builder::new_multi_thread()
-        .enable_all()
-        .build()
-        .unwrap();
+    let net = net_of(&procs);
+    let rt = runtime();
     rt.block_on(async {
         let keys = Keys::new(&net.mission).unwrap();
         let s = link::open(
@@ -205,17 +196,8 @@ fn a_rogue_plant_bus_client_is_refused_and_counted() {
         let mut sent = 0u64;
         if rogue {
             let procs = wait_json(&dir.join("run/processes.json"), Duration::from_secs(60));
-            let net = NetArgs {
-                mission: procs["mission"].as_str().unwrap().to_string(),
-                plant: procs["plant"].as_str().unwrap().to_string(),
-                radio: procs["radio"].as_str().unwrap().to_string(),
-                lease_ms: 10_000,
-                zenoh_cfg: Vec::new(),
-            };
-            let rt = tokio::runtime::Builder::new_multi_thread()
-                .enable_all()
-                .build()
-                .unwrap();
+            let net = net_of(&procs);
+            let rt = runtime();
             sent = rt.block_on(async {
                 let keys = Keys::new(&net.mission).unwrap();
                 let s = link::open("rogue", Role::Client, &net.plant, &net, Duration::from_secs(10))
@@ -281,17 +263,8 @@ fn a_fleet_message_on_another_deputys_key_is_dropped_and_counted() {
         "deputy joined deputy=3",
         Duration::from_secs(60),
     );
-    let net = NetArgs {
-        mission: procs["mission"].as_str().unwrap().to_string(),
-        plant: procs["plant"].as_str().unwrap().to_string(),
-        radio: procs["radio"].as_str().unwrap().to_string(),
-        lease_ms: 10_000,
-        zenoh_cfg: Vec::new(),
-    };
-    let rt = tokio::runtime::Builder::new_multi_thread()
-        .enable_all()
-        .build()
-        .unwrap();
+    let net = net_of(&procs);
+    let rt = runtime();
     rt.block_on(async {
         let keys = Keys::new(&net.mission).unwrap();
         let s = link::open(

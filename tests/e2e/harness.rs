@@ -190,3 +190,28 @@ pub fn up(name: &str, dir: &Path, extra: &[&str]) -> Proc {
 
 /// Generous bound for a whole debug-build mission on a loaded 2-core machine.
 pub const LONG: Duration = Duration::from_secs(240);
+
+/// The connection flags of a running `halo up`, from its processes.json.
+pub fn net_of(procs: &Value) -> halo_link::NetArgs {
+    let field = |k: &str| {
+        procs[k]
+            .as_str()
+            .unwrap_or_else(|| panic!("processes.json has no {k}: {procs}"))
+            .to_string()
+    };
+    halo_link::NetArgs {
+        mission: field("mission"),
+        plant: field("plant"),
+        radio: field("radio"),
+        lease_ms: 10_000,
+        zenoh_cfg: Vec::new(),
+    }
+}
+
+/// A tokio runtime for a test's own zenoh client.
+pub fn runtime() -> tokio::runtime::Runtime {
+    tokio::runtime::Builder::new_multi_thread()
+        .enable_all()
+        .build()
+        .expect("tokio runtime")
+}
