@@ -234,8 +234,11 @@ fn a_rogue_plant_bus_client_is_refused_and_counted() {
     assert!(sent >= 100, "the rogue raced only {sent} ticks");
     let bus = &attacked["plant_bus"];
     assert_eq!(bus["authenticated"], true, "{bus}");
-    assert_eq!(bus["refused_commands"], sent, "{bus}");
-    assert_eq!(bus["refused_by_deputy"]["1"], sent, "{bus}");
+    // Every command that reached the server was refused; only the answer
+    // to the last tick can arrive after the server has stopped listening.
+    let refused = bus["refused_commands"].as_u64().unwrap();
+    assert!(refused <= sent && refused + 1 >= sent, "sent {sent}: {bus}");
+    assert_eq!(bus["refused_by_deputy"]["1"], refused, "{bus}");
     assert_eq!(clean["plant_bus"]["refused_commands"], 0);
     let (a, c) = (agent(&attacked, 1), agent(&clean, 1));
     assert_eq!(a["commands_received"], 3000, "{a}");
