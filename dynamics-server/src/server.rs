@@ -371,6 +371,13 @@ pub async fn run(
                         tracing::warn!(key, deputy = %cmd.deputy, "actuator command on another deputy's key; dropped");
                         continue;
                     }
+                    // A command for no spacecraft of this world is stale
+                    // (counted, no per-id state: a flood of made-up ids
+                    // cannot grow the server's maps).
+                    if lock.world.deputy(cmd.deputy).is_none() {
+                        stale += 1;
+                        continue;
+                    }
                     if let Some(s) = &secret {
                         let k = plant_keys
                             .entry(cmd.deputy)
