@@ -66,6 +66,10 @@ impl Child {
             .stderr(err)
             .kill_on_drop(true)
             .process_group(0);
+        // Plant credentials go only where `env` puts them: never inherit the
+        // launcher's own (a deputy must not hold the mission secret).
+        cmd.env_remove(super::plant_keys::SECRET_ENV)
+            .env_remove(super::plant_keys::KEY_ENV);
         for (k, v) in env {
             cmd.env(k, v);
         }
