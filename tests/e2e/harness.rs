@@ -215,3 +215,28 @@ pub fn runtime() -> tokio::runtime::Runtime {
         .build()
         .expect("tokio runtime")
 }
+
+/// Run `halo ARGS` to completion (60 s at most): success and output.
+pub fn run(dir: &std::path::Path, name: &str, args: &[&str]) -> (bool, String) {
+    let mut p = Proc::spawn(name, args, None, &dir.join(format!("{name}.out")));
+    let ok = p.wait(Duration::from_secs(60)).success();
+    (ok, p.output())
+}
+
+/// Run `halo ARGS`: it must fail, say `expect`, and not panic.
+pub fn refused(dir: &std::path::Path, name: &str, args: &[&str], expect: &str) {
+    let (ok, out) = run(dir, name, args);
+    assert!(!ok, "{name}: succeeded\n{out}");
+    assert!(out.contains(expect), "{name}: no {expect:?} in\n{out}");
+    assert!(!out.contains("panicked"), "{name}: {out}");
+}
+
+/// The last line of `out` that is a JSON object.
+pub fn last_json(out: &str) -> serde_json::Value {
+    let line = out
+        .lines()
+        .rev()
+        .find(|l| l.starts_with('{'))
+        .unwrap_or_else(|| panic!("no JSON line in {out}"));
+    serde_json::from_str(line).unwrap_or_else(|e| panic!("{e}: {line}"))
+}

@@ -9,3 +9,4 @@ mod faults;
 mod harness;
 mod mission;
 mod operator;
+mod safety;
