@@ -213,6 +213,12 @@ fn a_rogue_plant_bus_client_is_refused_and_counted() {
                         m = tokio::time::timeout(Duration::from_secs(60), sensors.recv_async()) => {
                             let Ok(Ok(m)) = m else { break };
                             let Ok(m) = decode::<Sensors>(&m.payload().to_bytes()) else { continue };
+                            // Race all but the last 100 ticks, so that every
+                            // forged command reaches the server while it still
+                            // listens, however late the rogue runs.
+                            if m.tick >= 2900 {
+                                continue;
+                            }
                             let mut c = ActuatorCommand::new(d1, m.tick, [1.0, -1.0, 1.0], [0.0; 3]);
                             if m.tick % 2 == 1 {
                                 c.tag = [0x5a; 32];
@@ -234,11 +240,8 @@ fn a_rogue_plant_bus_client_is_refused_and_counted() {
     assert!(sent >= 100, "the rogue raced only {sent} ticks");
     let bus = &attacked["plant_bus"];
     assert_eq!(bus["authenticated"], true, "{bus}");
-    // Every command that reached the server was refused; only the answer
-    // to the last tick can arrive after the server has stopped listening.
-    let refused = bus["refused_commands"].as_u64().unwrap();
-    assert!(refused <= sent && refused + 1 >= sent, "sent {sent}: {bus}");
-    assert_eq!(bus["refused_by_deputy"]["1"], refused, "{bus}");
+    assert_eq!(bus["refused_commands"], sent, "{bus}");
+    assert_eq!(bus["refused_by_deputy"]["1"], sent, "{bus}");
     assert_eq!(clean["plant_bus"]["refused_commands"], 0);
     let (a, c) = (agent(&attacked, 1), agent(&clean, 1));
     assert_eq!(a["commands_received"], 3000, "{a}");
