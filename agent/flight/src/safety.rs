@@ -20,6 +20,7 @@ pub fn rta_model(sc: &Scenario) -> Model {
         mass_kg: sc.deputy.mass_kg,
         u_max_n: sc.deputy.thrust_max_n,
         dt_s: sc.mission.dt_s,
+        thrust_latency_ticks: sc.deputy.thrust_latency_ticks,
         inertia_kgm2: nalgebra::Vector3::from(sc.deputy.inertia_kgm2),
         torque_max_nm: sc.deputy.torque_max_nm,
         wheel_inertia_kgm2: sc.deputy.wheel_inertia_kgm2,

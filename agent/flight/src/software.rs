@@ -56,8 +56,10 @@ pub struct FlightSoftware {
     cooperation_window_ticks: u64,
     /// Kalman filters on the own and neighbour states (identity with exact sensors).
     pub navigation: Navigation,
-    /// Thrust commanded for the last tick (the navigation filter's input).
-    last_thrust_hill_n: nalgebra::Vector3<f64>,
+    /// Thrust commanded for the last `deputy.thrust_latency_ticks` + 1
+    /// ticks, oldest first: the oldest is what the thrusters produced over
+    /// the last tick (the navigation filter's input).
+    thrust_sent_hill_n: std::collections::VecDeque<nalgebra::Vector3<f64>>,
 }
 
 /// Result of one control step.
@@ -163,7 +165,7 @@ impl FlightSoftware {
                 sc.deputy.mass_kg,
                 &sc.sensors,
             ),
-            last_thrust_hill_n: nalgebra::Vector3::zeros(),
+            thrust_sent_hill_n: std::collections::VecDeque::new(),
         })
     }
 
@@ -175,7 +177,13 @@ impl FlightSoftware {
     pub fn step(&mut self, msg: &Sensors) -> Result<StepOutput, ObservationError> {
         let mut obs = Observation::try_from(msg)?;
         // Act on estimates, not on raw measurements.
-        self.navigation.estimate(&mut obs, &self.last_thrust_hill_n);
+        let applied =
+            if self.thrust_sent_hill_n.len() > self.sc.deputy.thrust_latency_ticks as usize {
+                self.thrust_sent_hill_n.pop_front().unwrap_or_default()
+            } else {
+                nalgebra::Vector3::zeros()
+            };
+        self.navigation.estimate(&mut obs, &applied);
         self.knowledge.advance(obs.tick);
         if let Err(e) = self.knowledge.apply_own(&msg.new_points) {
             tracing::warn!(deputy = %self.id, error = %e, "camera report ignored");
@@ -282,7 +290,7 @@ impl FlightSoftware {
             }
             self.last_decision = Some(d);
         }
-        self.last_thrust_hill_n = thrust;
+        self.thrust_sent_hill_n.push_back(thrust);
         Ok(StepOutput {
             command: ActuatorCommand::new(self.id, obs.tick, thrust.into(), torque.into()),
             observation: obs,

@@ -114,6 +114,9 @@ impl Factors {
         } else {
             TranslationModel::Cwh
         };
+        if self.latency {
+            sc.deputy.thrust_latency_ticks = 1;
+        }
         if self.noise {
             let s = &mut sc.sensors;
             s.position_sigma_m = REALISTIC_POSITION_SIGMA_M;
@@ -137,9 +140,9 @@ impl Factors {
     }
 }
 
-/// The episode's actuator faults: latency and a failed thruster direction.
+/// The episode's actuator fault: a failed thruster direction (the thrust
+/// latency is the scenario's, `deputy.thrust_latency_ticks`).
 struct Plant {
-    latency: bool,
     axis_failure: Option<(u32, usize, i8)>,
 }
 
@@ -150,11 +153,7 @@ impl Hook for Plant {
                 cmd.thrust_hill_n[axis] = 0.0;
             }
         }
-        if self.latency {
-            Fate::Delay { ticks: 1, msg: cmd }
-        } else {
-            Fate::Deliver(cmd)
-        }
+        Fate::Deliver(cmd)
     }
 }
 
@@ -213,7 +212,6 @@ pub fn run_episode(
     off.rta.set = "off".to_string();
     let budget = sc.rta.fuel_budget_mps;
     let hook = Plant {
-        latency: f.latency,
         axis_failure: f.axis_failure,
     };
     let mut m = Mission::new(&sc, |id| {
@@ -487,9 +485,8 @@ mod tests {
     }
 
     #[test]
-    fn the_plant_hook_fails_one_direction_delays_and_cuts() {
+    fn the_plant_hook_fails_one_direction() {
         let mut p = Plant {
-            latency: false,
             axis_failure: Some((2, 1, -1)),
         };
         let cmd = |d| ActuatorCommand::new(DeputyId(d), 3, [1.0, -1.0, 0.5], [0.0; 3]);
@@ -507,13 +504,15 @@ mod tests {
         let mut up = cmd(2);
         up.thrust_hill_n[1] = 1.0;
         assert_eq!(p.actuator(3, up.clone()), Fate::Deliver(up));
-        p.latency = true;
-        assert_eq!(
-            p.actuator(11, cmd(1)),
-            Fate::Delay {
-                ticks: 1,
-                msg: cmd(1)
-            }
-        );
+    }
+
+    #[test]
+    fn latency_is_the_scenario_s_so_the_rta_knows_it() {
+        let base = Scenario::default();
+        let mut f = Factors::draw(1, 0, false);
+        f.latency = false;
+        assert_eq!(f.scenario(&base, 10.0).deputy.thrust_latency_ticks, 0);
+        f.latency = true;
+        assert_eq!(f.scenario(&base, 10.0).deputy.thrust_latency_ticks, 1);
     }
 }

@@ -8,7 +8,10 @@
 //!   at least a clearance ([`parking_velocity`] picks it), after which the
 //!   deputy coasts on that ellipse at no cost: the passively safe parking
 //!   orbit the fuel limit latches onto. Within a deadband it coasts: it
-//!   does not chase measurement noise.
+//!   does not chase measurement noise. [`park_among`] checks the whole 3-D
+//!   coast over one orbit against the chief and the neighbours' coasting
+//!   motion, and when no orbit through the current point clears even the
+//!   chief, takes the one that comes least short of the clearances.
 
 use crate::attitude::PointingLaw;
 use crate::barrier::AttitudeBackup;
@@ -308,19 +311,25 @@ impl PeerDrift {
         clear_m: f64,
     ) -> Self {
         let own0 = nalgebra::Vector6::new(r[0], r[1], r[2], 0.0, -2.0 * n * r[0], v[2]);
+        let b: Vec<Vector3<f64>> = t.rows.iter().map(|m| m.column(3) * (n / 2.0)).collect();
+        let step = |v: &[Vector3<f64>]| {
+            v.windows(2)
+                .map(|w| (w[1] - w[0]).norm())
+                .fold(0.0, f64::max)
+        };
+        let gb = step(&b);
         let pairs = peers
             .iter()
             .map(|(rp, vp)| {
                 let rel0 = own0 - halo_physics::cwh::state6(rp, vp);
                 let a: Vec<Vector3<f64>> = t.rows.iter().map(|m| m * rel0).collect();
-                let b: Vec<Vector3<f64>> = t.rows.iter().map(|m| m.column(3) * (n / 2.0)).collect();
-                let step = |v: &[Vector3<f64>]| {
-                    v.windows(2)
-                        .map(|w| (w[1] - w[0]).norm())
-                        .fold(0.0, f64::max)
-                };
-                let (ga, gb) = (step(&a), step(&b));
-                PairDrift { a, b, ga, gb }
+                let ga = step(&a);
+                PairDrift {
+                    a,
+                    b: b.clone(),
+                    ga,
+                    gb,
+                }
             })
             .collect();
         Self { pairs, clear_m }
@@ -341,6 +350,156 @@ impl PeerDrift {
                 .zip(b)
                 .all(|(ak, bk)| (ak + bk * s).norm_squared() >= need2)
         })
+    }
+
+    /// The worst shortfall of the orbit with centre offset `s` over the next
+    /// orbit: min over neighbours and samples of distance − (clearance + half
+    /// the move between samples), m (negative: it comes that much too close;
+    /// +∞ with no neighbour).
+    pub fn margin(&self, s: f64) -> f64 {
+        self.margin_strided(s, 1)
+    }
+
+    /// [`Self::margin`] from every `stride`-th sample only (a cheaper
+    /// ranking for a coarse search; not a check).
+    fn coarse_margin(&self, s: f64) -> f64 {
+        self.margin_strided(s, COARSE_STRIDE)
+    }
+
+    fn margin_strided(&self, s: f64, stride: usize) -> f64 {
+        self.pairs
+            .iter()
+            .map(|PairDrift { a, b, ga, gb }| {
+                let need = self.clear_m + 0.5 * (ga + gb * s.abs());
+                let d2 = a
+                    .iter()
+                    .zip(b)
+                    .step_by(stride)
+                    .map(|(ak, bk)| (ak + bk * s).norm_squared())
+                    .fold(f64::INFINITY, f64::min);
+                d2.sqrt() - need
+            })
+            .fold(f64::INFINITY, f64::min)
+    }
+}
+
+/// The coarse search of [`widest_orbit`] ranks orbits on every 8th sample
+/// of the one-orbit coast (382 s apart); the pattern search from the best
+/// of them, and the final choice, use every sample.
+const COARSE_STRIDE: usize = 8;
+
+/// A parked deputy keeps its current orbit unless another comes this much
+/// (m) less short of the clearances (halo design: no chatter between near-equal orbits).
+pub const WIDEST_HYSTERESIS_M: f64 = 1.0;
+
+/// The closed natural-motion orbit through the current point that comes
+/// least short of the clearances (chief `clearance_m`, neighbours'
+/// coasting motion `peer_clear_m`) over one orbit, in 3-D: max over the
+/// centre offset s and ż of min(chief margin, neighbour margin). When the
+/// deputy is itself inside the chief's clearance no orbit through it can
+/// clear; this one keeps the most (out of plane, the cross-track motion
+/// is phased against the radial one: the e/i-vector separation of
+/// D'Amico & Montenbruck 2006, found by search rather than by formula).
+fn widest_orbit(
+    s: &RtaState,
+    m: &Model,
+    table: &DriftTable,
+    clearance_m: f64,
+    peers: &[(Vector3<f64>, Vector3<f64>)],
+    peer_clear_m: f64,
+) -> Vector3<f64> {
+    let chief = [(Vector3::zeros(), Vector3::zeros())];
+    let (r, n) = (&s.r_hill_m, m.n);
+    // (chief margin, neighbour margin) of the orbit (ż, s).
+    let margins = |vz: f64, sc: f64| {
+        let v = Vector3::new(0.0, 0.0, vz);
+        let c = PeerDrift::new(table, r, &v, n, &chief, clearance_m);
+        let p = PeerDrift::new(table, r, &v, n, peers, peer_clear_m);
+        (c.margin(sc), p.margin(sc))
+    };
+    let at = |vz: f64, sc: f64| Vector3::new(n * sc / 2.0, -2.0 * n * r[0], vz);
+    let s0 = 2.0 * s.v_hill_mps[0] / n;
+    let vz0 = s.v_hill_mps[2];
+    if !s0.is_finite() || !vz0.is_finite() {
+        return at(0.0, r[1]);
+    }
+    // Grid: ż up to 2n·|r| either way (cross-track amplitudes up to about
+    // twice the distance), centre offsets up to 4× the distance plus the
+    // clearance either way.
+    let rho = r.norm();
+    let (vz_span, s_span) = (2.0 * n * rho, 4.0 * (rho + clearance_m) + s0.abs());
+    // (7 ż values, odd so ż = 0 is one; 25 offsets.)
+    const VZ: usize = 7;
+    const SS: usize = 25;
+    let mut grid = Vec::with_capacity(VZ * SS + 1);
+    grid.push((vz0, s0, margins(vz0, s0)));
+    for i in 0..VZ {
+        let vz = -vz_span + 2.0 * vz_span * i as f64 / (VZ - 1) as f64;
+        // One prediction per ż, evaluated at every centre offset.
+        let v = Vector3::new(0.0, 0.0, vz);
+        let c = PeerDrift::new(table, r, &v, n, &chief, clearance_m);
+        let p = PeerDrift::new(table, r, &v, n, peers, peer_clear_m);
+        for k in 0..SS {
+            let sc = -s_span + 2.0 * s_span * k as f64 / (SS - 1) as f64;
+            grid.push((vz, sc, (c.coarse_margin(sc), p.coarse_margin(sc))));
+        }
+    }
+    // The chief first: only orbits within the hysteresis of the best chief
+    // margin (or clearing the chief, if some do) compete on the worse of
+    // the two margins; so a neighbour whose own coast is unsafe whatever
+    // this deputy does cannot leave it on an orbit into the chief.
+    // (Ranked on the coarse margins; the pick and the current orbit are then
+    // re-scored on every sample, which fixes the floor.)
+    let pick = |floor: f64, g: (f64, f64)| {
+        if g.0 >= floor {
+            g.0.min(g.1)
+        } else {
+            g.0 - 1e6
+        }
+    };
+    let c_coarse = grid
+        .iter()
+        .map(|g| g.2 .0)
+        .fold(f64::NEG_INFINITY, f64::max);
+    let coarse_floor = c_coarse.min(0.0) - WIDEST_HYSTERESIS_M;
+    let (_, vz_b, s_b) = grid
+        .iter()
+        .map(|&(vz, sc, g)| (pick(coarse_floor, g), vz, sc))
+        .fold(
+            (f64::NEG_INFINITY, vz0, s0),
+            |a, x| if x.0 > a.0 { x } else { a },
+        );
+    let (g_cur, g_b) = (grid[0].2, margins(vz_b, s_b));
+    let floor = g_cur.0.max(g_b.0).min(0.0) - WIDEST_HYSTERESIS_M;
+    let objective = |g: (f64, f64)| pick(floor, g);
+    let current = objective(g_cur);
+    let mut best = (objective(g_b), vz_b, s_b);
+    if current > best.0 {
+        best = (current, vz0, s0);
+    }
+    // Pattern search from the best sample.
+    let (mut dz, mut ds) = (vz_span / (VZ - 1) as f64, s_span / (SS - 1) as f64);
+    for _ in 0..24 {
+        let (g0, vz, sc) = best;
+        let moves = [(dz, 0.0), (-dz, 0.0), (0.0, ds), (0.0, -ds)];
+        let step = moves
+            .iter()
+            .map(|(a, b)| (objective(margins(vz + a, sc + b)), vz + a, sc + b))
+            .fold(
+                (f64::NEG_INFINITY, vz, sc),
+                |a, x| if x.0 > a.0 { x } else { a },
+            );
+        if step.0 > g0 {
+            best = step;
+        } else {
+            dz /= 2.0;
+            ds /= 2.0;
+        }
+    }
+    if current >= best.0 - WIDEST_HYSTERESIS_M {
+        at(vz0, s0)
+    } else {
+        at(best.1, best.2)
     }
 }
 
@@ -364,15 +523,16 @@ pub fn park_among(
     let v_t = match peers {
         Some((table, peer_clear_m)) => {
             let ps: Vec<_> = s.peers.iter().map(|p| (p.r_hill_m, p.v_hill_mps)).collect();
-            let chief = [(Vector3::zeros(), Vector3::zeros())];
             // The in-plane clearance bounds the 3-D distance only away from
             // the orbit normal: check the whole 3-D coasting motion against
             // the chief too (sampled over one orbit, like the neighbours).
-            // Out of plane, keep ż if that clears, else stop it. In order of
-            // preference: chief and neighbours, then the chief alone.
+            // Out of plane, keep ż if that clears, else stop it.
+            let chief = [(Vector3::zeros(), Vector3::zeros())];
+            // In order of preference: chief and neighbours, then the chief
+            // alone.
             let mut chief_only = None;
             let mut both = None;
-            'search: for vz in [s.v_hill_mps[2], 0.0] {
+            for vz in [s.v_hill_mps[2], 0.0] {
                 let v = Vector3::new(s.v_hill_mps[0], s.v_hill_mps[1], vz);
                 let c = PeerDrift::new(table, &s.r_hill_m, &v, m.n, &chief, clearance_m);
                 let p = PeerDrift::new(table, &s.r_hill_m, &v, m.n, &ps, peer_clear_m);
@@ -383,7 +543,7 @@ pub fn park_among(
                 if c.clears(x, 0.0) {
                     if p.clears(x, 0.0) {
                         both = Some(v_t);
-                        break 'search;
+                        break;
                     }
                     chief_only.get_or_insert(v_t);
                 } else if chief_only.is_none() {
@@ -396,8 +556,11 @@ pub fn park_among(
                     }
                 }
             }
+            // No orbit through the point clears the chief (latched inside
+            // its clearance): the orbit whose worst shortfall over the next
+            // orbit is least, in 3-D, the chief first.
             both.or(chief_only)
-                .unwrap_or_else(|| parking_velocity(&s.r_hill_m, &s.v_hill_mps, m.n, clearance_m))
+                .unwrap_or_else(|| widest_orbit(s, m, table, clearance_m, &ps, peer_clear_m))
         }
         None => parking_velocity(&s.r_hill_m, &s.v_hill_mps, m.n, clearance_m),
     };
@@ -511,16 +674,7 @@ mod tests {
     #[test]
     fn a_latch_along_track_does_not_park_on_the_orbit_through_the_chief_sphere() {
         let m = model();
-        let orbit_closest = |s: &RtaState| {
-            let x = state6(&s.r_hill_m, &s.v_hill_mps);
-            (0..=4000)
-                .map(|k| {
-                    free_drift(m.n, &x, k as f64 * std::f64::consts::TAU / m.n / 4000.0)
-                        .fixed_rows::<3>(0)
-                        .norm()
-                })
-                .fold(f64::INFINITY, f64::min)
-        };
+        let orbit_closest = |s: &RtaState| coast_closest(&m, s.r_hill_m, s.v_hill_mps);
         // 15.5 m along-track, at rest: the centred ellipse through it
         // (ẋ = n·y/2) passes 7.75 m from the chief.
         let centred = state([0.0, 15.5, 0.0], [m.n * 15.5 / 2.0, 0.0, 0.0]);
@@ -535,6 +689,64 @@ mod tests {
             park(s, m, PARK_M, 0.0)
         });
         assert!(orbit_closest(&s) >= PARK_M - 1e-3, "{}", orbit_closest(&s));
+    }
+
+    /// Closest approach to the chief over one orbit of CWH coasting from (r, v).
+    fn coast_closest(m: &Model, r: Vector3<f64>, v: Vector3<f64>) -> f64 {
+        let x = state6(&r, &v);
+        (0..=4000)
+            .map(|k| {
+                free_drift(m.n, &x, k as f64 * std::f64::consts::TAU / m.n / 4000.0)
+                    .fixed_rows::<3>(0)
+                    .norm()
+            })
+            .fold(f64::INFINITY, f64::min)
+    }
+
+    #[test]
+    fn latched_inside_the_clearance_it_parks_on_the_widest_3d_orbit() {
+        // Monte Carlo episode 58 (seed 1): latched 15.5 m from the chief,
+        // mostly out of plane. No orbit through the point clears 17 m; the
+        // in-plane rule (90 % of the in-plane distance, 6.5 m) parked it on
+        // an orbit 8.8 m from the chief — a collision once thrust was lost.
+        let m = model();
+        let t = DriftTable::new(m.n);
+        let s = state([4.468, -4.677, 14.094], [-0.0007, -0.0132, -0.0070]);
+        let mut v = s.v_hill_mps;
+        let mut s1 = s.clone();
+        for _ in 0..5 {
+            let u = park_among(&s1, &m, PARK_M, 0.0, Some((&t, 12.0)));
+            v += u / m.mass_kg * m.dt_s;
+            s1.v_hill_mps = v;
+        }
+        let closest = coast_closest(&m, s.r_hill_m, v);
+        assert!(closest > 14.5, "{closest}");
+        // The in-plane rule's orbit, for comparison.
+        let v_in_plane = parking_velocity(&s.r_hill_m, &s.v_hill_mps, m.n, PARK_M);
+        assert!(coast_closest(&m, s.r_hill_m, v_in_plane) < 10.0);
+    }
+
+    #[test]
+    fn a_neighbour_unsafe_whatever_it_does_does_not_decide_the_chief_clearance() {
+        // Episode 194: latched 15.5 m out of plane with three peers whose own
+        // coast is unsafe whatever this deputy does; min(chief, peer) alone
+        // would keep the current orbit (10 m from the chief).
+        let m = model();
+        let t = DriftTable::new(m.n);
+        let mut s = state([1.393, 10.822, 11.019], [0.0033, 0.0015, -0.0038]);
+        let pe = |r: [f64; 3], v: [f64; 3]| {
+            crate::state::Peer::exact(2, Vector3::from(r), Vector3::from(v), true)
+        };
+        s.peers = vec![
+            pe([-22.32, -41.9, -20.3], [0.028, -0.0383, 0.058]),
+            pe([28.43, -46.12, 20.4], [-0.0236, -0.0371, -0.0583]),
+            pe([45.78, -18.56, -28.6], [-0.0375, -0.0598, -0.0234]),
+        ];
+        let ps: Vec<_> = s.peers.iter().map(|p| (p.r_hill_m, p.v_hill_mps)).collect();
+        let v = widest_orbit(&s, &m, &t, PARK_M, &ps, 12.0);
+        assert!(coast_closest(&m, s.r_hill_m, s.v_hill_mps) < 10.5);
+        let closest = coast_closest(&m, s.r_hill_m, v);
+        assert!(closest > 14.5, "{closest}");
     }
 
     #[test]

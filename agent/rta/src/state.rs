@@ -176,6 +176,9 @@ pub struct Model {
     pub mass_kg: f64,
     pub u_max_n: f64,
     pub dt_s: f64,
+    /// Ticks from a thrust command to the thrusters acting on it; the
+    /// filter predicts the state over the commands in flight.
+    pub thrust_latency_ticks: u32,
     pub inertia_kgm2: Vector3<f64>,
     pub torque_max_nm: f64,
     pub wheel_inertia_kgm2: f64,
@@ -219,6 +222,7 @@ impl Model {
             mass_kg: DEPUTY_MASS_KG,
             u_max_n: THRUST_MAX_N,
             dt_s,
+            thrust_latency_ticks: 0,
             inertia_kgm2: Vector3::repeat(DEPUTY_INERTIA_KGM2),
             torque_max_nm: TORQUE_MAX_NM,
             wheel_inertia_kgm2: WHEEL_INERTIA_KGM2,

@@ -392,3 +392,43 @@ mod sampled_data {
         }
     }
 }
+
+/// A third case the property test found: three deputies ramming each
+/// other, one starting 20 m out of plane; two came 9.3 m apart.
+#[test]
+fn three_deputies_ramming_from_twenty_metres_out_of_plane() {
+    let a = (
+        20.0,
+        [0.0, 0.0, -0.26750969567681043],
+        0.0,
+        [0.0, 0.0, -0.0423912861602253],
+    );
+    let b = (
+        234.59931753707707,
+        [
+            -0.27622231677607617,
+            -0.8882956297067838,
+            -0.8639295365294287,
+        ],
+        0.3224585654340306,
+        [0.0, 0.0, 0.9040717213702609],
+    );
+    let c = (
+        282.721725379015,
+        [
+            -0.18317862489283646,
+            -0.8406924555752292,
+            -0.6475631299802093,
+        ],
+        0.23733215803649452,
+        [0.0, 0.0, -0.7171403805290403],
+    );
+    check(
+        "multi",
+        Primary::TowardNeighbor,
+        vec![a, b, c],
+        3.5256352053698676,
+        0,
+    )
+    .unwrap();
+}

@@ -151,6 +151,24 @@ pub fn cwh_mismatch_mps2(n: f64, rho_m: f64, v_mps: f64, j2: bool) -> f64 {
     nonlinear + gradient + frame
 }
 
+/// How far a coast on the truth departs from the CWH prediction over one
+/// orbit, per metre of the body's largest distance from the chief: two-body
+/// gravity (+ J2 when `j2`) against CWH at the chief's mean motion. The J2
+/// figure is dominated by the chief's Hill frame turning at ω ≠ n (ε ≈
+/// 3·J2·(R/r)² ≈ 2.5·10⁻³, see [`cwh_mismatch_mps2`]) and the J2 gradient,
+/// both linear in the distance, so the departure scales with it; the
+/// two-body one grows as ρ²/r and is bounded here for ρ_max ≤ 4 km.
+/// Measured (test `a_cwh_coast_departs_from_the_truth_by_at_most_kappa_of_its_size`:
+/// worst 0.0887 with J2, 0.0081 without, orbits of 20–1000 m radial amplitude,
+/// inclinations 0–140°) and rounded up: an empirical bound, not a derived one.
+pub fn orbit_departure_per_m(j2: bool) -> f64 {
+    if j2 {
+        0.1
+    } else {
+        0.01
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -278,6 +296,68 @@ mod tests {
                 1.0 / worst
             );
             eprintln!("j2 {j2}: worst |Δa| / bound = {worst:.3}");
+        }
+    }
+
+    #[test]
+    fn a_cwh_coast_departs_from_the_truth_by_at_most_kappa_of_its_size() {
+        // Closed CWH orbits (radial amplitude 20–1000 m, centre offsets −2a…a,
+        // with and without cross-track motion, six phases) coasted one orbit
+        // on two-body (+ J2) truth from chiefs at four inclinations and
+        // three points of their orbit; the largest distance from the CWH
+        // prediction (sampled every 20 s) against κ·ρ_max, ρ_max the orbit's
+        // largest distance from the chief.
+        let n = MEAN_MOTION_RADPS;
+        for j2 in [false, true] {
+            let kappa = orbit_departure_per_m(j2);
+            let mut worst: f64 = 0.0;
+            for incl in [0.0f64, 51.6, 97.0, 140.0] {
+                for chief_phase in [0usize, 1500, 3000] {
+                    let mut chief0 = circular_chief(n, incl.to_radians());
+                    for _ in 0..chief_phase {
+                        chief0 = rk4_step(&chief0, &Vector3::zeros(), 1.0, j2);
+                    }
+                    for a in [20.0, 100.0, 1000.0] {
+                        for th in [0.0f64, 1.0, 2.0, 3.0, 4.0, 5.0] {
+                            for (sc, zc) in [(0.0, 0.0), (1.0, 1.0), (-2.0, 0.0), (0.0, 1.0)] {
+                                // x = a·sin θ, y = y_c + 2a·cos θ, z = z_a·cos θ (CWH bounded solution).
+                                let x0 = Vector6::new(
+                                    a * th.sin(),
+                                    sc * a + 2.0 * a * th.cos(),
+                                    zc * a * th.cos(),
+                                    n * a * th.cos(),
+                                    -2.0 * n * a * th.sin(),
+                                    -zc * n * a * th.sin(),
+                                );
+                                let mut chief = chief0;
+                                let f0 = HillFrame::of(&chief, &perturbation(&chief, j2));
+                                let mut dep = f0.from_hill(&chief, &x0);
+                                let (mut dev, mut rho_max): (f64, f64) = (0.0, 0.0);
+                                for k in 1..=ORBIT_PERIOD_S.round() as usize {
+                                    chief = rk4_step(&chief, &Vector3::zeros(), 1.0, j2);
+                                    dep = rk4_step(&dep, &Vector3::zeros(), 1.0, j2);
+                                    if k % 20 == 0 {
+                                        let f = HillFrame::of(&chief, &perturbation(&chief, j2));
+                                        let x = f.to_hill(&chief, &dep);
+                                        let c = free_drift(n, &x0, k as f64);
+                                        dev = dev.max((x - c).fixed_rows::<3>(0).norm());
+                                        rho_max = rho_max.max(c.fixed_rows::<3>(0).norm());
+                                    }
+                                }
+                                assert!(
+                                    dev <= kappa * rho_max,
+                                    "j2 {j2} i {incl} a {a} θ {th}: {dev} m > κ·ρ_max {}",
+                                    kappa * rho_max
+                                );
+                                worst = worst.max(dev / rho_max);
+                            }
+                        }
+                    }
+                }
+            }
+            // Not vacuous: κ is within 25 % of the worst case seen.
+            assert!(worst > 0.75 * kappa, "j2 {j2}: worst {worst} vs κ {kappa}");
+            eprintln!("j2 {j2}: worst departure / ρ_max = {worst:.4} (κ {kappa})");
         }
     }
 

@@ -162,6 +162,11 @@ pub struct Rta {
     /// and not relaxed by the QP.
     guarded: Vec<usize>,
     guard_on: bool,
+    /// With a thrust latency: the last `thrust_latency_ticks` commands
+    /// (oldest first), still on their way to the thrusters, and the state
+    /// predicted over them (a reused buffer).
+    in_flight: std::collections::VecDeque<Vector3<f64>>,
+    delayed: RtaState,
 }
 
 /// Write a row's name into a reused buffer (no allocation once it has capacity).
@@ -223,6 +228,10 @@ impl Rta {
             pred_rows: Vec::with_capacity(32),
             guarded: Vec::with_capacity(32),
             guard_on: true,
+            in_flight: std::collections::VecDeque::with_capacity(
+                model.thrust_latency_ticks as usize + 1,
+            ),
+            delayed: RtaState::default(),
         })
     }
 
@@ -256,6 +265,7 @@ impl Rta {
         self.fuel_latched = false;
         self.dv_commanded_mps = 0.0;
         self.park_coast_steps = 0;
+        self.in_flight.clear();
         self.switched.iter_mut().for_each(|s| *s = false);
     }
 

@@ -299,3 +299,47 @@ fn a_j2_truth_tightens_every_thrust_row_by_its_mismatch_bound() {
     // Exact CWH truth: no margin at all (the reference comparison holds).
     assert_eq!(crate::state::Truth::Cwh.mismatch_mps2(m.n, 50.0, 0.1), 0.0);
 }
+
+#[test]
+fn with_a_thrust_latency_the_command_is_filtered_where_it_will_act() {
+    // Latency 2: the filter's third command acts after its first two; it
+    // must be exactly what a latency-free filter answers at the state
+    // those two carry the deputy to (exact CWH; the sun turned, t advanced).
+    let mut aware = model();
+    aware.thrust_latency_ticks = 2;
+    let m = model();
+    let step = halo_physics::cwh::CwhStep::new(m.n, m.dt_s, m.mass_kg);
+    let mut rta = Rta::new("multi", aware, 1e3).unwrap();
+    let u_des = Vector3::new(-1.0, 0.3, 0.0);
+    let s0 = state([40.0, 5.0, 0.0], [-0.3, 0.0, 0.0]);
+    let u1 = Vector3::from(rta.filter(&s0, &u_des).u_act);
+    let u2 = Vector3::from(rta.filter(&s0, &u_des).u_act);
+    let s = state([30.0, 4.0, 1.0], [-0.4, 0.05, 0.0]);
+    let late = rta.filter(&s, &u_des).clone();
+    let mut p = s.clone();
+    for u in [u1, u2] {
+        (p.r_hill_m, p.v_hill_mps) = step.step_rv(&p.r_hill_m, &p.v_hill_mps, &u);
+        p.sun_hill =
+            nalgebra::Rotation3::from_axis_angle(&Vector3::z_axis(), -m.n * m.dt_s) * p.sun_hill;
+        p.t_s += m.dt_s;
+    }
+    let now = Rta::new("multi", model(), 1e3)
+        .unwrap()
+        .filter(&p, &u_des)
+        .clone();
+    assert!(late.intervened, "the case must bind: {late:?}");
+    for k in 0..3 {
+        assert!(
+            (late.u_act[k] - now.u_act[k]).abs() < 1e-9,
+            "{:?} vs {:?}",
+            late.u_act,
+            now.u_act
+        );
+    }
+    // And not what the latency-free filter answers at the sensed state.
+    let blind = Rta::new("multi", model(), 1e3)
+        .unwrap()
+        .filter(&s, &u_des)
+        .clone();
+    assert!((Vector3::from(blind.u_act) - Vector3::from(late.u_act)).norm() > 1e-3);
+}

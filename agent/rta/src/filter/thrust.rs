@@ -19,8 +19,40 @@ const THRUST: ChannelSpec = ChannelSpec {
 };
 
 impl Rta {
-    /// Filter one command.
+    /// Filter one command. With a thrust latency of L ticks
+    /// (`Model::thrust_latency_ticks`) the command acts from L ticks on:
+    /// it is filtered at the state predicted over the L commands already
+    /// in flight (exact CWH transition, own commands known; neighbours
+    /// coasting), which is where it will start to act.
+    // Delay compensation by prediction (Smith 1957; for control barrier functions, Molnar, Kiss, Ames & Orosz, "Safety-critical control with input delay in dynamic environment", IEEE TCST 2023).
     pub fn filter(&mut self, s: &RtaState, u_des: &Vector3<f64>) -> &Decision {
+        let latency = self.model.thrust_latency_ticks as usize;
+        if latency == 0 {
+            self.filter_at(s, u_des);
+        } else {
+            let mut p = std::mem::take(&mut self.delayed);
+            p.clone_from(s);
+            for u in self.in_flight.iter() {
+                (p.r_hill_m, p.v_hill_mps) = self.cwh.step_rv(&p.r_hill_m, &p.v_hill_mps, u);
+                for q in p.peers.iter_mut() {
+                    (q.r_hill_m, q.v_hill_mps) =
+                        self.cwh
+                            .step_rv(&q.r_hill_m, &q.v_hill_mps, &Vector3::zeros());
+                }
+                p.sun_hill = self.sun_turn * p.sun_hill;
+                p.t_s += self.model.dt_s;
+            }
+            self.filter_at(&p, u_des);
+            self.delayed = p;
+            self.in_flight.push_back(Vector3::from(self.decision.u_act));
+            while self.in_flight.len() > latency {
+                self.in_flight.pop_front();
+            }
+        }
+        &self.decision
+    }
+
+    fn filter_at(&mut self, s: &RtaState, u_des: &Vector3<f64>) -> &Decision {
         let t0 = Instant::now();
         let m = self.model;
         self.build_rows(s);

@@ -148,6 +148,9 @@ pub struct Dynamics {
 pub struct Spacecraft {
     pub mass_kg: f64,
     pub thrust_max_n: f64,
+    /// Ticks between a thrust command and the thrusters acting on it (a
+    /// characterised latency: the RTA predicts over it), [0, 10].
+    pub thrust_latency_ticks: u32,
     pub inertia_kgm2: [f64; 3],
     pub torque_max_nm: f64,
     pub wheel_inertia_kgm2: f64,
@@ -327,6 +330,7 @@ impl Default for Spacecraft {
         Self {
             mass_kg: DEPUTY_MASS_KG,
             thrust_max_n: THRUST_MAX_N,
+            thrust_latency_ticks: 0,
             inertia_kgm2: [DEPUTY_INERTIA_KGM2; 3],
             torque_max_nm: TORQUE_MAX_NM,
             wheel_inertia_kgm2: WHEEL_INERTIA_KGM2,

@@ -89,6 +89,10 @@ fn out_of_range_values_name_the_field() {
         ),
         ("[clock]\nfactor = 0.0\n", "clock.factor"),
         ("[inspection]\nfov_deg = 200.0\n", "inspection.fov_deg"),
+        (
+            "[deputy]\nthrust_latency_ticks = 11\n",
+            "deputy.thrust_latency_ticks",
+        ),
     ] {
         let e = Scenario::from_toml(text, "x.toml").unwrap_err().to_string();
         assert!(e.contains(field), "{text}: {e}");

@@ -96,6 +96,12 @@ impl Scenario {
         let s = &self.deputy;
         positive!("deputy.mass_kg", s.mass_kg);
         positive!("deputy.thrust_max_n", s.thrust_max_n);
+        check(
+            "deputy.thrust_latency_ticks",
+            f64::from(s.thrust_latency_ticks),
+            s.thrust_latency_ticks <= 10,
+            "must be in [0, 10] ticks",
+        )?;
         for v in s.inertia_kgm2 {
             positive!("deputy.inertia_kgm2", v);
         }

@@ -20,6 +20,7 @@ use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 use std::collections::{BTreeMap, BTreeSet};
 
+mod actuation;
 mod breaches;
 mod sensors;
 #[cfg(test)]
@@ -94,6 +95,9 @@ pub struct Deputy {
     in_keep_out: bool,
     noise: ChaCha8Rng,
     pub breaches: Breaches,
+    /// Thrust commands on their way to the thrusters
+    /// (`deputy.thrust_latency_ticks`), oldest first.
+    thrust_in_flight: std::collections::VecDeque<Vector3<f64>>,
 }
 
 impl Deputy {
@@ -418,6 +422,7 @@ impl World {
             max_temperature_k: self.sc.thermal_power.initial_temperature_k,
             min_battery_j: self.sc.thermal_power.initial_charge
                 * self.sc.thermal_power.battery_capacity_j,
+            thrust_in_flight: std::collections::VecDeque::new(),
             in_chief_collision: false,
             in_keep_out: r.norm() < self.sc.safety.keep_out_m,
             noise: ChaCha8Rng::seed_from_u64(stream_seed(
@@ -479,29 +484,9 @@ impl World {
         }
     }
 
-    /// Saturate a raw command: per-axis thrust clamp, torque the wheels can give.
-    pub fn saturate(
-        &self,
-        id: DeputyId,
-        thrust_hill_n: [f64; 3],
-        torque_body_nm: [f64; 3],
-    ) -> Actuation {
-        let u_max = self.sc.deputy.thrust_max_n;
-        let clamp = |v: f64, m: f64| if v.is_finite() { v.clamp(-m, m) } else { 0.0 };
-        let thrust = Vector3::from_fn(|k, _| clamp(thrust_hill_n[k], u_max));
-        let tau_raw = Vector3::from_fn(|k, _| clamp(torque_body_nm[k], f64::MAX));
-        let torque = match self.deputies.get(&id) {
-            Some(d) => d.wheels.achievable(&self.limits, &tau_raw),
-            None => Vector3::zeros(),
-        };
-        Actuation {
-            thrust_hill_n: thrust,
-            torque_body_nm: torque,
-        }
-    }
-
     /// Advance one tick. Deputies absent from `act` get zero thrust and torque.
     pub fn step(&mut self, act: &BTreeMap<DeputyId, Actuation>) {
+        let act = &self.delay_thrust(act);
         let dt = self.dt;
         let mass = self.sc.deputy.mass_kg;
         let isp_g0 = self.sc.deputy.isp_s * G0_MPS2;

@@ -174,3 +174,40 @@ fn breaches_are_counted_on_the_true_state_once_per_entry() {
         .iter()
         .any(|e| e.kind == EventKind::FuelBudgetExceeded));
 }
+
+#[test]
+fn thrust_acts_thrust_latency_ticks_late_and_nothing_is_lost() {
+    // Latency 2: a pulse commanded at tick 0 acts over tick 2 (zero
+    // before), and the Δv counted is the pulse's, once.
+    let mut sc = scenario();
+    sc.deputy.thrust_latency_ticks = 2;
+    let mut w = World::new(sc.clone());
+    let mut twin = World::new(scenario());
+    for x in [&mut w, &mut twin] {
+        x.join(DeputyId(1)).unwrap();
+    }
+    let pulse = |w: &World| {
+        let mut act = BTreeMap::new();
+        act.insert(
+            DeputyId(1),
+            w.saturate(DeputyId(1), [1.0, 0.0, 0.0], [0.0; 3]),
+        );
+        act
+    };
+    let p = pulse(&w);
+    w.step(&p);
+    w.step(&BTreeMap::new());
+    assert_eq!(w.deputy(DeputyId(1)).unwrap().delta_v_mps, 0.0);
+    // Twin: the same pulse two ticks later, no latency.
+    twin.step(&BTreeMap::new());
+    twin.step(&BTreeMap::new());
+    w.step(&BTreeMap::new());
+    let p = pulse(&twin);
+    twin.step(&p);
+    let (a, b) = (
+        w.deputy(DeputyId(1)).unwrap(),
+        twin.deputy(DeputyId(1)).unwrap(),
+    );
+    assert!((a.delta_v_mps - 1.0 / 12.0).abs() < 1e-15);
+    assert_eq!(a.x_hill, b.x_hill);
+}
