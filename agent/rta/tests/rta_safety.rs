@@ -432,3 +432,53 @@ fn three_deputies_ramming_from_twenty_metres_out_of_plane() {
     )
     .unwrap();
 }
+
+/// A fourth case the property test found (2026-12-17), failing before this
+/// pass's changes too: three deputies ramming each other come closer than
+/// 10 m. Not fixed yet (issue 12 stays open); run with `--ignored`.
+#[test]
+#[ignore = "known failure, issue 12: two deputies pass inside 10 m"]
+fn three_deputies_ramming_known_failure() {
+    let a = (
+        267.8586150511218,
+        [
+            -0.5371591292038606,
+            -0.7442914275527909,
+            -0.5430060822188546,
+        ],
+        0.335365521798448,
+        [
+            0.33937414192171905,
+            -0.16281524810362025,
+            0.03522227436984392,
+        ],
+    );
+    let b = (
+        151.27317429669648,
+        [0.6648705686886748, 0.6242422882362599, -0.7727762150669399],
+        0.12935520277646806,
+        [-0.3494316437981996, 0.9964729554939693, 0.22808317842743117],
+    );
+    let c = (
+        84.89380762456807,
+        [
+            0.3448515213396751,
+            -0.36878259801960106,
+            -0.9147387786107859,
+        ],
+        0.014572500815394459,
+        [
+            -0.8328566589887733,
+            -0.8720531567609575,
+            0.29910814281625636,
+        ],
+    );
+    check(
+        "multi",
+        Primary::TowardNeighbor,
+        vec![a, b, c],
+        0.11491574176460086,
+        0,
+    )
+    .unwrap();
+}
