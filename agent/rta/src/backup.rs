@@ -288,16 +288,18 @@ impl DriftTable {
 /// free drift is linear in the initial ẋ = n·s/2).
 pub struct PeerDrift {
     pairs: Vec<PairDrift>,
+    /// B_k (the same for every neighbour: the own drift's response to s)
+    /// and max‖B_{k+1} − B_k‖.
+    b: Vec<Vector3<f64>>,
+    gb: f64,
     clear_m: f64,
 }
 
-/// One neighbour: A_k, B_k, and bounds on the move between samples,
-/// max‖A_{k+1} − A_k‖ and max‖B_{k+1} − B_k‖.
+/// One neighbour: A_k and a bound on its move between samples,
+/// max‖A_{k+1} − A_k‖.
 struct PairDrift {
     a: Vec<Vector3<f64>>,
-    b: Vec<Vector3<f64>>,
     ga: f64,
-    gb: f64,
 }
 
 impl PeerDrift {
@@ -324,15 +326,15 @@ impl PeerDrift {
                 let rel0 = own0 - halo_physics::cwh::state6(rp, vp);
                 let a: Vec<Vector3<f64>> = t.rows.iter().map(|m| m * rel0).collect();
                 let ga = step(&a);
-                PairDrift {
-                    a,
-                    b: b.clone(),
-                    ga,
-                    gb,
-                }
+                PairDrift { a, ga }
             })
             .collect();
-        Self { pairs, clear_m }
+        Self {
+            pairs,
+            b,
+            gb,
+            clear_m,
+        }
     }
 
     /// Does the orbit with centre offset `s` keep `clear_m + extra_m` from
@@ -341,13 +343,13 @@ impl PeerDrift {
     /// no pass between samples is missed; the path between samples bends by
     /// under 0.1 m at 48 s spacing.)
     pub fn clears(&self, s: f64, extra_m: f64) -> bool {
-        self.pairs.iter().all(|PairDrift { a, b, ga, gb }| {
+        self.pairs.iter().all(|PairDrift { a, ga }| {
             // Between samples d moves at most ga + gb·|s|: a sample must beat
             // the clearance by half of that.
-            let need = self.clear_m + extra_m + 0.5 * (ga + gb * s.abs());
+            let need = self.clear_m + extra_m + 0.5 * (ga + self.gb * s.abs());
             let need2 = need * need;
             a.iter()
-                .zip(b)
+                .zip(&self.b)
                 .all(|(ak, bk)| (ak + bk * s).norm_squared() >= need2)
         })
     }
@@ -369,11 +371,11 @@ impl PeerDrift {
     fn margin_strided(&self, s: f64, stride: usize) -> f64 {
         self.pairs
             .iter()
-            .map(|PairDrift { a, b, ga, gb }| {
-                let need = self.clear_m + 0.5 * (ga + gb * s.abs());
+            .map(|PairDrift { a, ga }| {
+                let need = self.clear_m + 0.5 * (ga + self.gb * s.abs());
                 let d2 = a
                     .iter()
-                    .zip(b)
+                    .zip(&self.b)
                     .step_by(stride)
                     .map(|(ak, bk)| (ak + bk * s).norm_squared())
                     .fold(f64::INFINITY, f64::min);

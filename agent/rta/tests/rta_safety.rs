@@ -167,14 +167,7 @@ fn three_latched_deputies_park_clear_of_each_other() {
         0.0,
         [0.0, 0.0, 0.4549133148709344],
     );
-    check(
-        "multi",
-        Primary::TowardNeighbor,
-        vec![a, b, c],
-        0.7069446134492001,
-        0,
-    )
-    .unwrap();
+    ramming_case(a, b, c, 0.7069446134492001);
 }
 
 /// A second case the property test found: a deputy out of fuel coasting
@@ -207,14 +200,7 @@ fn a_latched_deputy_never_coasts_into_the_chief() {
         0.0,
         [0.0, 0.0, -0.7073887396776636],
     );
-    check(
-        "multi",
-        Primary::TowardNeighbor,
-        vec![a, b, c],
-        4.899315095781338,
-        0,
-    )
-    .unwrap();
+    ramming_case(a, b, c, 4.899315095781338);
 }
 
 /// Attitude (set `multi`, torque channel): random attitudes and rates inside the safe
@@ -423,14 +409,7 @@ fn three_deputies_ramming_from_twenty_metres_out_of_plane() {
         0.23733215803649452,
         [0.0, 0.0, -0.7171403805290403],
     );
-    check(
-        "multi",
-        Primary::TowardNeighbor,
-        vec![a, b, c],
-        3.5256352053698676,
-        0,
-    )
-    .unwrap();
+    ramming_case(a, b, c, 3.5256352053698676);
 }
 
 /// A fourth case the property test found (2026-12-17), failing before this
@@ -473,12 +452,12 @@ fn three_deputies_ramming_known_failure() {
             0.29910814281625636,
         ],
     );
-    check(
-        "multi",
-        Primary::TowardNeighbor,
-        vec![a, b, c],
-        0.11491574176460086,
-        0,
-    )
-    .unwrap();
+    ramming_case(a, b, c, 0.11491574176460086);
 }
+
+/// One found three-deputy ramming case, re-flown (seed 0).
+fn ramming_case(a: Draw, b: Draw, c: Draw, theta0: f64) {
+    check("multi", Primary::TowardNeighbor, vec![a, b, c], theta0, 0).unwrap();
+}
+
+type Draw = (f64, [f64; 3], f64, [f64; 3]);
