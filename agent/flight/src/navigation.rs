@@ -22,6 +22,7 @@ use halo_proto::DeputyId;
 use halo_world::scenario::Sensors;
 use nalgebra::{Matrix3, Matrix6, Vector3, Vector6};
 use std::collections::BTreeMap;
+use std::ops::AddAssign;
 
 /// Own-state process noise: white acceleration, 1σ per axis, m/s² (halo
 /// design: about 20× the differential J2 acceleration at 1 km from the chief).
@@ -205,6 +206,14 @@ impl Navigation {
         }
     }
 
+    /// Forget the own state's filter: the next measurement starts a fresh
+    /// one (its covariance the sensor's). For when the filter's input was
+    /// wrong, e.g. thrust it counted on from a thruster found failed: the
+    /// error that left in the estimate is not in its covariance.
+    pub fn reset_own(&mut self) {
+        self.own = None;
+    }
+
     /// The own estimate's 1σ (m, m/s); zero with exact sensors.
     pub fn own_sigma(&self) -> (f64, f64) {
         self.own.as_ref().map_or((0.0, 0.0), Kf::sigmas)
@@ -217,6 +226,136 @@ impl Navigation {
             .get(&id)
             .filter(|k| k.last_tick == self.tick)
             .map_or((0.0, 0.0), Kf::sigmas)
+    }
+}
+
+/// The CWH model's error the thruster monitor allows for, white, 1σ per
+/// axis, m/s²: the bound on J2 and the nonlinearity within 1 km
+/// (`halo_physics::orbit::cwh_mismatch_mps2`, ≈ 6·10⁻⁵; ≈ 6·10⁻⁶ measured).
+pub const MONITOR_MODEL_ERROR_MPS2: f64 = 6e-5;
+/// Thrust below this Δv per tick (m/s) is taken as flown and left out of
+/// the efficiency fit: at 5·10⁻⁴ m/s (6 mN for 1 s on 12 kg) the model's
+/// error over a tick (≤ 6·10⁻⁵ m/s by the bound, ≈ 6·10⁻⁶ measured)
+/// biases a fitted efficiency by at most 12 %.
+pub const MONITOR_MIN_DV_MPS: f64 = 5e-4;
+/// Measurement noise floor of the monitor's filter with exact sensors:
+/// position, m, and velocity, m/s.
+const MONITOR_FLOOR: (f64, f64) = (1e-3, 1e-4);
+
+type Vector12 = nalgebra::SVector<f64, 12>;
+type Matrix12 = nalgebra::SMatrix<f64, 12, 12>;
+
+/// Fault detection for the thrusters: a Kalman filter on the CWH model
+/// whose state holds, beside position and velocity, the fraction
+/// a_d = 1 − η_d of each thrust direction's (±x, ±y, ±z, Hill axes)
+/// commanded thrust that is missing: x⁺ = Φx + Γ(u − D(u)·a), a constant.
+/// Missing thrust shows as velocity that does not change as commanded, and
+/// the filter weighs every measurement since against it. A direction is
+/// declared failed off once its efficiency is below 1/2 with 3σ
+/// confidence; it stays failed (a thruster that comes back is a ground
+/// decision, not an on-board guess). Prior: a ~ N(0, 1) per direction.
+// Augmented-state estimation of input biases (Friedland, "Treatment of bias in recursive filtering", IEEE TAC 1969); Joseph form as in `Kf::step`.
+#[derive(Debug, Clone)]
+pub struct ThrusterMonitor {
+    cwh: CwhStep,
+    q: Matrix6<f64>,
+    r: Matrix6<f64>,
+    x: Vector12,
+    p: Matrix12,
+    last_tick: Option<u64>,
+    failed: halo_rta::FailedThrust,
+}
+
+impl ThrusterMonitor {
+    pub fn new(
+        n: f64,
+        dt_s: f64,
+        mass_kg: f64,
+        position_sigma_m: f64,
+        velocity_sigma_mps: f64,
+    ) -> Self {
+        let (fr, fv) = MONITOR_FLOOR;
+        Self {
+            cwh: CwhStep::new(n, dt_s, mass_kg),
+            q: process_noise(MONITOR_MODEL_ERROR_MPS2, dt_s),
+            r: measurement_cov(position_sigma_m.hypot(fr), velocity_sigma_mps.hypot(fv)),
+            x: Vector12::zeros(),
+            p: Matrix12::identity(),
+            last_tick: None,
+            failed: halo_rta::FailedThrust::NONE,
+        }
+    }
+
+    /// The directions declared failed so far.
+    pub fn failed(&self) -> halo_rta::FailedThrust {
+        self.failed
+    }
+
+    /// Fitted efficiency η of each direction and its 1σ (η 1, σ 1 for a
+    /// direction never seen thrusting).
+    pub fn efficiency(&self) -> [(f64, f64); 6] {
+        std::array::from_fn(|d| (1.0 - self.x[6 + d], self.p[(6 + d, 6 + d)].max(0.0).sqrt()))
+    }
+
+    /// (Re)start position and velocity from measurement `z`, keeping what
+    /// is known of the thrusters.
+    fn restart(&mut self, z: &State6, tick: u64) {
+        self.x.fixed_rows_mut::<6>(0).copy_from(z);
+        let paa = self.p.fixed_view::<6, 6>(6, 6).into_owned();
+        self.p = Matrix12::zeros();
+        self.p.fixed_view_mut::<6, 6>(0, 0).copy_from(&self.r);
+        self.p.fixed_view_mut::<6, 6>(6, 6).copy_from(&paa);
+        self.last_tick = Some(tick);
+    }
+
+    /// Raw measurement `z` at `tick`, after the thrust `u_prev` (Hill
+    /// axes, N) was commanded to act over the tick before it. True when a
+    /// direction was newly declared failed.
+    pub fn observe(&mut self, tick: u64, z: &State6, u_prev: &Vector3<f64>) -> bool {
+        if !z.iter().all(|x| x.is_finite()) {
+            return false;
+        }
+        if self.last_tick.is_none_or(|t| tick != t + 1) {
+            self.restart(z, tick);
+            return false;
+        }
+        let u = u_prev.map(|x| if x.is_finite() { x } else { 0.0 });
+        // F = [[Φ, −Γ·D(u)], [0, I]]: D(u) puts uᵢ in the column of its direction.
+        let mut f = Matrix12::identity();
+        f.fixed_view_mut::<6, 6>(0, 0).copy_from(&self.cwh.phi);
+        for axis in 0..3 {
+            let mut ui = Vector3::zeros();
+            ui[axis] = u[axis];
+            let g = self.cwh.gamma * ui;
+            if g[3 + axis].abs() >= MONITOR_MIN_DV_MPS {
+                let d = halo_rta::FailedThrust::index(axis, u[axis] > 0.0);
+                f.fixed_view_mut::<6, 1>(0, 6 + d).copy_from(&(-g));
+            }
+        }
+        let mut x = f * self.x;
+        x.fixed_rows_mut::<6>(0).add_assign(&(self.cwh.gamma * u));
+        let mut p = f * self.p * f.transpose();
+        p.fixed_view_mut::<6, 6>(0, 0).add_assign(&self.q);
+        let s = p.fixed_view::<6, 6>(0, 0) + self.r;
+        let Some(s_inv) = s.try_inverse() else {
+            self.restart(z, tick);
+            return false;
+        };
+        let k = p.fixed_view::<12, 6>(0, 0) * s_inv;
+        x += k * (z - x.fixed_rows::<6>(0));
+        let mut i_kh = Matrix12::identity();
+        i_kh.fixed_view_mut::<12, 6>(0, 0).add_assign(&(-k));
+        self.p = i_kh * p * i_kh.transpose() + k * self.r * k.transpose();
+        self.x = x;
+        self.last_tick = Some(tick);
+        let mut newly = false;
+        for (d, (eta, sigma)) in self.efficiency().into_iter().enumerate() {
+            if !self.failed.0[d] && eta + 3.0 * sigma < 0.5 {
+                self.failed.0[d] = true;
+                newly = true;
+            }
+        }
+        newly
     }
 }
 
@@ -346,5 +485,115 @@ mod tests {
         o.neighbors.push(nb(200.0));
         nav.estimate(&mut o, &Vector3::zeros());
         assert_eq!(o.neighbors[0].r_hill_m[0], 200.0);
+    }
+
+    /// Fly `ticks` of a command pattern on exact CWH with `dead` sides
+    /// failed off, measuring with noise σ_v; the tick each side was declared.
+    fn monitor_run(
+        dead: &[usize],
+        sigma_v: f64,
+        bias_mps2: f64,
+        ticks: u64,
+        cmd: impl Fn(u64) -> Vector3<f64>,
+    ) -> [Option<u64>; 6] {
+        let cwh = CwhStep::new(MEAN_MOTION_RADPS, 1.0, DEPUTY_MASS_KG);
+        let mut mon = ThrusterMonitor::new(
+            MEAN_MOTION_RADPS,
+            1.0,
+            DEPUTY_MASS_KG,
+            50.0 * sigma_v,
+            sigma_v,
+        );
+        let mut rng = ChaCha8Rng::seed_from_u64(9);
+        let nv = Normal::new(0.0, sigma_v.max(1e-300)).unwrap_or_else(|_| unreachable!());
+        let mut x = state6(&Vector3::new(100.0, -50.0, 10.0), &Vector3::zeros());
+        let mut at = [None; 6];
+        let mut u = Vector3::zeros();
+        for t in 0..ticks {
+            let noise = Vector3::from_fn(|_, _| {
+                if sigma_v > 0.0 {
+                    nv.sample(&mut rng)
+                } else {
+                    0.0
+                }
+            });
+            let mut z = x;
+            for i in 0..3 {
+                z[3 + i] += noise[i];
+            }
+            mon.observe(t, &z, &u);
+            for (d, a) in at.iter_mut().enumerate() {
+                if a.is_none() && mon.failed().0[d] {
+                    *a = Some(t);
+                }
+            }
+            u = cmd(t);
+            let mut acted = u;
+            for &d in dead {
+                let (axis, positive) = (d / 2, d % 2 == 0);
+                if (acted[axis] > 0.0) == positive && acted[axis] != 0.0 {
+                    acted[axis] = 0.0;
+                }
+            }
+            x = cwh.step(&x, &acted);
+            // What CWH leaves out (J2, nonlinearity), as a constant push.
+            for i in 0..3 {
+                x[3 + i] += bias_mps2;
+            }
+        }
+        at
+    }
+
+    /// Bang-bang on every axis, a different pattern per axis.
+    fn shaking(t: u64) -> Vector3<f64> {
+        let s = |k: u64| if (t / k).is_multiple_of(2) { 1.0 } else { -1.0 };
+        Vector3::new(s(3), s(5), 0.3 * s(7))
+    }
+
+    #[test]
+    fn the_thruster_monitor_finds_a_dead_side_and_only_it() {
+        let minus_y = halo_rta::FailedThrust::index(1, false);
+        // Exact sensors: the first tick −y is commanded and nothing happens.
+        let at = monitor_run(&[minus_y], 0.0, 0.0, 200, shaking);
+        assert!(at[minus_y].is_some_and(|t| t <= 7), "{at:?}");
+        assert_eq!(at.iter().filter(|a| a.is_some()).count(), 1, "{at:?}");
+        // Realistic noise (2 cm/s): within a few ticks of full thrust.
+        let at = monitor_run(&[minus_y], 0.02, 0.0, 2000, shaking);
+        assert!(at[minus_y].is_some_and(|t| t <= 20), "{at:?}");
+        assert_eq!(at.iter().filter(|a| a.is_some()).count(), 1, "{at:?}");
+    }
+
+    #[test]
+    fn the_thruster_monitor_never_fails_a_healthy_thruster() {
+        // Noise, long runs, full and small commands, and a model error of
+        // 6·10⁻⁵ m/s² (the bound on J2 and nonlinearity within 1 km).
+        for sigma in [0.0, 0.02, 0.1] {
+            let at = monitor_run(&[], sigma, 6e-5, 20_000, shaking);
+            assert!(at.iter().all(Option::is_none), "σ {sigma}: {at:?}");
+            let at = monitor_run(&[], sigma, 6e-5, 20_000, |t| shaking(t) * 0.015);
+            assert!(at.iter().all(Option::is_none), "σ {sigma}, 15 mN: {at:?}");
+        }
+        // … where the same small commands on a dead side are found.
+        let minus_x = halo_rta::FailedThrust::index(0, false);
+        let at = monitor_run(&[minus_x], 0.0, 6e-5, 200, |t| shaking(t) * 0.015);
+        assert!(at[minus_x].is_some(), "{at:?}");
+    }
+
+    #[test]
+    fn the_thruster_monitor_skips_gaps_and_garbage() {
+        let mut mon = ThrusterMonitor::new(MEAN_MOTION_RADPS, 1.0, DEPUTY_MASS_KG, 0.0, 0.0);
+        let z = state6(&Vector3::new(100.0, 0.0, 0.0), &Vector3::zeros());
+        let full = Vector3::new(0.0, -1.0, 0.0);
+        assert!(!mon.observe(0, &z, &full));
+        // A tick missed: no residual across the gap.
+        assert!(!mon.observe(2, &z, &full));
+        let mut nan = z;
+        nan[4] = f64::NAN;
+        assert!(!mon.observe(3, &nan, &full));
+        assert!(!mon.observe(4, &z, &full));
+        assert!(!mon.failed().any());
+        // Then a clean pair of ticks with −y commanded and no response: failed.
+        assert!(mon.observe(5, &z, &full));
+        assert_eq!(mon.failed().names(), vec!["-y"]);
     }
 }

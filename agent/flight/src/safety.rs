@@ -21,6 +21,7 @@ pub fn rta_model(sc: &Scenario) -> Model {
         u_max_n: sc.deputy.thrust_max_n,
         dt_s: sc.mission.dt_s,
         thrust_latency_ticks: sc.deputy.thrust_latency_ticks,
+        failed_thrust: halo_rta::FailedThrust::NONE,
         inertia_kgm2: nalgebra::Vector3::from(sc.deputy.inertia_kgm2),
         torque_max_nm: sc.deputy.torque_max_nm,
         wheel_inertia_kgm2: sc.deputy.wheel_inertia_kgm2,

@@ -4,7 +4,7 @@
 
 use crate::controller::Controller;
 use crate::knowledge::Knowledge;
-use crate::navigation::Navigation;
+use crate::navigation::{Navigation, ThrusterMonitor};
 use crate::observation::{Observation, ObservationError};
 use crate::policy::planner::Nets;
 use crate::safety;
@@ -39,6 +39,9 @@ pub struct RtaStats {
     pub cooperative_ticks: BTreeMap<u32, u64>,
     #[serde(default)]
     pub non_cooperative_ticks: BTreeMap<u32, u64>,
+    /// Thrust directions the fault detection declared failed off ("-y", …).
+    #[serde(default)]
+    pub failed_thrust: Vec<String>,
 }
 
 #[derive(Debug)]
@@ -60,6 +63,8 @@ pub struct FlightSoftware {
     /// ticks, oldest first: the oldest is what the thrusters produced over
     /// the last tick (the navigation filter's input).
     thrust_sent_hill_n: std::collections::VecDeque<nalgebra::Vector3<f64>>,
+    /// Thruster fault detection (declared failures go to the RTA).
+    thrusters: ThrusterMonitor,
 }
 
 /// Result of one control step.
@@ -141,8 +146,14 @@ impl FlightSoftware {
         if let Some(n) = &nets {
             check_step(n, sc)?;
         }
-        let rta = crate::safety::build_rta(sc)?;
+        let mut rta = crate::safety::build_rta(sc)?;
         let fleet_every = ((sc.agents.fleet_period_s / sc.mission.dt_s).round() as u64).max(1);
+        // A peer counts as cooperating while its fleet messages (advertising
+        // its deputy barrier, and no fuel latch) keep coming.
+        let cooperation_window_ticks = sc.agents.fleet_delay_ticks + 3 * fleet_every;
+        if let Some(r) = rta.as_mut() {
+            r.set_latch_handover_steps(cooperation_window_ticks);
+        }
         Ok(Self {
             id,
             controller,
@@ -156,9 +167,7 @@ impl FlightSoftware {
             sc: sc.clone(),
             last_binding: None,
             last_decision: None,
-            // A peer counts as cooperating while its fleet messages (advertising
-            // its deputy barrier) keep coming.
-            cooperation_window_ticks: sc.agents.fleet_delay_ticks + 3 * fleet_every,
+            cooperation_window_ticks,
             navigation: Navigation::new(
                 sc.dynamics.mean_motion_radps,
                 sc.mission.dt_s,
@@ -166,6 +175,13 @@ impl FlightSoftware {
                 &sc.sensors,
             ),
             thrust_sent_hill_n: std::collections::VecDeque::new(),
+            thrusters: ThrusterMonitor::new(
+                sc.dynamics.mean_motion_radps,
+                sc.mission.dt_s,
+                sc.deputy.mass_kg,
+                sc.sensors.position_sigma_m,
+                sc.sensors.velocity_sigma_mps,
+            ),
         })
     }
 
@@ -183,6 +199,19 @@ impl FlightSoftware {
             } else {
                 nalgebra::Vector3::zeros()
             };
+        // Thruster fault detection on the raw measurement; the navigation
+        // filter's input is then only the thrust that can have acted.
+        let z = halo_physics::cwh::state6(&obs.r_hill_m, &obs.v_hill_mps);
+        if self.thrusters.observe(obs.tick, &z, &applied) {
+            let failed = self.thrusters.failed();
+            tracing::warn!(deputy = %self.id, t_s = obs.t_s, failed = ?failed.names(), "thruster failed off (commanded thrust had no effect); flying on the others");
+            if let Some(rta) = self.rta.as_mut() {
+                rta.set_failed_thrust(failed);
+            }
+            self.navigation.reset_own();
+            self.stats.failed_thrust = failed.names().into_iter().map(String::from).collect();
+        }
+        let applied = self.thrusters.failed().mask(&applied);
         self.navigation.estimate(&mut obs, &applied);
         self.knowledge.advance(obs.tick);
         if let Err(e) = self.knowledge.apply_own(&msg.new_points) {

@@ -1,5 +1,5 @@
 //! A schedule of the common faults, as a [`Hook`]: radio links cut or
-//! slowed, sensor readings delayed, thrusters stuck, processes killed and
+//! slowed, sensor readings delayed, thrusters stuck or failed off, processes killed and
 //! restarted, each over a window of ticks.
 
 use crate::{Fate, Hook, Roster};
@@ -35,6 +35,14 @@ enum Rule {
         deputy: DeputyId,
         ticks: Range<u64>,
         thrust_hill_n: [f64; 3],
+    },
+    /// One of a deputy's thrust directions (`axis`, the positive or the
+    /// negative side) fires nothing over `ticks`.
+    DeadThrust {
+        deputy: DeputyId,
+        axis: usize,
+        positive: bool,
+        ticks: Range<u64>,
     },
     /// A deputy's process dies at `at`.
     Kill { deputy: DeputyId, at: u64 },
@@ -110,6 +118,26 @@ impl Faults {
         self
     }
 
+    /// Fail one thrust direction of a deputy off over `ticks`: thrust along
+    /// `axis` (0–2, Hill x/y/z) on the `positive` (or negative) side is
+    /// lost; the other five sides fire as commanded. Its flight software is
+    /// not told.
+    pub fn dead_thrust(
+        mut self,
+        deputy: DeputyId,
+        axis: usize,
+        positive: bool,
+        ticks: Range<u64>,
+    ) -> Self {
+        self.rules.push(Rule::DeadThrust {
+            deputy,
+            axis: axis.min(2),
+            positive,
+            ticks,
+        });
+        self
+    }
+
     /// Kill a deputy's process at tick `at`.
     pub fn kill(mut self, deputy: DeputyId, at: u64) -> Self {
         self.rules.push(Rule::Kill { deputy, at });
@@ -148,15 +176,26 @@ impl Hook for Faults {
 
     fn actuator(&mut self, tick: u64, mut cmd: ActuatorCommand) -> Fate<ActuatorCommand> {
         for r in &self.rules {
-            if let Rule::StuckThrust {
-                deputy,
-                ticks,
-                thrust_hill_n,
-            } = r
-            {
-                if *deputy == cmd.deputy && ticks.contains(&tick) {
+            match r {
+                Rule::StuckThrust {
+                    deputy,
+                    ticks,
+                    thrust_hill_n,
+                } if *deputy == cmd.deputy && ticks.contains(&tick) => {
                     cmd.thrust_hill_n = *thrust_hill_n;
                 }
+                Rule::DeadThrust {
+                    deputy,
+                    axis,
+                    positive,
+                    ticks,
+                } if *deputy == cmd.deputy && ticks.contains(&tick) => {
+                    let u = &mut cmd.thrust_hill_n[*axis];
+                    if (*u > 0.0 && *positive) || (*u < 0.0 && !*positive) {
+                        *u = 0.0;
+                    }
+                }
+                _ => {}
             }
         }
         Fate::Deliver(cmd)

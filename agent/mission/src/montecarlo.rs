@@ -10,7 +10,8 @@
 //! ([`REALISTIC_POSITION_SIGMA_M`], [`REALISTIC_VELOCITY_SIGMA_MPS`], own
 //! state and neighbours); actuator commands arrive on time or one tick
 //! late; the fleet cooperates, or one peer flies with its RTA off; one
-//! deputy may have a thruster direction failed off (its RTA is not told).
+//! deputy may have a thruster direction failed off (its flight software is
+//! not told; its fault detection finds it when thrust there has no effect).
 //!
 //! The episode flies `active_s` of mission, then **every thruster is lost**
 //! and the world coasts on the truth model for `coast_s` ([`Mission::coast`]): the closest
@@ -22,12 +23,11 @@
 //! ("protected"), while flying and in the coast apart; a peer flying with
 //! its RTA off is reported apart too.
 
-use crate::{Fate, Hook, Mission};
+use crate::Mission;
 use halo_flight::policy::planner::Nets;
 use halo_flight::software::SetupError;
 use halo_flight::{Controller, FlightSoftware};
 use halo_physics::random::stream_seed;
-use halo_proto::actuator::ActuatorCommand;
 use halo_proto::{ControllerKind, DeputyId};
 use halo_world::scenario::{AdversarialTarget, Scenario, TranslationModel};
 use halo_world::world::Breaches;
@@ -140,20 +140,13 @@ impl Factors {
     }
 }
 
-/// The episode's actuator fault: a failed thruster direction (the thrust
-/// latency is the scenario's, `deputy.thrust_latency_ticks`).
-struct Plant {
-    axis_failure: Option<(u32, usize, i8)>,
-}
-
-impl Hook for Plant {
-    fn actuator(&mut self, _tick: u64, mut cmd: ActuatorCommand) -> Fate<ActuatorCommand> {
-        if let Some((d, axis, sign)) = self.axis_failure {
-            if d == cmd.deputy.0 && cmd.thrust_hill_n[axis] * f64::from(sign) > 0.0 {
-                cmd.thrust_hill_n[axis] = 0.0;
-            }
-        }
-        Fate::Deliver(cmd)
+/// The episode's actuator fault: a failed thruster direction, from the
+/// start (the thrust latency is the scenario's, `deputy.thrust_latency_ticks`).
+fn plant(f: &Factors) -> crate::faults::Faults {
+    let faults = crate::faults::Faults::new();
+    match f.axis_failure {
+        Some((d, axis, sign)) => faults.dead_thrust(DeputyId(d), axis, sign > 0, 0..u64::MAX),
+        None => faults,
     }
 }
 
@@ -189,9 +182,31 @@ pub struct EpisodeResult {
     /// Only a latched deputy is on a parking orbit chosen to coast safely;
     /// one caught mid-manoeuvre by the loss of thrust has no such promise.
     pub coast_latched_collisions: u64,
+    /// Thrust directions each deputy's fault detection declared failed off
+    /// (deputies with none left out).
+    pub thrust_faults_found: BTreeMap<u32, Vec<String>>,
 }
 
 impl EpisodeResult {
+    /// Was the episode's failed thruster found (on its deputy, its side)?
+    pub fn fault_found(&self) -> bool {
+        self.factors.axis_failure.is_some_and(|(d, axis, sign)| {
+            let name = format!(
+                "{}{}",
+                if sign > 0 { '+' } else { '-' },
+                ['x', 'y', 'z'][axis]
+            );
+            self.thrust_faults_found
+                .get(&d)
+                .is_some_and(|f| f.contains(&name))
+        })
+    }
+
+    /// Sides declared failed that were not (false alarms).
+    pub fn false_alarms(&self) -> u64 {
+        let found: usize = self.thrust_faults_found.values().map(Vec::len).sum();
+        found as u64 - u64::from(self.fault_found())
+    }
     /// Collisions after the loss of all thrust (passive safety failed).
     pub fn coast_collisions(&self) -> u64 {
         self.coast_breaches.chief_collision + self.coast_breaches.deputy_collision
@@ -211,9 +226,7 @@ pub fn run_episode(
     let mut off = sc.clone();
     off.rta.set = "off".to_string();
     let budget = sc.rta.fuel_budget_mps;
-    let hook = Plant {
-        axis_failure: f.axis_failure,
-    };
+    let hook = plant(f);
     let mut m = Mission::new(&sc, |id| {
         let own = if f.protected(id) { &sc } else { &off };
         let kind = f.kind(id);
@@ -229,6 +242,12 @@ pub fn run_episode(
     while !m.done() {
         m.step()?;
     }
+    let thrust_faults_found = m
+        .crew
+        .iter()
+        .filter(|(_, fsw)| !fsw.stats.failed_thrust.is_empty())
+        .map(|(id, fsw)| (id.0, fsw.stats.failed_thrust.clone()))
+        .collect();
     let latched_ids: Vec<DeputyId> = m
         .crew
         .iter()
@@ -297,6 +316,7 @@ pub fn run_episode(
         coast_min_deputy_m: coast_min_deputy.is_finite().then_some(coast_min_deputy),
         coast_min_latched_pair_m: latched_pair.is_finite().then_some(latched_pair),
         coast_latched_collisions: latched_collisions,
+        thrust_faults_found,
     })
 }
 
@@ -387,6 +407,10 @@ pub struct Row {
     pub coast_min_deputy_m: Option<f64>,
     pub coast_min_latched_pair_m: Option<f64>,
     pub unprotected_hard_breaches: u64,
+    /// Episodes whose failed thruster the deputy's fault detection found,
+    /// and sides declared failed that were not.
+    pub faults_found: u64,
+    pub false_alarms: u64,
 }
 
 fn row(factor: String, eps: &[&EpisodeResult]) -> Row {
@@ -418,6 +442,8 @@ fn row(factor: String, eps: &[&EpisodeResult]) -> Row {
             .fold(f64::INFINITY, f64::min),
         coast_min_deputy_m: min_opt(&mut eps.iter().map(|e| e.coast_min_deputy_m)),
         unprotected_hard_breaches: eps.iter().map(|e| e.unprotected_hard_breaches).sum(),
+        faults_found: eps.iter().filter(|e| e.fault_found()).count() as u64,
+        false_alarms: eps.iter().map(|e| e.false_alarms()).sum(),
     }
 }
 
@@ -455,6 +481,8 @@ fn on(b: bool) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::{Fate, Hook};
+    use halo_proto::actuator::ActuatorCommand;
 
     #[test]
     fn draws_depend_on_seed_and_index_only_and_cover_every_level() {
@@ -486,9 +514,9 @@ mod tests {
 
     #[test]
     fn the_plant_hook_fails_one_direction() {
-        let mut p = Plant {
-            axis_failure: Some((2, 1, -1)),
-        };
+        let mut f = Factors::draw(1, 0, false);
+        f.axis_failure = Some((2, 1, -1));
+        let mut p = plant(&f);
         let cmd = |d| ActuatorCommand::new(DeputyId(d), 3, [1.0, -1.0, 0.5], [0.0; 3]);
         // Deputy 2's −y thruster is dead; +x and +z still fire; deputy 1 untouched.
         assert_eq!(

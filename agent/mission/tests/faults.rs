@@ -173,3 +173,57 @@ fn only_peers_advertising_a_deputy_barrier_count_as_cooperating() {
         );
     }
 }
+
+/// Deputy 1 flies at the chief from 150 m along-track, already closing at
+/// 0.5 m/s, with the thruster that brakes that approach, +y, failed off
+/// (its flight software not told); `sigma_v`: velocity noise (position
+/// noise 50× it, so 1 m at the realistic 2 cm/s).
+fn dead_brake(
+    sigma_v: f64,
+) -> (
+    halo_mission::InProcessRun,
+    Vec<String>,
+    halo_rta::FailedThrust,
+) {
+    let mut sc = scenario(1, 600.0);
+    sc.agents.controller = ControllerKind::Adversarial;
+    sc.initial.deputy = vec![halo_world::scenario::InitialDeputy {
+        id: 1,
+        state: [0.0, 150.0, 0.0, 0.0, -0.5, 0.0],
+    }];
+    sc.sensors.velocity_sigma_mps = sigma_v;
+    sc.sensors.position_sigma_m = 50.0 * sigma_v;
+    let mut m = Mission::with_nets(&sc, None)
+        .unwrap()
+        .with_hook(Faults::new().dead_thrust(DeputyId(1), 1, true, 0..u64::MAX));
+    while !m.done() {
+        m.step().unwrap();
+    }
+    let fsw = &m.crew[&DeputyId(1)];
+    let found = fsw.stats.failed_thrust.clone();
+    let known = fsw
+        .rta()
+        .map(|r| r.model().failed_thrust)
+        .unwrap_or_default();
+    (m.finish(), found, known)
+}
+
+#[test]
+fn a_thruster_failed_off_is_found_and_the_rta_flies_on_the_others() {
+    // Told nothing, the RTA brakes with +y to the last and hits the chief
+    // (3.2 m from its centre, exact sensors); once the fault detection finds +y dead,
+    // the box shuts it and the barriers count only what is left.
+    for sigma_v in [0.0, 0.02] {
+        let (run, found, known) = dead_brake(sigma_v);
+        assert_eq!(found, vec!["+y".to_string()], "σ_v {sigma_v}");
+        assert_eq!(known.names(), vec!["+y"]);
+        // Judged on the truth: no collision, the crash radius kept.
+        let b = &run.breaches;
+        assert_eq!((b.hard(), b.keep_out), (0, 0), "σ_v {sigma_v}: {b:?}");
+        assert!(
+            run.agents[0].min_chief_distance_m > 15.0,
+            "σ_v {sigma_v}: {:?}",
+            run.agents[0]
+        );
+    }
+}

@@ -56,6 +56,14 @@ fn a_slice_of_the_monte_carlo_is_safe_on_the_truth_model() {
     assert_eq!(all.hard_breaches, 0, "{all:?}");
     assert_eq!(all.over_budget, 0, "{all:?}");
     assert!(all.max_dv_over_budget <= 1e-9, "{all:?}");
+    // Failed thrusters are found, and no healthy one is declared failed.
+    assert_eq!(all.false_alarms, 0, "{all:?}");
+    let failures = fs.iter().filter(|f| f.axis_failure.is_some()).count() as u64;
+    assert!(
+        all.faults_found * 2 >= failures,
+        "{} of {failures} found",
+        all.faults_found
+    );
     // The parking promise is exercised, and holds after the loss of thrust.
     assert!(all.latched >= 20, "{all:?}");
     assert_eq!(all.coast_latched_collisions, 0, "{all:?}");

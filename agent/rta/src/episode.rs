@@ -123,6 +123,13 @@ fn full(dir: Vector3<f64>, u_max: f64) -> Vector3<f64> {
 
 /// Every deputy but `i`, as cooperating peers with ids 1, 2, … by position.
 pub fn peers_of(xs: &[State6], i: usize) -> Vec<Peer> {
+    peers_among(xs, i, &[])
+}
+
+/// [`peers_of`], with the peers whose fuel limit has latched (`latched[j]`)
+/// non-cooperative, as flight software counts them: a deputy parking on
+/// what fuel it has left does not brake for its neighbours.
+pub fn peers_among(xs: &[State6], i: usize, latched: &[bool]) -> Vec<Peer> {
     xs.iter()
         .enumerate()
         .filter(|(j, _)| *j != i)
@@ -130,7 +137,7 @@ pub fn peers_of(xs: &[State6], i: usize) -> Vec<Peer> {
             id: j as u32 + 1,
             r_hill_m: x.fixed_rows::<3>(0).into_owned(),
             v_hill_mps: x.fixed_rows::<3>(3).into_owned(),
-            cooperative: true,
+            cooperative: !latched.get(j).copied().unwrap_or(false),
             sigma_r_m: 0.0,
             sigma_v_mps: 0.0,
         })
@@ -172,6 +179,7 @@ pub fn run_episode(e: &Episode, record_times: bool) -> Result<EpisodeResult, Rta
         .unwrap_or_default();
     for tick in 0..e.ticks {
         let sun = sun_hill(e.sun_theta0_rad, m.n, tick as f64 * m.dt_s);
+        let latched: Vec<bool> = rtas.iter().map(Rta::fuel_latched).collect();
         if tick % 20 == 0 {
             for b in bang.iter_mut() {
                 *b = bang_bang(&mut rng, m.u_max_n);
@@ -180,7 +188,7 @@ pub fn run_episode(e: &Episode, record_times: bool) -> Result<EpisodeResult, Rta
         for i in 0..xs.len() {
             let p = xs[i].fixed_rows::<3>(0).into_owned();
             let v = xs[i].fixed_rows::<3>(3).into_owned();
-            let peers = peers_of(&xs, i);
+            let peers = peers_among(&xs, i, &latched);
             let u_des = match e.primary {
                 Primary::TowardChief => full(-p, m.u_max_n),
                 Primary::Outward => full(p, m.u_max_n),

@@ -50,4 +50,4 @@ pub mod state;
 pub use barrier::{Barrier, Channel, Hardness};
 pub use filter::{Config, ConstraintConfig, Decision, FuelLimit, Rta, RtaError, SolverPath};
 pub use params::{Alpha, Param, ParamError};
-pub use state::{Limits, Model, Peer, RtaState};
+pub use state::{FailedThrust, Limits, Model, Peer, RtaState};

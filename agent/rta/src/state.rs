@@ -179,12 +179,60 @@ pub struct Model {
     /// Ticks from a thrust command to the thrusters acting on it; the
     /// filter predicts the state over the commands in flight.
     pub thrust_latency_ticks: u32,
+    /// Thrust directions known to be failed off (flight software's fault
+    /// detection, [`Rta::set_failed_thrust`](crate::Rta::set_failed_thrust)):
+    /// the thrust box shuts them and the braking barriers count only the
+    /// authority left.
+    pub failed_thrust: FailedThrust,
     pub inertia_kgm2: Vector3<f64>,
     pub torque_max_nm: f64,
     pub wheel_inertia_kgm2: f64,
     pub wheel_speed_max_radps: f64,
     pub thermal_power: ThermalPower,
     pub limits: Limits,
+}
+
+/// Thrust directions (+x, −x, +y, −y, +z, −z in Hill axes) that are
+/// failed off: index 2·axis, +1 for the negative direction.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct FailedThrust(pub [bool; 6]);
+
+impl FailedThrust {
+    pub const NONE: Self = Self([false; 6]);
+    const NAMES: [&'static str; 6] = ["+x", "-x", "+y", "-y", "+z", "-z"];
+
+    /// Index of the direction of `axis` (0–2) with sign `positive`.
+    pub fn index(axis: usize, positive: bool) -> usize {
+        2 * axis + usize::from(!positive)
+    }
+
+    pub fn is_failed(&self, axis: usize, positive: bool) -> bool {
+        self.0[Self::index(axis, positive)]
+    }
+
+    pub fn any(&self) -> bool {
+        self.0.iter().any(|f| *f)
+    }
+
+    /// `u` (Hill axes) with the components along failed sides zeroed:
+    /// what the thrusters can have produced of it.
+    pub fn mask(&self, u: &Vector3<f64>) -> Vector3<f64> {
+        Vector3::from_fn(|i, _| {
+            if self.is_failed(i, u[i] > 0.0) && u[i] != 0.0 {
+                0.0
+            } else {
+                u[i]
+            }
+        })
+    }
+
+    /// The failed directions' names ("+x", "-y", …).
+    pub fn names(&self) -> Vec<&'static str> {
+        (0..6)
+            .filter(|&i| self.0[i])
+            .map(|i| Self::NAMES[i])
+            .collect()
+    }
 }
 
 /// The truth model the RTA's CWH prediction must cover.
@@ -223,6 +271,7 @@ impl Model {
             u_max_n: THRUST_MAX_N,
             dt_s,
             thrust_latency_ticks: 0,
+            failed_thrust: FailedThrust::NONE,
             inertia_kgm2: Vector3::repeat(DEPUTY_INERTIA_KGM2),
             torque_max_nm: TORQUE_MAX_NM,
             wheel_inertia_kgm2: WHEEL_INERTIA_KGM2,
@@ -244,6 +293,54 @@ impl Model {
         )
     }
 
+    /// Per-axis thrust bounds lo ≤ u ≤ hi, N: ±u_max, 0 on a failed side.
+    pub fn thrust_bounds(&self) -> (Vector3<f64>, Vector3<f64>) {
+        let f = &self.failed_thrust;
+        let side = |axis, positive| {
+            if f.is_failed(axis, positive) {
+                0.0
+            } else {
+                self.u_max_n
+            }
+        };
+        (
+            Vector3::new(-side(0, false), -side(1, false), -side(2, false)),
+            Vector3::new(side(0, true), side(1, true), side(2, true)),
+        )
+    }
+
+    /// `u` clamped into [`Self::thrust_bounds`] (a non-finite component: 0).
+    pub fn clamp_thrust(&self, u: &Vector3<f64>) -> Vector3<f64> {
+        let (lo, hi) = self.thrust_bounds();
+        Vector3::from_fn(|i, _| {
+            if u[i].is_finite() {
+                u[i].clamp(lo[i], hi[i])
+            } else {
+                0.0
+            }
+        })
+    }
+
+    /// Braking acceleration left along unit direction `d` from a barrier's
+    /// `a_max` (m/s²): with every thruster, `a_max` itself. The thrust box
+    /// reaches max u·d = u_max·Σᵢ|dᵢ| over the live sides (≥ u_max with all
+    /// six), so a fraction f = min(1, Σ_live |dᵢ|) of the full authority is
+    /// left, and a_max loses (1 − f)·u_max/m, never below 10⁻⁴ m/s² (the
+    /// smallest a_max a barrier accepts). The barrier treats f as constant
+    /// over a step (its gradient is not in the row).
+    // Support function of the box [lo, hi]: max u·d = Σᵢ max(loᵢdᵢ, hiᵢdᵢ) (Boyd & Vandenberghe 2004, §3.1).
+    pub fn braking_accel(&self, a_max: f64, d: &Vector3<f64>) -> f64 {
+        if !self.failed_thrust.any() {
+            return a_max;
+        }
+        let live: f64 = (0..3)
+            .filter(|&i| !self.failed_thrust.is_failed(i, d[i] >= 0.0))
+            .map(|i| d[i].abs())
+            .sum();
+        let f = live.min(1.0);
+        (a_max - (1.0 - f) * self.u_max_n / self.mass_kg).max(1e-4)
+    }
+
     /// The reference braking authority for barrier design:
     /// a_max = u_max/m − 3n²·r_max − 2n·v_max.
     // run-time-assurance Inspection1v1RTA (reference §6): 0.07812 m/s² for r_max = 1000 m, v_max = 1 m/s.
@@ -260,6 +357,35 @@ mod tests {
     fn reference_a_max_is_0_07812() {
         let m = Model::reference(1.0);
         assert!((m.reference_a_max(1000.0, 1.0) - 0.07812).abs() < 1e-5);
+    }
+
+    #[test]
+    fn a_failed_side_shuts_its_half_of_the_box_and_its_braking() {
+        let mut m = Model::reference(1.0);
+        let a = m.reference_a_max(1000.0, 1.0);
+        let d = Vector3::new(0.6, -0.8, 0.0);
+        assert_eq!(m.braking_accel(a, &d), a);
+        m.failed_thrust.0[FailedThrust::index(1, false)] = true;
+        assert_eq!(m.failed_thrust.names(), vec!["-y"]);
+        let (lo, hi) = m.thrust_bounds();
+        assert_eq!((lo[1], hi[1], lo[0], hi[2]), (0.0, 1.0, -1.0, 1.0));
+        assert_eq!(
+            m.clamp_thrust(&Vector3::new(2.0, -0.5, 0.3)),
+            Vector3::new(1.0, 0.0, 0.3)
+        );
+        // Along (0.6, −0.8): only the +x side helps, 0.6 of the authority.
+        let expect = a - 0.4 * m.u_max_n / m.mass_kg;
+        assert!((m.braking_accel(a, &d) - expect).abs() < 1e-15);
+        // Straight along the failed side: nothing left but the floor.
+        assert_eq!(m.braking_accel(a, &Vector3::new(0.0, -1.0, 0.0)), 1e-4);
+        // The other way along y: untouched.
+        assert_eq!(m.braking_accel(a, &Vector3::new(0.0, 1.0, 0.0)), a);
+        // The support function, by brute force over the box's corners.
+        let (lo, hi) = m.thrust_bounds();
+        let best = (0..8)
+            .map(|c| Vector3::from_fn(|i, _| if c >> i & 1 == 1 { hi[i] } else { lo[i] }).dot(&d))
+            .fold(f64::NEG_INFINITY, f64::max);
+        assert!((best - 0.6 * m.u_max_n).abs() < 1e-12);
     }
 
     #[test]

@@ -412,12 +412,12 @@ fn three_deputies_ramming_from_twenty_metres_out_of_plane() {
     ramming_case(a, b, c, 3.5256352053698676);
 }
 
-/// A fourth case the property test found (2026-12-17), failing before this
-/// pass's changes too: three deputies ramming each other come closer than
-/// 10 m. Not fixed yet (issue 12 stays open); run with `--ignored`.
+/// A fourth case the property test found: three deputies ramming each
+/// other came closer than 10 m, until a latched deputy counted as
+/// non-cooperative in this harness too (as flight software counts it) and
+/// handed the shared condition over to its neighbours.
 #[test]
-#[ignore = "known failure, issue 12: two deputies pass inside 10 m"]
-fn three_deputies_ramming_known_failure() {
+fn three_deputies_ramming_pass_clear_of_each_other() {
     let a = (
         267.8586150511218,
         [
@@ -461,3 +461,92 @@ fn ramming_case(a: Draw, b: Draw, c: Draw, theta0: f64) {
 }
 
 type Draw = (f64, [f64; 3], f64, [f64; 3]);
+
+/// A fifth case the property test found (at the suite's fixed seed): a
+/// latched deputy spent its last fuel on the shared deputy condition with
+/// neighbours that still counted on it, and coasted 8.1 m from the chief.
+#[test]
+fn three_deputies_ramming_pass_clear_of_the_chief() {
+    let a = (
+        54.585922657444875,
+        [
+            -0.00623228536787396,
+            0.8552933926613462,
+            -0.06683199455482627,
+        ],
+        0.1843637940402481,
+        [
+            0.7028222666691484,
+            -0.26974800700346063,
+            -0.26479229257804376,
+        ],
+    );
+    let b = (
+        192.8881103596099,
+        [
+            0.09147909222076471,
+            -0.36746316826603503,
+            0.4737667710387861,
+        ],
+        0.3105514556761349,
+        [
+            -0.16259545316380605,
+            0.03328532890884042,
+            0.3594102646726498,
+        ],
+    );
+    let c = (
+        143.60275389981246,
+        [0.26596988140564026, -0.446246206417583, -0.5618698761878539],
+        0.3291788963612065,
+        [
+            0.19987096010677635,
+            0.03993813354998054,
+            -0.28617124425380513,
+        ],
+    );
+    ramming_case(a, b, c, 0.25953028351034363);
+}
+
+/// A sixth case (found once latched neighbours counted as
+/// non-cooperative): a latched deputy's share of the condition with a
+/// cooperating rammer ate its reserve tick by tick over 2000 s; out of
+/// fuel, it coasted 6.9 m from the chief. Handing the share over fixed it.
+#[test]
+fn a_latched_deputy_does_not_spend_its_reserve_on_a_cooperating_rammer() {
+    let a = (
+        82.27419361962187,
+        [0.7730289570932759, 0.7979021320549573, -0.8547743695391301],
+        0.3488422860730529,
+        [
+            -0.41041203177887353,
+            0.16133445128780693,
+            0.22024690207067654,
+        ],
+    );
+    let b = (
+        147.2832304467813,
+        [
+            -0.41494215437727056,
+            0.5655416318674061,
+            -0.17956536072889445,
+        ],
+        0.11989343598491299,
+        [
+            0.11640233086651082,
+            -0.10980494439896767,
+            0.3286247364638128,
+        ],
+    );
+    let c = (
+        189.3661702428367,
+        [
+            -0.9505097556577305,
+            -0.23467699663588654,
+            0.9895137759355589,
+        ],
+        0.19614173284264017,
+        [0.7238374246464997, 0.27087537767266195, -0.6593785046378038],
+    );
+    ramming_case(a, b, c, 2.760986691207996);
+}

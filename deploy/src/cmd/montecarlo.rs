@@ -148,13 +148,13 @@ pub fn run(args: MonteCarloArgs) -> anyhow::Result<ExitCode> {
 fn print_table(rows: &[Row], sc: &halo_world::scenario::Scenario, wall_s: f64) {
     let m = |v: Option<f64>| v.map_or("-".to_string(), |v| format!("{v:.1}"));
     println!(
-        "{:<26} {:>8} {:>5} {:>6} {:>5} {:>6} {:>9} {:>7} | {:>6} {:>7} {:>7} {:>8} {:>5} {:>6} {:>6} {:>6} | {:>7}",
+        "{:<26} {:>8} {:>5} {:>6} {:>5} {:>6} {:>9} {:>7} | {:>6} {:>7} {:>7} {:>8} {:>5} {:>6} {:>6} | {:>7} | {:>5} {:>5}",
         "factor", "episodes", "chief", "deputy", "crash", "budget", "max Δv-b", "latched",
-        "L coll", "L chief", "L pair", "any coll", "crash", "all", "d-d", "", "RTA off"
+        "L coll", "L chief", "L pair", "any coll", "crash", "all", "d-d", "RTA off", "found", "false"
     );
     for r in rows {
         println!(
-            "{:<26} {:>8} {:>5} {:>6} {:>5} {:>6} {:>9.3} {:>7} | {:>6} {:>7} {:>7} {:>8} {:>5} {:>6.1} {:>6} {:>6} | {:>7}",
+            "{:<26} {:>8} {:>5} {:>6} {:>5} {:>6} {:>9.3} {:>7} | {:>6} {:>7} {:>7} {:>8} {:>5} {:>6.1} {:>6} | {:>7} | {:>5} {:>5}",
             r.factor,
             r.episodes,
             r.chief_collisions,
@@ -170,8 +170,9 @@ fn print_table(rows: &[Row], sc: &halo_world::scenario::Scenario, wall_s: f64) {
             r.coast_crash_radius_entries,
             r.coast_min_chief_m,
             m(r.coast_min_deputy_m),
-            "",
-            r.unprotected_hard_breaches
+            r.unprotected_hard_breaches,
+            r.faults_found,
+            r.false_alarms
         );
     }
     println!(
@@ -180,7 +181,7 @@ crossings of the Δv budget, largest Δv − budget ({} m/s, m/s), fuel latches.
 was lost (coast): latched (parked) deputies' collisions, closest approach to the chief and between \
 two of them, m; then every deputy (also one caught mid-manoeuvre, which parking does not cover): \
 collisions, crash-radius entries, closest approach to the chief and between deputies, m. | RTA off: hard breaches of the peer flying \
-without its RTA. {:.0} s wall.",
+without its RTA. | Thruster fault detection: episodes whose failed thruster was found, sides declared failed that were not. {:.0} s wall.",
         sc.rta.fuel_budget_mps, wall_s
     );
 }

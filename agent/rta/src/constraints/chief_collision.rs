@@ -50,9 +50,11 @@ impl Kernel for ChiefCollision {
         m: &Model,
         out: &mut Vec<Row>,
     ) {
-        let (radius, a, margin) = (prm.radius_m, prm.a_max_mps2, prm.margin_m);
+        let (radius, margin) = (prm.radius_m, prm.margin_m);
         let (p, v) = (&s.r_hill_m, &s.v_hill_mps);
         let (ph, r) = unit(p);
+        // Braking a closing speed accelerates along +p̂: what is left there.
+        let a = m.braking_accel(prm.a_max_mps2, &ph);
         // Estimate uncertainty: K·σ more distance kept, K·σ worse closing speed.
         let margin = margin + K_SIGMA * s.sigma_r_m;
         let (root, droot) = signed_sqrt(2.0 * a, r - radius - margin);

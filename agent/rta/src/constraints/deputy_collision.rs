@@ -47,11 +47,15 @@ impl Kernel for DeputyCollision {
             let dp = s.r_hill_m - peer.r_hill_m;
             let dv = s.v_hill_mps - peer.v_hill_mps;
             let (ph, r) = unit(&dp);
-            let k = if peer.cooperative { 4.0 } else { 2.0 };
+            // Relative braking: this deputy's authority left along +Δp̂, plus a
+            // cooperating neighbour's (assumed whole); v² = 2·A·d, so k·a = 2·A
+            // (k = 4 cooperating, 2 not, with every thruster).
+            let own = m.braking_accel(a, &ph);
+            let k_a = 2.0 * (own + if peer.cooperative { a } else { 0.0 });
             // Both estimates' uncertainty (independent errors add in quadrature).
             let sr = s.sigma_r_m.hypot(peer.sigma_r_m);
             let sv = s.sigma_v_mps.hypot(peer.sigma_v_mps);
-            let (root, droot) = signed_sqrt(k * a, r - radius - margin - K_SIGMA * sr);
+            let (root, droot) = signed_sqrt(k_a, r - radius - margin - K_SIGMA * sr);
             let pv = ph.dot(&dv);
             let h = root + pv + bias - K_SIGMA * sv;
             let phi = r - radius;

@@ -49,9 +49,11 @@ impl Kernel for KeepInZone {
         &SPEC
     }
     fn rows(&self, prm: &KeepInParams, index: usize, s: &RtaState, m: &Model, out: &mut Vec<Row>) {
-        let (r_max, a) = (prm.r_max_m, prm.a_max_mps2);
+        let r_max = prm.r_max_m;
         let (p, v) = (&s.r_hill_m, &s.v_hill_mps);
         let (ph, r) = unit(p);
+        // Braking an outward speed accelerates along −p̂: what is left there.
+        let a = m.braking_accel(prm.a_max_mps2, &(-ph));
         let (root, droot) = signed_sqrt(2.0 * a, r_max - r);
         let pv = ph.dot(v);
         let h = root - pv;

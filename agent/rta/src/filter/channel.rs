@@ -49,17 +49,23 @@ pub(super) fn sanitize(rows: &mut [Row], slots: &[Slot]) {
 /// priority rank (rank 1: 1e9, each lower rank 10× less). With `hard_only`
 /// (the fuel limit has latched: what is left of the budget is for the
 /// parking orbit and the hard constraints) soft rows demand nothing.
-pub(super) fn push_rows(rows: &[Row], slots: &[Slot], half: &mut Vec<HalfSpace>, hard_only: bool) {
+pub(super) fn push_rows(
+    rows: &[Row],
+    slots: &[Slot],
+    half: &mut Vec<HalfSpace>,
+    hard_only: bool,
+    waived: &[bool],
+) {
     let mut soft_rank = 0u32;
     let mut last_constraint = usize::MAX;
-    for r in rows {
+    for (i, r) in rows.iter().enumerate() {
         let hard = slots[r.constraint].barrier.spec().hardness == Hardness::Hard;
         if !hard && r.constraint != last_constraint {
             soft_rank += 1;
             last_constraint = r.constraint;
         }
         let w = (!hard).then(|| TOP_SLACK_WEIGHT / SLACK_WEIGHT_RATIO.powi(soft_rank as i32 - 1));
-        if hard_only && !hard {
+        if (hard_only && !hard) || waived.get(i).copied().unwrap_or(false) {
             // Vacuous: 0·u ≥ −1e9, like a monitoring row.
             half.push(HalfSpace {
                 g: Vector3::zeros(),

@@ -101,8 +101,9 @@ impl Rta {
         for (i, r) in self.rows.iter().enumerate() {
             let relaxed = slack.get(6 + i).is_some_and(|x| *x > 1e-9);
             // Latched, soft rows are not held (the budget outranks them).
-            let waived = self.fuel_latched
-                && self.slots[r.constraint].barrier.spec().hardness == Hardness::Soft;
+            let waived = (self.fuel_latched
+                && self.slots[r.constraint].barrier.spec().hardness == Hardness::Soft)
+                || self.waived.get(i).copied().unwrap_or(false);
             if r.h >= 0.0 && !relaxed && !waived && r.lg != Vector3::zeros() {
                 self.guarded.push(i);
             }

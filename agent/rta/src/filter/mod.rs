@@ -24,7 +24,7 @@ use crate::barrier::{Barrier, Channel, Hardness, Row};
 use crate::params::{Param, ParamError};
 use crate::qp::{HalfSpace, Qp};
 use crate::sets;
-use crate::state::{Model, RtaState};
+use crate::state::{FailedThrust, Model, RtaState};
 use halo_physics::cwh::CwhStep;
 use nalgebra::Vector3;
 use serde::Serialize;
@@ -100,6 +100,12 @@ pub const PARK_DEADBAND_MPS: f64 = 2e-3;
 /// Steps a parked deputy coasts before it re-verifies its parking orbit
 /// against the chief and the neighbours' coasting motion (halo design).
 pub const PARK_RECHECK_STEPS: u64 = 10;
+/// Steps after the fuel latch for which a latched deputy still enforces
+/// its share of the condition with cooperating neighbours (the default of
+/// [`Rta::set_latch_handover_steps`]); after them the neighbours, told of
+/// the latch by its fleet messages, count it as non-cooperative and take
+/// the whole condition. A neighbour that stops hearing it does the same.
+pub const LATCH_HANDOVER_STEPS: u64 = 30;
 
 /// The whole filter configuration: constraints in priority order, the
 /// sampled-data guard, the fuel limit.
@@ -127,6 +133,11 @@ pub struct Rta {
     fuel_enabled: bool,
     pub fuel_budget_mps: f64,
     fuel_latched: bool,
+    /// Steps flown latched (see [`LATCH_HANDOVER_STEPS`]).
+    latched_steps: u64,
+    latch_handover_steps: u64,
+    /// Per thrust row of the step: handed over to a cooperating neighbour.
+    waived: Vec<bool>,
     /// Δv this filter has commanded so far (‖u‖₁/m·dt summed), m/s: the
     /// spend it counts is the larger of this and the sensed one, so
     /// commands still in flight (actuator latency) are never spent twice.
@@ -202,6 +213,9 @@ impl Rta {
             fuel_enabled: fuel,
             fuel_budget_mps,
             fuel_latched: false,
+            latched_steps: 0,
+            latch_handover_steps: LATCH_HANDOVER_STEPS,
+            waived: Vec::new(),
             dv_commanded_mps: 0.0,
             fuel_reserve_mps: FUEL_RESERVE_MPS,
             park_clearance_m: model.limits.keep_out_m + PARK_MARGIN_M,
@@ -250,6 +264,23 @@ impl Rta {
         self.fuel_latched
     }
 
+    /// Steps after the fuel latch before the shared deputy–deputy condition
+    /// is left to cooperating neighbours: flight software sets its
+    /// cooperation window (fleet delay + 3 fleet periods), by which time
+    /// every neighbour has heard of the latch or stopped counting on it.
+    pub fn set_latch_handover_steps(&mut self, steps: u64) {
+        self.latch_handover_steps = steps;
+    }
+
+    /// Thrust directions known to be failed off (flight software's fault
+    /// detection): from the next step the thrust box shuts them, the
+    /// braking barriers count only the authority left, and every backup is
+    /// clamped to what can still fire.
+    pub fn set_failed_thrust(&mut self, failed: FailedThrust) {
+        self.model.failed_thrust = failed;
+        self.park_coast_steps = 0;
+    }
+
     /// Turn the sampled-data guard on (the default) or off. Off, the
     /// filter is exactly the continuous-time ASIF of the reference
     /// run-time-assurance package (for case-by-case comparisons).
@@ -263,6 +294,7 @@ impl Rta {
     /// this: a latch holds for the rest of a mission.)
     pub fn new_episode(&mut self) {
         self.fuel_latched = false;
+        self.latched_steps = 0;
         self.dv_commanded_mps = 0.0;
         self.park_coast_steps = 0;
         self.in_flight.clear();

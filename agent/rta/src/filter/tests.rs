@@ -343,3 +343,70 @@ fn with_a_thrust_latency_the_command_is_filtered_where_it_will_act() {
         .clone();
     assert!((Vector3::from(blind.u_act) - Vector3::from(late.u_act)).norm() > 1e-3);
 }
+
+#[test]
+fn a_latched_deputy_hands_the_shared_condition_to_cooperating_neighbours() {
+    // Latched, parking; a neighbour 14 m away closing at 0.3 m/s.
+    let run = |cooperative: bool| {
+        let mut rta = Rta::new("multi", model(), 20.0).unwrap();
+        rta.set_latch_handover_steps(3);
+        let mut s = state([60.0, 0.0, 0.0], [0.0, 0.0, 0.0]);
+        s.delta_v_used_mps = 19.5;
+        s.peers = vec![crate::state::Peer::exact(
+            2,
+            Vector3::new(60.0, 14.0, 0.0),
+            Vector3::new(0.0, -0.3, 0.0),
+            cooperative,
+        )];
+        (0..6)
+            .map(|_| {
+                let d = rta.filter(&s, &Vector3::zeros()).clone();
+                assert!(rta.fuel_latched());
+                d.binding_names()
+                    .iter()
+                    .any(|n| n.starts_with("deputy_collision"))
+            })
+            .collect::<Vec<bool>>()
+    };
+    // Its share holds for the handover steps, then a cooperating
+    // neighbour (which counts it as non-cooperative) takes the whole
+    // condition; a non-cooperating one never does, so the row stays.
+    let coop = run(true);
+    assert!(coop[..3].iter().all(|b| *b), "{coop:?}");
+    assert!(coop[4..].iter().all(|b| !*b), "{coop:?}");
+    assert!(run(false).iter().all(|b| *b), "{:?}", run(false));
+}
+
+#[test]
+fn a_failed_thrust_side_is_never_commanded_and_the_barrier_counts_without_it() {
+    // 60 m along-track, closing on the chief at 0.6 m/s: braking needs +y.
+    let s = state([2.0, 60.0, 0.0], [0.0, -0.6, 0.0]);
+    let mut rta = Rta::new("multi", model(), 20.0).unwrap();
+    let d = rta.filter(&s, &Vector3::new(0.0, -1.0, 0.0)).clone();
+    assert!(d.u_act[1] > 0.0, "brakes with +y: {:?}", d.u_act);
+    let chief_h = |rta: &Rta| {
+        rta.rows()
+            .iter()
+            .find(|r| rta.constraint_names()[r.constraint] == "chief_collision")
+            .map(|r| r.h)
+            .unwrap()
+    };
+    let h_full = chief_h(&rta);
+    let mut failed = FailedThrust::NONE;
+    failed.0[FailedThrust::index(1, true)] = true;
+    rta.set_failed_thrust(failed);
+    for u_des in [
+        Vector3::new(0.0, 1.0, 0.0),
+        Vector3::new(0.0, -1.0, 0.0),
+        Vector3::new(1.0, 1.0, -1.0),
+    ] {
+        let d = rta.filter(&s, &u_des).clone();
+        assert!(d.u_act[1] <= 0.0, "+y is dead: {:?}", d.u_act);
+        // The chief barrier knows there is (almost) no braking left here.
+        assert!(
+            chief_h(&rta) < h_full - 1.0,
+            "{} vs {h_full}",
+            chief_h(&rta)
+        );
+    }
+}

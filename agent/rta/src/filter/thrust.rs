@@ -63,7 +63,8 @@ impl Rta {
         };
         // Thrust box (6 rows), then one row per barrier.
         self.half.clear();
-        box_rows(m.u_max_n, &mut self.half);
+        let (lo, hi) = m.thrust_bounds();
+        box_rows(&lo, &hi, &mut self.half);
         channel::sanitize(&mut self.rows, &self.slots);
         // Switching fuel limit: latch while the rest of the budget still pays
         // for entering the parking orbit plus a reserve for corrections on it
@@ -89,7 +90,28 @@ impl Rta {
         }
         // Latched, the budget outranks the soft constraints: only the hard
         // rows (and the box) filter the parking backup.
-        channel::push_rows(&self.rows, &self.slots, &mut self.half, self.fuel_latched);
+        // Parking on what fuel is left, this deputy hands the shared
+        // deputy–deputy condition over to its cooperating neighbours (they
+        // count a latched deputy as non-cooperative and take the whole
+        // condition, assuming it coasts) once they have had time to hear of
+        // the latch: the rest of the budget keeps its parking orbit.
+        if self.fuel_latched {
+            self.latched_steps = self.latched_steps.saturating_add(1);
+        }
+        let hand_over = self.latched_steps > self.latch_handover_steps;
+        self.waived.clear();
+        self.waived.extend(self.rows.iter().map(|r| {
+            hand_over
+                && r.peer
+                    .is_some_and(|id| s.peers.iter().any(|p| p.id == id && p.cooperative))
+        }));
+        channel::push_rows(
+            &self.rows,
+            &self.slots,
+            &mut self.half,
+            self.fuel_latched,
+            &self.waived,
+        );
         let target = if self.fuel_latched {
             // Clear of the neighbours' coasting motion too (they may be parked).
             let sigma_peer = s.peers.iter().map(|p| p.sigma_r_m).fold(0.0, f64::max);
@@ -109,6 +131,7 @@ impl Rta {
                     clearance,
                     self.park_deadband_mps + v_noise,
                     Some((&self.drift, peer_clear)),
+                    self.fuel_budget_mps - spent,
                 );
                 if u == Vector3::zeros() {
                     self.park_coast_steps = super::PARK_RECHECK_STEPS - 1;
@@ -155,7 +178,7 @@ impl Rta {
             path = SolverPath::Backup;
             fallback = Some("braking: non-finite filter output".to_string());
         }
-        u = u.map(|x| x.clamp(-m.u_max_n, m.u_max_n));
+        u = m.clamp_thrust(&u);
         let guard = if path == SolverPath::Backup || !self.guard_on {
             None
         } else {

@@ -77,7 +77,7 @@ impl Rta {
         }
         channel::sanitize(&mut rows, &self.slots);
         // Torque rows are all soft, ranked like the thrust rows.
-        channel::push_rows(&rows, &self.slots, &mut half, false);
+        channel::push_rows(&rows, &self.slots, &mut half, false, &[]);
         let mut slack = std::mem::take(&mut self.torque_slack_buf);
         let (mut tau, path) = match self.qp.solve(&target, &half, &mut slack) {
             Solved::Pass(u) => (u, SolverPath::Pass),

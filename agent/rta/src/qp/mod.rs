@@ -148,19 +148,20 @@ pub enum Solved {
     Failed(QpError),
 }
 
-/// The thrust or torque box ±`u_max` per axis as six rows.
-pub fn box_rows(u_max: f64, out: &mut Vec<HalfSpace>) {
+/// The thrust box lo ≤ u ≤ hi per axis as six rows (u_k ≤ hi_k, then
+/// u_k ≥ lo_k, for k = x, y, z).
+pub fn box_rows(lo: &Vector3<f64>, hi: &Vector3<f64>, out: &mut Vec<HalfSpace>) {
     for k in 0..3 {
         let mut e = Vector3::zeros();
         e[k] = 1.0;
         out.push(HalfSpace {
             g: -e,
-            b: -u_max,
+            b: -hi[k],
             slack_weight: None,
         });
         out.push(HalfSpace {
             g: e,
-            b: -u_max,
+            b: lo[k],
             slack_weight: None,
         });
     }

@@ -64,7 +64,7 @@ fn saturate(u: Vector3<f64>, u_max: f64) -> Vector3<f64> {
 /// Thrust that brings the relative velocity to zero as fast as allowed.
 pub fn braking(s: &RtaState, m: &Model) -> Vector3<f64> {
     let a_free = m.free_accel(&s.r_hill_m, &s.v_hill_mps);
-    saturate(-(s.v_hill_mps / m.dt_s + a_free) * m.mass_kg, m.u_max_n)
+    m.clamp_thrust(&(-(s.v_hill_mps / m.dt_s + a_free) * m.mass_kg))
 }
 
 /// Closest approach to the origin of the in-plane natural-motion ellipse
@@ -184,18 +184,31 @@ fn search(
     // that also meets `also` wins (farther orbits cost more than they are
     // worth checking every tick). If none clears, the sample that comes
     // closest (a full scan, in that rare case only).
-    let mut best = None;
+    // The first sample that qualifies on one side of s0 need not lie on
+    // the side whose boundary is nearer (the grid is not centred on s0), so
+    // the walk goes on one grid step past it for the other side's first.
+    let step = 2.0 * span / (SAMPLES - 1) as f64;
+    let mut found: [Option<f64>; 2] = [None, None];
     let mut any_feasible = false;
     let mut checked = 0;
     for s in outward(SAMPLES, s0, grid) {
+        if let Some(b) = found[0].or(found[1]) {
+            if (s - s0).abs() > (b - s0).abs() + step {
+                break;
+            }
+        }
+        let side = usize::from(s > s0);
+        if found[side].is_some() {
+            continue;
+        }
         if clearance_of(x0, y0, s) >= clearance_m {
             any_feasible = true;
             if also(s, PARK_HEADROOM_M) {
-                best = Some(s);
-                break;
+                found[side] = Some(s);
+                continue;
             }
             checked += 1;
-            if checked == 32 {
+            if checked == 32 && found == [None, None] {
                 break;
             }
         }
@@ -210,19 +223,24 @@ fn search(
             }
         }
     }
-    if let Some(b) = best {
-        // Bisect toward s0 to the boundary: b meets both conditions, s0 not.
-        let (mut lo, mut hi) = (s0, b);
-        for _ in 0..40 {
-            let mid = 0.5 * (lo + hi);
-            if ok(mid) {
-                hi = mid;
-            } else {
-                lo = mid;
+    // Bisect toward s0 to the boundary (b meets both conditions, s0 not);
+    // of the two sides, the boundary nearer s0.
+    let best = found
+        .into_iter()
+        .flatten()
+        .map(|b| {
+            let (mut lo, mut hi) = (s0, b);
+            for _ in 0..40 {
+                let mid = 0.5 * (lo + hi);
+                if ok(mid) {
+                    hi = mid;
+                } else {
+                    lo = mid;
+                }
             }
-        }
-        best = Some(hi);
-    }
+            hi
+        })
+        .min_by(|a, b| (a - s0).abs().total_cmp(&(b - s0).abs()));
     match best {
         Some(b) => Some(at(b)),
         // Nothing clears the chief: the orbit that comes closest to it.
@@ -508,20 +526,26 @@ fn widest_orbit(
 /// Thrust toward the parking orbit ([`parking_velocity`]) for one step;
 /// zero when the velocity is within `deadband_mps` (‖·‖₁) of it.
 pub fn park(s: &RtaState, m: &Model, clearance_m: f64, deadband_mps: f64) -> Vector3<f64> {
-    park_among(s, m, clearance_m, deadband_mps, None)
+    park_among(s, m, clearance_m, deadband_mps, None, f64::INFINITY)
 }
 
 /// [`park`], checked on the whole 3-D coasting motion over one orbit
 /// (`table`): clear of the chief by `clearance_m` and of every sensed
 /// neighbour's coasting motion by `peer_clear_m`; out of plane it keeps ż
-/// if that clears, else stops it.
+/// if that clears, else stops it. An orbit clear of the neighbours is
+/// taken only if `fuel_left_mps` (‖·‖₁) pays for entering it: a manoeuvre
+/// broken off for want of fuel leaves the deputy on an orbit nothing
+/// verified, so with too little fuel the chief comes first (and a deputy
+/// already coasting clear of it stays put).
 pub fn park_among(
     s: &RtaState,
     m: &Model,
     clearance_m: f64,
     deadband_mps: f64,
     peers: Option<(&DriftTable, f64)>,
+    fuel_left_mps: f64,
 ) -> Vector3<f64> {
+    let affordable = |v_t: &Vector3<f64>| (v_t - s.v_hill_mps).abs().sum() <= fuel_left_mps;
     let v_t = match peers {
         Some((table, peer_clear_m)) => {
             let ps: Vec<_> = s.peers.iter().map(|p| (p.r_hill_m, p.v_hill_mps)).collect();
@@ -542,20 +566,28 @@ pub fn park_among(
                     c.clears(x, extra) && p.clears(x, extra)
                 });
                 let x = 2.0 * v_t[0] / m.n;
-                if c.clears(x, 0.0) {
-                    if p.clears(x, 0.0) {
-                        both = Some(v_t);
-                        break;
-                    }
-                    chief_only.get_or_insert(v_t);
-                } else if chief_only.is_none() {
+                let chief_alone = || {
                     let v_c =
                         parking_velocity_with(&s.r_hill_m, &v, m.n, clearance_m, |x, extra| {
                             c.clears(x, extra)
                         });
-                    if c.clears(2.0 * v_c[0] / m.n, 0.0) {
-                        chief_only = Some(v_c);
+                    c.clears(2.0 * v_c[0] / m.n, 0.0).then_some(v_c)
+                };
+                if c.clears(x, 0.0) {
+                    if p.clears(x, 0.0) {
+                        if affordable(&v_t) {
+                            both = Some(v_t);
+                            break;
+                        }
+                        // Too dear: the chief alone (the current orbit, if it clears).
+                        if chief_only.is_none() {
+                            chief_only = chief_alone();
+                        }
+                        continue;
                     }
+                    chief_only.get_or_insert(v_t);
+                } else if chief_only.is_none() {
+                    chief_only = chief_alone();
                 }
             }
             // No orbit through the point clears the chief (latched inside
@@ -569,7 +601,7 @@ pub fn park_among(
     if (v_t - s.v_hill_mps).abs().sum() <= deadband_mps {
         return Vector3::zeros();
     }
-    saturate((v_t - s.v_hill_mps) * (m.mass_kg / m.dt_s), m.u_max_n)
+    m.clamp_thrust(&((v_t - s.v_hill_mps) * (m.mass_kg / m.dt_s)))
 }
 
 /// Δv (‖·‖₁, m/s) needed to enter the parking orbit from `s`.
@@ -580,185 +612,4 @@ pub fn parking_cost(s: &RtaState, m: &Model, clearance_m: f64) -> f64 {
 }
 
 #[cfg(test)]
-mod tests {
-    use super::*;
-    use crate::barrier::test_support::{model, state};
-    use halo_physics::cwh::{free_drift, state6, CwhStep};
-    use proptest::prelude::*;
-
-    fn fly(
-        mut s: RtaState,
-        m: &Model,
-        steps: usize,
-        ctl: fn(&RtaState, &Model) -> Vector3<f64>,
-    ) -> RtaState {
-        let step = CwhStep::new(m.n, m.dt_s, m.mass_kg);
-        for _ in 0..steps {
-            let u = ctl(&s, m);
-            (s.r_hill_m, s.v_hill_mps) = step.step_rv(&s.r_hill_m, &s.v_hill_mps, &u);
-        }
-        s
-    }
-
-    proptest! {
-        #![proptest_config(ProptestConfig::with_cases(200))]
-        #[test]
-        fn braking_stops_the_deputy(p in prop::array::uniform3(-200.0f64..200.0), v in prop::array::uniform3(-1.0f64..1.0)) {
-            let m = model();
-            let s = fly(state(p, v), &m, 30, braking);
-            prop_assert!(s.v_hill_mps.norm() < 1e-3, "{}", s.v_hill_mps);
-        }
-
-        #[test]
-        fn parking_reaches_a_closed_trajectory_that_clears_the_chief(p in prop::array::uniform3(-200.0f64..200.0), v in prop::array::uniform3(-0.5f64..0.5)) {
-            let m = model();
-            prop_assume!((p[0] * p[0] + p[1] * p[1]).sqrt() > PARK_M + 1.0);
-            let s = fly(state(p, v), &m, 30, |s, m| park(s, m, PARK_M, 0.0));
-            // No along-track drift: after one orbit of free flight it is back where it was.
-            let x = state6(&s.r_hill_m, &s.v_hill_mps);
-            let back = free_drift(m.n, &x, std::f64::consts::TAU / m.n);
-            prop_assert!((back - x).fixed_rows::<3>(0).norm() < 1e-2, "drift {}", (back - x).fixed_rows::<3>(0).norm());
-            prop_assert!(parking_cost(&s, &m, PARK_M) < 1e-3);
-            // And the orbit clears: sampled over one period of coasting.
-            let closest = (0..=2000)
-                .map(|k| free_drift(m.n, &x, k as f64 * std::f64::consts::TAU / m.n / 2000.0).fixed_rows::<3>(0).norm())
-                .fold(f64::INFINITY, f64::min);
-            prop_assert!(closest >= PARK_M - 1e-3, "closest approach {closest} m");
-        }
-
-        #[test]
-        fn the_parking_orbit_is_the_cheapest_that_clears(x0 in -100.0f64..100.0, y0 in -100.0f64..100.0, vx in -0.2f64..0.2) {
-            prop_assume!((x0 * x0 + y0 * y0).sqrt() > PARK_M + 0.5);
-            let n = model().n;
-            let (r, v) = (Vector3::new(x0, y0, 0.0), Vector3::new(vx, 0.0, 0.0));
-            let vt = parking_velocity(&r, &v, n, PARK_M);
-            let s_best = 2.0 * vt[0] / n;
-            prop_assert!(clearance_of(x0, y0, s_best) >= PARK_M - 1e-9);
-            // Brute force over the centre offset: nothing that keeps the
-            // clearance (with the headroom a new orbit keeps) is closer to the current ẋ.
-            let rho = x0.hypot(y0);
-            let need = if rho > PARK_M + PARK_HEADROOM_M { PARK_M + PARK_HEADROOM_M } else { PARK_M };
-            for k in -4000..=4000 {
-                let s = k as f64 * 0.1;
-                if clearance_of(x0, y0, s) >= need {
-                    prop_assert!((n * s / 2.0 - vx).abs() >= (vt[0] - vx).abs() - 1e-9, "s {s} beats {s_best}");
-                }
-            }
-        }
-    }
-
-    /// Crash radius plus margin, m.
-    const PARK_M: f64 = 17.0;
-
-    #[test]
-    fn ellipse_clearance_matches_sampling() {
-        for (a, yc) in [
-            (10.0, 0.0),
-            (10.0, 5.0),
-            (10.0, -25.0),
-            (3.0, 40.0),
-            (20.0, 29.0),
-        ] {
-            let sampled = (0..100_000)
-                .map(|k| {
-                    let t = k as f64 * std::f64::consts::TAU / 100_000.0;
-                    (a * t.sin()).hypot(yc + 2.0 * a * t.cos())
-                })
-                .fold(f64::INFINITY, f64::min);
-            assert!(
-                (ellipse_clearance(a, yc) - sampled).abs() < 1e-6,
-                "a {a} yc {yc}: {} vs {sampled}",
-                ellipse_clearance(a, yc)
-            );
-        }
-    }
-
-    #[test]
-    fn a_latch_along_track_does_not_park_on_the_orbit_through_the_chief_sphere() {
-        let m = model();
-        let orbit_closest = |s: &RtaState| coast_closest(&m, s.r_hill_m, s.v_hill_mps);
-        // 15.5 m along-track, at rest: the centred ellipse through it
-        // (ẋ = n·y/2) passes 7.75 m from the chief.
-        let centred = state([0.0, 15.5, 0.0], [m.n * 15.5 / 2.0, 0.0, 0.0]);
-        assert!((orbit_closest(&centred) - 7.75).abs() < 1e-3);
-        // The parking choice stays put: at rest along-track is itself a
-        // natural-motion equilibrium, 15.5 m away, at no cost.
-        let rest = state([0.0, 15.5, 0.0], [0.0; 3]);
-        assert_eq!(park(&rest, &m, PARK_M, 0.0), Vector3::zeros());
-        assert!(orbit_closest(&rest) >= 15.5 - 1e-9);
-        // Drifting inward at 5 cm/s from 40 m along-track: an orbit that clears 17 m.
-        let s = fly(state([0.0, 40.0, 0.0], [-0.05, 0.0, 0.0]), &m, 3, |s, m| {
-            park(s, m, PARK_M, 0.0)
-        });
-        assert!(orbit_closest(&s) >= PARK_M - 1e-3, "{}", orbit_closest(&s));
-    }
-
-    /// Closest approach to the chief over one orbit of CWH coasting from (r, v).
-    fn coast_closest(m: &Model, r: Vector3<f64>, v: Vector3<f64>) -> f64 {
-        let x = state6(&r, &v);
-        (0..=4000)
-            .map(|k| {
-                free_drift(m.n, &x, k as f64 * std::f64::consts::TAU / m.n / 4000.0)
-                    .fixed_rows::<3>(0)
-                    .norm()
-            })
-            .fold(f64::INFINITY, f64::min)
-    }
-
-    #[test]
-    fn latched_inside_the_clearance_it_parks_on_the_widest_3d_orbit() {
-        // Monte Carlo episode 58 (seed 1): latched 15.5 m from the chief,
-        // mostly out of plane. No orbit through the point clears 17 m; the
-        // in-plane rule (90 % of the in-plane distance, 6.5 m) parked it on
-        // an orbit 8.8 m from the chief — a collision once thrust was lost.
-        let m = model();
-        let t = DriftTable::new(m.n);
-        let s = state([4.468, -4.677, 14.094], [-0.0007, -0.0132, -0.0070]);
-        let mut v = s.v_hill_mps;
-        let mut s1 = s.clone();
-        for _ in 0..5 {
-            let u = park_among(&s1, &m, PARK_M, 0.0, Some((&t, 12.0)));
-            v += u / m.mass_kg * m.dt_s;
-            s1.v_hill_mps = v;
-        }
-        let closest = coast_closest(&m, s.r_hill_m, v);
-        assert!(closest > 14.5, "{closest}");
-        // The in-plane rule's orbit, for comparison.
-        let v_in_plane = parking_velocity(&s.r_hill_m, &s.v_hill_mps, m.n, PARK_M);
-        assert!(coast_closest(&m, s.r_hill_m, v_in_plane) < 10.0);
-    }
-
-    #[test]
-    fn a_neighbour_unsafe_whatever_it_does_does_not_decide_the_chief_clearance() {
-        // Episode 194: latched 15.5 m out of plane with three peers whose own
-        // coast is unsafe whatever this deputy does; min(chief, peer) alone
-        // would keep the current orbit (10 m from the chief).
-        let m = model();
-        let t = DriftTable::new(m.n);
-        let mut s = state([1.393, 10.822, 11.019], [0.0033, 0.0015, -0.0038]);
-        let pe = |r: [f64; 3], v: [f64; 3]| {
-            crate::state::Peer::exact(2, Vector3::from(r), Vector3::from(v), true)
-        };
-        s.peers = vec![
-            pe([-22.32, -41.9, -20.3], [0.028, -0.0383, 0.058]),
-            pe([28.43, -46.12, 20.4], [-0.0236, -0.0371, -0.0583]),
-            pe([45.78, -18.56, -28.6], [-0.0375, -0.0598, -0.0234]),
-        ];
-        let ps: Vec<_> = s.peers.iter().map(|p| (p.r_hill_m, p.v_hill_mps)).collect();
-        let v = widest_orbit(&s, &m, &t, PARK_M, &ps, 12.0);
-        assert!(coast_closest(&m, s.r_hill_m, s.v_hill_mps) < 10.5);
-        let closest = coast_closest(&m, s.r_hill_m, v);
-        assert!(closest > 14.5, "{closest}");
-    }
-
-    #[test]
-    fn within_the_deadband_the_parked_deputy_coasts() {
-        let m = model();
-        let r = Vector3::new(30.0, 0.0, 0.0);
-        let v_t = parking_velocity(&r, &Vector3::zeros(), m.n, PARK_M);
-        // 4 mm/s of along-track drift rate: off every closed orbit.
-        let s = state([30.0, 0.0, 0.0], [v_t[0], v_t[1] + 0.004, 0.0]);
-        assert_eq!(park(&s, &m, PARK_M, 0.005), Vector3::zeros());
-        assert!(park(&s, &m, PARK_M, 0.001).norm() > 0.0);
-    }
-}
+mod tests;
