@@ -508,6 +508,10 @@ mod tests {
         let nv = Normal::new(0.0, sigma_v.max(1e-300)).unwrap_or_else(|_| unreachable!());
         let mut x = state6(&Vector3::new(100.0, -50.0, 10.0), &Vector3::zeros());
         let mut at = [None; 6];
+        let mut failed = halo_rta::FailedThrust::NONE;
+        for &d in dead {
+            failed.0[d] = true;
+        }
         let mut u = Vector3::zeros();
         for t in 0..ticks {
             let noise = Vector3::from_fn(|_, _| {
@@ -528,14 +532,7 @@ mod tests {
                 }
             }
             u = cmd(t);
-            let mut acted = u;
-            for &d in dead {
-                let (axis, positive) = (d / 2, d % 2 == 0);
-                if (acted[axis] > 0.0) == positive && acted[axis] != 0.0 {
-                    acted[axis] = 0.0;
-                }
-            }
-            x = cwh.step(&x, &acted);
+            x = cwh.step(&x, &failed.mask(&u));
             // What CWH leaves out (J2, nonlinearity), as a constant push.
             for i in 0..3 {
                 x[3 + i] += bias_mps2;

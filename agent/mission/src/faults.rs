@@ -7,6 +7,7 @@ use halo_proto::actuator::ActuatorCommand;
 use halo_proto::fleet::FleetMessage;
 use halo_proto::sensors::Sensors;
 use halo_proto::DeputyId;
+use halo_rta::FailedThrust;
 use std::ops::Range;
 
 #[derive(Debug, Clone)]
@@ -40,8 +41,7 @@ enum Rule {
     /// negative side) fires nothing over `ticks`.
     DeadThrust {
         deputy: DeputyId,
-        axis: usize,
-        positive: bool,
+        sides: FailedThrust,
         ticks: Range<u64>,
     },
     /// A deputy's process dies at `at`.
@@ -129,10 +129,11 @@ impl Faults {
         positive: bool,
         ticks: Range<u64>,
     ) -> Self {
+        let mut sides = FailedThrust::NONE;
+        sides.0[FailedThrust::index(axis.min(2), positive)] = true;
         self.rules.push(Rule::DeadThrust {
             deputy,
-            axis: axis.min(2),
-            positive,
+            sides,
             ticks,
         });
         self
@@ -186,14 +187,10 @@ impl Hook for Faults {
                 }
                 Rule::DeadThrust {
                     deputy,
-                    axis,
-                    positive,
+                    sides,
                     ticks,
                 } if *deputy == cmd.deputy && ticks.contains(&tick) => {
-                    let u = &mut cmd.thrust_hill_n[*axis];
-                    if (*u > 0.0 && *positive) || (*u < 0.0 && !*positive) {
-                        *u = 0.0;
-                    }
+                    cmd.thrust_hill_n = sides.mask(&cmd.thrust_hill_n.into()).into();
                 }
                 _ => {}
             }
