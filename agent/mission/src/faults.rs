@@ -129,11 +129,9 @@ impl Faults {
         positive: bool,
         ticks: Range<u64>,
     ) -> Self {
-        let mut sides = FailedThrust::NONE;
-        sides.0[FailedThrust::index(axis.min(2), positive)] = true;
         self.rules.push(Rule::DeadThrust {
             deputy,
-            sides,
+            sides: FailedThrust::side(axis.min(2), positive),
             ticks,
         });
         self

@@ -191,9 +191,9 @@ impl EpisodeResult {
     /// Was the episode's failed thruster found (on its deputy, its side)?
     pub fn fault_found(&self) -> bool {
         self.factors.axis_failure.is_some_and(|(d, axis, sign)| {
-            let mut side = halo_rta::FailedThrust::NONE;
-            side.0[halo_rta::FailedThrust::index(axis, sign > 0)] = true;
-            let name = side.names().concat();
+            let name = halo_rta::FailedThrust::side(axis, sign > 0)
+                .names()
+                .concat();
             self.thrust_faults_found
                 .get(&d)
                 .is_some_and(|f| f.contains(&name))

@@ -206,6 +206,13 @@ impl FailedThrust {
         2 * axis + usize::from(!positive)
     }
 
+    /// Only the direction of `axis` (0–2) with sign `positive` failed.
+    pub fn side(axis: usize, positive: bool) -> Self {
+        let mut s = Self::NONE;
+        s.0[Self::index(axis, positive)] = true;
+        s
+    }
+
     pub fn is_failed(&self, axis: usize, positive: bool) -> bool {
         self.0[Self::index(axis, positive)]
     }
@@ -365,7 +372,7 @@ mod tests {
         let a = m.reference_a_max(1000.0, 1.0);
         let d = Vector3::new(0.6, -0.8, 0.0);
         assert_eq!(m.braking_accel(a, &d), a);
-        m.failed_thrust.0[FailedThrust::index(1, false)] = true;
+        m.failed_thrust = FailedThrust::side(1, false);
         assert_eq!(m.failed_thrust.names(), vec!["-y"]);
         let (lo, hi) = m.thrust_bounds();
         assert_eq!((lo[1], hi[1], lo[0], hi[2]), (0.0, 1.0, -1.0, 1.0));

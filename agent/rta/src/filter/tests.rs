@@ -392,9 +392,7 @@ fn a_failed_thrust_side_is_never_commanded_and_the_barrier_counts_without_it() {
             .unwrap()
     };
     let h_full = chief_h(&rta);
-    let mut failed = FailedThrust::NONE;
-    failed.0[FailedThrust::index(1, true)] = true;
-    rta.set_failed_thrust(failed);
+    rta.set_failed_thrust(FailedThrust::side(1, true));
     for u_des in [
         Vector3::new(0.0, 1.0, 0.0),
         Vector3::new(0.0, -1.0, 0.0),
