@@ -136,7 +136,31 @@ impl Controller {
     }
 
     pub fn command(&mut self, obs: &Observation, know: &Knowledge) -> Command {
-        let thrust = match &mut self.primary {
+        self.command_ahead(obs, obs, know)
+    }
+
+    /// [`Self::command`] with the thrust chosen from `thrust_obs`, the
+    /// observation predicted to when the thrust will start to act
+    /// ([`Observation::ahead`], with a thrust latency), the torque from `obs`.
+    pub fn command_ahead(
+        &mut self,
+        obs: &Observation,
+        thrust_obs: &Observation,
+        know: &Knowledge,
+    ) -> Command {
+        let thrust = self.thrust(thrust_obs, know);
+        let torque = match self.primary {
+            Primary::None => Vector3::zeros(),
+            _ => self.pointing.torque(obs),
+        };
+        Command {
+            thrust_hill_n: thrust,
+            torque_body_nm: torque,
+        }
+    }
+
+    fn thrust(&mut self, obs: &Observation, know: &Knowledge) -> Vector3<f64> {
+        match &mut self.primary {
             Primary::Guided(g) => g.thrust(obs, know, know.me()),
             Primary::Nmt => {
                 // Closed, centred CW ellipse through r: ẋ = n·y/2, ẏ = −2n·x
@@ -187,14 +211,6 @@ impl Controller {
                     }
                 }
             }
-        };
-        let torque = match self.primary {
-            Primary::None => Vector3::zeros(),
-            _ => self.pointing.torque(obs),
-        };
-        Command {
-            thrust_hill_n: thrust,
-            torque_body_nm: torque,
         }
     }
 

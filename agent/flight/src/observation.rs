@@ -56,6 +56,34 @@ impl Observation {
     pub fn deadband_mps(&self, base_mps: f64) -> f64 {
         base_mps + 3.0 * 3f64.sqrt() * self.sigma_v_mps
     }
+
+    /// The observation carried one tick ahead per thrust command still in
+    /// flight (`in_flight`, Hill axes, N, oldest first): the own state by
+    /// the exact CWH transition with that thrust, the neighbours coasting,
+    /// the sun turned at −n about ẑ, the clock advanced. With a thrust
+    /// latency of L ticks that is where a thrust command sent now starts to
+    /// act. The attitude is left as it is (torque has no latency).
+    // Delay compensation by prediction (Smith 1957); the RTA filter predicts the same way.
+    pub fn ahead<'a>(
+        &self,
+        cwh: &halo_physics::cwh::CwhStep,
+        n: f64,
+        in_flight: impl IntoIterator<Item = &'a Vector3<f64>>,
+    ) -> Self {
+        let mut o = self.clone();
+        let sun_turn = nalgebra::Rotation3::from_axis_angle(&Vector3::z_axis(), -n * self.dt_s);
+        for u in in_flight {
+            (o.r_hill_m, o.v_hill_mps) = cwh.step_rv(&o.r_hill_m, &o.v_hill_mps, u);
+            for q in o.neighbors.iter_mut() {
+                (q.r_hill_m, q.v_hill_mps) =
+                    cwh.step_rv(&q.r_hill_m, &q.v_hill_mps, &Vector3::zeros());
+            }
+            o.sun_hill = sun_turn * o.sun_hill;
+            o.tick += 1;
+            o.t_s += self.dt_s;
+        }
+        o
+    }
 }
 
 fn v3(name: &'static str, a: &[f64; 3]) -> Result<Vector3<f64>, ObservationError> {
@@ -145,5 +173,51 @@ pub(crate) fn test_observation(tick: u64, r: Vector3<f64>, v: Vector3<f64>) -> O
         battery_capacity_j: 1.0,
         sigma_r_m: 0.0,
         sigma_v_mps: 0.0,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use halo_physics::constants::MEAN_MOTION_RADPS;
+    use halo_physics::cwh::CwhStep;
+
+    #[test]
+    fn ahead_is_the_cwh_flight_over_the_commands_in_flight() {
+        let n = MEAN_MOTION_RADPS;
+        let cwh = CwhStep::new(n, 1.0, 12.0);
+        let mut o = test_observation(
+            7,
+            Vector3::new(30.0, -40.0, 5.0),
+            Vector3::new(0.01, 0.0, -0.02),
+        );
+        o.neighbors.push(Neighbor {
+            id: DeputyId(2),
+            r_hill_m: Vector3::new(-50.0, 0.0, 0.0),
+            v_hill_mps: Vector3::new(0.0, 0.1, 0.0),
+        });
+        let u = [Vector3::new(0.5, 0.0, 0.0), Vector3::new(0.0, -1.0, 0.2)];
+        let a = o.ahead(&cwh, n, &u);
+        // Step by step with the same transition.
+        let (r1, v1) = cwh.step_rv(&o.r_hill_m, &o.v_hill_mps, &u[0]);
+        let (r2, v2) = cwh.step_rv(&r1, &v1, &u[1]);
+        assert_eq!((a.r_hill_m, a.v_hill_mps), (r2, v2));
+        // A second of 0.5 N on 12 kg: ≈ 0.0417 m/s more along x̂ (CWH adds µm/s).
+        assert!(((v1 - o.v_hill_mps).x - 0.5 / 12.0).abs() < 1e-4);
+        let q = &o.neighbors[0];
+        let (qr, _) = cwh.step_rv(&q.r_hill_m, &q.v_hill_mps, &Vector3::zeros());
+        let (qr, _) = cwh.step_rv(
+            &qr,
+            &cwh.step_rv(&q.r_hill_m, &q.v_hill_mps, &Vector3::zeros()).1,
+            &Vector3::zeros(),
+        );
+        assert!((a.neighbors[0].r_hill_m - qr).norm() < 1e-12);
+        assert_eq!((a.tick, a.t_s), (9, 9.0));
+        // The sun turns at −n: after 2 s it is 2n rad clockwise about ẑ.
+        assert!((a.sun_hill.y + (2.0 * n).sin()).abs() < 1e-12);
+        assert_eq!(a.q_body_to_hill, o.q_body_to_hill);
+        // Nothing in flight: the observation itself.
+        let same = o.ahead(&cwh, n, &[]);
+        assert_eq!((same.r_hill_m, same.tick), (o.r_hill_m, o.tick));
     }
 }

@@ -65,6 +65,9 @@ pub struct FlightSoftware {
     thrust_sent_hill_n: std::collections::VecDeque<nalgebra::Vector3<f64>>,
     /// Thruster fault detection (declared failures go to the RTA).
     thrusters: ThrusterMonitor,
+    /// One tick of the CWH transition, for the controller's prediction
+    /// over the commands in flight.
+    cwh: halo_physics::cwh::CwhStep,
 }
 
 /// Result of one control step.
@@ -175,6 +178,11 @@ impl FlightSoftware {
                 &sc.sensors,
             ),
             thrust_sent_hill_n: std::collections::VecDeque::new(),
+            cwh: halo_physics::cwh::CwhStep::new(
+                sc.dynamics.mean_motion_radps,
+                sc.mission.dt_s,
+                sc.deputy.mass_kg,
+            ),
             thrusters: ThrusterMonitor::new(
                 sc.dynamics.mean_motion_radps,
                 sc.mission.dt_s,
@@ -217,7 +225,24 @@ impl FlightSoftware {
         if let Err(e) = self.knowledge.apply_own(&msg.new_points) {
             tracing::warn!(deputy = %self.id, error = %e, "camera report ignored");
         }
-        let cmd = self.controller.command(&obs, &self.knowledge);
+        // With a thrust latency the controller picks its thrust for the
+        // state it will act from: the estimate carried over the commands
+        // still in flight (what can fire of them). Without it, a controller
+        // that corrects toward a velocity (the baseline's transfers, NMT)
+        // commands the same correction again every tick until the first
+        // one lands, and overshoots.
+        let cmd = if self.thrust_sent_hill_n.is_empty() {
+            self.controller.command(&obs, &self.knowledge)
+        } else {
+            let failed = self.thrusters.failed();
+            let in_flight: Vec<_> = self
+                .thrust_sent_hill_n
+                .iter()
+                .map(|u| failed.mask(u))
+                .collect();
+            let ahead = obs.ahead(&self.cwh, self.sc.dynamics.mean_motion_radps, &in_flight);
+            self.controller.command_ahead(&obs, &ahead, &self.knowledge)
+        };
         let mut thrust = cmd.thrust_hill_n;
         let mut torque = cmd.torque_body_nm;
         let mut event = None;

@@ -78,3 +78,28 @@ fn baseline_across_seeds_and_tumble_modes() {
     assert!(worst >= 0.99, "worst coverage {worst}");
     assert_eq!(collisions, 0);
 }
+
+#[test]
+fn a_tick_of_thrust_latency_costs_the_velocity_controllers_almost_nothing() {
+    // The baseline's transfers and NMT's trim correct toward a velocity:
+    // with one tick of thrust latency, choosing from the state as sensed
+    // they commanded the same correction again until the first landed,
+    // overshot, and spent the whole 20 m/s budget each (seed 1: fleet
+    // 57.8 m/s baseline, 52.2 m/s NMT, against 6.2 and 4.6). Choosing from
+    // the state predicted over the command in flight, they fly as without.
+    for kind in [ControllerKind::Baseline, ControllerKind::Nmt] {
+        let fleet = |latency: u32| {
+            let mut sc = baseline();
+            sc.agents.controller = kind;
+            sc.mission.seed = 1;
+            sc.deputy.thrust_latency_ticks = latency;
+            let run = fly(&sc).unwrap();
+            assert!(run.coverage_fraction >= sc.mission.coverage_target);
+            assert_eq!(run.collisions, 0);
+            run.agents.iter().map(|a| a.delta_v_mps).sum::<f64>()
+        };
+        let (now, late) = (fleet(0), fleet(1));
+        eprintln!("{kind:?}: fleet Δv {now:.2} m/s, with one tick of latency {late:.2}");
+        assert!(late <= 1.1 * now, "{kind:?}: {late} vs {now}");
+    }
+}

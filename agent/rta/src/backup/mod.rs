@@ -7,16 +7,21 @@
 //!   through the current position whose closest approach to the chief is
 //!   at least a clearance ([`parking_velocity`] picks it), after which the
 //!   deputy coasts on that ellipse at no cost: the passively safe parking
-//!   orbit the fuel limit latches onto. Within a deadband it coasts: it
-//!   does not chase measurement noise. [`park_among`] checks the whole 3-D
-//!   coast over one orbit against the chief and the neighbours' coasting
-//!   motion, and when no orbit through the current point clears even the
-//!   chief, takes the one that comes least short of the clearances.
+//!   orbit the fuel limit latches onto. Within a deadband it coasts.
+//!   [`park_among`] checks the whole 3-D coast over one orbit against the
+//!   chief and the neighbours' coasting motion; a motion that passes as
+//!   it is, drift included, is not corrected (no chasing of noise); when
+//!   no orbit through the current point clears the chief and
+//!   the neighbours, it takes the one that comes least short of the
+//!   clearances.
 
 use crate::attitude::PointingLaw;
 use crate::barrier::AttitudeBackup;
 use crate::state::{Model, RtaState};
 use nalgebra::Vector3;
+
+mod coast;
+pub use coast::{coast_clearance_m, Coasting, DriftTable, PeerDrift, FINE_DRIFT_SAMPLES};
 
 /// Torque of an attitude backup: the same pointing law the deputy flies,
 /// aimed at ±sun (which turns at −n about ẑ).
@@ -277,137 +282,6 @@ fn outward(len: usize, s0: f64, grid: impl Fn(usize) -> f64) -> impl Iterator<It
     })
 }
 
-/// Neighbours' predicted coasting motion, to keep a parking orbit clear of
-/// them: their free drift from the sensed state over one orbit, sampled.
-#[derive(Debug, Clone)]
-pub struct DriftTable {
-    /// Position rows of Φ(t_k), t_k = k·T/K, k = 1..=K (T one orbit).
-    rows: Vec<nalgebra::Matrix3x6<f64>>,
-}
-
-/// Samples of one orbit the peer check uses (48 s apart at the reference n).
-const DRIFT_SAMPLES: usize = 128;
-
-impl DriftTable {
-    pub fn new(n: f64) -> Self {
-        let period = std::f64::consts::TAU / n;
-        let rows = (1..=DRIFT_SAMPLES)
-            .map(|k| {
-                let phi = halo_physics::cwh::phi(n, k as f64 * period / DRIFT_SAMPLES as f64);
-                phi.fixed_rows::<3>(0).into_owned()
-            })
-            .collect();
-        Self { rows }
-    }
-}
-
-/// For each neighbour, the relative position at each sample as a function
-/// of the parking orbit's centre offset s: d_k(s) = A_k + B_k·s (the own
-/// free drift is linear in the initial ẋ = n·s/2).
-pub struct PeerDrift {
-    pairs: Vec<PairDrift>,
-    /// B_k (the same for every neighbour: the own drift's response to s)
-    /// and max‖B_{k+1} − B_k‖.
-    b: Vec<Vector3<f64>>,
-    gb: f64,
-    clear_m: f64,
-}
-
-/// One neighbour: A_k and a bound on its move between samples,
-/// max‖A_{k+1} − A_k‖.
-struct PairDrift {
-    a: Vec<Vector3<f64>>,
-    ga: f64,
-}
-
-impl PeerDrift {
-    /// `peers` as (position, velocity), each assumed to coast.
-    pub fn new(
-        t: &DriftTable,
-        r: &Vector3<f64>,
-        v: &Vector3<f64>,
-        n: f64,
-        peers: &[(Vector3<f64>, Vector3<f64>)],
-        clear_m: f64,
-    ) -> Self {
-        let own0 = nalgebra::Vector6::new(r[0], r[1], r[2], 0.0, -2.0 * n * r[0], v[2]);
-        let b: Vec<Vector3<f64>> = t.rows.iter().map(|m| m.column(3) * (n / 2.0)).collect();
-        let step = |v: &[Vector3<f64>]| {
-            v.windows(2)
-                .map(|w| (w[1] - w[0]).norm())
-                .fold(0.0, f64::max)
-        };
-        let gb = step(&b);
-        let pairs = peers
-            .iter()
-            .map(|(rp, vp)| {
-                let rel0 = own0 - halo_physics::cwh::state6(rp, vp);
-                let a: Vec<Vector3<f64>> = t.rows.iter().map(|m| m * rel0).collect();
-                let ga = step(&a);
-                PairDrift { a, ga }
-            })
-            .collect();
-        Self {
-            pairs,
-            b,
-            gb,
-            clear_m,
-        }
-    }
-
-    /// Does the orbit with centre offset `s` keep `clear_m + extra_m` from
-    /// every coasting neighbour over the next orbit? (Each sample's distance
-    /// must beat the clearance by half the largest move between samples, so
-    /// no pass between samples is missed; the path between samples bends by
-    /// under 0.1 m at 48 s spacing.)
-    pub fn clears(&self, s: f64, extra_m: f64) -> bool {
-        self.pairs.iter().all(|PairDrift { a, ga }| {
-            // Between samples d moves at most ga + gb·|s|: a sample must beat
-            // the clearance by half of that.
-            let need = self.clear_m + extra_m + 0.5 * (ga + self.gb * s.abs());
-            let need2 = need * need;
-            a.iter()
-                .zip(&self.b)
-                .all(|(ak, bk)| (ak + bk * s).norm_squared() >= need2)
-        })
-    }
-
-    /// The worst shortfall of the orbit with centre offset `s` over the next
-    /// orbit: min over neighbours and samples of distance − (clearance + half
-    /// the move between samples), m (negative: it comes that much too close;
-    /// +∞ with no neighbour).
-    pub fn margin(&self, s: f64) -> f64 {
-        self.margin_strided(s, 1)
-    }
-
-    /// [`Self::margin`] from every `stride`-th sample only (a cheaper
-    /// ranking for a coarse search; not a check).
-    fn coarse_margin(&self, s: f64) -> f64 {
-        self.margin_strided(s, COARSE_STRIDE)
-    }
-
-    fn margin_strided(&self, s: f64, stride: usize) -> f64 {
-        self.pairs
-            .iter()
-            .map(|PairDrift { a, ga }| {
-                let need = self.clear_m + 0.5 * (ga + self.gb * s.abs());
-                let d2 = a
-                    .iter()
-                    .zip(&self.b)
-                    .step_by(stride)
-                    .map(|(ak, bk)| (ak + bk * s).norm_squared())
-                    .fold(f64::INFINITY, f64::min);
-                d2.sqrt() - need
-            })
-            .fold(f64::INFINITY, f64::min)
-    }
-}
-
-/// The coarse search of [`widest_orbit`] ranks orbits on every 8th sample
-/// of the one-orbit coast (382 s apart); the pattern search from the best
-/// of them, and the final choice, use every sample.
-const COARSE_STRIDE: usize = 8;
-
 /// A parked deputy keeps its current orbit unless another comes this much
 /// (m) less short of the clearances (halo design: no chatter between near-equal orbits).
 pub const WIDEST_HYSTERESIS_M: f64 = 1.0;
@@ -415,53 +289,92 @@ pub const WIDEST_HYSTERESIS_M: f64 = 1.0;
 /// The closed natural-motion orbit through the current point that comes
 /// least short of the clearances (chief `clearance_m`, neighbours'
 /// coasting motion `peer_clear_m`) over one orbit, in 3-D: max over the
-/// centre offset s and ż of min(chief margin, neighbour margin). When the
-/// deputy is itself inside the chief's clearance no orbit through it can
-/// clear; this one keeps the most (out of plane, the cross-track motion
-/// is phased against the radial one: the e/i-vector separation of
-/// D'Amico & Montenbruck 2006, found by search rather than by formula).
+/// centre offset s and ż of min(chief margin, neighbour margin), among the
+/// orbits `fuel_left_mps` (‖·‖₁) pays for. When the deputy is itself inside
+/// the chief's clearance no orbit through it can clear; this one keeps the
+/// most (out of plane, the cross-track motion is phased against the radial
+/// one: the e/i-vector separation of D'Amico & Montenbruck 2006, found by
+/// search rather than by formula). The deputy's motion as it is stays if it
+/// comes within [`WIDEST_HYSTERESIS_M`] of the best. If the fuel pays for no
+/// closed orbit at all, the best is chosen regardless and the rest of the
+/// fuel is spent toward it.
 fn widest_orbit(
     s: &RtaState,
     m: &Model,
     table: &DriftTable,
     clearance_m: f64,
-    peers: &[(Vector3<f64>, Vector3<f64>)],
+    peers: &[Coasting],
     peer_clear_m: f64,
+    fuel_left_mps: f64,
 ) -> Vector3<f64> {
     let chief = [(Vector3::zeros(), Vector3::zeros())];
     let (r, n) = (&s.r_hill_m, m.n);
-    // (chief margin, neighbour margin) of the orbit (ż, s).
+    let vy_closed = -2.0 * n * r[0];
+    // (chief margin, neighbour margin) of the closed orbit (ż, s).
     let margins = |vz: f64, sc: f64| {
-        let v = Vector3::new(0.0, 0.0, vz);
-        let c = PeerDrift::new(table, r, &v, n, &chief, clearance_m);
-        let p = PeerDrift::new(table, r, &v, n, peers, peer_clear_m);
+        let v = Vector3::new(0.0, vy_closed, vz);
+        let c = PeerDrift::new(table, r, &v, &chief, clearance_m);
+        let p = PeerDrift::new(table, r, &v, peers, peer_clear_m);
         (c.margin(sc), p.margin(sc))
     };
-    let at = |vz: f64, sc: f64| Vector3::new(n * sc / 2.0, -2.0 * n * r[0], vz);
+    let at = |vz: f64, sc: f64| Vector3::new(n * sc / 2.0, vy_closed, vz);
+    let cost = |vz: f64, sc: f64| (at(vz, sc) - s.v_hill_mps).abs().sum();
+    // Every closed orbit through the point costs at least the change in ẏ
+    // (and |Δẋ| + |Δż| more): if even that is too dear, none is affordable,
+    // and the rest of the fuel is spent toward the best regardless.
+    let fuel_left_mps = if (vy_closed - s.v_hill_mps[1]).abs() > fuel_left_mps {
+        f64::INFINITY
+    } else {
+        fuel_left_mps
+    };
+    let affordable = |vz: f64, sc: f64| cost(vz, sc) <= fuel_left_mps;
     let s0 = 2.0 * s.v_hill_mps[0] / n;
     let vz0 = s.v_hill_mps[2];
     if !s0.is_finite() || !vz0.is_finite() {
         return at(0.0, r[1]);
     }
-    // Grid: ż up to 2n·|r| either way (cross-track amplitudes up to about
-    // twice the distance), centre offsets up to 4× the distance plus the
-    // clearance either way.
+    // The motion as it is (its own ẏ, drift and all).
+    let g_cur = {
+        let c = PeerDrift::new(table, r, &s.v_hill_mps, &chief, clearance_m);
+        let p = PeerDrift::new(table, r, &s.v_hill_mps, peers, peer_clear_m);
+        (c.margin(s0), p.margin(s0))
+    };
+    // Grid: ż up to 4n·|r| either way (cross-track amplitudes up to about
+    // four times the distance), centre offsets up to 4× the distance plus
+    // the clearance either way; and the orbits on which the current point
+    // is the closest approach to the chief (r·v = 0: n·x·s/2 − 2n·x·y + z·ż
+    // = 0, a line in (s, ż)), the best there can be for the chief.
     let rho = r.norm();
-    let (vz_span, s_span) = (2.0 * n * rho, 4.0 * (rho + clearance_m) + s0.abs());
-    // (7 ż values, odd so ż = 0 is one; 25 offsets.)
-    const VZ: usize = 7;
+    let (vz_span, s_span) = (4.0 * n * rho, 4.0 * (rho + clearance_m) + s0.abs());
+    // (9 ż values, odd so ż = 0 is one; 25 offsets; 33 on the line.)
+    const VZ: usize = 9;
     const SS: usize = 25;
-    let mut grid = Vec::with_capacity(VZ * SS + 1);
+    const LINE: usize = 33;
+    let mut grid = Vec::with_capacity(VZ * SS + LINE + 1);
     grid.push((vz0, s0, margins(vz0, s0)));
     for i in 0..VZ {
         let vz = -vz_span + 2.0 * vz_span * i as f64 / (VZ - 1) as f64;
         // One prediction per ż, evaluated at every centre offset.
-        let v = Vector3::new(0.0, 0.0, vz);
-        let c = PeerDrift::new(table, r, &v, n, &chief, clearance_m);
-        let p = PeerDrift::new(table, r, &v, n, peers, peer_clear_m);
+        let v = Vector3::new(0.0, vy_closed, vz);
+        let c = PeerDrift::new(table, r, &v, &chief, clearance_m);
+        let p = PeerDrift::new(table, r, &v, peers, peer_clear_m);
         for k in 0..SS {
             let sc = -s_span + 2.0 * s_span * k as f64 / (SS - 1) as f64;
             grid.push((vz, sc, (c.coarse_margin(sc), p.coarse_margin(sc))));
+        }
+    }
+    // The line, in velocity terms x·ẋ + z·ż = 2n·x·y: its point nearest
+    // the origin of (ẋ, ż) and its direction, sampled ±4n·|r| along it.
+    let (x, y, z) = (r[0], r[1], r[2]);
+    let w2 = x * x + z * z;
+    if w2 > 1e-6 * rho * rho {
+        let base = 2.0 * n * x * y / w2;
+        let w = w2.sqrt();
+        for k in 0..LINE {
+            let t = -vz_span + 2.0 * vz_span * k as f64 / (LINE - 1) as f64;
+            let (vx, vz) = (base * x - t * z / w, base * z + t * x / w);
+            let sc = 2.0 * vx / n;
+            grid.push((vz, sc, margins(vz, sc)));
         }
     }
     // The chief first: only orbits within the hysteresis of the best chief
@@ -469,7 +382,8 @@ fn widest_orbit(
     // the two margins; so a neighbour whose own coast is unsafe whatever
     // this deputy does cannot leave it on an orbit into the chief.
     // (Ranked on the coarse margins; the pick and the current orbit are then
-    // re-scored on every sample, which fixes the floor.)
+    // re-scored on every sample, which fixes the floor.) Orbits the fuel
+    // left does not pay for do not compete.
     let pick = |floor: f64, g: (f64, f64)| {
         if g.0 >= floor {
             g.0.min(g.1)
@@ -479,24 +393,29 @@ fn widest_orbit(
     };
     let c_coarse = grid
         .iter()
+        .filter(|g| affordable(g.0, g.1))
         .map(|g| g.2 .0)
-        .fold(f64::NEG_INFINITY, f64::max);
+        .fold(g_cur.0, f64::max);
     let coarse_floor = c_coarse.min(0.0) - WIDEST_HYSTERESIS_M;
     let (_, vz_b, s_b) = grid
         .iter()
+        .filter(|g| affordable(g.0, g.1))
         .map(|&(vz, sc, g)| (pick(coarse_floor, g), vz, sc))
         .fold(
             (f64::NEG_INFINITY, vz0, s0),
             |a, x| if x.0 > a.0 { x } else { a },
         );
-    let (g_cur, g_b) = (grid[0].2, margins(vz_b, s_b));
+    let g_b = margins(vz_b, s_b);
     let floor = g_cur.0.max(g_b.0).min(0.0) - WIDEST_HYSTERESIS_M;
-    let objective = |g: (f64, f64)| pick(floor, g);
-    let current = objective(g_cur);
-    let mut best = (objective(g_b), vz_b, s_b);
-    if current > best.0 {
-        best = (current, vz0, s0);
-    }
+    let objective = |vz: f64, sc: f64, g: (f64, f64)| {
+        if affordable(vz, sc) {
+            pick(floor, g)
+        } else {
+            f64::NEG_INFINITY
+        }
+    };
+    let current = pick(floor, g_cur);
+    let mut best = (objective(vz_b, s_b, g_b), vz_b, s_b);
     // Pattern search from the best sample.
     let (mut dz, mut ds) = (vz_span / (VZ - 1) as f64, s_span / (SS - 1) as f64);
     for _ in 0..24 {
@@ -504,7 +423,10 @@ fn widest_orbit(
         let moves = [(dz, 0.0), (-dz, 0.0), (0.0, ds), (0.0, -ds)];
         let step = moves
             .iter()
-            .map(|(a, b)| (objective(margins(vz + a, sc + b)), vz + a, sc + b))
+            .map(|(a, b)| {
+                let (vz1, s1) = (vz + a, sc + b);
+                (objective(vz1, s1, margins(vz1, s1)), vz1, s1)
+            })
             .fold(
                 (f64::NEG_INFINITY, vz, sc),
                 |a, x| if x.0 > a.0 { x } else { a },
@@ -517,7 +439,7 @@ fn widest_orbit(
         }
     }
     if current >= best.0 - WIDEST_HYSTERESIS_M {
-        at(vz0, s0)
+        s.v_hill_mps
     } else {
         at(best.1, best.2)
     }
@@ -529,79 +451,102 @@ pub fn park(s: &RtaState, m: &Model, clearance_m: f64, deadband_mps: f64) -> Vec
     park_among(s, m, clearance_m, deadband_mps, None, f64::INFINITY)
 }
 
+/// Neighbours and what parking keeps from them, for [`park_among`].
+#[derive(Debug, Clone, Copy)]
+pub struct ParkAmong<'a> {
+    pub table: &'a DriftTable,
+    /// Clearance kept from each neighbour's coasting motion, m.
+    pub peer_clear_m: f64,
+}
+
 /// [`park`], checked on the whole 3-D coasting motion over one orbit
-/// (`table`): clear of the chief by `clearance_m` and of every sensed
-/// neighbour's coasting motion by `peer_clear_m`; out of plane it keeps ż
-/// if that clears, else stops it. An orbit clear of the neighbours is
-/// taken only if `fuel_left_mps` (‖·‖₁) pays for entering it: a manoeuvre
-/// broken off for want of fuel leaves the deputy on an orbit nothing
-/// verified, so with too little fuel the chief comes first (and a deputy
-/// already coasting clear of it stays put).
+/// (`among.table`): clear of the chief by
+/// `clearance_m` and of every sensed neighbour's coasting motion by
+/// `peer_clear_m`. The motion as it is (its drift included) coasts if it
+/// keeps those; else out of plane it keeps ż if that clears, else stops
+/// it. An orbit clear of the neighbours is taken only if `fuel_left_mps`
+/// (‖·‖₁) pays for entering it: a manoeuvre broken off for want of fuel
+/// leaves the deputy on an orbit nothing verified, so with too little fuel
+/// the chief comes first (and a deputy already coasting clear of it stays
+/// put).
 pub fn park_among(
     s: &RtaState,
     m: &Model,
     clearance_m: f64,
     deadband_mps: f64,
-    peers: Option<(&DriftTable, f64)>,
+    among: Option<ParkAmong>,
     fuel_left_mps: f64,
 ) -> Vector3<f64> {
+    match parking_target(s, m, clearance_m, among, fuel_left_mps) {
+        Some(v_t) if (v_t - s.v_hill_mps).abs().sum() > deadband_mps => {
+            m.clamp_thrust(&((v_t - s.v_hill_mps) * (m.mass_kg / m.dt_s)))
+        }
+        _ => Vector3::zeros(),
+    }
+}
+
+/// The velocity [`park_among`] steers to; `None` when the motion as it is
+/// passes the coast check (coast on).
+pub fn parking_target(
+    s: &RtaState,
+    m: &Model,
+    clearance_m: f64,
+    among: Option<ParkAmong>,
+    fuel_left_mps: f64,
+) -> Option<Vector3<f64>> {
     let affordable = |v_t: &Vector3<f64>| (v_t - s.v_hill_mps).abs().sum() <= fuel_left_mps;
-    let v_t = match peers {
-        Some((table, peer_clear_m)) => {
-            let ps: Vec<_> = s.peers.iter().map(|p| (p.r_hill_m, p.v_hill_mps)).collect();
+    let v_t = match among {
+        Some(ParkAmong {
+            table,
+            peer_clear_m,
+        }) => {
+            let ps: Vec<Coasting> = s.peers.iter().map(|p| (p.r_hill_m, p.v_hill_mps)).collect();
             // The in-plane clearance bounds the 3-D distance only away from
             // the orbit normal: check the whole 3-D coasting motion against
             // the chief too (sampled over one orbit, like the neighbours).
-            // Out of plane, keep ż if that clears, else stop it.
             let chief = [(Vector3::zeros(), Vector3::zeros())];
-            // In order of preference: chief and neighbours, then the chief
-            // alone.
-            let mut chief_only = None;
+            let r = &s.r_hill_m;
+            let s_now = 2.0 * s.v_hill_mps[0] / m.n;
+            // The motion as it is, drift and all, keeps the clearances as
+            // predicted from the estimate: coast (noise within them is not
+            // chased).
+            let c = PeerDrift::new(table, r, &s.v_hill_mps, &chief, clearance_m);
+            let p = PeerDrift::new(table, r, &s.v_hill_mps, &ps, peer_clear_m);
+            if s_now.is_finite() && c.clears(s_now, 0.0) && p.clears(s_now, 0.0) {
+                return None;
+            }
+            // An orbit clear of the chief and the neighbours, nearest the
+            // current one; out of plane, keep ż if that clears, else stop
+            // it. Failing that, the nearest clear of the chief alone.
             let mut both = None;
+            let mut chief_only = None;
             for vz in [s.v_hill_mps[2], 0.0] {
-                let v = Vector3::new(s.v_hill_mps[0], s.v_hill_mps[1], vz);
-                let c = PeerDrift::new(table, &s.r_hill_m, &v, m.n, &chief, clearance_m);
-                let p = PeerDrift::new(table, &s.r_hill_m, &v, m.n, &ps, peer_clear_m);
-                let v_t = parking_velocity_with(&s.r_hill_m, &v, m.n, clearance_m, |x, extra| {
+                // Closed orbits (ẏ = −2n·x); ẋ is the search's.
+                let v = Vector3::new(s.v_hill_mps[0], -2.0 * m.n * r[0], vz);
+                let c = PeerDrift::new(table, r, &v, &chief, clearance_m);
+                let p = PeerDrift::new(table, r, &v, &ps, peer_clear_m);
+                let v_t = parking_velocity_with(r, &v, m.n, clearance_m, |x, extra| {
                     c.clears(x, extra) && p.clears(x, extra)
                 });
                 let x = 2.0 * v_t[0] / m.n;
-                let chief_alone = || {
-                    let v_c =
-                        parking_velocity_with(&s.r_hill_m, &v, m.n, clearance_m, |x, extra| {
-                            c.clears(x, extra)
-                        });
-                    c.clears(2.0 * v_c[0] / m.n, 0.0).then_some(v_c)
-                };
-                if c.clears(x, 0.0) {
+                if c.clears(x, 0.0) && affordable(&v_t) {
                     if p.clears(x, 0.0) {
-                        if affordable(&v_t) {
-                            both = Some(v_t);
-                            break;
-                        }
-                        // Too dear: the chief alone (the current orbit, if it clears).
-                        if chief_only.is_none() {
-                            chief_only = chief_alone();
-                        }
-                        continue;
+                        both = Some(v_t);
+                        break;
                     }
                     chief_only.get_or_insert(v_t);
-                } else if chief_only.is_none() {
-                    chief_only = chief_alone();
                 }
             }
-            // No orbit through the point clears the chief (latched inside
-            // its clearance): the orbit whose worst shortfall over the next
-            // orbit is least, in 3-D, the chief first.
-            both.or(chief_only)
-                .unwrap_or_else(|| widest_orbit(s, m, table, clearance_m, &ps, peer_clear_m))
+            // None (latched inside the chief's clearance, or short of
+            // fuel): the orbit whose worst shortfall over the next orbit is
+            // least, in 3-D, the chief first, among those the fuel pays for.
+            both.or(chief_only).unwrap_or_else(|| {
+                widest_orbit(s, m, table, clearance_m, &ps, peer_clear_m, fuel_left_mps)
+            })
         }
         None => parking_velocity(&s.r_hill_m, &s.v_hill_mps, m.n, clearance_m),
     };
-    if (v_t - s.v_hill_mps).abs().sum() <= deadband_mps {
-        return Vector3::zeros();
-    }
-    m.clamp_thrust(&((v_t - s.v_hill_mps) * (m.mass_kg / m.dt_s)))
+    Some(v_t)
 }
 
 /// Δv (‖·‖₁, m/s) needed to enter the parking orbit from `s`.

@@ -6,6 +6,14 @@ use crate::barrier::test_support::{model, state};
 use halo_physics::cwh::{free_drift, state6, CwhStep};
 use proptest::prelude::*;
 
+/// Neighbours kept 12 m clear.
+fn among(t: &DriftTable) -> ParkAmong<'_> {
+    ParkAmong {
+        table: t,
+        peer_clear_m: 12.0,
+    }
+}
+
 fn fly(
     mut s: RtaState,
     m: &Model,
@@ -137,7 +145,7 @@ fn latched_inside_the_clearance_it_parks_on_the_widest_3d_orbit() {
     let mut v = s.v_hill_mps;
     let mut s1 = s.clone();
     for _ in 0..5 {
-        let u = park_among(&s1, &m, PARK_M, 0.0, Some((&t, 12.0)), f64::INFINITY);
+        let u = park_among(&s1, &m, PARK_M, 0.0, Some(among(&t)), f64::INFINITY);
         v += u / m.mass_kg * m.dt_s;
         s1.v_hill_mps = v;
     }
@@ -165,7 +173,7 @@ fn a_neighbour_unsafe_whatever_it_does_does_not_decide_the_chief_clearance() {
         pe([45.78, -18.56, -28.6], [-0.0375, -0.0598, -0.0234]),
     ];
     let ps: Vec<_> = s.peers.iter().map(|p| (p.r_hill_m, p.v_hill_mps)).collect();
-    let v = widest_orbit(&s, &m, &t, PARK_M, &ps, 12.0);
+    let v = widest_orbit(&s, &m, &t, PARK_M, &ps, 12.0, f64::INFINITY);
     assert!(coast_closest(&m, s.r_hill_m, s.v_hill_mps) < 10.5);
     let closest = coast_closest(&m, s.r_hill_m, v);
     assert!(closest > 14.5, "{closest}");
@@ -186,7 +194,7 @@ fn with_too_little_fuel_to_clear_a_neighbour_a_deputy_clear_of_the_chief_stays_p
         true,
     )];
     assert!(coast_closest(&m, s.r_hill_m, s.v_hill_mps) > 29.9);
-    let u = |fuel| park_among(&s, &m, PARK_M, 0.0, Some((&t, 12.0)), fuel);
+    let u = |fuel| park_among(&s, &m, PARK_M, 0.0, Some(among(&t)), fuel);
     // With the fuel, it moves to an orbit clear of both …
     let far = u(f64::INFINITY);
     assert!(far.norm() > 0.0);
@@ -208,4 +216,55 @@ fn within_the_deadband_the_parked_deputy_coasts() {
     let s = state([30.0, 0.0, 0.0], [v_t[0], v_t[1] + 0.004, 0.0]);
     assert_eq!(park(&s, &m, PARK_M, 0.005), Vector3::zeros());
     assert!(park(&s, &m, PARK_M, 0.001).norm() > 0.0);
+}
+
+/// Fly `park_among` for `steps` steps of exact CWH from `s` (the velocity
+/// changes, the position is held: the burns take a tick or two).
+fn park_steps(s: &RtaState, m: &Model, t: &DriftTable, fuel: f64, steps: usize) -> Vector3<f64> {
+    let mut s1 = s.clone();
+    for _ in 0..steps {
+        let u = park_among(&s1, m, PARK_M, 1e-4, Some(among(t)), fuel);
+        s1.v_hill_mps += u / m.mass_kg * m.dt_s;
+    }
+    s1.v_hill_mps
+}
+
+#[test]
+fn a_drift_inside_the_old_deadband_is_corrected() {
+    // On the centred orbit through 40 m along-track (20 m from the chief)
+    // but 1.5 mm/s off the closed one in ẏ: within the 2 mm/s deadband the
+    // parking backup used to have, and 27 m of along-track drift in one
+    // orbit — into the chief's clearance. The coast check sees the drift.
+    let m = model();
+    let t = DriftTable::new(m.n);
+    let s = state([0.0, 40.0, 0.0], [m.n * 20.0, 1.5e-3, 0.0]);
+    assert!(coast_closest(&m, s.r_hill_m, s.v_hill_mps) < PARK_M);
+    let v = park_steps(&s, &m, &t, f64::INFINITY, 3);
+    assert!(coast_closest(&m, s.r_hill_m, v) >= PARK_M - 0.1);
+    // On the closed orbit itself, nothing is flown.
+    let closed = state([0.0, 40.0, 0.0], [m.n * 20.0, 0.0, 0.0]);
+    let u = park_among(&closed, &m, PARK_M, 1e-4, Some(among(&t)), f64::INFINITY);
+    assert_eq!(u, Vector3::zeros());
+}
+
+#[test]
+fn latched_at_the_chief_barrier_it_makes_the_current_point_the_closest_approach() {
+    // Monte Carlo episode 6649 (seed 1): an adversary held at the chief's
+    // collision barrier latches 15.5 m out. The widest orbit the grid
+    // found came 13.2 m from the chief; the orbit on which the current
+    // point is the closest approach (r·v = 0) keeps all 15.5 m.
+    let m = model();
+    let t = DriftTable::new(m.n);
+    let s = state(
+        [3.4775684274353726, 14.483913894720308, 4.314174281968596],
+        [
+            0.002511445667162396,
+            0.0066674374799545605,
+            -0.01994977237310433,
+        ],
+    );
+    let v = park_steps(&s, &m, &t, 0.5, 5);
+    let closest = coast_closest(&m, s.r_hill_m, v);
+    assert!(closest > 15.0, "{closest}");
+    assert!((v - s.v_hill_mps).abs().sum() < 0.5, "within the reserve");
 }

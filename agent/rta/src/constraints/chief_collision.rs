@@ -13,8 +13,12 @@ use crate::barrier::{row, Channel, Constraint, Hardness, Kernel, Row, Spec};
 use crate::params::Gains;
 use crate::state::{Model, RtaState};
 
+/// The constraint's name (its rows are waived for a parked deputy whose
+/// coast is verified clear of the chief).
+pub const NAME: &str = "chief_collision";
+
 static SPEC: Spec = Spec {
-    name: "chief_collision",
+    name: NAME,
     hardness: Hardness::Hard,
     channel: Channel::Thrust,
     help: "Keeps the deputy outside radius_m of the chief's centre. The barrier is the speed toward the chief the deputy \

@@ -86,8 +86,8 @@ pub struct FuelLimit {
     /// Closest approach to the chief of the parking orbit, m (the crash
     /// radius plus a margin, plus 3σ of the position estimate).
     pub park_clearance_m: f64,
-    /// Parked, the backup coasts while the velocity is within this (‖·‖₁,
-    /// m/s, plus 9σ of the velocity estimate) of the parking orbit.
+    /// Parked, the backup coasts while its motion as it is passes the coast
+    /// check; else it corrects, unless the correction is under this (‖·‖₁, m/s).
     pub park_deadband_mps: f64,
 }
 
@@ -95,8 +95,17 @@ pub struct FuelLimit {
 pub const FUEL_RESERVE_MPS: f64 = 0.5;
 /// Margin of the parking orbit over the crash radius, m (halo design).
 pub const PARK_MARGIN_M: f64 = 2.0;
-/// Deadband of the parking backup, m/s (‖·‖₁; halo design).
-pub const PARK_DEADBAND_MPS: f64 = 2e-3;
+/// Smallest correction the parking backup flies, m/s (‖·‖₁; halo design:
+/// the guidance's smallest, `guidance.deadband_mps`). Small, because an
+/// along-track drift rate left uncorrected moves a coasting deputy 3·δ·t:
+/// 2 mm/s is 37 m in one orbit. Noise is not chased: a motion whose coast,
+/// drift included, passes the check is not corrected.
+pub const PARK_DEADBAND_MPS: f64 = 1e-4;
+/// A parked deputy whose coast is verified to keep the collision distance
+/// (plus [`PARK_MARGIN_M`]) for an orbit, and the crash radius for this
+/// long (s), flies its parking backup without the chief's collision row
+/// (halo design: twelve re-checks of the orbit).
+pub const PARKED_KEEP_OUT_HORIZON_S: f64 = 120.0;
 /// Steps a parked deputy coasts before it re-verifies its parking orbit
 /// against the chief and the neighbours' coasting motion (halo design).
 pub const PARK_RECHECK_STEPS: u64 = 10;
@@ -147,8 +156,13 @@ pub struct Rta {
     park_deadband_mps: f64,
     /// Neighbours' coasting motion over one orbit, for the parking choice.
     drift: crate::backup::DriftTable,
+    /// The same at 6 s spacing, for the parked coast's clearance.
+    drift_fine: crate::backup::DriftTable,
     /// Steps left before a coasting parked deputy re-verifies its orbit.
     park_coast_steps: u64,
+    /// The parking orbit a manoeuvre is under way to (Hill state of a body
+    /// on it, where the deputy was last step) and the steps flown to it.
+    park_target: Option<(halo_physics::cwh::State6, u64)>,
     rows: Vec<Row>,
     half: Vec<HalfSpace>,
     decision: Decision,
@@ -221,7 +235,12 @@ impl Rta {
             park_clearance_m: model.limits.keep_out_m + PARK_MARGIN_M,
             park_deadband_mps: PARK_DEADBAND_MPS,
             drift: crate::backup::DriftTable::new(model.n),
+            drift_fine: crate::backup::DriftTable::with_samples(
+                model.n,
+                crate::backup::FINE_DRIFT_SAMPLES,
+            ),
             park_coast_steps: 0,
+            park_target: None,
             rows: Vec::with_capacity(32),
             half: Vec::with_capacity(40),
             decision: Decision::default(),
@@ -279,6 +298,7 @@ impl Rta {
     pub fn set_failed_thrust(&mut self, failed: FailedThrust) {
         self.model.failed_thrust = failed;
         self.park_coast_steps = 0;
+        self.park_target = None;
     }
 
     /// Turn the sampled-data guard on (the default) or off. Off, the
@@ -297,6 +317,7 @@ impl Rta {
         self.latched_steps = 0;
         self.dv_commanded_mps = 0.0;
         self.park_coast_steps = 0;
+        self.park_target = None;
         self.in_flight.clear();
         self.switched.iter_mut().for_each(|s| *s = false);
     }

@@ -169,11 +169,13 @@ fn no_command_spends_more_than_the_budget_left() {
         let cost = Vector3::from(d.u_act).abs().sum() / m.mass_kg * m.dt_s;
         assert!(cost <= 0.001 + 1e-12, "{cost} m/s from {:?}", d.u_act);
     }
-    // Nothing left: no thrust at all, and the decision says why.
+    // Nothing left: no thrust at all, and the decision says why. (From
+    // here the free drift carries the deputy away from the chief: the
+    // parking backup has nothing to correct either.)
     s.delta_v_used_mps = 20.0;
     let d = rta.filter(&s, &Vector3::new(0.0, 0.0, 1.0)).clone();
     assert_eq!(d.u_act, [0.0; 3]);
-    assert!(d.fallback.unwrap().contains("budget left"));
+    assert!(d.fallback.unwrap().starts_with("fuel_limit"));
 }
 
 #[test]
@@ -183,7 +185,9 @@ fn commands_still_on_their_way_are_not_spent_twice() {
     // moves must not command more than the 0.1 m/s left in total.
     let mut rta = Rta::new("multi", model(), 20.0).unwrap();
     let m = model();
-    let mut s = state([-60.0, 0.0, 0.0], [0.0, 0.0, 0.0]);
+    // 15.5 m from the chief, inside the parking clearance (17 m): parking
+    // spends on an orbit that keeps what distance there is.
+    let mut s = state([3.48, 14.48, 4.31], [0.0025, 0.0067, -0.02]);
     s.delta_v_used_mps = 19.9;
     let mut total = 0.0;
     for _ in 0..10 {
@@ -407,4 +411,68 @@ fn a_failed_thrust_side_is_never_commanded_and_the_barrier_counts_without_it() {
             chief_h(&rta)
         );
     }
+}
+
+/// Closest approach to the chief over one orbit of CWH coasting from `s`.
+fn coast_closest(s: &RtaState) -> f64 {
+    let n = model().n;
+    let x = halo_physics::cwh::state6(&s.r_hill_m, &s.v_hill_mps);
+    (0..=4000)
+        .map(|k| {
+            halo_physics::cwh::free_drift(n, &x, k as f64 * std::f64::consts::TAU / n / 4000.0)
+                .fixed_rows::<3>(0)
+                .norm()
+        })
+        .fold(f64::INFINITY, f64::min)
+}
+
+/// Latch `rta` at `s` (19.4 of 20 m/s spent) and fly `steps` ticks of
+/// exact CWH with zero primary command; the state after.
+fn fly_latched(rta: &mut Rta, mut s: RtaState, steps: usize) -> RtaState {
+    let m = model();
+    let cwh = halo_physics::cwh::CwhStep::new(m.n, m.dt_s, m.mass_kg);
+    s.delta_v_used_mps = 19.4;
+    for _ in 0..steps {
+        let u = Vector3::from(rta.filter(&s, &Vector3::zeros()).u_act);
+        assert!(rta.fuel_latched());
+        s.delta_v_used_mps += u.abs().sum() / m.mass_kg * m.dt_s;
+        (s.r_hill_m, s.v_hill_mps) = cwh.step_rv(&s.r_hill_m, &s.v_hill_mps, &u);
+    }
+    s
+}
+
+#[test]
+fn a_parked_deputy_corrects_a_drift_that_would_carry_it_into_the_chief() {
+    // 1.5 mm/s off the closed orbit through 40 m along-track: 27 m of
+    // drift in an orbit, into the chief's clearance. The parking deadband
+    // used to be 2 mm/s, and this was left to drift.
+    let m = model();
+    let s = state([0.0, 40.0, 0.0], [m.n * 20.0, 1.5e-3, 0.0]);
+    assert!(coast_closest(&s) < 15.0);
+    let mut rta = Rta::new("multi", m, 20.0).unwrap();
+    let s = fly_latched(&mut rta, s, 20);
+    assert!(coast_closest(&s) > 17.0, "{}", coast_closest(&s));
+}
+
+#[test]
+fn latched_at_the_chief_barrier_the_parking_orbit_is_not_bent_by_it() {
+    // Monte Carlo episode 6649: latched 15.5 m out, inside the chief
+    // barrier's braking margin (15.5 m). The verified parking orbit keeps
+    // the crash radius; the barrier, which wants outward speed there, used
+    // to bend every correction off it (the deputy ended on a coast 5 m
+    // from the chief).
+    let s = state(
+        [3.4775684274353726, 14.483913894720308, 4.314174281968596],
+        [
+            0.002511445667162396,
+            0.0066674374799545605,
+            -0.01994977237310433,
+        ],
+    );
+    // (Measured over 60 s: with the row, the coast ends 4.3 m from the
+    // chief; without it, 15.5 m, for 0.06 m/s.)
+    let mut rta = Rta::new("multi", model(), 20.0).unwrap();
+    let s = fly_latched(&mut rta, s, 60);
+    assert!(coast_closest(&s) > 15.0, "{}", coast_closest(&s));
+    assert!(s.delta_v_used_mps - 19.4 < 0.1, "{}", s.delta_v_used_mps);
 }

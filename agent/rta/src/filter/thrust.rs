@@ -5,9 +5,10 @@
 use super::channel::{self, ChannelSpec};
 use super::{row_name, Decision, RowReport, Rta, SolverPath};
 use super::{HARD_FALLBACK_WEIGHT, INTERVENTION_EPS_N};
-use crate::backup::{braking, park_among, parking_cost};
+use crate::backup::{braking, coast_clearance_m, parking_cost, parking_target, ParkAmong};
 use crate::qp::{box_rows, HalfSpace, Solved};
 use crate::state::RtaState;
+use halo_physics::cwh::state6;
 use nalgebra::Vector3;
 use std::time::Instant;
 
@@ -98,20 +99,6 @@ impl Rta {
         if self.fuel_latched {
             self.latched_steps = self.latched_steps.saturating_add(1);
         }
-        let hand_over = self.latched_steps > self.latch_handover_steps;
-        self.waived.clear();
-        self.waived.extend(self.rows.iter().map(|r| {
-            hand_over
-                && r.peer
-                    .is_some_and(|id| s.peers.iter().any(|p| p.id == id && p.cooperative))
-        }));
-        channel::push_rows(
-            &self.rows,
-            &self.slots,
-            &mut self.half,
-            self.fuel_latched,
-            &self.waived,
-        );
         let target = if self.fuel_latched {
             // Clear of the neighbours' coasting motion too (they may be parked).
             let sigma_peer = s.peers.iter().map(|p| p.sigma_r_m).fold(0.0, f64::max);
@@ -121,26 +108,96 @@ impl Rta {
             // Coasting on a verified parking orbit: re-verify it every
             // PARK_RECHECK_STEPS steps only (the hard rows still filter every
             // step in between).
-            if self.park_coast_steps > 0 {
+            // A manoeuvre onto a chosen orbit is flown to its end (the
+            // orbit carried along by the CWH transition), not re-planned
+            // each tick: two near-equal orbits on either side would
+            // otherwise be chased in turn at full thrust.
+            // (For PARK_RECHECK_STEPS steps at most: a manoeuvre the hard
+            // rows keep from its end is re-planned.)
+            let committed = self
+                .park_target
+                .take()
+                .filter(|(_, k)| *k < super::PARK_RECHECK_STEPS);
+            let mut coasting = false;
+            let v_t = if let Some((x_t, _)) = committed {
+                Some(
+                    self.cwh
+                        .step(&x_t, &Vector3::zeros())
+                        .fixed_rows::<3>(3)
+                        .into_owned(),
+                )
+            } else if self.park_coast_steps > 0 {
                 self.park_coast_steps -= 1;
-                Vector3::zeros()
+                coasting = true;
+                None
             } else {
-                let u = park_among(
+                // No noise term in the deadband: the coast check itself
+                // (the motion as it is, drift and all) keeps a parked
+                // deputy from chasing noise.
+                parking_target(
                     s,
                     &m,
                     clearance,
-                    self.park_deadband_mps + v_noise,
-                    Some((&self.drift, peer_clear)),
+                    Some(ParkAmong {
+                        table: &self.drift,
+                        peer_clear_m: peer_clear,
+                    }),
                     self.fuel_budget_mps - spent,
-                );
-                if u == Vector3::zeros() {
-                    self.park_coast_steps = super::PARK_RECHECK_STEPS - 1;
+                )
+            };
+            match v_t {
+                Some(v_t) if (v_t - s.v_hill_mps).abs().sum() > self.park_deadband_mps => {
+                    let k = committed.map_or(0, |(_, k)| k + 1);
+                    self.park_target = Some((state6(&s.r_hill_m, &v_t), k));
+                    m.clamp_thrust(&((v_t - s.v_hill_mps) * (m.mass_kg / m.dt_s)))
                 }
-                u
+                _ => {
+                    // Checked (or arrived): coast until the next check.
+                    if !coasting {
+                        self.park_coast_steps = super::PARK_RECHECK_STEPS - 1;
+                    }
+                    Vector3::zeros()
+                }
             }
         } else {
             u_des_ok
         };
+        let hand_over = self.latched_steps > self.latch_handover_steps;
+        self.waived.clear();
+        // The parking backup's motion (after this step's thrust) verified
+        // to coast clear of the chief (CWH, from the estimate) by the
+        // collision distance plus the margin over the next orbit, and
+        // outside the crash radius over the next PARKED_KEEP_OUT_HORIZON_S:
+        // the chief's collision row, whose braking margin a deputy latched
+        // close in may already be inside, would only bend it off that orbit.
+        // (Once the crash radius is nearer than that, the row acts again.)
+        let parked_clear = self.fuel_latched && {
+            let v_after = s.v_hill_mps + target * (m.dt_s / m.mass_kg);
+            let (orbit, soon) = coast_clearance_m(
+                &self.drift_fine,
+                &s.r_hill_m,
+                &v_after,
+                super::PARKED_KEEP_OUT_HORIZON_S,
+            );
+            orbit >= m.limits.chief_collision_m + super::PARK_MARGIN_M
+                && soon >= m.limits.keep_out_m
+        };
+        self.waived.extend(self.rows.iter().map(|r| {
+            let cooperating_peer = r
+                .peer
+                .is_some_and(|id| s.peers.iter().any(|p| p.id == id && p.cooperative));
+            (hand_over && cooperating_peer)
+                || (parked_clear
+                    && self.slots[r.constraint].barrier.spec().name
+                        == crate::constraints::chief_collision::NAME)
+        }));
+        channel::push_rows(
+            &self.rows,
+            &self.slots,
+            &mut self.half,
+            self.fuel_latched,
+            &self.waived,
+        );
         let mut slack = std::mem::take(&mut self.slack_buf);
         let (mut u, mut path, mut fallback) = match self.qp.solve(&target, &self.half, &mut slack) {
             Solved::Pass(u) => (u, SolverPath::Pass, None),
