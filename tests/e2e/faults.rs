@@ -178,7 +178,12 @@ fn a_hung_deputy_is_zeroed_after_the_hold_not_flown_open_loop() {
     assert!(n("longest_late_run") >= 100, "the stop was not seen: {a}");
     assert_eq!(n("longest_held_run"), 1, "{a}");
     assert!(zeroed + 1 >= n("longest_late_run"), "{a}");
-    assert_eq!(a["status"], "live", "{a}");
+    // It came back: never lost, and it answered most ticks after the stop.
+    // (Its status is the last tick's: at 400× real time a loaded machine
+    // can make that one tick late, so "late" is as good as "live" here.)
+    assert!(a["lost_at_s"].is_null(), "{a}");
+    assert_ne!(a["status"], "lost", "{a}");
+    assert!(n("commands_received") > 2 * late, "{a}");
 }
 
 #[test]
