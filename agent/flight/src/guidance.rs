@@ -394,6 +394,32 @@ impl Guidance {
         }
     }
 
+    /// Is the viewpoint this deputy is flying to claimed by a peer whose
+    /// claim outranks its own? Two deputies can pick the same viewpoint on
+    /// the same tick, before either hears the other's intent: with noisy
+    /// estimates each can find itself the nearer (the plant-sensor rule in
+    /// [`Self::candidates`] is exact only for exact states). The claim that
+    /// arrives first keeps it; on the same arrival tick, the lower id. Both
+    /// sides see the same two intents, so exactly one yields. (A deputy
+    /// holding where it is, see [`Self::thrust`], claims nothing to yield.)
+    fn yields(&self, obs: &Observation, know: &Knowledge, me: DeputyId) -> bool {
+        let Some(t) = self.target.as_ref() else {
+            return false;
+        };
+        let heading_there = self
+            .viewpoints
+            .get(usize::from(t.viewpoint))
+            .is_some_and(|vp| *vp == t.r_hill_m);
+        heading_there
+            && know.peers().any(|(id, p)| {
+                let (theirs, mine) = (p.intent.arrival_t_s, t.arrival_t_s);
+                p.intent.viewpoint == t.viewpoint
+                    && theirs > obs.t_s
+                    && (theirs < mine - 0.5 * obs.dt_s
+                        || ((theirs - mine).abs() <= 0.5 * obs.dt_s && *id < me))
+            })
+    }
+
     /// Thrust (Hill axes, N) for this tick.
     pub fn thrust(&mut self, obs: &Observation, know: &Knowledge, me: DeputyId) -> Vector3<f64> {
         let dt = obs.dt_s;
@@ -401,7 +427,7 @@ impl Guidance {
             .target
             .as_ref()
             .is_none_or(|t| obs.t_s >= t.arrival_t_s - 0.5 * dt);
-        if arrived {
+        if arrived || self.yields(obs, know, me) {
             if let Some(t) = self.plan(obs, know, me) {
                 self.target = Some(t);
             } else if let Some(t) = self.target.as_mut() {
@@ -468,5 +494,66 @@ mod tests {
                 .count();
             assert_eq!(k, 3);
         }
+    }
+
+    fn claim(from: u32, viewpoint: u16, arrival_t_s: f64) -> halo_proto::fleet::FleetMessage {
+        halo_proto::fleet::FleetMessage {
+            from: DeputyId(from),
+            tick: 0,
+            intent: Some(halo_proto::fleet::Intent {
+                viewpoint,
+                r_target_hill_m: [0.0; 3],
+                arrival_t_s,
+            }),
+            seen_points: vec![],
+            rta: None,
+        }
+    }
+
+    #[test]
+    fn of_two_claims_on_one_viewpoint_the_later_one_yields() {
+        let sc = Scenario::default();
+        let mut g = Guidance::baseline(&sc);
+        let vp = 12u16;
+        let heading = |g: &mut Guidance, arrival_t_s: f64| {
+            g.target = Some(Target {
+                viewpoint: vp,
+                r_hill_m: g.viewpoints[usize::from(vp)],
+                arrival_t_s,
+            });
+        };
+        let start = g.viewpoints[18];
+        let obs = crate::observation::test_observation(10, start, Vector3::zeros());
+        let know = |me: u32, peer: u32, arrival_t_s: f64| {
+            let mut k = Knowledge::new(DeputyId(me), sc.inspection.points, 0);
+            assert!(k.receive(claim(peer, vp, arrival_t_s)));
+            k.advance(10);
+            k
+        };
+        // The same arrival: the lower id keeps it.
+        heading(&mut g, 600.0);
+        assert!(g.yields(&obs, &know(2, 1, 600.0), DeputyId(2)));
+        assert!(!g.yields(&obs, &know(1, 2, 600.0), DeputyId(1)));
+        // Otherwise the earlier arrival keeps it, whatever the ids.
+        assert!(g.yields(&obs, &know(1, 2, 590.0), DeputyId(1)));
+        assert!(!g.yields(&obs, &know(2, 1, 610.0), DeputyId(2)));
+        // A claim already over, or on another viewpoint, takes nothing.
+        assert!(!g.yields(&obs, &know(2, 1, 5.0), DeputyId(2)));
+        let mut other = Knowledge::new(DeputyId(2), sc.inspection.points, 0);
+        assert!(other.receive(claim(1, vp + 1, 600.0)));
+        other.advance(10);
+        assert!(!g.yields(&obs, &other, DeputyId(2)));
+        // Yielding, the deputy flies somewhere else (or holds where it is),
+        // and then claims nothing to yield.
+        let k = know(2, 1, 600.0);
+        let _ = g.thrust(&obs, &k, DeputyId(2));
+        let t = g.target.as_ref().expect("a target");
+        assert!(t.viewpoint != vp || t.r_hill_m != g.viewpoints[usize::from(vp)]);
+        assert!(!g.yields(&obs, &k, DeputyId(2)));
+        // Not yielding, it keeps its target.
+        heading(&mut g, 600.0);
+        let k = know(1, 2, 600.0);
+        let _ = g.thrust(&obs, &k, DeputyId(1));
+        assert_eq!(g.target.as_ref().map(|t| t.viewpoint), Some(vp));
     }
 }

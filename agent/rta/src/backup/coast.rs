@@ -12,6 +12,11 @@ pub struct DriftTable {
     /// t_k, s.
     t_s: Vec<f64>,
     n: f64,
+    /// B_k: the own drift's response to the centre offset s (the position
+    /// rows' ẋ column times n/2), the same for every coast; and
+    /// max‖B_{k+1} − B_k‖.
+    b: Vec<Vector3<f64>>,
+    gb: f64,
 }
 
 /// Samples of one orbit the peer check uses (48 s apart at the reference n).
@@ -32,12 +37,29 @@ impl DriftTable {
         let t_s: Vec<f64> = (1..=samples)
             .map(|k| k as f64 * period / samples as f64)
             .collect();
-        let rows = t_s
+        let rows: Vec<nalgebra::Matrix3x6<f64>> = t_s
             .iter()
             .map(|&t| halo_physics::cwh::phi(n, t).fixed_rows::<3>(0).into_owned())
             .collect();
-        Self { rows, t_s, n }
+        let b: Vec<Vector3<f64>> = rows.iter().map(|m| m.column(3) * (n / 2.0)).collect();
+        let gb = largest_step(&b);
+        Self {
+            rows,
+            t_s,
+            n,
+            b,
+            gb,
+        }
     }
+}
+
+/// max‖v_{k+1} − v_k‖ (0 for fewer than two): one square root, of the
+/// largest square (the root is monotone, so the same figure).
+fn largest_step(v: &[Vector3<f64>]) -> f64 {
+    v.windows(2)
+        .map(|w| (w[1] - w[0]).norm_squared())
+        .fold(0.0, f64::max)
+        .sqrt()
 }
 
 /// A body assumed to coast: position, velocity (Hill, m, m/s).
@@ -45,13 +67,10 @@ pub type Coasting = (Vector3<f64>, Vector3<f64>);
 
 /// For each neighbour, the relative position at each sample as a function
 /// of the parking orbit's centre offset s: d_k(s) = A_k + B_k·s (the own
-/// free drift is linear in the initial ẋ = n·s/2).
-pub struct PeerDrift {
+/// free drift is linear in the initial ẋ = n·s/2; B_k is the table's).
+pub struct PeerDrift<'t> {
     pairs: Vec<PairDrift>,
-    /// B_k (the same for every neighbour: the own drift's response to s)
-    /// and max‖B_{k+1} − B_k‖.
-    b: Vec<Vector3<f64>>,
-    gb: f64,
+    table: &'t DriftTable,
     clear_m: f64,
 }
 
@@ -62,38 +81,30 @@ struct PairDrift {
     ga: f64,
 }
 
-impl PeerDrift {
+impl<'t> PeerDrift<'t> {
     /// The own coast from `r` with velocity (n·s/2, v_y, v_z) (v_x is the
     /// search's: give v_y = −2n·x for a closed orbit, or the deputy's own
     /// for its motion as it is), against each of `peers` coasting.
     pub fn new(
-        t: &DriftTable,
+        t: &'t DriftTable,
         r: &Vector3<f64>,
         v: &Vector3<f64>,
         peers: &[Coasting],
         clear_m: f64,
     ) -> Self {
         let own0 = nalgebra::Vector6::new(r[0], r[1], r[2], 0.0, v[1], v[2]);
-        let b: Vec<Vector3<f64>> = t.rows.iter().map(|m| m.column(3) * (t.n / 2.0)).collect();
-        let step = |v: &[Vector3<f64>]| {
-            v.windows(2)
-                .map(|w| (w[1] - w[0]).norm())
-                .fold(0.0, f64::max)
-        };
-        let gb = step(&b);
         let pairs = peers
             .iter()
             .map(|(rp, vp)| {
                 let rel0 = own0 - halo_physics::cwh::state6(rp, vp);
                 let a: Vec<Vector3<f64>> = t.rows.iter().map(|m| m * rel0).collect();
-                let ga = step(&a);
+                let ga = largest_step(&a);
                 PairDrift { a, ga }
             })
             .collect();
         Self {
             pairs,
-            b,
-            gb,
+            table: t,
             clear_m,
         }
     }
@@ -107,10 +118,10 @@ impl PeerDrift {
         self.pairs.iter().all(|PairDrift { a, ga }| {
             // Between samples d moves at most ga + gb·|s|: a sample must beat
             // the clearance by half of that.
-            let need = self.clear_m + extra_m + 0.5 * (ga + self.gb * s.abs());
+            let need = self.clear_m + extra_m + 0.5 * (ga + self.table.gb * s.abs());
             let need2 = need * need;
             a.iter()
-                .zip(&self.b)
+                .zip(&self.table.b)
                 .all(|(ak, bk)| (ak + bk * s).norm_squared() >= need2)
         })
     }
@@ -135,10 +146,10 @@ impl PeerDrift {
         self.pairs
             .iter()
             .map(|PairDrift { a, ga }| {
-                let need = self.clear_m + 0.5 * (ga + self.gb * s.abs());
+                let need = self.clear_m + 0.5 * (ga + self.table.gb * s.abs());
                 let d2 = a
                     .iter()
-                    .zip(&self.b)
+                    .zip(&self.table.b)
                     .take(samples)
                     .step_by(stride)
                     .map(|(ak, bk)| (ak + bk * s).norm_squared())

@@ -310,13 +310,18 @@ fn widest_orbit(
     let chief = [(Vector3::zeros(), Vector3::zeros())];
     let (r, n) = (&s.r_hill_m, m.n);
     let vy_closed = -2.0 * n * r[0];
-    // (chief margin, neighbour margin) of the closed orbit (ż, s).
-    let margins = |vz: f64, sc: f64| {
+    // The closed orbits with cross-track rate ż, predicted against the
+    // chief and the neighbours (then linear-time in the centre offset s).
+    let drift = |vz: f64| {
         let v = Vector3::new(0.0, vy_closed, vz);
-        let c = PeerDrift::new(table, r, &v, &chief, clearance_m);
-        let p = PeerDrift::new(table, r, &v, peers, peer_clear_m);
-        (c.margin(sc), p.margin(sc))
+        (
+            PeerDrift::new(table, r, &v, &chief, clearance_m),
+            PeerDrift::new(table, r, &v, peers, peer_clear_m),
+        )
     };
+    let of = |(c, p): &(PeerDrift, PeerDrift), sc: f64| (c.margin(sc), p.margin(sc));
+    // (chief margin, neighbour margin) of the closed orbit (ż, s).
+    let margins = |vz: f64, sc: f64| of(&drift(vz), sc);
     let at = |vz: f64, sc: f64| Vector3::new(n * sc / 2.0, vy_closed, vz);
     let cost = |vz: f64, sc: f64| (at(vz, sc) - s.v_hill_mps).abs().sum();
     // Every closed orbit through the point costs at least the change in ẏ
@@ -350,16 +355,18 @@ fn widest_orbit(
     const VZ: usize = 9;
     const SS: usize = 25;
     const LINE: usize = 33;
+    // (Only the orbits the fuel pays for are scored.)
     let mut grid = Vec::with_capacity(VZ * SS + LINE + 1);
     grid.push((vz0, s0, margins(vz0, s0)));
+    let offset = |k: usize| -s_span + 2.0 * s_span * k as f64 / (SS - 1) as f64;
     for i in 0..VZ {
         let vz = -vz_span + 2.0 * vz_span * i as f64 / (VZ - 1) as f64;
+        if !(0..SS).any(|k| affordable(vz, offset(k))) {
+            continue;
+        }
         // One prediction per ż, evaluated at every centre offset.
-        let v = Vector3::new(0.0, vy_closed, vz);
-        let c = PeerDrift::new(table, r, &v, &chief, clearance_m);
-        let p = PeerDrift::new(table, r, &v, peers, peer_clear_m);
-        for k in 0..SS {
-            let sc = -s_span + 2.0 * s_span * k as f64 / (SS - 1) as f64;
+        let (c, p) = drift(vz);
+        for sc in (0..SS).map(offset).filter(|&sc| affordable(vz, sc)) {
             grid.push((vz, sc, (c.coarse_margin(sc), p.coarse_margin(sc))));
         }
     }
@@ -374,7 +381,9 @@ fn widest_orbit(
             let t = -vz_span + 2.0 * vz_span * k as f64 / (LINE - 1) as f64;
             let (vx, vz) = (base * x - t * z / w, base * z + t * x / w);
             let sc = 2.0 * vx / n;
-            grid.push((vz, sc, margins(vz, sc)));
+            if affordable(vz, sc) {
+                grid.push((vz, sc, margins(vz, sc)));
+            }
         }
     }
     // The chief first: only orbits within the hysteresis of the best chief
@@ -405,34 +414,48 @@ fn widest_orbit(
             (f64::NEG_INFINITY, vz0, s0),
             |a, x| if x.0 > a.0 { x } else { a },
         );
-    let g_b = margins(vz_b, s_b);
+    let mut best_drift = drift(vz_b);
+    let g_b = of(&best_drift, s_b);
     let floor = g_cur.0.max(g_b.0).min(0.0) - WIDEST_HYSTERESIS_M;
-    let objective = |vz: f64, sc: f64, g: (f64, f64)| {
-        if affordable(vz, sc) {
-            pick(floor, g)
+    let current = pick(floor, g_cur);
+    let mut best = (
+        if affordable(vz_b, s_b) {
+            pick(floor, g_b)
         } else {
             f64::NEG_INFINITY
-        }
-    };
-    let current = pick(floor, g_cur);
-    let mut best = (objective(vz_b, s_b, g_b), vz_b, s_b);
-    // Pattern search from the best sample.
+        },
+        vz_b,
+        s_b,
+    );
+    // Pattern search from the best sample (a move in s keeps the best's
+    // prediction; one in ż makes a new one).
     let (mut dz, mut ds) = (vz_span / (VZ - 1) as f64, s_span / (SS - 1) as f64);
     for _ in 0..24 {
         let (g0, vz, sc) = best;
-        let moves = [(dz, 0.0), (-dz, 0.0), (0.0, ds), (0.0, -ds)];
-        let step = moves
-            .iter()
-            .map(|(a, b)| {
-                let (vz1, s1) = (vz + a, sc + b);
-                (objective(vz1, s1, margins(vz1, s1)), vz1, s1)
-            })
-            .fold(
-                (f64::NEG_INFINITY, vz, sc),
-                |a, x| if x.0 > a.0 { x } else { a },
-            );
+        let mut step = (f64::NEG_INFINITY, vz, sc);
+        let mut step_drift = None;
+        for (a, b) in [(dz, 0.0), (-dz, 0.0), (0.0, ds), (0.0, -ds)] {
+            let (vz1, s1) = (vz + a, sc + b);
+            if !affordable(vz1, s1) {
+                continue;
+            }
+            let (g, d) = if a == 0.0 {
+                (of(&best_drift, s1), None)
+            } else {
+                let d = drift(vz1);
+                (of(&d, s1), Some(d))
+            };
+            let objective = pick(floor, g);
+            if objective > step.0 {
+                step = (objective, vz1, s1);
+                step_drift = d;
+            }
+        }
         if step.0 > g0 {
             best = step;
+            if let Some(d) = step_drift {
+                best_drift = d;
+            }
         } else {
             dz /= 2.0;
             ds /= 2.0;
