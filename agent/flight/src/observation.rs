@@ -205,12 +205,8 @@ mod tests {
         // A second of 0.5 N on 12 kg: ≈ 0.0417 m/s more along x̂ (CWH adds µm/s).
         assert!(((v1 - o.v_hill_mps).x - 0.5 / 12.0).abs() < 1e-4);
         let q = &o.neighbors[0];
-        let (qr, _) = cwh.step_rv(&q.r_hill_m, &q.v_hill_mps, &Vector3::zeros());
-        let (qr, _) = cwh.step_rv(
-            &qr,
-            &cwh.step_rv(&q.r_hill_m, &q.v_hill_mps, &Vector3::zeros()).1,
-            &Vector3::zeros(),
-        );
+        let (qr, qv) = cwh.step_rv(&q.r_hill_m, &q.v_hill_mps, &Vector3::zeros());
+        let (qr, _) = cwh.step_rv(&qr, &qv, &Vector3::zeros());
         assert!((a.neighbors[0].r_hill_m - qr).norm() < 1e-12);
         assert_eq!((a.tick, a.t_s), (9, 9.0));
         // The sun turns at −n: after 2 s it is 2n rad clockwise about ẑ.

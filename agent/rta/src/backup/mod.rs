@@ -500,12 +500,22 @@ pub fn park_among(
     among: Option<ParkAmong>,
     fuel_left_mps: f64,
 ) -> Vector3<f64> {
-    match parking_target(s, m, clearance_m, among, fuel_left_mps) {
-        Some(v_t) if (v_t - s.v_hill_mps).abs().sum() > deadband_mps => {
-            m.clamp_thrust(&((v_t - s.v_hill_mps) * (m.mass_kg / m.dt_s)))
-        }
-        _ => Vector3::zeros(),
-    }
+    parking_target(s, m, clearance_m, among, fuel_left_mps)
+        .and_then(|v_t| correction(s, m, &v_t, deadband_mps))
+        .unwrap_or_else(Vector3::zeros)
+}
+
+/// The thrust that makes up the difference to the velocity `v_t` in one
+/// step (within the thrust box); `None` when it is within `deadband_mps`
+/// (‖·‖₁).
+pub fn correction(
+    s: &RtaState,
+    m: &Model,
+    v_t: &Vector3<f64>,
+    deadband_mps: f64,
+) -> Option<Vector3<f64>> {
+    let dv = v_t - s.v_hill_mps;
+    (dv.abs().sum() > deadband_mps).then(|| m.clamp_thrust(&(dv * (m.mass_kg / m.dt_s))))
 }
 
 /// The velocity [`park_among`] steers to; `None` when the motion as it is

@@ -5,7 +5,9 @@
 use super::channel::{self, ChannelSpec};
 use super::{row_name, Decision, RowReport, Rta, SolverPath};
 use super::{HARD_FALLBACK_WEIGHT, INTERVENTION_EPS_N};
-use crate::backup::{braking, coast_clearance_m, parking_cost, parking_target, ParkAmong};
+use crate::backup::{
+    braking, coast_clearance_m, correction, parking_cost, parking_target, ParkAmong,
+};
 use crate::qp::{box_rows, HalfSpace, Solved};
 use crate::state::RtaState;
 use halo_physics::cwh::state6;
@@ -145,13 +147,15 @@ impl Rta {
                     self.fuel_budget_mps - spent,
                 )
             };
-            match v_t {
-                Some(v_t) if (v_t - s.v_hill_mps).abs().sum() > self.park_deadband_mps => {
+            let thrust = v_t
+                .and_then(|v_t| correction(s, &m, &v_t, self.park_deadband_mps).map(|u| (v_t, u)));
+            match thrust {
+                Some((v_t, u)) => {
                     let k = committed.map_or(0, |(_, k)| k + 1);
                     self.park_target = Some((state6(&s.r_hill_m, &v_t), k));
-                    m.clamp_thrust(&((v_t - s.v_hill_mps) * (m.mass_kg / m.dt_s)))
+                    u
                 }
-                _ => {
+                None => {
                     // Checked (or arrived): coast until the next check.
                     if !coasting {
                         self.park_coast_steps = super::PARK_RECHECK_STEPS - 1;
