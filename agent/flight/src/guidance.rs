@@ -15,8 +15,8 @@
 //! arrival, less a Δv penalty, among viewpoints within a hop angle, not
 //! claimed by a peer (fleet channel), closer to this deputy than to any
 //! sensed neighbour (plant sensors: works without radio), whose free-drift
-//! transfer stays clear of the chief and of every neighbour's coasting
-//! path. It then flies a
+//! transfer stays clear of the chief, of every neighbour's coasting path
+//! and of the sun keep-out cone as it turns. It then flies a
 //! CW two-impulse transfer of fixed duration, re-targeting every tick
 //! (closed loop), with the arrival burn merged into the next departure.
 
@@ -63,6 +63,20 @@ pub fn dodecahedron(radius_m: f64) -> Vec<Vector3<f64>> {
 const DV_PENALTY_POINTS_PER_MPS: f64 = 2.0;
 /// Unlit-but-visible points count this much (they may be lit later).
 const UNLIT_WEIGHT: f64 = 0.1;
+
+/// How a candidate hop is kept out of the sun keep-out cone (with the
+/// planner's margin, [`in_sun_cone`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum SunCheck {
+    /// Not at all (the baseline's fallback when every hop crosses the cone).
+    Off,
+    /// The viewpoint, at arrival (the learned planner's candidate set).
+    Arrival,
+    /// The whole free-drift transfer, the cone turning with the sun (the
+    /// baseline: a hop through the cone is bent by the RTA's sun keep-out
+    /// every tick and re-solved every tick).
+    Path,
+}
 
 #[derive(Debug, Clone)]
 pub struct Target {
@@ -201,14 +215,15 @@ impl Guidance {
         (lit, unlit)
     }
 
-    /// Does the free-drift transfer from (r, v) stay clear of the chief?
-    fn clear_path(&self, r: &Vector3<f64>, v: &Vector3<f64>, t: f64) -> bool {
-        let x0 = state6(r, v);
+    /// Does the free-drift transfer from (r, v) stay clear of the chief
+    /// (and, with [`SunCheck::Path`], out of the sun cone as it turns)?
+    fn clear_path(&self, obs: &Observation, v: &Vector3<f64>, t: f64, sun: SunCheck) -> bool {
+        let x0 = state6(&obs.r_hill_m, v);
         (1..=30).all(|k| {
-            free_drift(self.n, &x0, t * k as f64 / 30.0)
-                .fixed_rows::<3>(0)
-                .norm()
-                >= self.min_pass_m
+            let tk = t * k as f64 / 30.0;
+            let r = free_drift(self.n, &x0, tk).fixed_rows::<3>(0).into_owned();
+            r.norm() >= self.min_pass_m
+                && !(sun == SunCheck::Path && in_sun_cone(&r, &self.predict(obs, tk).1))
         })
     }
 
@@ -234,14 +249,14 @@ impl Guidance {
     /// by a peer (fleet channel), closer to this deputy than to any sensed
     /// neighbour (plant sensors: works without radio), with a free-drift
     /// transfer clear of the chief and of every neighbour's coasting path;
-    /// with `avoid_sun`, also not inside the sun keep-out cone on arrival.
+    /// out of the sun keep-out cone on arrival or all the way, as `sun` says.
     pub fn candidates(
         &self,
         obs: &Observation,
         know: &Knowledge,
         me: DeputyId,
         hop_times: &[f64],
-        avoid_sun: bool,
+        sun: SunCheck,
     ) -> Vec<Candidate> {
         let r = obs.r_hill_m;
         let dir = r.normalize();
@@ -272,13 +287,13 @@ impl Guidance {
                     continue;
                 }
                 for &hop_s in hop_times {
-                    if avoid_sun && in_sun_cone(vp, &self.predict(obs, hop_s).1) {
+                    if sun == SunCheck::Arrival && in_sun_cone(vp, &self.predict(obs, hop_s).1) {
                         continue;
                     }
                     let Some(v_req) = transfer_velocity(self.n, &r, vp, hop_s) else {
                         continue;
                     };
-                    if !self.clear_path(&r, &v_req, hop_s)
+                    if !self.clear_path(obs, &v_req, hop_s, sun)
                         || !self.clear_of_neighbors(obs, &v_req, hop_s)
                     {
                         continue;
@@ -307,10 +322,18 @@ impl Guidance {
         out
     }
 
-    /// The baseline's choice: best greedy score at the configured hop time.
+    /// The baseline's choice: best greedy score at the configured hop time,
+    /// among hops clear of the sun cone all the way if there are any.
     fn choose_greedy(&self, obs: &Observation, know: &Knowledge, me: DeputyId) -> Option<Target> {
         let t_arr = obs.t_s + self.hop_time_s;
-        self.candidates(obs, know, me, &[self.hop_time_s], false)
+        let hop = [self.hop_time_s];
+        let mut cands = self.candidates(obs, know, me, &hop, SunCheck::Path);
+        if cands.is_empty() {
+            // Better a hop the RTA bends than none: with no target the
+            // deputy would drift, maybe toward the chief.
+            cands = self.candidates(obs, know, me, &hop, SunCheck::Off);
+        }
+        cands
             .into_iter()
             .map(|c| {
                 let score = c.lit + UNLIT_WEIGHT * c.unlit - DV_PENALTY_POINTS_PER_MPS * c.dv_mps;
@@ -376,7 +399,7 @@ impl Guidance {
             Planner::Greedy => self.choose_greedy(obs, know, me),
             Planner::Learned(lp) => {
                 let hops = lp.hop_times_s.clone();
-                let cands = self.candidates(obs, know, me, &hops, true);
+                let cands = self.candidates(obs, know, me, &hops, SunCheck::Arrival);
                 let max_time = self.max_time_s;
                 match &mut self.planner {
                     Planner::Learned(lp) => Self::choose_learned(lp, cands, obs, know, max_time),
@@ -479,6 +502,7 @@ impl Guidance {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::policy::nncs::SUN_CONE_MARGIN_DEG;
 
     #[test]
     fn dodecahedron_has_20_vertices_with_three_neighbours_each() {
@@ -555,5 +579,44 @@ mod tests {
         let k = know(1, 2, 600.0);
         let _ = g.thrust(&obs, &k, DeputyId(1));
         assert_eq!(g.target.as_ref().map(|t| t.viewpoint), Some(vp));
+    }
+
+    #[test]
+    fn the_baseline_keeps_the_whole_transfer_out_of_the_sun_cone() {
+        // A hop whose viewpoint is clear of the cone on arrival can still
+        // cross it on the way; the RTA would then bend it every tick. The
+        // baseline's candidates (SunCheck::Path) drop those; the learned
+        // planner's set (SunCheck::Arrival) keeps them.
+        let sc = Scenario::default();
+        let g = Guidance::baseline(&sc);
+        let know = Knowledge::new(DeputyId(1), sc.inspection.points, 0);
+        let hop = [g.hop_time_s];
+        let mut crossing_dropped = 0;
+        for start in g.viewpoints.iter() {
+            let obs = crate::observation::test_observation(10, *start, Vector3::zeros());
+            let arrival = g.candidates(&obs, &know, DeputyId(1), &hop, SunCheck::Arrival);
+            let path = g.candidates(&obs, &know, DeputyId(1), &hop, SunCheck::Path);
+            let crosses = |c: &Candidate| {
+                let v = transfer_velocity(g.n, start, &c.r_hill_m, c.hop_s).expect("a transfer");
+                let x0 = state6(start, &v);
+                (1..=300).any(|k| {
+                    let t = c.hop_s * k as f64 / 300.0;
+                    let r = free_drift(g.n, &x0, t).fixed_rows::<3>(0).into_owned();
+                    r.angle(&-g.predict(&obs, t).1) < 0.9 * SUN_CONE_MARGIN_DEG.to_radians()
+                })
+            };
+            for c in &path {
+                assert!(arrival.iter().any(|a| a.viewpoint == c.viewpoint));
+                assert!(!crosses(c), "viewpoint {} crosses the cone", c.viewpoint);
+            }
+            crossing_dropped += arrival
+                .iter()
+                .filter(|a| !path.iter().any(|c| c.viewpoint == a.viewpoint) && crosses(a))
+                .count();
+        }
+        assert!(
+            crossing_dropped > 0,
+            "no hop crossed the cone: the test shows nothing"
+        );
     }
 }

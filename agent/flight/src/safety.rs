@@ -17,6 +17,7 @@ pub fn rta_model(sc: &Scenario) -> Model {
             halo_world::scenario::TranslationModel::Cwh => halo_rta::state::Truth::Cwh,
             halo_world::scenario::TranslationModel::J2 => halo_rta::state::Truth::TwoBodyJ2,
         },
+        chief_inclination_rad: sc.dynamics.inclination_deg.to_radians(),
         mass_kg: sc.deputy.mass_kg,
         u_max_n: sc.deputy.thrust_max_n,
         dt_s: sc.mission.dt_s,

@@ -83,26 +83,35 @@ fn baseline_across_seeds_and_tumble_modes() {
 fn sensor_noise_costs_the_baseline_fleet_under_half_again() {
     // Issue 12's target: with 1 m / 2 cm/s noise on the own state and on
     // neighbours, the fleet's Δv stays within 1.5× of its noise-free figure
-    // at the same coverage. Seed 1 was 11.42 against 6.16 m/s (1.85×): two
-    // deputies, each finding itself the nearer on its noisy estimates,
-    // picked the same viewpoint on the same tick and fought over it for the
-    // rest of the mission. Now the later claim (the higher id on a tie)
-    // yields.
-    let fleet = |sigma_r: f64, sigma_v: f64| {
-        let mut sc = baseline();
-        sc.mission.seed = 1;
-        sc.sensors.position_sigma_m = sigma_r;
-        sc.sensors.velocity_sigma_mps = sigma_v;
-        sc.sensors.neighbor_position_sigma_m = sigma_r;
-        sc.sensors.neighbor_velocity_sigma_mps = sigma_v;
-        let run = fly(&sc).unwrap();
-        assert!(run.coverage_fraction >= sc.mission.coverage_target);
-        assert_eq!(run.collisions, 0);
-        run.agents.iter().map(|a| a.delta_v_mps).sum::<f64>()
-    };
-    let (exact, noisy) = (fleet(0.0, 0.0), fleet(1.0, 0.02));
-    eprintln!("baseline seed 1: fleet Δv {exact:.2} m/s, noisy {noisy:.2}");
-    assert!(noisy <= 1.5 * exact, "{noisy} vs {exact}");
+    // at the same coverage.
+    // * Seed 1 was 11.42 against 6.16 m/s (1.85×): two deputies, each
+    //   finding itself the nearer on its noisy estimates, picked the same
+    //   viewpoint on the same tick and fought over it for the rest of the
+    //   mission. Now the later claim (the higher id on a tie) yields.
+    // * Seed 5 was 4.38 against 2.76 m/s (1.59×): noise changed one pick,
+    //   and the hop after it crossed the sun keep-out cone; the RTA bent it
+    //   every tick toward the chief and the speed limit, and the baseline
+    //   re-solved it every tick. Now the baseline's candidates keep the
+    //   whole transfer out of the cone (when some hop does).
+    // Each fails without its fix: seed 1 gives 11.42 m/s noisy without the
+    // yield rule, seed 5 4.38 m/s without the path check.
+    for seed in [1, 5] {
+        let fleet = |sigma_r: f64, sigma_v: f64| {
+            let mut sc = baseline();
+            sc.mission.seed = seed;
+            sc.sensors.position_sigma_m = sigma_r;
+            sc.sensors.velocity_sigma_mps = sigma_v;
+            sc.sensors.neighbor_position_sigma_m = sigma_r;
+            sc.sensors.neighbor_velocity_sigma_mps = sigma_v;
+            let run = fly(&sc).unwrap();
+            assert!(run.coverage_fraction >= sc.mission.coverage_target);
+            assert_eq!(run.collisions, 0);
+            run.agents.iter().map(|a| a.delta_v_mps).sum::<f64>()
+        };
+        let (exact, noisy) = (fleet(0.0, 0.0), fleet(1.0, 0.02));
+        eprintln!("baseline seed {seed}: fleet Δv {exact:.2} m/s, noisy {noisy:.2}");
+        assert!(noisy <= 1.5 * exact, "seed {seed}: {noisy} vs {exact}");
+    }
 }
 
 #[test]

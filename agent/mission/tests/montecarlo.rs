@@ -86,3 +86,32 @@ fn a_slice_of_the_monte_carlo_is_safe_on_the_truth_model() {
         serde_json::to_string(&results[5]).unwrap()
     );
 }
+
+#[test]
+fn the_full_run_s_parked_coast_collisions_now_park_clear() {
+    // The two episodes of the 10 000 whose parked deputy collided with the
+    // chief after the loss of all thrust: 1162 (a 1.4 km orbit verified
+    // on CWH, 0.2 m from the chief on the J2 truth) and 7291 (−z failed:
+    // the chosen orbit needed −z, 7.8 m). Re-flown alone, each parks clear.
+    let base = Scenario::default();
+    let nets = load_nets(ControllerKind::Nncs, &base).expect("the shipped policy set");
+    for first in [1162, 7291] {
+        let plan = Plan {
+            seed: 1,
+            first,
+            episodes: 1,
+            active_s: 3000.0,
+            coast_s: std::f64::consts::TAU / base.dynamics.mean_motion_radps,
+            threads: 1,
+        };
+        let r = &run(&base, &plan, nets.as_ref(), &|_| {}).unwrap()[0];
+        assert_eq!(r.factors.model, "j2");
+        assert!(!r.latched.is_empty(), "episode {first}");
+        assert_eq!(r.coast_latched_collisions, 0, "episode {first}: {r:?}");
+        let closest = r.coast_min_chief_latched_m.expect("a parked deputy");
+        assert!(
+            closest > base.safety.chief_collision_m,
+            "episode {first}: {closest} m"
+        );
+    }
+}

@@ -173,6 +173,9 @@ pub struct Model {
     /// What the truth does beyond the CWH prediction; the thrust rows keep
     /// a margin for it ([`Truth::mismatch_mps2`]).
     pub truth: Truth,
+    /// The chief's orbit inclination, rad (on the J2 truth the relative
+    /// motion depends on it; the chief starts at its ascending node).
+    pub chief_inclination_rad: f64,
     pub mass_kg: f64,
     pub u_max_n: f64,
     pub dt_s: f64,
@@ -233,6 +236,13 @@ impl FailedThrust {
         })
     }
 
+    /// Can the thrusters left make the velocity change `dv_mps` (Hill)?
+    /// Not if it needs any push along a failed side (beyond 1 nm/s, so a
+    /// component kept as it is, up to rounding, needs none).
+    pub fn reaches(&self, dv_mps: &Vector3<f64>) -> bool {
+        (0..3).all(|i| dv_mps[i].abs() <= 1e-9 || !self.is_failed(i, dv_mps[i] > 0.0))
+    }
+
     /// The failed directions' names ("+x", "-y", …).
     pub fn names(&self) -> Vec<&'static str> {
         (0..6)
@@ -274,6 +284,7 @@ impl Model {
         Self {
             n: MEAN_MOTION_RADPS,
             truth: Truth::Cwh,
+            chief_inclination_rad: 0.0,
             mass_kg: DEPUTY_MASS_KG,
             u_max_n: THRUST_MAX_N,
             dt_s,
@@ -374,6 +385,11 @@ mod tests {
         assert_eq!(m.braking_accel(a, &d), a);
         m.failed_thrust = FailedThrust::side(1, false);
         assert_eq!(m.failed_thrust.names(), vec!["-y"]);
+        // A velocity change needing −y cannot be made; +y, or none in y, can.
+        let f = m.failed_thrust;
+        assert!(!f.reaches(&Vector3::new(0.1, -0.01, 0.0)));
+        assert!(f.reaches(&Vector3::new(-0.1, 0.01, -0.2)));
+        assert!(f.reaches(&Vector3::new(0.1, -1e-12, 0.0)));
         let (lo, hi) = m.thrust_bounds();
         assert_eq!((lo[1], hi[1], lo[0], hi[2]), (0.0, 1.0, -1.0, 1.0));
         assert_eq!(

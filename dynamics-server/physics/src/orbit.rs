@@ -4,7 +4,7 @@
 
 use crate::constants::{J2_EARTH, MU_EARTH_M3PS2, R_EARTH_M};
 use crate::cwh::State6;
-use nalgebra::{Matrix3, Vector3, Vector6};
+use nalgebra::{Matrix3, Matrix6, Vector3, Vector6};
 
 /// Position and velocity in ECI, m and m/s.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -161,12 +161,62 @@ pub fn cwh_mismatch_mps2(n: f64, rho_m: f64, v_mps: f64, j2: bool) -> f64 {
 /// Measured (test `a_cwh_coast_departs_from_the_truth_by_at_most_kappa_of_its_size`:
 /// worst 0.0887 with J2, 0.0081 without, orbits of 20–1000 m radial amplitude,
 /// inclinations 0–140°) and rounded up: an empirical bound, not a derived one.
+/// (Why the RTA's parking check on the J2 truth predicts with the truth's
+/// own transition matrices, [`hill_stm_samples`], instead of CWH.)
 pub fn orbit_departure_per_m(j2: bool) -> f64 {
     if j2 {
         0.1
     } else {
         0.01
     }
+}
+
+/// The chief `dt_s` later, by RK4 steps of at most `step_s` (coasting: the
+/// chief never thrusts).
+pub fn advance(chief: &EciState, dt_s: f64, step_s: f64, j2: bool) -> EciState {
+    let steps = (dt_s / step_s).ceil().max(0.0) as usize;
+    let h = if steps > 0 { dt_s / steps as f64 } else { 0.0 };
+    (0..steps).fold(*chief, |c, _| rk4_step(&c, &Vector3::zeros(), h, j2))
+}
+
+/// State transition matrices of coasting relative motion on the truth, in
+/// the chief's Hill frame: Φ_k maps a body's Hill state now (the chief at
+/// `chief`) to its Hill state t_k = k·horizon_s/samples later, for
+/// k = 1..=samples. Linearised about the chief, so what is left of the
+/// truth is the two-body nonlinearity (≤ 3n²ρ²/r, [`cwh_mismatch_mps2`]);
+/// the J2 gradient and the chief's frame turning at ω ≠ n are in Φ. By
+/// forward differences (1 m, 1 mm/s) of `substeps` RK4 steps per sample.
+// Relative motion as the difference of two truth trajectories, linearised (Schaub & Junkins, §14.8).
+pub fn hill_stm_samples(
+    chief: &EciState,
+    j2: bool,
+    horizon_s: f64,
+    samples: usize,
+    substeps: usize,
+) -> Vec<Matrix6<f64>> {
+    const DELTA: [f64; 6] = [1.0, 1.0, 1.0, 1e-3, 1e-3, 1e-3];
+    let f0 = HillFrame::of(chief, &perturbation(chief, j2));
+    let mut c = *chief;
+    let mut deps: [EciState; 6] = std::array::from_fn(|i| {
+        let mut x = Vector6::zeros();
+        x[i] = DELTA[i];
+        f0.from_hill(chief, &x)
+    });
+    let h = horizon_s / (samples * substeps.max(1)) as f64;
+    let mut out = Vec::with_capacity(samples);
+    for _ in 0..samples {
+        for _ in 0..substeps.max(1) {
+            for d in deps.iter_mut() {
+                *d = rk4_step(d, &Vector3::zeros(), h, j2);
+            }
+            c = rk4_step(&c, &Vector3::zeros(), h, j2);
+        }
+        let f = HillFrame::of(&c, &perturbation(&c, j2));
+        out.push(Matrix6::from_fn(|row, col| {
+            f.to_hill(&c, &deps[col])[row] / DELTA[col]
+        }));
+    }
+    out
 }
 
 #[cfg(test)]
@@ -370,5 +420,57 @@ mod tests {
             s = rk4_step(&s, &Vector3::zeros(), 1.0, false);
         }
         assert!(((e(&s) - e0) / e0).abs() < 1e-10);
+    }
+
+    #[test]
+    fn the_truth_s_transition_matrices_predict_a_coast_to_its_nonlinearity() {
+        // A 1 km closed CWH orbit (with cross-track motion) from an
+        // equatorial J2 chief, where CWH departs most (≈ 8.9 % of the
+        // orbit's size in one orbit): Φ of the truth predicts the truth's
+        // coast to well within the two-body figure (≤ 1 %), CWH 20× worse.
+        let n = MEAN_MOTION_RADPS;
+        let mut chief = circular_chief(n, 0.0);
+        chief = advance(&chief, 777.0, 1.0, true);
+        let (a, th) = (1000.0, 1.0f64);
+        let x0 = Vector6::new(
+            a * th.sin(),
+            2.0 * a * th.cos(),
+            a * th.cos(),
+            n * a * th.cos(),
+            -2.0 * n * a * th.sin(),
+            -n * a * th.sin(),
+        );
+        let samples = 128;
+        let phi = hill_stm_samples(&chief, true, ORBIT_PERIOD_S, samples, 4);
+        assert_eq!(phi.len(), samples);
+        let f0 = HillFrame::of(&chief, &perturbation(&chief, true));
+        let mut dep = f0.from_hill(&chief, &x0);
+        let mut c = chief;
+        let h = ORBIT_PERIOD_S / (samples * 48) as f64;
+        let (mut dev_phi, mut dev_cwh, mut rho_max): (f64, f64, f64) = (0.0, 0.0, 0.0);
+        for (k, p) in phi.iter().enumerate() {
+            for _ in 0..48 {
+                dep = rk4_step(&dep, &Vector3::zeros(), h, true);
+                c = rk4_step(&c, &Vector3::zeros(), h, true);
+            }
+            let truth = HillFrame::of(&c, &perturbation(&c, true)).to_hill(&c, &dep);
+            let t = (k + 1) as f64 * ORBIT_PERIOD_S / samples as f64;
+            dev_phi = dev_phi.max((truth - p * x0).fixed_rows::<3>(0).norm());
+            dev_cwh = dev_cwh.max((truth - free_drift(n, &x0, t)).fixed_rows::<3>(0).norm());
+            rho_max = rho_max.max(truth.fixed_rows::<3>(0).norm());
+        }
+        eprintln!(
+            "departure over one orbit: Φ {dev_phi:.2} m, CWH {dev_cwh:.2} m, ρ_max {rho_max:.0} m"
+        );
+        assert!(dev_phi < 0.01 * rho_max, "{dev_phi}");
+        assert!(dev_cwh > 20.0 * dev_phi, "{dev_cwh}");
+        // Without J2 the chief is circular and Φ is CWH's to its nonlinearity.
+        let phi0 = hill_stm_samples(&circular_chief(n, 0.0), false, ORBIT_PERIOD_S, 8, 16);
+        for (k, p) in phi0.iter().enumerate() {
+            let t = (k + 1) as f64 * ORBIT_PERIOD_S / 8.0;
+            let cwh = crate::cwh::phi(n, t);
+            let rel = (p - cwh).abs().max() / cwh.abs().max();
+            assert!(rel < 1e-5, "{rel}");
+        }
     }
 }

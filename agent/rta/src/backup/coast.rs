@@ -37,9 +37,28 @@ impl DriftTable {
         let t_s: Vec<f64> = (1..=samples)
             .map(|k| k as f64 * period / samples as f64)
             .collect();
-        let rows: Vec<nalgebra::Matrix3x6<f64>> = t_s
+        let phi: Vec<nalgebra::Matrix6<f64>> =
+            t_s.iter().map(|&t| halo_physics::cwh::phi(n, t)).collect();
+        Self::from_transitions(n, &phi)
+    }
+
+    /// How many samples of the orbit the table has.
+    pub fn samples(&self) -> usize {
+        self.t_s.len()
+    }
+
+    /// A table from transition matrices `phi[k]` over t_k = (k+1)·T/K, T
+    /// one orbit at `n` and K = `phi.len()`: the truth's
+    /// ([`halo_physics::orbit::hill_stm_samples`]) where it is not CWH.
+    pub fn from_transitions(n: f64, phi: &[nalgebra::Matrix6<f64>]) -> Self {
+        let period = std::f64::consts::TAU / n;
+        let k_max = phi.len();
+        let t_s: Vec<f64> = (1..=k_max)
+            .map(|k| k as f64 * period / k_max as f64)
+            .collect();
+        let rows: Vec<nalgebra::Matrix3x6<f64>> = phi
             .iter()
-            .map(|&t| halo_physics::cwh::phi(n, t).fixed_rows::<3>(0).into_owned())
+            .map(|p| p.fixed_rows::<3>(0).into_owned())
             .collect();
         let b: Vec<Vector3<f64>> = rows.iter().map(|m| m.column(3) * (n / 2.0)).collect();
         let gb = largest_step(&b);

@@ -290,7 +290,7 @@ pub const WIDEST_HYSTERESIS_M: f64 = 1.0;
 /// least short of the clearances (chief `clearance_m`, neighbours'
 /// coasting motion `peer_clear_m`) over one orbit, in 3-D: max over the
 /// centre offset s and ż of min(chief margin, neighbour margin), among the
-/// orbits `fuel_left_mps` (‖·‖₁) pays for. When the deputy is itself inside
+/// orbits `fuel_left_mps` (‖·‖₁) pays for and the thrusters left can make. When the deputy is itself inside
 /// the chief's clearance no orbit through it can clear; this one keeps the
 /// most (out of plane, the cross-track motion is phased against the radial
 /// one: the e/i-vector separation of D'Amico & Montenbruck 2006, found by
@@ -332,7 +332,10 @@ fn widest_orbit(
     } else {
         fuel_left_mps
     };
-    let affordable = |vz: f64, sc: f64| cost(vz, sc) <= fuel_left_mps;
+    // (Affordable: paid for, and made by the thrusters left.)
+    let affordable = |vz: f64, sc: f64| {
+        cost(vz, sc) <= fuel_left_mps && m.failed_thrust.reaches(&(at(vz, sc) - s.v_hill_mps))
+    };
     let s0 = 2.0 * s.v_hill_mps[0] / n;
     let vz0 = s.v_hill_mps[2];
     if !s0.is_finite() || !vz0.is_finite() {
@@ -527,7 +530,13 @@ pub fn parking_target(
     among: Option<ParkAmong>,
     fuel_left_mps: f64,
 ) -> Option<Vector3<f64>> {
-    let affordable = |v_t: &Vector3<f64>| (v_t - s.v_hill_mps).abs().sum() <= fuel_left_mps;
+    // Paid for, and made by the thrusters left: an orbit that needs a
+    // failed side would be steered to and never reached, leaving the deputy
+    // on one nothing verified.
+    let affordable = |v_t: &Vector3<f64>| {
+        let dv = v_t - s.v_hill_mps;
+        dv.abs().sum() <= fuel_left_mps && m.failed_thrust.reaches(&dv)
+    };
     let v_t = match among {
         Some(ParkAmong {
             table,
@@ -558,8 +567,13 @@ pub fn parking_target(
                 let v = Vector3::new(s.v_hill_mps[0], -2.0 * m.n * r[0], vz);
                 let c = PeerDrift::new(table, r, &v, &chief, clearance_m);
                 let p = PeerDrift::new(table, r, &v, &ps, peer_clear_m);
+                // (ẋ = n·x/2 on the orbit with centre offset x.)
+                let reach_x = |x: f64| {
+                    let dv = Vector3::new(m.n * x / 2.0 - s.v_hill_mps[0], 0.0, 0.0);
+                    m.failed_thrust.reaches(&dv)
+                };
                 let v_t = parking_velocity_with(r, &v, m.n, clearance_m, |x, extra| {
-                    c.clears(x, extra) && p.clears(x, extra)
+                    reach_x(x) && c.clears(x, extra) && p.clears(x, extra)
                 });
                 let x = 2.0 * v_t[0] / m.n;
                 if c.clears(x, 0.0) && affordable(&v_t) {

@@ -268,3 +268,75 @@ fn latched_at_the_chief_barrier_it_makes_the_current_point_the_closest_approach(
     assert!(closest > 15.0, "{closest}");
     assert!((v - s.v_hill_mps).abs().sum() < 0.5, "within the reserve");
 }
+
+#[test]
+fn with_a_thruster_failed_it_parks_on_an_orbit_the_others_can_reach() {
+    // Monte Carlo episode 7291 (seed 1): −z failed (and found), latched
+    // 26 m out near the orbit normal, rising at 9.5 cm/s. The search picked
+    // the orbit with ż stopped, which needs −z; the manoeuvre was flown to
+    // its end in x and y while ż stayed, leaving the deputy on an orbit
+    // nothing checked, 7.8 m from the chief an orbit later. Orbits needing
+    // a failed side are not candidates now.
+    let mut m = model();
+    let t = DriftTable::new(m.n);
+    let s = state([0.936, 1.603, 26.465], [-0.072, -0.12, 0.095]);
+    let fuel = 1.05;
+    let failed = crate::state::FailedThrust::side(2, false);
+    // The target as the thrusters left fly it (the plant masks −z).
+    let flown = |v_t: Vector3<f64>| s.v_hill_mps + failed.mask(&(v_t - s.v_hill_mps));
+    let unaware = parking_target(&s, &m, PARK_M, Some(among(&t)), fuel).expect("a target");
+    assert!(unaware[2] < s.v_hill_mps[2], "it wanted −z");
+    let c = coast_closest(&m, s.r_hill_m, flown(unaware));
+    assert!(c < 10.0, "{c}");
+    m.failed_thrust = failed;
+    let v_t = parking_target(&s, &m, PARK_M, Some(among(&t)), fuel).expect("a target");
+    assert!(failed.reaches(&(v_t - s.v_hill_mps)));
+    assert!((v_t - s.v_hill_mps).abs().sum() <= fuel);
+    let c = coast_closest(&m, s.r_hill_m, v_t);
+    assert!(c >= PARK_M - 0.1, "{c}");
+}
+
+/// Closest approach to the chief over one orbit of coasting on the
+/// two-body + J2 truth from Hill state (r, v), the chief at `chief`.
+fn truth_closest(chief: &halo_physics::orbit::EciState, r: Vector3<f64>, v: Vector3<f64>) -> f64 {
+    use halo_physics::orbit::{perturbation, rk4_step, HillFrame};
+    let frame = |c: &halo_physics::orbit::EciState| HillFrame::of(c, &perturbation(c, true));
+    let (mut c, mut d) = (*chief, frame(chief).from_hill(chief, &state6(&r, &v)));
+    let period = std::f64::consts::TAU / model().n;
+    (0..period.round() as usize)
+        .map(|_| {
+            c = rk4_step(&c, &Vector3::zeros(), 1.0, true);
+            d = rk4_step(&d, &Vector3::zeros(), 1.0, true);
+            frame(&c).to_hill(&c, &d).fixed_rows::<3>(0).norm()
+        })
+        .fold(f64::INFINITY, f64::min)
+}
+
+#[test]
+fn on_the_j2_truth_the_parking_check_predicts_with_the_truth_s_transitions() {
+    // Monte Carlo episode 1162 (seed 1), at the loss of all thrust: parked
+    // on a 1.4 km orbit from an equatorial J2 chief, 0.71 m/s left. On CWH
+    // the orbit coasts clear and stays; on the truth it passes 0.2 m from
+    // the chief 4224 s later. The truth's transition matrices see that and
+    // move it, within the fuel, to an orbit the truth keeps clear.
+    use halo_physics::orbit::{advance, circular_chief, hill_stm_samples};
+    let m = model();
+    let s = state(
+        [-329.392859511799, 895.0996552789783, -349.48987381893244],
+        [0.12374706234497246, 0.6766024629203875, 0.13583472657858636],
+    );
+    let fuel = 20.0 - 19.28627150750386;
+    let chief = advance(&circular_chief(m.n, 0.0), 3000.0, 10.0, true);
+    let cwh = DriftTable::new(m.n);
+    assert_eq!(
+        parking_target(&s, &m, PARK_M, Some(among(&cwh)), fuel),
+        None
+    );
+    assert!(truth_closest(&chief, s.r_hill_m, s.v_hill_mps) < 1.0);
+    let period = std::f64::consts::TAU / m.n;
+    let truth = DriftTable::from_transitions(m.n, &hill_stm_samples(&chief, true, period, 128, 4));
+    let v_t = parking_target(&s, &m, PARK_M, Some(among(&truth)), fuel).expect("a new orbit");
+    assert!((v_t - s.v_hill_mps).abs().sum() <= fuel);
+    let closest = truth_closest(&chief, s.r_hill_m, v_t);
+    assert!(closest >= PARK_M - 1.0, "{closest}");
+}

@@ -158,6 +158,9 @@ pub struct Rta {
     drift: crate::backup::DriftTable,
     /// The same at 6 s spacing, for the parked coast's clearance.
     drift_fine: crate::backup::DriftTable,
+    /// On the J2 truth: the chief's orbit, propagated on board from the
+    /// scenario's (time, ECI state), for the truth's coast table.
+    chief_eci: Option<(f64, halo_physics::orbit::EciState)>,
     /// Steps left before a coasting parked deputy re-verifies its orbit.
     park_coast_steps: u64,
     /// The parking orbit a manoeuvre is under way to (Hill state of a body
@@ -239,6 +242,7 @@ impl Rta {
                 model.n,
                 crate::backup::FINE_DRIFT_SAMPLES,
             ),
+            chief_eci: None,
             park_coast_steps: 0,
             park_target: None,
             rows: Vec::with_capacity(32),

@@ -16,12 +16,40 @@ use std::time::Instant;
 
 /// The thrust channel's scale: 0.01 N counts as intervening (the
 /// reference's epsilon), 1e-6 N as active.
+/// RK4 step of the on-board chief propagation, s (error per orbit ≈ 10⁻⁸
+/// of the orbit radius: a few cm of the chief, nothing of the relative motion).
+const CHIEF_STEP_S: f64 = 10.0;
+
 const THRUST: ChannelSpec = ChannelSpec {
     intervene_eps: INTERVENTION_EPS_N,
     active_tol: 1e-6,
 };
 
 impl Rta {
+    /// On the J2 truth, the parking check's coast table from the truth's
+    /// transition matrices at `t_s` ([`halo_physics::orbit::hill_stm_samples`]):
+    /// CWH departs from a J2 coast by up to 8.9 % of the orbit's size in
+    /// one orbit (a 1.4 km parking orbit verified 17 m clear on CWH passed
+    /// 0.2 m from the chief, Monte Carlo episode 1162); these leave the
+    /// two-body nonlinearity, 0.1 % there. The chief's orbit is the
+    /// scenario's, propagated on board (it never thrusts). On the other
+    /// truths the CWH table stays.
+    fn truth_coast_table(&mut self, t_s: f64) {
+        use halo_physics::orbit::{advance, circular_chief, hill_stm_samples};
+        let m = &self.model;
+        if m.truth != crate::state::Truth::TwoBodyJ2 || !t_s.is_finite() {
+            return;
+        }
+        let (t0, c0) = match self.chief_eci {
+            Some((t0, c)) if t0 <= t_s => (t0, c),
+            _ => (0.0, circular_chief(m.n, m.chief_inclination_rad)),
+        };
+        let chief = advance(&c0, t_s - t0, CHIEF_STEP_S, true);
+        self.chief_eci = Some((t_s, chief));
+        let period = std::f64::consts::TAU / m.n;
+        let phi = hill_stm_samples(&chief, true, period, self.drift.samples(), 4);
+        self.drift = crate::backup::DriftTable::from_transitions(m.n, &phi);
+    }
     /// Filter one command. With a thrust latency of L ticks
     /// (`Model::thrust_latency_ticks`) the command acts from L ticks on:
     /// it is filtered at the state predicted over the L commands already
@@ -136,6 +164,7 @@ impl Rta {
                 // No noise term in the deadband: the coast check itself
                 // (the motion as it is, drift and all) keeps a parked
                 // deputy from chasing noise.
+                self.truth_coast_table(s.t_s);
                 parking_target(
                     s,
                     &m,
