@@ -50,6 +50,7 @@ impl Rta {
         let phi = hill_stm_samples(&chief, true, period, self.drift.samples(), 4);
         self.drift = crate::backup::DriftTable::from_transitions(m.n, &phi);
     }
+
     /// Filter one command. With a thrust latency of L ticks
     /// (`Model::thrust_latency_ticks`) the command acts from L ticks on:
     /// it is filtered at the state predicted over the L commands already
