@@ -215,8 +215,9 @@ impl Guidance {
         (lit, unlit)
     }
 
-    /// Does the free-drift transfer from (r, v) stay clear of the chief
-    /// (and, with [`SunCheck::Path`], out of the sun cone as it turns)?
+    /// Does the free-drift transfer from the deputy's position with
+    /// velocity `v` stay clear of the chief for `t` s (and, with
+    /// [`SunCheck::Path`], out of the sun cone as it turns)?
     fn clear_path(&self, obs: &Observation, v: &Vector3<f64>, t: f64, sun: SunCheck) -> bool {
         let x0 = state6(&obs.r_hill_m, v);
         (1..=30).all(|k| {

@@ -290,8 +290,9 @@ pub const WIDEST_HYSTERESIS_M: f64 = 1.0;
 /// least short of the clearances (chief `clearance_m`, neighbours'
 /// coasting motion `peer_clear_m`) over one orbit, in 3-D: max over the
 /// centre offset s and ż of min(chief margin, neighbour margin), among the
-/// orbits `fuel_left_mps` (‖·‖₁) pays for and the thrusters left can make. When the deputy is itself inside
-/// the chief's clearance no orbit through it can clear; this one keeps the
+/// orbits `fuel_left_mps` (‖·‖₁) pays for and the thrusters left can make.
+/// When the deputy is itself inside the chief's clearance no orbit through
+/// it can clear; this one keeps the
 /// most (out of plane, the cross-track motion is phased against the radial
 /// one: the e/i-vector separation of D'Amico & Montenbruck 2006, found by
 /// search rather than by formula). The deputy's motion as it is stays if it

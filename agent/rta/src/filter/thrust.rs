@@ -14,12 +14,12 @@ use halo_physics::cwh::state6;
 use nalgebra::Vector3;
 use std::time::Instant;
 
-/// The thrust channel's scale: 0.01 N counts as intervening (the
-/// reference's epsilon), 1e-6 N as active.
 /// RK4 step of the on-board chief propagation, s (error per orbit ≈ 10⁻⁸
 /// of the orbit radius: a few cm of the chief, nothing of the relative motion).
 const CHIEF_STEP_S: f64 = 10.0;
 
+/// The thrust channel's scale: 0.01 N counts as intervening (the
+/// reference's epsilon), 1e-6 N as active.
 const THRUST: ChannelSpec = ChannelSpec {
     intervene_eps: INTERVENTION_EPS_N,
     active_tol: 1e-6,
