@@ -183,7 +183,17 @@ fn a_hung_deputy_is_zeroed_after_the_hold_not_flown_open_loop() {
     // can make that one tick late, so "late" is as good as "live" here.)
     assert!(a["lost_at_s"].is_null(), "{a}");
     assert_ne!(a["status"], "lost", "{a}");
-    assert!(n("commands_received") > 2 * late, "{a}");
+    // "Most" against deputy 1, which the same machine load slows alike but
+    // nobody stopped: deputy 2 answered at least half as many ticks as
+    // deputy 1 outside its stop. (Counting against the ticks instead
+    // failed under load: 1450 answered, 1550 late at 400×.)
+    let one = agent(&s, 1);
+    let answered_1 = one["commands_received"].as_u64().expect("deputy 1 counts");
+    let stop = n("longest_late_run");
+    assert!(
+        2 * n("commands_received") >= answered_1.saturating_sub(stop),
+        "{a}\n{one}"
+    );
 }
 
 #[test]
