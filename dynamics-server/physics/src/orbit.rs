@@ -212,9 +212,8 @@ pub fn hill_stm_samples(
             c = rk4_step(&c, &Vector3::zeros(), h, j2);
         }
         let f = HillFrame::of(&c, &perturbation(&c, j2));
-        out.push(Matrix6::from_fn(|row, col| {
-            f.to_hill(&c, &deps[col])[row] / DELTA[col]
-        }));
+        let cols: [State6; 6] = std::array::from_fn(|i| f.to_hill(&c, &deps[i]) / DELTA[i]);
+        out.push(Matrix6::from_columns(&cols));
     }
     out
 }

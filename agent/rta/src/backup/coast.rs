@@ -33,12 +33,10 @@ impl DriftTable {
 
     /// A table of `samples` evenly spaced over one orbit.
     pub fn with_samples(n: f64, samples: usize) -> Self {
-        let period = std::f64::consts::TAU / n;
-        let t_s: Vec<f64> = (1..=samples)
-            .map(|k| k as f64 * period / samples as f64)
+        let phi: Vec<nalgebra::Matrix6<f64>> = sample_times(n, samples)
+            .iter()
+            .map(|&t| halo_physics::cwh::phi(n, t))
             .collect();
-        let phi: Vec<nalgebra::Matrix6<f64>> =
-            t_s.iter().map(|&t| halo_physics::cwh::phi(n, t)).collect();
         Self::from_transitions(n, &phi)
     }
 
@@ -51,11 +49,7 @@ impl DriftTable {
     /// one orbit at `n` and K = `phi.len()`: the truth's
     /// ([`halo_physics::orbit::hill_stm_samples`]) where it is not CWH.
     pub fn from_transitions(n: f64, phi: &[nalgebra::Matrix6<f64>]) -> Self {
-        let period = std::f64::consts::TAU / n;
-        let k_max = phi.len();
-        let t_s: Vec<f64> = (1..=k_max)
-            .map(|k| k as f64 * period / k_max as f64)
-            .collect();
+        let t_s = sample_times(n, phi.len());
         let rows: Vec<nalgebra::Matrix3x6<f64>> = phi
             .iter()
             .map(|p| p.fixed_rows::<3>(0).into_owned())
@@ -70,6 +64,14 @@ impl DriftTable {
             gb,
         }
     }
+}
+
+/// t_k = k·T/K, k = 1..=K, over one orbit T at `n`, s.
+fn sample_times(n: f64, samples: usize) -> Vec<f64> {
+    let period = std::f64::consts::TAU / n;
+    (1..=samples)
+        .map(|k| k as f64 * period / samples as f64)
+        .collect()
 }
 
 /// max‖v_{k+1} − v_k‖ (0 for fewer than two): one square root, of the
