@@ -103,9 +103,17 @@ fn every_constraint_acts_in_a_closed_loop_and_the_switches_release() {
             "speed_limit",
             "sun_keep_out",
             "attitude_sun_exclusion",
-            "fuel_limit",
         ],
     );
+    // Held on the chief's barrier the adversary no longer spends its budget
+    // (the braking root is smoothed there; it chattered): on a 4 m/s
+    // budget the fuel limit latches and parks it.
+    let (a, _) = fly(&scenario(|sc| {
+        sc.agents.controller = ControllerKind::Adversarial;
+        sc.agents.adversarial_target = AdversarialTarget::Chief;
+        sc.rta.fuel_budget_mps = 4.0;
+    }));
+    check("adversary at the chief, 4 m/s budget", &a, &["fuel_limit"]);
     let (a, _) = fly(&adversary(AdversarialTarget::Outward));
     check(
         "adversary outward",

@@ -89,13 +89,17 @@ fn a_slice_of_the_monte_carlo_is_safe_on_the_truth_model() {
 
 #[test]
 fn the_full_run_s_parked_coast_collisions_now_park_clear() {
-    // The two episodes of the 10 000 whose parked deputy collided with the
-    // chief after the loss of all thrust: 1162 (a 1.4 km orbit verified
-    // on CWH, 0.2 m from the chief on the J2 truth) and 7291 (−z failed:
-    // the chosen orbit needed −z, 7.8 m). Re-flown alone, each parks clear.
+    // The three episodes of the 10 000 whose parked deputy collided with
+    // the chief after the loss of all thrust: 1162 (a 1.4 km orbit verified
+    // on CWH, 0.2 m from the chief on the J2 truth), 7291 (−z failed: the
+    // chosen orbit needed −z, 7.8 m) and 7556 (held on the chief barrier,
+    // the raw braking root chattered: 13 m/s of the budget, then a parking
+    // burn bent off its orbit, 8.7 m). Re-flown alone, none collides; 1162
+    // still latches and parks (on the J2 truth's transition matrices),
+    // 7291 and 7556 no longer spend their budget.
     let base = Scenario::default();
     let nets = load_nets(ControllerKind::Nncs, &base).expect("the shipped policy set");
-    for first in [1162, 7291] {
+    for first in [1162, 7291, 7556] {
         let plan = Plan {
             seed: 1,
             first,
@@ -105,13 +109,17 @@ fn the_full_run_s_parked_coast_collisions_now_park_clear() {
             threads: 1,
         };
         let r = &run(&base, &plan, nets.as_ref(), &|_| {}).unwrap()[0];
-        assert_eq!(r.factors.model, "j2");
-        assert!(!r.latched.is_empty(), "episode {first}");
         assert_eq!(r.coast_latched_collisions, 0, "episode {first}: {r:?}");
-        let closest = r.coast_min_chief_latched_m.expect("a parked deputy");
-        assert!(
-            closest > base.safety.chief_collision_m,
-            "episode {first}: {closest} m"
-        );
+        assert_eq!(r.hard_breaches, 0, "episode {first}: {r:?}");
+        if first == 1162 {
+            assert_eq!(r.factors.model, "j2");
+            assert!(!r.latched.is_empty(), "episode {first}");
+        }
+        if let Some(closest) = r.coast_min_chief_latched_m {
+            assert!(
+                closest > base.safety.chief_collision_m,
+                "episode {first}: {closest} m"
+            );
+        }
     }
 }

@@ -80,18 +80,23 @@ pub fn build(name: &str, m: &Model) -> Option<(Vec<Box<dyn Barrier>>, bool)> {
             let mut v = reference();
             // The chief barrier keeps the inspection crash radius (reference
             // §4) plus the margin, over the contact distance.
+            // The braking barriers' roots are smoothed for the filter's step
+            // (`signed_sqrt`): held on a boundary, the raw root chatters.
             let crash_margin_m = l.keep_out_m - l.chief_collision_m + MARGIN_M;
-            v[0] = Box::new(ChiefCollision::with_margin(
+            v[0] = Box::new(ChiefCollision::smoothed(
                 l.chief_collision_m,
                 a,
                 crash_margin_m,
+                m.dt_s,
             ));
+            v[2] = Box::new(KeepInZone::smoothed(a, m.dt_s));
             v.insert(
                 1,
-                Box::new(DeputyCollision::with_margin(
+                Box::new(DeputyCollision::smoothed(
                     l.deputy_collision_m,
                     a,
                     MARGIN_M,
+                    m.dt_s,
                 )),
             );
             v.insert(

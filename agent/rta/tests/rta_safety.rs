@@ -550,3 +550,39 @@ fn a_latched_deputy_does_not_spend_its_reserve_on_a_cooperating_rammer() {
     );
     ramming_case(a, b, c, 2.760986691207996);
 }
+
+/// A seventh case (found once the braking root was smoothed at the
+/// boundary): past the handover a latched deputy flew its parking burn
+/// (1 N for 9 s) at a cooperating neighbour 10.5 m away, which counted it
+/// as coasting; they closed to 9.6 m. Its thrust now keeps the
+/// non-cooperative barrier's L_g h·u ≥ −α(h).
+#[test]
+fn a_latched_deputy_s_parking_burn_does_not_close_on_a_neighbour_counting_on_its_coast() {
+    let a = (
+        253.60614109186474,
+        [0.16458221092715034, 0.4368308093023543, 0.8474637255986377],
+        0.04717686917160302,
+        [-0.3636327792811549, -0.0325712043120731, 0.2214309788737944],
+    );
+    let b = (
+        90.62141148898979,
+        [0.7022929302546244, 0.7272455567309262, 0.8227591168759933],
+        0.347280463745999,
+        [
+            0.7199185291272819,
+            -0.3030990975452785,
+            0.017583196224798345,
+        ],
+    );
+    let c = (
+        221.94919500219245,
+        [0.5522042459685278, 0.5594518486279016, 0.4303807118817602],
+        0.2681162206327618,
+        [
+            0.6848831751250704,
+            -0.13267267914244793,
+            -0.8981796820794679,
+        ],
+    );
+    ramming_case(a, b, c, 2.6278063981542883);
+}

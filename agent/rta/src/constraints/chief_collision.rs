@@ -36,6 +36,14 @@ impl ChiefCollision {
         Constraint::new(Self, CollisionParams::new(radius_m, a_max, margin_m))
     }
 
+    /// The same, the braking root smoothed for the sample time `dt_s`.
+    pub fn smoothed(radius_m: f64, a_max: f64, margin_m: f64, dt_s: f64) -> Constraint<Self> {
+        Constraint::new(
+            Self,
+            CollisionParams::new(radius_m, a_max, margin_m).smoothed(dt_s),
+        )
+    }
+
     pub fn new(radius_m: f64, a_max: f64) -> Constraint<Self> {
         Self::with_margin(radius_m, a_max, 0.0)
     }
@@ -61,7 +69,7 @@ impl Kernel for ChiefCollision {
         let a = m.braking_accel(prm.a_max_mps2, &ph);
         // Estimate uncertainty: K·σ more distance kept, K·σ worse closing speed.
         let margin = margin + K_SIGMA * s.sigma_r_m;
-        let (root, droot) = signed_sqrt(2.0 * a, r - radius - margin);
+        let (root, droot) = signed_sqrt(2.0 * a, r - radius - margin, prm.smoothing_s);
         let pv = ph.dot(v);
         let h = root + pv - K_SIGMA * s.sigma_v_mps;
         let dh_dp = ph * droot + (v - ph * pv) / r;
@@ -98,6 +106,28 @@ mod tests {
         );
         // Inside the sphere: negative.
         assert!(h_at(&c, &state([5.0, 0.0, 0.0], [0.0; 3]), &m).unwrap() < 0.0);
+    }
+
+    #[test]
+    fn smoothed_for_the_step_h_is_the_smoothed_root() {
+        // At rest 60 m out, dt = 1 s: √(2a·50 + a²) − a (ε = a/2,
+        // `signed_sqrt`), within a·dt below the raw √(2a·50).
+        let m = model();
+        let a = 0.07812f64;
+        let c = ChiefCollision::smoothed(10.0, a, 0.0, 1.0);
+        let h = h_at(&c, &state([60.0, 0.0, 0.0], [0.0; 3]), &m).unwrap();
+        let raw = (2.0 * a * 50.0).sqrt();
+        assert!((h - ((2.0 * a * 50.0 + a * a).sqrt() - a)).abs() < 1e-12);
+        assert!(h < raw && h > raw - a);
+        // On the boundary, at rest: h = 0.
+        let h0 = h_at(&c, &state([0.0, 10.0, 0.0], [0.0; 3]), &m).unwrap();
+        assert!(h0.abs() < 1e-12, "{h0}");
+        for (p, v) in [
+            ([60.0, 10.0, -5.0], [0.1, -0.3, 0.05]),
+            ([10.05, 0.0, 0.5], [-0.01, 0.0, 0.0]),
+        ] {
+            check_gradient(&c, &state(p, v), &m, 1e-5);
+        }
     }
 
     #[test]

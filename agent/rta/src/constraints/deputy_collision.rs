@@ -30,6 +30,14 @@ impl DeputyCollision {
         Constraint::new(Self, CollisionParams::new(radius_m, a_max, margin_m))
     }
 
+    /// The same, the braking root smoothed for the sample time `dt_s`.
+    pub fn smoothed(radius_m: f64, a_max: f64, margin_m: f64, dt_s: f64) -> Constraint<Self> {
+        Constraint::new(
+            Self,
+            CollisionParams::new(radius_m, a_max, margin_m).smoothed(dt_s),
+        )
+    }
+
     pub fn new(radius_m: f64, a_max: f64) -> Constraint<Self> {
         Self::with_margin(radius_m, a_max, 0.0)
     }
@@ -55,7 +63,7 @@ impl Kernel for DeputyCollision {
             // Both estimates' uncertainty (independent errors add in quadrature).
             let sr = s.sigma_r_m.hypot(peer.sigma_r_m);
             let sv = s.sigma_v_mps.hypot(peer.sigma_v_mps);
-            let (root, droot) = signed_sqrt(k_a, r - radius - margin - K_SIGMA * sr);
+            let (root, droot) = signed_sqrt(k_a, r - radius - margin - K_SIGMA * sr, p.smoothing_s);
             let pv = ph.dot(&dv);
             let h = root + pv + bias - K_SIGMA * sv;
             let phi = r - radius;

@@ -22,6 +22,7 @@ param_set! {
     pub struct KeepInParams { @gains
         r_max_m: "m" in [20.0, 1e5] => "maximum distance from the chief",
         a_max_mps2: "m/s²" in [1e-4, 1.0] => "braking acceleration assumed available",
+        smoothing_s: "s" in [0.0, 10.0] => "sample time the braking root is smoothed for at the boundary, so that a deputy held there does not chatter (0: the raw root, as the reference filter)",
     }
 }
 
@@ -29,7 +30,13 @@ param_set! {
 pub struct KeepInZone;
 
 impl KeepInZone {
+    /// The reference constraint (the raw braking root).
     pub fn new(a_max: f64) -> Constraint<Self> {
+        Self::smoothed(a_max, 0.0)
+    }
+
+    /// The braking root smoothed for the sample time `dt_s` (`signed_sqrt`).
+    pub fn smoothed(a_max: f64, dt_s: f64) -> Constraint<Self> {
         Constraint::new(
             Self,
             KeepInParams {
@@ -38,6 +45,7 @@ impl KeepInZone {
                 bias: -1e-3,
                 r_max_m: 1000.0,
                 a_max_mps2: a_max,
+                smoothing_s: dt_s.clamp(0.0, 10.0),
             },
         )
     }
@@ -54,7 +62,7 @@ impl Kernel for KeepInZone {
         let (ph, r) = unit(p);
         // Braking an outward speed accelerates along −p̂: what is left there.
         let a = m.braking_accel(prm.a_max_mps2, &(-ph));
-        let (root, droot) = signed_sqrt(2.0 * a, r_max - r);
+        let (root, droot) = signed_sqrt(2.0 * a, r_max - r, prm.smoothing_s);
         let pv = ph.dot(v);
         let h = root - pv;
         let dh_dp = -ph * droot - (v - ph * pv) / r;

@@ -113,7 +113,11 @@ pub const PARK_RECHECK_STEPS: u64 = 10;
 /// its share of the condition with cooperating neighbours (the default of
 /// [`Rta::set_latch_handover_steps`]); after them the neighbours, told of
 /// the latch by its fleet messages, count it as non-cooperative and take
-/// the whole condition. A neighbour that stops hearing it does the same.
+/// the whole condition, assuming it coasts. A neighbour that stops hearing
+/// it does the same. The latched deputy's own thrust (its parking burns)
+/// then keeps L_g h·u ≥ −α(h) on the non-cooperative barrier: with the
+/// neighbour's ḣ ≥ −α(h) for the coast, the pair keeps ḣ ≥ −2α(h), still a
+/// barrier condition, and coasting always satisfies it.
 pub const LATCH_HANDOVER_STEPS: u64 = 30;
 
 /// The whole filter configuration: constraints in priority order, the
@@ -195,6 +199,9 @@ pub struct Rta {
     /// predicted over them (a reused buffer).
     in_flight: std::collections::VecDeque<Vector3<f64>>,
     delayed: RtaState,
+    /// The state with the neighbours a latched deputy has handed the
+    /// shared condition to counted as non-cooperative (a reused buffer).
+    handed: RtaState,
 }
 
 /// Write a row's name into a reused buffer (no allocation once it has capacity).
@@ -269,6 +276,7 @@ impl Rta {
                 model.thrust_latency_ticks as usize + 1,
             ),
             delayed: RtaState::default(),
+            handed: RtaState::default(),
         })
     }
 

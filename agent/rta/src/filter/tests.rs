@@ -476,3 +476,43 @@ fn latched_at_the_chief_barrier_the_parking_orbit_is_not_bent_by_it() {
     assert!(coast_closest(&s) > 15.0, "{}", coast_closest(&s));
     assert!(s.delta_v_used_mps - 19.4 < 0.1, "{}", s.delta_v_used_mps);
 }
+
+#[test]
+fn pushed_at_the_chief_the_filter_holds_the_boundary_without_chattering() {
+    // Monte Carlo episode 7556: a primary pushing at the chief holds the
+    // deputy on the collision barrier's boundary. There the raw braking
+    // root √(2a·d) has an infinite slope, and the sampled loop alternated
+    // the thrust's sign every tick (13 m/s of the budget in 1000 s, then a
+    // latch whose parking burn it bent off its orbit). Smoothed
+    // (`signed_sqrt`), holding costs what the motion on the sphere asks.
+    let m = model();
+    let mut rta = Rta::new("multi", m, 1e9).unwrap();
+    let mut s = state([5.0, 30.0, -3.0], [0.0; 3]);
+    let (mut closest, mut flips, mut last) = (f64::INFINITY, 0, 0.0);
+    let (mut holding_mps, mut needed_mps) = (0.0, 0.0);
+    for k in 0..900 {
+        let at_chief = -s.r_hill_m.normalize() * m.u_max_n;
+        let u = Vector3::from(rta.filter(&s, &at_chief).u_act);
+        if k >= 400 {
+            // On the sphere the deputy slides along it: the centripetal
+            // v_t²/r plus the tidal 3n²·r (CWH, reference §1) at most is what
+            // holding the radius asks, ‖·‖₂; the thrust is spent ‖·‖₁ ≤ √3‖·‖₂.
+            let (p, r) = (s.r_hill_m.normalize(), s.r_hill_m.norm());
+            let v_t = s.v_hill_mps - p * p.dot(&s.v_hill_mps);
+            needed_mps += (v_t.norm_squared() / r + 3.0 * m.n * m.n * r) * m.dt_s;
+            holding_mps += u.abs().sum() / m.mass_kg * m.dt_s;
+            let outward = u.dot(&s.r_hill_m);
+            flips += usize::from(outward * last < 0.0);
+            last = outward;
+        }
+        s = fly(&s, &u.into());
+        closest = closest.min(s.r_hill_m.norm());
+    }
+    assert!(closest > m.limits.keep_out_m, "{closest}");
+    // Measured: 0 sign changes and 1.23 m/s smoothed; 150 and 2.64 m/s raw.
+    assert!(flips < 10, "{flips} sign changes of the outward thrust");
+    assert!(
+        holding_mps < 3f64.sqrt() * needed_mps,
+        "{holding_mps} m/s over the last 500 s, {needed_mps} m/s needed"
+    );
+}

@@ -84,6 +84,30 @@ impl Rta {
         &self.decision
     }
 
+    /// Latched past the handover, the rows about the cooperating
+    /// neighbours (which now count this deputy as non-cooperative and take
+    /// the whole condition, assuming it coasts) are rebuilt as they see
+    /// them, non-cooperative, and keep only this deputy's thrust term:
+    /// L_g h·u ≥ −α(h). The drift (and its model mismatch) is theirs.
+    // Summed with the neighbour's ḣ_coast + L_g h·u_n ≥ −α(h), the pair keeps ḣ ≥ −2α(h): a class-K bound, so h ≥ 0 stays invariant (Ames et al., "Control barrier functions: theory and applications", ECC 2019, §II).
+    fn hand_over_rows(&mut self, s: &RtaState) {
+        let mut handed = std::mem::take(&mut self.handed);
+        handed.clone_from(s);
+        for p in handed.peers.iter_mut() {
+            p.cooperative = false;
+        }
+        self.build_rows(&handed);
+        channel::sanitize(&mut self.rows, &self.slots);
+        for r in self.rows.iter_mut() {
+            if r.peer
+                .is_some_and(|id| s.peers.iter().any(|p| p.id == id && p.cooperative))
+            {
+                r.lf = 0.0;
+            }
+        }
+        self.handed = handed;
+    }
+
     fn filter_at(&mut self, s: &RtaState, u_des: &Vector3<f64>) -> &Decision {
         let t0 = Instant::now();
         let m = self.model;
@@ -126,9 +150,15 @@ impl Rta {
         // deputy–deputy condition over to its cooperating neighbours (they
         // count a latched deputy as non-cooperative and take the whole
         // condition, assuming it coasts) once they have had time to hear of
-        // the latch: the rest of the budget keeps its parking orbit.
+        // the latch: the rest of the budget keeps its parking orbit. Its own
+        // thrust still must not close on them faster than their assumption
+        // allows (`hand_over_rows`).
         if self.fuel_latched {
             self.latched_steps = self.latched_steps.saturating_add(1);
+        }
+        let hand_over = self.latched_steps > self.latch_handover_steps;
+        if hand_over && s.peers.iter().any(|p| p.cooperative) {
+            self.hand_over_rows(s);
         }
         let target = if self.fuel_latched {
             // Clear of the neighbours' coasting motion too (they may be parked).
@@ -196,7 +226,6 @@ impl Rta {
         } else {
             u_des_ok
         };
-        let hand_over = self.latched_steps > self.latch_handover_steps;
         self.waived.clear();
         // The parking backup's motion (after this step's thrust) verified
         // to coast clear of the chief (CWH, from the estimate) by the
@@ -217,13 +246,9 @@ impl Rta {
                 && soon >= m.limits.keep_out_m
         };
         self.waived.extend(self.rows.iter().map(|r| {
-            let cooperating_peer = r
-                .peer
-                .is_some_and(|id| s.peers.iter().any(|p| p.id == id && p.cooperative));
-            (hand_over && cooperating_peer)
-                || (parked_clear
-                    && self.slots[r.constraint].barrier.spec().name
-                        == crate::constraints::chief_collision::NAME)
+            parked_clear
+                && self.slots[r.constraint].barrier.spec().name
+                    == crate::constraints::chief_collision::NAME
         }));
         channel::push_rows(
             &self.rows,
