@@ -58,6 +58,9 @@ pub struct AgentSummary {
     /// Fleet messages dropped because `from` was not the key's deputy.
     pub spoofed_fleet_messages: u64,
     pub rta: RtaStats,
+    /// Set when the deputy stopped because no sensor data came for
+    /// `agents.plant_lost_exit_s`: how long it had been silent, s.
+    pub plant_lost_after_s: Option<f64>,
 }
 
 enum RadioOut {
@@ -163,7 +166,13 @@ pub async fn run(
         }
     };
     tokio::pin!(shutdown);
-    let silence = Duration::from_secs(10);
+    // No sensor data: warn every `warn_every`, stop after `plant_lost`
+    // (nothing is commanded meanwhile; the server zeroes a missing command).
+    let warn_every = Duration::from_secs(10);
+    let plant_lost = Duration::from_secs_f64(sc.agents.plant_lost_exit_s);
+    let mut last_sensor = tokio::time::Instant::now();
+    let mut next_check = last_sensor + warn_every.min(plant_lost);
+    let mut plant_lost_after_s = None;
 
     loop {
         tokio::select! {
@@ -182,6 +191,8 @@ pub async fn run(
             },
             s = sensors_sub.recv_async() => {
                 let Ok(s) = s else { break };
+                last_sensor = tokio::time::Instant::now();
+                next_check = last_sensor + warn_every.min(plant_lost);
                 let key = s.key_expr().as_str().to_string();
                 let msg = match decode::<Sensors>(&s.payload().to_bytes()) {
                     Ok(m) => m,
@@ -259,8 +270,20 @@ pub async fn run(
                 }
                 None => {}
             },
-            _ = tokio::time::sleep(silence) => {
-                tracing::warn!(deputy = %id, "no sensor data for {}s; is the dynamics server up?", silence.as_secs());
+            _ = tokio::time::sleep_until(next_check) => {
+                let silent = last_sensor.elapsed();
+                if silent >= plant_lost {
+                    tracing::error!(
+                        deputy = %id,
+                        silent_s = silent.as_secs_f64(),
+                        "no sensor data for {:.1} s (agents.plant_lost_exit_s): the dynamics server is gone, hung or cut off; stopping (no thrust was commanded meanwhile)",
+                        silent.as_secs_f64()
+                    );
+                    plant_lost_after_s = Some(silent.as_secs_f64());
+                    break;
+                }
+                tracing::warn!(deputy = %id, "no sensor data for {:.0} s; is the dynamics server up? (stopping after {:.0} s)", silent.as_secs_f64(), plant_lost.as_secs_f64());
+                next_check = (last_sensor + plant_lost).min(tokio::time::Instant::now() + warn_every);
             }
         }
     }
@@ -286,6 +309,7 @@ pub async fn run(
         radio_dropped,
         spoofed_fleet_messages: spoofed.load(std::sync::atomic::Ordering::Relaxed),
         rta: fsw.stats,
+        plant_lost_after_s,
     })
 }
 

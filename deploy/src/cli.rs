@@ -29,6 +29,11 @@ pub enum Command {
     /// Run the dynamics server (plant-bus router, world, clock).
     Dynamics(cmd::dynamics::DynamicsArgs),
     /// Run one deputy's flight software.
+    ///
+    /// Exit status: 0 when the mission ends or the deputy is stopped (SIGINT,
+    /// SIGTERM); 3 when no sensor data came for `agents.plant_lost_exit_s`
+    /// (60 s: the dynamics server gone, hung or cut off; it commands no
+    /// thrust meanwhile); 1 on any other error.
     Agent(cmd::agent::AgentArgs),
     /// Ground station: serve, or command a running one.
     Ground(cmd::ground::GroundArgs),

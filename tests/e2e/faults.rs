@@ -332,3 +332,65 @@ fn a_fleet_message_on_another_deputys_key_is_dropped_and_counted() {
         );
     }
 }
+
+#[test]
+fn deputies_stop_with_a_reason_when_the_dynamics_server_hangs() {
+    // SIGSTOP the dynamics server: its connections stay up (no lease
+    // expires while the test runs), it just goes silent. Each deputy
+    // commands nothing meanwhile and, after `agents.plant_lost_exit_s`,
+    // stops with exit status 3 and the reason in its log.
+    let dir = test_dir("plant-lost");
+    let sc = scenario(
+        &dir,
+        "[mission]\nmax_time_s = 1000000.0\nend_on_coverage = false\n[agents]\nplant_lost_exit_s = 2.0\n",
+    );
+    let mut p = up(
+        "plant-lost",
+        &dir,
+        &["--scenario", sc.to_str().unwrap(), "--agents", "2"],
+    );
+    let procs = wait_json(&dir.join("run/processes.json"), Duration::from_secs(60));
+    wait_for_log(
+        &dir.join("run/logs/dynamics.log"),
+        "deputy joined deputy=2",
+        Duration::from_secs(60),
+    );
+    std::thread::sleep(Duration::from_millis(500));
+    let server = procs["processes"]
+        .as_array()
+        .expect("processes")
+        .iter()
+        .find(|p| p["role"] == "dynamics")
+        .and_then(|p| p["pid"].as_i64())
+        .expect("the dynamics server's pid") as i32;
+    let stopped = std::time::Instant::now();
+    // SAFETY: kill(2) on a pid our own launcher started.
+    assert_eq!(unsafe { libc::kill(server, libc::SIGSTOP) }, 0);
+    for id in [1, 2] {
+        let log = dir.join(format!("run/logs/agent-{id}.log"));
+        wait_for_log(&log, "no sensor data for", Duration::from_secs(30));
+    }
+    let waited = stopped.elapsed();
+    // SAFETY: as above.
+    assert_eq!(unsafe { libc::kill(server, libc::SIGCONT) }, 0);
+    assert!(waited >= Duration::from_secs(2), "stopped after {waited:?}");
+    // SAFETY: kill(2) on our own child: stop the (now deputy-less) mission.
+    assert_eq!(unsafe { libc::kill(p.pid() as i32, libc::SIGINT) }, 0);
+    let st = p.wait(Duration::from_secs(60));
+    assert!(
+        !st.success(),
+        "deputies that stopped must fail the run: {}",
+        p.output()
+    );
+    let s = read_json(&dir.join("run/summary.json"));
+    for id in [1, 2] {
+        let a = agent_process(&s, id);
+        assert_eq!(a["outcome"]["kind"], "exited", "{a}");
+        assert_eq!(a["outcome"]["code"], 3, "{a}");
+        let log = std::fs::read_to_string(dir.join(format!("run/logs/agent-{id}.log"))).unwrap();
+        assert!(
+            log.contains("the dynamics server is gone, hung or cut off; stopping"),
+            "{log}"
+        );
+    }
+}

@@ -60,5 +60,12 @@ pub fn run(args: AgentArgs) -> anyhow::Result<ExitCode> {
         rta_fallbacks = s.rta.fallbacks,
         "deputy stopped"
     );
+    if let Some(silent_s) = s.plant_lost_after_s {
+        eprintln!(
+            "error: deputy {}: no sensor data for {silent_s:.1} s (agents.plant_lost_exit_s): the dynamics server is gone, hung or cut off",
+            s.id
+        );
+        return Ok(ExitCode::from(3));
+    }
     Ok(ExitCode::SUCCESS)
 }

@@ -234,6 +234,11 @@ pub struct Agents {
     pub fleet_period_s: f64,
     pub fleet_delay_ticks: u64,
     pub adversarial_target: AdversarialTarget,
+    /// Wall-clock seconds a deputy waits without sensor data (the dynamics
+    /// server gone, hung, or cut off) before it stops, with exit status 3.
+    /// It commands no thrust meanwhile: the server zeroes a missing command
+    /// after `clock.hold_ticks`.
+    pub plant_lost_exit_s: f64,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -403,6 +408,7 @@ impl Default for Agents {
             fleet_period_s: 10.0,
             fleet_delay_ticks: 100,
             adversarial_target: AdversarialTarget::Chief,
+            plant_lost_exit_s: 60.0,
         }
     }
 }

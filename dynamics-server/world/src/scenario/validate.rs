@@ -201,6 +201,7 @@ impl Scenario {
         )?;
         positive!("agents.telemetry_period_s", a.telemetry_period_s);
         positive!("agents.fleet_period_s", a.fleet_period_s);
+        positive!("agents.plant_lost_exit_s", a.plant_lost_exit_s);
         check(
             "agents.fleet_delay_ticks",
             a.fleet_delay_ticks as f64,
