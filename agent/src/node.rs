@@ -173,6 +173,7 @@ pub async fn run(
     let mut last_sensor = tokio::time::Instant::now();
     let mut next_check = last_sensor + warn_every.min(plant_lost);
     let mut plant_lost_after_s = None;
+    let mut heard_any = false;
 
     loop {
         tokio::select! {
@@ -191,6 +192,7 @@ pub async fn run(
             },
             s = sensors_sub.recv_async() => {
                 let Ok(s) = s else { break };
+                heard_any = true;
                 last_sensor = tokio::time::Instant::now();
                 next_check = last_sensor + warn_every.min(plant_lost);
                 let key = s.key_expr().as_str().to_string();
@@ -273,12 +275,23 @@ pub async fn run(
             _ = tokio::time::sleep_until(next_check) => {
                 let silent = last_sensor.elapsed();
                 if silent >= plant_lost {
-                    tracing::error!(
-                        deputy = %id,
-                        silent_s = silent.as_secs_f64(),
-                        "no sensor data for {:.1} s (agents.plant_lost_exit_s): the dynamics server is gone, hung or cut off; stopping (no thrust was commanded meanwhile)",
-                        silent.as_secs_f64()
-                    );
+                    if heard_any {
+                        tracing::error!(
+                            deputy = %id,
+                            silent_s = silent.as_secs_f64(),
+                            "no sensor data for {:.1} s (agents.plant_lost_exit_s): the dynamics server is gone, hung or cut off; stopping (no thrust was commanded meanwhile)",
+                            silent.as_secs_f64()
+                        );
+                    } else {
+                        tracing::error!(
+                            deputy = %id,
+                            silent_s = silent.as_secs_f64(),
+                            "no sensor data for {:.1} s (agents.plant_lost_exit_s): never heard mission `{}` on {}; is --mission right? (`halo up` prints it; it is in the run's processes.json); stopping",
+                            silent.as_secs_f64(),
+                            net.mission,
+                            net.plant
+                        );
+                    }
                     plant_lost_after_s = Some(silent.as_secs_f64());
                     break;
                 }

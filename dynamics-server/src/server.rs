@@ -52,6 +52,16 @@ pub enum ServerError {
     Encode(#[from] halo_proto::wire::EncodeError),
     #[error("cannot write report {path}: {reason}")]
     Report { path: String, reason: String },
+    #[error(
+        "no deputy joined mission `{mission}` on {plant} within clock.join_timeout_s = {waited_s} s; \
+         an empty run is refused (start `halo agent --mission {mission} --plant {plant} ...`, or check \
+         the deputies' --mission and --plant)"
+    )]
+    NoDeputy {
+        mission: String,
+        plant: String,
+        waited_s: f64,
+    },
 }
 
 /// Latency statistics, µs.
@@ -291,6 +301,13 @@ pub async fn run(
             }
             _ = &mut shutdown => { stopped = true; break; }
         }
+    }
+    if !stopped && lock.pending() == 0 {
+        return Err(ServerError::NoDeputy {
+            mission: net.mission.clone(),
+            plant: net.plant.clone(),
+            waited_s: sc.clock.join_timeout_s,
+        });
     }
     let admitted = lock.admit();
     log_admitted(&lock.world, admitted);

@@ -356,6 +356,34 @@ fn deputies_stop_with_a_reason_when_the_dynamics_server_hangs() {
         Duration::from_secs(60),
     );
     std::thread::sleep(Duration::from_millis(500));
+    // A deputy started by hand with a mistyped --mission hears nothing on
+    // the live plant bus, and says so instead of waiting for ever.
+    let plant = procs["plant"].as_str().expect("plant endpoint").to_string();
+    let mut stray = Proc::spawn(
+        "stray agent",
+        &[
+            "agent",
+            "--id",
+            "7",
+            "--mission",
+            "no-such-mission",
+            "--plant",
+            &plant,
+            "--set",
+            "agents.plant_lost_exit_s=2",
+        ],
+        None,
+        &dir.join("stray.out"),
+    );
+    let st = stray.wait(Duration::from_secs(60));
+    assert_eq!(st.code(), Some(3), "{}", stray.output());
+    assert!(
+        stray
+            .output()
+            .contains("never heard mission `no-such-mission`"),
+        "{}",
+        stray.output()
+    );
     let server = procs["processes"]
         .as_array()
         .expect("processes")
@@ -393,4 +421,24 @@ fn deputies_stop_with_a_reason_when_the_dynamics_server_hangs() {
             "{log}"
         );
     }
+}
+
+#[test]
+fn a_dynamics_server_no_deputy_joins_refuses_the_empty_run() {
+    let dir = test_dir("no-deputy");
+    let mission = format!("t-no-deputy-{}", std::process::id());
+    refused(
+        &dir,
+        "dynamics alone",
+        &[
+            "dynamics",
+            "--mission",
+            &mission,
+            "--plant",
+            "tcp/127.0.0.1:0",
+            "--set",
+            "clock.join_timeout_s=1",
+        ],
+        &format!("no deputy joined mission `{mission}`"),
+    );
 }

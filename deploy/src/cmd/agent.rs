@@ -62,8 +62,16 @@ pub fn run(args: AgentArgs) -> anyhow::Result<ExitCode> {
     );
     if let Some(silent_s) = s.plant_lost_after_s {
         eprintln!(
-            "error: deputy {}: no sensor data for {silent_s:.1} s (agents.plant_lost_exit_s): the dynamics server is gone, hung or cut off",
-            s.id
+            "error: deputy {}: no sensor data for {silent_s:.1} s (agents.plant_lost_exit_s): {}",
+            s.id,
+            if s.ticks == 0 {
+                format!(
+                    "never heard mission `{}` on {}; is --mission right?",
+                    args.net.mission, args.net.plant
+                )
+            } else {
+                "the dynamics server is gone, hung or cut off".to_string()
+            }
         );
         return Ok(ExitCode::from(3));
     }
