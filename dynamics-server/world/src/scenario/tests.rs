@@ -54,6 +54,9 @@ fn set_overrides_any_field_and_refuses_what_is_not_a_field() {
         ("mission.seed", "SECTION.KEY=VALUE"),
         ("mission.seed.x=1", "mission.seed"),
         ("mission.seed=\"seven\"", "seed"),
+        // A time the deputy turns into a Duration: bounded, never a panic.
+        ("agents.plant_lost_exit_s=0", "agents.plant_lost_exit_s"),
+        ("agents.plant_lost_exit_s=1e300", "agents.plant_lost_exit_s"),
     ] {
         let e = Scenario::load_with(None, &sets(&[set]))
             .unwrap_err()

@@ -201,7 +201,12 @@ impl Scenario {
         )?;
         positive!("agents.telemetry_period_s", a.telemetry_period_s);
         positive!("agents.fleet_period_s", a.fleet_period_s);
-        positive!("agents.plant_lost_exit_s", a.plant_lost_exit_s);
+        check(
+            "agents.plant_lost_exit_s",
+            a.plant_lost_exit_s,
+            a.plant_lost_exit_s > 0.0 && a.plant_lost_exit_s <= 1e7,
+            "must be in (0, 1e7] s",
+        )?;
         check(
             "agents.fleet_delay_ticks",
             a.fleet_delay_ticks as f64,
