@@ -57,6 +57,7 @@ fn set_overrides_any_field_and_refuses_what_is_not_a_field() {
         // A time the deputy turns into a Duration: bounded, never a panic.
         ("agents.plant_lost_exit_s=0", "agents.plant_lost_exit_s"),
         ("agents.plant_lost_exit_s=1e300", "agents.plant_lost_exit_s"),
+        ("clock.join_timeout_s=1e300", "clock.join_timeout_s"),
     ] {
         let e = Scenario::load_with(None, &sets(&[set]))
             .unwrap_err()

@@ -61,7 +61,12 @@ impl Scenario {
             (1..=600_000).contains(&c.lockstep_timeout_ms),
             "must be in [1, 600000] ms",
         )?;
-        non_negative!("clock.join_timeout_s", c.join_timeout_s);
+        check(
+            "clock.join_timeout_s",
+            c.join_timeout_s,
+            (0.0..=1e7).contains(&c.join_timeout_s),
+            "must be in [0, 1e7] s",
+        )?;
         check(
             "clock.hold_ticks",
             c.hold_ticks as f64,
