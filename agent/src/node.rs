@@ -55,6 +55,9 @@ pub struct AgentSummary {
     pub malformed_messages: u64,
     pub late_fleet_messages: u64,
     pub radio_dropped: u64,
+    /// Radio messages discarded because the radio was not reachable (or a
+    /// put failed): never sent, not only queued too long.
+    pub radio_unsent: u64,
     /// Fleet messages dropped because `from` was not the key's deputy.
     pub spoofed_fleet_messages: u64,
     pub rta: RtaStats,
@@ -139,6 +142,7 @@ pub async fn run(
     let (in_tx, mut in_rx) = mpsc::channel::<RadioIn>(256);
     let (stop_tx, stop_rx) = tokio::sync::watch::channel(false);
     let spoofed = Arc::new(std::sync::atomic::AtomicU64::new(0));
+    let unsent = Arc::new(std::sync::atomic::AtomicU64::new(0));
     let radio = tokio::spawn(radio_task(
         id,
         keys.clone(),
@@ -149,6 +153,7 @@ pub async fn run(
         RadioCounters {
             malformed: malformed.clone(),
             spoofed: spoofed.clone(),
+            unsent: unsent.clone(),
         },
     ));
 
@@ -320,6 +325,7 @@ pub async fn run(
         malformed_messages: malformed.count(),
         late_fleet_messages: fsw.knowledge.late_messages,
         radio_dropped,
+        radio_unsent: unsent.load(std::sync::atomic::Ordering::Relaxed),
         spoofed_fleet_messages: spoofed.load(std::sync::atomic::Ordering::Relaxed),
         rta: fsw.stats,
         plant_lost_after_s,
@@ -331,6 +337,8 @@ pub async fn run(
 struct RadioCounters {
     malformed: Arc<MalformedCounter>,
     spoofed: Arc<std::sync::atomic::AtomicU64>,
+    /// Outgoing messages discarded unsent (no radio, or a failed put).
+    unsent: Arc<std::sync::atomic::AtomicU64>,
 }
 
 /// Is a fleet message's `from` the deputy whose key it arrived on? A
@@ -349,8 +357,14 @@ async fn radio_task(
     mut stop: tokio::sync::watch::Receiver<bool>,
     counters: RadioCounters,
 ) {
-    let RadioCounters { malformed, spoofed } = counters;
-    // Keep trying to reach the radio router; drain outgoing traffic meanwhile.
+    let RadioCounters {
+        malformed,
+        spoofed,
+        unsent,
+    } = counters;
+    // Keep trying to reach the radio router; drain outgoing traffic meanwhile
+    // (counted: nothing is lost silently).
+    let mut warned = 0u64;
     let session = loop {
         tokio::select! {
             _ = stop.changed() => return,
@@ -358,7 +372,18 @@ async fn radio_task(
                 Ok(s) => break s,
                 Err(e) => {
                     tracing::debug!(deputy = %id, error = %e, "radio not reachable; flying alone");
-                    while out_rx.try_recv().is_ok() {}
+                    let mut n = 0;
+                    while out_rx.try_recv().is_ok() {
+                        n += 1;
+                    }
+                    if n > 0 {
+                        let total = unsent.fetch_add(n, std::sync::atomic::Ordering::Relaxed) + n;
+                        // Logged at 1, 2, 4, … times the first count: visible, not a flood.
+                        if warned == 0 || total >= 2 * warned {
+                            warned = total;
+                            tracing::warn!(deputy = %id, radio = %net.radio, unsent = total, "radio not reachable; flying alone, radio messages discarded unsent");
+                        }
+                    }
                 }
             }
         }
@@ -397,6 +422,7 @@ async fn radio_task(
                     RadioOut::Ack(a) => match encode(&a) { Ok(b) => ack.put(b).await, Err(e) => { tracing::warn!("{e}"); Ok(()) } },
                 };
                 if let Err(e) = res {
+                    unsent.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
                     tracing::debug!(deputy = %id, error = %e, "radio put failed");
                 }
             }

@@ -442,3 +442,91 @@ fn a_dynamics_server_no_deputy_joins_refuses_the_empty_run() {
         &format!("no deputy joined mission `{mission}`"),
     );
 }
+
+#[test]
+fn a_deputy_with_an_unreachable_radio_counts_what_it_could_not_send() {
+    // Deputy 2, started by hand with a radio endpoint nobody listens on,
+    // flies on the plant bus alone; its telemetry and fleet messages are
+    // discarded unsent, and its exit log says how many (it said
+    // radio_dropped=0 and nothing else).
+    let dir = test_dir("no-radio");
+    let sc = scenario(
+        &dir,
+        "[mission]\nmax_time_s = 3000.0\nend_on_coverage = false\n[agents]\ncount = 2\n",
+    );
+    let keys = dir.join("keys");
+    let mut k = Proc::spawn(
+        "keys",
+        &[
+            "keys",
+            "--out",
+            keys.to_str().unwrap(),
+            "--agents",
+            "2",
+            "--json",
+        ],
+        None,
+        &dir.join("keys.out"),
+    );
+    assert!(k.wait(Duration::from_secs(30)).success(), "{}", k.output());
+    let mut p = up(
+        "no-radio",
+        &dir,
+        &[
+            "--scenario",
+            sc.to_str().unwrap(),
+            "--agents",
+            "1",
+            "--plant-keys",
+            keys.to_str().unwrap(),
+        ],
+    );
+    let procs = wait_json(&dir.join("run/processes.json"), Duration::from_secs(60));
+    let (mission, plant) = (
+        procs["mission"].as_str().unwrap().to_string(),
+        procs["plant"].as_str().unwrap().to_string(),
+    );
+    // A closed port on loopback: connections are refused at once.
+    let listener = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
+    let dead = format!("tcp/127.0.0.1:{}", listener.local_addr().unwrap().port());
+    drop(listener);
+    let mut lone = Proc::spawn(
+        "agent 2, no radio",
+        &[
+            "agent",
+            "--id",
+            "2",
+            "--scenario",
+            dir.join("run/scenario.toml").to_str().unwrap(),
+            "--mission",
+            &mission,
+            "--plant",
+            &plant,
+            "--radio",
+            &dead,
+            "--plant-key-file",
+            keys.join("plant-key-2").to_str().unwrap(),
+        ],
+        None,
+        &dir.join("agent2.out"),
+    );
+    assert!(p.wait(LONG).success(), "{}", p.output());
+    assert!(
+        lone.wait(Duration::from_secs(30)).success(),
+        "{}",
+        lone.output()
+    );
+    let out = lone.output();
+    assert!(out.contains("mission ended"), "{out}");
+    let unsent = out
+        .lines()
+        .rev()
+        .find(|l| l.contains("deputy stopped"))
+        .and_then(|l| l.split("radio_unsent=").nth(1))
+        .and_then(|v| v.split_whitespace().next())
+        .and_then(|v| v.parse::<u64>().ok())
+        .unwrap_or_else(|| panic!("no radio_unsent in the exit log:\n{out}"));
+    // 3000 s at one telemetry and one fleet message per 10 s, after joining.
+    assert!(unsent >= 100, "{unsent} unsent\n{out}");
+    assert!(out.contains("radio messages discarded unsent"), "{out}");
+}

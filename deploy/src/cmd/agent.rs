@@ -55,6 +55,7 @@ pub fn run(args: AgentArgs) -> anyhow::Result<ExitCode> {
         malformed = s.malformed_messages,
         late_fleet = s.late_fleet_messages,
         radio_dropped = s.radio_dropped,
+        radio_unsent = s.radio_unsent,
         spoofed_fleet_messages = s.spoofed_fleet_messages,
         rta_interventions = s.rta.interventions,
         rta_fallbacks = s.rta.fallbacks,
