@@ -454,21 +454,7 @@ fn a_deputy_with_an_unreachable_radio_counts_what_it_could_not_send() {
         &dir,
         "[mission]\nmax_time_s = 3000.0\nend_on_coverage = false\n[agents]\ncount = 2\n",
     );
-    let keys = dir.join("keys");
-    let mut k = Proc::spawn(
-        "keys",
-        &[
-            "keys",
-            "--out",
-            keys.to_str().unwrap(),
-            "--agents",
-            "2",
-            "--json",
-        ],
-        None,
-        &dir.join("keys.out"),
-    );
-    assert!(k.wait(Duration::from_secs(30)).success(), "{}", k.output());
+    let keys = plant_keys(&dir, 2);
     let mut p = up(
         "no-radio",
         &dir,
@@ -482,34 +468,11 @@ fn a_deputy_with_an_unreachable_radio_counts_what_it_could_not_send() {
         ],
     );
     let procs = wait_json(&dir.join("run/processes.json"), Duration::from_secs(60));
-    let (mission, plant) = (
-        procs["mission"].as_str().unwrap().to_string(),
-        procs["plant"].as_str().unwrap().to_string(),
-    );
     // A closed port on loopback: connections are refused at once.
     let listener = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
     let dead = format!("tcp/127.0.0.1:{}", listener.local_addr().unwrap().port());
     drop(listener);
-    let mut lone = Proc::spawn(
-        "agent 2, no radio",
-        &[
-            "agent",
-            "--id",
-            "2",
-            "--scenario",
-            dir.join("run/scenario.toml").to_str().unwrap(),
-            "--mission",
-            &mission,
-            "--plant",
-            &plant,
-            "--radio",
-            &dead,
-            "--plant-key-file",
-            keys.join("plant-key-2").to_str().unwrap(),
-        ],
-        None,
-        &dir.join("agent2.out"),
-    );
+    let mut lone = hand_started_agent(&dir, &procs, 2, &keys, Some(&dead));
     assert!(p.wait(LONG).success(), "{}", p.output());
     assert!(
         lone.wait(Duration::from_secs(30)).success(),

@@ -240,3 +240,69 @@ pub fn last_json(out: &str) -> serde_json::Value {
         .unwrap_or_else(|| panic!("no JSON line in {out}"));
     serde_json::from_str(line).unwrap_or_else(|e| panic!("{e}: {line}"))
 }
+
+/// `halo keys --out DIR/keys --agents n`: the run's plant credentials, for
+/// a mission with deputies started by hand (pass the directory to `halo up
+/// --plant-keys`).
+pub fn plant_keys(dir: &Path, n: u32) -> PathBuf {
+    let keys = dir.join("keys");
+    let n = n.to_string();
+    let mut k = Proc::spawn(
+        "keys",
+        &[
+            "keys",
+            "--out",
+            keys.to_str().expect("utf8 path"),
+            "--agents",
+            &n,
+            "--json",
+        ],
+        None,
+        &dir.join("keys.out"),
+    );
+    assert!(k.wait(Duration::from_secs(30)).success(), "{}", k.output());
+    keys
+}
+
+/// Start deputy `id` by hand into the running mission of `procs` (its
+/// processes.json), on the run's scenario and plant bus, with its plant
+/// key from `keys`, on `radio` (None: the run's radio).
+pub fn hand_started_agent(
+    dir: &Path,
+    procs: &Value,
+    id: u32,
+    keys: &Path,
+    radio: Option<&str>,
+) -> Proc {
+    let field = |k: &str| {
+        procs[k]
+            .as_str()
+            .unwrap_or_else(|| panic!("processes.json has no {k}"))
+            .to_string()
+    };
+    let (mission, plant) = (field("mission"), field("plant"));
+    let radio = radio.map_or_else(|| field("radio"), str::to_string);
+    let id_s = id.to_string();
+    let key = keys.join(format!("plant-key-{id}"));
+    let scenario = dir.join("run/scenario.toml");
+    Proc::spawn(
+        &format!("agent {id}, started by hand"),
+        &[
+            "agent",
+            "--id",
+            &id_s,
+            "--scenario",
+            scenario.to_str().expect("utf8 path"),
+            "--mission",
+            &mission,
+            "--plant",
+            &plant,
+            "--radio",
+            &radio,
+            "--plant-key-file",
+            key.to_str().expect("utf8 path"),
+        ],
+        None,
+        &dir.join(format!("agent{id}.out")),
+    )
+}

@@ -205,21 +205,7 @@ fn late_joining_deputy_is_picked_up() {
     );
     // A deputy started by hand needs its plant key: the run's secret comes
     // from `halo keys`, deputy 3 gets only plant-key-3.
-    let keys = dir.join("keys");
-    let mut k = Proc::spawn(
-        "keys",
-        &[
-            "keys",
-            "--out",
-            keys.to_str().unwrap(),
-            "--agents",
-            "3",
-            "--json",
-        ],
-        None,
-        &dir.join("keys.out"),
-    );
-    assert!(k.wait(Duration::from_secs(30)).success(), "{}", k.output());
+    let keys = plant_keys(&dir, 3);
     let mut p = up(
         "late-join",
         &dir,
@@ -239,32 +225,7 @@ fn late_joining_deputy_is_picked_up() {
         Duration::from_secs(60),
     );
     std::thread::sleep(Duration::from_millis(300));
-    let run_scenario = dir.join("run/scenario.toml");
-    let (mission, plant, radio) = (
-        procs["mission"].as_str().unwrap().to_string(),
-        procs["plant"].as_str().unwrap().to_string(),
-        procs["radio"].as_str().unwrap().to_string(),
-    );
-    let mut late = Proc::spawn(
-        "late agent 3",
-        &[
-            "agent",
-            "--id",
-            "3",
-            "--scenario",
-            run_scenario.to_str().unwrap(),
-            "--mission",
-            &mission,
-            "--plant",
-            &plant,
-            "--radio",
-            &radio,
-            "--plant-key-file",
-            keys.join("plant-key-3").to_str().unwrap(),
-        ],
-        None,
-        &dir.join("agent3.out"),
-    );
+    let mut late = hand_started_agent(&dir, &procs, 3, &keys, None);
     assert!(p.wait(LONG).success(), "{}", p.output());
     assert!(
         late.wait(Duration::from_secs(30)).success(),
