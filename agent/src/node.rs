@@ -348,6 +348,15 @@ pub fn sender_matches_key(keys: &Keys, key: &str, msg: &FleetMessage) -> bool {
     keys.parse(key) == Ok(halo_proto::keys::Topic::Fleet(msg.from))
 }
 
+/// Empty the outgoing radio queue; how many messages it held.
+fn drain(out_rx: &mut mpsc::Receiver<RadioOut>) -> u64 {
+    let mut n = 0;
+    while out_rx.try_recv().is_ok() {
+        n += 1;
+    }
+    n
+}
+
 async fn radio_task(
     id: DeputyId,
     keys: Keys,
@@ -367,15 +376,16 @@ async fn radio_task(
     let mut warned = 0u64;
     let session = loop {
         tokio::select! {
-            _ = stop.changed() => return,
+            _ = stop.changed() => {
+                // What is still queued at the stop was never sent either.
+                unsent.fetch_add(drain(&mut out_rx), std::sync::atomic::Ordering::Relaxed);
+                return;
+            }
             s = link::open("radio", Role::Client, &net.radio, &net, Duration::from_millis(500)) => match s {
                 Ok(s) => break s,
                 Err(e) => {
                     tracing::debug!(deputy = %id, error = %e, "radio not reachable; flying alone");
-                    let mut n = 0;
-                    while out_rx.try_recv().is_ok() {
-                        n += 1;
-                    }
+                    let n = drain(&mut out_rx);
                     if n > 0 {
                         let total = unsent.fetch_add(n, std::sync::atomic::Ordering::Relaxed) + n;
                         // Logged at 1, 2, 4, … times the first count: visible, not a flood.
