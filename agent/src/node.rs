@@ -23,7 +23,7 @@ use halo_proto::sensors::Sensors;
 use halo_proto::sim::SimEnd;
 use halo_proto::telemetry::{RtaEvent, Telemetry};
 use halo_proto::{decode, encode, ControllerKind, DeputyId, Keys};
-use halo_world::scenario::Scenario;
+use halo_world::scenario::{ClockMode, Scenario};
 use std::future::Future;
 use std::sync::Arc;
 use std::time::Duration;
@@ -174,7 +174,7 @@ pub async fn run(
     // No sensor data: warn every `warn_every`, stop after `plant_lost`
     // (nothing is commanded meanwhile; the server zeroes a missing command).
     let warn_every = Duration::from_secs(10);
-    let plant_lost = Duration::from_secs_f64(sc.agents.plant_lost_exit_s);
+    let plant_lost = plant_lost_after(&sc);
     let mut last_sensor = tokio::time::Instant::now();
     let mut next_check = last_sensor + warn_every.min(plant_lost);
     let mut plant_lost_after_s = None;
@@ -348,6 +348,17 @@ pub fn sender_matches_key(keys: &Keys, key: &str, msg: &FleetMessage) -> bool {
     keys.parse(key) == Ok(halo_proto::keys::Topic::Fleet(msg.from))
 }
 
+/// How long without sensor data before the deputy stops:
+/// `agents.plant_lost_exit_s`, never less than three ticks of a slowed
+/// real-time clock (realtime:0.01 ticks every 100 s, which is not a loss).
+fn plant_lost_after(sc: &Scenario) -> Duration {
+    let tick_s = match sc.clock.mode {
+        ClockMode::Realtime => sc.mission.dt_s / sc.clock.factor,
+        ClockMode::Lockstep => 0.0,
+    };
+    Duration::from_secs_f64(sc.agents.plant_lost_exit_s.max(3.0 * tick_s).min(1e7))
+}
+
 /// Empty the outgoing radio queue; how many messages it held.
 fn drain(out_rx: &mut mpsc::Receiver<RadioOut>) -> u64 {
     let mut n = 0;
@@ -506,5 +517,19 @@ mod tests {
             "halo/other/radio/fleet/2",
             &msg(2)
         ));
+    }
+
+    #[test]
+    fn the_plant_loss_wait_is_the_scenario_s_but_never_under_three_real_time_ticks() {
+        let mut sc = Scenario::default();
+        assert_eq!(plant_lost_after(&sc), Duration::from_secs(60));
+        sc.clock.mode = ClockMode::Realtime;
+        sc.clock.factor = 0.01; // a tick every 100 s
+        assert_eq!(plant_lost_after(&sc), Duration::from_secs(300));
+        sc.clock.factor = 1e-300; // bounded, never a Duration overflow
+        assert_eq!(plant_lost_after(&sc), Duration::from_secs(10_000_000));
+        sc.clock.factor = 10.0;
+        sc.agents.plant_lost_exit_s = 2.0;
+        assert_eq!(plant_lost_after(&sc), Duration::from_secs(2));
     }
 }

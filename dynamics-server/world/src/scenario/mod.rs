@@ -235,7 +235,8 @@ pub struct Agents {
     pub fleet_delay_ticks: u64,
     pub adversarial_target: AdversarialTarget,
     /// Wall-clock seconds a deputy waits without sensor data (the dynamics
-    /// server gone, hung, or cut off) before it stops, with exit status 3.
+    /// server gone, hung, or cut off) before it stops, with exit status 3
+    /// (never less than three ticks of a slowed real-time clock).
     /// It commands no thrust meanwhile: the server zeroes a missing command
     /// after `clock.hold_ticks`.
     pub plant_lost_exit_s: f64,
