@@ -84,10 +84,11 @@ impl Rta {
         &self.decision
     }
 
-    /// Latched past the handover, the rows about the cooperating
-    /// neighbours (which now count this deputy as non-cooperative and take
-    /// the whole condition, assuming it coasts) are rebuilt as they see
-    /// them, non-cooperative, and keep only this deputy's thrust term:
+    /// Latched past the handover, the barrier rows are built here rather
+    /// than from `s` as it is: the rows about the cooperating neighbours
+    /// (which now count this deputy as non-cooperative and take the whole
+    /// condition, assuming it coasts) are built as they see them,
+    /// non-cooperative, and keep only this deputy's thrust term:
     /// L_g h·u ≥ −α(h). The drift (and its model mismatch) is theirs.
     // Summed with the neighbour's ḣ_coast + L_g h·u_n ≥ −α(h), the pair keeps ḣ ≥ −2α(h): a class-K bound, so h ≥ 0 stays invariant (Ames et al., "Control barrier functions: theory and applications", ECC 2019, §II).
     fn hand_over_rows(&mut self, s: &RtaState) {
@@ -111,7 +112,6 @@ impl Rta {
     fn filter_at(&mut self, s: &RtaState, u_des: &Vector3<f64>) -> &Decision {
         let t0 = Instant::now();
         let m = self.model;
-        self.build_rows(s);
         let u_des_ok = if u_des.iter().all(|x| x.is_finite()) {
             *u_des
         } else {
@@ -121,7 +121,6 @@ impl Rta {
         self.half.clear();
         let (lo, hi) = m.thrust_bounds();
         box_rows(&lo, &hi, &mut self.half);
-        channel::sanitize(&mut self.rows, &self.slots);
         // Switching fuel limit: latch while the rest of the budget still pays
         // for entering the parking orbit plus a reserve for corrections on it
         // (both widened by the estimate's uncertainty); once latched, the
@@ -156,9 +155,14 @@ impl Rta {
         if self.fuel_latched {
             self.latched_steps = self.latched_steps.saturating_add(1);
         }
+        // The barrier rows, built once the latch and the handover are known
+        // (nothing above reads them).
         let hand_over = self.latched_steps > self.latch_handover_steps;
         if hand_over && s.peers.iter().any(|p| p.cooperative) {
             self.hand_over_rows(s);
+        } else {
+            self.build_rows(s);
+            channel::sanitize(&mut self.rows, &self.slots);
         }
         let target = if self.fuel_latched {
             // Clear of the neighbours' coasting motion too (they may be parked).
