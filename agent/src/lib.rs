@@ -7,6 +7,9 @@
 //! turns a sensor reading into an actuator command; nothing on that path
 //! waits for the radio.
 
+mod links;
 pub mod node;
+mod radio;
 
-pub use node::{run, AgentError, AgentOptions, AgentSummary};
+pub use node::{run, AgentError, AgentOptions, AgentRecord, AgentSummary};
+pub use radio::{sender_matches_key, RecordsReport};

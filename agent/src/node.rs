@@ -1,27 +1,32 @@
 //! The deputy process.
 //!
 //! ```text
-//!   plant bus (dynamics router)            radio (ground router)
-//!   sensors ──► decode ─► knowledge ─┐        ▲ telemetry, fleet out
-//!                                    ▼        │ (try_send: never blocks)
-//!                               controller ───┤
-//!   actuator ◄── encode ◄────────────┘        │ fleet in, commands in
-//!                                             ▼ (applied between ticks)
+//!   plant bus (dynamics router)        ground link (client of the ground router)
+//!   sensors ──► decode ─► knowledge ─┐    ▲ telemetry, RTA events, acks
+//!                                    ▼    │ (try_send: never blocks)
+//!                               controller ─┤  commands in ▼ (between ticks)
+//!   actuator ◄── encode ◄────────────┘    │
+//!                                         ▼ crosslinks (own zenoh peer)
+//!                                           fleet messages out and in
 //! ```
 //!
 //! The plant loop never awaits the radio: outgoing radio traffic goes
-//! through a bounded queue that drops when full, and the radio session is
-//! opened (and re-opened) by its own task, so a dead radio only means the
-//! deputy flies alone.
+//! through bounded queues that drop when full (counted), and the ground
+//! link and the crosslinks are opened (and re-opened) by tasks of their
+//! own on sessions of their own, so losing either only means the deputy
+//! flies without it.
 
+use crate::links::{self, CrossOut, LinkTable};
+use crate::radio::{self, RadioCounters, RadioIn, RadioOut};
 use halo_flight::software::{FlightSoftware, RtaStats};
 use halo_link::{self as link, LinkError, MalformedCounter, NetArgs, Role};
 use halo_proto::actuator::{ActuatorCommand, PlantKey};
-use halo_proto::command::{Command, CommandOutcome, Outcome, Refusal};
-use halo_proto::fleet::FleetMessage;
+use halo_proto::command::{CommandOutcome, Outcome, Refusal};
+use halo_proto::downlink::Record;
+use halo_proto::health::{LinkRecord, LinkState, Node};
 use halo_proto::sensors::Sensors;
 use halo_proto::sim::SimEnd;
-use halo_proto::telemetry::{RtaEvent, Telemetry};
+use halo_proto::telemetry::Telemetry;
 use halo_proto::{decode, encode, ControllerKind, DeputyId, Keys};
 use halo_world::scenario::{ClockMode, Scenario};
 use std::future::Future;
@@ -64,18 +69,78 @@ pub struct AgentSummary {
     /// Set when the deputy stopped because no sensor data came for
     /// `agents.plant_lost_exit_s`: how long it had been silent, s.
     pub plant_lost_after_s: Option<f64>,
+    /// Every link this deputy had, with its transitions.
+    pub links: Vec<LinkRecord>,
+    /// Telemetry and RTA records: numbered, left unacknowledged, dropped.
+    pub records: radio::RecordsReport,
 }
 
-enum RadioOut {
-    Telemetry(Telemetry),
-    Fleet(FleetMessage),
-    Rta(RtaEvent),
-    Ack(CommandOutcome),
+/// `agent-<id>.json`: what the deputy's RTA did, and what it saw of its links.
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
+pub struct AgentRecord {
+    pub rta: RtaStats,
+    pub links: Vec<LinkRecord>,
+    /// When it parked because the ground was out of reach, and left again.
+    #[serde(default)]
+    pub ground_parks: Vec<ParkSpan>,
 }
 
-enum RadioIn {
-    Fleet(FleetMessage),
-    Command(Command),
+/// A stretch parked on the RTA's safe orbit because the ground link was lost.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct ParkSpan {
+    /// Mission time it parked, s.
+    pub from_t_s: f64,
+    /// Mission time it left the orbit (the link was back), if it did.
+    pub to_t_s: Option<f64>,
+}
+
+/// Ground link lost for `agents.ground_lost_park_s` of mission time: park;
+/// the link back: leave the parking orbit.
+#[derive(Debug, Default)]
+struct GroundWatch {
+    lost_since_t_s: Option<f64>,
+    parked: bool,
+    parks: Vec<ParkSpan>,
+}
+
+impl GroundWatch {
+    fn step(
+        &mut self,
+        t_s: f64,
+        ground: LinkState,
+        park_after_s: f64,
+        fsw: &mut FlightSoftware,
+        id: DeputyId,
+    ) {
+        if ground == LinkState::Lost {
+            let since = *self.lost_since_t_s.get_or_insert(t_s);
+            if !self.parked && t_s - since >= park_after_s {
+                if fsw.park() {
+                    tracing::warn!(deputy = %id, t_s, lost_for_s = t_s - since, "ground link lost for {:.0} s (agents.ground_lost_park_s): parking on the RTA's safe orbit until it is back", t_s - since);
+                    self.parks.push(ParkSpan {
+                        from_t_s: t_s,
+                        to_t_s: None,
+                    });
+                    self.parked = true;
+                } else {
+                    // No RTA, no parking orbit: said once, then flown on.
+                    tracing::warn!(deputy = %id, t_s, "ground link lost for {:.0} s, but no RTA flies (rta.set = off): nothing to park on; flying on", t_s - since);
+                    self.parked = true;
+                }
+            }
+        } else {
+            self.lost_since_t_s = None;
+            if self.parked {
+                self.parked = false;
+                if fsw.unpark() {
+                    tracing::info!(deputy = %id, t_s, "ground link back: leaving the parking orbit");
+                    if let Some(p) = self.parks.last_mut() {
+                        p.to_t_s = Some(t_s);
+                    }
+                }
+            }
+        }
+    }
 }
 
 /// Options of one deputy process.
@@ -85,11 +150,13 @@ pub struct AgentOptions {
     pub controller: ControllerKind,
     /// How long to keep trying to reach the plant bus at start.
     pub plant_patience: Duration,
-    /// Write `agent-<id>.json` (RTA statistics) here at exit.
+    /// Write `agent-<id>.json` (RTA statistics and link records) here at exit.
     pub out: Option<std::path::PathBuf>,
     /// Tags every actuator command with this deputy's origin (the server
     /// refuses untagged ones when it holds the mission secret).
     pub plant_key: Option<PlantKey>,
+    /// Where this deputy's crosslinks listen and whom they connect to.
+    pub crosslink: link::CrosslinkArgs,
 }
 
 /// Fly one deputy until the mission ends or `shutdown` resolves.
@@ -130,6 +197,15 @@ pub async fn run(
         .express(true)
         .await
         .map_err(|e| LinkError::zenoh("declare actuator publisher", e))?;
+    // Crosslinks before joining (see `links::open`: the neighbours hear
+    // this deputy, and it them, before tick 0).
+    let cross = match &opts.crosslink.crosslink {
+        Some(listen) => Some(links::open(id, &keys, listen, &opts.crosslink.peers, net).await?),
+        None => {
+            tracing::warn!(deputy = %id, "no --crosslink: sharing nothing with the other deputies (each is non-cooperative to this one, and this one to them)");
+            None
+        }
+    };
     let token = plant
         .liveliness()
         .declare_token(keys.plant_alive(id))
@@ -143,19 +219,46 @@ pub async fn run(
     let (stop_tx, stop_rx) = tokio::sync::watch::channel(false);
     let spoofed = Arc::new(std::sync::atomic::AtomicU64::new(0));
     let unsent = Arc::new(std::sync::atomic::AtomicU64::new(0));
-    let radio = tokio::spawn(radio_task(
+    let counters = RadioCounters {
+        malformed: malformed.clone(),
+        spoofed: spoofed.clone(),
+        unsent: unsent.clone(),
+    };
+    let radio = tokio::spawn(radio::ground_link(
         id,
         keys.clone(),
         net.clone(),
-        out_rx,
-        in_tx,
-        stop_rx,
-        RadioCounters {
-            malformed: malformed.clone(),
-            spoofed: spoofed.clone(),
-            unsent: unsent.clone(),
+        sc.links,
+        radio::Io {
+            out_rx,
+            in_tx: in_tx.clone(),
+            stop: stop_rx.clone(),
+            counters: counters.clone(),
         },
     ));
+    // Crosslinks: fleet messages and heartbeats on a session of their own.
+    let (cross_tx, cross_rx) = mpsc::channel::<CrossOut>(64);
+    let crosslinks = match cross {
+        Some(x) => Some(tokio::spawn(x.run(
+            id,
+            keys.clone(),
+            radio::Io {
+                out_rx: cross_rx,
+                in_tx,
+                stop: stop_rx,
+                counters: counters.clone(),
+            },
+        ))),
+        None => {
+            drop(cross_rx);
+            None
+        }
+    };
+    let mut links = LinkTable::new(sc.links);
+    let mut heartbeat = tokio::time::interval(Duration::from_secs_f64(sc.links.heartbeat_period_s));
+    heartbeat.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Skip);
+    let mut last_t_s: Option<f64> = None;
+    let mut ground_watch = GroundWatch::default();
 
     let mut fsw = FlightSoftware::new(id, opts.controller, &sc)?;
     let dt = sc.mission.dt_s;
@@ -224,12 +327,14 @@ pub async fn run(
                 act_pub.put(encode(&cmd)?).await.map_err(|e| LinkError::zenoh("put actuator", e))?;
                 ticks += 1;
                 let obs = &out.observation;
+                last_t_s = Some(obs.t_s);
+                ground_watch.step(obs.t_s, links.ground.state, sc.agents.ground_lost_park_s, &mut fsw, id);
                 if let Some(ev) = out.event {
-                    send_radio(RadioOut::Rta(ev), &mut radio_dropped);
+                    send_radio(RadioOut::Record(Record::Rta(ev)), &mut radio_dropped);
                 }
                 if obs.tick.is_multiple_of(telemetry_every) {
                     let intent = fsw.controller.intent();
-                    send_radio(RadioOut::Telemetry(Telemetry {
+                    send_radio(RadioOut::Record(Record::Telemetry(Telemetry {
                         deputy: id,
                         tick: obs.tick,
                         t_s: obs.t_s,
@@ -244,14 +349,22 @@ pub async fn run(
                         malformed_messages: malformed.count(),
                         rta_interventions: fsw.stats.interventions,
                         rta_last_binding: fsw.last_decision.as_ref().filter(|d| d.intervened).map(|d| d.binding_names()).unwrap_or_default(),
-                    }), &mut radio_dropped);
+                        links: links.views(),
+                    })), &mut radio_dropped);
                 }
-                if obs.tick.is_multiple_of(fleet_every) {
-                    send_radio(RadioOut::Fleet(fsw.fleet_message(obs.tick)), &mut radio_dropped);
+                if crosslinks.is_some() && obs.tick.is_multiple_of(fleet_every)
+                    && cross_tx.try_send(CrossOut::Fleet(fsw.fleet_message(obs.tick))).is_err() {
+                    radio_dropped += 1;
                 }
             }
             m = in_rx.recv() => match m {
                 Some(RadioIn::Fleet(f)) => { fsw.knowledge.receive(f); }
+                Some(RadioIn::GroundHeartbeat(hb)) => links.ground_heartbeat(&hb),
+                Some(RadioIn::GroundConnection(up)) => links.ground.connection(up),
+                Some(RadioIn::PeerHeartbeat(hb)) => {
+                    if let Node::Deputy(p) = hb.from { links.peer_heartbeat(p, &hb); }
+                }
+                Some(RadioIn::PeerConnection(p, up)) => links.peer_connection(p, up),
                 Some(RadioIn::Command(c)) => {
                     let outcome = match last_cmd_seq {
                         Some(last) if c.seq <= last => {
@@ -277,6 +390,27 @@ pub async fn run(
                 }
                 None => {}
             },
+            _ = heartbeat.tick() => {
+                for (peer, t) in links.update(last_t_s) {
+                    let why = serde_json::to_string(&t.cause).unwrap_or_default();
+                    match t.to {
+                        LinkState::Nominal => tracing::info!(deputy = %id, link = %peer, from = %t.from, cause = %why, "link nominal"),
+                        _ => tracing::warn!(deputy = %id, link = %peer, from = %t.from, to = %t.to, cause = %why, "link {}", t.to),
+                    }
+                    // A lost crosslink: the neighbour is non-cooperative from
+                    // now on (full barrier; it is still sensed on the plant
+                    // bus) and its claimed viewpoint is free to re-plan.
+                    if let (Node::Deputy(p), LinkState::Lost) = (peer, t.to) {
+                        fsw.knowledge.drop_peer(p);
+                    }
+                }
+                let hears = links.hears();
+                let t_s = last_t_s.unwrap_or(0.0);
+                if crosslinks.is_some() {
+                    let _ = cross_tx.try_send(CrossOut::Heartbeat { t_s, hears: hears.clone() });
+                }
+                let _ = out_tx.try_send(RadioOut::Heartbeat { t_s, hears });
+            }
             _ = tokio::time::sleep_until(next_check) => {
                 let silent = last_sensor.elapsed();
                 if silent >= plant_lost {
@@ -306,13 +440,26 @@ pub async fn run(
         }
     }
     let _ = stop_tx.send(true);
-    let _ = tokio::time::timeout(Duration::from_secs(2), radio).await;
+    let records = match tokio::time::timeout(radio::LINGER + Duration::from_secs(2), radio).await {
+        Ok(Ok(r)) => r,
+        // The task did not stop in time (or panicked): nothing known acknowledged.
+        _ => radio::RecordsReport::default(),
+    };
+    if let Some(c) = crosslinks {
+        let _ = tokio::time::timeout(Duration::from_secs(2), c).await;
+    }
     drop(token);
     drop((sensors_sub, end_sub, act_pub));
     let _ = plant.close().await;
+    let link_records = links.records(id);
     if let Some(dir) = &opts.out {
         let path = dir.join(format!("agent-{id}.json"));
-        let text = serde_json::to_string_pretty(&fsw.stats).unwrap_or_default();
+        let record = AgentRecord {
+            rta: fsw.stats.clone(),
+            links: link_records.clone(),
+            ground_parks: ground_watch.parks.clone(),
+        };
+        let text = serde_json::to_string_pretty(&record).unwrap_or_default();
         std::fs::write(&path, text).map_err(|e| AgentError::Report {
             path: path.display().to_string(),
             reason: e.to_string(),
@@ -329,23 +476,9 @@ pub async fn run(
         spoofed_fleet_messages: spoofed.load(std::sync::atomic::Ordering::Relaxed),
         rta: fsw.stats,
         plant_lost_after_s,
+        links: link_records,
+        records,
     })
-}
-
-/// What the radio task counts: malformed messages, and fleet messages whose
-/// sender is not their key's deputy.
-struct RadioCounters {
-    malformed: Arc<MalformedCounter>,
-    spoofed: Arc<std::sync::atomic::AtomicU64>,
-    /// Outgoing messages discarded unsent (no radio, or a failed put).
-    unsent: Arc<std::sync::atomic::AtomicU64>,
-}
-
-/// Is a fleet message's `from` the deputy whose key it arrived on? A
-/// message claiming another sender (a spoofed id) is dropped: cooperation
-/// is only ever granted to the sender the key names.
-pub fn sender_matches_key(keys: &Keys, key: &str, msg: &FleetMessage) -> bool {
-    keys.parse(key) == Ok(halo_proto::keys::Topic::Fleet(msg.from))
 }
 
 /// How long without sensor data before the deputy stops:
@@ -359,165 +492,9 @@ fn plant_lost_after(sc: &Scenario) -> Duration {
     Duration::from_secs_f64(sc.agents.plant_lost_exit_s.max(3.0 * tick_s).min(1e7))
 }
 
-/// Empty the outgoing radio queue; how many messages it held.
-fn drain(out_rx: &mut mpsc::Receiver<RadioOut>) -> u64 {
-    let mut n = 0;
-    while out_rx.try_recv().is_ok() {
-        n += 1;
-    }
-    n
-}
-
-async fn radio_task(
-    id: DeputyId,
-    keys: Keys,
-    net: NetArgs,
-    mut out_rx: mpsc::Receiver<RadioOut>,
-    in_tx: mpsc::Sender<RadioIn>,
-    mut stop: tokio::sync::watch::Receiver<bool>,
-    counters: RadioCounters,
-) {
-    let RadioCounters {
-        malformed,
-        spoofed,
-        unsent,
-    } = counters;
-    // Keep trying to reach the radio router; drain outgoing traffic meanwhile
-    // (counted: nothing is lost silently).
-    let mut warned = 0u64;
-    let session = loop {
-        tokio::select! {
-            _ = stop.changed() => {
-                // What is still queued at the stop was never sent either.
-                unsent.fetch_add(drain(&mut out_rx), std::sync::atomic::Ordering::Relaxed);
-                return;
-            }
-            s = link::open("radio", Role::Client, &net.radio, &net, Duration::from_millis(500)) => match s {
-                Ok(s) => break s,
-                Err(e) => {
-                    tracing::debug!(deputy = %id, error = %e, "radio not reachable; flying alone");
-                    let n = drain(&mut out_rx);
-                    if n > 0 {
-                        let total = unsent.fetch_add(n, std::sync::atomic::Ordering::Relaxed) + n;
-                        // Logged at 1, 2, 4, … times the first count: visible, not a flood.
-                        if warned == 0 || total >= 2 * warned {
-                            warned = total;
-                            tracing::warn!(deputy = %id, radio = %net.radio, unsent = total, "radio not reachable; flying alone, radio messages discarded unsent");
-                        }
-                    }
-                }
-            }
-        }
-    };
-    let declared = async {
-        let telemetry = session.declare_publisher(keys.telemetry(id)).await?;
-        let fleet = session.declare_publisher(keys.fleet(id)).await?;
-        let rta = session.declare_publisher(keys.rta(id)).await?;
-        let ack = session.declare_publisher(keys.ack(id)).await?;
-        let fleet_sub = session.declare_subscriber(keys.fleet_all()).await?;
-        let cmd_sub = session.declare_subscriber(keys.command(id)).await?;
-        let token = session
-            .liveliness()
-            .declare_token(keys.radio_alive(id))
-            .await?;
-        Ok::<_, zenoh::Error>((telemetry, fleet, rta, ack, fleet_sub, cmd_sub, token))
-    }
-    .await;
-    let (telemetry, fleet, rta, ack, fleet_sub, cmd_sub, _token) = match declared {
-        Ok(d) => d,
-        Err(e) => {
-            tracing::warn!(deputy = %id, error = %e, "radio declarations failed; flying alone");
-            return;
-        }
-    };
-    tracing::info!(deputy = %id, radio = %net.radio, "on the radio");
-    loop {
-        tokio::select! {
-            _ = stop.changed() => break,
-            m = out_rx.recv() => {
-                let Some(m) = m else { break };
-                let res = match m {
-                    RadioOut::Telemetry(t) => match encode(&t) { Ok(b) => telemetry.put(b).await, Err(e) => { tracing::warn!("{e}"); Ok(()) } },
-                    RadioOut::Fleet(f) => match encode(&f) { Ok(b) => fleet.put(b).await, Err(e) => { tracing::warn!("{e}"); Ok(()) } },
-                    RadioOut::Rta(r) => match encode(&r) { Ok(b) => rta.put(b).await, Err(e) => { tracing::warn!("{e}"); Ok(()) } },
-                    RadioOut::Ack(a) => match encode(&a) { Ok(b) => ack.put(b).await, Err(e) => { tracing::warn!("{e}"); Ok(()) } },
-                };
-                if let Err(e) = res {
-                    unsent.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-                    tracing::debug!(deputy = %id, error = %e, "radio put failed");
-                }
-            }
-            s = fleet_sub.recv_async() => {
-                let Ok(s) = s else { break };
-                let key = s.key_expr().as_str();
-                match decode::<FleetMessage>(&s.payload().to_bytes()) {
-                    Ok(f) if f.from == id => {}
-                    Ok(f) if !sender_matches_key(&keys, key, &f) => {
-                        let n = spoofed.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
-                        if n <= 10 || n.is_multiple_of(100) {
-                            tracing::warn!(deputy = %id, key, from = %f.from, count = n, "fleet message claims another sender than its key; dropped");
-                        }
-                    }
-                    Ok(f) => { let _ = in_tx.try_send(RadioIn::Fleet(f)); }
-                    Err(e) => malformed.record(key, &e),
-                }
-            }
-            s = cmd_sub.recv_async() => {
-                let Ok(s) = s else { break };
-                match decode::<Command>(&s.payload().to_bytes()) {
-                    Ok(c) => {
-                        // A command is never lost without an answer: if the
-                        // flight loop's queue is full, say so at once.
-                        if let Err(mpsc::error::TrySendError::Full(RadioIn::Command(c))) = in_tx.try_send(RadioIn::Command(c)) {
-                            tracing::warn!(deputy = %id, seq = c.seq, "command queue full; answering busy");
-                            let busy = CommandOutcome { deputy: id, seq: c.seq, outcome: Outcome::Refused(Refusal::Busy) };
-                            if let Ok(b) = encode(&busy) {
-                                if let Err(e) = ack.put(b).await {
-                                    tracing::debug!(deputy = %id, error = %e, "radio put failed");
-                                }
-                            }
-                        }
-                    }
-                    Err(e) => malformed.record(s.key_expr().as_str(), &e),
-                }
-            }
-        }
-    }
-    let _ = session.close().await;
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn a_fleet_message_is_accepted_only_from_the_deputy_its_key_names() {
-        let keys = Keys::new("t").unwrap();
-        let msg = |from: u32| FleetMessage {
-            from: DeputyId(from),
-            tick: 0,
-            intent: None,
-            seen_points: Vec::new(),
-            rta: None,
-        };
-        assert!(sender_matches_key(&keys, &keys.fleet(DeputyId(2)), &msg(2)));
-        // Deputy 3's key (or any radio client on it) claiming to be deputy 2.
-        assert!(!sender_matches_key(
-            &keys,
-            &keys.fleet(DeputyId(3)),
-            &msg(2)
-        ));
-        assert!(!sender_matches_key(
-            &keys,
-            &keys.telemetry(DeputyId(2)),
-            &msg(2)
-        ));
-        assert!(!sender_matches_key(
-            &keys,
-            "halo/other/radio/fleet/2",
-            &msg(2)
-        ));
-    }
 
     #[test]
     fn the_plant_loss_wait_is_the_scenario_s_but_never_under_three_real_time_ticks() {

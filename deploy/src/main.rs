@@ -54,6 +54,10 @@ fn main() -> std::process::ExitCode {
         Command::Ground(g) if matches!(g.command, cmd::ground::GroundCommand::Rta { .. }) => {
             "warn,zenoh=error"
         }
+        // A deputy's crosslinks are zenoh peers with gossip off on purpose
+        // (only the configured links, no relays): zenoh warns about that at
+        // every start, which is noise here.
+        Command::Agent(_) => "info,zenoh::net::routing::hat::peer=error",
         _ => "info",
     };
     // An empty RUST_LOG counts as unset.

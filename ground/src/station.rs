@@ -4,9 +4,11 @@
 
 use halo_link::{self as link, LinkError, MalformedCounter, NetArgs, Role};
 use halo_proto::command::{Command, CommandBody, CommandOutcome, NoAnswer, Outcome};
+use halo_proto::downlink::{Accepted, Downlink, Record, RecordLog};
+use halo_proto::health::{Heartbeat, LinkHealth, LinkRecord, LinkSettings, LinkState, Node};
 use halo_proto::keys::Topic;
 use halo_proto::operator::OperatorRequest;
-use halo_proto::telemetry::{RtaEvent, Telemetry};
+use halo_proto::telemetry::Telemetry;
 use halo_proto::{decode, encode, DeputyId, Keys};
 use serde::Serialize;
 use std::collections::BTreeMap;
@@ -46,6 +48,13 @@ pub struct DeputyDigest {
     pub radio_events: Vec<RadioEvent>,
     /// The RTA timeline: when and why the filter stepped in (and out).
     pub rta_timeline: Vec<TimelineEntry>,
+    /// The nodes this deputy last said it hears (its latest heartbeat).
+    pub hears: Vec<Node>,
+    /// Its numbered records as received: duplicates, restarts, what it
+    /// dropped on board, and (in `missing`) any gap still open.
+    pub records: RecordLog,
+    /// Record numbers never received, `[first, last]` (filled at the end).
+    pub missing: Vec<(u64, u64)>,
 }
 
 #[derive(Debug, Clone, Serialize)]
@@ -103,6 +112,8 @@ pub struct GroundReport {
     /// Operator commands in the order they were sent.
     pub commands: Vec<CommandRecord>,
     pub malformed_messages: u64,
+    /// The station's view of each ground link, with its transitions.
+    pub links: Vec<LinkRecord>,
 }
 
 /// A forwarded command waiting for its deputy's answer.
@@ -127,25 +138,22 @@ fn write_err(path: &Path, e: impl std::fmt::Display) -> GroundError {
 pub async fn run(
     net: &NetArgs,
     out: Option<&Path>,
+    link_settings: LinkSettings,
     shutdown: impl Future<Output = ()>,
 ) -> Result<GroundReport, GroundError> {
     let keys = Keys::new(&net.mission)?;
     let session = link::open("radio", Role::Router, &net.radio, net, Duration::ZERO).await?;
     tracing::info!(endpoint = %net.radio, mission = %net.mission, "radio router up");
-    let tel_sub = session
-        .declare_subscriber(keys.telemetry_all())
+    let down_sub = session
+        .declare_subscriber(keys.downlink_all())
         .await
-        .map_err(|e| LinkError::zenoh("declare telemetry subscriber", e))?;
+        .map_err(|e| LinkError::zenoh("declare downlink subscriber", e))?;
     let live_sub = session
         .liveliness()
         .declare_subscriber(keys.radio_alive_all())
         .history(true)
         .await
         .map_err(|e| LinkError::zenoh("declare liveliness subscriber", e))?;
-    let rta_sub = session
-        .declare_subscriber(keys.rta_all())
-        .await
-        .map_err(|e| LinkError::zenoh("declare rta subscriber", e))?;
     let ack_sub = session
         .declare_subscriber(keys.ack_all())
         .await
@@ -154,6 +162,26 @@ pub async fn run(
         .declare_queryable(keys.ground_command())
         .await
         .map_err(|e| LinkError::zenoh("declare command queryable", e))?;
+    // Link health: a heartbeat to every deputy, theirs heard, liveliness both ways.
+    let hb_pub = session
+        .declare_publisher(keys.ground_heartbeat())
+        .await
+        .map_err(|e| LinkError::zenoh("declare heartbeat publisher", e))?;
+    let hb_sub = session
+        .declare_subscriber(keys.heartbeat_all())
+        .await
+        .map_err(|e| LinkError::zenoh("declare heartbeat subscriber", e))?;
+    let _alive = session
+        .liveliness()
+        .declare_token(keys.ground_alive())
+        .await
+        .map_err(|e| LinkError::zenoh("declare liveliness token", e))?;
+    let started = tokio::time::Instant::now();
+    let mut health: BTreeMap<DeputyId, LinkHealth> = BTreeMap::new();
+    let mut hb_seq = 0u64;
+    let mut heartbeat =
+        tokio::time::interval(Duration::from_secs_f64(link_settings.heartbeat_period_s));
+    heartbeat.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Skip);
     // Sequence numbers start at the wall clock (µs since the epoch), so a
     // restarted station never reuses one a deputy has already applied.
     let mut seq: u64 = std::time::SystemTime::now()
@@ -188,49 +216,50 @@ pub async fn run(
     loop {
         tokio::select! {
             _ = &mut shutdown => break,
-            s = tel_sub.recv_async() => {
+            s = down_sub.recv_async() => {
                 let Ok(s) = s else { break };
                 let key = s.key_expr().as_str().to_string();
-                let t = match decode::<Telemetry>(&s.payload().to_bytes()) {
-                    Ok(t) => t,
+                let d = match decode::<Downlink>(&s.payload().to_bytes()) {
+                    Ok(d) => d,
                     Err(e) => { malformed.record(&key, &e); continue; }
                 };
-                if keys.parse(&key) != Ok(Topic::Telemetry(t.deputy)) {
-                    tracing::warn!(key, deputy = %t.deputy, "telemetry on another deputy's key; dropped");
+                let about = match &d.record { Record::Telemetry(t) => t.deputy, Record::Rta(e) => e.deputy };
+                if keys.parse(&key) != Ok(Topic::Downlink(d.deputy)) || about != d.deputy {
+                    tracing::warn!(key, deputy = %d.deputy, "record on another deputy's key; dropped");
                     continue;
                 }
-                if let Some(w) = log.as_mut() {
-                    if let Ok(line) = serde_json::to_string(&t) {
-                        let _ = writeln!(w, "{line}");
-                    }
-                }
-                let d = fleet.entry(t.deputy).or_insert_with(|| DeputyDigest { id: t.deputy.0, ..Default::default() });
-                d.telemetry_messages += 1;
-                tracing::debug!(deputy = %t.deputy, t_s = t.t_s, coverage = t.coverage_known, "telemetry");
-                d.last = Some(t);
-            }
-            s = rta_sub.recv_async() => {
-                let Ok(s) = s else { break };
-                let key = s.key_expr().as_str().to_string();
-                let ev = match decode::<RtaEvent>(&s.payload().to_bytes()) {
-                    Ok(e) => e,
-                    Err(e) => { malformed.record(&key, &e); continue; }
-                };
-                if keys.parse(&key) != Ok(Topic::Rta(ev.deputy)) {
-                    tracing::warn!(key, deputy = %ev.deputy, "RTA event on another deputy's key; dropped");
+                let dg = fleet.entry(d.deputy).or_insert_with(|| DeputyDigest { id: d.deputy.0, ..Default::default() });
+                // Store and forward: a record sent again is taken once.
+                if dg.records.accept(d.boot, d.seq, d.oldest, d.dropped) == Accepted::Duplicate {
                     continue;
                 }
-                if let Some(w) = rta_log.as_mut() {
-                    if let Ok(line) = serde_json::to_string(&ev) {
-                        let _ = writeln!(w, "{line}");
+                match d.record {
+                    Record::Telemetry(t) => {
+                        if let Some(w) = log.as_mut() {
+                            if let Ok(line) = serde_json::to_string(&t) {
+                                let _ = writeln!(w, "{line}");
+                            }
+                        }
+                        dg.telemetry_messages += 1;
+                        tracing::debug!(deputy = %t.deputy, t_s = t.t_s, coverage = t.coverage_known, "telemetry");
+                        // A backlog arrives after newer records: keep the newest.
+                        if dg.last.as_ref().is_none_or(|l| t.tick >= l.tick) {
+                            dg.last = Some(t);
+                        }
+                    }
+                    Record::Rta(ev) => {
+                        if let Some(w) = rta_log.as_mut() {
+                            if let Ok(line) = serde_json::to_string(&ev) {
+                                let _ = writeln!(w, "{line}");
+                            }
+                        }
+                        let because: Vec<String> = ev.binding.iter().map(|b| b.name.clone()).collect();
+                        if ev.intervened {
+                            tracing::info!(deputy = %ev.deputy, t_s = ev.t_s, because_of = ?because, fallback = ?ev.fallback, "RTA intervened");
+                        }
+                        dg.rta_timeline.push(TimelineEntry { t_s: ev.t_s, intervened: ev.intervened, because_of: because, fallback: ev.fallback });
                     }
                 }
-                let because: Vec<String> = ev.binding.iter().map(|b| b.name.clone()).collect();
-                if ev.intervened {
-                    tracing::info!(deputy = %ev.deputy, t_s = ev.t_s, because_of = ?because, fallback = ?ev.fallback, "RTA intervened");
-                }
-                let d = fleet.entry(ev.deputy).or_insert_with(|| DeputyDigest { id: ev.deputy.0, ..Default::default() });
-                d.rta_timeline.push(TimelineEntry { t_s: ev.t_s, intervened: ev.intervened, because_of: because, fallback: ev.fallback });
             }
             q = cmd_queryable.recv_async() => {
                 let Ok(query) = q else { break };
@@ -307,10 +336,52 @@ pub async fn run(
                     }
                 }
             }
+            s = hb_sub.recv_async() => {
+                let Ok(s) = s else { break };
+                let key = s.key_expr().as_str().to_string();
+                let hb = match decode::<Heartbeat>(&s.payload().to_bytes()) {
+                    Ok(h) => h,
+                    Err(e) => { malformed.record(&key, &e); continue; }
+                };
+                match (keys.parse(&key), hb.from) {
+                    (Ok(Topic::Heartbeat(k)), Node::Deputy(d)) if k == d => {
+                        health.entry(d).or_default().heard(hb.seq, started.elapsed().as_secs_f64());
+                        let dg = fleet.entry(d).or_insert_with(|| DeputyDigest { id: d.0, ..Default::default() });
+                        dg.hears = hb.hears;
+                    }
+                    _ => tracing::warn!(key, from = %hb.from, "heartbeat on another node's key; dropped"),
+                }
+            }
+            _ = heartbeat.tick() => {
+                let now = started.elapsed().as_secs_f64();
+                for (id, h) in health.iter_mut() {
+                    let t_s = fleet.get(id).and_then(|d| d.last.as_ref()).map(|t| t.t_s);
+                    if let Some(t) = h.update(now, t_s, &link_settings) {
+                        match t.to {
+                            LinkState::Nominal => tracing::info!(deputy = %id, from = %t.from, "ground link nominal"),
+                            to => tracing::warn!(deputy = %id, from = %t.from, to = %to, cause = ?t.cause, "ground link {to}"),
+                        }
+                    }
+                }
+                let hb = Heartbeat {
+                    from: Node::Ground,
+                    seq: hb_seq,
+                    t_s: fleet.values().filter_map(|d| d.last.as_ref().map(|t| t.t_s)).fold(0.0, f64::max),
+                    hears: health.iter().filter(|(_, h)| h.state != LinkState::Lost).map(|(d, _)| Node::Deputy(*d)).collect(),
+                    acks: fleet.iter().filter_map(|(id, d)| d.records.ack(*id)).collect(),
+                };
+                hb_seq += 1;
+                if let Ok(b) = encode(&hb) {
+                    if let Err(e) = hb_pub.put(b).await {
+                        tracing::debug!(error = %e, "heartbeat put failed");
+                    }
+                }
+            }
             s = live_sub.recv_async() => {
                 let Ok(s) = s else { break };
                 if let Ok(Topic::RadioAlive(id)) = keys.parse(s.key_expr().as_str()) {
                     let up = s.kind() == SampleKind::Put;
+                    health.entry(id).or_default().connection(up);
                     let d = fleet.entry(id).or_insert_with(|| DeputyDigest { id: id.0, ..Default::default() });
                     d.radio_events.push(RadioEvent { last_t_s: d.last.as_ref().map(|t| t.t_s), up });
                     if up {
@@ -327,10 +398,19 @@ pub async fn run(
         reply_outcome(&p.query, &keys, &record).await;
         commands.push(record);
     }
+    for d in fleet.values_mut() {
+        d.missing = d.records.missing();
+        // Records sent again after a loss arrive late: the timeline in time order.
+        d.rta_timeline.sort_by(|a, b| a.t_s.total_cmp(&b.t_s));
+    }
     let report = GroundReport {
         deputies: fleet.into_values().collect(),
         commands,
         malformed_messages: malformed.count(),
+        links: health
+            .iter()
+            .map(|(d, h)| LinkRecord::of(Node::Ground, Node::Deputy(*d), "ground", h))
+            .collect(),
     };
     if let Some(mut w) = log {
         let _ = w.flush();
@@ -343,7 +423,7 @@ pub async fn run(
         let text = serde_json::to_string_pretty(&report).map_err(|e| write_err(&path, e))?;
         std::fs::write(&path, text).map_err(|e| write_err(&path, e))?;
     }
-    drop((tel_sub, live_sub, rta_sub, ack_sub, cmd_queryable));
+    drop((down_sub, live_sub, ack_sub, cmd_queryable, hb_sub, hb_pub));
     let _ = session.close().await;
     Ok(report)
 }

@@ -6,11 +6,17 @@
 //! halo/<mission>/plant/<id>/alive       deputy liveliness      (plant bus)
 //! halo/<mission>/sim/status             dynamics → observers   (plant bus)
 //! halo/<mission>/sim/end                dynamics → everyone    (plant bus)
-//! halo/<mission>/deputy/<id>/telemetry  deputy → ground        (radio)
+//! halo/<mission>/deputy/<id>/downlink   deputy → ground telemetry and RTA records (radio)
 //! halo/<mission>/deputy/<id>/command    ground → deputy        (radio)
 //! halo/<mission>/deputy/<id>/alive      deputy liveliness      (radio)
-//! halo/<mission>/deputy/<id>/rta        deputy → ground RTA events (radio)
-//! halo/<mission>/fleet/<id>             deputy → other deputies (radio)
+//! halo/<mission>/deputy/<id>/ack        deputy → ground command outcomes (radio)
+//! halo/<mission>/deputy/<id>/heartbeat  deputy → ground        (radio: ground link)
+//! halo/<mission>/ground/heartbeat       ground → deputies      (radio: ground links)
+//! halo/<mission>/ground/alive           ground liveliness      (radio: ground links)
+//! halo/<mission>/ground/command         operator → ground      (radio, query)
+//! halo/<mission>/fleet/<id>             deputy → other deputies (radio: crosslinks)
+//! halo/<mission>/fleet/<id>/heartbeat   deputy → other deputies (radio: crosslinks)
+//! halo/<mission>/fleet/<id>/alive       deputy liveliness      (radio: crosslinks)
 //! ```
 //!
 //! The mission name is a per-run namespace, so parallel runs (and parallel
@@ -55,13 +61,17 @@ pub enum Topic {
     PlantAlive(DeputyId),
     SimStatus,
     SimEnd,
-    Telemetry(DeputyId),
+    Downlink(DeputyId),
     Command(DeputyId),
     RadioAlive(DeputyId),
-    Rta(DeputyId),
     Ack(DeputyId),
     GroundCommand,
     Fleet(DeputyId),
+    Heartbeat(DeputyId),
+    GroundHeartbeat,
+    GroundAlive,
+    FleetHeartbeat(DeputyId),
+    FleetAlive(DeputyId),
 }
 
 /// Key builder/parser bound to one mission namespace.
@@ -113,23 +123,18 @@ impl Keys {
     pub fn sim_end(&self) -> String {
         format!("{}/sim/end", self.prefix)
     }
-    pub fn telemetry(&self, id: DeputyId) -> String {
-        format!("{}/deputy/{id}/telemetry", self.prefix)
+    /// A deputy's numbered records (telemetry, RTA events) to the ground.
+    pub fn downlink(&self, id: DeputyId) -> String {
+        format!("{}/deputy/{id}/downlink", self.prefix)
     }
-    pub fn telemetry_all(&self) -> String {
-        format!("{}/deputy/*/telemetry", self.prefix)
+    pub fn downlink_all(&self) -> String {
+        format!("{}/deputy/*/downlink", self.prefix)
     }
     pub fn command(&self, id: DeputyId) -> String {
         format!("{}/deputy/{id}/command", self.prefix)
     }
     pub fn radio_alive(&self, id: DeputyId) -> String {
         format!("{}/deputy/{id}/alive", self.prefix)
-    }
-    pub fn rta(&self, id: DeputyId) -> String {
-        format!("{}/deputy/{id}/rta", self.prefix)
-    }
-    pub fn rta_all(&self) -> String {
-        format!("{}/deputy/*/rta", self.prefix)
     }
     pub fn radio_alive_all(&self) -> String {
         format!("{}/deputy/*/alive", self.prefix)
@@ -149,6 +154,35 @@ impl Keys {
     }
     pub fn fleet_all(&self) -> String {
         format!("{}/fleet/*", self.prefix)
+    }
+    /// A deputy's heartbeat to the ground (ground link).
+    pub fn heartbeat(&self, id: DeputyId) -> String {
+        format!("{}/deputy/{id}/heartbeat", self.prefix)
+    }
+    pub fn heartbeat_all(&self) -> String {
+        format!("{}/deputy/*/heartbeat", self.prefix)
+    }
+    /// The ground station's heartbeat to every deputy (ground links).
+    pub fn ground_heartbeat(&self) -> String {
+        format!("{}/ground/heartbeat", self.prefix)
+    }
+    /// The ground station's liveliness on the radio.
+    pub fn ground_alive(&self) -> String {
+        format!("{}/ground/alive", self.prefix)
+    }
+    /// A deputy's heartbeat to its neighbours (crosslinks).
+    pub fn fleet_heartbeat(&self, id: DeputyId) -> String {
+        format!("{}/fleet/{id}/heartbeat", self.prefix)
+    }
+    pub fn fleet_heartbeat_all(&self) -> String {
+        format!("{}/fleet/*/heartbeat", self.prefix)
+    }
+    /// A deputy's liveliness on the crosslinks.
+    pub fn fleet_alive(&self, id: DeputyId) -> String {
+        format!("{}/fleet/{id}/alive", self.prefix)
+    }
+    pub fn fleet_alive_all(&self) -> String {
+        format!("{}/fleet/*/alive", self.prefix)
     }
 
     /// Parse a concrete key of this mission.
@@ -178,13 +212,17 @@ impl Keys {
             ["plant", d, "alive"] => Ok(Topic::PlantAlive(id(d)?)),
             ["sim", "status"] => Ok(Topic::SimStatus),
             ["sim", "end"] => Ok(Topic::SimEnd),
-            ["deputy", d, "telemetry"] => Ok(Topic::Telemetry(id(d)?)),
+            ["deputy", d, "downlink"] => Ok(Topic::Downlink(id(d)?)),
             ["deputy", d, "command"] => Ok(Topic::Command(id(d)?)),
             ["deputy", d, "alive"] => Ok(Topic::RadioAlive(id(d)?)),
-            ["deputy", d, "rta"] => Ok(Topic::Rta(id(d)?)),
             ["deputy", d, "ack"] => Ok(Topic::Ack(id(d)?)),
             ["ground", "command"] => Ok(Topic::GroundCommand),
             ["fleet", d] => Ok(Topic::Fleet(id(d)?)),
+            ["deputy", d, "heartbeat"] => Ok(Topic::Heartbeat(id(d)?)),
+            ["ground", "heartbeat"] => Ok(Topic::GroundHeartbeat),
+            ["ground", "alive"] => Ok(Topic::GroundAlive),
+            ["fleet", d, "heartbeat"] => Ok(Topic::FleetHeartbeat(id(d)?)),
+            ["fleet", d, "alive"] => Ok(Topic::FleetAlive(id(d)?)),
             _ => Err(KeyError::UnknownTopic(key.to_string())),
         }
     }
@@ -203,13 +241,17 @@ mod tests {
         assert_eq!(k.parse(&k.plant_alive(d)), Ok(Topic::PlantAlive(d)));
         assert_eq!(k.parse(&k.sim_status()), Ok(Topic::SimStatus));
         assert_eq!(k.parse(&k.sim_end()), Ok(Topic::SimEnd));
-        assert_eq!(k.parse(&k.telemetry(d)), Ok(Topic::Telemetry(d)));
+        assert_eq!(k.parse(&k.downlink(d)), Ok(Topic::Downlink(d)));
         assert_eq!(k.parse(&k.command(d)), Ok(Topic::Command(d)));
         assert_eq!(k.parse(&k.radio_alive(d)), Ok(Topic::RadioAlive(d)));
         assert_eq!(k.parse(&k.fleet(d)), Ok(Topic::Fleet(d)));
-        assert_eq!(k.parse(&k.rta(d)), Ok(Topic::Rta(d)));
         assert_eq!(k.parse(&k.ack(d)), Ok(Topic::Ack(d)));
         assert_eq!(k.parse(&k.ground_command()), Ok(Topic::GroundCommand));
+        assert_eq!(k.parse(&k.heartbeat(d)), Ok(Topic::Heartbeat(d)));
+        assert_eq!(k.parse(&k.ground_heartbeat()), Ok(Topic::GroundHeartbeat));
+        assert_eq!(k.parse(&k.ground_alive()), Ok(Topic::GroundAlive));
+        assert_eq!(k.parse(&k.fleet_heartbeat(d)), Ok(Topic::FleetHeartbeat(d)));
+        assert_eq!(k.parse(&k.fleet_alive(d)), Ok(Topic::FleetAlive(d)));
     }
 
     #[test]

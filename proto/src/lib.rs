@@ -27,7 +27,9 @@
 
 pub mod actuator;
 pub mod command;
+pub mod downlink;
 pub mod fleet;
+pub mod health;
 pub mod keys;
 pub mod operator;
 pub mod sensors;

@@ -30,6 +30,8 @@ pub struct Telemetry {
     pub rta_interventions: u64,
     /// Constraints binding at the last intervention.
     pub rta_last_binding: Vec<String>,
+    /// The deputy's view of each of its radio links.
+    pub links: Vec<crate::health::LinkView>,
 }
 
 impl Message for Telemetry {

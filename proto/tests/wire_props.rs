@@ -7,7 +7,9 @@ use halo_proto::command::{
     Answer, Command, CommandBody, CommandOutcome, ConstraintReport, FuelLimitReport, NoAnswer,
     Outcome, ParamReport, Refusal, RtaReport,
 };
+use halo_proto::downlink::{Downlink, Record};
 use halo_proto::fleet::{FleetMessage, Intent, RtaAdvert};
+use halo_proto::health::{Heartbeat, LinkState, LinkView, Node};
 use halo_proto::operator::OperatorRequest;
 use halo_proto::sensors::{NeighborState, Sensors};
 use halo_proto::sim::{DeputyLink, DeputyProgress, EndReason, SimEnd, SimStatus};
@@ -59,10 +61,33 @@ prop_compose! {
     fn telemetry()(deputy in id(), tick in any::<u64>(), t_s in f(), r in v3(), v in v3(), dv in f(),
         own in any::<u32>(), cov in 0.0f64..1.0, controller in controller(),
         target in prop::option::of(any::<u16>()), late in any::<u64>(), bad in any::<u64>(),
-        n in any::<u64>(), names in prop::collection::vec("[a-z_]{1,16}", 0..4)) -> Telemetry {
+        n in any::<u64>(), names in prop::collection::vec("[a-z_]{1,16}", 0..4),
+        links in prop::collection::vec((node(), link_state(), prop::option::of(f()), 0.0f64..1.0), 0..5)) -> Telemetry {
         Telemetry { deputy, tick, t_s, r_hill_m: r, v_hill_mps: v, delta_v_used_mps: dv,
             points_seen_own: own, coverage_known: cov, controller, target_viewpoint: target,
-            late_fleet_messages: late, malformed_messages: bad, rta_interventions: n, rta_last_binding: names }
+            late_fleet_messages: late, malformed_messages: bad, rta_interventions: n, rta_last_binding: names,
+            links: links.into_iter().map(|(peer, state, silent_s, missing)| LinkView { peer, state, silent_s, missing }).collect() }
+    }
+}
+fn node() -> impl Strategy<Value = Node> {
+    prop_oneof![Just(Node::Ground), id().prop_map(Node::Deputy)]
+}
+fn link_state() -> impl Strategy<Value = LinkState> {
+    prop_oneof![
+        Just(LinkState::Nominal),
+        Just(LinkState::Degraded),
+        Just(LinkState::Lost)
+    ]
+}
+prop_compose! {
+    fn downlink()(deputy in id(), boot in any::<u64>(), seq in any::<u64>(), dropped in any::<u64>(),
+        oldest in any::<u64>(), t in telemetry(), e in rta_event(), which in any::<bool>()) -> Downlink {
+        Downlink { deputy, boot, seq, dropped, oldest, record: if which { Record::Telemetry(t) } else { Record::Rta(e) } }
+    }
+}
+prop_compose! {
+    fn heartbeat()(from in node(), seq in any::<u64>(), t_s in f(), hears in prop::collection::vec(node(), 0..8)) -> Heartbeat {
+        Heartbeat { from, seq, t_s, hears, acks: Vec::new() }
     }
 }
 prop_compose! {
@@ -211,6 +236,8 @@ fn decode_all(bytes: &[u8]) {
     let _ = decode::<RtaEvent>(bytes);
     let _ = decode::<OperatorRequest>(bytes);
     let _ = decode::<CommandOutcome>(bytes);
+    let _ = decode::<Heartbeat>(bytes);
+    let _ = decode::<Downlink>(bytes);
 }
 
 proptest! {
@@ -225,6 +252,8 @@ proptest! {
     #[test] fn rta_event_roundtrip(m in rta_event()) { roundtrip(&m) }
     #[test] fn request_roundtrip(m in request()) { roundtrip(&m) }
     #[test] fn outcome_roundtrip(m in outcome()) { roundtrip(&m) }
+    #[test] fn heartbeat_roundtrip(m in heartbeat()) { roundtrip(&m) }
+    #[test] fn downlink_roundtrip(m in downlink()) { roundtrip(&m) }
 
     #[test]
     fn random_bytes_never_panic(bytes in prop::collection::vec(any::<u8>(), 0..512)) {
@@ -232,7 +261,7 @@ proptest! {
     }
 
     #[test]
-    fn random_bodies_behind_a_valid_header_never_panic(kind in 0u8..10, body in prop::collection::vec(any::<u8>(), 0..512)) {
+    fn random_bodies_behind_a_valid_header_never_panic(kind in 0u8..14, body in prop::collection::vec(any::<u8>(), 0..512)) {
         let mut bytes = vec![b'H', b'L'];
         bytes.extend_from_slice(&halo_proto::PROTOCOL_VERSION.to_le_bytes());
         bytes.push(kind);

@@ -268,7 +268,7 @@ fn a_rogue_plant_bus_client_is_refused_and_counted() {
 
 #[test]
 fn a_fleet_message_on_another_deputys_key_is_dropped_and_counted() {
-    // A radio client publishes, on deputy 1's fleet key, messages claiming
+    // A crosslink peer publishes, on deputy 1's fleet key, messages claiming
     // to come from deputy 2 and advertising a cooperating RTA. Deputies 1
     // and 3 must drop and count every one (deputy 2 ignores its own id).
     use halo_proto::fleet::{FleetMessage, RtaAdvert};
@@ -288,16 +288,11 @@ fn a_fleet_message_on_another_deputys_key_is_dropped_and_counted() {
     let rt = runtime();
     rt.block_on(async {
         let keys = Keys::new(&net.mission).unwrap();
-        let s = link::open(
-            "spoofer",
-            Role::Client,
-            &net.radio,
-            &net,
-            Duration::from_secs(10),
-        )
-        .await
-        .unwrap();
-        // Let the deputies' fleet subscriptions reach the spoofer's router.
+        // A peer on the crosslinks, connected to every deputy.
+        let peers = crosslinks(&procs);
+        let cfg = link::crosslink_config("tcp/127.0.0.1:0", &peers, &net).unwrap();
+        let s = zenoh::open(cfg).await.unwrap();
+        // Let the deputies' fleet subscriptions reach the spoofer.
         tokio::time::sleep(Duration::from_millis(300)).await;
         for tick in 0..5 {
             let m = FleetMessage {
@@ -444,11 +439,11 @@ fn a_dynamics_server_no_deputy_joins_refuses_the_empty_run() {
 }
 
 #[test]
-fn a_deputy_with_an_unreachable_radio_counts_what_it_could_not_send() {
+fn a_deputy_with_an_unreachable_radio_keeps_and_counts_what_it_could_not_send() {
     // Deputy 2, started by hand with a radio endpoint nobody listens on,
-    // flies on the plant bus alone; its telemetry and fleet messages are
-    // discarded unsent, and its exit log says how many (it said
-    // radio_dropped=0 and nothing else).
+    // flies on the plant bus alone; its telemetry waits on board for a
+    // ground that never comes, and its exit log says how many records the
+    // ground never acknowledged (it once said radio_dropped=0 and nothing else).
     let dir = test_dir("no-radio");
     let sc = scenario(
         &dir,
@@ -472,7 +467,7 @@ fn a_deputy_with_an_unreachable_radio_counts_what_it_could_not_send() {
     let listener = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
     let dead = format!("tcp/127.0.0.1:{}", listener.local_addr().unwrap().port());
     drop(listener);
-    let mut lone = hand_started_agent(&dir, &procs, 2, &keys, Some(&dead));
+    let mut lone = hand_started_agent(&dir, &procs, 2, &keys, Some(&dead), None);
     assert!(p.wait(LONG).success(), "{}", p.output());
     assert!(
         lone.wait(Duration::from_secs(30)).success(),
@@ -481,15 +476,21 @@ fn a_deputy_with_an_unreachable_radio_counts_what_it_could_not_send() {
     );
     let out = lone.output();
     assert!(out.contains("mission ended"), "{out}");
-    let unsent = out
-        .lines()
-        .rev()
-        .find(|l| l.contains("deputy stopped"))
-        .and_then(|l| l.split("radio_unsent=").nth(1))
-        .and_then(|v| v.split_whitespace().next())
-        .and_then(|v| v.parse::<u64>().ok())
-        .unwrap_or_else(|| panic!("no radio_unsent in the exit log:\n{out}"));
-    // 3000 s at one telemetry and one fleet message per 10 s, after joining.
-    assert!(unsent >= 100, "{unsent} unsent\n{out}");
-    assert!(out.contains("radio messages discarded unsent"), "{out}");
+    let field = |name: &str| {
+        out.lines()
+            .rev()
+            .find(|l| l.contains("deputy stopped"))
+            .and_then(|l| l.split(&format!("{name}=")).nth(1))
+            .and_then(|v| v.split_whitespace().next())
+            .and_then(|v| v.parse::<u64>().ok())
+            .unwrap_or_else(|| panic!("no {name} in the exit log:\n{out}"))
+    };
+    // 3000 s at one telemetry record per 10 s, after joining: every one
+    // kept on board (never discarded), none acknowledged, and said so.
+    let (numbered, unacked) = (field("records"), field("records_unacknowledged"));
+    assert!(numbered >= 100, "{numbered} records\n{out}");
+    assert_eq!(unacked, numbered, "{out}");
+    assert_eq!(field("records_dropped"), 0, "{out}");
+    assert!(out.contains("keeping records on board"), "{out}");
+    assert!(out.contains("never acknowledged by the ground"), "{out}");
 }

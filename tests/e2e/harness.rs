@@ -266,13 +266,16 @@ pub fn plant_keys(dir: &Path, n: u32) -> PathBuf {
 
 /// Start deputy `id` by hand into the running mission of `procs` (its
 /// processes.json), on the run's scenario and plant bus, with its plant
-/// key from `keys`, on `radio` (None: the run's radio).
+/// key from `keys`, on `radio` (None: the run's radio), with crosslinks to
+/// `peers` (None: every deputy in processes.json). Its `agent-<id>.json` is
+/// written to `dir`.
 pub fn hand_started_agent(
     dir: &Path,
     procs: &Value,
     id: u32,
     keys: &Path,
     radio: Option<&str>,
+    peers: Option<&[String]>,
 ) -> Proc {
     let field = |k: &str| {
         procs[k]
@@ -285,24 +288,60 @@ pub fn hand_started_agent(
     let id_s = id.to_string();
     let key = keys.join(format!("plant-key-{id}"));
     let scenario = dir.join("run/scenario.toml");
+    // Its own crosslink, connected to every deputy the launcher started.
+    let listener = std::net::TcpListener::bind("127.0.0.1:0").expect("a free port");
+    let crosslink = format!(
+        "tcp/127.0.0.1:{}",
+        listener.local_addr().expect("port").port()
+    );
+    drop(listener);
+    let peers: Vec<String> = match peers {
+        Some(p) => p.to_vec(),
+        None => crosslinks(procs),
+    };
+    // Its RTA record (agent-<id>.json) goes to `dir`, not the run's folder:
+    // the launcher may write summary.json before this deputy has exited.
+    let mut args = vec![
+        "--crosslink",
+        crosslink.as_str(),
+        "--out",
+        dir.to_str().expect("utf8 path"),
+    ];
+    for p in &peers {
+        args.extend(["--peer", p.as_str()]);
+    }
     Proc::spawn(
         &format!("agent {id}, started by hand"),
         &[
-            "agent",
-            "--id",
-            &id_s,
-            "--scenario",
-            scenario.to_str().expect("utf8 path"),
-            "--mission",
-            &mission,
-            "--plant",
-            &plant,
-            "--radio",
-            &radio,
-            "--plant-key-file",
-            key.to_str().expect("utf8 path"),
-        ],
+            &[
+                "agent",
+                "--id",
+                &id_s,
+                "--scenario",
+                scenario.to_str().expect("utf8 path"),
+                "--mission",
+                &mission,
+                "--plant",
+                &plant,
+                "--radio",
+                &radio,
+                "--plant-key-file",
+                key.to_str().expect("utf8 path"),
+            ],
+            &args[..],
+        ]
+        .concat(),
         None,
         &dir.join(format!("agent{id}.out")),
     )
+}
+
+/// Every deputy's crosslink endpoint, from processes.json (deputy k at k−1).
+pub fn crosslinks(procs: &Value) -> Vec<String> {
+    procs["crosslinks"]
+        .as_array()
+        .expect("processes.json lists the crosslinks")
+        .iter()
+        .map(|v| v.as_str().expect("an endpoint").to_string())
+        .collect()
 }

@@ -7,6 +7,7 @@
 mod cli;
 mod faults;
 mod harness;
+mod links;
 mod mission;
 mod operator;
 mod safety;

@@ -122,6 +122,13 @@ impl Knowledge {
         true
     }
 
+    /// Forget what `peer` said: its link is lost. It no longer cooperates
+    /// (until it is heard again) and its claimed viewpoint is free.
+    pub fn drop_peer(&mut self, peer: DeputyId) {
+        self.last_heard.remove(&peer);
+        self.peers.remove(&peer);
+    }
+
     /// Sent tick of the newest fleet message applied from `peer`.
     pub fn last_heard(&self, peer: DeputyId) -> Option<u64> {
         self.last_heard.get(&peer).copied()

@@ -371,6 +371,24 @@ impl FlightSoftware {
         }
     }
 
+    /// Park on the RTA's passively safe orbit (the ground has been out of
+    /// reach too long); `false` without an RTA, which has no parking orbit.
+    pub fn park(&mut self) -> bool {
+        match self.rta.as_mut() {
+            Some(r) => {
+                r.park();
+                true
+            }
+            None => false,
+        }
+    }
+
+    /// Leave a parking [`FlightSoftware::park`] asked for; `false` if there
+    /// was none (or the fuel limit latched it).
+    pub fn unpark(&mut self) -> bool {
+        self.rta.as_mut().is_some_and(|r| r.unpark())
+    }
+
     /// Apply a ground command. `Ok` carries the answer of a query (the RTA
     /// configuration for `RtaShow`); `Err` the reason it was refused
     /// (nothing changed).

@@ -17,10 +17,12 @@ pub struct AgentArgs {
     pub scenario: ScenarioArgs,
     #[command(flatten)]
     pub net: NetArgs,
+    #[command(flatten)]
+    pub crosslink: halo_link::CrosslinkArgs,
     /// Seconds to keep trying to reach the plant bus at start.
     #[arg(long, default_value_t = 30.0)]
     pub plant_patience_s: f64,
-    /// Write agent-<id>.json (RTA statistics) here at exit.
+    /// Write agent-<id>.json (RTA statistics and link records) here at exit.
     #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
     /// This deputy's plant key (`plant-key-<id>` from `halo keys`), which tags its actuator commands so the dynamics server accepts them. Or set HALO_PLANT_KEY.
@@ -41,6 +43,7 @@ pub fn run(args: AgentArgs) -> anyhow::Result<ExitCode> {
         plant_patience: Duration::from_secs_f64(args.plant_patience_s),
         out: args.out.clone(),
         plant_key: super::keys::load_key(args.plant_key_file.as_deref())?,
+        crosslink: args.crosslink.clone(),
     };
     let s = super::runtime()?.block_on(halo_agent::run(
         opts,
@@ -56,11 +59,24 @@ pub fn run(args: AgentArgs) -> anyhow::Result<ExitCode> {
         late_fleet = s.late_fleet_messages,
         radio_dropped = s.radio_dropped,
         radio_unsent = s.radio_unsent,
+        records = s.records.numbered,
+        records_unacknowledged = s.records.unacknowledged,
+        records_dropped = s.records.dropped,
+        records_resent = s.records.resent,
         spoofed_fleet_messages = s.spoofed_fleet_messages,
         rta_interventions = s.rta.interventions,
         rta_fallbacks = s.rta.fallbacks,
         "deputy stopped"
     );
+    if s.records.unacknowledged > 0 || s.records.dropped > 0 {
+        tracing::warn!(
+            deputy = %s.id,
+            "{} of {} telemetry/RTA records never acknowledged by the ground ({} dropped on board: buffer full)",
+            s.records.unacknowledged + s.records.dropped,
+            s.records.numbered,
+            s.records.dropped
+        );
+    }
     if let Some(silent_s) = s.plant_lost_after_s {
         eprintln!(
             "error: deputy {}: no sensor data for {silent_s:.1} s (agents.plant_lost_exit_s): {}",

@@ -26,6 +26,11 @@ pub enum GroundCommand {
         /// Write telemetry.jsonl and ground.json here.
         #[arg(long, value_name = "DIR")]
         out: Option<PathBuf>,
+        /// The mission's scenario file: the station takes its `[links]`
+        /// settings (heartbeat period, degraded and lost thresholds).
+        /// Default: the built-in scenario's.
+        #[arg(long, value_name = "FILE")]
+        scenario: Option<PathBuf>,
     },
     /// Operator: show or retune a flying deputy's RTA through the running ground station.
     #[command(
@@ -79,14 +84,16 @@ pub enum RtaAction {
 
 pub fn run(args: GroundArgs) -> anyhow::Result<ExitCode> {
     match args.command {
-        GroundCommand::Serve { net, out } => {
+        GroundCommand::Serve { net, out, scenario } => {
             if let Some(dir) = &out {
                 std::fs::create_dir_all(dir)
                     .with_context(|| format!("cannot create {}", dir.display()))?;
             }
+            let links = halo_world::scenario::Scenario::load_with(scenario.as_deref(), &[])?.links;
             let report = super::runtime()?.block_on(halo_ground::station::run(
                 &net,
                 out.as_deref(),
+                links,
                 halo_link::shutdown_signal(),
             ))?;
             tracing::info!(

@@ -5,13 +5,15 @@
 //!
 //!
 //! ```text
-//!            plant bus (tcp/127.0.0.1:P)            radio (tcp/127.0.0.1:R)
-//!   ┌──────────────────────────────┐           ┌──────────────────────────┐
-//!   │ halo dynamics  (router)      │           │ halo ground serve (router)│
-//!   └──┬─────────┬─────────┬───────┘           └───┬─────────┬──────────┬─┘
-//!      │sensors/ │         │                       │telemetry│ fleet    │
-//!      │actuator │         │                       │         │          │
-//!   halo agent 1  halo agent 2  …  (each a client of both networks)
+//!            plant bus (tcp/127.0.0.1:P)         ground links (tcp/127.0.0.1:R)
+//!   ┌──────────────────────────────┐        ┌───────────────────────────┐
+//!   │ halo dynamics  (router)      │        │ halo ground serve (router)│
+//!   └──┬─────────┬─────────┬───────┘        └───┬──────────┬──────────┬─┘
+//!      │sensors/ │         │                    │telemetry,│commands  │
+//!      │actuator │         │                    │          │          │
+//!   halo agent 1 ─ halo agent 2 ─ halo agent 3 …  (clients of both; and
+//!        └─────── crosslinks ───────┘   each a zenoh peer on its own port,
+//!                                        one connection per pair)
 //! ```
 //!
 //! Order: dynamics, ground, agents; the dynamics server waits for all N
@@ -93,6 +95,10 @@ pub struct Summary {
     /// Deputies that flew but left no RTA record (killed): their RTA counts
     /// are missing from `rta_violations`, not zero. Their truth is in `violations`.
     pub rta_missing: Vec<u32>,
+    /// Every radio link as each end saw it (each deputy's ground link and
+    /// crosslinks, the station's ground links), with its transitions
+    /// (nominal / degraded / lost) and their times.
+    pub links: Vec<halo_proto::health::LinkRecord>,
     pub processes: Vec<ProcessRecord>,
     /// True when every process started by the launcher exited cleanly and
     /// no hard constraint was breached on the true state.
@@ -105,6 +111,9 @@ pub struct AgentRta {
     pub id: u32,
     #[serde(flatten)]
     pub stats: RtaStats,
+    /// Stretches it parked because its ground link was lost.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub ground_parks: Vec<halo_agent::node::ParkSpan>,
 }
 
 /// `processes.json`, written once every process has started: how to reach
@@ -114,6 +123,9 @@ struct ProcessesFile<'a> {
     mission: &'a str,
     plant: &'a str,
     radio: &'a str,
+    /// Deputy k's crosslink endpoint at index k−1 (a deputy started by hand
+    /// connects to these with `--peer`).
+    crosslinks: &'a [String],
     processes: Vec<ProcessRecord>,
 }
 
@@ -198,15 +210,28 @@ pub async fn launch_mission(l: &Launch) -> anyhow::Result<Summary> {
 
     let mut ground_args = vec!["ground".to_string(), "serve".to_string()];
     ground_args.extend(net.to_args());
+    ground_args.extend(sc_arg.clone());
     ground_args.extend(["--out".to_string(), out.display().to_string()]);
     let mut ground = Child::spawn("ground", None, &ground_args, &[], &logs.join("ground.log"))?;
     wait_listening(&mut ground, radio_port, Duration::from_secs(20)).await?;
 
     let mut agents = Vec::new();
+    // Crosslinks: deputy k listens on its own port and connects to deputies
+    // 1…k−1, so every pair has exactly one connection of its own.
+    let crosslinks: Vec<String> = (0..l.scenario.agents.count)
+        .map(|_| free_port().map(|p| format!("tcp/127.0.0.1:{p}")))
+        .collect::<Result<_, _>>()?;
     for i in 1..=l.scenario.agents.count {
         let mut a = vec!["agent".to_string(), "--id".to_string(), i.to_string()];
         a.extend(sc_arg.clone());
         a.extend(net.to_args());
+        a.extend([
+            "--crosslink".to_string(),
+            crosslinks[i as usize - 1].clone(),
+        ]);
+        for p in &crosslinks[..i as usize - 1] {
+            a.extend(["--peer".to_string(), p.clone()]);
+        }
         a.extend(["--out".to_string(), out.display().to_string()]);
         agents.push(Child::spawn(
             "agent",
@@ -223,6 +248,7 @@ pub async fn launch_mission(l: &Launch) -> anyhow::Result<Summary> {
         mission: &net.mission,
         plant: &net.plant,
         radio: &net.radio,
+        crosslinks: &crosslinks,
         processes: records(&dynamics, &ground, &agents),
     };
     std::fs::write(
@@ -327,11 +353,16 @@ pub async fn launch_mission(l: &Launch) -> anyhow::Result<Summary> {
     let mut rta = Vec::new();
     let mut rta_missing = Vec::new();
     let mut rta_violations: BTreeMap<String, u64> = BTreeMap::new();
+    let mut links = Vec::new();
     for a in &world.agents {
         let path = out.join(format!("agent-{}.json", a.id));
-        let stats: RtaStats = match std::fs::read_to_string(&path) {
-            Ok(t) => serde_json::from_str(&t)
-                .with_context(|| format!("{} is not a deputy's RTA record", path.display()))?,
+        let (stats, ground_parks) = match std::fs::read_to_string(&path) {
+            Ok(t) => {
+                let r: halo_agent::AgentRecord = serde_json::from_str(&t)
+                    .with_context(|| format!("{} is not a deputy's record", path.display()))?;
+                links.extend(r.links);
+                (r.rta, r.ground_parks)
+            }
             // A deputy that was killed writes no record.
             Err(_) => {
                 rta_missing.push(a.id);
@@ -341,7 +372,23 @@ pub async fn launch_mission(l: &Launch) -> anyhow::Result<Summary> {
         for (k, n) in &stats.violations {
             *rta_violations.entry(k.clone()).or_default() += n;
         }
-        rta.push(AgentRta { id: a.id, stats });
+        rta.push(AgentRta {
+            id: a.id,
+            stats,
+            ground_parks,
+        });
+    }
+    // The station's view of the ground links (a station that was killed
+    // wrote none).
+    #[derive(serde::Deserialize)]
+    struct GroundLinks {
+        links: Vec<halo_proto::health::LinkRecord>,
+    }
+    if let Some(g) = std::fs::read_to_string(out.join("ground.json"))
+        .ok()
+        .and_then(|t| serde_json::from_str::<GroundLinks>(&t).ok())
+    {
+        links.extend(g.links);
     }
     let summary = Summary {
         seed: world.seed,
@@ -370,6 +417,7 @@ pub async fn launch_mission(l: &Launch) -> anyhow::Result<Summary> {
         rta_violations,
         rta,
         rta_missing,
+        links,
         processes,
         ok,
     };

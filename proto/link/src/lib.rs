@@ -9,9 +9,17 @@
 //! * the **plant bus** (`--plant`): the dynamics server is its router and
 //!   each deputy connects to it as a client. It stands for the wiring
 //!   inside each satellite.
-//! * the **radio network** (`--radio`): the ground station is its router;
-//!   deputies connect as clients. It may fail; nothing safety-relevant
-//!   depends on it.
+//! * the **radio network**, which may fail and on which nothing
+//!   safety-relevant depends. Each of its links is its own TCP connection
+//!   and fails on its own:
+//!   * **ground links** (`--radio`): the ground station is a router; each
+//!     deputy connects to it as a client, one connection per deputy;
+//!   * **crosslinks** (`--crosslink`, `--peer`): each deputy is a zenoh
+//!     *peer* on a network of its own, listening on its crosslink endpoint
+//!     and connecting to its neighbours'. One connection per pair; peers do
+//!     not relay (zenoh ≥ 1.9), so a cut crosslink silences that pair only,
+//!     and a ground outage touches no crosslink. Nothing is relayed through
+//!     a third node: a message crosses only the link it was sent on.
 //!
 //! Settings and why:
 //! * multicast scouting is always off: it fails in containers and CI
@@ -24,6 +32,8 @@
 //!   router open) waits the full 500 ms;
 //! * the lease is a flag: the default 10 s makes a hung peer take ~8.5 s to
 //!   notice; it must be set on every node to take effect.
+
+pub mod proxy;
 
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::time::Duration;
@@ -116,6 +126,64 @@ fn set(cfg: &mut zenoh::Config, key: &str, value: &str) -> Result<(), LinkError>
         })
 }
 
+/// A deputy's crosslinks: where it listens for its neighbours, and whom
+/// it connects to (each pair needs only one side to connect; `halo up`
+/// has deputy *k* connect to deputies 1…k−1).
+#[derive(Debug, Clone, Default, clap::Args)]
+pub struct CrosslinkArgs {
+    /// This deputy's crosslink endpoint (zenoh peer, listening), e.g.
+    /// tcp/127.0.0.1:7460. Without it the deputy shares nothing with its
+    /// peers: each of them is non-cooperative (full barrier) to it.
+    #[arg(long, value_name = "ENDPOINT")]
+    pub crosslink: Option<String>,
+    /// A neighbour's crosslink endpoint to connect to (repeat per neighbour).
+    /// Reconnected on its own after a cut.
+    #[arg(long = "peer", value_name = "ENDPOINT", requires = "crosslink")]
+    pub peers: Vec<String>,
+}
+
+/// How soon a cut link is retried, then how often at most: a crosslink or
+/// ground link heals within this of the cause going away.
+const RECONNECT_MS: (u32, u32) = (100, 1000);
+
+/// The zenoh configuration of a deputy's crosslink session: a peer,
+/// listening on `listen`, connecting to `peers`, retrying each in the
+/// background (never blocking the open on an absent neighbour).
+pub fn crosslink_config(
+    listen: &str,
+    peers: &[String],
+    args: &NetArgs,
+) -> Result<zenoh::Config, LinkError> {
+    let mut cfg = config(Role::Client, listen, args)?;
+    let json = |v: &[&str]| {
+        serde_json::to_string(v).map_err(|e| LinkError::BadSetting {
+            setting: v.join(","),
+            reason: e.to_string(),
+        })
+    };
+    set(&mut cfg, "mode", "\"peer\"")?;
+    set(&mut cfg, "listen/endpoints", &json(&[listen])?)?;
+    let peers: Vec<&str> = peers.iter().map(String::as_str).collect();
+    set(&mut cfg, "connect/endpoints", &json(&peers)?)?;
+    // The deputy waits for its neighbours itself (bounded, then flies on);
+    // zenoh's own wait would only warn after `scouting/delay`.
+    set(&mut cfg, "open/return_conditions/connect_scouted", "false")?;
+    // Re-apply the user's settings: they come last, over ours.
+    apply_user_settings(&mut cfg, args)?;
+    Ok(cfg)
+}
+
+fn apply_user_settings(cfg: &mut zenoh::Config, args: &NetArgs) -> Result<(), LinkError> {
+    for kv in &args.zenoh_cfg {
+        let (k, v) = kv.split_once('=').ok_or_else(|| LinkError::BadSetting {
+            setting: kv.clone(),
+            reason: "expected KEY=JSON5".to_string(),
+        })?;
+        set(cfg, k.trim(), v.trim())?;
+    }
+    Ok(())
+}
+
 /// Build the zenoh configuration for one network.
 pub fn config(role: Role, endpoint: &str, args: &NetArgs) -> Result<zenoh::Config, LinkError> {
     let mut cfg = zenoh::Config::default();
@@ -143,15 +211,18 @@ pub fn config(role: Role, endpoint: &str, args: &NetArgs) -> Result<zenoh::Confi
         "transport/link/tx/lease",
         &args.lease_ms.to_string(),
     )?;
+    // A client (or peer) whose link was cut reconnects on its own: soon.
+    set(
+        &mut cfg,
+        "connect/retry",
+        &format!(
+            "{{ period_init_ms: {}, period_max_ms: {}, period_increase_factor: 2 }}",
+            RECONNECT_MS.0, RECONNECT_MS.1
+        ),
+    )?;
     // No admin space or plugins: halo nodes are libraries, not zenohd.
     set(&mut cfg, "adminspace/enabled", "false")?;
-    for kv in &args.zenoh_cfg {
-        let (k, v) = kv.split_once('=').ok_or_else(|| LinkError::BadSetting {
-            setting: kv.clone(),
-            reason: "expected KEY=JSON5".to_string(),
-        })?;
-        set(&mut cfg, k.trim(), v.trim())?;
-    }
+    apply_user_settings(&mut cfg, args)?;
     Ok(cfg)
 }
 

@@ -146,6 +146,8 @@ pub struct Rta {
     fuel_enabled: bool,
     pub fuel_budget_mps: f64,
     fuel_latched: bool,
+    /// The latch was asked for ([`Rta::park`]), not forced by the budget.
+    parked_on_request: bool,
     /// Steps flown latched (see [`LATCH_HANDOVER_STEPS`]).
     latched_steps: u64,
     latch_handover_steps: u64,
@@ -237,6 +239,7 @@ impl Rta {
             fuel_enabled: fuel,
             fuel_budget_mps,
             fuel_latched: false,
+            parked_on_request: false,
             latched_steps: 0,
             latch_handover_steps: LATCH_HANDOVER_STEPS,
             waived: Vec::new(),
@@ -295,6 +298,41 @@ impl Rta {
         self.fuel_latched
     }
 
+    /// Park now: fly the passively safe parking orbit exactly as the fuel
+    /// latch does (neighbours are told by the fleet messages' advert), until
+    /// [`Rta::unpark`]. The flight software asks for it when the ground has
+    /// been out of reach for `links.ground_lost_park_s`. A deputy already
+    /// latched by its budget stays so.
+    pub fn park(&mut self) {
+        if !self.fuel_latched {
+            self.fuel_latched = true;
+            self.parked_on_request = true;
+            self.latched_steps = 0;
+            self.park_coast_steps = 0;
+            self.park_target = None;
+        }
+    }
+
+    /// Leave a parking orbit [`Rta::park`] asked for; `false` (and still
+    /// parked) if the fuel limit latched it, which holds for the mission.
+    /// The budget is checked again from the next step.
+    pub fn unpark(&mut self) -> bool {
+        if !self.parked_on_request {
+            return false;
+        }
+        self.parked_on_request = false;
+        self.fuel_latched = false;
+        self.latched_steps = 0;
+        self.park_coast_steps = 0;
+        self.park_target = None;
+        true
+    }
+
+    /// Parked on request ([`Rta::park`]), not by the budget.
+    pub fn parked_on_request(&self) -> bool {
+        self.parked_on_request
+    }
+
     /// Steps after the fuel latch before the shared deputy–deputy condition
     /// is left to cooperating neighbours: flight software sets its
     /// cooperation window (fleet delay + 3 fleet periods), by which time
@@ -326,6 +364,7 @@ impl Rta {
     /// this: a latch holds for the rest of a mission.)
     pub fn new_episode(&mut self) {
         self.fuel_latched = false;
+        self.parked_on_request = false;
         self.latched_steps = 0;
         self.dv_commanded_mps = 0.0;
         self.park_coast_steps = 0;

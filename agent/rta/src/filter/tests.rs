@@ -159,6 +159,51 @@ fn fuel_limit_latches_the_parking_orbit() {
 }
 
 #[test]
+fn a_requested_park_flies_the_parking_orbit_until_unparked_and_a_budget_latch_holds() {
+    // 40 m along-track, 1.5 mm/s off a closed orbit (it would drift into
+    // the chief): parked on request with most of the budget left, the
+    // filter flies the parking backup whatever the primary asks, and the
+    // coast clears the chief.
+    let m = model();
+    let cwh = halo_physics::cwh::CwhStep::new(m.n, m.dt_s, m.mass_kg);
+    let mut s = state([0.0, 40.0, 0.0], [m.n * 20.0, 1.5e-3, 0.0]);
+    assert!(coast_closest(&s) < 15.0);
+    let mut rta = Rta::new("multi", m, 20.0).unwrap();
+    rta.park();
+    assert!(rta.fuel_latched() && rta.parked_on_request());
+    for _ in 0..20 {
+        let d = rta.filter(&s, &Vector3::new(0.0, -1.0, 0.0)).clone();
+        assert!(
+            d.fallback
+                .as_deref()
+                .unwrap_or("")
+                .starts_with("fuel_limit"),
+            "{:?}",
+            d.fallback
+        );
+        let u = Vector3::from(d.u_act);
+        s.delta_v_used_mps += u.abs().sum() / m.mass_kg * m.dt_s;
+        (s.r_hill_m, s.v_hill_mps) = cwh.step_rv(&s.r_hill_m, &s.v_hill_mps, &u);
+    }
+    assert!(coast_closest(&s) > 17.0, "{}", coast_closest(&s));
+    // Unparked, the primary flies again (filtered).
+    assert!(rta.unpark());
+    assert!(!rta.fuel_latched());
+    let d = rta.filter(&s, &Vector3::new(0.0, 0.01, 0.0)).clone();
+    assert!(d.fallback.is_none(), "{:?}", d.fallback);
+    // A latch the budget forced is not lifted by unpark.
+    let mut rta = Rta::new("multi", model(), 20.0).unwrap();
+    let mut s = state([60.0, 0.0, 0.0], [0.0, 0.05, 0.0]);
+    s.delta_v_used_mps = 19.99;
+    rta.filter(&s, &Vector3::new(0.5, 0.5, 0.0));
+    assert!(rta.fuel_latched());
+    rta.park();
+    assert!(!rta.parked_on_request());
+    assert!(!rta.unpark());
+    assert!(rta.fuel_latched());
+}
+
+#[test]
 fn no_command_spends_more_than_the_budget_left() {
     let mut rta = Rta::new("multi", model(), 20.0).unwrap();
     let mut s = state([60.0, 0.0, 0.0], [0.0, 0.05, 0.0]);

@@ -240,6 +240,10 @@ pub struct Agents {
     /// It commands no thrust meanwhile: the server zeroes a missing command
     /// after `clock.hold_ticks`.
     pub plant_lost_exit_s: f64,
+    /// Mission seconds a deputy flies on with its ground link lost before it
+    /// parks on the RTA's passively safe orbit (it leaves it when the link
+    /// is back).
+    pub ground_lost_park_s: f64,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -292,6 +296,8 @@ pub struct Scenario {
     pub safety: Safety,
     pub initial: Initial,
     pub agents: Agents,
+    /// Radio link health: heartbeats, and when a link is degraded or lost.
+    pub links: halo_proto::health::LinkSettings,
     pub guidance: Guidance,
     pub rta: RtaConfig,
     pub thermal_power: halo_physics::thermal_power::ThermalPower,
@@ -410,6 +416,7 @@ impl Default for Agents {
             fleet_delay_ticks: 100,
             adversarial_target: AdversarialTarget::Chief,
             plant_lost_exit_s: 60.0,
+            ground_lost_park_s: 600.0,
         }
     }
 }

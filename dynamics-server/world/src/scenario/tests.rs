@@ -58,6 +58,10 @@ fn set_overrides_any_field_and_refuses_what_is_not_a_field() {
         ("agents.plant_lost_exit_s=0", "agents.plant_lost_exit_s"),
         ("agents.plant_lost_exit_s=1e300", "agents.plant_lost_exit_s"),
         ("clock.join_timeout_s=1e300", "clock.join_timeout_s"),
+        ("links.heartbeat_period_s=0", "links.heartbeat_period_s"),
+        ("links.degraded_after_s=0.1", "links.degraded_after_s"),
+        ("links.lost_after_s=0.5", "links.lost_after_s"),
+        ("links.degraded_loss=1", "links.degraded_loss"),
     ] {
         let e = Scenario::load_with(None, &sets(&[set]))
             .unwrap_err()

@@ -213,10 +213,47 @@ impl Scenario {
             "must be in (0, 1e7] s",
         )?;
         check(
+            "agents.ground_lost_park_s",
+            a.ground_lost_park_s,
+            a.ground_lost_park_s >= 0.0 && a.ground_lost_park_s <= 1e9,
+            "must be in [0, 1e9] s",
+        )?;
+        check(
             "agents.fleet_delay_ticks",
             a.fleet_delay_ticks as f64,
             a.fleet_delay_ticks <= 100_000,
             "must be ≤ 100000",
+        )?;
+        let l = &self.links;
+        check(
+            "links.heartbeat_period_s",
+            l.heartbeat_period_s,
+            (0.01..=60.0).contains(&l.heartbeat_period_s),
+            "must be in [0.01, 60] s",
+        )?;
+        check(
+            "links.degraded_after_s",
+            l.degraded_after_s,
+            l.degraded_after_s > l.heartbeat_period_s && l.degraded_after_s <= 1e6,
+            "must exceed links.heartbeat_period_s (and be ≤ 1e6 s)",
+        )?;
+        check(
+            "links.lost_after_s",
+            l.lost_after_s,
+            l.lost_after_s > l.degraded_after_s && l.lost_after_s <= 1e6,
+            "must exceed links.degraded_after_s (and be ≤ 1e6 s)",
+        )?;
+        check(
+            "links.degraded_loss",
+            l.degraded_loss,
+            l.degraded_loss > 0.0 && l.degraded_loss < 1.0,
+            "must be in (0, 1)",
+        )?;
+        check(
+            "links.buffer_records",
+            l.buffer_records as f64,
+            (1..=10_000_000).contains(&l.buffer_records),
+            "must be in [1, 10000000]",
         )?;
         let g = &self.guidance;
         check(

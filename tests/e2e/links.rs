@@ -1,0 +1,389 @@
+//! The radio's links fail one at a time: a ground outage leaves the
+//! crosslinks alone, and a cut crosslink leaves both ground links alone.
+
+use crate::harness::*;
+use halo_link::proxy::{FaultProxy, LinkFault};
+use serde_json::Value;
+use std::time::Duration;
+
+/// Ticks deputy `id` counted neighbour `peer` as (non-)cooperative, from
+/// the summary's RTA records.
+fn cooperation(s: &Value, id: u64, peer: u64) -> (u64, u64) {
+    let r = s["rta"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|r| r["id"] == id)
+        .unwrap_or_else(|| panic!("no RTA record for deputy {id}"));
+    cooperation_in(r, peer)
+}
+
+/// The same from one RTA record (`agent-<id>.json` → `rta`).
+fn cooperation_in(r: &Value, peer: u64) -> (u64, u64) {
+    let p = peer.to_string();
+    (
+        r["cooperative_ticks"][&p].as_u64().unwrap_or(0),
+        r["non_cooperative_ticks"][&p].as_u64().unwrap_or(0),
+    )
+}
+
+#[test]
+fn a_ground_outage_leaves_the_crosslinks_cooperating() {
+    // The ground station is SIGKILLed as soon as the fleet hears it. The
+    // deputies' crosslinks are their own connections, so each keeps its
+    // neighbours cooperative for the whole mission: exactly the ticks before
+    // the first fleet message arrives are non-cooperative, as in a run with
+    // the ground up (the same seed's in-process mission says how many).
+    let dir = test_dir("ground-outage");
+    let sc = scenario(
+        &dir,
+        "[mission]\nmax_time_s = 3000.0\nend_on_coverage = false\n[agents]\nground_lost_park_s = 1e9\n",
+    );
+    // (Parking after a long ground outage is another test's: here the
+    // deputies fly on, so their cooperation can be compared.)
+    let mut p = up("ground-outage", &dir, &["--scenario", sc.to_str().unwrap()]);
+    let procs = wait_json(&dir.join("run/processes.json"), Duration::from_secs(60));
+    let ground = procs["processes"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|r| r["role"] == "ground")
+        .and_then(|r| r["pid"].as_i64())
+        .expect("the ground station's pid") as i32;
+    // Once the last deputy hears the station, kill it.
+    wait_for_log(
+        &dir.join("run/logs/agent-3.log"),
+        "link nominal deputy=3 link=ground",
+        Duration::from_secs(60),
+    );
+    // SAFETY: kill(2) on a pid our own launcher started.
+    assert_eq!(unsafe { libc::kill(ground, libc::SIGKILL) }, 0);
+    // The launcher reports the dead station as a failure; the mission flew.
+    assert!(!p.wait(LONG).success());
+    let s = read_json(&dir.join("run/summary.json"));
+    assert_eq!(s["steps"], 3000);
+    assert_eq!(s["hard_violations"], 0);
+    let sc = halo_world::scenario::Scenario::load(&dir.join("run/scenario.toml")).unwrap();
+    let inproc = halo_mission::fly(&sc).unwrap();
+    for id in 1..=3u64 {
+        for peer in (1..=3u64).filter(|&q| q != id) {
+            let (coop, non) = cooperation(&s, id, peer);
+            let want = inproc.rta[id as usize - 1].non_cooperative_ticks[&(peer as u32)];
+            assert_eq!(
+                non, want,
+                "deputy {id} lost deputy {peer} (cooperative {coop}, non-cooperative {non})"
+            );
+            assert_eq!(coop + non, 3000, "deputy {id} about {peer}");
+            // Link health agrees: the crosslink never left nominal…
+            let cross = link_record(&s["links"], id, Some(peer));
+            assert_eq!(cross["transitions"].as_array().unwrap().len(), 1, "{cross}");
+        }
+        // …while the ground link went down at once (the station's process
+        // died: its connection closed).
+        let ground = link_record(&s["links"], id, None);
+        let last = ground["transitions"].as_array().unwrap().last().unwrap();
+        assert_eq!(
+            (last["to"].as_str(), last["cause"]["kind"].as_str()),
+            (Some("lost"), Some("disconnected")),
+            "{ground}"
+        );
+    }
+}
+
+#[test]
+fn a_cut_crosslink_leaves_both_ground_links_alone() {
+    // Deputy 2 reaches deputy 1 only through a relay the test controls;
+    // the relay black-holes that crosslink for 3 s of a real-time run. Each
+    // deputy then counts the other non-cooperative (full barrier), and
+    // cooperative again once the link heals; the ground hears every
+    // telemetry message of both, and neither ground link goes down.
+    let dir = test_dir("crosslink-cut");
+    let sc = scenario(
+        &dir,
+        "[mission]\nmax_time_s = 2400.0\nend_on_coverage = false\n[agents]\ncount = 2\n[clock]\nmode = \"realtime\"\nfactor = 200.0\n",
+    );
+    let keys = plant_keys(&dir, 2);
+    let mut p = up(
+        "crosslink-cut",
+        &dir,
+        &[
+            "--scenario",
+            sc.to_str().unwrap(),
+            "--agents",
+            "1",
+            "--plant-keys",
+            keys.to_str().unwrap(),
+        ],
+    );
+    let procs = wait_json(&dir.join("run/processes.json"), Duration::from_secs(60));
+    let rt = runtime();
+    let deputy1: std::net::SocketAddr = crosslinks(&procs)[0]
+        .trim_start_matches("tcp/")
+        .parse()
+        .unwrap();
+    let relay = rt
+        .block_on(FaultProxy::start("127.0.0.1:0".parse().unwrap(), deputy1))
+        .unwrap();
+    let mut two = hand_started_agent(&dir, &procs, 2, &keys, None, Some(&[relay.endpoint()]));
+    wait_for_log(
+        &dir.join("agent2.out"),
+        "crosslinks up",
+        Duration::from_secs(30),
+    );
+    std::thread::sleep(Duration::from_secs(2));
+    relay.set(LinkFault::BlackHole);
+    std::thread::sleep(Duration::from_secs(3));
+    relay.set(LinkFault::None);
+    assert!(p.wait(LONG).success(), "{}", p.output());
+    assert!(
+        two.wait(Duration::from_secs(30)).success(),
+        "{}",
+        two.output()
+    );
+    let s = read_json(&dir.join("run/summary.json"));
+    assert_eq!(s["hard_violations"], 0);
+    // The cut lasted 3 s of wall time: at the tick rate the run kept (up to
+    // the clock's 200 Hz), that many ticks; 2 s before it, the rest after.
+    let hand_started = read_json(&dir.join("agent-2.json"));
+    let rate_hz = s["timing"]["tick_rate_hz"].as_f64().unwrap();
+    let (cut_ticks, before_ticks) = (3.0 * rate_hz, 2.0 * rate_hz);
+    for id in [1u64, 2] {
+        let (coop, non) = if id == 1 {
+            cooperation(&s, 1, 2)
+        } else {
+            cooperation_in(&hand_started["rta"], 1)
+        };
+        assert!(
+            non as f64 >= 0.6 * cut_ticks,
+            "deputy {id} barely noticed the cut ({cut_ticks:.0} ticks): {non} non-cooperative ticks"
+        );
+        // Without a heal it would cooperate for the 2 s before the cut only.
+        assert!(
+            coop as f64 >= 2.0 * before_ticks,
+            "deputy {id} never cooperated again after the heal: {coop} cooperative ticks"
+        );
+    }
+    // Link health: each deputy saw the crosslink degrade, then go lost
+    // (by silence: a black hole closes no connection), then come back; the
+    // times follow `[links]` (0.2 s heartbeats, degraded after 0.6 s,
+    // lost after 2 s of silence).
+    for (id, links) in [(1u64, &s["links"]), (2, &hand_started["links"])] {
+        let peer = if id == 1 { 2 } else { 1 };
+        let cross = link_record(links, id, Some(peer));
+        let tr: Vec<(&str, &str)> = cross["transitions"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|t| (t["from"].as_str().unwrap(), t["to"].as_str().unwrap()))
+            .collect();
+        assert_eq!(
+            tr,
+            [
+                ("lost", "nominal"),
+                ("nominal", "degraded"),
+                ("degraded", "lost"),
+                ("lost", "nominal")
+            ],
+            "deputy {id}'s crosslink: {cross}"
+        );
+        let t = &cross["transitions"];
+        let (degraded, lost, back) = (&t[1], &t[2], &t[3]);
+        assert_eq!(degraded["cause"]["kind"], "silent");
+        assert_eq!(lost["cause"]["kind"], "silent");
+        let wall = |v: &Value| v["wall_s"].as_f64().unwrap();
+        let last_heard = wall(degraded) - degraded["cause"]["for_s"].as_f64().unwrap();
+        let detected = wall(lost) - last_heard;
+        assert!(
+            (2.0..2.6).contains(&detected),
+            "deputy {id}: lost {detected:.2} s after the last heartbeat"
+        );
+        let recovered = wall(back) - (last_heard + 3.0);
+        assert!(
+            (-0.3..1.5).contains(&recovered),
+            "deputy {id}: nominal {recovered:.2} s after the heal"
+        );
+        // Its ground link never left nominal.
+        let ground = link_record(links, id, None);
+        assert_eq!(
+            ground["transitions"].as_array().unwrap().len(),
+            1,
+            "deputy {id}'s ground link: {ground}"
+        );
+    }
+    // The ground links: every telemetry message of both deputies arrived,
+    // and neither went down before the mission's end.
+    let g = read_json(&dir.join("run/ground.json"));
+    let steps = s["steps"].as_u64().unwrap();
+    for id in [1u64, 2] {
+        let d = g["deputies"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|d| d["id"] == id)
+            .unwrap_or_else(|| panic!("the ground never heard deputy {id}"));
+        let joined = agent(&s, id)["joined_at_s"].as_f64().unwrap_or(0.0) as u64;
+        let expected = (joined..steps).filter(|t| t % 10 == 0).count() as u64;
+        assert_eq!(
+            d["telemetry_messages"], expected,
+            "deputy {id}'s ground link"
+        );
+        let downs: Vec<&Value> = d["radio_events"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .filter(|e| e["up"] == false)
+            .collect();
+        assert!(
+            downs.len() <= 1
+                && downs
+                    .iter()
+                    .all(|e| e["last_t_s"].as_f64() >= Some((steps - 10) as f64)),
+            "deputy {id}'s ground link went down during the cut: {:?}",
+            d["radio_events"]
+        );
+    }
+}
+
+/// Deputy `id`'s record of its link to `peer` (None: the ground) in a
+/// `links` list (summary.json or agent-<id>.json).
+fn link_record(links: &Value, id: u64, peer: Option<u64>) -> &Value {
+    let want_peer = match peer {
+        Some(p) => serde_json::json!({ "deputy": p }),
+        None => serde_json::json!("ground"),
+    };
+    links
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|l| l["seen_by"] == serde_json::json!({ "deputy": id }) && l["peer"] == want_peer)
+        .unwrap_or_else(|| panic!("no record of deputy {id}'s link to {want_peer}: {links}"))
+}
+
+#[test]
+fn telemetry_sent_while_the_ground_link_is_down_reaches_the_ground_in_full() {
+    // Deputy 2 reaches the ground station through a relay the test
+    // controls: its ground link is black-holed for 3 s (longer than
+    // `links.lost_after_s`, shorter than the lease), then reset for 2 s (the
+    // connection torn down; zenoh reconnects). Its records wait on board
+    // and are sent again until acknowledged: the ground ends with every
+    // telemetry record, no gap, and the deputy with none unacknowledged.
+    let dir = test_dir("store-forward");
+    let sc = scenario(
+        &dir,
+        "[mission]\nmax_time_s = 2400.0\nend_on_coverage = false\n[agents]\ncount = 2\nground_lost_park_s = 100.0\n[clock]\nmode = \"realtime\"\nfactor = 200.0\n",
+    );
+    let keys = plant_keys(&dir, 2);
+    let mut p = up(
+        "store-forward",
+        &dir,
+        &[
+            "--scenario",
+            sc.to_str().unwrap(),
+            "--agents",
+            "1",
+            "--plant-keys",
+            keys.to_str().unwrap(),
+        ],
+    );
+    let procs = wait_json(&dir.join("run/processes.json"), Duration::from_secs(60));
+    let rt = runtime();
+    let ground: std::net::SocketAddr = procs["radio"]
+        .as_str()
+        .unwrap()
+        .trim_start_matches("tcp/")
+        .parse()
+        .unwrap();
+    let relay = rt
+        .block_on(FaultProxy::start("127.0.0.1:0".parse().unwrap(), ground))
+        .unwrap();
+    let mut two = hand_started_agent(&dir, &procs, 2, &keys, Some(&relay.endpoint()), None);
+    wait_for_log(
+        &dir.join("agent2.out"),
+        "link nominal deputy=2 link=ground",
+        Duration::from_secs(30),
+    );
+    std::thread::sleep(Duration::from_secs(1));
+    relay.set(LinkFault::BlackHole);
+    std::thread::sleep(Duration::from_secs(3));
+    relay.set(LinkFault::None);
+    std::thread::sleep(Duration::from_secs(1));
+    relay.set(LinkFault::Reset);
+    std::thread::sleep(Duration::from_secs(2));
+    relay.set(LinkFault::None);
+    assert!(p.wait(LONG).success(), "{}", p.output());
+    assert!(
+        two.wait(Duration::from_secs(30)).success(),
+        "{}",
+        two.output()
+    );
+    assert!(
+        relay.connections() >= 2,
+        "the reset tore the connection down"
+    );
+    let s = read_json(&dir.join("run/summary.json"));
+    let g = read_json(&dir.join("run/ground.json"));
+    let d2 = g["deputies"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|d| d["id"] == 2)
+        .expect("the ground heard deputy 2");
+    let steps = s["steps"].as_u64().unwrap();
+    let joined = agent(&s, 2)["joined_at_s"].as_f64().unwrap() as u64;
+    let expected = (joined..steps).filter(|t| t % 10 == 0).count() as u64;
+    assert_eq!(d2["telemetry_messages"], expected, "{d2}");
+    assert_eq!(d2["missing"], serde_json::json!([]), "{d2}");
+    assert_eq!(d2["records"]["abandoned"], 0, "{d2}");
+    // Both ends saw the link go lost, both times, and come back.
+    let rec = read_json(&dir.join("agent-2.json"));
+    let ground_view = s["links"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|l| l["seen_by"] == "ground" && l["peer"] == serde_json::json!({ "deputy": 2 }))
+        .expect("the station's record of deputy 2's link");
+    let tr = ground_view["transitions"].as_array().unwrap();
+    let causes: Vec<(&str, &str)> = tr
+        .iter()
+        .filter(|t| t["to"] == "lost")
+        .map(|t| {
+            (
+                t["to"].as_str().unwrap(),
+                t["cause"]["kind"].as_str().unwrap(),
+            )
+        })
+        .collect();
+    // The black hole by silence; the reset at once, by the closed connection.
+    assert_eq!(
+        causes[..2],
+        [("lost", "silent"), ("lost", "disconnected")],
+        "{ground_view}"
+    );
+    let seen = link_record(&rec["links"], 2, None);
+    let losses = seen["transitions"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|t| t["to"] == "lost")
+        .count();
+    assert!(losses >= 2, "deputy 2's view of its ground link: {seen}");
+    // Lost for longer than agents.ground_lost_park_s (100 s of mission
+    // time, half a second here) each time: it parked, and left the parking
+    // orbit when the link was back.
+    let parks = rec["ground_parks"].as_array().unwrap();
+    assert!(parks.len() >= 2, "{rec}");
+    for p in parks {
+        let (from, to) = (p["from_t_s"].as_f64().unwrap(), p["to_t_s"].as_f64());
+        assert!(to.is_some_and(|to| to > from), "a park never left: {p}");
+    }
+    // Deputy 1's ground link was never lost: it never parked.
+    assert!(s["rta"][0].get("ground_parks").is_none(), "{}", s["rta"][0]);
+    let out = two.output();
+    let exit = out
+        .lines()
+        .rev()
+        .find(|l| l.contains("deputy stopped"))
+        .unwrap_or_else(|| panic!("no exit log:\n{out}"));
+    assert!(exit.contains("records_unacknowledged=0"), "{exit}");
+    assert!(exit.contains("records_dropped=0"), "{exit}");
+}
