@@ -2,11 +2,14 @@
 //!
 //! A deputy process connects to the **plant bus** (its own sensors and
 //! actuators, served by the dynamics server) and, separately, to the
-//! **radio network** (ground and other deputies), and runs the flight
-//! software of `halo-flight` between them ([`node`]). Each control tick it
-//! turns a sensor reading into an actuator command; nothing on that path
-//! waits for the radio.
+//! **radio network**: its ground link (a client of the ground station,
+//! with store-and-forward telemetry) and its crosslinks (a zenoh peer of
+//! its own, one connection per neighbour). It runs the flight software of
+//! `halo-flight` between them ([`node`]). Each control tick it turns a
+//! sensor reading into an actuator command; nothing on that path waits for
+//! the radio. What it does when any of this is lost: [`behaviour`].
 
+pub mod behaviour;
 mod links;
 pub mod node;
 mod radio;

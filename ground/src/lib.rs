@@ -3,8 +3,11 @@
 //! The ground station is the **radio network's router**, a telemetry sink
 //! and the operator's way to the deputies:
 //!
-//! * [`station`]: hears every deputy's telemetry, RTA events and radio
-//!   liveliness; appends them to `telemetry.jsonl` / `rta.jsonl`; forwards
+//! * [`station`]: hears every deputy's numbered records (telemetry, RTA
+//!   events; each kept once, acknowledged in its heartbeat so a deputy
+//!   sends again what was lost), heartbeats and radio liveliness (the
+//!   health of each ground link); appends records to `telemetry.jsonl` /
+//!   `rta.jsonl`; forwards
 //!   operator commands (`ground/command` queries) to deputies with a
 //!   sequence number and answers with each deputy's outcome; writes a
 //!   per-deputy digest and the command log to `ground.json` when it stops.

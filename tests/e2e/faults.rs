@@ -441,13 +441,15 @@ fn a_dynamics_server_no_deputy_joins_refuses_the_empty_run() {
 #[test]
 fn a_deputy_with_an_unreachable_radio_keeps_and_counts_what_it_could_not_send() {
     // Deputy 2, started by hand with a radio endpoint nobody listens on,
-    // flies on the plant bus alone; its telemetry waits on board for a
-    // ground that never comes, and its exit log says how many records the
-    // ground never acknowledged (it once said radio_dropped=0 and nothing else).
+    // flies on the plant bus alone; its telemetry waits on board (a small
+    // buffer: the oldest records are dropped) for a ground that never
+    // comes, and its exit log says how many records the ground never
+    // acknowledged and how many were dropped (it once said
+    // radio_dropped=0 and nothing else).
     let dir = test_dir("no-radio");
     let sc = scenario(
         &dir,
-        "[mission]\nmax_time_s = 3000.0\nend_on_coverage = false\n[agents]\ncount = 2\n",
+        "[mission]\nmax_time_s = 3000.0\nend_on_coverage = false\n[agents]\ncount = 2\n[links]\nbuffer_records = 20\n",
     );
     let keys = plant_keys(&dir, 2);
     let mut p = up(
@@ -485,12 +487,13 @@ fn a_deputy_with_an_unreachable_radio_keeps_and_counts_what_it_could_not_send() 
             .and_then(|v| v.parse::<u64>().ok())
             .unwrap_or_else(|| panic!("no {name} in the exit log:\n{out}"))
     };
-    // 3000 s at one telemetry record per 10 s, after joining: every one
-    // kept on board (never discarded), none acknowledged, and said so.
+    // 3000 s at one telemetry record per 10 s, after joining: kept on
+    // board, the newest 20 (links.buffer_records), the older ones dropped;
+    // none acknowledged, and all of it said.
     let (numbered, unacked) = (field("records"), field("records_unacknowledged"));
     assert!(numbered >= 100, "{numbered} records\n{out}");
-    assert_eq!(unacked, numbered, "{out}");
-    assert_eq!(field("records_dropped"), 0, "{out}");
+    assert_eq!(unacked, 20, "{out}");
+    assert_eq!(field("records_dropped"), numbered - 20, "{out}");
     assert!(out.contains("keeping records on board"), "{out}");
     assert!(out.contains("never acknowledged by the ground"), "{out}");
 }

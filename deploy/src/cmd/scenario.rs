@@ -1,4 +1,5 @@
-//! `halo scenario`: print the commented default scenario, or check a file.
+//! `halo scenario`: print the commented default scenario, check a file,
+//! or print what happens on a loss (`loss`).
 
 use clap::{Args, Subcommand};
 use halo_world::scenario::{Scenario, DEFAULT_SCENARIO_TOML};
@@ -22,6 +23,20 @@ pub enum ScenarioCommand {
         #[arg(long = "set", value_name = "SECTION.KEY=VALUE")]
         set: Vec<String>,
     },
+    /// What happens when a link, a process or the plant is lost: detected
+    /// by what, after how long, and what is done, with this scenario's
+    /// numbers (default: the built-in scenario).
+    Loss {
+        file: Option<PathBuf>,
+        #[arg(long = "set", value_name = "SECTION.KEY=VALUE")]
+        set: Vec<String>,
+        /// The zenoh lease the mission runs with (`--lease-ms`).
+        #[arg(long, default_value_t = 10_000)]
+        lease_ms: u64,
+        /// One JSON array of rows instead of the Markdown table.
+        #[arg(long)]
+        json: bool,
+    },
 }
 
 pub fn run(args: ScenarioArgs) -> anyhow::Result<ExitCode> {
@@ -34,6 +49,20 @@ pub fn run(args: ScenarioArgs) -> anyhow::Result<ExitCode> {
             halo_flight::safety::build_rta(&sc)?;
             print!("{}", sc.to_toml());
             eprintln!("{}: ok", file.display());
+        }
+        ScenarioCommand::Loss {
+            file,
+            set,
+            lease_ms,
+            json,
+        } => {
+            let sc = Scenario::load_with(file.as_deref(), &set)?;
+            let rows = halo_agent::behaviour::table(&sc, lease_ms);
+            if json {
+                println!("{}", serde_json::to_string_pretty(&rows)?);
+            } else {
+                print!("{}", halo_agent::behaviour::markdown(&rows));
+            }
         }
     }
     Ok(ExitCode::SUCCESS)
