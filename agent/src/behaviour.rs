@@ -102,6 +102,12 @@ pub fn table(sc: &Scenario, lease_ms: u64) -> Vec<Row> {
             ),
             "the server refuses the empty run (non-zero exit, naming the mission and endpoint); the deputy stops, exit status 3, asking whether --mission is right",
         ),
+        row(
+            "agreement on the scenario",
+            "the dynamics server's join check: the deputy sends its resolved scenario (sim/join)",
+            "at join, before its first tick".to_string(),
+            "a deputy flying another scenario is refused, every differing field named (`mission.seed: deputy 2, server 1`); it exits non-zero; summary.json → plant_bus.refused_joins",
+        ),
     ]
 }
 

@@ -49,6 +49,57 @@ pub enum AgentError {
     Setup(#[from] halo_flight::software::SetupError),
     #[error("cannot write {path}: {reason}")]
     Report { path: String, reason: String },
+    #[error("the dynamics server refused deputy {id}: it flies another scenario than the server's; {} field(s) differ:\n  {}\n(give every process the same --scenario file and --set overrides; `halo up` writes the run's to scenario.toml)", differences.len(), differences.join("\n  "))]
+    ScenarioMismatch {
+        id: DeputyId,
+        differences: Vec<String>,
+    },
+}
+
+/// How long a joining deputy waits for the server's scenario check before
+/// joining without it (with a warning).
+const JOIN_CHECK_PATIENCE: Duration = Duration::from_secs(5);
+
+/// Ask the dynamics server whether this deputy's scenario is the world's:
+/// refused, the deputy stops with every differing field named.
+async fn check_scenario(
+    id: DeputyId,
+    plant: &zenoh::Session,
+    keys: &Keys,
+    sc: &Scenario,
+) -> Result<(), AgentError> {
+    let check = halo_proto::sim::JoinCheck {
+        deputy: id,
+        scenario_toml: sc.to_toml(),
+    };
+    let payload = encode(&check)?;
+    let deadline = tokio::time::Instant::now() + JOIN_CHECK_PATIENCE;
+    while tokio::time::Instant::now() < deadline {
+        let replies = plant
+            .get(keys.sim_join())
+            .payload(payload.clone())
+            .timeout(Duration::from_millis(1000))
+            .await
+            .map_err(|e| LinkError::zenoh("join check", e))?;
+        while let Ok(reply) = replies.recv_async().await {
+            let Ok(sample) = reply.result() else { continue };
+            match decode::<halo_proto::sim::JoinVerdict>(&sample.payload().to_bytes()) {
+                Ok(v) if v.accepted => return Ok(()),
+                Ok(v) => {
+                    return Err(AgentError::ScenarioMismatch {
+                        id,
+                        differences: v.differences,
+                    })
+                }
+                Err(e) => {
+                    tracing::warn!(deputy = %id, error = %e, "malformed join verdict; ignored")
+                }
+            }
+        }
+        tokio::time::sleep(Duration::from_millis(100)).await;
+    }
+    tracing::warn!(deputy = %id, "the dynamics server did not answer the scenario check; joining unchecked");
+    Ok(())
 }
 
 /// How the run ended, for the process exit log.
@@ -197,6 +248,8 @@ pub async fn run(
         .express(true)
         .await
         .map_err(|e| LinkError::zenoh("declare actuator publisher", e))?;
+    // The dynamics server checks that this deputy flies its scenario.
+    check_scenario(id, &plant, &keys, &sc).await?;
     // Crosslinks before joining (see `links::open`: the neighbours hear
     // this deputy, and it them, before tick 0).
     let cross = match &opts.crosslink.crosslink {

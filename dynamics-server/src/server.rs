@@ -29,7 +29,7 @@
 use halo_link::{self as link, LinkError, MalformedCounter, NetArgs, Role};
 use halo_proto::actuator::{ActuatorCommand, PlantSecret};
 use halo_proto::keys::Topic;
-use halo_proto::sim::{DeputyProgress, EndReason, SimEnd, SimStatus};
+use halo_proto::sim::{DeputyProgress, EndReason, JoinCheck, JoinVerdict, SimEnd, SimStatus};
 use halo_proto::{decode, encode, DeputyId, Keys};
 use halo_world::lockstep::{Departure, Lockstep};
 use halo_world::scenario::{ClockMode, Scenario};
@@ -111,6 +111,66 @@ pub struct PlantBusReport {
     /// the deputy they claimed to command.
     pub refused_commands: u64,
     pub refused_by_deputy: BTreeMap<String, u64>,
+    /// Deputies refused at join because they fly another scenario (each
+    /// with the fields that differ).
+    #[serde(default)]
+    pub refused_joins: Vec<RefusedJoin>,
+}
+
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct RefusedJoin {
+    pub deputy: u32,
+    pub differences: Vec<String>,
+}
+
+/// Answer every deputy's join check (`sim/join`) until the queryable
+/// closes: its scenario against the world's; refusals logged and kept.
+async fn serve_join_checks(
+    queryable: zenoh::query::Queryable<zenoh::handlers::FifoChannelHandler<zenoh::query::Query>>,
+    keys: Keys,
+    sc: Scenario,
+    refused: std::sync::Arc<std::sync::Mutex<Vec<RefusedJoin>>>,
+) {
+    while let Ok(q) = queryable.recv_async().await {
+        let check = match q.payload().map(|p| decode::<JoinCheck>(&p.to_bytes())) {
+            Some(Ok(c)) => c,
+            Some(Err(e)) => {
+                tracing::warn!(error = %e, "malformed join check; refused");
+                let _ = q.reply_err(format!("malformed join check: {e}")).await;
+                continue;
+            }
+            None => {
+                let _ = q.reply_err("join check without a payload").await;
+                continue;
+            }
+        };
+        let differences = match Scenario::from_toml(&check.scenario_toml, "the deputy's scenario") {
+            Ok(theirs) => theirs.differences(&sc),
+            Err(e) => vec![format!("the deputy's scenario does not parse here: {e}")],
+        };
+        let accepted = differences.is_empty();
+        if !accepted {
+            tracing::warn!(deputy = %check.deputy, differences = ?differences, "deputy refused: it flies another scenario than this server's");
+            if let Ok(mut r) = refused.lock() {
+                r.push(RefusedJoin {
+                    deputy: check.deputy.0,
+                    differences: differences.clone(),
+                });
+            }
+        }
+        let verdict = JoinVerdict {
+            accepted,
+            differences,
+        };
+        match encode(&verdict) {
+            Ok(b) => {
+                if let Err(e) = q.reply(keys.sim_join(), b).await {
+                    tracing::warn!(error = %e, "cannot answer a join check");
+                }
+            }
+            Err(e) => tracing::warn!("{e}"),
+        }
+    }
 }
 
 /// What the dynamics server knows at the end of a mission.
@@ -244,6 +304,17 @@ pub async fn run(
         .history(true)
         .await
         .map_err(|e| LinkError::zenoh("declare liveliness subscriber", e))?;
+    let join_queryable = session
+        .declare_queryable(keys.sim_join())
+        .await
+        .map_err(|e| LinkError::zenoh("declare join queryable", e))?;
+    let refused_joins = std::sync::Arc::new(std::sync::Mutex::new(Vec::new()));
+    let join_checks = tokio::spawn(serve_join_checks(
+        join_queryable,
+        keys.clone(),
+        sc.clone(),
+        refused_joins.clone(),
+    ));
     let mut bus = Bus {
         status: Bus::publisher(&session, keys.sim_status()).await?,
         end: Bus::publisher(&session, keys.sim_end()).await?,
@@ -489,8 +560,12 @@ pub async fn run(
             stale_commands: stale,
             malformed_messages: malformed.count(),
         },
-        plant_bus,
+        plant_bus: PlantBusReport {
+            refused_joins: refused_joins.lock().map(|r| r.clone()).unwrap_or_default(),
+            ..plant_bus
+        },
     };
+    join_checks.abort();
     if let Some(dir) = out {
         let path = dir.join("world.json");
         let text = serde_json::to_string_pretty(&report).map_err(|e| ServerError::Report {

@@ -6,6 +6,7 @@
 //! halo/<mission>/plant/<id>/alive       deputy liveliness      (plant bus)
 //! halo/<mission>/sim/status             dynamics → observers   (plant bus)
 //! halo/<mission>/sim/end                dynamics → everyone    (plant bus)
+//! halo/<mission>/sim/join               deputy → dynamics scenario check (plant bus, query)
 //! halo/<mission>/deputy/<id>/downlink   deputy → ground telemetry and RTA records (radio)
 //! halo/<mission>/deputy/<id>/command    ground → deputy        (radio)
 //! halo/<mission>/deputy/<id>/alive      deputy liveliness      (radio)
@@ -61,6 +62,7 @@ pub enum Topic {
     PlantAlive(DeputyId),
     SimStatus,
     SimEnd,
+    SimJoin,
     Downlink(DeputyId),
     Command(DeputyId),
     RadioAlive(DeputyId),
@@ -122,6 +124,10 @@ impl Keys {
     }
     pub fn sim_end(&self) -> String {
         format!("{}/sim/end", self.prefix)
+    }
+    /// The dynamics server's join check (queryable).
+    pub fn sim_join(&self) -> String {
+        format!("{}/sim/join", self.prefix)
     }
     /// A deputy's numbered records (telemetry, RTA events) to the ground.
     pub fn downlink(&self, id: DeputyId) -> String {
@@ -212,6 +218,7 @@ impl Keys {
             ["plant", d, "alive"] => Ok(Topic::PlantAlive(id(d)?)),
             ["sim", "status"] => Ok(Topic::SimStatus),
             ["sim", "end"] => Ok(Topic::SimEnd),
+            ["sim", "join"] => Ok(Topic::SimJoin),
             ["deputy", d, "downlink"] => Ok(Topic::Downlink(id(d)?)),
             ["deputy", d, "command"] => Ok(Topic::Command(id(d)?)),
             ["deputy", d, "alive"] => Ok(Topic::RadioAlive(id(d)?)),
@@ -241,6 +248,7 @@ mod tests {
         assert_eq!(k.parse(&k.plant_alive(d)), Ok(Topic::PlantAlive(d)));
         assert_eq!(k.parse(&k.sim_status()), Ok(Topic::SimStatus));
         assert_eq!(k.parse(&k.sim_end()), Ok(Topic::SimEnd));
+        assert_eq!(k.parse(&k.sim_join()), Ok(Topic::SimJoin));
         assert_eq!(k.parse(&k.downlink(d)), Ok(Topic::Downlink(d)));
         assert_eq!(k.parse(&k.command(d)), Ok(Topic::Command(d)));
         assert_eq!(k.parse(&k.radio_alive(d)), Ok(Topic::RadioAlive(d)));

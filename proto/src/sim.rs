@@ -72,3 +72,31 @@ impl Message for SimEnd {
     const KIND: u8 = 7;
     const NAME: &'static str = "SimEnd";
 }
+
+/// Deputy → dynamics server, at join (a query on `sim/join`): "this is the
+/// scenario I fly". The server answers with a [`JoinVerdict`].
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct JoinCheck {
+    pub deputy: DeputyId,
+    /// The deputy's fully resolved scenario, as TOML.
+    pub scenario_toml: String,
+}
+
+impl Message for JoinCheck {
+    const KIND: u8 = 13;
+    const NAME: &'static str = "JoinCheck";
+}
+
+/// The server's answer: a deputy flying another scenario than the world's
+/// is refused, with every differing field.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct JoinVerdict {
+    pub accepted: bool,
+    /// `section.key: deputy <value>, server <value>`, one per field.
+    pub differences: Vec<String>,
+}
+
+impl Message for JoinVerdict {
+    const KIND: u8 = 14;
+    const NAME: &'static str = "JoinVerdict";
+}

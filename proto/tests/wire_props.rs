@@ -12,7 +12,9 @@ use halo_proto::fleet::{FleetMessage, Intent, RtaAdvert};
 use halo_proto::health::{Heartbeat, LinkState, LinkView, Node};
 use halo_proto::operator::OperatorRequest;
 use halo_proto::sensors::{NeighborState, Sensors};
-use halo_proto::sim::{DeputyLink, DeputyProgress, EndReason, SimEnd, SimStatus};
+use halo_proto::sim::{
+    DeputyLink, DeputyProgress, EndReason, JoinCheck, JoinVerdict, SimEnd, SimStatus,
+};
 use halo_proto::telemetry::{BindingConstraint, RtaEvent, Telemetry};
 use halo_proto::{decode, encode, ControllerKind, DecodeError, DeputyId, Message};
 use proptest::prelude::*;
@@ -238,6 +240,8 @@ fn decode_all(bytes: &[u8]) {
     let _ = decode::<CommandOutcome>(bytes);
     let _ = decode::<Heartbeat>(bytes);
     let _ = decode::<Downlink>(bytes);
+    let _ = decode::<JoinCheck>(bytes);
+    let _ = decode::<JoinVerdict>(bytes);
 }
 
 proptest! {
@@ -254,6 +258,10 @@ proptest! {
     #[test] fn outcome_roundtrip(m in outcome()) { roundtrip(&m) }
     #[test] fn heartbeat_roundtrip(m in heartbeat()) { roundtrip(&m) }
     #[test] fn downlink_roundtrip(m in downlink()) { roundtrip(&m) }
+    #[test] fn join_roundtrip(deputy in id(), toml in "[ -~\n]{0,200}", accepted in any::<bool>(), d in names()) {
+        roundtrip(&JoinCheck { deputy, scenario_toml: toml });
+        roundtrip(&JoinVerdict { accepted, differences: d });
+    }
 
     #[test]
     fn random_bytes_never_panic(bytes in prop::collection::vec(any::<u8>(), 0..512)) {
@@ -261,7 +269,7 @@ proptest! {
     }
 
     #[test]
-    fn random_bodies_behind_a_valid_header_never_panic(kind in 0u8..14, body in prop::collection::vec(any::<u8>(), 0..512)) {
+    fn random_bodies_behind_a_valid_header_never_panic(kind in 0u8..16, body in prop::collection::vec(any::<u8>(), 0..512)) {
         let mut bytes = vec![b'H', b'L'];
         bytes.extend_from_slice(&halo_proto::PROTOCOL_VERSION.to_le_bytes());
         bytes.push(kind);

@@ -469,7 +469,16 @@ fn a_deputy_with_an_unreachable_radio_keeps_and_counts_what_it_could_not_send() 
     let listener = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
     let dead = format!("tcp/127.0.0.1:{}", listener.local_addr().unwrap().port());
     drop(listener);
-    let mut lone = hand_started_agent(&dir, &procs, 2, &keys, Some(&dead), None);
+    let mut lone = hand_started_agent(
+        &dir,
+        &procs,
+        2,
+        &keys,
+        HandStart {
+            radio: Some(&dead),
+            ..Default::default()
+        },
+    );
     assert!(p.wait(LONG).success(), "{}", p.output());
     assert!(
         lone.wait(Duration::from_secs(30)).success(),
@@ -496,4 +505,69 @@ fn a_deputy_with_an_unreachable_radio_keeps_and_counts_what_it_could_not_send() 
     assert_eq!(field("records_dropped"), numbered - 20, "{out}");
     assert!(out.contains("keeping records on board"), "{out}");
     assert!(out.contains("never acknowledged by the ground"), "{out}");
+}
+
+#[test]
+fn a_deputy_flying_another_scenario_is_refused_with_the_fields_that_differ() {
+    // Deputy 2 is started by hand with the run's scenario but another seed
+    // and another position noise: the dynamics server refuses it at join,
+    // naming both fields; it exits non-zero; the mission flies on with
+    // deputy 1 and records the refusal.
+    let dir = test_dir("mismatch");
+    let sc = scenario(
+        &dir,
+        "[mission]\nmax_time_s = 3000.0\nend_on_coverage = false\n[agents]\ncount = 2\n",
+    );
+    let keys = plant_keys(&dir, 2);
+    let mut p = up(
+        "mismatch",
+        &dir,
+        &[
+            "--scenario",
+            sc.to_str().unwrap(),
+            "--agents",
+            "1",
+            "--plant-keys",
+            keys.to_str().unwrap(),
+            "--clock",
+            "realtime:500",
+        ],
+    );
+    let procs = wait_json(&dir.join("run/processes.json"), Duration::from_secs(60));
+    let run_sc = std::fs::read_to_string(dir.join("run/scenario.toml")).unwrap();
+    let mut other = halo_world::scenario::Scenario::from_toml(&run_sc, "run").unwrap();
+    other.mission.seed += 1;
+    other.sensors.position_sigma_m = 0.25;
+    let other_path = dir.join("other.toml");
+    std::fs::write(&other_path, other.to_toml()).unwrap();
+    let mut two = hand_started_agent(
+        &dir,
+        &procs,
+        2,
+        &keys,
+        HandStart {
+            scenario: Some(&other_path),
+            ..Default::default()
+        },
+    );
+    let st = two.wait(Duration::from_secs(30));
+    let out = two.output();
+    assert!(!st.success(), "{out}");
+    assert!(
+        out.contains("the dynamics server refused deputy 2"),
+        "{out}"
+    );
+    assert!(out.contains("2 field(s) differ"), "{out}");
+    assert!(out.contains("mission.seed: deputy "), "{out}");
+    assert!(
+        out.contains("sensors.position_sigma_m: deputy 0.25"),
+        "{out}"
+    );
+    assert!(p.wait(LONG).success(), "{}", p.output());
+    let s = read_json(&dir.join("run/summary.json"));
+    let refused = &s["plant_bus"]["refused_joins"];
+    assert_eq!(refused[0]["deputy"], 2, "{refused}");
+    assert_eq!(refused[0]["differences"].as_array().unwrap().len(), 2);
+    // Deputy 2 never flew.
+    assert!(s["agents"].as_array().unwrap().iter().all(|a| a["id"] != 2));
 }

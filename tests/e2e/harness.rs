@@ -264,19 +264,27 @@ pub fn plant_keys(dir: &Path, n: u32) -> PathBuf {
     keys
 }
 
+/// How a hand-started deputy differs from the run's own (None: as the run).
+#[derive(Default)]
+pub struct HandStart<'a> {
+    /// Its radio endpoint.
+    pub radio: Option<&'a str>,
+    /// Its crosslinks' `--peer`s (default: every deputy in processes.json).
+    pub peers: Option<&'a [String]>,
+    /// Its scenario file (default: the run's scenario.toml).
+    pub scenario: Option<&'a Path>,
+}
+
 /// Start deputy `id` by hand into the running mission of `procs` (its
 /// processes.json), on the run's scenario and plant bus, with its plant
-/// key from `keys`, on `radio` (None: the run's radio), with crosslinks to
-/// `peers` (None: every deputy in processes.json). Its `agent-<id>.json` is
+/// key from `keys`, changed as `how` says. Its `agent-<id>.json` is
 /// written to `dir`.
-pub fn hand_started_agent(
-    dir: &Path,
-    procs: &Value,
-    id: u32,
-    keys: &Path,
-    radio: Option<&str>,
-    peers: Option<&[String]>,
-) -> Proc {
+pub fn hand_started_agent(dir: &Path, procs: &Value, id: u32, keys: &Path, how: HandStart) -> Proc {
+    let HandStart {
+        radio,
+        peers,
+        scenario,
+    } = how;
     let field = |k: &str| {
         procs[k]
             .as_str()
@@ -287,7 +295,7 @@ pub fn hand_started_agent(
     let radio = radio.map_or_else(|| field("radio"), str::to_string);
     let id_s = id.to_string();
     let key = keys.join(format!("plant-key-{id}"));
-    let scenario = dir.join("run/scenario.toml");
+    let scenario = scenario.map_or_else(|| dir.join("run/scenario.toml"), Path::to_path_buf);
     // Its own crosslink, connected to every deputy the launcher started.
     let listener = std::net::TcpListener::bind("127.0.0.1:0").expect("a free port");
     let crosslink = format!(

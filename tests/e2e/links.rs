@@ -124,7 +124,16 @@ fn a_cut_crosslink_leaves_both_ground_links_alone() {
     let relay = rt
         .block_on(FaultProxy::start("127.0.0.1:0".parse().unwrap(), deputy1))
         .unwrap();
-    let mut two = hand_started_agent(&dir, &procs, 2, &keys, None, Some(&[relay.endpoint()]));
+    let mut two = hand_started_agent(
+        &dir,
+        &procs,
+        2,
+        &keys,
+        HandStart {
+            peers: Some(&[relay.endpoint()]),
+            ..Default::default()
+        },
+    );
     wait_for_log(
         &dir.join("agent2.out"),
         "crosslinks up",
@@ -296,7 +305,16 @@ fn telemetry_sent_while_the_ground_link_is_down_reaches_the_ground_in_full() {
     let relay = rt
         .block_on(FaultProxy::start("127.0.0.1:0".parse().unwrap(), ground))
         .unwrap();
-    let mut two = hand_started_agent(&dir, &procs, 2, &keys, Some(&relay.endpoint()), None);
+    let mut two = hand_started_agent(
+        &dir,
+        &procs,
+        2,
+        &keys,
+        HandStart {
+            radio: Some(&relay.endpoint()),
+            ..Default::default()
+        },
+    );
     wait_for_log(
         &dir.join("agent2.out"),
         "link nominal deputy=2 link=ground",

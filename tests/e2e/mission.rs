@@ -225,7 +225,7 @@ fn late_joining_deputy_is_picked_up() {
         Duration::from_secs(60),
     );
     std::thread::sleep(Duration::from_millis(300));
-    let mut late = hand_started_agent(&dir, &procs, 3, &keys, None, None);
+    let mut late = hand_started_agent(&dir, &procs, 3, &keys, HandStart::default());
     assert!(p.wait(LONG).success(), "{}", p.output());
     assert!(
         late.wait(Duration::from_secs(30)).success(),

@@ -527,6 +527,42 @@ impl Scenario {
     }
 
     /// The scenario as TOML (what `halo up` hands to its children).
+    /// Every field where `self` (a deputy's) and `server` differ, as
+    /// `section.key: deputy <value>, server <value>` (empty: the same).
+    pub fn differences(&self, server: &Scenario) -> Vec<String> {
+        fn walk(path: &str, a: &toml::Value, b: &toml::Value, out: &mut Vec<String>) {
+            match (a, b) {
+                (toml::Value::Table(x), toml::Value::Table(y)) => {
+                    let keys: std::collections::BTreeSet<&String> =
+                        x.keys().chain(y.keys()).collect();
+                    for k in keys {
+                        let p = if path.is_empty() {
+                            k.clone()
+                        } else {
+                            format!("{path}.{k}")
+                        };
+                        match (x.get(k), y.get(k)) {
+                            (Some(u), Some(v)) => walk(&p, u, v, out),
+                            (u, v) => out.push(format!(
+                                "{p}: deputy {}, server {}",
+                                u.map_or("(unset)".to_string(), |u| u.to_string()),
+                                v.map_or("(unset)".to_string(), |v| v.to_string())
+                            )),
+                        }
+                    }
+                }
+                (u, v) if u != v => out.push(format!("{path}: deputy {u}, server {v}")),
+                _ => {}
+            }
+        }
+        let (Ok(a), Ok(b)) = (toml::Value::try_from(self), toml::Value::try_from(server)) else {
+            return vec!["(the scenarios cannot be compared)".to_string()];
+        };
+        let mut out = Vec::new();
+        walk("", &a, &b, &mut out);
+        out
+    }
+
     pub fn to_toml(&self) -> String {
         // Every field is a plain value; serialisation cannot fail.
         toml::to_string(self).unwrap_or_default()

@@ -110,3 +110,23 @@ fn out_of_range_values_name_the_field() {
         .to_string();
     assert!(e.contains("wobbly") || e.contains("tumble"), "{e}");
 }
+
+#[test]
+fn differences_name_every_field_that_differs() {
+    let a = Scenario::default();
+    assert!(a.differences(&a.clone()).is_empty());
+    let mut b = a.clone();
+    b.mission.seed = 99;
+    b.sensors.position_sigma_m = 0.5;
+    let d = a.differences(&b);
+    assert_eq!(d.len(), 2, "{d:?}");
+    assert!(
+        d.iter()
+            .any(|x| x.starts_with("mission.seed: deputy ") && x.ends_with("server 99")),
+        "{d:?}"
+    );
+    assert!(
+        d.iter().any(|x| x.starts_with("sensors.position_sigma_m:")),
+        "{d:?}"
+    );
+}
