@@ -37,6 +37,8 @@ pub enum Command {
     Agent(cmd::agent::AgentArgs),
     /// Ground station: serve, or command a running one.
     Ground(cmd::ground::GroundArgs),
+    /// Inject a fault (a link cut, stalled or slowed; a process killed, paused or restarted) into a running `halo up` mission.
+    Fault(cmd::fault::FaultArgs),
     /// Benchmarks; each prints one JSON object on stdout with --json.
     Bench(cmd::bench::BenchArgs),
     /// Print or check scenario files.

@@ -405,3 +405,149 @@ fn telemetry_sent_while_the_ground_link_is_down_reaches_the_ground_in_full() {
     assert!(exit.contains("records_unacknowledged=0"), "{exit}");
     assert!(exit.contains("records_dropped=0"), "{exit}");
 }
+
+#[test]
+fn a_fault_plan_is_injected_on_the_real_links_and_processes_and_recorded() {
+    // The scenario's [[faults]]: a crosslink black-holed, a ground link
+    // reset, a deputy paused, another restarted. Each is applied on mission
+    // time, lifted after its duration, and recorded; every end sees what
+    // it should; nothing unsafe happens; the planned restart is no failure.
+    let dir = test_dir("fault-plan");
+    let sc = scenario(
+        &dir,
+        "[mission]\nmax_time_s = 3000.0\nend_on_coverage = false\nstatus_period_s = 10.0\n\
+         [clock]\nmode = \"realtime\"\nfactor = 200.0\n\
+         [agents]\nground_lost_park_s = 1e9\n\
+         [[faults]]\ntarget = \"crosslink:1-2\"\nkind = \"black-hole\"\nat_s = 300.0\nfor_s = 600.0\n\
+         [[faults]]\ntarget = \"ground:3\"\nkind = \"reset\"\nat_s = 600.0\nfor_s = 600.0\n\
+         [[faults]]\ntarget = \"deputy:2\"\nkind = \"stop\"\nat_s = 1400.0\nfor_s = 600.0\n\
+         [[faults]]\ntarget = \"deputy:3\"\nkind = \"restart\"\nat_s = 2200.0\nfor_s = 100.0\n",
+    );
+    let mut p = up("fault-plan", &dir, &["--scenario", sc.to_str().unwrap()]);
+    assert!(p.wait(LONG).success(), "{}", p.output());
+    let s = read_json(&dir.join("run/summary.json"));
+    assert_eq!(s["hard_violations"], 0);
+    assert_eq!(s["ok"], true);
+    let faults = s["faults"].as_array().unwrap();
+    assert_eq!(faults.len(), 4, "{faults:?}");
+    for f in faults {
+        assert!(f["note"].is_null(), "{f}");
+        let (at, from, to) = (
+            f["planned_at_s"].as_f64().unwrap(),
+            f["started_t_s"].as_f64().unwrap(),
+            f["ended_t_s"].as_f64().expect("lifted"),
+        );
+        // Applied at the first progress report at or after it (10 s).
+        assert!(from >= at && from <= at + 10.0, "{f}");
+        assert!(to > from, "{f}");
+    }
+    // The black-holed crosslink went lost at both ends, by silence.
+    for (id, peer) in [(1, 2), (2, 1)] {
+        let l = link_record(&s["links"], id, Some(peer));
+        assert!(
+            l["transitions"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .any(|t| t["to"] == "lost" && t["cause"]["kind"] == "silent"),
+            "{l}"
+        );
+    }
+    // The reset ground link was lost at once (closed), at the station too.
+    let g3 = s["links"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|l| l["seen_by"] == "ground" && l["peer"] == serde_json::json!({ "deputy": 3 }))
+        .unwrap();
+    assert!(
+        g3["transitions"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .any(|t| t["to"] == "lost" && t["cause"]["kind"] == "disconnected"),
+        "{g3}"
+    );
+    // The paused deputy was zeroed by the server meanwhile, and went on.
+    assert!(agent(&s, 2)["zeroed_ticks"].as_u64().unwrap() > 0);
+    // The restarted deputy rejoined and finished the mission.
+    let rec = agent_process(&s, 3);
+    assert_eq!(rec["planned_exit"], true, "{rec}");
+    assert_eq!(rec["outcome"]["kind"], "exited", "{rec}");
+    assert_eq!(agent(&s, 3)["status"], "live");
+}
+
+#[test]
+fn halo_fault_cuts_a_link_of_a_running_mission_and_refuses_what_is_not_there() {
+    let dir = test_dir("halo-fault");
+    let sc = scenario(
+        &dir,
+        "[mission]\nmax_time_s = 2400.0\nend_on_coverage = false\nstatus_period_s = 10.0\n[agents]\ncount = 2\n\
+         [clock]\nmode = \"realtime\"\nfactor = 200.0\n",
+    );
+    let mut p = up(
+        "halo-fault",
+        &dir,
+        &["--scenario", sc.to_str().unwrap(), "--faults"],
+    );
+    wait_json(&dir.join("run/processes.json"), Duration::from_secs(60));
+    wait_for_log(
+        &dir.join("run/logs/agent-2.log"),
+        "link nominal deputy=2 link=deputy 1",
+        Duration::from_secs(30),
+    );
+    let run_dir = dir.join("run");
+    let run = run_dir.to_str().unwrap();
+    let (ok, out) = crate::harness::run(
+        &dir,
+        "fault-ok",
+        &[
+            "fault",
+            "--run",
+            run,
+            "crosslink:1-2",
+            "black-hole",
+            "--for",
+            "800",
+            "--json",
+        ],
+    );
+    assert!(ok, "{out}");
+    assert_eq!(last_json(&out)["ok"], true, "{out}");
+    let (ok, out) = crate::harness::run(
+        &dir,
+        "fault-none",
+        &["fault", "--run", run, "crosslink:1-3", "reset"],
+    );
+    assert!(!ok, "{out}");
+    assert!(
+        out.contains("no such link in this mission: crosslink:1-3"),
+        "{out}"
+    );
+    refused(
+        &dir,
+        "fault-bad",
+        &["fault", "--run", run, "deputy:1", "black-hole"],
+        "needs a link target",
+    );
+    assert!(p.wait(LONG).success(), "{}", p.output());
+    let s = read_json(&dir.join("run/summary.json"));
+    let faults = s["faults"].as_array().unwrap();
+    let cut = faults
+        .iter()
+        .find(|f| f["target"] == "crosslink:1-2")
+        .expect("recorded");
+    assert_eq!(cut["source"], "operator");
+    assert!(cut["ended_t_s"].as_f64().unwrap() >= cut["started_t_s"].as_f64().unwrap() + 800.0);
+    let l = link_record(&s["links"], 1, Some(2));
+    assert!(
+        l["transitions"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .any(|t| t["to"] == "lost"),
+        "{l}"
+    );
+    // The control socket is gone with the mission.
+    assert!(!run_dir.join("control.sock").exists());
+}

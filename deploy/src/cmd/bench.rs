@@ -204,6 +204,7 @@ pub fn run(args: BenchArgs) -> anyhow::Result<ExitCode> {
                     lease_ms: 10_000,
                     progress: false,
                     plant_secret: None,
+                    relays: false,
                 };
                 let s = super::runtime()?.block_on(launch_mission(&launch))?;
                 anyhow::ensure!(

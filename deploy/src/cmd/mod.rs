@@ -4,6 +4,7 @@ pub mod agent;
 pub mod bench;
 pub mod dynamics;
 pub mod eval;
+pub mod fault;
 pub mod ground;
 pub mod keys;
 pub mod montecarlo;

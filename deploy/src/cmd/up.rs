@@ -36,6 +36,9 @@ pub struct UpArgs {
     /// Use the plant-bus secret in DIR/plant-secret (from `halo keys`) instead of a fresh one, so a deputy started by hand (`halo agent --plant-key-file DIR/plant-key-<id>`) can join the run.
     #[arg(long, value_name = "DIR")]
     pub plant_keys: Option<PathBuf>,
+    /// Route every radio link through a fault-injecting relay so `halo fault` can cut, stall or slow it (a fault plan with a link fault does this by itself).
+    #[arg(long)]
+    pub faults: bool,
 }
 
 pub fn run(args: UpArgs) -> anyhow::Result<ExitCode> {
@@ -49,6 +52,10 @@ pub fn run(args: UpArgs) -> anyhow::Result<ExitCode> {
     halo_flight::software::load_nets(scenario.agents.controller, &scenario)
         .map_err(|e| anyhow::anyhow!("{e} (or fly `--controller baseline`)"))?;
     halo_flight::safety::build_rta(&scenario)?;
+    for (i, f) in scenario.faults.iter().enumerate() {
+        f.check_fleet(scenario.agents.count)
+            .map_err(|e| anyhow::anyhow!("faults[{i}]: {e}"))?;
+    }
     let launch = Launch {
         scenario,
         out: args.out.clone().unwrap_or_else(default_out),
@@ -58,6 +65,7 @@ pub fn run(args: UpArgs) -> anyhow::Result<ExitCode> {
             .unwrap_or_else(|| format!("up-{}", std::process::id())),
         lease_ms: args.lease_ms,
         progress: true,
+        relays: args.faults,
         plant_secret: match &args.plant_keys {
             Some(d) => super::keys::load_secret(Some(&d.join("plant-secret")))?,
             None => None,

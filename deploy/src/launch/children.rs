@@ -36,6 +36,11 @@ pub struct Child {
     pub pid: u32,
     proc: tokio::process::Child,
     pub outcome: Outcome,
+    /// How it was started, to start it again (a restart fault).
+    args: Vec<String>,
+    env: Vec<(&'static str, String)>,
+    /// Its death was planned (a kill or restart fault): not a failure.
+    pub planned_exit: bool,
 }
 
 fn outcome_of(status: std::process::ExitStatus) -> Outcome {
@@ -52,12 +57,56 @@ impl Child {
         role: &'static str,
         id: Option<u32>,
         args: &[String],
-        env: &[(&str, String)],
+        env: &[(&'static str, String)],
         log: &Path,
     ) -> anyhow::Result<Self> {
-        let exe = std::env::current_exe().context("cannot find the halo executable")?;
         let file = std::fs::File::create(log)
             .with_context(|| format!("cannot create {}", log.display()))?;
+        let proc = Self::start(role, args, env, file)?;
+        let pid = proc.id().unwrap_or(0);
+        Ok(Self {
+            role,
+            id,
+            log: log.to_path_buf(),
+            pid,
+            proc,
+            outcome: Outcome::Running,
+            args: args.to_vec(),
+            env: env.to_vec(),
+            planned_exit: false,
+        })
+    }
+
+    /// Start it again with the same arguments (after a planned kill); its
+    /// log goes on in the same file.
+    pub fn respawn(&mut self) -> anyhow::Result<()> {
+        let file = std::fs::OpenOptions::new()
+            .append(true)
+            .open(&self.log)
+            .with_context(|| format!("cannot open {}", self.log.display()))?;
+        self.proc = Self::start(self.role, &self.args, &self.env, file)?;
+        self.pid = self.proc.id().unwrap_or(0);
+        self.outcome = Outcome::Running;
+        Ok(())
+    }
+
+    /// Send `signal` to it, if it runs.
+    pub fn signal(&self, signal: i32) {
+        if self.outcome == Outcome::Running && self.pid > 0 {
+            // SAFETY: plain kill(2) on our own child's pid.
+            unsafe {
+                libc::kill(self.pid as i32, signal);
+            }
+        }
+    }
+
+    fn start(
+        role: &'static str,
+        args: &[String],
+        env: &[(&'static str, String)],
+        file: std::fs::File,
+    ) -> anyhow::Result<tokio::process::Child> {
+        let exe = std::env::current_exe().context("cannot find the halo executable")?;
         let err = file.try_clone()?;
         let mut cmd = tokio::process::Command::new(exe);
         cmd.args(args)
@@ -83,18 +132,7 @@ impl Child {
                 Ok(())
             });
         }
-        let proc = cmd
-            .spawn()
-            .with_context(|| format!("cannot start {role}"))?;
-        let pid = proc.id().unwrap_or(0);
-        Ok(Self {
-            role,
-            id,
-            log: log.to_path_buf(),
-            pid,
-            proc,
-            outcome: Outcome::Running,
-        })
+        cmd.spawn().with_context(|| format!("cannot start {role}"))
     }
 
     pub fn name(&self) -> String {

@@ -23,6 +23,7 @@
 //! the processes' exit states.
 
 pub mod children;
+pub mod faults;
 pub mod plant_keys;
 
 use anyhow::Context;
@@ -49,6 +50,9 @@ pub struct Launch {
     pub progress: bool,
     /// Plant-bus mission secret; `None` draws a fresh one for this launch.
     pub plant_secret: Option<halo_proto::actuator::PlantSecret>,
+    /// Put a fault-injecting relay on every radio link (so `halo fault`
+    /// can cut one); implied by a fault plan with a link fault.
+    pub relays: bool,
 }
 
 #[derive(Debug, Serialize)]
@@ -59,6 +63,9 @@ pub struct ProcessRecord {
     pub pid: u32,
     pub outcome: Outcome,
     pub log: String,
+    /// Killed on purpose by a fault (not a failure).
+    #[serde(skip_serializing_if = "std::ops::Not::not")]
+    pub planned_exit: bool,
 }
 
 #[derive(Debug, Serialize)]
@@ -99,6 +106,9 @@ pub struct Summary {
     /// crosslinks, the station's ground links), with its transitions
     /// (nominal / degraded / lost) and their times.
     pub links: Vec<halo_proto::health::LinkRecord>,
+    /// Every fault injected (the scenario's plan, `halo fault`), with when
+    /// it was applied and lifted, mission and Unix time.
+    pub faults: Vec<faults::FaultRecord>,
     pub processes: Vec<ProcessRecord>,
     /// True when every process started by the launcher exited cleanly and
     /// no hard constraint was breached on the true state.
@@ -116,17 +126,75 @@ pub struct AgentRta {
     pub ground_parks: Vec<halo_agent::node::ParkSpan>,
 }
 
-/// `processes.json`, written once every process has started: how to reach
-/// the run (for an extra deputy, or a test that kills one).
+/// `processes.json`, written once every process has started (and again
+/// when a fault restarts one): how to reach the run (for an extra deputy,
+/// `halo fault`, or a test that kills one).
 #[derive(Serialize)]
 struct ProcessesFile<'a> {
-    mission: &'a str,
-    plant: &'a str,
-    radio: &'a str,
+    #[serde(flatten)]
+    head: &'a ProcessesHead,
+    processes: Vec<ProcessRecord>,
+}
+
+#[derive(Serialize)]
+struct ProcessesHead {
+    mission: String,
+    plant: String,
+    radio: String,
     /// Deputy k's crosslink endpoint at index k−1 (a deputy started by hand
     /// connects to these with `--peer`).
-    crosslinks: &'a [String],
-    processes: Vec<ProcessRecord>,
+    crosslinks: Vec<String>,
+}
+
+fn rewrite_processes(
+    out: &std::path::Path,
+    head: &ProcessesHead,
+    d: &Child,
+    g: &Child,
+    a: &[Child],
+) {
+    let file = ProcessesFile {
+        head,
+        processes: records(d, g, a),
+    };
+    let path = out.join("processes.json");
+    match serde_json::to_string_pretty(&file) {
+        // Written whole, then renamed: a reader never sees half a file.
+        Ok(text) => {
+            let tmp = out.join("processes.json.tmp");
+            if std::fs::write(&tmp, text)
+                .and_then(|_| std::fs::rename(&tmp, &path))
+                .is_err()
+            {
+                tracing::warn!(path = %path.display(), "cannot write processes.json");
+            }
+        }
+        Err(e) => tracing::warn!("cannot encode processes.json: {e}"),
+    }
+}
+
+/// One `halo fault` request on the control socket: a JSON fault line in,
+/// one JSON answer line out (`{"ok":true}` or `{"ok":false,"error":…}`).
+async fn control_request(
+    stream: tokio::net::UnixStream,
+    injector: &mut faults::Injector,
+) -> Option<(tokio::net::unix::OwnedWriteHalf, String)> {
+    use tokio::io::AsyncBufReadExt;
+    let (r, w) = stream.into_split();
+    let mut line = String::new();
+    let mut reader = tokio::io::BufReader::new(r);
+    let read = tokio::time::timeout(Duration::from_secs(2), reader.read_line(&mut line)).await;
+    let answer = match read {
+        Ok(Ok(_)) => match serde_json::from_str::<halo_world::scenario::faults::Fault>(&line) {
+            Ok(f) => match injector.inject(f) {
+                Ok(()) => serde_json::json!({ "ok": true }),
+                Err(e) => serde_json::json!({ "ok": false, "error": e }),
+            },
+            Err(e) => serde_json::json!({ "ok": false, "error": format!("not a fault: {e}") }),
+        },
+        _ => serde_json::json!({ "ok": false, "error": "no request within 2 s" }),
+    };
+    Some((w, format!("{answer}\n")))
 }
 
 fn records(dynamics: &Child, ground: &Child, agents: &[Child]) -> Vec<ProcessRecord> {
@@ -139,6 +207,7 @@ fn records(dynamics: &Child, ground: &Child, agents: &[Child]) -> Vec<ProcessRec
             pid: c.pid,
             outcome: c.outcome.clone(),
             log: c.log.display().to_string(),
+            planned_exit: c.planned_exit,
         })
         .collect()
 }
@@ -218,19 +287,38 @@ pub async fn launch_mission(l: &Launch) -> anyhow::Result<Summary> {
     let mut agents = Vec::new();
     // Crosslinks: deputy k listens on its own port and connects to deputies
     // 1…k−1, so every pair has exactly one connection of its own.
-    let crosslinks: Vec<String> = (0..l.scenario.agents.count)
-        .map(|_| free_port().map(|p| format!("tcp/127.0.0.1:{p}")))
-        .collect::<Result<_, _>>()?;
-    for i in 1..=l.scenario.agents.count {
+    let n = l.scenario.agents.count;
+    let crosslink_ports: Vec<u16> = (0..n).map(|_| free_port()).collect::<Result<_, _>>()?;
+    let crosslinks: Vec<String> = crosslink_ports
+        .iter()
+        .map(|p| format!("tcp/127.0.0.1:{p}"))
+        .collect();
+    // With relays, each deputy reaches the ground and its lower neighbours
+    // through the relay of that link.
+    let link_faults = l.scenario.faults.iter().any(|f| f.target.is_link());
+    let relays = if l.relays || link_faults {
+        Some(faults::Relays::start(n, radio_port, &crosslink_ports).await?)
+    } else {
+        None
+    };
+    for i in 1..=n {
         let mut a = vec!["agent".to_string(), "--id".to_string(), i.to_string()];
         a.extend(sc_arg.clone());
-        a.extend(net.to_args());
+        let mut own = net.clone();
+        let peers = match &relays {
+            Some(r) => {
+                own.radio = r.radio_for(i).unwrap_or_else(|| net.radio.clone());
+                r.peers_for(i)
+            }
+            None => crosslinks[..i as usize - 1].to_vec(),
+        };
+        a.extend(own.to_args());
         a.extend([
             "--crosslink".to_string(),
             crosslinks[i as usize - 1].clone(),
         ]);
-        for p in &crosslinks[..i as usize - 1] {
-            a.extend(["--peer".to_string(), p.clone()]);
+        for p in peers {
+            a.extend(["--peer".to_string(), p]);
         }
         a.extend(["--out".to_string(), out.display().to_string()]);
         agents.push(Child::spawn(
@@ -244,17 +332,13 @@ pub async fn launch_mission(l: &Launch) -> anyhow::Result<Summary> {
             &logs.join(format!("agent-{i}.log")),
         )?);
     }
-    let procs = ProcessesFile {
-        mission: &net.mission,
-        plant: &net.plant,
-        radio: &net.radio,
-        crosslinks: &crosslinks,
-        processes: records(&dynamics, &ground, &agents),
+    let procs_head = ProcessesHead {
+        mission: net.mission.clone(),
+        plant: net.plant.clone(),
+        radio: net.radio.clone(),
+        crosslinks: crosslinks.clone(),
     };
-    std::fs::write(
-        out.join("processes.json"),
-        serde_json::to_string_pretty(&procs)?,
-    )?;
+    rewrite_processes(out, &procs_head, &dynamics, &ground, &agents);
 
     // Progress from the plant bus (harness traffic, not the radio).
     let keys = Keys::new(&net.mission)?;
@@ -288,6 +372,13 @@ pub async fn launch_mission(l: &Launch) -> anyhow::Result<Summary> {
             net.mission, net.radio
         ));
     }
+    let mut injector = faults::Injector::new(&l.scenario.faults, relays, n);
+    // `halo fault` talks to this launcher through a socket in the run folder.
+    let control_path = out.join("control.sock");
+    let _ = std::fs::remove_file(&control_path);
+    let control = tokio::net::UnixListener::bind(&control_path)
+        .with_context(|| format!("cannot listen on {}", control_path.display()))?;
+    let mut last_t_s = 0.0;
     let mut interrupted = false;
     let mut poll = tokio::time::interval(Duration::from_millis(250));
     let ctrl_c = halo_link::shutdown_signal();
@@ -299,6 +390,12 @@ pub async fn launch_mission(l: &Launch) -> anyhow::Result<Summary> {
                     if let Ok(st) = decode::<SimStatus>(&s.payload().to_bytes()) {
                         let dv: f64 = st.deputies.iter().map(|d| d.delta_v_mps).sum();
                         let live = st.deputies.iter().filter(|d| d.link != halo_proto::sim::DeputyLink::Lost).count();
+                        last_t_s = st.t_s;
+                        let applied = injector.records.len();
+                        injector.advance(st.t_s, &mut faults::Procs { dynamics: &mut dynamics, ground: &mut ground, agents: &mut agents }).await;
+                        if injector.records.len() > applied {
+                            rewrite_processes(out, &procs_head, &dynamics, &ground, &agents);
+                        }
                         bar.set_position(st.t_s as u64);
                         bar.set_message(format!("coverage {:.1}%  Δv {:.2} m/s  deputies {live}/{}  collisions {}", 100.0 * st.coverage_fraction, dv, st.deputies.len(), st.collisions));
                     }
@@ -309,9 +406,20 @@ pub async fn launch_mission(l: &Launch) -> anyhow::Result<Summary> {
                     break;
                 }
                 for a in agents.iter_mut() {
-                    if a.outcome == Outcome::Running && a.poll() && a.outcome.failed() {
+                    if a.outcome == Outcome::Running && a.poll() && a.outcome.failed() && !a.planned_exit {
                         bar.println(format!("warning: {} exited early: {:?} (log: {})", a.name(), a.outcome, a.log.display()));
                     }
+                }
+            }
+            c = control.accept() => {
+                if let Ok((stream, _)) = c {
+                    let answer = control_request(stream, &mut injector).await;
+                    injector.advance(last_t_s, &mut faults::Procs { dynamics: &mut dynamics, ground: &mut ground, agents: &mut agents }).await;
+                    if let Some((mut w, text)) = answer {
+                        use tokio::io::AsyncWriteExt;
+                        let _ = w.write_all(text.as_bytes()).await;
+                    }
+                    rewrite_processes(out, &procs_head, &dynamics, &ground, &agents);
                 }
             }
             _ = &mut ctrl_c, if !interrupted => {
@@ -322,6 +430,19 @@ pub async fn launch_mission(l: &Launch) -> anyhow::Result<Summary> {
         }
     }
     bar.finish_and_clear();
+    drop(control);
+    let _ = std::fs::remove_file(&control_path);
+    // A paused process must run again to be stopped in order.
+    injector
+        .lift_all(
+            last_t_s,
+            &mut faults::Procs {
+                dynamics: &mut dynamics,
+                ground: &mut ground,
+                agents: &mut agents,
+            },
+        )
+        .await;
     drop(status_sub);
     let _ = observer.close().await;
     let dyn_outcome = dynamics.wait().await;
@@ -349,7 +470,10 @@ pub async fn launch_mission(l: &Launch) -> anyhow::Result<Summary> {
         })?;
     let processes = records(&dynamics, &ground, &agents);
     let hard_violations = world.breaches.hard();
-    let ok = processes.iter().all(|p| !p.outcome.failed()) && hard_violations == 0;
+    let ok = processes
+        .iter()
+        .all(|p| !p.outcome.failed() || p.planned_exit)
+        && hard_violations == 0;
     let mut rta = Vec::new();
     let mut rta_missing = Vec::new();
     let mut rta_violations: BTreeMap<String, u64> = BTreeMap::new();
@@ -418,6 +542,7 @@ pub async fn launch_mission(l: &Launch) -> anyhow::Result<Summary> {
         rta,
         rta_missing,
         links,
+        faults: injector.records,
         processes,
         ok,
     };

@@ -11,6 +11,7 @@ use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::path::Path;
 
+pub mod faults;
 #[cfg(test)]
 mod tests;
 mod validate;
@@ -32,6 +33,12 @@ pub enum ScenarioError {
     #[error("scenario field `{field}` = {value}: {rule}")]
     Range {
         field: &'static str,
+        value: String,
+        rule: String,
+    },
+    #[error("scenario `{field}` ({value}): {rule}")]
+    Fault {
+        field: String,
         value: String,
         rule: String,
     },
@@ -301,6 +308,9 @@ pub struct Scenario {
     pub guidance: Guidance,
     pub rta: RtaConfig,
     pub thermal_power: halo_physics::thermal_power::ThermalPower,
+    /// The fault plan (`[[faults]]`), injected by `halo up` on the real
+    /// links and processes.
+    pub faults: Vec<faults::Fault>,
 }
 
 impl Default for Mission {

@@ -130,3 +130,30 @@ fn differences_name_every_field_that_differs() {
         "{d:?}"
     );
 }
+
+#[test]
+fn a_fault_plan_parses_and_a_bad_fault_names_its_entry() {
+    let sc = Scenario::from_toml(
+        "[[faults]]\ntarget = \"crosslink:1-2\"\nkind = \"black-hole\"\nat_s = 100.0\nfor_s = 50.0\n[[faults]]\ntarget = \"deputy:2\"\nkind = \"stop\"\nat_s = 300.0\nfor_s = 10.0\n",
+        "t",
+    )
+    .unwrap();
+    assert_eq!(sc.faults.len(), 2);
+    let e = Scenario::from_toml(
+        "[[faults]]\ntarget = \"ground:1\"\nkind = \"kill\"\nat_s = 1.0\n",
+        "t",
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(
+        e.contains("faults[0]") && e.contains("process target"),
+        "{e}"
+    );
+    let e = Scenario::from_toml(
+        "[[faults]]\ntarget = \"moon\"\nkind = \"kill\"\nat_s = 1.0\n",
+        "t",
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(e.contains("unknown fault target"), "{e}");
+}

@@ -224,6 +224,15 @@ impl Scenario {
             a.fleet_delay_ticks <= 100_000,
             "must be ≤ 100000",
         )?;
+        for (i, f) in self.faults.iter().enumerate() {
+            if let Err(e) = f.check() {
+                return Err(ScenarioError::Fault {
+                    field: format!("faults[{i}]"),
+                    value: f.target.to_string(),
+                    rule: e,
+                });
+            }
+        }
         let l = &self.links;
         check(
             "links.heartbeat_period_s",
