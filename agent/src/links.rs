@@ -285,13 +285,14 @@ impl LinkTable {
     /// Re-evaluate every link at mission time `t_s`: the transitions.
     pub fn update(&mut self, t_s: Option<f64>) -> Vec<(Node, Transition)> {
         let now = self.now_s();
+        let unix = halo_proto::health::unix_now_s();
         let s = self.settings;
         let mut out = Vec::new();
-        if let Some(t) = self.ground.update(now, t_s, &s) {
+        if let Some(t) = self.ground.update(now, unix, t_s, &s) {
             out.push((Node::Ground, t.clone()));
         }
         for (p, h) in self.peers.iter_mut() {
-            if let Some(t) = h.update(now, t_s, &s) {
+            if let Some(t) = h.update(now, unix, t_s, &s) {
                 out.push((Node::Deputy(*p), t.clone()));
             }
         }

@@ -39,6 +39,8 @@ pub enum Command {
     Ground(cmd::ground::GroundArgs),
     /// Inject a fault (a link cut, stalled or slowed; a process killed, paused or restarted) into a running `halo up` mission.
     Fault(cmd::fault::FaultArgs),
+    /// Fly a matrix of fault scenarios (each a whole mission in its own network namespace) and judge each: collisions, breaches, records lost, detection and recovery times.
+    Chaos(cmd::chaos::ChaosArgs),
     /// Benchmarks; each prints one JSON object on stdout with --json.
     Bench(cmd::bench::BenchArgs),
     /// Print or check scenario files.

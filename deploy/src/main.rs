@@ -50,7 +50,8 @@ fn main() -> std::process::ExitCode {
         | Command::Eval(_)
         | Command::Montecarlo(_)
         | Command::Policies(_)
-        | Command::Fault(_) => "warn",
+        | Command::Fault(_)
+        | Command::Chaos(_) => "warn",
         // An operator command prints its outcome; zenoh's session chatter is noise.
         Command::Ground(g) if matches!(g.command, cmd::ground::GroundCommand::Rta { .. }) => {
             "warn,zenoh=error"
@@ -84,6 +85,7 @@ fn main() -> std::process::ExitCode {
         Command::Agent(a) => cmd::agent::run(a),
         Command::Ground(a) => cmd::ground::run(a),
         Command::Fault(a) => cmd::fault::run(a),
+        Command::Chaos(a) => cmd::chaos::run(a),
         Command::Bench(a) => cmd::bench::run(a),
         Command::Scenario(a) => cmd::scenario::run(a),
         Command::Rta(a) => cmd::rta::run(a),

@@ -192,11 +192,17 @@ pub async fn run(
     let mut commands: Vec<CommandRecord> = Vec::new();
     let mut sweep = tokio::time::interval(Duration::from_millis(100));
     sweep.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Skip);
+    // Appended to, not truncated: a restarted station keeps what the
+    // earlier run wrote.
     let mut rta_log = match out {
         Some(dir) => {
             let path = dir.join("rta.jsonl");
             Some(std::io::BufWriter::new(
-                std::fs::File::create(&path).map_err(|e| write_err(&path, e))?,
+                std::fs::OpenOptions::new()
+                    .create(true)
+                    .append(true)
+                    .open(&path)
+                    .map_err(|e| write_err(&path, e))?,
             ))
         }
         None => None,
@@ -205,7 +211,11 @@ pub async fn run(
         Some(dir) => {
             let path = dir.join("telemetry.jsonl");
             Some(std::io::BufWriter::new(
-                std::fs::File::create(&path).map_err(|e| write_err(&path, e))?,
+                std::fs::OpenOptions::new()
+                    .create(true)
+                    .append(true)
+                    .open(&path)
+                    .map_err(|e| write_err(&path, e))?,
             ))
         }
         None => None,
@@ -354,9 +364,10 @@ pub async fn run(
             }
             _ = heartbeat.tick() => {
                 let now = started.elapsed().as_secs_f64();
+                let unix = halo_proto::health::unix_now_s();
                 for (id, h) in health.iter_mut() {
                     let t_s = fleet.get(id).and_then(|d| d.last.as_ref()).map(|t| t.t_s);
-                    if let Some(t) = h.update(now, t_s, &link_settings) {
+                    if let Some(t) = h.update(now, unix, t_s, &link_settings) {
                         match t.to {
                             LinkState::Nominal => tracing::info!(deputy = %id, from = %t.from, "ground link nominal"),
                             to => tracing::warn!(deputy = %id, from = %t.from, to = %to, cause = ?t.cause, "ground link {to}"),

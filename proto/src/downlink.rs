@@ -162,9 +162,12 @@ pub struct RecordLog {
     pub missing_before_restart: u64,
     /// What the deputy said it dropped on board (its latest count).
     pub dropped_on_board: u64,
-    /// Gaps settled because the deputy no longer holds those records
-    /// (they were dropped on board): never more than `dropped_on_board`.
+    /// Gaps settled because the deputy no longer holds those records:
+    /// dropped on board (`abandoned`, never more than `dropped_on_board`),
+    /// or acknowledged before by an earlier run of this station (`earlier`:
+    /// a restarted station starts with no record).
     pub abandoned: u64,
+    pub earlier: u64,
 }
 
 /// How a record was taken.
@@ -195,7 +198,11 @@ impl RecordLog {
         // Below `oldest` nothing more will come: what is missing there was dropped.
         while self.next < oldest.min(seq) {
             if !self.ahead.remove(&self.next) {
-                self.abandoned += 1;
+                if self.abandoned < self.dropped_on_board {
+                    self.abandoned += 1;
+                } else {
+                    self.earlier += 1;
+                }
             }
             self.next += 1;
         }
@@ -298,6 +305,14 @@ mod tests {
         l.accept(8, 5, 4, 3);
         assert_eq!((l.abandoned, l.dropped_on_board), (3, 3));
         assert_eq!(l.missing(), vec![(4, 4)]);
+        // A restarted station hears a deputy that holds 10 on and dropped
+        // nothing: 0..=9 were acknowledged by its earlier run.
+        let mut fresh = RecordLog::default();
+        fresh.accept(8, 10, 10, 0);
+        assert_eq!(
+            (fresh.earlier, fresh.abandoned, fresh.missing_count()),
+            (10, 0, 0)
+        );
     }
 
     proptest! {
@@ -343,6 +358,7 @@ mod tests {
             prop_assert!(l.missing().is_empty());
             prop_assert_eq!(l.received + l.abandoned, n as u64);
             prop_assert!(l.abandoned <= o.dropped);
+            prop_assert_eq!(l.earlier, 0);
         }
     }
 }

@@ -151,6 +151,9 @@ pub enum Cause {
 pub struct Transition {
     /// Receiver's wall time, s since it started.
     pub wall_s: f64,
+    /// The same instant as Unix time, s (to line up both ends' records and
+    /// a fault's start).
+    pub unix_s: f64,
     /// Receiver's mission time at the change, s, if it had one.
     pub t_s: Option<f64>,
     pub from: LinkState,
@@ -270,6 +273,7 @@ impl LinkHealth {
     pub fn update(
         &mut self,
         now_s: f64,
+        unix_s: f64,
         t_s: Option<f64>,
         th: &LinkSettings,
     ) -> Option<&Transition> {
@@ -300,6 +304,7 @@ impl LinkHealth {
         }
         self.transitions.push(Transition {
             wall_s: now_s,
+            unix_s,
             t_s,
             from: self.state,
             to,
@@ -308,6 +313,14 @@ impl LinkHealth {
         self.state = to;
         self.transitions.last()
     }
+}
+
+/// Unix time now, s (0 if the clock is before 1970).
+pub fn unix_now_s() -> f64 {
+    std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map(|d| d.as_secs_f64())
+        .unwrap_or(0.0)
 }
 
 fn mask(len: u64) -> u64 {
@@ -391,34 +404,34 @@ mod tests {
     fn silence_degrades_then_loses_a_link_and_a_heartbeat_restores_it() {
         let mut h = LinkHealth::new();
         assert!(
-            h.update(0.0, None, &TH).is_none(),
+            h.update(0.0, 0.0, None, &TH).is_none(),
             "never heard: no transition"
         );
         h.heard(0, 0.1);
         assert_eq!(
-            h.update(0.1, Some(5.0), &TH).unwrap().to,
+            h.update(0.1, 0.0, Some(5.0), &TH).unwrap().to,
             LinkState::Nominal
         );
         // Heartbeats every 0.2 s keep it nominal.
         for k in 1..10 {
             h.heard(k, 0.1 + 0.2 * k as f64);
-            assert!(h.update(0.1 + 0.2 * k as f64, None, &TH).is_none());
+            assert!(h.update(0.1 + 0.2 * k as f64, 0.0, None, &TH).is_none());
         }
         let last = 0.1 + 0.2 * 9.0;
         assert!(
-            h.update(last + 0.6, None, &TH).is_none(),
+            h.update(last + 0.6, 0.0, None, &TH).is_none(),
             "at the threshold, not past it"
         );
-        let t = h.update(last + 0.61, None, &TH).unwrap().clone();
+        let t = h.update(last + 0.61, 0.0, None, &TH).unwrap().clone();
         assert_eq!((t.from, t.to), (LinkState::Nominal, LinkState::Degraded));
         assert!(matches!(t.cause, Cause::Silent { for_s } if (for_s - 0.61).abs() < 1e-9));
         assert_eq!(
-            h.update(last + 2.01, None, &TH).unwrap().to,
+            h.update(last + 2.01, 0.0, None, &TH).unwrap().to,
             LinkState::Lost
         );
         // The next heartbeat: nominal again; the gap's numbers count as missed…
         h.heard(20, last + 3.0);
-        let t = h.update(last + 3.0, None, &TH).unwrap().clone();
+        let t = h.update(last + 3.0, 0.0, None, &TH).unwrap().clone();
         assert_eq!(
             (t.from, t.to, t.cause),
             (LinkState::Lost, LinkState::Nominal, Cause::Heard)
@@ -441,7 +454,7 @@ mod tests {
         // Every other heartbeat lost: 50 % missing, never silent for long.
         for k in 0..40u64 {
             h.heard(2 * k, 0.4 * k as f64);
-            h.update(0.4 * k as f64, None, &TH);
+            h.update(0.4 * k as f64, 0.0, None, &TH);
         }
         assert_eq!(h.state, LinkState::Degraded);
         assert!(matches!(
@@ -457,7 +470,7 @@ mod tests {
         for k in 0..LOSS_WINDOW {
             let t = 16.0 + 0.2 * k as f64;
             h.heard(80 + k, t);
-            h.update(t, None, &TH);
+            h.update(t, 0.0, None, &TH);
         }
         assert_eq!(h.state, LinkState::Nominal);
         assert_eq!(h.missing_fraction(), 0.0);
@@ -467,16 +480,19 @@ mod tests {
     fn a_closed_connection_is_lost_at_once_duplicates_and_restarts_are_counted() {
         let mut h = LinkHealth::new();
         h.heard(0, 0.0);
-        h.update(0.0, None, &TH);
+        h.update(0.0, 0.0, None, &TH);
         h.heard(0, 0.05); // a duplicate: ignored
         assert_eq!(h.heartbeats, 1);
         h.connection(false);
-        let t = h.update(0.1, None, &TH).unwrap().clone();
+        let t = h.update(0.1, 0.0, None, &TH).unwrap().clone();
         assert_eq!((t.to, t.cause), (LinkState::Lost, Cause::Disconnected));
         // The peer restarted: its numbering starts again at 0.
         h.connection(true);
         h.heard(0, 3.0);
-        assert_eq!(h.update(3.0, None, &TH).unwrap().to, LinkState::Nominal);
+        assert_eq!(
+            h.update(3.0, 0.0, None, &TH).unwrap().to,
+            LinkState::Nominal
+        );
         assert_eq!((h.restarts, h.missed, h.heartbeats), (1, 0, 2));
     }
 

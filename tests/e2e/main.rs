@@ -4,6 +4,7 @@
 //! scouting off; every child is killed by a Drop guard, and every wait has
 //! a timeout.
 
+mod chaos;
 mod cli;
 mod faults;
 mod harness;

@@ -2,6 +2,7 @@
 
 pub mod agent;
 pub mod bench;
+pub mod chaos;
 pub mod dynamics;
 pub mod eval;
 pub mod fault;

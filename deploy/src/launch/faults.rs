@@ -112,12 +112,7 @@ pub struct FaultRecord {
     pub note: Option<String>,
 }
 
-pub fn unix_now() -> f64 {
-    std::time::SystemTime::now()
-        .duration_since(std::time::UNIX_EPOCH)
-        .map(|d| d.as_secs_f64())
-        .unwrap_or(0.0)
-}
+use halo_proto::health::unix_now_s as unix_now;
 
 /// The processes a fault may act on.
 pub struct Procs<'a> {
@@ -142,12 +137,27 @@ pub struct Injector {
     relays: Option<Relays>,
     deputies: u32,
     pending: Vec<(Fault, String)>,
-    active: Vec<(Fault, usize)>,
+    /// Applied faults that end: the fault, its record, and a wall-clock
+    /// deadline (the same duration at the mission's pace): whichever comes
+    /// first lifts it, so a fault that stops the mission clock itself (the
+    /// dynamics server paused) still ends.
+    active: Vec<(Fault, usize, tokio::time::Instant)>,
+    /// Wall seconds per mission second (the clock factor's inverse in real
+    /// time; measured from the progress reports in lockstep).
+    wall_per_mission_s: f64,
+    paced_from: Option<(tokio::time::Instant, f64)>,
     pub records: Vec<FaultRecord>,
 }
 
 impl Injector {
-    pub fn new(plan: &[Fault], relays: Option<Relays>, deputies: u32) -> Self {
+    pub fn new(
+        plan: &[Fault],
+        relays: Option<Relays>,
+        deputies: u32,
+        wall_per_mission_s: Option<f64>,
+    ) -> Self {
+        // Lockstep: measured as the mission goes (`paced`); until then, a guess.
+        let wall_per_mission_s = wall_per_mission_s.unwrap_or(1e-3);
         let mut pending: Vec<(Fault, String)> = plan
             .iter()
             .map(|f| (f.clone(), "plan".to_string()))
@@ -158,6 +168,8 @@ impl Injector {
             deputies,
             pending,
             active: Vec::new(),
+            wall_per_mission_s,
+            paced_from: None,
             records: Vec::new(),
         }
     }
@@ -185,7 +197,20 @@ impl Injector {
         Ok(())
     }
 
-    /// Apply what is due at mission time `t_s`, lift what has lasted.
+    /// A progress report at mission time `t_s`: learn the pace (lockstep).
+    pub fn paced(&mut self, t_s: f64, lockstep: bool) {
+        let now = tokio::time::Instant::now();
+        match self.paced_from {
+            Some((t0, m0)) if lockstep && t_s > m0 + 1.0 => {
+                self.wall_per_mission_s = (now - t0).as_secs_f64() / (t_s - m0);
+            }
+            None => self.paced_from = Some((now, t_s)),
+            _ => {}
+        }
+    }
+
+    /// Apply what is due at mission time `t_s`, lift what has lasted (in
+    /// mission time, or its wall-clock deadline).
     pub async fn advance(&mut self, t_s: f64, procs: &mut Procs<'_>) {
         let mut i = 0;
         while i < self.pending.len() {
@@ -217,13 +242,19 @@ impl Injector {
                 let mut f = f;
                 // Operator faults count their duration from now.
                 f.at_s = t_s;
-                self.active.push((f, self.records.len() - 1));
+                let wall =
+                    Duration::from_secs_f64((f.for_s * self.wall_per_mission_s).clamp(0.0, 1e6));
+                self.active.push((
+                    f,
+                    self.records.len() - 1,
+                    tokio::time::Instant::now() + wall,
+                ));
             }
         }
         let mut k = 0;
         while k < self.active.len() {
-            let (f, rec) = &self.active[k];
-            if f.at_s + f.for_s <= t_s {
+            let (f, rec, wall_end) = &self.active[k];
+            if f.at_s + f.for_s <= t_s || *wall_end <= tokio::time::Instant::now() {
                 let (f, rec) = (f.clone(), *rec);
                 self.active.remove(k);
                 let note = self.end(&f, procs).await.err();
@@ -305,7 +336,7 @@ impl Injector {
     /// Lift everything still active (the mission is ending): a stopped
     /// process is resumed so it can be stopped in order.
     pub async fn lift_all(&mut self, t_s: f64, procs: &mut Procs<'_>) {
-        for (f, rec) in std::mem::take(&mut self.active) {
+        for (f, rec, _) in std::mem::take(&mut self.active) {
             // A restart still pending is not carried out at the end.
             if f.kind != FaultKind::Stop && !f.target.is_link() {
                 continue;

@@ -372,7 +372,13 @@ pub async fn launch_mission(l: &Launch) -> anyhow::Result<Summary> {
             net.mission, net.radio
         ));
     }
-    let mut injector = faults::Injector::new(&l.scenario.faults, relays, n);
+    let lockstep = l.scenario.clock.mode == halo_world::scenario::ClockMode::Lockstep;
+    let mut injector = faults::Injector::new(
+        &l.scenario.faults,
+        relays,
+        n,
+        (!lockstep).then(|| 1.0 / l.scenario.clock.factor),
+    );
     // `halo fault` talks to this launcher through a socket in the run folder.
     let control_path = out.join("control.sock");
     let _ = std::fs::remove_file(&control_path);
@@ -391,6 +397,7 @@ pub async fn launch_mission(l: &Launch) -> anyhow::Result<Summary> {
                         let dv: f64 = st.deputies.iter().map(|d| d.delta_v_mps).sum();
                         let live = st.deputies.iter().filter(|d| d.link != halo_proto::sim::DeputyLink::Lost).count();
                         last_t_s = st.t_s;
+                        injector.paced(st.t_s, lockstep);
                         let applied = injector.records.len();
                         injector.advance(st.t_s, &mut faults::Procs { dynamics: &mut dynamics, ground: &mut ground, agents: &mut agents }).await;
                         if injector.records.len() > applied {
@@ -405,6 +412,8 @@ pub async fn launch_mission(l: &Launch) -> anyhow::Result<Summary> {
                 if dynamics.poll() {
                     break;
                 }
+                // Wall-clock deadlines (a paused dynamics server sends no progress).
+                injector.advance(last_t_s, &mut faults::Procs { dynamics: &mut dynamics, ground: &mut ground, agents: &mut agents }).await;
                 for a in agents.iter_mut() {
                     if a.outcome == Outcome::Running && a.poll() && a.outcome.failed() && !a.planned_exit {
                         bar.println(format!("warning: {} exited early: {:?} (log: {})", a.name(), a.outcome, a.log.display()));

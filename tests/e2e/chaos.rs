@@ -1,0 +1,72 @@
+//! `halo chaos`: the CI subset of the fault matrix passes its invariants,
+//! and a row that breaks one makes the run fail.
+
+use crate::harness::*;
+
+#[test]
+fn the_ci_subset_of_the_fault_matrix_holds_every_invariant() {
+    let dir = test_dir("chaos-ci");
+    let out = dir.join("runs");
+    let (ok, text) = run(
+        &dir,
+        "chaos",
+        &[
+            "chaos",
+            "--subset",
+            "ci",
+            "--json",
+            "--out",
+            out.to_str().unwrap(),
+        ],
+    );
+    let v = last_json(&text);
+    assert!(ok, "{text}");
+    assert_eq!(v["ok"], true, "{v}");
+    let rows = v["rows"].as_array().unwrap();
+    assert_eq!(rows.len(), 4, "{v}");
+    for r in rows {
+        assert_eq!(r["ok"], true, "{r}");
+        assert_eq!(r["collisions"], 0);
+        assert_eq!(r["hard_breaches"], 0);
+        assert_eq!(r["records_missing"], 0);
+        assert_eq!(r["faults"], 1, "{r}");
+    }
+    // Link cuts are detected (both ends) and healed, with numbers.
+    let cut = rows
+        .iter()
+        .find(|r| r["name"] == "crosslink black-hole")
+        .unwrap();
+    let d = cut["detection_s"][0].as_f64().expect("detected");
+    assert!((1.9..3.1).contains(&d), "{cut}");
+    assert!(
+        cut["recovery_s"][0].as_f64().expect("recovered") < 3.0,
+        "{cut}"
+    );
+}
+
+#[test]
+fn a_row_that_breaks_an_invariant_fails_the_run_and_says_why() {
+    // A fault on a deputy the fleet does not have cannot be applied: the
+    // matrix is refused before anything flies, naming the row.
+    let dir = test_dir("chaos-bad");
+    let m = dir.join("m.toml");
+    std::fs::write(
+        &m,
+        "[base.agents]\ncount = 2\n[[row]]\nname = \"nobody\"\nfaults = [{ target = \"deputy:5\", kind = \"stop\", at_s = 10.0, for_s = 10.0 }]\n",
+    )
+    .unwrap();
+    refused(
+        &dir,
+        "chaos-bad",
+        &["chaos", "--matrix", m.to_str().unwrap()],
+        "no deputy 5 in a fleet of 2",
+    );
+    let m2 = dir.join("m2.toml");
+    std::fs::write(&m2, "[[row]]\nname = \"x\"\nfautls = []\n").unwrap();
+    refused(
+        &dir,
+        "chaos-typo",
+        &["chaos", "--matrix", m2.to_str().unwrap()],
+        "not a chaos matrix",
+    );
+}
