@@ -37,6 +37,8 @@ pub enum Command {
     Agent(cmd::agent::AgentArgs),
     /// Ground station: serve, or command a running one.
     Ground(cmd::ground::GroundArgs),
+    /// Run the process a host's role file names (dynamics server, ground station or a deputy): one binary on every host.
+    Host(cmd::host::HostArgs),
     /// Inject a fault (a link cut, stalled or slowed; a process killed, paused or restarted) into a running `halo up` mission.
     Fault(cmd::fault::FaultArgs),
     /// Fly a matrix of fault scenarios (each a whole mission in its own network namespace) and judge each: collisions, breaches, records lost, detection and recovery times.

@@ -85,6 +85,7 @@ fn main() -> std::process::ExitCode {
         Command::Agent(a) => cmd::agent::run(a),
         Command::Ground(a) => cmd::ground::run(a),
         Command::Fault(a) => cmd::fault::run(a),
+        Command::Host(a) => cmd::host::run(a),
         Command::Chaos(a) => cmd::chaos::run(a),
         Command::Bench(a) => cmd::bench::run(a),
         Command::Scenario(a) => cmd::scenario::run(a),

@@ -7,8 +7,8 @@ use crate::harness::*;
 fn the_ci_subset_of_the_fault_matrix_holds_every_invariant() {
     let dir = test_dir("chaos-ci");
     let out = dir.join("runs");
-    let (ok, text) = run(
-        &dir,
+    // Four missions of 12 s of wall time each, one after the other.
+    let mut p = Proc::spawn(
         "chaos",
         &[
             "chaos",
@@ -18,7 +18,11 @@ fn the_ci_subset_of_the_fault_matrix_holds_every_invariant() {
             "--out",
             out.to_str().unwrap(),
         ],
+        None,
+        &dir.join("chaos.out"),
     );
+    let ok = p.wait(LONG).success();
+    let text = p.output();
     let v = last_json(&text);
     assert!(ok, "{text}");
     assert_eq!(v["ok"], true, "{v}");

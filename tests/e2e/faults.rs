@@ -447,24 +447,13 @@ fn a_deputy_with_an_unreachable_radio_keeps_and_counts_what_it_could_not_send() 
     // acknowledged and how many were dropped (it once said
     // radio_dropped=0 and nothing else).
     let dir = test_dir("no-radio");
-    let sc = scenario(
-        &dir,
-        "[mission]\nmax_time_s = 3000.0\nend_on_coverage = false\n[agents]\ncount = 2\n[links]\nbuffer_records = 20\n",
-    );
-    let keys = plant_keys(&dir, 2);
-    let mut p = up(
+    let (mut p, procs, keys) = up_leaving_room(
         "no-radio",
         &dir,
-        &[
-            "--scenario",
-            sc.to_str().unwrap(),
-            "--agents",
-            "1",
-            "--plant-keys",
-            keys.to_str().unwrap(),
-        ],
+        "[mission]\nmax_time_s = 3000.0\nend_on_coverage = false\n[agents]\ncount = 2\n[links]\nbuffer_records = 20\n",
+        1,
+        2,
     );
-    let procs = wait_json(&dir.join("run/processes.json"), Duration::from_secs(60));
     // A closed port on loopback: connections are refused at once.
     let listener = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
     let dead = format!("tcp/127.0.0.1:{}", listener.local_addr().unwrap().port());
@@ -514,26 +503,13 @@ fn a_deputy_flying_another_scenario_is_refused_with_the_fields_that_differ() {
     // naming both fields; it exits non-zero; the mission flies on with
     // deputy 1 and records the refusal.
     let dir = test_dir("mismatch");
-    let sc = scenario(
-        &dir,
-        "[mission]\nmax_time_s = 3000.0\nend_on_coverage = false\n[agents]\ncount = 2\n",
-    );
-    let keys = plant_keys(&dir, 2);
-    let mut p = up(
+    let (mut p, procs, keys) = up_leaving_room(
         "mismatch",
         &dir,
-        &[
-            "--scenario",
-            sc.to_str().unwrap(),
-            "--agents",
-            "1",
-            "--plant-keys",
-            keys.to_str().unwrap(),
-            "--clock",
-            "realtime:500",
-        ],
+        "[mission]\nmax_time_s = 3000.0\nend_on_coverage = false\n[clock]\nmode = \"realtime\"\nfactor = 500.0\n",
+        1,
+        2,
     );
-    let procs = wait_json(&dir.join("run/processes.json"), Duration::from_secs(60));
     let run_sc = std::fs::read_to_string(dir.join("run/scenario.toml")).unwrap();
     let mut other = halo_world::scenario::Scenario::from_toml(&run_sc, "run").unwrap();
     other.mission.seed += 1;

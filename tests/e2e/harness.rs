@@ -43,6 +43,26 @@ impl Proc {
         }
     }
 
+    /// Guard a child started some other way (e.g. through `ip netns exec`).
+    pub fn adopt(name: &str, child: Child, capture: &Path) -> Self {
+        Self {
+            name: name.to_string(),
+            child: Some(child),
+            out_dir: None,
+            stdout_path: capture.to_path_buf(),
+        }
+    }
+
+    /// SIGTERM: ask it to stop.
+    pub fn terminate(&self) {
+        if let Some(c) = &self.child {
+            // SAFETY: kill(2) on our own child's pid.
+            unsafe {
+                libc::kill(c.id() as i32, libc::SIGTERM);
+            }
+        }
+    }
+
     pub fn pid(&self) -> u32 {
         self.child.as_ref().map(|c| c.id()).unwrap_or(0)
     }
@@ -352,4 +372,33 @@ pub fn crosslinks(procs: &Value) -> Vec<String> {
         .iter()
         .map(|v| v.as_str().expect("an endpoint").to_string())
         .collect()
+}
+
+/// A mission (scenario `text`) of which `halo up` starts `started`
+/// deputies, with plant credentials for `total` so the others can be
+/// started by hand: the launcher, its processes.json, and the keys folder.
+pub fn up_leaving_room(
+    name: &str,
+    dir: &Path,
+    text: &str,
+    started: u32,
+    total: u32,
+) -> (Proc, Value, PathBuf) {
+    let sc = scenario(dir, text);
+    let keys = plant_keys(dir, total);
+    let started = started.to_string();
+    let p = up(
+        name,
+        dir,
+        &[
+            "--scenario",
+            sc.to_str().expect("utf8 path"),
+            "--agents",
+            &started,
+            "--plant-keys",
+            keys.to_str().expect("utf8 path"),
+        ],
+    );
+    let procs = wait_json(&dir.join("run/processes.json"), Duration::from_secs(60));
+    (p, procs, keys)
 }

@@ -98,24 +98,13 @@ fn a_cut_crosslink_leaves_both_ground_links_alone() {
     // cooperative again once the link heals; the ground hears every
     // telemetry message of both, and neither ground link goes down.
     let dir = test_dir("crosslink-cut");
-    let sc = scenario(
-        &dir,
-        "[mission]\nmax_time_s = 2400.0\nend_on_coverage = false\n[agents]\ncount = 2\n[clock]\nmode = \"realtime\"\nfactor = 200.0\n",
-    );
-    let keys = plant_keys(&dir, 2);
-    let mut p = up(
+    let (mut p, procs, keys) = up_leaving_room(
         "crosslink-cut",
         &dir,
-        &[
-            "--scenario",
-            sc.to_str().unwrap(),
-            "--agents",
-            "1",
-            "--plant-keys",
-            keys.to_str().unwrap(),
-        ],
+        "[mission]\nmax_time_s = 2400.0\nend_on_coverage = false\n[agents]\ncount = 2\n[clock]\nmode = \"realtime\"\nfactor = 200.0\n",
+        1,
+        2,
     );
-    let procs = wait_json(&dir.join("run/processes.json"), Duration::from_secs(60));
     let rt = runtime();
     let deputy1: std::net::SocketAddr = crosslinks(&procs)[0]
         .trim_start_matches("tcp/")
@@ -277,24 +266,13 @@ fn telemetry_sent_while_the_ground_link_is_down_reaches_the_ground_in_full() {
     // and are sent again until acknowledged: the ground ends with every
     // telemetry record, no gap, and the deputy with none unacknowledged.
     let dir = test_dir("store-forward");
-    let sc = scenario(
-        &dir,
-        "[mission]\nmax_time_s = 2400.0\nend_on_coverage = false\n[agents]\ncount = 2\nground_lost_park_s = 100.0\n[clock]\nmode = \"realtime\"\nfactor = 200.0\n",
-    );
-    let keys = plant_keys(&dir, 2);
-    let mut p = up(
+    let (mut p, procs, keys) = up_leaving_room(
         "store-forward",
         &dir,
-        &[
-            "--scenario",
-            sc.to_str().unwrap(),
-            "--agents",
-            "1",
-            "--plant-keys",
-            keys.to_str().unwrap(),
-        ],
+        "[mission]\nmax_time_s = 2400.0\nend_on_coverage = false\n[agents]\ncount = 2\nground_lost_park_s = 100.0\n[clock]\nmode = \"realtime\"\nfactor = 200.0\n",
+        1,
+        2,
     );
-    let procs = wait_json(&dir.join("run/processes.json"), Duration::from_secs(60));
     let rt = runtime();
     let ground: std::net::SocketAddr = procs["radio"]
         .as_str()
@@ -538,7 +516,10 @@ fn halo_fault_cuts_a_link_of_a_running_mission_and_refuses_what_is_not_there() {
         .find(|f| f["target"] == "crosslink:1-2")
         .expect("recorded");
     assert_eq!(cut["source"], "operator");
-    assert!(cut["ended_t_s"].as_f64().unwrap() >= cut["started_t_s"].as_f64().unwrap() + 800.0);
+    // Lifted after its 800 mission seconds: 4 s of wall time at ×200 (or
+    // sooner in mission time, if the run fell behind its clock).
+    let lasted = cut["ended_unix_s"].as_f64().unwrap() - cut["started_unix_s"].as_f64().unwrap();
+    assert!((3.7..6.0).contains(&lasted), "{cut}");
     let l = link_record(&s["links"], 1, Some(2));
     assert!(
         l["transitions"]

@@ -8,6 +8,7 @@ mod chaos;
 mod cli;
 mod faults;
 mod harness;
+mod hosts;
 mod links;
 mod mission;
 mod operator;

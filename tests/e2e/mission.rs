@@ -199,26 +199,15 @@ fn sigkilled_deputy_is_marked_lost_and_the_others_continue() {
 #[test]
 fn late_joining_deputy_is_picked_up() {
     let dir = test_dir("late-join");
-    let sc = scenario(
-        &dir,
-        "[mission]\nmax_time_s = 8000.0\nend_on_coverage = false\n",
-    );
     // A deputy started by hand needs its plant key: the run's secret comes
     // from `halo keys`, deputy 3 gets only plant-key-3.
-    let keys = plant_keys(&dir, 3);
-    let mut p = up(
+    let (mut p, procs, keys) = up_leaving_room(
         "late-join",
         &dir,
-        &[
-            "--scenario",
-            sc.to_str().unwrap(),
-            "--agents",
-            "2",
-            "--plant-keys",
-            keys.to_str().unwrap(),
-        ],
+        "[mission]\nmax_time_s = 8000.0\nend_on_coverage = false\n",
+        2,
+        3,
     );
-    let procs = wait_json(&dir.join("run/processes.json"), Duration::from_secs(60));
     wait_for_log(
         &dir.join("run/logs/dynamics.log"),
         "deputy joined deputy=2",

@@ -7,6 +7,7 @@ pub mod dynamics;
 pub mod eval;
 pub mod fault;
 pub mod ground;
+pub mod host;
 pub mod keys;
 pub mod montecarlo;
 pub mod policies;

@@ -1,0 +1,165 @@
+//! `halo host FILE`: run the one process a host's role file names
+//! (`deploy/hosts/*.toml`): the dynamics server, the ground station or a
+//! deputy, with the endpoints, keys and scenario written down once per
+//! host. The same binary on every host; the role file is all that differs.
+
+use anyhow::Context;
+use clap::Args;
+use serde::Deserialize;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+#[derive(Debug, Args)]
+#[command(
+    after_help = "A role file (paths in it are relative to the file):\n\n  \
+role = \"agent\"                      # dynamics | ground | agent\n  \
+mission = \"demo\"                    # the zenoh namespace, the same on every host\n  \
+scenario = \"scenario.toml\"          # the same file on every host (checked at join)\n  \
+plant = \"tcp/10.77.0.1:7450\"        # the dynamics server listens here; deputies connect\n  \
+radio = \"tcp/10.77.0.2:7451\"        # the ground station listens here; deputies connect\n  \
+out = \"out\"                         # reports (world.json, ground.json, agent-<id>.json)\n  \
+lease_ms = 10000                    # optional, the same on every host\n  \
+zenoh_cfg = []                      # optional extra zenoh settings, KEY=JSON5\n  \
+id = 1                              # agent: its deputy id\n  \
+crosslink = \"tcp/10.77.0.11:7460\"   # agent: where its crosslinks listen\n  \
+peers = [\"tcp/10.77.0.10:7460\"]     # agent: neighbours it connects to\n  \
+plant_key_file = \"keys/plant-key-1\" # agent: from `halo keys`\n  \
+plant_secret_file = \"keys/plant-secret\"  # dynamics: from `halo keys`\n\n\
+Examples: deploy/hosts/ (README → Deploying to several hosts)."
+)]
+pub struct HostArgs {
+    /// The role file.
+    pub file: PathBuf,
+    /// Print the command it runs instead of running it.
+    #[arg(long)]
+    pub dry_run: bool,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields, rename_all = "kebab-case")]
+enum Role {
+    Dynamics,
+    Ground,
+    Agent,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RoleFile {
+    role: Role,
+    mission: String,
+    scenario: PathBuf,
+    plant: String,
+    radio: String,
+    out: Option<PathBuf>,
+    lease_ms: Option<u64>,
+    #[serde(default)]
+    zenoh_cfg: Vec<String>,
+    id: Option<u32>,
+    crosslink: Option<String>,
+    #[serde(default)]
+    peers: Vec<String>,
+    plant_key_file: Option<PathBuf>,
+    plant_secret_file: Option<PathBuf>,
+}
+
+/// The `halo` arguments the role file stands for.
+fn argv(file: &Path, r: &RoleFile) -> anyhow::Result<Vec<String>> {
+    let dir = file.parent().unwrap_or(Path::new("."));
+    let path = |p: &Path| dir.join(p).display().to_string();
+    let mut a: Vec<String> = match r.role {
+        Role::Dynamics => vec!["dynamics".into()],
+        Role::Ground => vec!["ground".into(), "serve".into()],
+        Role::Agent => {
+            let id = r.id.context("an agent's role file needs `id`")?;
+            vec!["agent".into(), "--id".into(), id.to_string()]
+        }
+    };
+    a.extend(["--scenario".into(), path(&r.scenario)]);
+    a.extend([
+        "--mission".into(),
+        r.mission.clone(),
+        "--plant".into(),
+        r.plant.clone(),
+        "--radio".into(),
+        r.radio.clone(),
+    ]);
+    if let Some(l) = r.lease_ms {
+        a.extend(["--lease-ms".into(), l.to_string()]);
+    }
+    for z in &r.zenoh_cfg {
+        a.extend(["--zenoh-cfg".into(), z.clone()]);
+    }
+    if let Some(o) = &r.out {
+        a.extend(["--out".into(), path(o)]);
+    }
+    let only = |what: &str, set: bool, role: &str| -> anyhow::Result<()> {
+        anyhow::ensure!(!set, "`{what}` is for {role} role files only");
+        Ok(())
+    };
+    match r.role {
+        Role::Agent => {
+            if let Some(c) = &r.crosslink {
+                a.extend(["--crosslink".into(), c.clone()]);
+            }
+            for p in &r.peers {
+                a.extend(["--peer".into(), p.clone()]);
+            }
+            if let Some(k) = &r.plant_key_file {
+                a.extend(["--plant-key-file".into(), path(k)]);
+            }
+            only(
+                "plant_secret_file",
+                r.plant_secret_file.is_some(),
+                "dynamics",
+            )?;
+        }
+        Role::Dynamics => {
+            if let Some(k) = &r.plant_secret_file {
+                a.extend(["--plant-secret-file".into(), path(k)]);
+            }
+            only("id", r.id.is_some(), "agent")?;
+            only(
+                "crosslink",
+                r.crosslink.is_some() || !r.peers.is_empty(),
+                "agent",
+            )?;
+            only("plant_key_file", r.plant_key_file.is_some(), "agent")?;
+        }
+        Role::Ground => {
+            only("id", r.id.is_some(), "agent")?;
+            only(
+                "crosslink",
+                r.crosslink.is_some() || !r.peers.is_empty(),
+                "agent",
+            )?;
+            only("plant_key_file", r.plant_key_file.is_some(), "agent")?;
+            only(
+                "plant_secret_file",
+                r.plant_secret_file.is_some(),
+                "dynamics",
+            )?;
+        }
+    }
+    Ok(a)
+}
+
+pub fn run(args: HostArgs) -> anyhow::Result<ExitCode> {
+    let text = std::fs::read_to_string(&args.file)
+        .with_context(|| format!("cannot read {}", args.file.display()))?;
+    let r: RoleFile = toml::from_str(&text).with_context(|| {
+        format!(
+            "{} is not a role file (see `halo host --help`)",
+            args.file.display()
+        )
+    })?;
+    let a = argv(&args.file, &r)?;
+    if args.dry_run {
+        println!("halo {}", a.join(" "));
+        return Ok(ExitCode::SUCCESS);
+    }
+    let exe = std::env::current_exe().context("cannot find the halo executable")?;
+    // Become that process: same pid, signals and exit status.
+    let err = std::os::unix::process::CommandExt::exec(std::process::Command::new(exe).args(&a));
+    Err(anyhow::anyhow!("cannot run halo {}: {err}", a.join(" ")))
+}
