@@ -7,7 +7,7 @@ use crate::harness::*;
 fn the_ci_subset_of_the_fault_matrix_holds_every_invariant() {
     let dir = test_dir("chaos-ci");
     let out = dir.join("runs");
-    // Four missions of 12 s of wall time each, one after the other.
+    // Five missions of 12 s of wall time each, one after the other.
     let mut p = Proc::spawn(
         "chaos",
         &[
@@ -27,7 +27,7 @@ fn the_ci_subset_of_the_fault_matrix_holds_every_invariant() {
     assert!(ok, "{text}");
     assert_eq!(v["ok"], true, "{v}");
     let rows = v["rows"].as_array().unwrap();
-    assert_eq!(rows.len(), 4, "{v}");
+    assert_eq!(rows.len(), 5, "{v}");
     for r in rows {
         assert_eq!(r["ok"], true, "{r}");
         assert_eq!(r["collisions"], 0);
@@ -35,6 +35,25 @@ fn the_ci_subset_of_the_fault_matrix_holds_every_invariant() {
         assert_eq!(r["records_missing"], 0);
         assert_eq!(r["faults"], 1, "{r}");
     }
+    // Random loss acts (TCP resends, the crosslink flaps degraded) and
+    // loses nothing.
+    let lossy = rows
+        .iter()
+        .find(|r| r["name"] == "crosslink random loss 50 %")
+        .unwrap();
+    let s = read_json(&std::path::Path::new(lossy["run"].as_str().unwrap()).join("summary.json"));
+    let degraded = s["links"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|l| l["link"] == "crosslink")
+        .flat_map(|l| l["transitions"].as_array().unwrap().iter())
+        .any(|t| t["to"] == "degraded");
+    assert!(
+        degraded,
+        "50 % loss left every crosslink nominal: {}",
+        s["links"]
+    );
     // Link cuts are detected (both ends) and healed, with numbers.
     let cut = rows
         .iter()

@@ -14,7 +14,7 @@ use std::time::Duration;
 #[command(
     after_help = "Targets: ground:K (deputy K's ground link), crosslink:J-K, partition:A,B/C,ground \
 (every link across the split), deputy:K, ground (the station), dynamics.\n\
-Kinds: black-hole, reset, delay (links; the mission must run with link relays: `halo up --faults`, \
+Kinds: black-hole, reset, delay, loss (links; loss needs iptables and root; the mission must run with link relays: `halo up --faults`, \
 or a [[faults]] plan with a link fault); kill, stop, restart (processes).\n\n\
 Examples:\n  halo fault crosslink:1-2 black-hole --for 300\n  \
 halo fault ground:2 delay --delay-ms 400 --jitter-ms 100 --for 600\n  \
@@ -35,6 +35,9 @@ pub struct FaultArgs {
     /// `delay`: plus up to this much more, ms.
     #[arg(long, default_value_t = 0.0)]
     pub jitter_ms: f64,
+    /// `loss`: the share of packets dropped at random, percent.
+    #[arg(long, default_value_t = 0.0)]
+    pub loss_percent: f64,
     /// The mission's run folder (default: the newest under runs/ that is still running).
     #[arg(long, value_name = "DIR")]
     pub run: Option<PathBuf>,
@@ -81,6 +84,7 @@ pub fn run(args: FaultArgs) -> anyhow::Result<ExitCode> {
         for_s: args.for_s,
         delay_ms: args.delay_ms,
         jitter_ms: args.jitter_ms,
+        loss_percent: args.loss_percent,
     };
     fault.check().map_err(anyhow::Error::msg)?;
     let run = match args.run {

@@ -288,6 +288,10 @@ impl Injector {
                     delay: Duration::from_secs_f64(f.delay_ms / 1000.0),
                     jitter: Duration::from_secs_f64(f.jitter_ms / 1000.0),
                 },
+                FaultKind::Loss => {
+                    let ports: Vec<u16> = links.iter().map(|p| p.local_addr().port()).collect();
+                    return packet_loss(&ports, f.loss_percent, true);
+                }
                 k => return Err(format!("{k} is not a link fault")),
             };
             links.iter().for_each(|p| p.set(fault));
@@ -314,7 +318,12 @@ impl Injector {
     async fn end(&mut self, f: &Fault, procs: &mut Procs<'_>) -> Result<(), String> {
         if f.target.is_link() {
             if let Some(r) = self.relays.as_ref() {
-                r.of(&f.target).iter().for_each(|p| p.set(LinkFault::None));
+                let links = r.of(&f.target);
+                if f.kind == FaultKind::Loss {
+                    let ports: Vec<u16> = links.iter().map(|p| p.local_addr().port()).collect();
+                    return packet_loss(&ports, f.loss_percent, false);
+                }
+                links.iter().for_each(|p| p.set(LinkFault::None));
             }
             return Ok(());
         }
@@ -337,7 +346,8 @@ impl Injector {
     /// process is resumed so it can be stopped in order.
     pub async fn lift_all(&mut self, t_s: f64, procs: &mut Procs<'_>) {
         for (f, rec, _) in std::mem::take(&mut self.active) {
-            // A restart still pending is not carried out at the end.
+            // A restart still pending is not carried out at the end; a loss
+            // rule is removed (it lives in the namespace, not the process).
             if f.kind != FaultKind::Stop && !f.target.is_link() {
                 continue;
             }
@@ -347,4 +357,45 @@ impl Injector {
             r.ended_unix_s = Some(unix_now());
         }
     }
+}
+
+/// Drop `percent` of the packets to and from each relay port (the deputy's
+/// side of the link), or remove that rule again: iptables' `statistic`
+/// match, on this network namespace's loopback. TCP sends what is dropped
+/// again, so the streams stay whole.
+fn packet_loss(ports: &[u16], percent: f64, add: bool) -> Result<(), String> {
+    let p = format!("{:.4}", percent / 100.0);
+    for port in ports {
+        for dir in ["--dport", "--sport"] {
+            let port_s = port.to_string();
+            let args = [
+                if add { "-I" } else { "-D" },
+                "INPUT",
+                "-p",
+                "tcp",
+                dir,
+                &port_s,
+                "-m",
+                "statistic",
+                "--mode",
+                "random",
+                "--probability",
+                &p,
+                "-j",
+                "DROP",
+            ];
+            let out = std::process::Command::new("iptables")
+                .args(args)
+                .output()
+                .map_err(|e| format!("cannot run iptables ({e}): a loss fault needs iptables (apt-get install iptables) and root in the mission's network namespace (halo chaos, as root)"))?;
+            if !out.status.success() {
+                return Err(format!(
+                    "iptables {}: {}",
+                    args.join(" "),
+                    String::from_utf8_lossy(&out.stderr).trim()
+                ));
+            }
+        }
+    }
+    Ok(())
 }

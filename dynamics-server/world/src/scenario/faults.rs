@@ -16,6 +16,10 @@ pub enum FaultKind {
     Reset,
     /// Every byte is held `delay_ms` plus a uniform jitter in `[0, jitter_ms]`.
     Delay,
+    /// `loss_percent` of the link's packets are dropped at random, each way
+    /// (TCP sends them again: the stream stays whole, it only slows). Needs
+    /// iptables and root in the mission's network namespace (`halo chaos`).
+    Loss,
     /// The process is killed (SIGKILL) and stays dead.
     Kill,
     /// The process is paused (SIGSTOP), then resumed (SIGCONT).
@@ -28,7 +32,7 @@ impl FaultKind {
     pub fn on_links(self) -> bool {
         matches!(
             self,
-            FaultKind::BlackHole | FaultKind::Reset | FaultKind::Delay
+            FaultKind::BlackHole | FaultKind::Reset | FaultKind::Delay | FaultKind::Loss
         )
     }
 
@@ -37,6 +41,7 @@ impl FaultKind {
             FaultKind::BlackHole => "black-hole",
             FaultKind::Reset => "reset",
             FaultKind::Delay => "delay",
+            FaultKind::Loss => "loss",
             FaultKind::Kill => "kill",
             FaultKind::Stop => "stop",
             FaultKind::Restart => "restart",
@@ -57,12 +62,13 @@ impl std::str::FromStr for FaultKind {
             "black-hole" => FaultKind::BlackHole,
             "reset" => FaultKind::Reset,
             "delay" => FaultKind::Delay,
+            "loss" => FaultKind::Loss,
             "kill" => FaultKind::Kill,
             "stop" => FaultKind::Stop,
             "restart" => FaultKind::Restart,
             o => {
                 return Err(format!(
-                    "unknown fault kind {o:?}: black-hole, reset, delay (links); kill, stop, restart (processes)"
+                    "unknown fault kind {o:?}: black-hole, reset, delay, loss (links); kill, stop, restart (processes)"
                 ))
             }
         })
@@ -198,6 +204,9 @@ pub struct Fault {
     /// `delay`: plus up to this much more, ms (uniform).
     #[serde(default)]
     pub jitter_ms: f64,
+    /// `loss`: the share of packets dropped, percent, (0, 100).
+    #[serde(default)]
+    pub loss_percent: f64,
 }
 
 impl Fault {
@@ -247,6 +256,12 @@ impl Fault {
             if !(v.is_finite() && (0.0..=600_000.0).contains(&v)) {
                 return Err(format!("{name} = {v} must be in [0, 600000]"));
             }
+        }
+        if self.kind == FaultKind::Loss && !(self.loss_percent > 0.0 && self.loss_percent < 100.0) {
+            return Err(format!(
+                "loss_percent = {} must be in (0, 100)",
+                self.loss_percent
+            ));
         }
         if self.kind == FaultKind::Delay && self.delay_ms + self.jitter_ms <= 0.0 {
             return Err("a delay fault needs delay_ms or jitter_ms > 0".to_string());
@@ -298,6 +313,7 @@ mod tests {
             for_s: 5.0,
             delay_ms,
             jitter_ms: 0.0,
+            loss_percent: 0.0,
         };
         assert!(f("ground:1", FaultKind::BlackHole, 0.0).check().is_ok());
         assert!(f("deputy:1", FaultKind::Stop, 0.0).check().is_ok());
@@ -309,5 +325,9 @@ mod tests {
             "a delay of nothing"
         );
         assert!(f("ground:1", FaultKind::Delay, 250.0).check().is_ok());
+        let mut loss = f("crosslink:1-2", FaultKind::Loss, 0.0);
+        assert!(loss.check().is_err(), "a loss of nothing");
+        loss.loss_percent = 20.0;
+        assert!(loss.check().is_ok());
     }
 }
