@@ -5,6 +5,14 @@ use crate::harness::*;
 
 #[test]
 fn the_ci_subset_of_the_fault_matrix_holds_every_invariant() {
+    // Each row in its own network namespace, packet loss by iptables: root.
+    // SAFETY: geteuid has no preconditions.
+    if unsafe { libc::geteuid() } != 0 {
+        eprintln!(
+            "skipped: the chaos rows need root (network namespaces, iptables); CI runs as root"
+        );
+        return;
+    }
     let dir = test_dir("chaos-ci");
     let out = dir.join("runs");
     // Five missions of 12 s of wall time each, one after the other.

@@ -97,6 +97,22 @@ fn argv(file: &Path, r: &RoleFile) -> anyhow::Result<Vec<String>> {
         anyhow::ensure!(!set, "`{what}` is for {role} role files only");
         Ok(())
     };
+    if !matches!(r.role, Role::Agent) {
+        only("id", r.id.is_some(), "agent")?;
+        only(
+            "crosslink",
+            r.crosslink.is_some() || !r.peers.is_empty(),
+            "agent",
+        )?;
+        only("plant_key_file", r.plant_key_file.is_some(), "agent")?;
+    }
+    if !matches!(r.role, Role::Dynamics) {
+        only(
+            "plant_secret_file",
+            r.plant_secret_file.is_some(),
+            "dynamics",
+        )?;
+    }
     match r.role {
         Role::Agent => {
             if let Some(c) = &r.crosslink {
@@ -108,38 +124,13 @@ fn argv(file: &Path, r: &RoleFile) -> anyhow::Result<Vec<String>> {
             if let Some(k) = &r.plant_key_file {
                 a.extend(["--plant-key-file".into(), path(k)]);
             }
-            only(
-                "plant_secret_file",
-                r.plant_secret_file.is_some(),
-                "dynamics",
-            )?;
         }
         Role::Dynamics => {
             if let Some(k) = &r.plant_secret_file {
                 a.extend(["--plant-secret-file".into(), path(k)]);
             }
-            only("id", r.id.is_some(), "agent")?;
-            only(
-                "crosslink",
-                r.crosslink.is_some() || !r.peers.is_empty(),
-                "agent",
-            )?;
-            only("plant_key_file", r.plant_key_file.is_some(), "agent")?;
         }
-        Role::Ground => {
-            only("id", r.id.is_some(), "agent")?;
-            only(
-                "crosslink",
-                r.crosslink.is_some() || !r.peers.is_empty(),
-                "agent",
-            )?;
-            only("plant_key_file", r.plant_key_file.is_some(), "agent")?;
-            only(
-                "plant_secret_file",
-                r.plant_secret_file.is_some(),
-                "dynamics",
-            )?;
-        }
+        Role::Ground => {}
     }
     Ok(a)
 }
@@ -162,4 +153,59 @@ pub fn run(args: HostArgs) -> anyhow::Result<ExitCode> {
     // Become that process: same pid, signals and exit status.
     let err = std::os::unix::process::CommandExt::exec(std::process::Command::new(exe).args(&a));
     Err(anyhow::anyhow!("cannot run halo {}: {err}", a.join(" ")))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn parse(text: &str) -> RoleFile {
+        toml::from_str(text).unwrap()
+    }
+
+    #[test]
+    fn the_example_role_files_stand_for_their_commands() {
+        let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("hosts");
+        for (file, role, extra) in [
+            ("dynamics.toml", "dynamics", "keys/plant-secret"),
+            ("ground.toml", "ground serve", "--radio tcp/10.77.0.2:7451"),
+            (
+                "deputy-2.toml",
+                "agent --id 2",
+                "--peer tcp/10.77.0.11:7460",
+            ),
+        ] {
+            let path = dir.join(file);
+            let r = parse(&std::fs::read_to_string(&path).unwrap());
+            let a = argv(&path, &r).unwrap().join(" ");
+            assert!(a.starts_with(role), "{file}: {a}");
+            assert!(a.contains(extra), "{file}: {a}");
+            assert!(
+                a.contains("--mission demo --plant tcp/10.77.0.1:7450"),
+                "{file}: {a}"
+            );
+        }
+    }
+
+    #[test]
+    fn a_field_of_another_role_is_refused() {
+        let base = "mission = \"m\"\nscenario = \"s.toml\"\nplant = \"tcp/1.2.3.4:1\"\nradio = \"tcp/1.2.3.4:2\"\n";
+        let r = parse(&format!("role = \"ground\"\nid = 3\n{base}"));
+        let e = argv(Path::new("g.toml"), &r).unwrap_err().to_string();
+        assert!(e.contains("`id` is for agent role files only"), "{e}");
+        let r = parse(&format!(
+            "role = \"agent\"\nplant_secret_file = \"k\"\nid = 1\n{base}"
+        ));
+        let e = argv(Path::new("a.toml"), &r).unwrap_err().to_string();
+        assert!(
+            e.contains("`plant_secret_file` is for dynamics role files only"),
+            "{e}"
+        );
+        let r = parse(&format!("role = \"agent\"\n{base}"));
+        assert!(argv(Path::new("a.toml"), &r)
+            .unwrap_err()
+            .to_string()
+            .contains("needs `id`"));
+        assert!(toml::from_str::<RoleFile>(&format!("role = \"moon\"\n{base}")).is_err());
+    }
 }
