@@ -50,7 +50,7 @@ pub fn table(sc: &Scenario, lease_ms: u64) -> Vec<Row> {
         ),
         row(
             "ground link lost for long",
-            "the deputy's ground watch, on mission time",
+            "the deputy's ground watch, on mission time, once the link has been up (a deputy that never heard a station flies on)",
             format!("{:.0} s of mission time lost (agents.ground_lost_park_s)", sc.agents.ground_lost_park_s),
             "the deputy parks on the RTA's passively safe orbit (as the fuel latch does; its neighbours are told and stop counting on it); it leaves the orbit when the link is back",
         ),

@@ -146,9 +146,14 @@ pub struct ParkSpan {
 }
 
 /// Ground link lost for `agents.ground_lost_park_s` of mission time: park;
-/// the link back: leave the parking orbit.
+/// the link back: leave the parking orbit. Only an established link counts:
+/// a deputy that has never heard a ground station (still connecting, or
+/// flying without one) flies on. (In lockstep the first heartbeat arrives
+/// several hundred mission seconds in; counting that would park every
+/// deputy of a fast run.)
 #[derive(Debug, Default)]
 struct GroundWatch {
+    established: bool,
     lost_since_t_s: Option<f64>,
     parked: bool,
     parks: Vec<ParkSpan>,
@@ -163,7 +168,10 @@ impl GroundWatch {
         fsw: &mut FlightSoftware,
         id: DeputyId,
     ) {
-        if ground == LinkState::Lost {
+        if ground != LinkState::Lost {
+            self.established = true;
+        }
+        if ground == LinkState::Lost && self.established {
             let since = *self.lost_since_t_s.get_or_insert(t_s);
             if !self.parked && t_s - since >= park_after_s {
                 if fsw.park() {
@@ -548,6 +556,37 @@ fn plant_lost_after(sc: &Scenario) -> Duration {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn only_an_established_ground_link_lost_for_long_parks_and_its_return_unparks() {
+        let sc = Scenario::default();
+        let mut fsw = FlightSoftware::new(DeputyId(1), ControllerKind::Baseline, &sc).unwrap();
+        let id = DeputyId(1);
+        let rta_parked = |f: &FlightSoftware| f.rta().is_some_and(|r| r.fuel_latched());
+        // Never heard a station (lockstep: the first heartbeat is late): fly on.
+        let mut w = GroundWatch::default();
+        for t in 0..2000 {
+            w.step(t as f64, LinkState::Lost, 600.0, &mut fsw, id);
+        }
+        assert!(!rta_parked(&fsw) && w.parks.is_empty());
+        // Up, then lost: parks after 600 s of it, not before.
+        w.step(2000.0, LinkState::Nominal, 600.0, &mut fsw, id);
+        w.step(2001.0, LinkState::Lost, 600.0, &mut fsw, id);
+        w.step(2600.0, LinkState::Lost, 600.0, &mut fsw, id);
+        assert!(!rta_parked(&fsw));
+        w.step(2601.0, LinkState::Lost, 600.0, &mut fsw, id);
+        assert!(rta_parked(&fsw));
+        // Back: leaves the orbit, and the span is closed.
+        w.step(2700.0, LinkState::Degraded, 600.0, &mut fsw, id);
+        assert!(!rta_parked(&fsw));
+        assert_eq!(
+            w.parks,
+            vec![ParkSpan {
+                from_t_s: 2601.0,
+                to_t_s: Some(2700.0)
+            }]
+        );
+    }
 
     #[test]
     fn the_plant_loss_wait_is_the_scenario_s_but_never_under_three_real_time_ticks() {

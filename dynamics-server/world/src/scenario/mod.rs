@@ -247,9 +247,9 @@ pub struct Agents {
     /// It commands no thrust meanwhile: the server zeroes a missing command
     /// after `clock.hold_ticks`.
     pub plant_lost_exit_s: f64,
-    /// Mission seconds a deputy flies on with its ground link lost before it
-    /// parks on the RTA's passively safe orbit (it leaves it when the link
-    /// is back).
+    /// Mission seconds a deputy flies on with its ground link lost (once it
+    /// has been up) before it parks on the RTA's passively safe orbit (it
+    /// leaves it when the link is back).
     pub ground_lost_park_s: f64,
 }
 
