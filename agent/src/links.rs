@@ -127,7 +127,7 @@ pub(crate) async fn open(
             }
             s = x.heartbeat_sub.recv_async() => {
                 let Ok(s) = s else { break };
-                if let Some(hb) = peer_heartbeat(keys, &s) {
+                if let Ok(hb) = peer_heartbeat(keys, &s) {
                     heard.insert(hb.from);
                     if hb.hears.contains(&me) {
                         answered.insert(hb.from);
@@ -142,12 +142,26 @@ pub(crate) async fn open(
 
 /// A neighbour's heartbeat, if it is well-formed and its `from` is the
 /// deputy its key names (anything else is dropped: see the crosslink task).
-fn peer_heartbeat(keys: &Keys, s: &zenoh::sample::Sample) -> Option<Heartbeat> {
-    let hb = decode::<Heartbeat>(&s.payload().to_bytes()).ok()?;
+fn peer_heartbeat(keys: &Keys, s: &zenoh::sample::Sample) -> Result<Heartbeat, Rejected> {
+    let hb = decode::<Heartbeat>(&s.payload().to_bytes()).map_err(Rejected::Malformed)?;
     match (keys.parse(s.key_expr().as_str()), hb.from) {
-        (Ok(Topic::FleetHeartbeat(k)), Node::Deputy(d)) if k == d => Some(hb),
-        _ => None,
+        (Ok(Topic::FleetHeartbeat(k)), Node::Deputy(d)) if k == d => Ok(hb),
+        _ => Err(Rejected::Spoofed(hb.from)),
     }
+}
+
+/// Why a neighbour's heartbeat was dropped.
+enum Rejected {
+    Malformed(halo_proto::DecodeError),
+    /// Its `from` is not the deputy its key names.
+    Spoofed(Node),
+}
+
+/// Count one message whose sender is not its key's; the count, when it is
+/// one to log (the first ten, then every hundredth).
+fn count_spoofed(counters: &crate::radio::RadioCounters) -> Option<u64> {
+    let n = counters.spoofed.fetch_add(1, Ordering::Relaxed) + 1;
+    (n <= 10 || n.is_multiple_of(100)).then_some(n)
 }
 
 impl Crosslinks {
@@ -202,8 +216,7 @@ impl Crosslinks {
                     match decode::<FleetMessage>(&s.payload().to_bytes()) {
                         Ok(f) if f.from == id => {}
                         Ok(f) if !crate::radio::sender_matches_key(&keys, key, &f) => {
-                            let n = counters.spoofed.fetch_add(1, Ordering::Relaxed) + 1;
-                            if n <= 10 || n.is_multiple_of(100) {
+                            if let Some(n) = count_spoofed(&counters) {
                                 tracing::warn!(deputy = %id, key, from = %f.from, count = n, "fleet message claims another sender than its key; dropped");
                             }
                         }
@@ -214,17 +227,14 @@ impl Crosslinks {
                 s = self.heartbeat_sub.recv_async() => {
                     let Ok(s) = s else { break };
                     match peer_heartbeat(&keys, &s) {
-                        Some(hb) if hb.from == me => {}
-                        Some(hb) => { let _ = in_tx.try_send(RadioIn::PeerHeartbeat(hb)); }
-                        None => match decode::<Heartbeat>(&s.payload().to_bytes()) {
-                            Err(e) => counters.malformed.record(s.key_expr().as_str(), &e),
-                            Ok(hb) => {
-                                let n = counters.spoofed.fetch_add(1, Ordering::Relaxed) + 1;
-                                if n <= 10 || n.is_multiple_of(100) {
-                                    tracing::warn!(deputy = %id, key = s.key_expr().as_str(), from = %hb.from, count = n, "crosslink heartbeat claims another sender than its key; dropped");
-                                }
+                        Ok(hb) if hb.from == me => {}
+                        Ok(hb) => { let _ = in_tx.try_send(RadioIn::PeerHeartbeat(hb)); }
+                        Err(Rejected::Malformed(e)) => counters.malformed.record(s.key_expr().as_str(), &e),
+                        Err(Rejected::Spoofed(from)) => {
+                            if let Some(n) = count_spoofed(&counters) {
+                                tracing::warn!(deputy = %id, key = s.key_expr().as_str(), from = %from, count = n, "crosslink heartbeat claims another sender than its key; dropped");
                             }
-                        },
+                        }
                     }
                 }
                 s = self.alive_sub.recv_async() => {

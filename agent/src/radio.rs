@@ -106,6 +106,74 @@ pub(crate) const LINGER: Duration = Duration::from_millis(1500);
 /// a few heartbeats, not in one burst that the link would drop.
 const RESEND_BURST: usize = 256;
 
+/// Empty the flight loop's queue into the on-board buffer: records are
+/// kept, the rest is discarded; how many of those were data.
+fn hold(out_rx: &mut mpsc::Receiver<RadioOut>, outbox: &mut Outbox<Record>) -> u64 {
+    let mut discarded = 0;
+    while let Ok(m) = out_rx.try_recv() {
+        match m {
+            RadioOut::Record(r) => {
+                outbox.push(r);
+            }
+            other => discarded += u64::from(other.is_data()),
+        }
+    }
+    discarded
+}
+
+/// Forget the records the ground's heartbeat acknowledges for this run.
+fn take_ack(hb: &Heartbeat, id: DeputyId, boot: u64, outbox: &mut Outbox<Record>) {
+    if let Some(a) = hb.acks.iter().find(|a| a.deputy == id && a.boot == boot) {
+        outbox.ack(a.through);
+    }
+}
+
+/// Which records a send takes.
+enum Due {
+    /// Never sent yet (a new record).
+    Fresh,
+    /// Never sent, or unacknowledged for `resend_after_s` (the timer).
+    All,
+}
+
+/// Puts numbered records on the downlink.
+struct Sender<'a> {
+    id: DeputyId,
+    boot: u64,
+    started: tokio::time::Instant,
+    resend_after_s: f64,
+    downlink: &'a zenoh::pubsub::Publisher<'static>,
+}
+
+impl Sender<'_> {
+    async fn send(&self, outbox: &mut Outbox<Record>, which: Due) {
+        let now = self.started.elapsed().as_secs_f64();
+        let (oldest, dropped) = (outbox.oldest(), outbox.dropped);
+        let due = match which {
+            Due::Fresh => outbox.fresh(now, RESEND_BURST),
+            Due::All => outbox.due(now, self.resend_after_s, RESEND_BURST),
+        };
+        for (seq, record) in due {
+            let d = Downlink {
+                deputy: self.id,
+                boot: self.boot,
+                seq,
+                dropped,
+                oldest,
+                record,
+            };
+            match encode(&d) {
+                Ok(b) => {
+                    if let Err(e) = self.downlink.put(b).await {
+                        tracing::debug!(deputy = %self.id, error = %e, "downlink put failed");
+                    }
+                }
+                Err(e) => tracing::warn!("{e}"),
+            }
+        }
+    }
+}
+
 /// The ground link's task. Records wait in a bounded on-board buffer while
 /// the station is unreachable (never discarded: counted if the buffer
 /// overflows) and are sent in order when it is; the ground's heartbeat
@@ -147,26 +215,14 @@ pub(crate) async fn ground_link(
     let session = loop {
         tokio::select! {
             _ = stop.changed() => {
-                while let Ok(m) = out_rx.try_recv() {
-                    match m {
-                        RadioOut::Record(r) => { outbox.push(r); }
-                        other => { unsent.fetch_add(u64::from(other.is_data()), Ordering::Relaxed); }
-                    }
-                }
+                unsent.fetch_add(hold(&mut out_rx, &mut outbox), Ordering::Relaxed);
                 return report(&outbox);
             }
             s = link::open("radio", Role::Client, &net.radio, &net, Duration::from_millis(500)) => match s {
                 Ok(s) => break s,
                 Err(e) => {
                     tracing::debug!(deputy = %id, error = %e, "radio not reachable; flying alone");
-                    let mut n = 0;
-                    while let Ok(m) = out_rx.try_recv() {
-                        match m {
-                            RadioOut::Record(r) => { outbox.push(r); }
-                            other => n += u64::from(other.is_data()),
-                        }
-                    }
-                    unsent.fetch_add(n, Ordering::Relaxed);
+                    unsent.fetch_add(hold(&mut out_rx, &mut outbox), Ordering::Relaxed);
                     let held = outbox.len() as u64 + outbox.dropped;
                     // Logged at 1, 2, 4, … times the first count: visible, not a flood.
                     if held > 0 && (warned == 0 || held >= 2 * warned) {
@@ -214,35 +270,25 @@ pub(crate) async fn ground_link(
     let mut hb_seq = 0u64;
     let mut resend = tokio::time::interval(Duration::from_secs_f64(settings.heartbeat_period_s));
     resend.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Skip);
-    // Send what is due (new records at once, unacknowledged ones again).
-    macro_rules! flush {
-        () => {{
-            let now = started.elapsed().as_secs_f64();
-            let (oldest, dropped) = (outbox.oldest(), outbox.dropped);
-            for (seq, record) in outbox.due(now, resend_after_s, RESEND_BURST) {
-                let d = Downlink { deputy: id, boot, seq, dropped, oldest, record };
-                match encode(&d) {
-                    Ok(b) => {
-                        if let Err(e) = downlink.put(b).await {
-                            tracing::debug!(deputy = %id, error = %e, "downlink put failed");
-                        }
-                    }
-                    Err(e) => tracing::warn!("{e}"),
-                }
-            }
-        }};
-    }
-    flush!();
+    let sender = Sender {
+        id,
+        boot,
+        started,
+        resend_after_s,
+        downlink: &downlink,
+    };
+    sender.send(&mut outbox, Due::All).await;
     loop {
         tokio::select! {
             _ = stop.changed() => break,
-            _ = resend.tick() => flush!(),
+            _ = resend.tick() => sender.send(&mut outbox, Due::All).await,
             m = out_rx.recv() => {
                 let Some(m) = m else { break };
                 let res = match m {
                     RadioOut::Record(r) => {
                         outbox.push(r);
-                        flush!();
+                        // The new record only; resends wait for the timer.
+                        sender.send(&mut outbox, Due::Fresh).await;
                         continue;
                     }
                     RadioOut::Ack(a) => match encode(&a) { Ok(b) => ack.put(b).await, Err(e) => { tracing::warn!("{e}"); Ok(()) } },
@@ -265,9 +311,7 @@ pub(crate) async fn ground_link(
                 let Ok(s) = s else { break };
                 match decode::<Heartbeat>(&s.payload().to_bytes()) {
                     Ok(hb) if hb.from == Node::Ground => {
-                        if let Some(a) = hb.acks.iter().find(|a| a.deputy == id && a.boot == boot) {
-                            outbox.ack(a.through);
-                        }
+                        take_ack(&hb, id, boot, &mut outbox);
                         let _ = in_tx.try_send(RadioIn::GroundHeartbeat(hb));
                     }
                     Ok(hb) => tracing::warn!(deputy = %id, from = %hb.from, "ground heartbeat from another node; dropped"),
@@ -302,28 +346,19 @@ pub(crate) async fn ground_link(
     // What is still queued at the stop joins the records on board; then a
     // short wait for the ground to acknowledge them (the mission's last
     // records go out just before its end).
-    while let Ok(m) = out_rx.try_recv() {
-        match m {
-            RadioOut::Record(r) => {
-                outbox.push(r);
-            }
-            other => {
-                unsent.fetch_add(u64::from(other.is_data()), Ordering::Relaxed);
-            }
-        }
-    }
+    unsent.fetch_add(hold(&mut out_rx, &mut outbox), Ordering::Relaxed);
     let linger = tokio::time::sleep(LINGER);
     tokio::pin!(linger);
-    flush!();
+    sender.send(&mut outbox, Due::All).await;
     while !outbox.is_empty() {
         tokio::select! {
             _ = &mut linger => break,
-            _ = resend.tick() => flush!(),
+            _ = resend.tick() => sender.send(&mut outbox, Due::All).await,
             s = ground_hb.recv_async() => {
                 let Ok(s) = s else { break };
                 if let Ok(hb) = decode::<Heartbeat>(&s.payload().to_bytes()) {
-                    if let Some(a) = hb.acks.iter().find(|a| hb.from == Node::Ground && a.deputy == id && a.boot == boot) {
-                        outbox.ack(a.through);
+                    if hb.from == Node::Ground {
+                        take_ack(&hb, id, boot, &mut outbox);
                     }
                 }
             }

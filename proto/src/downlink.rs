@@ -121,6 +121,27 @@ impl<T: Clone> Outbox<T> {
         }
     }
 
+    /// The records never sent yet, in order, at most `max` (they are the
+    /// newest: a suffix of the buffer, found without scanning the rest).
+    /// Marks them sent at `now_s`.
+    pub fn fresh(&mut self, now_s: f64, max: usize) -> Vec<(u64, T)> {
+        let unsent = self
+            .entries
+            .iter()
+            .rev()
+            .take_while(|p| p.sent_at_s.is_none())
+            .count();
+        let start = self.entries.len() - unsent;
+        self.entries
+            .range_mut(start..)
+            .take(max)
+            .map(|p| {
+                p.sent_at_s = Some(now_s);
+                (p.seq, p.item.clone())
+            })
+            .collect()
+    }
+
     /// Records to send now, in order, at most `max`: never sent, or sent
     /// more than `resend_after_s` ago without an acknowledgement. Marks
     /// them sent at `now_s`.
@@ -273,6 +294,21 @@ mod tests {
         o.push(vec![4]);
         assert_eq!((o.len(), o.dropped), (3, 1));
         assert_eq!(o.due(5.0, 1.0, 1).len(), 1, "at most max per call");
+        // Fresh: only what was never sent, oldest first, at most max.
+        let mut o = Outbox::new(8);
+        o.push(vec![0]);
+        assert_eq!(o.fresh(0.0, 8).len(), 1);
+        for k in 1..4u8 {
+            o.push(vec![k]);
+        }
+        let f = o.fresh(0.1, 2);
+        assert_eq!(f.iter().map(|(s, _)| *s).collect::<Vec<_>>(), [1, 2]);
+        assert_eq!(
+            o.fresh(0.2, 8).iter().map(|(s, _)| *s).collect::<Vec<_>>(),
+            [3]
+        );
+        assert!(o.fresh(0.3, 8).is_empty());
+        assert_eq!(o.resent, 0, "a first send is not a resend");
     }
 
     #[test]

@@ -212,6 +212,14 @@ fn first(l: &Value, to: &str, from_unix: f64) -> Option<f64> {
         .map(|u| (u - from_unix).max(0.0))
 }
 
+/// Seconds from `from_unix` until every one of `ends` had gone `to`: the
+/// slowest end; None if one never did.
+fn worst_end(ends: &[&Value], to: &str, from_unix: f64) -> Option<f64> {
+    ends.iter()
+        .map(|l| first(l, to, from_unix))
+        .try_fold(0.0, |w: f64, t| t.map(|t| w.max(t)))
+}
+
 fn judge(name: &str, seed: u64, run: &Path, sc: &Scenario) -> Verdict {
     let read = |f: &str| -> Value {
         std::fs::read_to_string(run.join(f))
@@ -260,12 +268,7 @@ fn judge(name: &str, seed: u64, run: &Path, sc: &Scenario) -> Verdict {
             FaultKind::Reset | FaultKind::Kill | FaultKind::Restart
         );
         let detected = if cuts && (closes || lasted > lost_after + 1.0) && !ends.is_empty() {
-            let per: Vec<Option<f64>> = ends.iter().map(|l| first(l, "lost", start)).collect();
-            let worst = per
-                .iter()
-                .copied()
-                .collect::<Option<Vec<f64>>>()
-                .map(|v| v.into_iter().fold(0.0, f64::max));
+            let worst = worst_end(&ends, "lost", start);
             match worst {
                 Some(w) if w <= lost_after + 1.0 => {}
                 Some(w) => broken.push(format!(
@@ -280,12 +283,7 @@ fn judge(name: &str, seed: u64, run: &Path, sc: &Scenario) -> Verdict {
         detection_s.push(detected);
         let recovered = match (end, cuts && kind != FaultKind::Kill) {
             (Some(e), true) if !ends.is_empty() => {
-                let per: Vec<Option<f64>> = ends.iter().map(|l| first(l, "nominal", e)).collect();
-                let worst = per
-                    .iter()
-                    .copied()
-                    .collect::<Option<Vec<f64>>>()
-                    .map(|v| v.into_iter().fold(0.0, f64::max));
+                let worst = worst_end(&ends, "nominal", e);
                 // A restarted process needs its start-up too.
                 let allowed = 3.0 + if kind == FaultKind::Restart { 7.0 } else { 0.0 };
                 match worst {

@@ -93,13 +93,22 @@ impl Relays {
     }
 }
 
+/// Where a fault came from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Source {
+    /// The scenario's `[[faults]]`, applied on mission time.
+    Plan,
+    /// `halo fault`, applied at once.
+    Operator,
+}
+
 /// One fault as it was injected (`summary.json` → `faults`).
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct FaultRecord {
     pub target: FaultTarget,
     pub kind: FaultKind,
-    /// `plan` (the scenario's) or `operator` (`halo fault`).
-    pub source: String,
+    pub source: Source,
     /// Mission time it was planned for, s.
     pub planned_at_s: f64,
     /// Mission time and Unix time it was applied (s).
@@ -136,7 +145,7 @@ impl Procs<'_> {
 pub struct Injector {
     relays: Option<Relays>,
     deputies: u32,
-    pending: Vec<(Fault, String)>,
+    pending: Vec<(Fault, Source)>,
     /// Applied faults that end: the fault, its record, and a wall-clock
     /// deadline (the same duration at the mission's pace): whichever comes
     /// first lifts it, so a fault that stops the mission clock itself (the
@@ -158,10 +167,8 @@ impl Injector {
     ) -> Self {
         // Lockstep: measured as the mission goes (`paced`); until then, a guess.
         let wall_per_mission_s = wall_per_mission_s.unwrap_or(1e-3);
-        let mut pending: Vec<(Fault, String)> = plan
-            .iter()
-            .map(|f| (f.clone(), "plan".to_string()))
-            .collect();
+        let mut pending: Vec<(Fault, Source)> =
+            plan.iter().map(|f| (f.clone(), Source::Plan)).collect();
         pending.sort_by(|a, b| a.0.at_s.total_cmp(&b.0.at_s));
         Self {
             relays,
@@ -193,7 +200,7 @@ impl Injector {
                 ));
             }
         }
-        self.pending.insert(0, (f, "operator".to_string()));
+        self.pending.insert(0, (f, Source::Operator));
         Ok(())
     }
 
@@ -214,7 +221,7 @@ impl Injector {
     pub async fn advance(&mut self, t_s: f64, procs: &mut Procs<'_>) {
         let mut i = 0;
         while i < self.pending.len() {
-            let due = self.pending[i].1 == "operator" || self.pending[i].0.at_s <= t_s;
+            let due = self.pending[i].1 == Source::Operator || self.pending[i].0.at_s <= t_s;
             if !due {
                 i += 1;
                 continue;
