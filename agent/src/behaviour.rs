@@ -76,7 +76,7 @@ pub fn table(sc: &Scenario, lease_ms: u64) -> Vec<Row> {
                 "a warning every 10 s; stops after {:.0} s (agents.plant_lost_exit_s), exit status 3",
                 sc.agents.plant_lost_exit_s
             ),
-            "safe mode: it commands nothing (the server holds a missing command clock.hold_ticks ticks, then flies zero thrust), reports why, and exits instead of waiting for ever",
+            "safe mode: it commands nothing (the server holds a missing command clock.hold_ticks ticks, then flies zero thrust), reports why, and exits instead of waiting for ever; a restarted server (`halo dynamics --resume`, as `halo up` starts it) rebuilds the world from its journal, waits for the flying deputies to reconnect, and serves the tick it had not closed again, which each deputy answers with the command it already sent",
         ),
         row(
             "a deputy on the plant bus (hung or killed)",
@@ -89,9 +89,18 @@ pub fn table(sc: &Scenario, lease_ms: u64) -> Vec<Row> {
         ),
         row(
             "an operator command's answer",
-            "the ground station's command timeout",
-            "the operator's --timeout-ms (at most 60 s)".to_string(),
-            "answered `no-answer`; a command the deputy already applied is refused as a duplicate if it comes again",
+            "the ground station: no outcome yet; the operator: no station answering",
+            format!(
+                "the station sends it again every {:.1} s (links.command_resend_s) until the operator's --timeout-ms (at most 60 s); the operator asks again (same request id) while no station answers",
+                l.command_resend_s
+            ),
+            "a deputy answers a command it has seen (same request or sequence number) with its first outcome and applies it once; without an outcome by the timeout the operator is answered `no-answer` (and a late outcome is still recorded in ground.json)",
+        ),
+        row(
+            "the ground station (restarted, or a link back)",
+            "the station: a deputy heard for the first time, or its link back from lost",
+            "at once".to_string(),
+            "the station asks the deputy for a snapshot (its telemetry now, RTA configuration, last command applied) and rebuilds its fleet state from it; its sequence numbers start at the wall clock, so none is reused",
         ),
         row(
             "no deputy, or a wrong --mission",

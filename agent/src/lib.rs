@@ -10,9 +10,11 @@
 //! the radio. What it does when any of this is lost: [`behaviour`].
 
 pub mod behaviour;
+mod commands;
 mod links;
 pub mod node;
 mod radio;
 
+pub use commands::CommandEntry;
 pub use node::{run, AgentError, AgentOptions, AgentRecord, AgentSummary};
 pub use radio::{sender_matches_key, RecordsReport};

@@ -16,12 +16,13 @@
 //! own on sessions of their own, so losing either only means the deputy
 //! flies without it.
 
+use crate::commands::{CommandEntry, OnBoard};
 use crate::links::{self, CrossOut, LinkTable};
 use crate::radio::{self, RadioCounters, RadioIn, RadioOut};
 use halo_flight::software::{FlightSoftware, RtaStats};
 use halo_link::{self as link, LinkError, MalformedCounter, NetArgs, Role};
 use halo_proto::actuator::{ActuatorCommand, PlantKey};
-use halo_proto::command::{CommandOutcome, Outcome, Refusal};
+use halo_proto::command::CommandOutcome;
 use halo_proto::downlink::Record;
 use halo_proto::health::{LinkRecord, LinkState, Node};
 use halo_proto::sensors::Sensors;
@@ -134,6 +135,9 @@ pub struct AgentRecord {
     /// When it parked because the ground was out of reach, and left again.
     #[serde(default)]
     pub ground_parks: Vec<ParkSpan>,
+    /// Every ground command it acted on, once each, with its repeats.
+    #[serde(default)]
+    pub commands: Vec<CommandEntry>,
 }
 
 /// A stretch parked on the RTA's safe orbit because the ground link was lost.
@@ -325,7 +329,12 @@ pub async fn run(
     let dt = sc.mission.dt_s;
     let telemetry_every = ((sc.agents.telemetry_period_s / dt).round() as u64).max(1);
     let fleet_every = ((sc.agents.fleet_period_s / dt).round() as u64).max(1);
-    let mut last_cmd_seq: Option<u64> = None;
+    let mut on_board = OnBoard::default();
+    // The last tick answered and its command.
+    let mut last_answer: Option<(u64, ActuatorCommand)> = None;
+    // The latest telemetry, built each tick (sent every telemetry period;
+    // a snapshot answers with it).
+    let mut latest: Option<Telemetry> = None;
     let mut ticks = 0u64;
     let mut radio_dropped = 0u64;
     let mut end = None;
@@ -373,6 +382,16 @@ pub async fn run(
                     tracing::warn!(deputy = %id, other = %msg.deputy, "sensor message for another deputy; dropped");
                     continue;
                 }
+                // The same tick again (a restarted server serves the tick it
+                // had not closed once more): the same answer, the flight
+                // software not stepped twice.
+                if let Some((tick, cmd)) = &last_answer {
+                    if *tick == msg.tick {
+                        tracing::info!(deputy = %id, tick, "tick served again (a resumed dynamics server): same command sent again");
+                        act_pub.put(encode(cmd)?).await.map_err(|e| LinkError::zenoh("put actuator", e))?;
+                        continue;
+                    }
+                }
                 let out = match fsw.step(&msg) {
                     Ok(o) => o,
                     Err(e) => {
@@ -386,6 +405,7 @@ pub async fn run(
                 let mut cmd = out.command.clone();
                 if let Some(k) = &opts.plant_key { k.sign(&mut cmd); }
                 act_pub.put(encode(&cmd)?).await.map_err(|e| LinkError::zenoh("put actuator", e))?;
+                last_answer = Some((msg.tick, cmd));
                 ticks += 1;
                 let obs = &out.observation;
                 last_t_s = Some(obs.t_s);
@@ -393,9 +413,8 @@ pub async fn run(
                 if let Some(ev) = out.event {
                     send_radio(RadioOut::Record(Record::Rta(ev)), &mut radio_dropped);
                 }
-                if obs.tick.is_multiple_of(telemetry_every) {
-                    let intent = fsw.controller.intent();
-                    send_radio(RadioOut::Record(Record::Telemetry(Telemetry {
+                let intent = fsw.controller.intent();
+                let now = Telemetry {
                         deputy: id,
                         tick: obs.tick,
                         t_s: obs.t_s,
@@ -411,8 +430,12 @@ pub async fn run(
                         rta_interventions: fsw.stats.interventions,
                         rta_last_binding: fsw.last_decision.as_ref().filter(|d| d.intervened).map(|d| d.binding_names()).unwrap_or_default(),
                         links: links.views(),
-                    })), &mut radio_dropped);
+                        parked: fsw.rta().is_some_and(|r| r.fuel_latched()),
+                };
+                if obs.tick.is_multiple_of(telemetry_every) {
+                    send_radio(RadioOut::Record(Record::Telemetry(now.clone())), &mut radio_dropped);
                 }
+                latest = Some(now);
                 if crosslinks.is_some() && obs.tick.is_multiple_of(fleet_every)
                     && cross_tx.try_send(CrossOut::Fleet(fsw.fleet_message(obs.tick))).is_err() {
                     radio_dropped += 1;
@@ -427,25 +450,7 @@ pub async fn run(
                 }
                 Some(RadioIn::PeerConnection(p, up)) => links.peer_connection(p, up),
                 Some(RadioIn::Command(c)) => {
-                    let outcome = match last_cmd_seq {
-                        Some(last) if c.seq <= last => {
-                            tracing::debug!(deputy = %id, seq = c.seq, "duplicate command ignored");
-                            Outcome::Refused(Refusal::Duplicate { seq: c.seq, last_applied: last })
-                        }
-                        _ => {
-                            last_cmd_seq = Some(c.seq);
-                            match fsw.apply(&c.body) {
-                                Ok(answer) => {
-                                    tracing::info!(deputy = %id, seq = c.seq, command = ?c.body, "ground command applied");
-                                    Outcome::Applied(answer)
-                                }
-                                Err(refusal) => {
-                                    tracing::warn!(deputy = %id, seq = c.seq, command = ?c.body, reason = %refusal, "ground command refused");
-                                    Outcome::Refused(refusal)
-                                }
-                            }
-                        }
-                    };
+                    let outcome = on_board.handle(id, &c, last_t_s, &mut fsw, latest.as_ref());
                     let outcome = CommandOutcome { deputy: id, seq: c.seq, outcome };
                     send_radio(RadioOut::Ack(outcome), &mut radio_dropped);
                 }
@@ -519,6 +524,7 @@ pub async fn run(
             rta: fsw.stats.clone(),
             links: link_records.clone(),
             ground_parks: ground_watch.parks.clone(),
+            commands: on_board.log.clone(),
         };
         let text = serde_json::to_string_pretty(&record).unwrap_or_default();
         std::fs::write(&path, text).map_err(|e| AgentError::Report {

@@ -53,7 +53,7 @@ fn main() -> std::process::ExitCode {
         | Command::Fault(_)
         | Command::Chaos(_) => "warn",
         // An operator command prints its outcome; zenoh's session chatter is noise.
-        Command::Ground(g) if matches!(g.command, cmd::ground::GroundCommand::Rta { .. }) => {
+        Command::Ground(g) if !matches!(g.command, cmd::ground::GroundCommand::Serve { .. }) => {
             "warn,zenoh=error"
         }
         // A deputy's crosslinks are zenoh peers with gossip off on purpose

@@ -62,6 +62,8 @@ pub enum ServerError {
         plant: String,
         waited_s: f64,
     },
+    #[error("cannot resume from the mission journal {path}: {reason}")]
+    Journal { path: String, reason: String },
 }
 
 /// Latency statistics, µs.
@@ -224,10 +226,8 @@ impl Bus {
             .map_err(|e| LinkError::zenoh("declare publisher", e))
     }
 
-    async fn send_sensors(&mut self, world: &mut World, id: DeputyId) -> Result<(), ServerError> {
-        let Some(msg) = world.sensors(id) else {
-            return Ok(());
-        };
+    async fn send_sensors(&mut self, msg: halo_proto::sensors::Sensors) -> Result<(), ServerError> {
+        let id = msg.deputy;
         if !self.sensors.contains_key(&id) {
             let p = Self::publisher(&self.session, self.keys.sensors(id)).await?;
             self.sensors.insert(id, p);
@@ -274,15 +274,74 @@ enum Wake {
     Closed,
 }
 
+/// Is deputy `id` flying in `world` (admitted, not lost)?
+fn is_live(world: &World, id: DeputyId) -> bool {
+    world
+        .deputy(id)
+        .is_some_and(|d| d.link != halo_proto::sim::DeputyLink::Lost)
+}
+
+/// The lockstep world and its journal (`out/world.journal`): a new one, or
+/// with `resume` and a journal there, the world it records (true: resumed).
+fn open_journal(
+    sc: &Scenario,
+    out: Option<&Path>,
+    resume: bool,
+) -> Result<(Lockstep, bool), ServerError> {
+    let Some(dir) = out else {
+        return Ok((Lockstep::new(sc.clone()), false));
+    };
+    let path = dir.join("world.journal");
+    let err = |e: &dyn std::fmt::Display| ServerError::Journal {
+        path: path.display().to_string(),
+        reason: e.to_string(),
+    };
+    if resume && path.exists() {
+        let bytes = std::fs::read(&path).map_err(|e| err(&e))?;
+        let r = halo_world::journal::replay(sc, &bytes).map_err(|e| err(&e))?;
+        // Keep whole ticks only, and go on from there.
+        let f = std::fs::OpenOptions::new()
+            .write(true)
+            .open(&path)
+            .map_err(|e| err(&e))?;
+        f.set_len(r.valid_len as u64).map_err(|e| err(&e))?;
+        drop(f);
+        let f = std::fs::OpenOptions::new()
+            .append(true)
+            .open(&path)
+            .map_err(|e| err(&e))?;
+        let mut lock = r.lock;
+        lock.journal_to(Box::new(std::io::BufWriter::new(f)), None)
+            .map_err(|e| err(&e))?;
+        let resumed = lock.world.tick > 0 || !lock.world.live_ids().is_empty();
+        tracing::info!(
+            tick = lock.world.tick,
+            t_s = lock.world.t_s,
+            inputs = r.inputs,
+            dropped_bytes = bytes.len() - r.valid_len,
+            "resumed the mission from its journal"
+        );
+        return Ok((lock, resumed));
+    }
+    let f = std::fs::File::create(&path).map_err(|e| err(&e))?;
+    let mut lock = Lockstep::new(sc.clone());
+    lock.journal_to(Box::new(std::io::BufWriter::new(f)), Some(sc))
+        .map_err(|e| err(&e))?;
+    Ok((lock, false))
+}
+
 /// Run one mission until it ends; writes `out/world.json` when `out` is set.
 pub async fn run(
     sc: Scenario,
     net: &NetArgs,
     out: Option<&Path>,
     secret: Option<PlantSecret>,
+    resume: bool,
     shutdown: impl Future<Output = ()>,
 ) -> Result<WorldReport, ServerError> {
     let keys = Keys::new(&net.mission)?;
+    // The world, rebuilt from the journal in `out` when resuming one.
+    let (mut lock, resumed) = open_journal(&sc, out, resume)?;
     let mut plant_bus = PlantBusReport {
         authenticated: secret.is_some(),
         ..Default::default()
@@ -323,7 +382,6 @@ pub async fn run(
         keys: keys.clone(),
     };
     let malformed = MalformedCounter::new();
-    let mut lock = Lockstep::new(sc.clone());
     tokio::pin!(shutdown);
 
     /// A liveliness change on the plant bus.
@@ -351,12 +409,32 @@ pub async fn run(
             }
         };
 
-    // Wait for the expected deputies so that tick 0 is the same in every run.
+    // Wait for the expected deputies so that tick 0 is the same in every run
+    // (resumed: for the flying ones to be back on the plant bus).
     let expected = sc.agents.count as usize;
     let join_deadline =
         tokio::time::Instant::now() + Duration::from_secs_f64(sc.clock.join_timeout_s);
     let mut stopped = false;
-    while lock.pending() < expected {
+    let mut back: BTreeSet<DeputyId> = BTreeSet::new();
+    while resumed && !lock.world.live_ids().iter().all(|id| back.contains(id)) {
+        tokio::select! {
+            s = live_sub.recv_async() => match s {
+                Ok(s) => match parse_live(&s) {
+                    Some(Live::Up(id)) if is_live(&lock.world, id) => { back.insert(id); }
+                    Some(Live::Up(id)) => lock.arrive(id),
+                    Some(Live::Down(id)) => { back.remove(&id); }
+                    None => {}
+                },
+                Err(_) => break,
+            },
+            _ = tokio::time::sleep_until(join_deadline) => {
+                tracing::warn!(back = ?back, live = ?lock.world.live_ids(), "resumed: not every flying deputy came back within clock.join_timeout_s; flying on (the missing ones are held, then zeroed)");
+                break;
+            }
+            _ = &mut shutdown => { stopped = true; break; }
+        }
+    }
+    while !resumed && lock.pending() < expected {
         tokio::select! {
             s = live_sub.recv_async() => match s {
                 Ok(s) => match parse_live(&s) {
@@ -373,7 +451,7 @@ pub async fn run(
             _ = &mut shutdown => { stopped = true; break; }
         }
     }
-    if !stopped && lock.pending() == 0 {
+    if !stopped && !resumed && lock.pending() == 0 {
         return Err(ServerError::NoDeputy {
             mission: net.mission.clone(),
             plant: net.plant.clone(),
@@ -407,7 +485,9 @@ pub async fn run(
         let tick = lock.world.tick;
         let published = Instant::now();
         for id in &live {
-            bus.send_sensors(&mut lock.world, *id).await?;
+            if let Some(msg) = lock.sense(*id) {
+                bus.send_sensors(msg).await?;
+            }
         }
         let mut waiting: BTreeSet<DeputyId> = live.iter().copied().collect();
         let mut answered: BTreeSet<DeputyId> = BTreeSet::new();
@@ -434,6 +514,8 @@ pub async fn run(
                 }
                 Wake::Closed | Wake::Deadline => break,
                 Wake::Liveliness(s) => match parse_live(&s) {
+                    // A flying deputy back on a resumed server's bus: nothing to admit.
+                    Some(Live::Up(id)) if is_live(&lock.world, id) => {}
                     Some(Live::Up(id)) => lock.arrive(id),
                     Some(Live::Down(id)) => match lock.depart(id) {
                         Departure::Lost => {
@@ -516,6 +598,9 @@ pub async fn run(
         log_admitted(&lock.world, admitted);
     };
     let loop_wall = loop_start.elapsed().as_secs_f64();
+    if let Some(e) = &lock.journal_error {
+        tracing::warn!(error = %e, "the mission journal stopped being written: a restart of this run could not have resumed");
+    }
     let world = lock.world;
     bus.send_status(&world, sc.mission.max_time_s).await?;
     let end = SimEnd {

@@ -1,14 +1,21 @@
 //! The ground station process: radio router, telemetry sink, and the
 //! operator's way to the deputies (`ground/command` queries are forwarded
 //! as sequenced commands and answered with the deputy's outcome).
+//!
+//! A command is sent again every `links.command_resend_s` until its outcome
+//! comes back or the operator's timeout passes (the deputy answers a repeat
+//! with its first outcome); an outcome that comes after the timeout is still
+//! recorded (`late`). A deputy heard for the first time, or back from a lost
+//! link, is asked for a snapshot of its state: a restarted station rebuilds
+//! its fleet state from the deputies.
 
+use crate::state::{self, CommandRecord, DeputyDigest, RadioEvent, Sent};
 use halo_link::{self as link, LinkError, MalformedCounter, NetArgs, Role};
-use halo_proto::command::{Command, CommandBody, CommandOutcome, NoAnswer, Outcome};
-use halo_proto::downlink::{Accepted, Downlink, Record, RecordLog};
+use halo_proto::command::{Answer, Command, CommandBody, CommandOutcome, NoAnswer, Outcome};
+use halo_proto::downlink::{Accepted, Downlink, Record};
 use halo_proto::health::{Heartbeat, LinkHealth, LinkRecord, LinkSettings, LinkState, Node};
 use halo_proto::keys::Topic;
-use halo_proto::operator::OperatorRequest;
-use halo_proto::telemetry::Telemetry;
+use halo_proto::operator::{new_request_id, OperatorRequest, StationAnswer, StationQuery};
 use halo_proto::{decode, encode, DeputyId, Keys};
 use serde::Serialize;
 use std::collections::BTreeMap;
@@ -33,79 +40,6 @@ pub enum GroundError {
     Operator(String),
 }
 
-#[derive(Debug, Clone, Serialize)]
-pub struct RadioEvent {
-    /// Telemetry time of the last message heard before the event, if any.
-    pub last_t_s: Option<f64>,
-    pub up: bool,
-}
-
-#[derive(Debug, Clone, Default, Serialize)]
-pub struct DeputyDigest {
-    pub id: u32,
-    pub telemetry_messages: u64,
-    pub last: Option<Telemetry>,
-    pub radio_events: Vec<RadioEvent>,
-    /// The RTA timeline: when and why the filter stepped in (and out).
-    pub rta_timeline: Vec<TimelineEntry>,
-    /// The nodes this deputy last said it hears (its latest heartbeat).
-    pub hears: Vec<Node>,
-    /// Its numbered records as received: duplicates, restarts, what it
-    /// dropped on board, and (in `missing`) any gap still open.
-    pub records: RecordLog,
-    /// Record numbers never received, `[first, last]` (filled at the end).
-    pub missing: Vec<(u64, u64)>,
-}
-
-#[derive(Debug, Clone, Serialize)]
-pub struct TimelineEntry {
-    pub t_s: f64,
-    pub intervened: bool,
-    pub because_of: Vec<String>,
-    pub fallback: Option<String>,
-}
-
-/// One operator command and what became of it (`ground.json` → `commands`).
-#[derive(Debug, Clone, Serialize)]
-pub struct CommandRecord {
-    pub seq: u64,
-    pub deputy: u32,
-    /// Telemetry time of the deputy when the command was sent, if heard.
-    pub sent_at_t_s: Option<f64>,
-    pub command: CommandBody,
-    /// `applied`, `refused` (by the deputy) or `no-answer`.
-    pub status: &'static str,
-    pub applied: bool,
-    /// Why it was not applied, in words.
-    pub reason: Option<String>,
-    /// The typed outcome (refusal or missing answer), for scripts.
-    pub outcome: Outcome,
-}
-
-/// A command sent, before its outcome is known.
-#[derive(Debug, Clone)]
-struct Sent {
-    seq: u64,
-    deputy: u32,
-    sent_at_t_s: Option<f64>,
-    command: CommandBody,
-}
-
-impl Sent {
-    fn record(self, outcome: Outcome) -> CommandRecord {
-        CommandRecord {
-            seq: self.seq,
-            deputy: self.deputy,
-            sent_at_t_s: self.sent_at_t_s,
-            command: self.command,
-            status: outcome.status(),
-            applied: outcome.applied(),
-            reason: outcome.reason(),
-            outcome,
-        }
-    }
-}
-
 #[derive(Debug, Clone, Default, Serialize)]
 pub struct GroundReport {
     pub deputies: Vec<DeputyDigest>,
@@ -116,12 +50,32 @@ pub struct GroundReport {
     pub links: Vec<LinkRecord>,
 }
 
-/// A forwarded command waiting for its deputy's answer.
+/// A forwarded command waiting for its deputy's answer: an operator's
+/// (answered to its query) or the station's own snapshot request.
 struct Pending {
-    query: Query,
+    query: Option<Query>,
+    snapshot: Option<&'static str>,
     sent: Sent,
     waited_ms: u32,
     deadline: tokio::time::Instant,
+    next_send: tokio::time::Instant,
+}
+
+/// How long the station waits for a snapshot before giving up on it.
+const SNAPSHOT_TIMEOUT_MS: u32 = 10_000;
+
+/// Put `c` on deputy `d`'s command key.
+async fn put_command(
+    session: &zenoh::Session,
+    keys: &Keys,
+    d: DeputyId,
+    c: &Command,
+) -> Result<(), String> {
+    let bytes = encode(c).map_err(|e| e.to_string())?;
+    session
+        .put(keys.command(d), bytes)
+        .await
+        .map_err(|e| e.to_string())
 }
 
 /// Longest wait for a deputy's answer the station accepts from an operator.
@@ -158,6 +112,10 @@ pub async fn run(
         .declare_subscriber(keys.ack_all())
         .await
         .map_err(|e| LinkError::zenoh("declare ack subscriber", e))?;
+    let query_queryable = session
+        .declare_queryable(keys.ground_query())
+        .await
+        .map_err(|e| LinkError::zenoh("declare query queryable", e))?;
     let cmd_queryable = session
         .declare_queryable(keys.ground_command())
         .await
@@ -190,6 +148,9 @@ pub async fn run(
         .unwrap_or(1);
     let mut pending: BTreeMap<u64, Pending> = BTreeMap::new();
     let mut commands: Vec<CommandRecord> = Vec::new();
+    // Timed-out commands by seq (their index in `commands`): a late outcome is kept.
+    let mut timed_out: BTreeMap<u64, usize> = BTreeMap::new();
+    let resend = Duration::from_secs_f64(link_settings.command_resend_s);
     let mut sweep = tokio::time::interval(Duration::from_millis(100));
     sweep.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Skip);
     // Appended to, not truncated: a restarted station keeps what the
@@ -263,12 +224,47 @@ pub async fn run(
                                 let _ = writeln!(w, "{line}");
                             }
                         }
-                        let because: Vec<String> = ev.binding.iter().map(|b| b.name.clone()).collect();
                         if ev.intervened {
+                            let because: Vec<&str> = ev.binding.iter().map(|b| b.name.as_str()).collect();
                             tracing::info!(deputy = %ev.deputy, t_s = ev.t_s, because_of = ?because, fallback = ?ev.fallback, "RTA intervened");
                         }
-                        dg.rta_timeline.push(TimelineEntry { t_s: ev.t_s, intervened: ev.intervened, because_of: because, fallback: ev.fallback });
+                        dg.rta_timeline.push(state::timeline_row(&ev));
                     }
+                }
+            }
+            q = query_queryable.recv_async() => {
+                let Ok(query) = q else { break };
+                let key = query.key_expr().as_str().to_string();
+                let ask = match query.payload().map(|p| decode::<StationQuery>(&p.to_bytes())) {
+                    Some(Ok(a)) => a,
+                    Some(Err(e)) => {
+                        malformed.record(&key, &e);
+                        let _ = query.reply_err(format!("malformed station query: {e}")).await;
+                        continue;
+                    }
+                    None => {
+                        let _ = query.reply_err("station query without a payload").await;
+                        continue;
+                    }
+                };
+                let answer = match ask {
+                    StationQuery::Status => StationAnswer::Status(state::fleet_status(&fleet, &health, started.elapsed().as_secs_f64())),
+                    StationQuery::Timeline { deputy, since_t_s } => {
+                        let (rows, left_off) = state::timeline(&fleet, deputy, since_t_s);
+                        StationAnswer::Timeline { rows, left_off }
+                    }
+                    StationQuery::History => {
+                        let (rows, left_off) = state::history(&commands, pending.values().map(|p| &p.sent));
+                        StationAnswer::History { rows, left_off }
+                    }
+                };
+                match encode(&answer) {
+                    Ok(bytes) => {
+                        if let Err(e) = query.reply(keys.ground_query(), bytes).await {
+                            tracing::warn!(error = %e, "could not answer the operator's query");
+                        }
+                    }
+                    Err(e) => { let _ = query.reply_err(format!("cannot encode the answer: {e}")).await; }
                 }
             }
             q = cmd_queryable.recv_async() => {
@@ -289,25 +285,32 @@ pub async fn run(
                 seq += 1;
                 let sent = Sent {
                     seq,
+                    request: req.request,
+                    operator: req.operator.clone(),
+                    sent_unix_s: halo_proto::health::unix_now_s(),
                     deputy: req.deputy.0,
                     sent_at_t_s: fleet.get(&req.deputy).and_then(|d| d.last.as_ref()).map(|t| t.t_s),
                     command: req.body.clone(),
+                    sends: 1,
                 };
-                let cmd = Command { seq, body: req.body };
-                let put = match encode(&cmd) {
-                    Ok(bytes) => session.put(keys.command(req.deputy), bytes).await.map_err(|e| e.to_string()),
-                    Err(e) => Err(e.to_string()),
-                };
-                if let Err(reason) = put {
+                let cmd = Command { seq, request: req.request, body: req.body };
+                if let Err(reason) = put_command(&session, &keys, req.deputy, &cmd).await {
                     let record = sent.record(Outcome::NoAnswer(NoAnswer::NotSent { reason }));
                     reply_outcome(&query, &keys, &record).await;
                     commands.push(record);
                     continue;
                 }
-                tracing::info!(deputy = %req.deputy, seq, command = ?cmd.body, "operator command sent");
+                tracing::info!(deputy = %req.deputy, seq, request = req.request, command = ?cmd.body, "operator command sent");
                 let waited_ms = req.timeout_ms.clamp(1, MAX_COMMAND_TIMEOUT_MS);
-                let deadline = tokio::time::Instant::now() + Duration::from_millis(waited_ms as u64);
-                pending.insert(seq, Pending { query, sent, waited_ms, deadline });
+                let now = tokio::time::Instant::now();
+                pending.insert(seq, Pending {
+                    query: Some(query),
+                    snapshot: None,
+                    sent,
+                    waited_ms,
+                    deadline: now + Duration::from_millis(waited_ms as u64),
+                    next_send: now + resend,
+                });
             }
             s = ack_sub.recv_async() => {
                 let Ok(s) = s else { break };
@@ -321,7 +324,14 @@ pub async fn run(
                     continue;
                 }
                 let Some(p) = pending.remove(&ack.seq) else {
-                    tracing::debug!(deputy = %ack.deputy, seq = ack.seq, "acknowledgement for no pending command");
+                    // A repeat's answer, or one after the operator's timeout.
+                    match timed_out.get(&ack.seq).and_then(|&i| commands.get_mut(i)) {
+                        Some(r) if r.deputy == ack.deputy.0 && r.late.is_none() => {
+                            tracing::info!(deputy = %ack.deputy, seq = ack.seq, outcome = ack.outcome.status(), "late outcome of a timed-out command");
+                            r.late = Some(ack.outcome);
+                        }
+                        _ => tracing::debug!(deputy = %ack.deputy, seq = ack.seq, "acknowledgement for no pending command"),
+                    }
                     continue;
                 };
                 if p.sent.deputy != ack.deputy.0 {
@@ -329,8 +339,20 @@ pub async fn run(
                     pending.insert(ack.seq, p);
                     continue;
                 }
+                if let Some(cause) = p.snapshot {
+                    if let Outcome::Applied(Some(Answer::Snapshot(snap))) = ack.outcome {
+                        let dg = fleet.entry(ack.deputy).or_insert_with(|| DeputyDigest { id: ack.deputy.0, ..Default::default() });
+                        state::resync(dg, *snap, cause);
+                        tracing::info!(deputy = %ack.deputy, cause, "fleet state resynchronised from the deputy's snapshot");
+                    } else {
+                        tracing::warn!(deputy = %ack.deputy, outcome = ?ack.outcome, "snapshot not given");
+                    }
+                    continue;
+                }
                 let record = p.sent.record(ack.outcome);
-                reply_outcome(&p.query, &keys, &record).await;
+                if let Some(q) = &p.query {
+                    reply_outcome(q, &keys, &record).await;
+                }
                 commands.push(record);
             }
             _ = sweep.tick() => {
@@ -339,11 +361,27 @@ pub async fn run(
                 for s in late {
                     if let Some(p) = pending.remove(&s) {
                         let deputy = DeputyId(p.sent.deputy);
-                        tracing::warn!(deputy = %deputy, seq = s, "operator command unanswered");
+                        if p.snapshot.is_some() {
+                            tracing::warn!(deputy = %deputy, seq = s, "snapshot request unanswered");
+                            continue;
+                        }
+                        tracing::warn!(deputy = %deputy, seq = s, sends = p.sent.sends, "operator command unanswered");
                         let record = p.sent.record(Outcome::NoAnswer(NoAnswer::Timeout { deputy, waited_ms: p.waited_ms }));
-                        reply_outcome(&p.query, &keys, &record).await;
+                        if let Some(q) = &p.query {
+                            reply_outcome(q, &keys, &record).await;
+                        }
+                        timed_out.insert(s, commands.len());
                         commands.push(record);
                     }
+                }
+                // No outcome yet: the same command (same seq and request) again.
+                for (s, p) in pending.iter_mut().filter(|(_, p)| p.next_send <= now) {
+                    let cmd = Command { seq: *s, request: p.sent.request, body: p.sent.command.clone() };
+                    match put_command(&session, &keys, DeputyId(p.sent.deputy), &cmd).await {
+                        Ok(()) => p.sent.sends += 1,
+                        Err(e) => tracing::debug!(seq = *s, error = %e, "resend failed"),
+                    }
+                    p.next_send = now + resend;
                 }
             }
             s = hb_sub.recv_async() => {
@@ -365,14 +403,46 @@ pub async fn run(
             _ = heartbeat.tick() => {
                 let now = started.elapsed().as_secs_f64();
                 let unix = halo_proto::health::unix_now_s();
+                let mut resyncs = Vec::new();
                 for (id, h) in health.iter_mut() {
                     let t_s = fleet.get(id).and_then(|d| d.last.as_ref()).map(|t| t.t_s);
+                    let first = h.transitions.is_empty();
                     if let Some(t) = h.update(now, unix, t_s, &link_settings) {
                         match t.to {
                             LinkState::Nominal => tracing::info!(deputy = %id, from = %t.from, "ground link nominal"),
                             to => tracing::warn!(deputy = %id, from = %t.from, to = %to, cause = ?t.cause, "ground link {to}"),
                         }
+                        if t.from == LinkState::Lost && t.to != LinkState::Lost {
+                            resyncs.push((*id, if first { "first heard" } else { "link back" }));
+                        }
                     }
+                }
+                // Ask each deputy just heard (again) for its state.
+                for (d, cause) in resyncs {
+                    seq += 1;
+                    let cmd = Command { seq, request: new_request_id(), body: CommandBody::Snapshot };
+                    if let Err(e) = put_command(&session, &keys, d, &cmd).await {
+                        tracing::debug!(deputy = %d, error = %e, "snapshot request not sent");
+                        continue;
+                    }
+                    let now = tokio::time::Instant::now();
+                    pending.insert(seq, Pending {
+                        query: None,
+                        snapshot: Some(cause),
+                        sent: Sent {
+                            seq,
+                            request: cmd.request,
+                            operator: "station".to_string(),
+                            sent_unix_s: halo_proto::health::unix_now_s(),
+                            deputy: d.0,
+                            sent_at_t_s: None,
+                            command: cmd.body,
+                            sends: 1,
+                        },
+                        waited_ms: SNAPSHOT_TIMEOUT_MS,
+                        deadline: now + Duration::from_millis(SNAPSHOT_TIMEOUT_MS as u64),
+                        next_send: now + resend,
+                    });
                 }
                 let hb = Heartbeat {
                     from: Node::Ground,
@@ -405,8 +475,13 @@ pub async fn run(
         }
     }
     for (_, p) in std::mem::take(&mut pending) {
+        if p.snapshot.is_some() {
+            continue;
+        }
         let record = p.sent.record(Outcome::NoAnswer(NoAnswer::StationStopped));
-        reply_outcome(&p.query, &keys, &record).await;
+        if let Some(q) = &p.query {
+            reply_outcome(q, &keys, &record).await;
+        }
         commands.push(record);
     }
     for d in fleet.values_mut() {
@@ -434,7 +509,15 @@ pub async fn run(
         let text = serde_json::to_string_pretty(&report).map_err(|e| write_err(&path, e))?;
         std::fs::write(&path, text).map_err(|e| write_err(&path, e))?;
     }
-    drop((down_sub, live_sub, ack_sub, cmd_queryable, hb_sub, hb_pub));
+    drop((
+        down_sub,
+        live_sub,
+        ack_sub,
+        cmd_queryable,
+        query_queryable,
+        hb_sub,
+        hb_pub,
+    ));
     let _ = session.close().await;
     Ok(report)
 }

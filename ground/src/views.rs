@@ -2,7 +2,145 @@
 //! pure functions shared by the command line and (later) a web interface.
 
 use halo_proto::command::{Answer, CommandOutcome, Outcome, RtaReport};
+use halo_proto::operator::{FleetStatus, HistoryRow, TimelineRow};
 use std::fmt::Write;
+
+fn opt(v: Option<f64>, digits: usize) -> String {
+    v.map_or("-".to_string(), |x| format!("{x:.digits$}"))
+}
+
+/// The fleet status as a table, one row per deputy.
+pub fn status_table(f: &FleetStatus) -> String {
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "{:>3} {:<10} {:<11} {:>8} {:>9} {:>8} {:>12} {:>5} {:>6} {:>9} {:>7} {:<22} {:<8} links",
+        "id",
+        "mode",
+        "policy",
+        "t [s]",
+        "range [m]",
+        "v [m/s]",
+        "Δv [m/s]",
+        "pts",
+        "fleet",
+        "RTA 60s",
+        "RTA",
+        "binding",
+        "ground"
+    );
+    for d in &f.deputies {
+        let dv = match (d.delta_v_used_mps, d.delta_v_budget_mps) {
+            (Some(u), Some(b)) => format!("{u:.2}/{b:.1}"),
+            (Some(u), None) => format!("{u:.2}"),
+            _ => "-".into(),
+        };
+        let links: Vec<String> = d
+            .links
+            .iter()
+            .map(|l| format!("{}:{}", l.peer, l.state))
+            .collect();
+        let _ =
+            writeln!(
+            s,
+            "{:>3} {:<10} {:<11} {:>8} {:>9} {:>8} {:>12} {:>5} {:>6} {:>9} {:>7} {:<22} {:<8} {}",
+            d.id,
+            d.mode,
+            d.policy.map_or("-".to_string(), |p| p.to_string()),
+            opt(d.t_s, 0),
+            opt(d.range_m, 1),
+            opt(d.speed_mps, 3),
+            dv,
+            d.points_seen_own.map_or("-".to_string(), |p| p.to_string()),
+            d.coverage_fleet.map_or("-".to_string(), |c| format!("{:.1}%", 100.0 * c)),
+            d.rta_stepped_in_last_60_s,
+            d.rta_intervened_ticks.map_or("-".to_string(), |n| n.to_string()),
+            if d.rta_binding.is_empty() { "-".to_string() } else { d.rta_binding.join(",") },
+            d.ground_link.to_string(),
+            links.join(" ")
+        );
+    }
+    if f.deputies.is_empty() {
+        let _ = writeln!(s, "(the station has heard no deputy yet)");
+    }
+    s
+}
+
+/// The RTA timeline as a table.
+pub fn timeline_table(rows: &[TimelineRow], left_off: u64) -> String {
+    let mut s = String::new();
+    if left_off > 0 {
+        let _ = writeln!(s, "({left_off} earlier entries left off; use --since)");
+    }
+    let _ = writeln!(
+        s,
+        "{:>9} {:>3} {:<9} {:>12} {:<10} binding (h)",
+        "t [s]", "id", "", "|Δu| [N]", "fallback"
+    );
+    for r in rows {
+        let binding: Vec<String> = r
+            .binding
+            .iter()
+            .map(|b| format!("{} ({:.3})", b.name, b.h))
+            .collect();
+        let _ = writeln!(
+            s,
+            "{:>9.1} {:>3} {:<9} {:>12.5} {:<10} {}",
+            r.t_s,
+            r.deputy,
+            if r.intervened { "stepped in" } else { "out" },
+            r.correction_n,
+            r.fallback.as_deref().unwrap_or("-"),
+            if binding.is_empty() {
+                "-".to_string()
+            } else {
+                binding.join(", ")
+            }
+        );
+    }
+    if rows.is_empty() {
+        let _ = writeln!(s, "(no RTA intervention recorded)");
+    }
+    s
+}
+
+/// The command history as a table.
+pub fn history_table(rows: &[HistoryRow], left_off: u64) -> String {
+    let mut s = String::new();
+    if left_off > 0 {
+        let _ = writeln!(s, "({left_off} earlier commands left off)");
+    }
+    let _ = writeln!(
+        s,
+        "{:>18} {:<12} {:>3} {:>8} {:<10} {:>5}  command — reason",
+        "seq", "operator", "id", "t [s]", "outcome", "sends"
+    );
+    for r in rows {
+        let status = match &r.late_status {
+            Some(l) => format!("{}→{l}", r.status),
+            None => r.status.clone(),
+        };
+        let _ = writeln!(
+            s,
+            "{:>18} {:<12} {:>3} {:>8} {:<10} {:>5}  {}{}",
+            r.seq,
+            r.operator,
+            r.deputy,
+            opt(r.sent_at_t_s, 0),
+            status,
+            r.sends,
+            r.command,
+            r.reason
+                .as_ref()
+                .map(|x| format!(" — {x}"))
+                .unwrap_or_default()
+        );
+    }
+    if rows.is_empty() {
+        let _ = writeln!(s, "(no command sent yet)");
+    }
+    s
+}
 
 /// A deputy's RTA configuration as a table: rank, constraint, kind, on,
 /// parameters with units; then the fuel limit.
@@ -70,6 +208,7 @@ pub fn outcome_line(o: &CommandOutcome) -> String {
 pub fn outcome_json(o: &CommandOutcome) -> serde_json::Value {
     let (refusal, no_answer, detail) = match &o.outcome {
         Outcome::Applied(Some(Answer::RtaConfig(r))) => (None, None, serde_json::to_value(r).ok()),
+        Outcome::Applied(Some(Answer::Snapshot(s))) => (None, None, serde_json::to_value(s).ok()),
         Outcome::Applied(None) => (None, None, None),
         Outcome::Refused(r) => (serde_json::to_value(r).ok(), None, None),
         Outcome::NoAnswer(n) => (None, serde_json::to_value(n).ok(), None),

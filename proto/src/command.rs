@@ -1,7 +1,7 @@
 //! Ground ↔ deputy, on the radio: commands and what became of them.
 //!
-//! * ground station → deputy: [`Command`] on `deputy/<id>/command`, with a
-//!   sequence number so a deputy can discard duplicates;
+//! * ground station → deputy: [`Command`] on `deputy/<id>/command`, with the
+//!   station's sequence number and the operator's request id;
 //! * deputy → ground station: [`CommandOutcome`] on `deputy/<id>/ack`:
 //!   applied (with an answer, for queries), or refused with a typed
 //!   [`Refusal`]. The station answers [`Outcome::NoAnswer`] itself when the
@@ -9,13 +9,22 @@
 //!
 //! The operator's side of a command (operator → station) is
 //! [`crate::operator`].
+//!
+//! A command may arrive more than once: the station sends it again while no
+//! outcome has come back (an acknowledgement lost on the radio), and the
+//! operator asks again through a restarted station. [`Answered`] is the
+//! deputy's memory of what it answered: a command it has seen (same
+//! request, or same sequence number) is answered with its first outcome and
+//! never applied twice.
 
+use crate::telemetry::Telemetry;
 use crate::wire::Message;
 use crate::{ControllerKind, DeputyId};
 use serde::{Deserialize, Serialize};
 use std::fmt;
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
 pub enum CommandBody {
     /// Switch the primary controller.
     SetController(ControllerKind),
@@ -31,12 +40,52 @@ pub enum CommandBody {
     RtaSetPriority { order: Vec<String> },
     /// Change nothing; answer with the RTA configuration ([`RtaReport`]).
     RtaShow,
+    /// Change nothing; answer with the deputy's state now ([`Snapshot`]):
+    /// how a (restarted or reconnected) station rebuilds its fleet state.
+    Snapshot,
+}
+
+/// A command in the words of `halo ground`: `rta set speed_limit v0_mps
+/// 0.3`, `controller nncs`, `snapshot`.
+impl fmt::Display for CommandBody {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            CommandBody::SetController(k) => write!(f, "controller {k}"),
+            CommandBody::RtaSetEnabled {
+                constraint,
+                enabled,
+            } => write!(
+                f,
+                "rta {} {constraint}",
+                if *enabled { "enable" } else { "disable" }
+            ),
+            CommandBody::RtaSetParam {
+                constraint,
+                param,
+                value,
+            } => write!(f, "rta set {constraint} {param} {value}"),
+            CommandBody::RtaSetPriority { order } => write!(f, "rta priority {}", order.join(" ")),
+            CommandBody::RtaShow => f.write_str("rta show"),
+            CommandBody::Snapshot => f.write_str("snapshot"),
+        }
+    }
+}
+
+impl CommandBody {
+    /// A query changes nothing: it is answered afresh each time it comes.
+    pub fn is_query(&self) -> bool {
+        matches!(self, CommandBody::RtaShow | CommandBody::Snapshot)
+    }
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Command {
-    /// Monotonic per ground station; a deputy ignores a seq it has already applied.
+    /// Monotonic across station restarts (it starts at the wall clock):
+    /// a deputy refuses one older than the last it applied.
     pub seq: u64,
+    /// The operator's id for this command, the same on every resend and
+    /// through every station: a deputy applies each request once.
+    pub request: u64,
     pub body: CommandBody,
 }
 
@@ -103,6 +152,92 @@ impl Outcome {
 pub enum Answer {
     /// The RTA's configuration (`RtaShow`).
     RtaConfig(RtaReport),
+    /// The deputy's state (`Snapshot`).
+    Snapshot(Box<Snapshot>),
+}
+
+/// A deputy's state, as a station needs it to pick up a fleet: its latest
+/// telemetry (none before its first tick), its RTA configuration (none with
+/// `rta.set = "off"`), and the last command it applied.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Snapshot {
+    pub telemetry: Option<Telemetry>,
+    pub rta: Option<RtaReport>,
+    pub last_applied_seq: Option<u64>,
+    /// Commands applied or refused so far (queries not counted).
+    pub commands_answered: u64,
+}
+
+/// What [`Answered::check`] says about a command that has just arrived.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Seen {
+    /// Not seen before: apply it (then [`Answered::record`] the outcome).
+    New,
+    /// Seen before: answer this, its first outcome, and apply nothing.
+    Again(Outcome),
+    /// Older than the last one applied and no longer remembered: refuse.
+    Stale { last_applied: u64 },
+}
+
+/// A deputy's memory of the commands it answered: the last `capacity`
+/// outcomes by request and sequence number, and the last sequence number
+/// applied. Queries are not remembered (they are answered afresh).
+#[derive(Debug, Clone)]
+pub struct Answered {
+    recent: std::collections::VecDeque<(u64, u64, Outcome)>,
+    capacity: usize,
+    last_seq: Option<u64>,
+    answered: u64,
+}
+
+impl Answered {
+    pub fn new(capacity: usize) -> Self {
+        Self {
+            recent: std::collections::VecDeque::new(),
+            capacity: capacity.max(1),
+            last_seq: None,
+            answered: 0,
+        }
+    }
+
+    pub fn check(&self, c: &Command) -> Seen {
+        if c.body.is_query() {
+            return Seen::New;
+        }
+        if let Some((_, _, o)) = self
+            .recent
+            .iter()
+            .find(|(req, seq, _)| *req == c.request || *seq == c.seq)
+        {
+            return Seen::Again(o.clone());
+        }
+        match self.last_seq {
+            Some(last) if c.seq <= last => Seen::Stale { last_applied: last },
+            _ => Seen::New,
+        }
+    }
+
+    /// Remember the outcome of a command [`Seen::New`] (queries are not).
+    pub fn record(&mut self, c: &Command, o: &Outcome) {
+        if c.body.is_query() {
+            return;
+        }
+        self.answered += 1;
+        self.last_seq = Some(self.last_seq.map_or(c.seq, |l| l.max(c.seq)));
+        if self.recent.len() == self.capacity {
+            self.recent.pop_front();
+        }
+        self.recent.push_back((c.request, c.seq, o.clone()));
+    }
+
+    pub fn last_seq(&self) -> Option<u64> {
+        self.last_seq
+    }
+
+    /// Commands applied or refused (not queries, not repeats).
+    pub fn answered(&self) -> u64 {
+        self.answered
+    }
 }
 
 /// Why a deputy refused a command (it changed nothing).
@@ -148,6 +283,8 @@ pub enum Refusal {
     },
     /// The deputy's command queue was full: it did not look at the command.
     Busy,
+    /// This part of the deputy does not answer such a command.
+    Unsupported { reason: String },
 }
 
 impl fmt::Display for Refusal {
@@ -195,6 +332,7 @@ impl fmt::Display for Refusal {
             Refusal::ControllerUnavailable { controller, reason } => {
                 write!(f, "cannot fly controller {controller}: {reason}")
             }
+            Refusal::Unsupported { reason } => write!(f, "not supported: {reason}"),
             Refusal::Busy => write!(
                 f,
                 "the deputy's command queue is full; it did not apply the command (send it again)"
@@ -269,4 +407,58 @@ pub struct FuelLimitReport {
     pub budget_mps: f64,
     /// Parked on a natural-motion trajectory for the rest of the mission.
     pub latched: bool,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn cmd(seq: u64, request: u64) -> Command {
+        Command {
+            seq,
+            request,
+            body: CommandBody::RtaSetEnabled {
+                constraint: "keep_out".into(),
+                enabled: true,
+            },
+        }
+    }
+
+    #[test]
+    fn a_command_sent_again_is_answered_with_its_first_outcome_and_not_applied_twice() {
+        let mut a = Answered::new(4);
+        let first = cmd(10, 7);
+        assert_eq!(a.check(&first), Seen::New);
+        let refused = Outcome::Refused(Refusal::RtaOff);
+        a.record(&first, &refused);
+        // The station's resend (same seq) and the operator's retry through a
+        // restarted station (same request, a new and larger seq).
+        assert_eq!(a.check(&first), Seen::Again(refused.clone()));
+        assert_eq!(a.check(&cmd(99, 7)), Seen::Again(refused));
+        // An older one, never seen: refused as stale; a newer one is new.
+        assert_eq!(a.check(&cmd(5, 1)), Seen::Stale { last_applied: 10 });
+        assert_eq!(a.check(&cmd(11, 2)), Seen::New);
+        assert_eq!((a.last_seq(), a.answered()), (Some(10), 1));
+    }
+
+    #[test]
+    fn queries_are_answered_afresh_and_the_memory_is_bounded() {
+        let mut a = Answered::new(2);
+        for (seq, req) in [(1, 1), (2, 2), (3, 3)] {
+            let c = cmd(seq, req);
+            a.record(&c, &Outcome::Applied(None));
+        }
+        // Request 1 has been forgotten: its seq is stale, not applied again.
+        assert_eq!(a.check(&cmd(1, 1)), Seen::Stale { last_applied: 3 });
+        assert!(matches!(a.check(&cmd(3, 3)), Seen::Again(_)));
+        let q = Command {
+            seq: 2,
+            request: 50,
+            body: CommandBody::Snapshot,
+        };
+        assert_eq!(a.check(&q), Seen::New);
+        a.record(&q, &Outcome::Applied(None));
+        assert_eq!(a.check(&q), Seen::New);
+        assert_eq!(a.answered(), 3);
+    }
 }

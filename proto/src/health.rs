@@ -115,6 +115,10 @@ pub struct LinkSettings {
     /// acknowledges them; when full, the oldest is dropped (counted and
     /// reported). 10 000 is 28 h of telemetry at the default 10 s period.
     pub buffer_records: u32,
+    /// The ground station sends a command again this often while no
+    /// outcome has come back, s (the deputy answers a repeat with its
+    /// first outcome and applies nothing twice).
+    pub command_resend_s: f64,
 }
 
 impl Default for LinkSettings {
@@ -125,6 +129,7 @@ impl Default for LinkSettings {
             lost_after_s: 2.0,
             degraded_loss: 0.25,
             buffer_records: 10_000,
+            command_resend_s: 1.0,
         }
     }
 }
@@ -394,6 +399,7 @@ mod tests {
         lost_after_s: 2.0,
         degraded_loss: 0.25,
         buffer_records: 100,
+        command_resend_s: 1.0,
     };
 
     fn states(h: &LinkHealth) -> Vec<(LinkState, LinkState)> {

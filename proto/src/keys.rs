@@ -15,6 +15,7 @@
 //! halo/<mission>/ground/heartbeat       ground → deputies      (radio: ground links)
 //! halo/<mission>/ground/alive           ground liveliness      (radio: ground links)
 //! halo/<mission>/ground/command         operator → ground      (radio, query)
+//! halo/<mission>/ground/query           operator → ground: fleet status, timeline, history (radio, query)
 //! halo/<mission>/fleet/<id>             deputy → other deputies (radio: crosslinks)
 //! halo/<mission>/fleet/<id>/heartbeat   deputy → other deputies (radio: crosslinks)
 //! halo/<mission>/fleet/<id>/alive       deputy liveliness      (radio: crosslinks)
@@ -68,6 +69,7 @@ pub enum Topic {
     RadioAlive(DeputyId),
     Ack(DeputyId),
     GroundCommand,
+    GroundQuery,
     Fleet(DeputyId),
     Heartbeat(DeputyId),
     GroundHeartbeat,
@@ -155,6 +157,10 @@ impl Keys {
     pub fn ground_command(&self) -> String {
         format!("{}/ground/command", self.prefix)
     }
+    /// The ground station's queryable for the operator's questions.
+    pub fn ground_query(&self) -> String {
+        format!("{}/ground/query", self.prefix)
+    }
     pub fn fleet(&self, id: DeputyId) -> String {
         format!("{}/fleet/{id}", self.prefix)
     }
@@ -224,6 +230,7 @@ impl Keys {
             ["deputy", d, "alive"] => Ok(Topic::RadioAlive(id(d)?)),
             ["deputy", d, "ack"] => Ok(Topic::Ack(id(d)?)),
             ["ground", "command"] => Ok(Topic::GroundCommand),
+            ["ground", "query"] => Ok(Topic::GroundQuery),
             ["fleet", d] => Ok(Topic::Fleet(id(d)?)),
             ["deputy", d, "heartbeat"] => Ok(Topic::Heartbeat(id(d)?)),
             ["ground", "heartbeat"] => Ok(Topic::GroundHeartbeat),
@@ -255,6 +262,7 @@ mod tests {
         assert_eq!(k.parse(&k.fleet(d)), Ok(Topic::Fleet(d)));
         assert_eq!(k.parse(&k.ack(d)), Ok(Topic::Ack(d)));
         assert_eq!(k.parse(&k.ground_command()), Ok(Topic::GroundCommand));
+        assert_eq!(k.parse(&k.ground_query()), Ok(Topic::GroundQuery));
         assert_eq!(k.parse(&k.heartbeat(d)), Ok(Topic::Heartbeat(d)));
         assert_eq!(k.parse(&k.ground_heartbeat()), Ok(Topic::GroundHeartbeat));
         assert_eq!(k.parse(&k.ground_alive()), Ok(Topic::GroundAlive));

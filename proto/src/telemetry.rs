@@ -32,6 +32,9 @@ pub struct Telemetry {
     pub rta_last_binding: Vec<String>,
     /// The deputy's view of each of its radio links.
     pub links: Vec<crate::health::LinkView>,
+    /// On the RTA's passively safe parking orbit (its fuel latch, or the
+    /// ground lost for long).
+    pub parked: bool,
 }
 
 impl Message for Telemetry {

@@ -5,12 +5,15 @@
 use halo_proto::actuator::ActuatorCommand;
 use halo_proto::command::{
     Answer, Command, CommandBody, CommandOutcome, ConstraintReport, FuelLimitReport, NoAnswer,
-    Outcome, ParamReport, Refusal, RtaReport,
+    Outcome, ParamReport, Refusal, RtaReport, Snapshot,
 };
 use halo_proto::downlink::{Downlink, Record};
 use halo_proto::fleet::{FleetMessage, Intent, RtaAdvert};
 use halo_proto::health::{Heartbeat, LinkState, LinkView, Node};
-use halo_proto::operator::OperatorRequest;
+use halo_proto::operator::{
+    DeputyStatus, FleetStatus, HistoryRow, OperatorRequest, StationAnswer, StationQuery,
+    TimelineRow,
+};
 use halo_proto::sensors::{NeighborState, Sensors};
 use halo_proto::sim::{
     DeputyLink, DeputyProgress, EndReason, JoinCheck, JoinVerdict, SimEnd, SimStatus,
@@ -63,12 +66,13 @@ prop_compose! {
     fn telemetry()(deputy in id(), tick in any::<u64>(), t_s in f(), r in v3(), v in v3(), dv in f(),
         own in any::<u32>(), cov in 0.0f64..1.0, controller in controller(),
         target in prop::option::of(any::<u16>()), late in any::<u64>(), bad in any::<u64>(),
-        n in any::<u64>(), names in prop::collection::vec("[a-z_]{1,16}", 0..4),
+        (n, parked) in (any::<u64>(), any::<bool>()), names in prop::collection::vec("[a-z_]{1,16}", 0..4),
         links in prop::collection::vec((node(), link_state(), prop::option::of(f()), 0.0f64..1.0), 0..5)) -> Telemetry {
         Telemetry { deputy, tick, t_s, r_hill_m: r, v_hill_mps: v, delta_v_used_mps: dv,
             points_seen_own: own, coverage_known: cov, controller, target_viewpoint: target,
             late_fleet_messages: late, malformed_messages: bad, rta_interventions: n, rta_last_binding: names,
-            links: links.into_iter().map(|(peer, state, silent_s, missing)| LinkView { peer, state, silent_s, missing }).collect() }
+            links: links.into_iter().map(|(peer, state, silent_s, missing)| LinkView { peer, state, silent_s, missing }).collect(),
+            parked }
     }
 }
 fn node() -> impl Strategy<Value = Node> {
@@ -102,20 +106,21 @@ prop_compose! {
     }
 }
 prop_compose! {
-    fn command()(seq in any::<u64>(), c in controller(), which in 0u8..5, name in "[a-z_]{1,16}", v in f(), on in any::<bool>()) -> Command {
+    fn command()(seq in any::<u64>(), request in any::<u64>(), c in controller(), which in 0u8..6, name in "[a-z_]{1,16}", v in f(), on in any::<bool>()) -> Command {
         let body = match which {
             0 => CommandBody::SetController(c),
             1 => CommandBody::RtaSetEnabled { constraint: name, enabled: on },
             2 => CommandBody::RtaSetParam { constraint: name.clone(), param: name, value: v },
             3 => CommandBody::RtaSetPriority { order: vec![name.clone(), name] },
+            4 => CommandBody::Snapshot,
             _ => CommandBody::RtaShow,
         };
-        Command { seq, body }
+        Command { seq, request, body }
     }
 }
 prop_compose! {
     fn request()(deputy in id(), c in command(), timeout_ms in any::<u32>()) -> OperatorRequest {
-        OperatorRequest { deputy, body: c.body, timeout_ms }
+        OperatorRequest { operator: format!("op{timeout_ms}"), request: c.request, deputy, body: c.body, timeout_ms }
     }
 }
 fn names() -> impl Strategy<Value = Vec<String>> {
@@ -154,6 +159,7 @@ fn refusal() -> impl Strategy<Value = Refusal> {
         (controller(), "[ -~]{0,60}")
             .prop_map(|(controller, reason)| Refusal::ControllerUnavailable { controller, reason }),
         Just(Refusal::Busy),
+        "[ -~]{0,40}".prop_map(|reason| Refusal::Unsupported { reason }),
     ]
 }
 prop_compose! {
@@ -176,6 +182,20 @@ fn typed_outcome() -> impl Strategy<Value = Outcome> {
     prop_oneof![
         Just(Outcome::Applied(None)),
         report().prop_map(|r| Outcome::Applied(Some(Answer::RtaConfig(r)))),
+        (
+            prop::option::of(telemetry()),
+            prop::option::of(report()),
+            prop::option::of(any::<u64>()),
+            any::<u64>()
+        )
+            .prop_map(|(telemetry, rta, last_applied_seq, commands_answered)| {
+                Outcome::Applied(Some(Answer::Snapshot(Box::new(Snapshot {
+                    telemetry,
+                    rta,
+                    last_applied_seq,
+                    commands_answered,
+                }))))
+            }),
         refusal().prop_map(Outcome::Refused),
         (id(), any::<u32>()).prop_map(|(deputy, waited_ms)| Outcome::NoAnswer(NoAnswer::Timeout {
             deputy,
@@ -242,6 +262,8 @@ fn decode_all(bytes: &[u8]) {
     let _ = decode::<Downlink>(bytes);
     let _ = decode::<JoinCheck>(bytes);
     let _ = decode::<JoinVerdict>(bytes);
+    let _ = decode::<StationQuery>(bytes);
+    let _ = decode::<StationAnswer>(bytes);
 }
 
 proptest! {
@@ -258,6 +280,26 @@ proptest! {
     #[test] fn outcome_roundtrip(m in outcome()) { roundtrip(&m) }
     #[test] fn heartbeat_roundtrip(m in heartbeat()) { roundtrip(&m) }
     #[test] fn downlink_roundtrip(m in downlink()) { roundtrip(&m) }
+    #[test] fn station_roundtrip(d in id(), since in prop::option::of(f()), t in telemetry(), e in rta_event(), c in command(),
+        name in "[ -~]{0,20}", left in any::<u64>()) {
+        roundtrip(&StationQuery::Status);
+        roundtrip(&StationQuery::History);
+        roundtrip(&StationQuery::Timeline { deputy: Some(d), since_t_s: since });
+        let status = DeputyStatus {
+            id: d.0, mode: name.clone(), policy: Some(t.controller), t_s: Some(t.t_s), r_hill_m: Some(t.r_hill_m),
+            range_m: since, speed_mps: since, delta_v_used_mps: Some(t.delta_v_used_mps), delta_v_budget_mps: since,
+            points_seen_own: Some(t.points_seen_own), coverage_fleet: Some(t.coverage_known), rta_stepped_in_last_60_s: 3,
+            rta_intervened_ticks: Some(t.rta_interventions), rta_binding: t.rta_last_binding.clone(),
+            ground_link: LinkState::Degraded, links: t.links.clone(), telemetry_records: left, records_missing: left / 2,
+        };
+        roundtrip(&StationAnswer::Status(FleetStatus { deputies: vec![status], station_up_s: t.t_s }));
+        let row = TimelineRow { deputy: d.0, t_s: e.t_s, intervened: e.intervened, binding: e.binding.clone(),
+            correction_n: e.solve_time_us, fallback: e.fallback.clone() };
+        roundtrip(&StationAnswer::Timeline { rows: vec![row], left_off: left });
+        let h = HistoryRow { seq: c.seq, request: c.request, operator: name.clone(), deputy: d.0, sent_unix_s: t.t_s,
+            sent_at_t_s: since, command: c.body, status: name, reason: None, sends: 2, late_status: Some("applied".into()) };
+        roundtrip(&StationAnswer::History { rows: vec![h], left_off: left });
+    }
     #[test] fn join_roundtrip(deputy in id(), toml in "[ -~\n]{0,200}", accepted in any::<bool>(), d in names()) {
         roundtrip(&JoinCheck { deputy, scenario_toml: toml });
         roundtrip(&JoinVerdict { accepted, differences: d });
@@ -269,7 +311,7 @@ proptest! {
     }
 
     #[test]
-    fn random_bodies_behind_a_valid_header_never_panic(kind in 0u8..16, body in prop::collection::vec(any::<u8>(), 0..512)) {
+    fn random_bodies_behind_a_valid_header_never_panic(kind in 0u8..18, body in prop::collection::vec(any::<u8>(), 0..512)) {
         let mut bytes = vec![b'H', b'L'];
         bytes.extend_from_slice(&halo_proto::PROTOCOL_VERSION.to_le_bytes());
         bytes.push(kind);

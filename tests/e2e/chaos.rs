@@ -35,14 +35,39 @@ fn the_ci_subset_of_the_fault_matrix_holds_every_invariant() {
     assert!(ok, "{text}");
     assert_eq!(v["ok"], true, "{v}");
     let rows = v["rows"].as_array().unwrap();
-    assert_eq!(rows.len(), 5, "{v}");
+    assert_eq!(rows.len(), 7, "{v}");
     for r in rows {
         assert_eq!(r["ok"], true, "{r}");
         assert_eq!(r["collisions"], 0);
         assert_eq!(r["hard_breaches"], 0);
         assert_eq!(r["records_missing"], 0);
-        assert_eq!(r["faults"], 1, "{r}");
+        assert_eq!(r["commands_lost"], 0, "{r}");
+        assert_eq!(r["commands_duplicated"], 0, "{r}");
+        assert_eq!(r["commands_misreported"], 0, "{r}");
     }
+    // The station restarted with commands in flight: all three answered.
+    let restart = rows
+        .iter()
+        .find(|r| r["name"] == "ground restarted, commands in flight")
+        .unwrap();
+    assert_eq!(
+        (&restart["faults"], &restart["commands"]),
+        (&2.into(), &3.into()),
+        "{restart}"
+    );
+    let s = read_json(&std::path::Path::new(restart["run"].as_str().unwrap()).join("summary.json"));
+    for c in s["commands"].as_array().unwrap() {
+        assert_eq!(c["status"], "applied", "{c}");
+    }
+    // The dynamics server restarted and resumed: the mission ran to its end.
+    let dynamics = rows
+        .iter()
+        .find(|r| r["name"] == "dynamics server restarted")
+        .unwrap();
+    let s =
+        read_json(&std::path::Path::new(dynamics["run"].as_str().unwrap()).join("summary.json"));
+    assert_eq!(s["end_reason"], "max-time", "{s}");
+    assert_eq!(s["steps"], 2400, "{s}");
     // Random loss acts (TCP resends, the crosslink flaps degraded) and
     // loses nothing.
     let lossy = rows

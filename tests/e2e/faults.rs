@@ -547,3 +547,39 @@ fn a_deputy_flying_another_scenario_is_refused_with_the_fields_that_differ() {
     // Deputy 2 never flew.
     assert!(s["agents"].as_array().unwrap().iter().all(|a| a["id"] != 2));
 }
+
+#[test]
+fn a_restarted_dynamics_server_resumes_its_world_and_flies_on_as_if_it_never_stopped() {
+    // Lockstep: the server is killed mid-mission (its half-served tick torn
+    // off the journal) and started again; it replays the journal, waits for
+    // the deputies to be back, serves the torn tick again (each deputy
+    // answers it with the command it already sent) and flies on. The end
+    // is the in-process mission's, to the bit.
+    let dir = test_dir("dyn-restart");
+    let sc_text = "[mission]\nmax_time_s = 600.0\nend_on_coverage = false\nstatus_period_s = 10.0\n\
+                   [agents]\ncount = 2\n\
+                   [[faults]]\ntarget = \"dynamics\"\nkind = \"restart\"\nat_s = 250.0\nfor_s = 50.0\n";
+    let sc_path = scenario(&dir, sc_text);
+    let mut p = up(
+        "dyn-restart",
+        &dir,
+        &["--scenario", sc_path.to_str().unwrap()],
+    );
+    assert!(p.wait(LONG).success(), "{}", p.output());
+    let s = read_json(&dir.join("run/summary.json"));
+    let f = &s["faults"][0];
+    assert!(
+        f["note"].is_null() && f["ended_unix_s"].as_f64().is_some(),
+        "{f}"
+    );
+    let log = std::fs::read_to_string(dir.join("run/logs/dynamics.log")).unwrap();
+    assert!(
+        log.contains("resumed the mission from its journal"),
+        "{log}"
+    );
+    let sc = halo_world::scenario::Scenario::load_with(Some(&sc_path), &[]).unwrap();
+    let inproc = halo_mission::fly(&sc).unwrap();
+    assert_eq!(s["steps"], inproc.steps);
+    assert_eq!(s["agents"], serde_json::to_value(&inproc.agents).unwrap());
+    assert_eq!(s["ok"], true, "{s}");
+}

@@ -532,3 +532,83 @@ fn halo_fault_cuts_a_link_of_a_running_mission_and_refuses_what_is_not_there() {
     // The control socket is gone with the mission.
     assert!(!run_dir.join("control.sock").exists());
 }
+
+#[test]
+fn commands_survive_lost_answers_and_a_station_restart_applied_once_and_the_station_resyncs() {
+    // The station is restarted while the operator's command to deputy 2 is
+    // on its way (the operator asks again, same request id, of the new
+    // station); later deputy 1's ground link is black-holed with a command
+    // to it in flight (the station resends it every second; the held copies
+    // all arrive when the link heals). Each is applied exactly once and
+    // the operator gets its outcome; the new station rebuilt its fleet
+    // state from snapshots, and asked deputy 1 again when its link was back.
+    let dir = test_dir("command-retry");
+    let sc = scenario(
+        &dir,
+        "[mission]\nmax_time_s = 3000.0\nend_on_coverage = false\nstatus_period_s = 10.0\n\
+         [clock]\nmode = \"realtime\"\nfactor = 200.0\n\
+         [agents]\ncount = 2\nground_lost_park_s = 1e9\n\
+         [[faults]]\ntarget = \"ground\"\nkind = \"restart\"\nat_s = 300.0\nfor_s = 200.0\n\
+         [[faults]]\ntarget = \"ground:1\"\nkind = \"black-hole\"\nat_s = 1200.0\nfor_s = 600.0\n\
+         [[commands]]\nat_s = 350.0\ndeputy = 2\ntimeout_s = 20.0\n\
+         command = { rta-set-enabled = { constraint = \"sun_keep_out\", enabled = false } }\n\
+         [[commands]]\nat_s = 1300.0\ndeputy = 1\ntimeout_s = 20.0\n\
+         command = { rta-set-enabled = { constraint = \"sun_keep_out\", enabled = false } }\n",
+    );
+    let mut p = up("command-retry", &dir, &["--scenario", sc.to_str().unwrap()]);
+    assert!(p.wait(LONG).success(), "{}", p.output());
+    let s = read_json(&dir.join("run/summary.json"));
+    assert_eq!(s["hard_violations"], 0);
+    let planned = s["commands"].as_array().unwrap();
+    assert_eq!(planned.len(), 2, "{planned:?}");
+    for c in planned {
+        assert_eq!(c["status"], "applied", "{c}");
+        let (id, request) = (
+            c["deputy"].as_u64().unwrap(),
+            c["request"].as_u64().unwrap(),
+        );
+        let log = read_json(&dir.join(format!("run/agent-{id}.json")));
+        let acted: Vec<&Value> = log["commands"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .filter(|e| e["request"].as_u64() == Some(request))
+            .collect();
+        assert_eq!(
+            acted.len(),
+            1,
+            "deputy {id} acted on it {} times: {log}",
+            acted.len()
+        );
+        assert_eq!(acted[0]["status"], "applied");
+        if id == 1 {
+            // The resends held by the black hole arrived too, unapplied.
+            assert!(acted[0]["repeats"].as_u64().unwrap() >= 1, "{}", acted[0]);
+        }
+    }
+    // The station that ran to the end (the restarted one) rebuilt its view
+    // from snapshots, and resent the command to deputy 1.
+    let g = read_json(&dir.join("run/ground.json"));
+    let deps = g["deputies"].as_array().unwrap();
+    let causes = |id: u64| -> Vec<String> {
+        deps.iter().find(|d| d["id"] == id).unwrap()["snapshots"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|x| x["cause"].as_str().unwrap().to_string())
+            .collect()
+    };
+    assert_eq!(causes(2), ["first heard"], "{g}");
+    assert_eq!(causes(1), ["first heard", "link back"], "{g}");
+    for d in deps {
+        assert!(d["rta"]["constraints"].as_array().is_some(), "{d}");
+    }
+    let to_1 = g["commands"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|c| c["deputy"] == 1)
+        .unwrap();
+    assert_eq!(to_1["status"], "applied", "{to_1}");
+    assert!(to_1["sends"].as_u64().unwrap() >= 2, "{to_1}");
+}

@@ -290,7 +290,8 @@ fn adversarial_deputies_are_kept_safe_by_the_rta() {
         .expect("timeline");
     assert!(
         timeline.iter().any(|e| e["intervened"] == true
-            && e["because_of"].as_array().is_some_and(|b| !b.is_empty())),
+            && e["binding"].as_array().is_some_and(|b| !b.is_empty())
+            && e["correction_n"].as_f64().is_some_and(|c| c > 0.0)),
         "{timeline:?}"
     );
 }

@@ -22,6 +22,23 @@ fn rta(dir: &std::path::Path, n: usize, net: &[&str], args: &[&str]) -> (i32, Va
     (code, serde_json::from_str(line).expect("outcome JSON"))
 }
 
+/// `halo ground ARGS…`: exit code and everything it printed.
+fn console(dir: &std::path::Path, name: &str, args: &[&str]) -> (i32, String) {
+    let mut all = vec!["ground"];
+    all.extend_from_slice(args);
+    let mut p = Proc::spawn(name, &all, None, &dir.join(format!("{name}.out")));
+    let code = p.wait(Duration::from_secs(60)).code().unwrap_or(-1);
+    (code, p.output())
+}
+
+fn json_line(out: &str) -> Value {
+    let line = out
+        .lines()
+        .find(|l| l.starts_with('{'))
+        .unwrap_or_else(|| panic!("no JSON in: {out}"));
+    serde_json::from_str(line).expect("JSON")
+}
+
 #[test]
 fn operator_retunes_a_flying_deputy_and_bad_commands_are_refused_with_reasons() {
     let dir = test_dir("operator");
@@ -133,9 +150,90 @@ fn operator_retunes_a_flying_deputy_and_bad_commands_are_refused_with_reasons() 
     assert!(o["reason"].as_str().unwrap().contains("no answer"), "{o}");
     assert_eq!(o["answered"], false);
 
+    // The console finds the mission from its run folder: status, history
+    // and timeline agree with what was done and with the telemetry.
+    let run = dir.join("run");
+    let run = run.to_str().unwrap();
+    let (code, out) = console(&dir, "status", &["status", "--run", run, "--json"]);
+    assert_eq!(code, 0, "{out}");
+    let st = json_line(&out);
+    let deps = st["deputies"].as_array().unwrap();
+    assert_eq!(deps.len(), 2, "{st}");
+    for d in deps {
+        assert_eq!(d["mode"], "autonomous", "{d}");
+        assert_eq!(d["ground_link"], "nominal", "{d}");
+        assert!(d["policy"].is_string(), "{d}");
+        assert!(d["range_m"].as_f64().unwrap() > 10.0, "{d}");
+        let r: Vec<f64> = d["r_hill_m"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|x| x.as_f64().unwrap())
+            .collect();
+        let norm = r.iter().map(|x| x * x).sum::<f64>().sqrt();
+        assert!((norm - d["range_m"].as_f64().unwrap()).abs() < 1e-9, "{d}");
+        assert!(d["telemetry_records"].as_u64().unwrap() > 0, "{d}");
+    }
+    let (code, out) = console(&dir, "status-text", &["status", "--run", run]);
+    assert_eq!(code, 0, "{out}");
+    assert!(
+        out.contains("autonomous") && out.contains("range [m]"),
+        "{out}"
+    );
+    let (code, out) = console(&dir, "history", &["history", "--run", run, "--json"]);
+    assert_eq!(code, 0, "{out}");
+    let h = json_line(&out);
+    let statuses: Vec<&str> = h["rows"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|r| r["status"].as_str().unwrap())
+        .collect();
+    assert_eq!(
+        statuses,
+        [
+            "applied",
+            "refused",
+            "refused",
+            "applied",
+            "applied",
+            "applied",
+            "no-answer"
+        ],
+        "{h}"
+    );
+    assert!(
+        h["rows"][0]["operator"]
+            .as_str()
+            .is_some_and(|o| !o.is_empty() && o != "station"),
+        "{h}"
+    );
+    let (code, out) = console(
+        &dir,
+        "timeline",
+        &["timeline", "--run", run, "--deputy", "2", "--json"],
+    );
+    assert_eq!(code, 0, "{out}");
+    let t = json_line(&out);
+    assert!(
+        t["rows"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .all(|r| r["deputy"] == 2),
+        "{t}"
+    );
+    let (code, out) = console(&dir, "timeline-bad", &["timeline", "--run", "/nonexistent"]);
+    assert_eq!(code, 2, "{out}");
+    assert!(out.contains("processes.json"), "{out}");
+
     // SAFETY: kill(2) on our own child.
     assert_eq!(unsafe { libc::kill(p.pid() as i32, libc::SIGINT) }, 0);
     assert!(p.wait(LONG).success(), "{}", p.output());
+    // The mission is over: the console says so, and fails.
+    let (code, out) = console(&dir, "status-after", &["status", "--run", run]);
+    assert_eq!(code, 2, "{out}");
+    assert!(out.contains("not running"), "{out}");
     // The station logged every command and its outcome.
     let g = read_json(&dir.join("run/ground.json"));
     let cmds = g["commands"].as_array().unwrap();

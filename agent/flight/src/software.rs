@@ -433,6 +433,11 @@ impl FlightSoftware {
                 Ok(None)
             }
             CommandBody::RtaShow => Ok(Some(Answer::RtaConfig(safety::report(self.rta_mut()?)))),
+            // The deputy process answers it: it holds the telemetry.
+            CommandBody::Snapshot => Err(Refusal::Unsupported {
+                reason: "a snapshot is answered by the deputy process, not its flight software"
+                    .into(),
+            }),
         }
     }
 

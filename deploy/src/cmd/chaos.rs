@@ -21,13 +21,18 @@ pub const DEFAULT_MATRIX: &str = include_str!("../../../scenarios/chaos.toml");
     after_help = "The matrix (`--print-matrix` shows the built-in one, scenarios/chaos.toml):\n  \
 [base.<section>]   any scenario fields every row starts from\n  \
 [[row]]            name = \"…\", ci = true|false, set = [\"section.key=value\", …],\n                     \
-faults = [{ target = \"crosslink:1-2\", kind = \"black-hole\", at_s = 400.0, for_s = 800.0 }, …]\n\n\
+faults = [{ target = \"crosslink:1-2\", kind = \"black-hole\", at_s = 400.0, for_s = 800.0 }, …],\n                     \
+commands = [{ at_s = 550.0, deputy = 2, timeout_s = 8.0,\n                                  \
+command = { rta-set-enabled = { constraint = \"sun_keep_out\", enabled = false } } }, …]\n\n\
 Fault targets: ground:K, crosslink:J-K, partition:A,B/C,ground, deputy:K, ground, dynamics.\n\
-Fault kinds: black-hole, reset, delay (delay_ms, jitter_ms) on links; kill, stop, restart on processes.\n\n\
+Fault kinds: black-hole, reset, delay (delay_ms, jitter_ms), loss (loss_percent; iptables, root), bandwidth (rate_kbps)\n\
+on links; kill, stop, restart on processes. Commands: as a scenario's [[commands]] (see scenarios/default.toml).\n\n\
 Each row is a whole mission (`halo up`) in its own network namespace (`unshare -n`, as root; otherwise on\n\
 the host's loopback, still apart by ports and mission names). A row breaks an invariant when there is a\n\
 collision, a hard breach on the true state, a telemetry record the ground knows it is missing, a fault that\n\
-could not be applied, a cut not seen lost at every end of every link it cut within links.lost_after_s + 1 s\n\
+could not be applied, an operator command lost (never acted on), acted on twice, or reported otherwise than\n\
+its deputy logged it (column `cmd` sent:lost/duplicated/misreported; a query only needs an answer), a cut not\n\
+seen lost at every end of every link it cut within links.lost_after_s + 1 s\n\
 (a reset or a killed process at once; silence once it lasts past the threshold), or a link not nominal\n\
 again within 3 s of the fault's end (10 s after a restart). Exit status 1 if any row does.\n\n\
 Examples:\n  halo chaos                      the whole built-in matrix\n  \
@@ -76,6 +81,9 @@ struct Row {
     set: Vec<String>,
     #[serde(default)]
     faults: Vec<Fault>,
+    /// The operator's plan: commands sent on mission time (`[[commands]]`).
+    #[serde(default)]
+    commands: Vec<halo_world::scenario::operator::PlannedCommand>,
 }
 
 /// One row's verdict.
@@ -96,6 +104,13 @@ pub struct Verdict {
     /// board and reported.
     pub records_missing: u64,
     pub records_dropped_reported: u64,
+    /// Operator commands planned and sent; of them, those no deputy ever
+    /// acted on (lost), acted on more than once (duplicated), or whose
+    /// outcome at the operator differs from the deputy's (misreported).
+    pub commands: usize,
+    pub commands_lost: usize,
+    pub commands_duplicated: usize,
+    pub commands_misreported: usize,
     pub coverage: f64,
     pub parks: usize,
     pub ok: bool,
@@ -123,6 +138,7 @@ fn row_scenario(dir: &Path, base: &toml::Table, row: &Row, seed: u64) -> anyhow:
         .with_context(|| format!("row {:?}", row.name))?;
     sc.mission.seed = seed;
     sc.faults = row.faults.clone();
+    sc.commands = row.commands.clone();
     sc.validate()
         .with_context(|| format!("row {:?}", row.name))?;
     for f in &sc.faults {
@@ -323,6 +339,8 @@ fn judge(name: &str, seed: u64, run: &Path, sc: &Scenario) -> Verdict {
     if s["ok"] != true && broken.is_empty() {
         broken.push("halo up reported a failure (see processes in summary.json)".to_string());
     }
+    let cmd = judge_commands(run, &s);
+    broken.extend(cmd.broken);
     let parks = s["rta"].as_array().map_or(0, |r| {
         r.iter()
             .map(|a| a["ground_parks"].as_array().map_or(0, Vec::len))
@@ -339,11 +357,94 @@ fn judge(name: &str, seed: u64, run: &Path, sc: &Scenario) -> Verdict {
         hard_breaches: hard,
         records_missing: missing,
         records_dropped_reported: dropped,
+        commands: cmd.sent,
+        commands_lost: cmd.lost,
+        commands_duplicated: cmd.duplicated,
+        commands_misreported: cmd.misreported,
         coverage: s["coverage_fraction"].as_f64().unwrap_or(0.0),
         parks,
         ok: broken.is_empty(),
         broken,
     }
+}
+
+/// What became of the operator's planned commands, from both ends.
+struct CommandVerdict {
+    sent: usize,
+    lost: usize,
+    duplicated: usize,
+    misreported: usize,
+    broken: Vec<String>,
+}
+
+/// Each planned command (`summary.json` → `commands`) against what its
+/// deputy logged acting on (`agent-<id>.json` → `commands`, by request id).
+fn judge_commands(run: &Path, summary: &Value) -> CommandVerdict {
+    let planned: Vec<Value> = summary["commands"].as_array().cloned().unwrap_or_default();
+    let mut v = CommandVerdict {
+        sent: planned.len(),
+        lost: 0,
+        duplicated: 0,
+        misreported: 0,
+        broken: Vec::new(),
+    };
+    for p in &planned {
+        let (Some(request), Some(deputy)) = (p["request"].as_u64(), p["deputy"].as_u64()) else {
+            v.broken.push(format!("unreadable command record {p}"));
+            continue;
+        };
+        let log: Value = std::fs::read_to_string(run.join(format!("agent-{deputy}.json")))
+            .ok()
+            .and_then(|t| serde_json::from_str(&t).ok())
+            .unwrap_or(Value::Null);
+        let acted: Vec<&Value> = log["commands"]
+            .as_array()
+            .map(|a| {
+                a.iter()
+                    .filter(|e| e["request"].as_u64() == Some(request))
+                    .collect()
+            })
+            .unwrap_or_default();
+        let status = p["status"].as_str().unwrap_or("?");
+        // A query changes nothing and is not logged on board: it only needs an answer.
+        let query =
+            serde_json::from_value::<halo_proto::command::CommandBody>(p["command"].clone())
+                .is_ok_and(|b| b.is_query());
+        if query {
+            if !matches!(status, "applied" | "refused") {
+                v.lost += 1;
+                v.broken.push(format!(
+                    "query {request} to deputy {deputy} unanswered ({status})"
+                ));
+            }
+            continue;
+        }
+        match acted.as_slice() {
+            [] => {
+                v.lost += 1;
+                v.broken.push(format!(
+                    "command {request} to deputy {deputy} lost: the deputy never acted on it (operator: {status})"
+                ));
+            }
+            [one] => {
+                if one["status"].as_str() != Some(status) {
+                    v.misreported += 1;
+                    v.broken.push(format!(
+                        "command {request} to deputy {deputy}: the operator was told {status}, the deputy {}",
+                        one["status"]
+                    ));
+                }
+            }
+            more => {
+                v.duplicated += 1;
+                v.broken.push(format!(
+                    "command {request} acted on {} times by deputy {deputy}",
+                    more.len()
+                ));
+            }
+        }
+    }
+    v
 }
 
 fn secs(v: &[Option<f64>]) -> String {
@@ -434,7 +535,7 @@ pub fn run(args: ChaosArgs) -> anyhow::Result<ExitCode> {
         );
     } else {
         println!(
-            "{:<40} {:>4} {:>6} {:>14} {:>14} {:>5} {:>5} {:>7} {:>8} {:>5}  verdict",
+            "{:<40} {:>4} {:>6} {:>14} {:>14} {:>5} {:>5} {:>7} {:>9} {:>8} {:>5}  verdict",
             "scenario",
             "seed",
             "faults",
@@ -443,12 +544,13 @@ pub fn run(args: ChaosArgs) -> anyhow::Result<ExitCode> {
             "coll",
             "hard",
             "missing",
+            "cmd l/d/m",
             "coverage",
             "parks",
         );
         for v in &verdicts {
             println!(
-                "{:<40} {:>4} {:>6} {:>14} {:>14} {:>5} {:>5} {:>7} {:>7.1}% {:>5}  {}",
+                "{:<40} {:>4} {:>6} {:>14} {:>14} {:>5} {:>5} {:>7} {:>9} {:>7.1}% {:>5}  {}",
                 v.name,
                 v.seed,
                 v.faults,
@@ -457,6 +559,10 @@ pub fn run(args: ChaosArgs) -> anyhow::Result<ExitCode> {
                 v.collisions,
                 v.hard_breaches,
                 v.records_missing,
+                format!(
+                    "{}:{}/{}/{}",
+                    v.commands, v.commands_lost, v.commands_duplicated, v.commands_misreported
+                ),
                 100.0 * v.coverage,
                 v.parks,
                 if v.ok {

@@ -13,9 +13,15 @@ pub struct DynamicsArgs {
     pub scenario: ScenarioArgs,
     #[command(flatten)]
     pub net: NetArgs,
-    /// Write world.json here when the mission ends.
+    /// Write world.json here when the mission ends, and the mission journal
+    /// (world.journal: every input of the world, tick by tick) as it flies.
     #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
+    /// If --out holds a mission journal, rebuild that world from it and fly
+    /// on from its last tick (a restarted server; the deputies reconnect on
+    /// their own). Without a journal there, start afresh.
+    #[arg(long, requires = "out")]
+    pub resume: bool,
     /// Mission secret (from `halo keys`): only a deputy's own process, holding the key derived from it, may command its spacecraft. Or set HALO_PLANT_SECRET. Without either the plant bus is open (warned).
     #[arg(long, value_name = "FILE")]
     pub plant_secret_file: Option<PathBuf>,
@@ -32,6 +38,7 @@ pub fn run(args: DynamicsArgs) -> anyhow::Result<ExitCode> {
         &args.net,
         args.out.as_deref(),
         secret,
+        args.resume,
         halo_link::shutdown_signal(),
     ))?;
     tracing::info!(

@@ -14,10 +14,11 @@ use std::time::Duration;
 #[command(
     after_help = "Targets: ground:K (deputy K's ground link), crosslink:J-K, partition:A,B/C,ground \
 (every link across the split), deputy:K, ground (the station), dynamics.\n\
-Kinds: black-hole, reset, delay, loss (links; loss needs iptables and root; the mission must run with link relays: `halo up --faults`, \
+Kinds: black-hole, reset, delay, loss, bandwidth (links; loss needs iptables and root; the mission must run with link relays: `halo up --faults`, \
 or a [[faults]] plan with a link fault); kill, stop, restart (processes).\n\n\
 Examples:\n  halo fault crosslink:1-2 black-hole --for 300\n  \
 halo fault ground:2 delay --delay-ms 400 --jitter-ms 100 --for 600\n  \
+halo fault ground:1 bandwidth --rate-kbps 16 --for 600\n  \
 halo fault partition:1,2/3,ground black-hole --for 300\n  halo fault deputy:3 stop --for 60\n  \
 halo fault --run runs/20261218T101500Z-4242 ground restart"
 )]
@@ -38,25 +39,15 @@ pub struct FaultArgs {
     /// `loss`: the share of packets dropped at random, percent.
     #[arg(long, default_value_t = 0.0)]
     pub loss_percent: f64,
+    /// `bandwidth`: at most this many kilobits per second each way.
+    #[arg(long, default_value_t = 0.0)]
+    pub rate_kbps: f64,
     /// The mission's run folder (default: the newest under runs/ that is still running).
     #[arg(long, value_name = "DIR")]
     pub run: Option<PathBuf>,
     /// Print the answer as one JSON line.
     #[arg(long)]
     pub json: bool,
-}
-
-/// The newest folder under `runs/` whose launcher is still listening.
-fn newest_live_run() -> anyhow::Result<PathBuf> {
-    let mut runs: Vec<PathBuf> = std::fs::read_dir("runs")
-        .context("no runs/ folder here; give --run DIR")?
-        .flatten()
-        .map(|e| e.path())
-        .filter(|p| p.join("control.sock").exists())
-        .collect();
-    runs.sort();
-    runs.pop()
-        .context("no running mission under runs/ (none has a control.sock); start one with `halo up`, or give --run DIR")
 }
 
 fn ask(run: &Path, fault: &Fault) -> anyhow::Result<serde_json::Value> {
@@ -85,11 +76,12 @@ pub fn run(args: FaultArgs) -> anyhow::Result<ExitCode> {
         delay_ms: args.delay_ms,
         jitter_ms: args.jitter_ms,
         loss_percent: args.loss_percent,
+        rate_kbps: args.rate_kbps,
     };
     fault.check().map_err(anyhow::Error::msg)?;
     let run = match args.run {
         Some(r) => r,
-        None => newest_live_run()?,
+        None => super::newest_live_run()?,
     };
     let answer = ask(&run, &fault)?;
     let ok = answer["ok"] == true;

@@ -33,6 +33,21 @@ pub fn warn_if_debug(what: &str) {
     }
 }
 
+/// The newest folder under `runs/` whose launcher is still listening (it
+/// has a `control.sock`): the mission `halo ground …` and `halo fault`
+/// talk to by default.
+pub fn newest_live_run() -> anyhow::Result<std::path::PathBuf> {
+    let mut runs: Vec<std::path::PathBuf> = std::fs::read_dir("runs")
+        .context("no runs/ folder here (no `halo up` was started from this folder); give --run DIR, or --mission and --radio")?
+        .flatten()
+        .map(|e| e.path())
+        .filter(|p| p.join("control.sock").exists())
+        .collect();
+    runs.sort();
+    runs.pop()
+        .context("no running mission under runs/ (none has a control.sock); start one with `halo up`, or give --run DIR, or --mission and --radio")
+}
+
 /// Print `value` as one JSON line, or pretty for people.
 pub fn emit(value: &serde_json::Value, json_out: bool) {
     if json_out {

@@ -204,6 +204,13 @@ impl Injector {
         Ok(())
     }
 
+    /// Is `target` down now for a restart still to come?
+    pub fn restarting(&self, target: &FaultTarget) -> bool {
+        self.active
+            .iter()
+            .any(|(f, _, _)| f.kind == FaultKind::Restart && &f.target == target)
+    }
+
     /// A progress report at mission time `t_s`: learn the pace (lockstep).
     pub fn paced(&mut self, t_s: f64, lockstep: bool) {
         let now = tokio::time::Instant::now();
@@ -294,6 +301,9 @@ impl Injector {
                 FaultKind::Delay => LinkFault::Delay {
                     delay: Duration::from_secs_f64(f.delay_ms / 1000.0),
                     jitter: Duration::from_secs_f64(f.jitter_ms / 1000.0),
+                },
+                FaultKind::Bandwidth => LinkFault::Throttle {
+                    bytes_per_s: f.rate_kbps * 1000.0 / 8.0,
                 },
                 FaultKind::Loss => {
                     let ports: Vec<u16> = links.iter().map(|p| p.local_addr().port()).collect();

@@ -24,6 +24,7 @@
 
 pub mod children;
 pub mod faults;
+pub mod operator;
 pub mod plant_keys;
 
 use anyhow::Context;
@@ -109,6 +110,9 @@ pub struct Summary {
     /// Every fault injected (the scenario's plan, `halo fault`), with when
     /// it was applied and lifted, mission and Unix time.
     pub faults: Vec<faults::FaultRecord>,
+    /// The scenario's operator plan (`[[commands]]`): each command sent
+    /// through the ground station, and its outcome.
+    pub commands: Vec<operator::PlannedRecord>,
     pub processes: Vec<ProcessRecord>,
     /// True when every process started by the launcher exited cleanly and
     /// no hard constraint was breached on the true state.
@@ -261,7 +265,13 @@ pub async fn launch_mission(l: &Launch) -> anyhow::Result<Summary> {
     let mut dyn_args = vec!["dynamics".to_string()];
     dyn_args.extend(sc_arg.clone());
     dyn_args.extend(net.to_args());
-    dyn_args.extend(["--out".to_string(), out.display().to_string()]);
+    // A restarted server (a fault plan's `dynamics restart`) resumes the
+    // world from its journal in the run folder; the first start finds none.
+    dyn_args.extend([
+        "--out".to_string(),
+        out.display().to_string(),
+        "--resume".to_string(),
+    ]);
     // The mission secret goes to the server, each deputy gets only its own
     // key (environment, never the command line or the run folder).
     let secret = match &l.plant_secret {
@@ -379,6 +389,7 @@ pub async fn launch_mission(l: &Launch) -> anyhow::Result<Summary> {
         n,
         (!lockstep).then(|| 1.0 / l.scenario.clock.factor),
     );
+    let mut plan = operator::OperatorPlan::new(&l.scenario.commands, net.clone());
     // `halo fault` talks to this launcher through a socket in the run folder.
     let control_path = out.join("control.sock");
     let _ = std::fs::remove_file(&control_path);
@@ -403,13 +414,16 @@ pub async fn launch_mission(l: &Launch) -> anyhow::Result<Summary> {
                         if injector.records.len() > applied {
                             rewrite_processes(out, &procs_head, &dynamics, &ground, &agents);
                         }
+                        plan.advance(st.t_s);
                         bar.set_position(st.t_s as u64);
                         bar.set_message(format!("coverage {:.1}%  Δv {:.2} m/s  deputies {live}/{}  collisions {}", 100.0 * st.coverage_fraction, dv, st.deputies.len(), st.collisions));
                     }
                 }
             }
             _ = poll.tick() => {
-                if dynamics.poll() {
+                // The mission ends with the dynamics server, unless it is
+                // down for a planned restart.
+                if dynamics.poll() && !injector.restarting(&halo_world::scenario::faults::FaultTarget::Dynamics) {
                     break;
                 }
                 // Wall-clock deadlines (a paused dynamics server sends no progress).
@@ -452,6 +466,8 @@ pub async fn launch_mission(l: &Launch) -> anyhow::Result<Summary> {
             },
         )
         .await;
+    // Outcomes of commands still in flight (while the station still runs).
+    let commands = plan.finish().await;
     drop(status_sub);
     let _ = observer.close().await;
     let dyn_outcome = dynamics.wait().await;
@@ -552,6 +568,7 @@ pub async fn launch_mission(l: &Launch) -> anyhow::Result<Summary> {
         rta_missing,
         links,
         faults: injector.records,
+        commands,
         processes,
         ok,
     };

@@ -14,6 +14,7 @@
 //! | [`bench`] | in-process throughput of the world models |
 
 pub mod bench;
+pub mod journal;
 pub mod lockstep;
 pub mod scenario;
 pub mod world;

@@ -14,7 +14,10 @@
 //!   for at most `clock.hold_ticks` ticks (default 1), then flies zero
 //!   thrust and torque: a hung flight computer's last command is never
 //!   flown open-loop for long, whatever the clock mode.
+//! * Every input can be journaled ([`crate::journal`]): a restarted server
+//!   replays it and has the same world, to the bit.
 
+use crate::journal::{self, Input, JournalError};
 use crate::scenario::Scenario;
 use crate::world::{Actuation, World, WorldError};
 use halo_proto::sim::EndReason;
@@ -41,6 +44,10 @@ pub struct Lockstep {
     hold_ticks: u64,
     /// Per deputy: its last command and the ticks it has been held for.
     last: BTreeMap<DeputyId, (Actuation, u64)>,
+    /// Where every input is written, if anywhere.
+    journal: Option<Box<dyn std::io::Write + Send>>,
+    /// The first journal write that failed (the mission flies on unjournaled).
+    pub journal_error: Option<JournalError>,
 }
 
 impl Lockstep {
@@ -54,17 +61,59 @@ impl Lockstep {
             max_ticks,
             hold_ticks,
             last: BTreeMap::new(),
+            journal: None,
+            journal_error: None,
+        }
+    }
+
+    /// Journal every input from now on to `w`; a new journal gets its
+    /// header (the mission's scenario `new_for`) first, an old one (after a
+    /// replay) is appended to.
+    pub fn journal_to(
+        &mut self,
+        mut w: Box<dyn std::io::Write + Send>,
+        new_for: Option<&Scenario>,
+    ) -> Result<(), JournalError> {
+        if let Some(sc) = new_for {
+            journal::start(&mut *w, sc)?;
+        }
+        self.journal = Some(w);
+        Ok(())
+    }
+
+    fn note(&mut self, input: Input) {
+        if let Some(w) = self.journal.as_mut() {
+            let r = journal::append(&mut **w, &input).and_then(|_| {
+                if matches!(input, Input::Close { .. }) {
+                    w.flush().map_err(|e| JournalError::Write(e.to_string()))
+                } else {
+                    Ok(())
+                }
+            });
+            if let Err(e) = r {
+                // The mission flies on unjournaled; the server reports it.
+                self.journal = None;
+                self.journal_error = Some(e);
+            }
         }
     }
 
     /// A deputy's process appeared; it is admitted at the next
     /// [`Lockstep::admit`].
     pub fn arrive(&mut self, id: DeputyId) {
+        self.note(Input::Arrive(id));
         self.pending.insert(id);
+    }
+
+    /// The sensor readings for deputy `id` this tick (none if it is not flying).
+    pub fn sense(&mut self, id: DeputyId) -> Option<halo_proto::sensors::Sensors> {
+        self.note(Input::Sense(id));
+        self.world.sensors(id)
     }
 
     /// A deputy's process is gone.
     pub fn depart(&mut self, id: DeputyId) -> Departure {
+        self.note(Input::Depart(id));
         if self.pending.remove(&id) {
             return Departure::NeverFlew;
         }
@@ -84,6 +133,11 @@ impl Lockstep {
 
     /// Admit every waiting deputy, in id order (between ticks only).
     pub fn admit(&mut self) -> Vec<(DeputyId, Result<(), WorldError>)> {
+        self.note(Input::Admit);
+        self.admit_waiting()
+    }
+
+    fn admit_waiting(&mut self) -> Vec<(DeputyId, Result<(), WorldError>)> {
         let admitted: Vec<_> = std::mem::take(&mut self.pending)
             .into_iter()
             .map(|id| (id, self.world.join(id)))
@@ -120,6 +174,17 @@ impl Lockstep {
         answered: impl Fn(DeputyId) -> bool,
         act: &BTreeMap<DeputyId, Actuation>,
     ) -> Vec<(DeputyId, Result<(), WorldError>)> {
+        if self.journal.is_some() {
+            let input = Input::Close {
+                live: live.to_vec(),
+                answered: live.iter().copied().filter(|id| answered(*id)).collect(),
+                act: act
+                    .iter()
+                    .map(|(id, a)| (*id, a.thrust_hill_n.into(), a.torque_body_nm.into()))
+                    .collect(),
+            };
+            self.note(input);
+        }
         let mut flown = BTreeMap::new();
         for &id in live {
             let ok = answered(id);
@@ -145,7 +210,7 @@ impl Lockstep {
         // A lost deputy's spacecraft drifts: nothing is held for it.
         self.last.retain(|id, _| live.contains(id));
         self.world.step(&flown);
-        self.admit()
+        self.admit_waiting()
     }
 }
 

@@ -13,7 +13,9 @@
 //! * [`LinkFault::Reset`]: every connection is closed and new ones are
 //!   refused (like `REJECT --reject-with tcp-reset`, or a peer's host gone);
 //! * [`LinkFault::Delay`]: every chunk is held `delay` plus a uniform jitter
-//!   in `[0, jitter]`, order kept.
+//!   in `[0, jitter]`, order kept;
+//! * [`LinkFault::Throttle`]: at most `bytes_per_s` each way, the bytes
+//!   paced (a thin radio link: a backlog builds, TCP pushes back).
 //!
 //! It needs no privileges, so tests and `halo chaos` can put one on any link
 //! by pointing the connecting side at [`FaultProxy::endpoint`].
@@ -33,7 +35,11 @@ pub enum LinkFault {
     BlackHole,
     Reset,
     Delay { delay: Duration, jitter: Duration },
+    Throttle { bytes_per_s: f64 },
 }
+
+/// A throttled link writes in pieces of at most this long a transmission.
+const THROTTLE_SLICE_S: f64 = 0.02;
 
 /// State shared by the accept loop and every connection's pumps.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -176,7 +182,7 @@ async fn pump(
         // Jitter from a small xorshift: reproducible per connection, no RNG crate.
         let mut seed = 0x9E37_79B9_7F4A_7C15u64 ^ generation;
         let mut not_before = tokio::time::Instant::now();
-        while let Some((read_at, chunk)) = rx.recv().await {
+        while let Some((read_at, mut chunk)) = rx.recv().await {
             loop {
                 let s = *wstate.borrow();
                 if s.generation != generation {
@@ -201,10 +207,31 @@ async fn pump(
                             c = wstate.changed() => if c.is_err() { return; },
                         }
                     }
+                    LinkFault::Throttle { bytes_per_s } => {
+                        // Send what the rate allows now; the rest after its time on the air.
+                        let now = tokio::time::Instant::now();
+                        if not_before > now {
+                            tokio::select! {
+                                _ = tokio::time::sleep_until(not_before) => {}
+                                c = wstate.changed() => if c.is_err() { return; },
+                            }
+                            continue;
+                        }
+                        let rate = bytes_per_s.max(1.0);
+                        let n = ((rate * THROTTLE_SLICE_S) as usize).clamp(1, chunk.len());
+                        if to.write_all(&chunk[..n]).await.is_err() {
+                            return;
+                        }
+                        not_before = now.max(not_before) + Duration::from_secs_f64(n as f64 / rate);
+                        chunk.drain(..n);
+                        if chunk.is_empty() {
+                            break;
+                        }
+                    }
                     LinkFault::None | LinkFault::Reset => break,
                 }
             }
-            if to.write_all(&chunk).await.is_err() {
+            if !chunk.is_empty() && to.write_all(&chunk).await.is_err() {
                 return;
             }
         }
@@ -250,7 +277,7 @@ mod tests {
     }
 
     #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
-    async fn the_relay_passes_stalls_delays_and_resets_whole_streams() {
+    async fn the_relay_passes_stalls_delays_throttles_and_resets_whole_streams() {
         let up = echo_server().await;
         let p = FaultProxy::start("127.0.0.1:0".parse().unwrap(), up)
             .await
@@ -284,6 +311,31 @@ mod tests {
         // Both directions are delayed.
         assert!(took >= Duration::from_millis(400), "{took:?}");
         assert!(took < Duration::from_millis(1500), "{took:?}");
+
+        // Throttle: 4000 bytes at 10 kB/s take 0.4 s on the air each way (the
+        // two directions overlap), and arrive whole.
+        p.set(LinkFault::Throttle {
+            bytes_per_s: 10_000.0,
+        });
+        let big: Vec<u8> = (0..4000u32).map(|i| (i % 251) as u8).collect();
+        let t = tokio::time::Instant::now();
+        assert_eq!(
+            round_trip(&mut c, &big, Duration::from_secs(5))
+                .await
+                .unwrap(),
+            big
+        );
+        let took = t.elapsed();
+        assert!(took >= Duration::from_millis(380), "{took:?}");
+        assert!(took < Duration::from_millis(2500), "{took:?}");
+        p.set(LinkFault::None);
+        let t = tokio::time::Instant::now();
+        assert_eq!(round_trip(&mut c, &big, w).await.unwrap(), big);
+        assert!(
+            t.elapsed() < Duration::from_millis(300),
+            "{:?}",
+            t.elapsed()
+        );
 
         // Reset: the open connection is closed, a new one is refused…
         p.set(LinkFault::Reset);

@@ -20,11 +20,15 @@ pub enum FaultKind {
     /// (TCP sends them again: the stream stays whole, it only slows). Needs
     /// iptables and root in the mission's network namespace (`halo chaos`).
     Loss,
+    /// The link carries at most `rate_kbps` kilobits per second each way
+    /// (bytes are paced, none dropped: a thin radio, a backlog builds).
+    Bandwidth,
     /// The process is killed (SIGKILL) and stays dead.
     Kill,
     /// The process is paused (SIGSTOP), then resumed (SIGCONT).
     Stop,
-    /// The process is killed, then started again with the same arguments.
+    /// The process is killed, then started again with the same arguments (a
+    /// dynamics server resumes its world from the mission journal).
     Restart,
 }
 
@@ -32,7 +36,11 @@ impl FaultKind {
     pub fn on_links(self) -> bool {
         matches!(
             self,
-            FaultKind::BlackHole | FaultKind::Reset | FaultKind::Delay | FaultKind::Loss
+            FaultKind::BlackHole
+                | FaultKind::Reset
+                | FaultKind::Delay
+                | FaultKind::Loss
+                | FaultKind::Bandwidth
         )
     }
 
@@ -42,6 +50,7 @@ impl FaultKind {
             FaultKind::Reset => "reset",
             FaultKind::Delay => "delay",
             FaultKind::Loss => "loss",
+            FaultKind::Bandwidth => "bandwidth",
             FaultKind::Kill => "kill",
             FaultKind::Stop => "stop",
             FaultKind::Restart => "restart",
@@ -63,12 +72,13 @@ impl std::str::FromStr for FaultKind {
             "reset" => FaultKind::Reset,
             "delay" => FaultKind::Delay,
             "loss" => FaultKind::Loss,
+            "bandwidth" => FaultKind::Bandwidth,
             "kill" => FaultKind::Kill,
             "stop" => FaultKind::Stop,
             "restart" => FaultKind::Restart,
             o => {
                 return Err(format!(
-                    "unknown fault kind {o:?}: black-hole, reset, delay, loss (links); kill, stop, restart (processes)"
+                    "unknown fault kind {o:?}: black-hole, reset, delay, loss, bandwidth (links); kill, stop, restart (processes)"
                 ))
             }
         })
@@ -207,6 +217,9 @@ pub struct Fault {
     /// `loss`: the share of packets dropped, percent, (0, 100).
     #[serde(default)]
     pub loss_percent: f64,
+    /// `bandwidth`: kilobits per second each way, [1, 1e6].
+    #[serde(default)]
+    pub rate_kbps: f64,
 }
 
 impl Fault {
@@ -243,9 +256,6 @@ impl Fault {
                 self.target
             ));
         }
-        if matches!(self.kind, FaultKind::Restart) && matches!(self.target, FaultTarget::Dynamics) {
-            return Err("the dynamics server holds the world: it cannot be restarted within a mission (kill or stop it)".to_string());
-        }
         if !(self.at_s.is_finite() && (0.0..=1e9).contains(&self.at_s)) {
             return Err(format!("at_s = {} must be in [0, 1e9]", self.at_s));
         }
@@ -261,6 +271,12 @@ impl Fault {
             return Err(format!(
                 "loss_percent = {} must be in (0, 100)",
                 self.loss_percent
+            ));
+        }
+        if self.kind == FaultKind::Bandwidth && !(1.0..=1e6).contains(&self.rate_kbps) {
+            return Err(format!(
+                "rate_kbps = {} must be in [1, 1000000]",
+                self.rate_kbps
             ));
         }
         if self.kind == FaultKind::Delay && self.delay_ms + self.jitter_ms <= 0.0 {
@@ -314,12 +330,14 @@ mod tests {
             delay_ms,
             jitter_ms: 0.0,
             loss_percent: 0.0,
+            rate_kbps: 0.0,
         };
         assert!(f("ground:1", FaultKind::BlackHole, 0.0).check().is_ok());
         assert!(f("deputy:1", FaultKind::Stop, 0.0).check().is_ok());
         assert!(f("ground:1", FaultKind::Kill, 0.0).check().is_err());
         assert!(f("deputy:1", FaultKind::Reset, 0.0).check().is_err());
-        assert!(f("dynamics", FaultKind::Restart, 0.0).check().is_err());
+        // The restarted server resumes the world from its journal.
+        assert!(f("dynamics", FaultKind::Restart, 0.0).check().is_ok());
         assert!(
             f("ground:1", FaultKind::Delay, 0.0).check().is_err(),
             "a delay of nothing"
@@ -329,5 +347,9 @@ mod tests {
         assert!(loss.check().is_err(), "a loss of nothing");
         loss.loss_percent = 20.0;
         assert!(loss.check().is_ok());
+        let mut thin = f("ground:2", FaultKind::Bandwidth, 0.0);
+        assert!(thin.check().unwrap_err().contains("rate_kbps"));
+        thin.rate_kbps = 16.0;
+        assert!(thin.check().is_ok());
     }
 }

@@ -12,6 +12,7 @@ use std::collections::BTreeMap;
 use std::path::Path;
 
 pub mod faults;
+pub mod operator;
 #[cfg(test)]
 mod tests;
 mod validate;
@@ -311,6 +312,9 @@ pub struct Scenario {
     /// The fault plan (`[[faults]]`), injected by `halo up` on the real
     /// links and processes.
     pub faults: Vec<faults::Fault>,
+    /// The operator's plan (`[[commands]]`), sent by `halo up` through the
+    /// ground station on mission time.
+    pub commands: Vec<operator::PlannedCommand>,
 }
 
 impl Default for Mission {

@@ -62,6 +62,7 @@ fn set_overrides_any_field_and_refuses_what_is_not_a_field() {
         ("links.degraded_after_s=0.1", "links.degraded_after_s"),
         ("links.lost_after_s=0.5", "links.lost_after_s"),
         ("links.degraded_loss=1", "links.degraded_loss"),
+        ("links.command_resend_s=0", "links.command_resend_s"),
     ] {
         let e = Scenario::load_with(None, &sets(&[set]))
             .unwrap_err()

@@ -233,6 +233,15 @@ impl Scenario {
                 });
             }
         }
+        for (i, c) in self.commands.iter().enumerate() {
+            if let Err(e) = c.check(self.agents.count) {
+                return Err(ScenarioError::Fault {
+                    field: format!("commands[{i}]"),
+                    value: format!("deputy {}", c.deputy),
+                    rule: e,
+                });
+            }
+        }
         let l = &self.links;
         check(
             "links.heartbeat_period_s",
@@ -263,6 +272,12 @@ impl Scenario {
             l.buffer_records as f64,
             (1..=10_000_000).contains(&l.buffer_records),
             "must be in [1, 10000000]",
+        )?;
+        check(
+            "links.command_resend_s",
+            l.command_resend_s,
+            (0.05..=60.0).contains(&l.command_resend_s),
+            "must be in [0.05, 60] s",
         )?;
         let g = &self.guidance;
         check(
