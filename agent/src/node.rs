@@ -431,6 +431,8 @@ pub async fn run(
                         rta_last_binding: fsw.last_decision.as_ref().filter(|d| d.intervened).map(|d| d.binding_names()).unwrap_or_default(),
                         links: links.views(),
                         parked: fsw.rta().is_some_and(|r| r.fuel_latched()),
+                        policy: fsw.policy(),
+                        overriding: fsw.overriding.as_ref().map(|o| o.command),
                 };
                 if obs.tick.is_multiple_of(telemetry_every) {
                     send_radio(RadioOut::Record(Record::Telemetry(now.clone())), &mut radio_dropped);

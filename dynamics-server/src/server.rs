@@ -298,7 +298,7 @@ fn open_journal(
     };
     if resume && path.exists() {
         let bytes = std::fs::read(&path).map_err(|e| err(&e))?;
-        let r = halo_world::journal::replay(sc, &bytes).map_err(|e| err(&e))?;
+        let r = Lockstep::replay(sc, &bytes).map_err(|e| err(&e))?;
         // Keep whole ticks only, and go on from there.
         let f = std::fs::OpenOptions::new()
             .write(true)

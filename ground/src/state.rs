@@ -179,10 +179,12 @@ pub fn fleet_status(
                 mode: match t {
                     None => "unheard",
                     Some(t) if t.parked => "parked",
+                    Some(t) if t.overriding.is_some() => "override",
                     Some(_) => "autonomous",
                 }
                 .to_string(),
-                policy: t.map(|t| t.controller),
+                overriding: t.and_then(|t| t.overriding),
+                policy: t.map(|t| t.policy.clone()),
                 t_s: now,
                 r_hill_m: t.map(|t| t.r_hill_m),
                 range_m: t.map(|t| norm(&t.r_hill_m)),

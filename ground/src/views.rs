@@ -9,12 +9,39 @@ fn opt(v: Option<f64>, digits: usize) -> String {
     v.map_or("-".to_string(), |x| format!("{x:.digits$}"))
 }
 
+/// One constraint's help card: what it protects and how, kind and rank,
+/// every parameter with unit, range, default and current value.
+pub fn constraint_card(deputy: u32, c: &halo_proto::command::ConstraintReport) -> String {
+    let mut s = String::new();
+    let kind = if c.hard {
+        "hard: never relaxed, cannot be disabled"
+    } else {
+        "soft"
+    };
+    let rank = c.rank.map(|r| format!(", rank {r}")).unwrap_or_default();
+    let _ = writeln!(
+        s,
+        "{} (deputy {deputy}: {kind}{rank}, {})",
+        c.name,
+        if c.enabled { "on" } else { "off" }
+    );
+    let _ = writeln!(s, "  {}", c.help);
+    for p in &c.params {
+        let _ = writeln!(
+            s,
+            "  - {} = {} {} (range {} … {}; default {}): {}",
+            p.name, p.value, p.unit, p.min, p.max, p.default, p.doc
+        );
+    }
+    s
+}
+
 /// The fleet status as a table, one row per deputy.
 pub fn status_table(f: &FleetStatus) -> String {
     let mut s = String::new();
     let _ = writeln!(
         s,
-        "{:>3} {:<10} {:<11} {:>8} {:>9} {:>8} {:>12} {:>5} {:>6} {:>9} {:>7} {:<22} {:<8} links",
+        "{:>3} {:<16} {:<11} {:>8} {:>9} {:>8} {:>12} {:>5} {:>6} {:>9} {:>7} {:<22} {:<8} links",
         "id",
         "mode",
         "policy",
@@ -43,10 +70,13 @@ pub fn status_table(f: &FleetStatus) -> String {
         let _ =
             writeln!(
             s,
-            "{:>3} {:<10} {:<11} {:>8} {:>9} {:>8} {:>12} {:>5} {:>6} {:>9} {:>7} {:<22} {:<8} {}",
+            "{:>3} {:<16} {:<11} {:>8} {:>9} {:>8} {:>12} {:>5} {:>6} {:>9} {:>7} {:<22} {:<8} {}",
             d.id,
-            d.mode,
-            d.policy.map_or("-".to_string(), |p| p.to_string()),
+            match &d.overriding {
+                Some(o) if d.mode == "override" => o.to_string(),
+                _ => d.mode.clone(),
+            },
+            d.policy.clone().unwrap_or_else(|| "-".to_string()),
             opt(d.t_s, 0),
             opt(d.range_m, 1),
             opt(d.speed_mps, 3),

@@ -19,6 +19,7 @@
 
 use crate::telemetry::Telemetry;
 use crate::wire::Message;
+pub use crate::OverrideCommand;
 use crate::{ControllerKind, DeputyId};
 use serde::{Deserialize, Serialize};
 use std::fmt;
@@ -43,6 +44,15 @@ pub enum CommandBody {
     /// Change nothing; answer with the deputy's state now ([`Snapshot`]):
     /// how a (restarted or reconnected) station rebuilds its fleet state.
     Snapshot,
+    /// Fly a learned policy set (a folder of the deputy's models, by name):
+    /// the deputy loads and checks it, or refuses and keeps what it flies.
+    SetPolicy { name: String },
+    /// Fly the operator's override instead of the deputy's own primary,
+    /// through the RTA, until [`CommandBody::Release`].
+    Override(OverrideCommand),
+    /// End the override: the deputy's own primary flies again, planning
+    /// afresh from where it is.
+    Release,
 }
 
 /// A command in the words of `halo ground`: `rta set speed_limit v0_mps
@@ -67,6 +77,9 @@ impl fmt::Display for CommandBody {
             CommandBody::RtaSetPriority { order } => write!(f, "rta priority {}", order.join(" ")),
             CommandBody::RtaShow => f.write_str("rta show"),
             CommandBody::Snapshot => f.write_str("snapshot"),
+            CommandBody::SetPolicy { name } => write!(f, "policy set {name}"),
+            CommandBody::Override(o) => write!(f, "override {o}"),
+            CommandBody::Release => f.write_str("release"),
         }
     }
 }
@@ -285,6 +298,13 @@ pub enum Refusal {
     Busy,
     /// This part of the deputy does not answer such a command.
     Unsupported { reason: String },
+    /// The policy set cannot be flown (missing, or not a flight policy of
+    /// this build); the deputy keeps flying what it flew.
+    PolicyUnavailable { name: String, reason: String },
+    /// The override is out of range, or cannot be flown now.
+    BadOverride { reason: String },
+    /// `release` with no override in force.
+    NothingToRelease,
 }
 
 impl fmt::Display for Refusal {
@@ -333,6 +353,12 @@ impl fmt::Display for Refusal {
                 write!(f, "cannot fly controller {controller}: {reason}")
             }
             Refusal::Unsupported { reason } => write!(f, "not supported: {reason}"),
+            Refusal::PolicyUnavailable { name, reason } => write!(
+                f,
+                "cannot fly policy `{name}`: {reason} (`halo ground policy list` lists the installed ones); still flying the previous one"
+            ),
+            Refusal::BadOverride { reason } => write!(f, "override refused: {reason}"),
+            Refusal::NothingToRelease => write!(f, "no override in force: nothing to release"),
             Refusal::Busy => write!(
                 f,
                 "the deputy's command queue is full; it did not apply the command (send it again)"

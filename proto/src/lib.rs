@@ -121,3 +121,33 @@ impl std::str::FromStr for ControllerKind {
         }
     }
 }
+
+/// What the operator flies instead of the deputy's primary.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum OverrideCommand {
+    /// Keep the position of the moment the override starts.
+    Hold,
+    /// The RTA's passively safe parking orbit.
+    Park,
+    /// Retreat radially from the chief (to 200 m, or stay if farther) and hold.
+    Abort,
+    /// Fly to this point of Hill's frame (m) and hold it.
+    Goto { r_hill_m: [f64; 3] },
+    /// Deliver this Δv (Hill's frame, m/s), then coast.
+    Burn { dv_hill_mps: [f64; 3] },
+}
+
+impl std::fmt::Display for OverrideCommand {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            OverrideCommand::Hold => f.write_str("hold"),
+            OverrideCommand::Park => f.write_str("park"),
+            OverrideCommand::Abort => f.write_str("abort"),
+            OverrideCommand::Goto { r_hill_m: r } => write!(f, "goto {} {} {}", r[0], r[1], r[2]),
+            OverrideCommand::Burn { dv_hill_mps: d } => {
+                write!(f, "burn {} {} {}", d[0], d[1], d[2])
+            }
+        }
+    }
+}

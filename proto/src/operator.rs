@@ -16,7 +16,6 @@ use crate::command::CommandOutcome;
 use crate::health::{LinkState, LinkView};
 use crate::telemetry::BindingConstraint;
 use crate::wire::Message;
-use crate::ControllerKind;
 use crate::DeputyId;
 use serde::{Deserialize, Serialize};
 
@@ -98,10 +97,13 @@ pub struct FleetStatus {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct DeputyStatus {
     pub id: u32,
-    /// `autonomous` (its own primary flies), `parked` (on the RTA's
-    /// passively safe orbit: fuel latch or ground lost), or `unheard`.
+    /// `autonomous` (its own primary flies), `override` (the operator's:
+    /// `overriding` says which), `parked` (on the RTA's passively safe
+    /// orbit: an override, the fuel latch or the ground lost), or `unheard`.
     pub mode: String,
-    pub policy: Option<ControllerKind>,
+    pub overriding: Option<crate::OverrideCommand>,
+    /// What flies: the policy set's name, or the controller's.
+    pub policy: Option<String>,
     /// Mission time of the latest telemetry, s.
     pub t_s: Option<f64>,
     pub r_hill_m: Option<[f64; 3]>,

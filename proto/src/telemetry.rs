@@ -35,6 +35,11 @@ pub struct Telemetry {
     /// On the RTA's passively safe parking orbit (its fuel latch, or the
     /// ground lost for long).
     pub parked: bool,
+    /// What flies: the policy set's name (a learned policy), or the
+    /// controller's (`baseline`, `nmt`, …).
+    pub policy: String,
+    /// The operator's override in force, if any.
+    pub overriding: Option<crate::OverrideCommand>,
 }
 
 impl Message for Telemetry {

@@ -5,7 +5,7 @@
 use halo_proto::actuator::ActuatorCommand;
 use halo_proto::command::{
     Answer, Command, CommandBody, CommandOutcome, ConstraintReport, FuelLimitReport, NoAnswer,
-    Outcome, ParamReport, Refusal, RtaReport, Snapshot,
+    Outcome, OverrideCommand, ParamReport, Refusal, RtaReport, Snapshot,
 };
 use halo_proto::downlink::{Downlink, Record};
 use halo_proto::fleet::{FleetMessage, Intent, RtaAdvert};
@@ -62,17 +62,26 @@ prop_compose! {
         ActuatorCommand { deputy, tick, thrust_hill_n: u, torque_body_nm: tau, tag }
     }
 }
+fn override_command() -> impl Strategy<Value = OverrideCommand> {
+    prop_oneof![
+        Just(OverrideCommand::Hold),
+        Just(OverrideCommand::Park),
+        Just(OverrideCommand::Abort),
+        v3().prop_map(|r_hill_m| OverrideCommand::Goto { r_hill_m }),
+        v3().prop_map(|dv_hill_mps| OverrideCommand::Burn { dv_hill_mps }),
+    ]
+}
 prop_compose! {
     fn telemetry()(deputy in id(), tick in any::<u64>(), t_s in f(), r in v3(), v in v3(), dv in f(),
         own in any::<u32>(), cov in 0.0f64..1.0, controller in controller(),
         target in prop::option::of(any::<u16>()), late in any::<u64>(), bad in any::<u64>(),
-        (n, parked) in (any::<u64>(), any::<bool>()), names in prop::collection::vec("[a-z_]{1,16}", 0..4),
+        (n, parked, over) in (any::<u64>(), any::<bool>(), prop::option::of(override_command())), names in prop::collection::vec("[a-z_]{1,16}", 0..4),
         links in prop::collection::vec((node(), link_state(), prop::option::of(f()), 0.0f64..1.0), 0..5)) -> Telemetry {
         Telemetry { deputy, tick, t_s, r_hill_m: r, v_hill_mps: v, delta_v_used_mps: dv,
             points_seen_own: own, coverage_known: cov, controller, target_viewpoint: target,
             late_fleet_messages: late, malformed_messages: bad, rta_interventions: n, rta_last_binding: names,
             links: links.into_iter().map(|(peer, state, silent_s, missing)| LinkView { peer, state, silent_s, missing }).collect(),
-            parked }
+            parked, policy: format!("{controller}"), overriding: over }
     }
 }
 fn node() -> impl Strategy<Value = Node> {
@@ -106,13 +115,16 @@ prop_compose! {
     }
 }
 prop_compose! {
-    fn command()(seq in any::<u64>(), request in any::<u64>(), c in controller(), which in 0u8..6, name in "[a-z_]{1,16}", v in f(), on in any::<bool>()) -> Command {
+    fn command()(seq in any::<u64>(), request in any::<u64>(), c in controller(), which in 0u8..9, name in "[a-z_]{1,16}", v in f(), on in any::<bool>(), o in override_command()) -> Command {
         let body = match which {
             0 => CommandBody::SetController(c),
             1 => CommandBody::RtaSetEnabled { constraint: name, enabled: on },
             2 => CommandBody::RtaSetParam { constraint: name.clone(), param: name, value: v },
             3 => CommandBody::RtaSetPriority { order: vec![name.clone(), name] },
             4 => CommandBody::Snapshot,
+            5 => CommandBody::SetPolicy { name },
+            6 => CommandBody::Override(o),
+            7 => CommandBody::Release,
             _ => CommandBody::RtaShow,
         };
         Command { seq, request, body }
@@ -160,6 +172,10 @@ fn refusal() -> impl Strategy<Value = Refusal> {
             .prop_map(|(controller, reason)| Refusal::ControllerUnavailable { controller, reason }),
         Just(Refusal::Busy),
         "[ -~]{0,40}".prop_map(|reason| Refusal::Unsupported { reason }),
+        ("[a-z]{1,10}", "[ -~]{0,40}")
+            .prop_map(|(name, reason)| Refusal::PolicyUnavailable { name, reason }),
+        "[ -~]{0,40}".prop_map(|reason| Refusal::BadOverride { reason }),
+        Just(Refusal::NothingToRelease),
     ]
 }
 prop_compose! {
@@ -286,7 +302,7 @@ proptest! {
         roundtrip(&StationQuery::History);
         roundtrip(&StationQuery::Timeline { deputy: Some(d), since_t_s: since });
         let status = DeputyStatus {
-            id: d.0, mode: name.clone(), policy: Some(t.controller), t_s: Some(t.t_s), r_hill_m: Some(t.r_hill_m),
+            id: d.0, mode: name.clone(), overriding: t.overriding, policy: Some(t.policy.clone()), t_s: Some(t.t_s), r_hill_m: Some(t.r_hill_m),
             range_m: since, speed_mps: since, delta_v_used_mps: Some(t.delta_v_used_mps), delta_v_budget_mps: since,
             points_seen_own: Some(t.points_seen_own), coverage_fleet: Some(t.coverage_known), rta_stepped_in_last_60_s: 3,
             rta_intervened_ticks: Some(t.rta_interventions), rta_binding: t.rta_last_binding.clone(),

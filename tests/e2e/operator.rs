@@ -39,16 +39,17 @@ fn json_line(out: &str) -> Value {
     serde_json::from_str(line).expect("JSON")
 }
 
-#[test]
-fn operator_retunes_a_flying_deputy_and_bad_commands_are_refused_with_reasons() {
-    let dir = test_dir("operator");
+/// A two-deputy mission paced at 20× real time (still flying while we talk
+/// to it), once deputy 2 is on the radio: its folder, the launcher, and
+/// its processes.json.
+fn flying(name: &str) -> (std::path::PathBuf, Proc, Value) {
+    let dir = test_dir(name);
     let sc = scenario(
         &dir,
         "[mission]\nmax_time_s = 1000000.0\nend_on_coverage = false\n",
     );
-    // Paced at 20× real time so the mission is still flying while we talk to it.
-    let mut p = up(
-        "operator",
+    let p = up(
+        name,
         &dir,
         &[
             "--scenario",
@@ -70,6 +71,12 @@ fn operator_retunes_a_flying_deputy_and_bad_commands_are_refused_with_reasons() 
         "on the radio",
         Duration::from_secs(60),
     );
+    (dir, p, procs)
+}
+
+#[test]
+fn operator_retunes_a_flying_deputy_and_bad_commands_are_refused_with_reasons() {
+    let (dir, mut p, procs) = flying("operator");
     let (mission, radio) = (
         procs["mission"].as_str().unwrap().to_string(),
         procs["radio"].as_str().unwrap().to_string(),
@@ -249,4 +256,214 @@ fn operator_retunes_a_flying_deputy_and_bad_commands_are_refused_with_reasons() 
     assert_eq!(s["collisions"], 0);
     let log = std::fs::read_to_string(dir.join("run/logs/agent-2.log")).unwrap();
     assert!(log.contains("ground command applied") && log.contains("ground command refused"));
+}
+
+/// The deputy's row of `halo ground status --json`, once `ok` holds for it
+/// (polled: telemetry comes every telemetry period).
+fn status_until(dir: &std::path::Path, run: &str, id: u64, ok: impl Fn(&Value) -> bool) -> Value {
+    let deadline = std::time::Instant::now() + Duration::from_secs(30);
+    let mut n = 0;
+    loop {
+        n += 1;
+        let (code, out) = console(
+            dir,
+            &format!("poll-{id}-{n}"),
+            &["status", "--run", run, "--json"],
+        );
+        assert_eq!(code, 0, "{out}");
+        let st = json_line(&out);
+        let row = st["deputies"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|d| d["id"] == id)
+            .cloned()
+            .unwrap_or(Value::Null);
+        if ok(&row) {
+            return row;
+        }
+        assert!(
+            std::time::Instant::now() < deadline,
+            "deputy {id} never got there: {row}"
+        );
+        std::thread::sleep(Duration::from_millis(300));
+    }
+}
+
+#[test]
+fn operator_switches_policy_overrides_releases_and_explains_in_flight() {
+    let (dir, mut p, _) = flying("operator-ops");
+    let run = dir.join("run");
+    let run = run.to_str().unwrap();
+    let cmd = |name: &str, args: &[&str]| -> (i32, Value) {
+        let mut all = args.to_vec();
+        all.extend_from_slice(&["--run", run, "--json"]);
+        let (code, out) = console(&dir, name, &all);
+        (code, json_line(&out))
+    };
+
+    // What can fly, here: the shipped policy sets and the controllers.
+    let (code, out) = console(&dir, "policy-list", &["policy", "list", "--json"]);
+    assert_eq!(code, 0, "{out}");
+    let list = json_line(&out);
+    let names: Vec<&str> = list["policy_sets"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter_map(|p| p["name"].as_str())
+        .collect();
+    assert!(
+        names.contains(&"fuel-saver") && names.contains(&"balanced"),
+        "{list}"
+    );
+    assert!(
+        list["controllers"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .any(|c| c["name"] == "baseline"),
+        "{list}"
+    );
+
+    // Switch policy sets and controllers in flight; telemetry follows.
+    let (code, o) = cmd(
+        "policy-set",
+        &["policy", "set", "--deputy", "2", "fuel-saver"],
+    );
+    assert_eq!(code, 0, "{o}");
+    status_until(&dir, run, 2, |d| d["policy"] == "fuel-saver");
+    let (code, o) = cmd(
+        "policy-classic",
+        &["policy", "set", "--deputy", "1", "baseline"],
+    );
+    assert_eq!(code, 0, "{o}");
+    status_until(&dir, run, 1, |d| d["policy"] == "baseline");
+    let (code, o) = cmd(
+        "policy-missing",
+        &["policy", "set", "--deputy", "2", "no-such-policy"],
+    );
+    assert_eq!(code, 1, "{o}");
+    assert!(
+        o["reason"]
+            .as_str()
+            .unwrap()
+            .contains("cannot fly policy `no-such-policy`"),
+        "{o}"
+    );
+    status_until(&dir, run, 2, |d| d["policy"] == "fuel-saver");
+
+    // Hold: the deputy stays where it was when the override started (with
+    // the sun keep-out off: early in the mission it pushes the deputy out
+    // of the sun's cone, through the hold, as it does any primary).
+    let (code, o) = cmd(
+        "sun-off",
+        &["rta", "--deputy", "2", "disable", "sun_keep_out"],
+    );
+    assert_eq!(code, 0, "{o}");
+    let (code, o) = cmd("hold", &["override", "--deputy", "2", "hold"]);
+    assert_eq!(code, 0, "{o}");
+    let first = status_until(&dir, run, 2, |d| {
+        d["mode"] == "override" && d["overriding"] == "hold"
+    });
+    std::thread::sleep(Duration::from_secs(5)); // 100 s of mission time
+    let later = status_until(&dir, run, 2, |d| {
+        d["t_s"].as_f64() > first["t_s"].as_f64().map(|t| t + 60.0)
+    });
+    let at = |d: &Value| -> Vec<f64> {
+        d["r_hill_m"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|x| x.as_f64().unwrap())
+            .collect()
+    };
+    let moved: f64 = at(&first)
+        .iter()
+        .zip(at(&later))
+        .map(|(a, b)| (a - b) * (a - b))
+        .sum::<f64>()
+        .sqrt();
+    assert!(
+        moved < 10.0,
+        "held deputy moved {moved} m: {first} → {later}"
+    );
+    // Out of range: refused, the hold goes on.
+    let (code, o) = cmd(
+        "goto-far",
+        &["override", "--deputy", "2", "goto", "1e6", "0", "0"],
+    );
+    assert_eq!(code, 1, "{o}");
+    assert!(
+        o["reason"].as_str().unwrap().contains("override refused"),
+        "{o}"
+    );
+    // Release: the deputy's own policy flies again; a second release has nothing to end.
+    let (code, o) = cmd("release", &["release", "--deputy", "2"]);
+    assert_eq!(code, 0, "{o}");
+    status_until(&dir, run, 2, |d| {
+        d["mode"] == "autonomous" && d["policy"] == "fuel-saver"
+    });
+    let (code, o) = cmd("release-again", &["release", "--deputy", "2"]);
+    assert_eq!(code, 1, "{o}");
+    assert!(
+        o["reason"].as_str().unwrap().contains("nothing to release"),
+        "{o}"
+    );
+
+    // A constraint's help card, with the deputy's current values.
+    let (code, card) = cmd(
+        "explain",
+        &["rta", "--deputy", "1", "explain", "keep_in_zone"],
+    );
+    assert_eq!(code, 0, "{card}");
+    assert_eq!(card["name"], "keep_in_zone", "{card}");
+    assert!(
+        card["help"].as_str().is_some_and(|h| !h.is_empty()),
+        "{card}"
+    );
+    assert!(
+        card["params"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .any(|p| p["unit"] == "m"),
+        "{card}"
+    );
+    let (code, out) = console(
+        &dir,
+        "explain-bad",
+        &["rta", "--run", run, "--deputy", "1", "explain", "nope"],
+    );
+    assert_eq!(code, 1, "{out}");
+    assert!(out.contains("flies no constraint `nope`"), "{out}");
+
+    // The history has every command, with who sent it and what became of it.
+    let (code, h) = cmd("history", &["history"]);
+    assert_eq!(code, 0, "{h}");
+    let seen: Vec<(String, String)> = h["rows"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|r| {
+            (
+                r["status"].as_str().unwrap().to_string(),
+                serde_json::to_string(&r["command"]).unwrap(),
+            )
+        })
+        .collect();
+    let statuses: Vec<&str> = seen.iter().map(|(s, _)| s.as_str()).collect();
+    assert_eq!(
+        statuses,
+        [
+            "applied", "applied", "refused", "applied", "applied", "refused", "applied", "refused",
+            "applied", "applied"
+        ],
+        "{seen:?}"
+    );
+
+    // SAFETY: kill(2) on our own child.
+    assert_eq!(unsafe { libc::kill(p.pid() as i32, libc::SIGINT) }, 0);
+    assert!(p.wait(LONG).success(), "{}", p.output());
+    let s = read_json(&dir.join("run/summary.json"));
+    assert_eq!(s["hard_violations"], 0, "{s}");
 }

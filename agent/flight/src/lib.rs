@@ -21,6 +21,7 @@ pub mod guidance;
 pub mod knowledge;
 pub mod navigation;
 pub mod observation;
+pub mod overrides;
 pub mod pointing;
 pub mod policy;
 pub mod safety;

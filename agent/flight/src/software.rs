@@ -9,7 +9,7 @@ use crate::observation::{Observation, ObservationError};
 use crate::policy::planner::Nets;
 use crate::safety;
 use halo_proto::actuator::ActuatorCommand;
-use halo_proto::command::{Answer, CommandBody, Refusal};
+use halo_proto::command::{Answer, CommandBody, OverrideCommand, Refusal};
 use halo_proto::fleet::{FleetMessage, RtaAdvert};
 use halo_proto::sensors::Sensors;
 use halo_proto::telemetry::{BindingConstraint, RtaEvent};
@@ -68,6 +68,10 @@ pub struct FlightSoftware {
     /// One tick of the CWH transition, for the controller's prediction
     /// over the commands in flight.
     cwh: halo_physics::cwh::CwhStep,
+    /// The operator's override, flown instead of the primary until released.
+    pub overriding: Option<crate::overrides::Override>,
+    /// The estimated position of the last tick (where an override starts).
+    last_r_hill_m: Option<nalgebra::Vector3<f64>>,
 }
 
 /// Result of one control step.
@@ -190,7 +194,17 @@ impl FlightSoftware {
                 sc.sensors.position_sigma_m,
                 sc.sensors.velocity_sigma_mps,
             ),
+            overriding: None,
+            last_r_hill_m: None,
         })
+    }
+
+    /// What flies, in words: the policy set's name, or the controller's.
+    pub fn policy(&self) -> String {
+        match (&self.controller.kind, &self.nets) {
+            (ControllerKind::Nncs, Some(n)) => n.name.clone(),
+            (k, _) => k.to_string(),
+        }
     }
 
     pub fn rta(&self) -> Option<&Rta> {
@@ -243,6 +257,23 @@ impl FlightSoftware {
             let ahead = obs.ahead(&self.cwh, self.sc.dynamics.mean_motion_radps, &in_flight);
             self.controller.command_ahead(&obs, &ahead, &self.knowledge)
         };
+        // The operator's override flies instead of the primary (through the
+        // RTA all the same); the camera keeps pointing.
+        let cmd = match self.overriding.as_mut() {
+            Some(o) => crate::controller::Command {
+                thrust_hill_n: o.thrust(
+                    &obs.r_hill_m,
+                    &obs.v_hill_mps,
+                    self.sc.dynamics.mean_motion_radps,
+                    self.sc.deputy.mass_kg,
+                    self.sc.deputy.thrust_max_n,
+                    obs.dt_s,
+                ),
+                torque_body_nm: cmd.torque_body_nm,
+            },
+            None => cmd,
+        };
+        self.last_r_hill_m = Some(obs.r_hill_m);
         let mut thrust = cmd.thrust_hill_n;
         let mut torque = cmd.torque_body_nm;
         let mut event = None;
@@ -433,6 +464,59 @@ impl FlightSoftware {
                 Ok(None)
             }
             CommandBody::RtaShow => Ok(Some(Answer::RtaConfig(safety::report(self.rta_mut()?)))),
+            CommandBody::SetPolicy { name } => {
+                let unavailable = |e: &dyn std::fmt::Display| Refusal::PolicyUnavailable {
+                    name: name.clone(),
+                    reason: e.to_string(),
+                };
+                let nets = Nets::load(name).map_err(|e| unavailable(&e))?;
+                check_step(&nets, &self.sc).map_err(|e| unavailable(&e))?;
+                let controller = Controller::with_nets(ControllerKind::Nncs, &self.sc, Some(&nets))
+                    .map_err(|e| unavailable(&e))?;
+                tracing::info!(deputy = %self.id, from = %self.policy(), to = %nets.name, "policy switched by ground");
+                self.sc.agents.policy = name.clone();
+                self.controller = controller;
+                self.nets = Some(nets);
+                Ok(None)
+            }
+            CommandBody::Override(o) => {
+                let Some(r) = self.last_r_hill_m else {
+                    return Err(Refusal::BadOverride {
+                        reason: "the deputy has not flown a tick yet: no state to start from"
+                            .into(),
+                    });
+                };
+                let started = crate::overrides::Override::start(*o, &r)?;
+                // A park is the RTA's orbit: without an RTA there is none.
+                if *o == OverrideCommand::Park && !self.park() {
+                    return Err(Refusal::RtaOff);
+                }
+                if let Some(prev) = self.overriding.take() {
+                    if prev.command == OverrideCommand::Park && *o != OverrideCommand::Park {
+                        self.unpark();
+                    }
+                }
+                tracing::info!(deputy = %self.id, command = %o, "operator override");
+                self.overriding = Some(started);
+                Ok(None)
+            }
+            CommandBody::Release => {
+                let Some(prev) = self.overriding.take() else {
+                    return Err(Refusal::NothingToRelease);
+                };
+                if prev.command == OverrideCommand::Park {
+                    self.unpark();
+                }
+                // The deputy's own primary, planning afresh from here.
+                self.controller =
+                    Controller::with_nets(self.controller.kind, &self.sc, self.nets.as_ref())
+                        .map_err(|e| Refusal::ControllerUnavailable {
+                            controller: self.controller.kind,
+                            reason: e.to_string(),
+                        })?;
+                tracing::info!(deputy = %self.id, override = %prev.command, "override released");
+                Ok(None)
+            }
             // The deputy process answers it: it holds the telemetry.
             CommandBody::Snapshot => Err(Refusal::Unsupported {
                 reason: "a snapshot is answered by the deputy process, not its flight software"

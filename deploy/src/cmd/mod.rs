@@ -3,6 +3,7 @@
 pub mod agent;
 pub mod bench;
 pub mod chaos;
+pub mod console;
 pub mod dynamics;
 pub mod eval;
 pub mod fault;

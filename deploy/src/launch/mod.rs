@@ -378,8 +378,10 @@ pub async fn launch_mission(l: &Launch) -> anyhow::Result<Summary> {
     };
     if l.progress {
         bar.println(format!(
-            "operator: halo ground rta --mission {} --radio {} --deputy 1 show",
-            net.mission, net.radio
+            "operator: halo ground status --run {}   (or --mission {} --radio {})",
+            out.display(),
+            net.mission,
+            net.radio
         ));
     }
     let lockstep = l.scenario.clock.mode == halo_world::scenario::ClockMode::Lockstep;

@@ -214,6 +214,68 @@ impl Lockstep {
     }
 }
 
+/// A world rebuilt from a journal ([`Lockstep::replay`]).
+pub struct Replayed {
+    pub lock: Lockstep,
+    /// Bytes of the journal up to the end of the last closed tick: keep
+    /// these, drop the rest, and append from here.
+    pub valid_len: usize,
+    /// Inputs replayed.
+    pub inputs: u64,
+}
+
+impl Lockstep {
+    /// Rebuild the world of scenario `sc` from a journal's `bytes`: every
+    /// input up to the last whole tick.
+    pub fn replay(sc: &Scenario, bytes: &[u8]) -> Result<Replayed, JournalError> {
+        let (inputs, valid_len) = journal::read(sc, bytes)?;
+        let mut lock = Lockstep::new(sc.clone());
+        let n = inputs.len() as u64;
+        for i in inputs {
+            lock.apply(i);
+        }
+        Ok(Replayed {
+            lock,
+            valid_len,
+            inputs: n,
+        })
+    }
+
+    fn apply(&mut self, input: Input) {
+        match input {
+            Input::Arrive(id) => self.arrive(id),
+            Input::Depart(id) => {
+                self.depart(id);
+            }
+            Input::Admit => {
+                self.admit();
+            }
+            Input::Sense(id) => {
+                self.sense(id);
+            }
+            Input::Close {
+                live,
+                answered,
+                act,
+            } => {
+                let act: BTreeMap<DeputyId, Actuation> = act
+                    .into_iter()
+                    .map(|(id, f, t)| {
+                        (
+                            id,
+                            Actuation {
+                                thrust_hill_n: f.into(),
+                                torque_body_nm: t.into(),
+                            },
+                        )
+                    })
+                    .collect();
+                self.close_tick(&live, |id| answered.contains(&id), &act);
+            }
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -339,5 +401,106 @@ mod tests {
         let d = l.world.deputy(DeputyId(1)).unwrap();
         assert_eq!((d.late_ticks, d.commands_received), (1, 0));
         assert_eq!(d.delta_v_mps, 0.0);
+    }
+}
+
+#[cfg(test)]
+mod journal_tests {
+    use super::*;
+    use crate::journal::JournalError;
+    use std::io::Write;
+
+    /// A small mission driven by the lockstep rules, journaled to memory.
+    fn fly(sc: &Scenario, ticks: u64) -> (Lockstep, Vec<u8>) {
+        let mut l = Lockstep::new(sc.clone());
+        let buf = std::sync::Arc::new(std::sync::Mutex::new(Vec::new()));
+        l.journal_to(Box::new(Shared(buf.clone())), Some(sc))
+            .unwrap();
+        l.arrive(DeputyId(2));
+        l.arrive(DeputyId(1));
+        l.admit();
+        for k in 0..ticks {
+            let live = l.begin_tick().unwrap();
+            for id in &live {
+                l.sense(*id);
+            }
+            let act: BTreeMap<DeputyId, Actuation> = live
+                .iter()
+                .map(|id| {
+                    let u = 0.01 * ((k as f64) * 0.1 + id.0 as f64).sin();
+                    (
+                        *id,
+                        l.world.saturate(*id, [u, -u, 0.5 * u], [0.0, 1e-4, 0.0]),
+                    )
+                })
+                .collect();
+            // Deputy 2 misses every fifth tick.
+            l.close_tick(&live, |id| id.0 == 1 || k % 5 != 0, &act);
+        }
+        let bytes = buf.lock().unwrap().clone();
+        (l, bytes)
+    }
+
+    struct Shared(std::sync::Arc<std::sync::Mutex<Vec<u8>>>);
+    impl Write for Shared {
+        fn write(&mut self, b: &[u8]) -> std::io::Result<usize> {
+            self.0.lock().unwrap().extend_from_slice(b);
+            Ok(b.len())
+        }
+        fn flush(&mut self) -> std::io::Result<()> {
+            Ok(())
+        }
+    }
+
+    fn scenario() -> Scenario {
+        let mut sc = Scenario::default();
+        sc.agents.count = 2;
+        sc.sensors.position_sigma_m = 0.5;
+        sc.sensors.velocity_sigma_mps = 0.01;
+        sc
+    }
+
+    #[test]
+    fn a_replayed_journal_is_the_same_world_to_the_bit() {
+        let sc = scenario();
+        let (flown, bytes) = fly(&sc, 40);
+        let r = Lockstep::replay(&sc, &bytes).unwrap();
+        assert_eq!(r.valid_len, bytes.len());
+        assert_eq!(r.lock.world.tick, flown.world.tick);
+        assert_eq!(r.lock.world.deputy_reports(), flown.world.deputy_reports());
+        assert!(flown.world.deputy_reports()[0].delta_v_mps > 0.0);
+        // The noise streams were replayed too: the next readings agree.
+        let (mut a, mut b) = (r.lock, flown);
+        for id in [DeputyId(1), DeputyId(2)] {
+            assert_eq!(a.sense(id), b.sense(id));
+        }
+    }
+
+    #[test]
+    fn a_torn_tail_is_dropped_back_to_the_last_closed_tick() {
+        let sc = scenario();
+        let (_, full) = fly(&sc, 10);
+        let (at9, nine) = fly(&sc, 9);
+        // Cut inside the tenth tick: the world is the ninth tick's.
+        for cut in [nine.len() + 3, full.len() - 1] {
+            let r = Lockstep::replay(&sc, &full[..cut]).unwrap();
+            assert_eq!(r.valid_len, nine.len(), "cut at {cut}");
+            assert_eq!(r.lock.world.tick, at9.world.tick);
+        }
+    }
+
+    #[test]
+    fn a_journal_of_another_scenario_or_no_journal_is_refused() {
+        let sc = scenario();
+        let (_, bytes) = fly(&sc, 2);
+        let mut other = sc.clone();
+        other.mission.seed = 9;
+        assert!(
+            matches!(Lockstep::replay(&other, &bytes), Err(JournalError::OtherScenario(d)) if d.contains("mission.seed"))
+        );
+        assert!(matches!(
+            Lockstep::replay(&sc, b"junk"),
+            Err(JournalError::NotAJournal)
+        ));
     }
 }
