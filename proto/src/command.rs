@@ -84,6 +84,74 @@ impl fmt::Display for CommandBody {
     }
 }
 
+/// A command from the words of `halo ground` (what [`fmt::Display`]
+/// prints): `rta set speed_limit v0_mps 0.3`, `rta disable sun_keep_out`,
+/// `rta priority a b c`, `rta show`, `controller baseline`, `policy set
+/// fuel-saver`, `override hold|park|abort`, `override goto X Y Z`,
+/// `override burn DX DY DZ`, `release`, `snapshot`.
+impl std::str::FromStr for CommandBody {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        let w: Vec<&str> = s.split_whitespace().collect();
+        let num = |x: &str| -> Result<f64, String> {
+            x.parse::<f64>()
+                .ok()
+                .filter(|v| v.is_finite())
+                .ok_or_else(|| format!("{x:?} is not a finite number"))
+        };
+        let three = |rest: &[&str], what: &str| -> Result<[f64; 3], String> {
+            match rest {
+                [a, b, c] => Ok([num(a)?, num(b)?, num(c)?]),
+                _ => Err(format!("`override {what}` takes three numbers")),
+            }
+        };
+        Ok(match w.as_slice() {
+            ["rta", "show"] => CommandBody::RtaShow,
+            ["rta", "enable", c] => CommandBody::RtaSetEnabled {
+                constraint: c.to_string(),
+                enabled: true,
+            },
+            ["rta", "disable", c] => CommandBody::RtaSetEnabled {
+                constraint: c.to_string(),
+                enabled: false,
+            },
+            ["rta", "set", c, p, v] => CommandBody::RtaSetParam {
+                constraint: c.to_string(),
+                param: p.to_string(),
+                value: num(v)?,
+            },
+            ["rta", "priority", order @ ..] if !order.is_empty() => CommandBody::RtaSetPriority {
+                order: order.iter().map(|c| c.to_string()).collect(),
+            },
+            ["controller", k] => CommandBody::SetController(k.parse()?),
+            ["policy", "set", name] => match name.parse::<ControllerKind>() {
+                Ok(k) if k != ControllerKind::Nncs => CommandBody::SetController(k),
+                _ => CommandBody::SetPolicy {
+                    name: name.to_string(),
+                },
+            },
+            ["override", "hold"] => CommandBody::Override(OverrideCommand::Hold),
+            ["override", "park"] => CommandBody::Override(OverrideCommand::Park),
+            ["override", "abort"] => CommandBody::Override(OverrideCommand::Abort),
+            ["override", "goto", rest @ ..] => CommandBody::Override(OverrideCommand::Goto {
+                r_hill_m: three(rest, "goto")?,
+            }),
+            ["override", "burn", rest @ ..] => CommandBody::Override(OverrideCommand::Burn {
+                dv_hill_mps: three(rest, "burn")?,
+            }),
+            ["release"] => CommandBody::Release,
+            ["snapshot"] => CommandBody::Snapshot,
+            _ => {
+                return Err(format!(
+                    "not a command: {s:?} (one of: rta show | rta enable C | rta disable C | rta set C PARAM VALUE | \
+                     rta priority C… | controller NAME | policy set NAME | override hold|park|abort | \
+                     override goto X Y Z | override burn DX DY DZ | release)"
+                ))
+            }
+        })
+    }
+}
+
 impl CommandBody {
     /// A query changes nothing: it is answered afresh each time it comes.
     pub fn is_query(&self) -> bool {
@@ -465,6 +533,59 @@ mod tests {
         assert_eq!(a.check(&cmd(5, 1)), Seen::Stale { last_applied: 10 });
         assert_eq!(a.check(&cmd(11, 2)), Seen::New);
         assert_eq!((a.last_seq(), a.answered()), (Some(10), 1));
+    }
+
+    #[test]
+    fn a_command_reads_back_from_its_own_words() {
+        for body in [
+            CommandBody::RtaShow,
+            CommandBody::RtaSetEnabled {
+                constraint: "sun_keep_out".into(),
+                enabled: false,
+            },
+            CommandBody::RtaSetParam {
+                constraint: "speed_limit".into(),
+                param: "v0_mps".into(),
+                value: -0.25,
+            },
+            CommandBody::RtaSetPriority {
+                order: vec!["a".into(), "b".into()],
+            },
+            CommandBody::SetController(ControllerKind::Nmt),
+            CommandBody::SetPolicy {
+                name: "fuel-saver".into(),
+            },
+            CommandBody::Override(OverrideCommand::Abort),
+            CommandBody::Override(OverrideCommand::Goto {
+                r_hill_m: [0.0, 120.5, -30.0],
+            }),
+            CommandBody::Override(OverrideCommand::Burn {
+                dv_hill_mps: [0.05, 0.0, 1e-3],
+            }),
+            CommandBody::Release,
+            CommandBody::Snapshot,
+        ] {
+            assert_eq!(
+                body.to_string().parse::<CommandBody>(),
+                Ok(body.clone()),
+                "{body}"
+            );
+        }
+        assert_eq!(
+            "policy set baseline".parse(),
+            Ok(CommandBody::SetController(ControllerKind::Baseline))
+        );
+        for bad in [
+            "",
+            "rta",
+            "rta set a b",
+            "rta set a b NaN",
+            "override goto 1 2",
+            "override fly",
+            "controller warp",
+        ] {
+            assert!(bad.parse::<CommandBody>().is_err(), "{bad:?}");
+        }
     }
 
     #[test]

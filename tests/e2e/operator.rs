@@ -261,7 +261,7 @@ fn operator_retunes_a_flying_deputy_and_bad_commands_are_refused_with_reasons() 
 /// The deputy's row of `halo ground status --json`, once `ok` holds for it
 /// (polled: telemetry comes every telemetry period).
 fn status_until(dir: &std::path::Path, run: &str, id: u64, ok: impl Fn(&Value) -> bool) -> Value {
-    let deadline = std::time::Instant::now() + Duration::from_secs(30);
+    let deadline = std::time::Instant::now() + Duration::from_secs(90);
     let mut n = 0;
     loop {
         n += 1;
@@ -466,4 +466,145 @@ fn operator_switches_policy_overrides_releases_and_explains_in_flight() {
     assert!(p.wait(LONG).success(), "{}", p.output());
     let s = read_json(&dir.join("run/summary.json"));
     assert_eq!(s["hard_violations"], 0, "{s}");
+}
+
+#[test]
+fn a_script_runs_in_order_stops_at_a_refusal_and_a_bad_one_sends_nothing() {
+    let (dir, mut p, _) = flying("operator-script");
+    let run = dir.join("run");
+    let run = run.to_str().unwrap();
+    let bad = dir.join("bad.toml");
+    std::fs::write(
+        &bad,
+        "[[step]]\ncommand = \"override hold\"\n[[step]]\ncommand = \"override hover\"\n",
+    )
+    .unwrap();
+    let (code, out) = console(
+        &dir,
+        "script-bad",
+        &[
+            "script",
+            "--run",
+            run,
+            "--deputy",
+            "2",
+            bad.to_str().unwrap(),
+        ],
+    );
+    assert_eq!(code, 2, "{out}");
+    assert!(
+        out.contains("line 4") && out.contains("nothing was sent"),
+        "{out}"
+    );
+    let (_, out) = console(&dir, "history-0", &["history", "--run", run, "--json"]);
+    assert_eq!(
+        json_line(&out)["rows"].as_array().unwrap().len(),
+        0,
+        "{out}"
+    );
+
+    let good = dir.join("good.toml");
+    std::fs::write(
+        &good,
+        "[[step]]\ncommand = \"rta disable sun_keep_out\"\n\
+         [[step]]\ncommand = \"override hold\"\n\
+         [[step]]\ncommand = \"rta set speed_limit v0_mps 99\"\nwait = \"answered\"\n\
+         [[step]]\ncommand = \"release\"\ndelay_s = 1.0\n\
+         [[step]]\ncommand = \"release\"\n\
+         [[step]]\ncommand = \"override park\"\n",
+    )
+    .unwrap();
+    let (code, out) = console(
+        &dir,
+        "script-good",
+        &[
+            "script",
+            "--run",
+            run,
+            "--deputy",
+            "2",
+            "--json",
+            good.to_str().unwrap(),
+        ],
+    );
+    assert_eq!(code, 1, "{out}");
+    let r = json_line(&out);
+    let statuses: Vec<&str> = r["steps"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|s| s["status"].as_str().unwrap())
+        .collect();
+    assert_eq!(
+        statuses,
+        ["applied", "applied", "refused", "applied", "refused"],
+        "{r}"
+    );
+    assert_eq!(r["not_sent"], 1, "{r}");
+    assert!(r["stopped"].as_str().unwrap().contains("line 12"), "{r}");
+    // The station sent exactly those, in that order.
+    let (_, out) = console(&dir, "history-1", &["history", "--run", run, "--json"]);
+    let h = json_line(&out);
+    let sent: Vec<String> = h["rows"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|r| serde_json::to_string(&r["command"]).unwrap())
+        .collect();
+    assert_eq!(sent.len(), 5, "{h}");
+    assert!(
+        sent[1].contains("hold") && sent[3].contains("release"),
+        "{sent:?}"
+    );
+
+    // SAFETY: kill(2) on our own child.
+    assert_eq!(unsafe { libc::kill(p.pid() as i32, libc::SIGINT) }, 0);
+    assert!(p.wait(LONG).success(), "{}", p.output());
+}
+
+#[test]
+fn lowering_the_keep_in_radius_makes_the_rta_bring_the_deputy_inside_it() {
+    // From the ground, in flight: deputy 2's keep-in zone shrinks below its
+    // range. Its RTA then keeps it from drifting out and brings it in: the
+    // telemetry's range ends inside the new radius (plus the constraint's
+    // braking margin), and stays there.
+    let (dir, mut p, _) = flying("operator-keep-in");
+    let run = dir.join("run");
+    let run = run.to_str().unwrap();
+    let start = status_until(&dir, run, 2, |d| d["range_m"].as_f64().is_some());
+    let range0 = start["range_m"].as_f64().unwrap();
+    let radius = (range0 - 15.0).max(30.0);
+    let r = format!("{radius}");
+    let (code, out) = console(
+        &dir,
+        "keep-in",
+        &[
+            "rta",
+            "--run",
+            run,
+            "--deputy",
+            "2",
+            "set",
+            "keep_in_zone",
+            "r_max_m",
+            &r,
+            "--json",
+        ],
+    );
+    assert_eq!(code, 0, "{out}");
+    // 400 s of mission time later, and 200 s after that: inside.
+    let t0 = start["t_s"].as_f64().unwrap();
+    for after in [400.0, 600.0] {
+        let d = status_until(&dir, run, 2, |d| {
+            d["t_s"].as_f64().is_some_and(|t| t >= t0 + after)
+        });
+        let range = d["range_m"].as_f64().unwrap();
+        assert!(
+            range <= radius + 2.0,
+            "range {range} m > keep-in {radius} m (started at {range0} m): {d}"
+        );
+    }
+    // SAFETY: kill(2) on our own child.
+    assert_eq!(unsafe { libc::kill(p.pid() as i32, libc::SIGINT) }, 0);
+    assert!(p.wait(LONG).success(), "{}", p.output());
 }

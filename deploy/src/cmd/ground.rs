@@ -131,6 +131,23 @@ pub enum GroundCommand {
         #[command(flatten)]
         to: ToDeputy,
     },
+    /// Operator: run a list of commands to one deputy (TOML), each after the previous one's outcome.
+    #[command(
+        after_help = "A script (every line is checked before anything is sent; a bad one is named by its line):\n\n  \
+        [[step]]\n  command = \"override goto 0 120 30\"   # the words of `halo ground`\n  \
+        wait = \"applied\"     # applied (default) | answered (a refusal goes on) | sent\n  \
+        timeout_s = 5.0       # its wait for an outcome\n\n  \
+        [[step]]\n  command = \"release\"\n  delay_s = 30.0        # seconds before sending it\n\n\
+        Commands: rta show | rta enable C | rta disable C | rta set C PARAM VALUE | rta priority C… | \
+        controller NAME | policy set NAME | override hold|park|abort | override goto X Y Z | \
+        override burn DX DY DZ | release.\n\n\
+        Exit status: 0 every step done; 1 stopped at a refusal; 2 stopped at no answer, or a bad script (nothing sent)."
+    )]
+    Script {
+        #[command(flatten)]
+        to: ToDeputy,
+        file: PathBuf,
+    },
 }
 
 #[derive(Debug, Clone, Subcommand)]
@@ -223,6 +240,7 @@ pub fn run(args: GroundArgs) -> anyhow::Result<ExitCode> {
             console::send(to, CommandBody::Override(o))
         }
         GroundCommand::Release { to } => console::send(to, CommandBody::Release),
+        GroundCommand::Script { to, file } => super::script::run(to, &file),
         GroundCommand::Status {
             target,
             json,

@@ -14,6 +14,7 @@ pub mod montecarlo;
 pub mod policies;
 pub mod rta;
 pub mod scenario;
+pub mod script;
 pub mod train;
 pub mod up;
 
