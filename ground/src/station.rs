@@ -234,19 +234,7 @@ pub async fn run(
             }
             q = query_queryable.recv_async() => {
                 let Ok(query) = q else { break };
-                let key = query.key_expr().as_str().to_string();
-                let ask = match query.payload().map(|p| decode::<StationQuery>(&p.to_bytes())) {
-                    Some(Ok(a)) => a,
-                    Some(Err(e)) => {
-                        malformed.record(&key, &e);
-                        let _ = query.reply_err(format!("malformed station query: {e}")).await;
-                        continue;
-                    }
-                    None => {
-                        let _ = query.reply_err("station query without a payload").await;
-                        continue;
-                    }
-                };
+                let Some(ask) = payload::<StationQuery>(&query, &malformed).await else { continue };
                 let answer = match ask {
                     StationQuery::Status => StationAnswer::Status(state::fleet_status(&fleet, &health, started.elapsed().as_secs_f64())),
                     StationQuery::Timeline { deputy, since_t_s } => {
@@ -269,19 +257,7 @@ pub async fn run(
             }
             q = cmd_queryable.recv_async() => {
                 let Ok(query) = q else { break };
-                let key = query.key_expr().as_str().to_string();
-                let req = match query.payload().map(|p| decode::<OperatorRequest>(&p.to_bytes())) {
-                    Some(Ok(r)) => r,
-                    Some(Err(e)) => {
-                        malformed.record(&key, &e);
-                        let _ = query.reply_err(format!("malformed operator request: {e}")).await;
-                        continue;
-                    }
-                    None => {
-                        let _ = query.reply_err("operator request without a payload").await;
-                        continue;
-                    }
-                };
+                let Some(req) = payload::<OperatorRequest>(&query, &malformed).await else { continue };
                 seq += 1;
                 let sent = Sent {
                     seq,
@@ -520,6 +496,21 @@ pub async fn run(
     ));
     let _ = session.close().await;
     Ok(report)
+}
+
+/// The message a query carries; a malformed one (counted) or none is
+/// answered with an error, and `None`.
+async fn payload<M: halo_proto::Message>(query: &Query, malformed: &MalformedCounter) -> Option<M> {
+    let err = match query.payload().map(|p| decode::<M>(&p.to_bytes())) {
+        Some(Ok(m)) => return Some(m),
+        Some(Err(e)) => {
+            malformed.record(query.key_expr().as_str(), &e);
+            format!("malformed {}: {e}", M::NAME)
+        }
+        None => format!("a {} query without a payload", M::NAME),
+    };
+    let _ = query.reply_err(err).await;
+    None
 }
 
 /// Answer an operator's query with the outcome of its command.

@@ -105,6 +105,19 @@ pub enum RtaAction {
     },
 }
 
+/// A question to the station: which mission, how long to wait, how to print.
+#[derive(Debug, Clone, Args)]
+pub struct Ask {
+    #[command(flatten)]
+    pub target: Target,
+    /// Print the answer as one JSON object.
+    #[arg(long)]
+    pub json: bool,
+    /// How long to wait for the station, ms.
+    #[arg(long, default_value_t = 5000, value_parser = clap::value_parser!(u32).range(1..=60_000))]
+    pub timeout_ms: u32,
+}
+
 /// Bad input or no mission: the reason, exit status 2.
 pub fn refuse(e: anyhow::Error) -> anyhow::Result<ExitCode> {
     eprintln!("error: {e:#}");
@@ -112,13 +125,9 @@ pub fn refuse(e: anyhow::Error) -> anyhow::Result<ExitCode> {
 }
 
 /// Ask the station a question and print its answer.
-pub fn question(
-    target: &Target,
-    q: StationQuery,
-    json: bool,
-    timeout_ms: u32,
-) -> anyhow::Result<ExitCode> {
-    let net = match target.resolve() {
+pub fn question(ask: &Ask, q: StationQuery) -> anyhow::Result<ExitCode> {
+    let (json, timeout_ms) = (ask.json, ask.timeout_ms);
+    let net = match ask.target.resolve() {
         Ok(n) => n,
         Err(e) => return refuse(e),
     };

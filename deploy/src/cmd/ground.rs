@@ -2,7 +2,7 @@
 //! to a running one: `status`, `timeline`, `history` (questions the
 //! station answers from what it knows) and `rta` (commands to a deputy).
 
-use super::console::{self, RtaAction, Target, ToDeputy};
+use super::console::{self, Ask, RtaAction, ToDeputy};
 use anyhow::Context;
 use clap::{Args, Subcommand};
 use halo_link::NetArgs;
@@ -32,13 +32,7 @@ pub enum GroundCommand {
     )]
     Status {
         #[command(flatten)]
-        target: Target,
-        /// Print the answer as one JSON object.
-        #[arg(long)]
-        json: bool,
-        /// How long to wait for the station, ms.
-        #[arg(long, default_value_t = 5000, value_parser = clap::value_parser!(u32).range(1..=60_000))]
-        timeout_ms: u32,
+        ask: Ask,
     },
     /// When and why the RTA intervened: time, deputy, the binding
     /// constraints with their barrier value h, the size of the correction,
@@ -49,28 +43,20 @@ pub enum GroundCommand {
     )]
     Timeline {
         #[command(flatten)]
-        target: Target,
+        ask: Ask,
         /// Only this deputy.
         #[arg(long)]
         deputy: Option<u32>,
         /// Only entries at or after this mission time, s.
         #[arg(long, value_name = "T")]
         since: Option<f64>,
-        #[arg(long)]
-        json: bool,
-        #[arg(long, default_value_t = 5000, value_parser = clap::value_parser!(u32).range(1..=60_000))]
-        timeout_ms: u32,
     },
     /// Every command the station sent: operator, sequence number, time,
     /// outcome and reason, sends (1 + resends).
     #[command(after_help = "Examples:\n  halo ground history\n  halo ground history --json")]
     History {
         #[command(flatten)]
-        target: Target,
-        #[arg(long)]
-        json: bool,
-        #[arg(long, default_value_t = 5000, value_parser = clap::value_parser!(u32).range(1..=60_000))]
-        timeout_ms: u32,
+        ask: Ask,
     },
     /// Serve as the radio router and telemetry sink until stopped.
     Serve {
@@ -241,18 +227,8 @@ pub fn run(args: GroundArgs) -> anyhow::Result<ExitCode> {
         }
         GroundCommand::Release { to } => console::send(to, CommandBody::Release),
         GroundCommand::Script { to, file } => super::script::run(to, &file),
-        GroundCommand::Status {
-            target,
-            json,
-            timeout_ms,
-        } => console::question(&target, StationQuery::Status, json, timeout_ms),
-        GroundCommand::Timeline {
-            target,
-            deputy,
-            since,
-            json,
-            timeout_ms,
-        } => {
+        GroundCommand::Status { ask } => console::question(&ask, StationQuery::Status),
+        GroundCommand::Timeline { ask, deputy, since } => {
             if since.is_some_and(|s| !s.is_finite()) {
                 return console::refuse(anyhow::anyhow!(
                     "--since must be a finite mission time, s"
@@ -262,12 +238,8 @@ pub fn run(args: GroundArgs) -> anyhow::Result<ExitCode> {
                 deputy: deputy.map(DeputyId),
                 since_t_s: since,
             };
-            console::question(&target, q, json, timeout_ms)
+            console::question(&ask, q)
         }
-        GroundCommand::History {
-            target,
-            json,
-            timeout_ms,
-        } => console::question(&target, StationQuery::History, json, timeout_ms),
+        GroundCommand::History { ask } => console::question(&ask, StationQuery::History),
     }
 }
