@@ -428,10 +428,19 @@ pub async fn run(
                 Err(_) => break,
             },
             _ = tokio::time::sleep_until(join_deadline) => {
-                tracing::warn!(back = ?back, live = ?lock.world.live_ids(), "resumed: not every flying deputy came back within clock.join_timeout_s; flying on (the missing ones are held, then zeroed)");
+                tracing::warn!(back = ?back, live = ?lock.world.live_ids(), "resumed: not every flying deputy came back within clock.join_timeout_s; the others fly on, the missing ones are lost (their spacecraft drift)");
                 break;
             }
             _ = &mut shutdown => { stopped = true; break; }
+        }
+    }
+    // A deputy whose process did not come back is gone: lost, as if its
+    // liveliness had dropped (it rejoins if it appears later).
+    if resumed && !stopped {
+        for id in lock.world.live_ids() {
+            if !back.contains(&id) && lock.depart(id) == Departure::Lost {
+                tracing::warn!(deputy = %id, t_s = lock.world.t_s, "deputy lost (not back after the restart)");
+            }
         }
     }
     while !resumed && lock.pending() < expected {
