@@ -332,9 +332,9 @@ pub async fn run(
     let mut on_board = OnBoard::default();
     // The last tick answered and its command.
     let mut last_answer: Option<(u64, ActuatorCommand)> = None;
-    // The latest telemetry, built each tick (sent every telemetry period;
-    // a snapshot answers with it).
-    let mut latest: Option<Telemetry> = None;
+    // The latest tick's state (telemetry is built from it when it is due,
+    // and when a snapshot is asked for).
+    let mut latest: Option<Sensed> = None;
     let mut ticks = 0u64;
     let mut radio_dropped = 0u64;
     let mut end = None;
@@ -413,31 +413,18 @@ pub async fn run(
                 if let Some(ev) = out.event {
                     send_radio(RadioOut::Record(Record::Rta(ev)), &mut radio_dropped);
                 }
-                let intent = fsw.controller.intent();
-                let now = Telemetry {
-                        deputy: id,
-                        tick: obs.tick,
-                        t_s: obs.t_s,
-                        r_hill_m: msg.r_hill_m,
-                        v_hill_mps: msg.v_hill_mps,
-                        delta_v_used_mps: obs.delta_v_used_mps,
-                        points_seen_own: fsw.knowledge.own_count() as u32,
-                        coverage_known: fsw.knowledge.coverage(),
-                        controller: fsw.controller.kind,
-                        target_viewpoint: intent.map(|i| i.viewpoint),
-                        late_fleet_messages: fsw.knowledge.late_messages,
-                        malformed_messages: malformed.count(),
-                        rta_interventions: fsw.stats.interventions,
-                        rta_last_binding: fsw.last_decision.as_ref().filter(|d| d.intervened).map(|d| d.binding_names()).unwrap_or_default(),
-                        links: links.views(),
-                        parked: fsw.rta().is_some_and(|r| r.fuel_latched()),
-                        policy: fsw.policy(),
-                        overriding: fsw.overriding.as_ref().map(|o| o.command),
+                let sensed = Sensed {
+                    tick: obs.tick,
+                    t_s: obs.t_s,
+                    r_hill_m: msg.r_hill_m,
+                    v_hill_mps: msg.v_hill_mps,
+                    delta_v_used_mps: obs.delta_v_used_mps,
                 };
                 if obs.tick.is_multiple_of(telemetry_every) {
-                    send_radio(RadioOut::Record(Record::Telemetry(now.clone())), &mut radio_dropped);
+                    let t = telemetry(id, &sensed, &fsw, &malformed, &links);
+                    send_radio(RadioOut::Record(Record::Telemetry(t)), &mut radio_dropped);
                 }
-                latest = Some(now);
+                latest = Some(sensed);
                 if crosslinks.is_some() && obs.tick.is_multiple_of(fleet_every)
                     && cross_tx.try_send(CrossOut::Fleet(fsw.fleet_message(obs.tick))).is_err() {
                     radio_dropped += 1;
@@ -452,7 +439,8 @@ pub async fn run(
                 }
                 Some(RadioIn::PeerConnection(p, up)) => links.peer_connection(p, up),
                 Some(RadioIn::Command(c)) => {
-                    let outcome = on_board.handle(id, &c, last_t_s, &mut fsw, latest.as_ref());
+                    let now = latest.as_ref().map(|s| telemetry(id, s, &fsw, &malformed, &links));
+                    let outcome = on_board.handle(id, &c, last_t_s, &mut fsw, now.as_ref());
                     let outcome = CommandOutcome { deputy: id, seq: c.seq, outcome };
                     send_radio(RadioOut::Ack(outcome), &mut radio_dropped);
                 }
@@ -548,6 +536,50 @@ pub async fn run(
         links: link_records,
         records,
     })
+}
+
+/// What a tick measured that telemetry reports.
+struct Sensed {
+    tick: u64,
+    t_s: f64,
+    r_hill_m: [f64; 3],
+    v_hill_mps: [f64; 3],
+    delta_v_used_mps: f64,
+}
+
+/// The deputy's telemetry at tick `s`.
+fn telemetry(
+    id: DeputyId,
+    s: &Sensed,
+    fsw: &FlightSoftware,
+    malformed: &MalformedCounter,
+    links: &LinkTable,
+) -> Telemetry {
+    Telemetry {
+        deputy: id,
+        tick: s.tick,
+        t_s: s.t_s,
+        r_hill_m: s.r_hill_m,
+        v_hill_mps: s.v_hill_mps,
+        delta_v_used_mps: s.delta_v_used_mps,
+        points_seen_own: fsw.knowledge.own_count() as u32,
+        coverage_known: fsw.knowledge.coverage(),
+        controller: fsw.controller.kind,
+        target_viewpoint: fsw.controller.intent().map(|i| i.viewpoint),
+        late_fleet_messages: fsw.knowledge.late_messages,
+        malformed_messages: malformed.count(),
+        rta_interventions: fsw.stats.interventions,
+        rta_last_binding: fsw
+            .last_decision
+            .as_ref()
+            .filter(|d| d.intervened)
+            .map(|d| d.binding_names())
+            .unwrap_or_default(),
+        links: links.views(),
+        parked: fsw.rta().is_some_and(|r| r.fuel_latched()),
+        policy: fsw.policy(),
+        overriding: fsw.overriding.as_ref().map(|o| o.command),
+    }
 }
 
 /// How long without sensor data before the deputy stops:

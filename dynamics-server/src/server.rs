@@ -597,8 +597,7 @@ pub async fn run(
         }
         if lockstep {
             for id in live.iter().filter(|id| !answered.contains(id)) {
-                if lock.world.deputy(*id).map(|d| d.link) != Some(halo_proto::sim::DeputyLink::Lost)
-                {
+                if is_live(&lock.world, *id) {
                     tracing::warn!(deputy = %id, tick, hold_ticks = sc.clock.hold_ticks, "no command before the lockstep timeout; last command held up to hold_ticks, then zero thrust");
                 }
             }

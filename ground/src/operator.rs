@@ -87,17 +87,7 @@ pub async fn send_request(
         let reply = replies.recv_async().await;
         let _ = session.close().await;
         match reply {
-            Ok(reply) => {
-                break match reply.result() {
-                    Ok(sample) => decode::<CommandOutcome>(&sample.payload().to_bytes()).map_err(
-                        |e| GroundError::Operator(format!("malformed answer from the ground station: {e}")),
-                    ),
-                    Err(e) => Err(GroundError::Operator(format!(
-                        "the ground station refused the request: {}",
-                        e.payload().try_to_string().unwrap_or_default()
-                    ))),
-                }
-            }
+            Ok(reply) => break read_reply::<CommandOutcome>(&reply, "request"),
             // No station answered (none up, or it went away with the query):
             // ask again, with the same request id, until the time is up.
             Err(_) if tokio::time::Instant::now() + RETRY_PAUSE < deadline => {
@@ -115,6 +105,22 @@ pub async fn send_request(
         }
     };
     outcome
+}
+
+/// The station's reply: its message, or why it refused the `what`.
+fn read_reply<M: halo_proto::Message>(
+    reply: &zenoh::query::Reply,
+    what: &str,
+) -> Result<M, GroundError> {
+    match reply.result() {
+        Ok(sample) => decode::<M>(&sample.payload().to_bytes()).map_err(|e| {
+            GroundError::Operator(format!("malformed answer from the ground station: {e}"))
+        }),
+        Err(e) => Err(GroundError::Operator(format!(
+            "the ground station refused the {what}: {}",
+            e.payload().try_to_string().unwrap_or_default()
+        ))),
+    }
 }
 
 /// Pause between attempts while no station answers.
@@ -152,15 +158,7 @@ pub async fn ask(
     let answer = match replies {
         Err(e) => Err(e.into()),
         Ok(r) => match r.recv_async().await {
-            Ok(reply) => match reply.result() {
-                Ok(sample) => decode::<StationAnswer>(&sample.payload().to_bytes()).map_err(|e| {
-                    GroundError::Operator(format!("malformed answer from the ground station: {e}"))
-                }),
-                Err(e) => Err(GroundError::Operator(format!(
-                    "the ground station refused the question: {}",
-                    e.payload().try_to_string().unwrap_or_default()
-                ))),
-            },
+            Ok(reply) => read_reply::<StationAnswer>(&reply, "question"),
             Err(_) => Err(GroundError::Operator(format!(
                 "no ground station answered on {} for mission `{}` within {:.1} s (is the mission still running?)",
                 net.radio,

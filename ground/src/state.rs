@@ -117,6 +117,24 @@ impl Sent {
     }
 }
 
+impl DeputyDigest {
+    /// Deputy `id`'s digest in `fleet`, started if it is new.
+    pub(crate) fn of(fleet: &mut BTreeMap<DeputyId, DeputyDigest>, id: DeputyId) -> &mut Self {
+        fleet.entry(id).or_insert_with(|| DeputyDigest {
+            id: id.0,
+            ..Default::default()
+        })
+    }
+
+    /// Keep `t` as the latest telemetry unless a newer one is held (a
+    /// backlog arrives after newer records).
+    pub(crate) fn keep_latest(&mut self, t: Telemetry) {
+        if self.last.as_ref().is_none_or(|l| t.tick >= l.tick) {
+            self.last = Some(t);
+        }
+    }
+}
+
 /// Take a deputy's snapshot into the station's fleet state.
 pub(crate) fn resync(dg: &mut DeputyDigest, s: Snapshot, cause: &'static str) {
     dg.snapshots.push(SnapshotRecord {
@@ -126,9 +144,7 @@ pub(crate) fn resync(dg: &mut DeputyDigest, s: Snapshot, cause: &'static str) {
         unix_s: halo_proto::health::unix_now_s(),
     });
     if let Some(t) = s.telemetry {
-        if dg.last.as_ref().is_none_or(|l| t.tick >= l.tick) {
-            dg.last = Some(t);
-        }
+        dg.keep_latest(t);
     }
     dg.rta = s.rta;
     dg.last_applied_seq = s.last_applied_seq;

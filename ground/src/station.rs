@@ -199,7 +199,7 @@ pub async fn run(
                     tracing::warn!(key, deputy = %d.deputy, "record on another deputy's key; dropped");
                     continue;
                 }
-                let dg = fleet.entry(d.deputy).or_insert_with(|| DeputyDigest { id: d.deputy.0, ..Default::default() });
+                let dg = DeputyDigest::of(&mut fleet, d.deputy);
                 // Store and forward: a record sent again is taken once.
                 if dg.records.accept(d.boot, d.seq, d.oldest, d.dropped) == Accepted::Duplicate {
                     continue;
@@ -213,10 +213,7 @@ pub async fn run(
                         }
                         dg.telemetry_messages += 1;
                         tracing::debug!(deputy = %t.deputy, t_s = t.t_s, coverage = t.coverage_known, "telemetry");
-                        // A backlog arrives after newer records: keep the newest.
-                        if dg.last.as_ref().is_none_or(|l| t.tick >= l.tick) {
-                            dg.last = Some(t);
-                        }
+                        dg.keep_latest(t);
                     }
                     Record::Rta(ev) => {
                         if let Some(w) = rta_log.as_mut() {
@@ -317,7 +314,7 @@ pub async fn run(
                 }
                 if let Some(cause) = p.snapshot {
                     if let Outcome::Applied(Some(Answer::Snapshot(snap))) = ack.outcome {
-                        let dg = fleet.entry(ack.deputy).or_insert_with(|| DeputyDigest { id: ack.deputy.0, ..Default::default() });
+                        let dg = DeputyDigest::of(&mut fleet, ack.deputy);
                         state::resync(dg, *snap, cause);
                         tracing::info!(deputy = %ack.deputy, cause, "fleet state resynchronised from the deputy's snapshot");
                     } else {
@@ -370,7 +367,7 @@ pub async fn run(
                 match (keys.parse(&key), hb.from) {
                     (Ok(Topic::Heartbeat(k)), Node::Deputy(d)) if k == d => {
                         health.entry(d).or_default().heard(hb.seq, started.elapsed().as_secs_f64());
-                        let dg = fleet.entry(d).or_insert_with(|| DeputyDigest { id: d.0, ..Default::default() });
+                        let dg = DeputyDigest::of(&mut fleet, d);
                         dg.hears = hb.hears;
                     }
                     _ => tracing::warn!(key, from = %hb.from, "heartbeat on another node's key; dropped"),
@@ -439,7 +436,7 @@ pub async fn run(
                 if let Ok(Topic::RadioAlive(id)) = keys.parse(s.key_expr().as_str()) {
                     let up = s.kind() == SampleKind::Put;
                     health.entry(id).or_default().connection(up);
-                    let d = fleet.entry(id).or_insert_with(|| DeputyDigest { id: id.0, ..Default::default() });
+                    let d = DeputyDigest::of(&mut fleet, id);
                     d.radio_events.push(RadioEvent { last_t_s: d.last.as_ref().map(|t| t.t_s), up });
                     if up {
                         tracing::info!(deputy = %id, "deputy on the radio");

@@ -388,15 +388,19 @@ fn judge_commands(run: &Path, summary: &Value) -> CommandVerdict {
         misreported: 0,
         broken: Vec::new(),
     };
+    // Each deputy's own record, read once.
+    let mut logs: std::collections::BTreeMap<u64, Value> = std::collections::BTreeMap::new();
     for p in &planned {
         let (Some(request), Some(deputy)) = (p["request"].as_u64(), p["deputy"].as_u64()) else {
             v.broken.push(format!("unreadable command record {p}"));
             continue;
         };
-        let log: Value = std::fs::read_to_string(run.join(format!("agent-{deputy}.json")))
-            .ok()
-            .and_then(|t| serde_json::from_str(&t).ok())
-            .unwrap_or(Value::Null);
+        let log = logs.entry(deputy).or_insert_with(|| {
+            std::fs::read_to_string(run.join(format!("agent-{deputy}.json")))
+                .ok()
+                .and_then(|t| serde_json::from_str(&t).ok())
+                .unwrap_or(Value::Null)
+        });
         let acted: Vec<&Value> = log["commands"]
             .as_array()
             .map(|a| {
