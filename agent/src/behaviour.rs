@@ -76,7 +76,7 @@ pub fn table(sc: &Scenario, lease_ms: u64) -> Vec<Row> {
                 "a warning every 10 s; stops after {:.0} s (agents.plant_lost_exit_s), exit status 3",
                 sc.agents.plant_lost_exit_s
             ),
-            "safe mode: it commands nothing (the server holds a missing command clock.hold_ticks ticks, then flies zero thrust), reports why, and exits instead of waiting for ever; a restarted server (`halo dynamics --resume`, as `halo up` starts it) rebuilds the world from its journal, waits for the flying deputies to reconnect (one not back within clock.join_timeout_s is lost), and serves the tick it had not closed again, which each deputy answers with the command it already sent",
+            "safe mode: it commands nothing (the server holds a missing command clock.hold_ticks ticks, then flies zero thrust), reports why (after 2 s its heartbeats say safe mode: `halo ground status` shows `safe`), and exits instead of waiting for ever; a restarted server (`halo dynamics --resume`, as `halo up` starts it) rebuilds the world from its journal, waits for the flying deputies to reconnect (one not back within clock.join_timeout_s is lost), and serves the tick it had not closed again, which each deputy answers with the command it already sent",
         ),
         row(
             "a deputy on the plant bus (hung or killed)",

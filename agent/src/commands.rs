@@ -47,6 +47,12 @@ impl Default for OnBoard {
 }
 
 impl OnBoard {
+    /// Replace the outcome remembered for `c` (an override's answer once
+    /// its first tick has flown): repeats are answered with it.
+    pub fn complete(&mut self, c: &Command, outcome: &Outcome) {
+        self.answered.replace(c, outcome);
+    }
+
     /// Act on `c` at mission time `t_s`: apply it (or answer a query) if it
     /// is new, else answer with what was answered the first time.
     pub fn handle(
@@ -190,5 +196,25 @@ mod tests {
         };
         assert_eq!((s.last_applied_seq, s.commands_answered), (Some(101), 2));
         assert_eq!(ob.log.len(), 2);
+        // An override's outcome completed after its first tick is what a
+        // repeat gets, and it is not counted twice.
+        let hold = Command {
+            seq: 502,
+            request: 4,
+            body: CommandBody::Override(halo_proto::OverrideCommand::Hold),
+        };
+        let mut world = halo_world::world::World::new(sc.clone());
+        world.join(id).unwrap();
+        fsw.step(&world.sensors(id).expect("deputy 1 flies"))
+            .unwrap();
+        assert_eq!(
+            ob.handle(id, &hold, Some(1.0), &mut fsw, None),
+            Outcome::Applied(None)
+        );
+        let flown = Outcome::Applied(Some(Answer::OverrideFlown(fsw.override_flown(1, 1.0))));
+        ob.complete(&hold, &flown);
+        assert_eq!(ob.handle(id, &hold, Some(2.0), &mut fsw, None), flown);
+        assert_eq!(ob.log.len(), 3);
+        assert_eq!(ob.log[2].repeats, 1);
     }
 }

@@ -22,6 +22,7 @@ pub(crate) enum CrossOut {
     Heartbeat {
         t_s: f64,
         hears: Vec<Node>,
+        safe_mode: bool,
     },
 }
 
@@ -61,10 +62,11 @@ pub(crate) async fn open(
     id: DeputyId,
     keys: &Keys,
     listen: &str,
-    peers: &[String],
+    args: &link::CrosslinkArgs,
     net: &NetArgs,
 ) -> Result<Crosslinks, LinkError> {
-    let cfg = link::crosslink_config(listen, peers, net)?;
+    let peers = &args.peers;
+    let cfg = link::crosslink_config(listen, peers, args.fleet_login.as_deref(), net)?;
     let open_err = |e: zenoh::Error| LinkError::Open {
         what: "crosslinks",
         endpoint: listen.to_string(),
@@ -123,7 +125,7 @@ pub(crate) async fn open(
                     tracing::warn!(deputy = %id, crosslink = listen, answered = answered.len(), expected = peers.len(), "not every --peer neighbour answered; joining without them (they are connected when they come)");
                     break;
                 }
-                x.send_heartbeat(me, 0.0, heard.iter().copied().collect()).await;
+                x.send_heartbeat(me, 0.0, heard.iter().copied().collect(), false).await;
             }
             s = x.heartbeat_sub.recv_async() => {
                 let Ok(s) = s else { break };
@@ -165,13 +167,14 @@ fn count_spoofed(counters: &crate::radio::RadioCounters) -> Option<u64> {
 }
 
 impl Crosslinks {
-    async fn send_heartbeat(&mut self, me: Node, t_s: f64, hears: Vec<Node>) {
+    async fn send_heartbeat(&mut self, me: Node, t_s: f64, hears: Vec<Node>, safe_mode: bool) {
         let hb = Heartbeat {
             from: me,
             seq: self.seq,
             t_s,
             hears,
             acks: Vec::new(),
+            safe_mode,
         };
         self.seq += 1;
         match encode(&hb) {
@@ -201,7 +204,7 @@ impl Crosslinks {
                 _ = stop.changed() => break,
                 m = out_rx.recv() => match m {
                     None => break,
-                    Some(CrossOut::Heartbeat { t_s, hears }) => self.send_heartbeat(me, t_s, hears).await,
+                    Some(CrossOut::Heartbeat { t_s, hears, safe_mode }) => self.send_heartbeat(me, t_s, hears, safe_mode).await,
                     Some(CrossOut::Fleet(m)) => match encode(&m) {
                         Ok(b) => if let Err(e) = self.fleet.put(b).await {
                             counters.unsent.fetch_add(1, Ordering::Relaxed);

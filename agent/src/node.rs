@@ -22,7 +22,7 @@ use crate::radio::{self, RadioCounters, RadioIn, RadioOut};
 use halo_flight::software::{FlightSoftware, RtaStats};
 use halo_link::{self as link, LinkError, MalformedCounter, NetArgs, Role};
 use halo_proto::actuator::{ActuatorCommand, PlantKey};
-use halo_proto::command::CommandOutcome;
+use halo_proto::command::{Answer, CommandBody, CommandOutcome, Outcome};
 use halo_proto::downlink::Record;
 use halo_proto::health::{LinkRecord, LinkState, Node};
 use halo_proto::sensors::Sensors;
@@ -265,7 +265,7 @@ pub async fn run(
     // Crosslinks before joining (see `links::open`: the neighbours hear
     // this deputy, and it them, before tick 0).
     let cross = match &opts.crosslink.crosslink {
-        Some(listen) => Some(links::open(id, &keys, listen, &opts.crosslink.peers, net).await?),
+        Some(listen) => Some(links::open(id, &keys, listen, &opts.crosslink, net).await?),
         None => {
             tracing::warn!(deputy = %id, "no --crosslink: sharing nothing with the other deputies (each is non-cooperative to this one, and this one to them)");
             None
@@ -330,6 +330,8 @@ pub async fn run(
     let telemetry_every = ((sc.agents.telemetry_period_s / dt).round() as u64).max(1);
     let fleet_every = ((sc.agents.fleet_period_s / dt).round() as u64).max(1);
     let mut on_board = OnBoard::default();
+    // An applied override waiting for its first tick, and until when.
+    let mut override_answer: Option<(halo_proto::command::Command, tokio::time::Instant)> = None;
     // The last tick answered and its command.
     let mut last_answer: Option<(u64, ActuatorCommand)> = None;
     // The latest tick's state (telemetry is built from it when it is due,
@@ -348,6 +350,7 @@ pub async fn run(
     // (nothing is commanded meanwhile; the server zeroes a missing command).
     let warn_every = Duration::from_secs(10);
     let plant_lost = plant_lost_after(&sc);
+    let safe_after = safe_mode_after(&sc);
     let mut last_sensor = tokio::time::Instant::now();
     let mut next_check = last_sensor + warn_every.min(plant_lost);
     let mut plant_lost_after_s = None;
@@ -425,6 +428,11 @@ pub async fn run(
                     send_radio(RadioOut::Record(Record::Telemetry(t)), &mut radio_dropped);
                 }
                 latest = Some(sensed);
+                if let Some((c, _)) = override_answer.take() {
+                    let outcome = Outcome::Applied(Some(Answer::OverrideFlown(fsw.override_flown(obs.tick, obs.t_s))));
+                    on_board.complete(&c, &outcome);
+                    send_radio(RadioOut::Ack(CommandOutcome { deputy: id, seq: c.seq, outcome }), &mut radio_dropped);
+                }
                 if crosslinks.is_some() && obs.tick.is_multiple_of(fleet_every)
                     && cross_tx.try_send(CrossOut::Fleet(fsw.fleet_message(obs.tick))).is_err() {
                     radio_dropped += 1;
@@ -441,12 +449,32 @@ pub async fn run(
                 Some(RadioIn::Command(c)) => {
                     let now = latest.as_ref().map(|s| telemetry(id, s, &fsw, &malformed, &links));
                     let outcome = on_board.handle(id, &c, last_t_s, &mut fsw, now.as_ref());
+                    // An applied override is answered after its first tick,
+                    // with what the RTA did to it; a repeat meanwhile waits too.
+                    if override_answer.as_ref().is_some_and(|(p, _)| p.seq == c.seq) {
+                        continue;
+                    }
+                    if matches!(c.body, CommandBody::Override(_)) && matches!(outcome, Outcome::Applied(None)) {
+                        if let Some((p, _)) = override_answer.take() {
+                            send_radio(RadioOut::Ack(CommandOutcome { deputy: id, seq: p.seq, outcome: Outcome::Applied(None) }), &mut radio_dropped);
+                        }
+                        override_answer = Some((c, tokio::time::Instant::now() + OVERRIDE_ANSWER_WAIT));
+                        continue;
+                    }
                     let outcome = CommandOutcome { deputy: id, seq: c.seq, outcome };
                     send_radio(RadioOut::Ack(outcome), &mut radio_dropped);
                 }
                 None => {}
             },
             _ = heartbeat.tick() => {
+                // No tick flew a pending override in time (the plant is
+                // silent): answer it without the RTA's verdict.
+                if override_answer.as_ref().is_some_and(|(_, by)| *by <= tokio::time::Instant::now()) {
+                    if let Some((c, _)) = override_answer.take() {
+                        tracing::debug!(deputy = %id, seq = c.seq, "no tick flew the override in time: answered without the RTA's verdict");
+                        send_radio(RadioOut::Ack(CommandOutcome { deputy: id, seq: c.seq, outcome: Outcome::Applied(None) }), &mut radio_dropped);
+                    }
+                }
                 for (peer, t) in links.update(last_t_s) {
                     let why = serde_json::to_string(&t.cause).unwrap_or_default();
                     match t.to {
@@ -462,10 +490,13 @@ pub async fn run(
                 }
                 let hears = links.hears();
                 let t_s = last_t_s.unwrap_or(0.0);
+                // Safe mode: no sensor data for a while, so no tick runs and
+                // nothing is commanded (the server zeroes a missing command).
+                let safe_mode = heard_any && last_sensor.elapsed() >= safe_after;
                 if crosslinks.is_some() {
-                    let _ = cross_tx.try_send(CrossOut::Heartbeat { t_s, hears: hears.clone() });
+                    let _ = cross_tx.try_send(CrossOut::Heartbeat { t_s, hears: hears.clone(), safe_mode });
                 }
-                let _ = out_tx.try_send(RadioOut::Heartbeat { t_s, hears });
+                let _ = out_tx.try_send(RadioOut::Heartbeat { t_s, hears, safe_mode });
             }
             _ = tokio::time::sleep_until(next_check) => {
                 let silent = last_sensor.elapsed();
@@ -580,6 +611,21 @@ fn telemetry(
         policy: fsw.policy(),
         overriding: fsw.overriding.as_ref().map(|o| o.command),
     }
+}
+
+/// Longest wait for an applied override's first tick before it is
+/// answered without the RTA's verdict.
+const OVERRIDE_ANSWER_WAIT: Duration = Duration::from_secs(1);
+
+/// How long without sensor data before the deputy says it is in safe mode
+/// (its heartbeats carry it; `halo ground status` shows `safe`): 2 s, never
+/// less than three ticks of a slowed real-time clock.
+fn safe_mode_after(sc: &Scenario) -> Duration {
+    let tick_s = match sc.clock.mode {
+        ClockMode::Realtime => sc.mission.dt_s / sc.clock.factor,
+        ClockMode::Lockstep => 0.0,
+    };
+    Duration::from_secs_f64(2.0f64.max(3.0 * tick_s).min(1e7))
 }
 
 /// How long without sensor data before the deputy stops:

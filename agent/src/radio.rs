@@ -4,7 +4,7 @@
 //! up, and heartbeats both ways. Also the plumbing the ground link and the
 //! crosslinks share.
 
-use halo_link::{self as link, MalformedCounter, NetArgs, Role};
+use halo_link::{self as link, MalformedCounter, NetArgs};
 use halo_proto::command::{Command, CommandOutcome, Outcome, Refusal};
 use halo_proto::downlink::{Downlink, Outbox, Record};
 use halo_proto::fleet::FleetMessage;
@@ -24,6 +24,7 @@ pub(crate) enum RadioOut {
     Heartbeat {
         t_s: f64,
         hears: Vec<Node>,
+        safe_mode: bool,
     },
 }
 
@@ -212,15 +213,24 @@ pub(crate) async fn ground_link(
     // Keep trying to reach the station; records wait on board meanwhile,
     // anything else is discarded and counted.
     let mut warned = 0u64;
+    let mut refusals = 0u64;
     let session = loop {
+        let attempt = link::open_radio(&net, Duration::from_millis(500));
         tokio::select! {
             _ = stop.changed() => {
                 unsent.fetch_add(hold(&mut out_rx, &mut outbox), Ordering::Relaxed);
                 return report(&outbox);
             }
-            s = link::open("radio", Role::Client, &net.radio, &net, Duration::from_millis(500)) => match s {
+            s = attempt => match s {
                 Ok(s) => break s,
                 Err(e) => {
+                    if matches!(e, link::LinkError::Refused { .. }) {
+                        refusals += 1;
+                        // Logged at 1, 2, 4, … refusals: visible, not a flood.
+                        if refusals.is_power_of_two() {
+                            tracing::warn!(deputy = %id, refusals, error = %e, "the ground link's endpoint answers but opens no session; flying alone (check --radio-login)");
+                        }
+                    }
                     tracing::debug!(deputy = %id, error = %e, "radio not reachable; flying alone");
                     unsent.fetch_add(hold(&mut out_rx, &mut outbox), Ordering::Relaxed);
                     let held = outbox.len() as u64 + outbox.dropped;
@@ -292,8 +302,8 @@ pub(crate) async fn ground_link(
                         continue;
                     }
                     RadioOut::Ack(a) => match encode(&a) { Ok(b) => ack.put(b).await, Err(e) => { tracing::warn!("{e}"); Ok(()) } },
-                    RadioOut::Heartbeat { t_s, hears } => {
-                        let hb = Heartbeat { from: Node::Deputy(id), seq: hb_seq, t_s, hears, acks: Vec::new() };
+                    RadioOut::Heartbeat { t_s, hears, safe_mode } => {
+                        let hb = Heartbeat { from: Node::Deputy(id), seq: hb_seq, t_s, hears, acks: Vec::new(), safe_mode };
                         hb_seq += 1;
                         match encode(&hb) {
                             Ok(b) => if let Err(e) = heartbeat.put(b).await { tracing::debug!(deputy = %id, error = %e, "heartbeat put failed"); },

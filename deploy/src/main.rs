@@ -54,12 +54,16 @@ fn main() -> std::process::ExitCode {
         | Command::Chaos(_) => "warn",
         // An operator command prints its outcome; zenoh's session chatter is noise.
         Command::Ground(g) if !matches!(g.command, cmd::ground::GroundCommand::Serve { .. }) => {
-            "warn,zenoh=error"
+            // A refused login is said by halo itself (`LinkError::Refused`).
+            "warn,zenoh=error,zenoh_transport::unicast::establishment=off"
         }
         // A deputy's crosslinks are zenoh peers with gossip off on purpose
         // (only the configured links, no relays): zenoh warns about that at
         // every start, which is noise here.
-        Command::Agent(_) => "info,zenoh::net::routing::hat::peer=error",
+        // A refused radio login is said by the deputy itself (rate-limited).
+        Command::Agent(_) => {
+            "info,zenoh::net::routing::hat::peer=error,zenoh_transport::unicast::establishment=off"
+        }
         _ => "info",
     };
     // An empty RUST_LOG counts as unset.

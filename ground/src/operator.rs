@@ -4,8 +4,10 @@
 //! (`ground/query`: [`ask`]).
 
 use crate::station::GroundError;
-use halo_link::{self as link, LinkError, NetArgs, Role};
+use halo_link::auth::Login;
+use halo_link::{self as link, LinkError, NetArgs};
 use halo_proto::command::{CommandBody, CommandOutcome};
+use halo_proto::keys::UserName;
 use halo_proto::operator::{
     new_request_id, operator_name, OperatorRequest, StationAnswer, StationQuery,
 };
@@ -37,37 +39,32 @@ pub async fn send_request(
     timeout: Duration,
 ) -> Result<CommandOutcome, GroundError> {
     let keys = Keys::new(&net.mission)?;
+    let user = operator_login(net)?;
     let deadline = tokio::time::Instant::now() + timeout;
     let mut attempts = 0u32;
     let outcome = loop {
         attempts += 1;
         let left = deadline.saturating_duration_since(tokio::time::Instant::now());
         // A session per attempt: a restarted station is a new router.
-        let session = match link::open(
-            "radio",
-            Role::Client,
-            &net.radio,
-            net,
-            CONNECT_WAIT.min(left.max(Duration::from_millis(100))),
-        )
-        .await
-        {
-            Ok(s) => s,
-            Err(_) if tokio::time::Instant::now() + RETRY_PAUSE < deadline => {
-                tokio::time::sleep(RETRY_PAUSE).await;
-                continue;
-            }
-            Err(e) => {
-                break Err(GroundError::Unreachable {
-                    radio: net.radio.clone(),
-                    reason: e.to_string(),
-                })
-            }
-        };
+        let session =
+            match link::open_radio(net, CONNECT_WAIT.min(left.max(Duration::from_millis(100))))
+                .await
+            {
+                Ok(s) => s,
+                Err(_) if tokio::time::Instant::now() + RETRY_PAUSE < deadline => {
+                    tokio::time::sleep(RETRY_PAUSE).await;
+                    continue;
+                }
+                Err(e) => {
+                    break Err(GroundError::Unreachable {
+                        radio: net.radio.clone(),
+                        reason: e.to_string(),
+                    })
+                }
+            };
         let left = deadline.saturating_duration_since(tokio::time::Instant::now());
         let timeout_ms = left.as_millis().clamp(1, u32::MAX as u128) as u32;
         let req = OperatorRequest {
-            operator: operator_name(),
             request,
             deputy,
             body: body.clone(),
@@ -76,7 +73,7 @@ pub async fn send_request(
         let bytes = encode(&req).map_err(|e| GroundError::Operator(e.to_string()))?;
         // The station answers after the deputy does or after `left`: allow it that plus a margin.
         let replies = match session
-            .get(keys.ground_command())
+            .get(keys.ground_command(&user))
             .payload(bytes)
             .timeout(left + Duration::from_secs(2))
             .await
@@ -96,15 +93,38 @@ pub async fn send_request(
             }
             Err(_) => {
                 break Err(GroundError::Operator(format!(
-                    "no ground station answered on {} for mission `{}` ({attempts} attempt(s) in {:.1} s; is `halo up` or `halo ground serve` running with these settings?)",
+                    "no ground station answered on {} for mission `{}` ({attempts} attempt(s) in {:.1} s; is `halo up` or `halo ground serve` running with these settings?{})",
                     net.radio,
                     net.mission,
-                    timeout.as_secs_f64()
+                    timeout.as_secs_f64(),
+                    not_allowed(net, &user, "send commands")
                 )))
             }
         }
     };
     outcome
+}
+
+/// Who the operator is to the station: its radio login's user, or (no
+/// login: an insecure radio) the account's login name.
+fn operator_login(net: &NetArgs) -> Result<UserName, GroundError> {
+    match &net.radio_login {
+        Some(f) => Ok(Login::load(f)?.user),
+        None => Ok(operator_name()),
+    }
+}
+
+/// What a secured radio's access control may have silently dropped: a
+/// query the login's role may not make is never delivered.
+fn not_allowed(net: &NetArgs, user: &UserName, what: &str) -> String {
+    if net.radio_login.is_none() {
+        return String::new();
+    }
+    match halo_link::auth::RadioRole::of(user) {
+        Some(halo_link::auth::RadioRole::Operator) => String::new(),
+        Some(halo_link::auth::RadioRole::Observer) if what == "ask the station" => String::new(),
+        _ => format!(" The secured radio drops, without an answer, what the login `{user}` may not do: only operator logins {what}."),
+    }
 }
 
 /// The station's reply: its message, or why it refused the `what`.
@@ -136,18 +156,15 @@ pub async fn ask(
     timeout: Duration,
 ) -> Result<StationAnswer, GroundError> {
     let keys = Keys::new(&net.mission)?;
-    let session = link::open(
-        "radio",
-        Role::Client,
-        &net.radio,
-        net,
-        timeout.min(CONNECT_WAIT),
-    )
-    .await
-    .map_err(|e| GroundError::Unreachable {
-        radio: net.radio.clone(),
-        reason: e.to_string(),
-    })?;
+    let session = link::open_radio(net, timeout.min(CONNECT_WAIT))
+        .await
+        .map_err(|e| match e {
+            LinkError::Refused { .. } => e.into(),
+            e => GroundError::Unreachable {
+                radio: net.radio.clone(),
+                reason: e.to_string(),
+            },
+        })?;
     let bytes = encode(&question).map_err(|e| GroundError::Operator(e.to_string()))?;
     let replies = session
         .get(keys.ground_query())
@@ -160,10 +177,11 @@ pub async fn ask(
         Ok(r) => match r.recv_async().await {
             Ok(reply) => read_reply::<StationAnswer>(&reply, "question"),
             Err(_) => Err(GroundError::Operator(format!(
-                "no ground station answered on {} for mission `{}` within {:.1} s (is the mission still running?)",
+                "no ground station answered on {} for mission `{}` within {:.1} s (is the mission still running?{})",
                 net.radio,
                 net.mission,
-                timeout.as_secs_f64()
+                timeout.as_secs_f64(),
+                operator_login(net).map(|u| not_allowed(net, &u, "ask the station")).unwrap_or_default()
             ))),
         },
     };

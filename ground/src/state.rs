@@ -31,6 +31,8 @@ pub struct DeputyDigest {
     pub rta_timeline: Vec<TimelineRow>,
     /// The nodes this deputy last said it hears (its latest heartbeat).
     pub hears: Vec<Node>,
+    /// Whether its latest heartbeat said it is in safe mode.
+    pub safe_mode: bool,
     /// Its numbered records as received: duplicates, restarts, what it
     /// dropped on board, and (in `missing`) any gap still open.
     pub records: RecordLog,
@@ -193,6 +195,7 @@ pub fn fleet_status(
             DeputyStatus {
                 id: id.0,
                 mode: match t {
+                    _ if dg.is_some_and(|d| d.safe_mode) => "safe",
                     None => "unheard",
                     Some(t) if t.parked => "parked",
                     Some(t) if t.overriding.is_some() => "override",
@@ -289,4 +292,19 @@ pub(crate) fn history<'a>(
     });
     let left_off = rows.len().saturating_sub(MAX_ROWS);
     (rows.split_off(left_off), left_off as u64)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_deputy_whose_heartbeat_says_safe_mode_is_shown_safe() {
+        let mut fleet = BTreeMap::new();
+        DeputyDigest::of(&mut fleet, DeputyId(1)).safe_mode = true;
+        DeputyDigest::of(&mut fleet, DeputyId(2));
+        let st = fleet_status(&fleet, &BTreeMap::new(), 1.0);
+        let modes: Vec<&str> = st.deputies.iter().map(|d| d.mode.as_str()).collect();
+        assert_eq!(modes, ["safe", "unheard"]);
+    }
 }

@@ -10,6 +10,7 @@
 //! its fleet state from the deputies.
 
 use crate::state::{self, CommandRecord, DeputyDigest, RadioEvent, Sent};
+use halo_link::auth::{self, RadioGate};
 use halo_link::{self as link, LinkError, MalformedCounter, NetArgs, Role};
 use halo_proto::command::{Answer, Command, CommandBody, CommandOutcome, NoAnswer, Outcome};
 use halo_proto::downlink::{Accepted, Downlink, Record};
@@ -88,15 +89,35 @@ fn write_err(path: &Path, e: impl std::fmt::Display) -> GroundError {
     }
 }
 
-/// Serve as the radio router and telemetry sink until `shutdown` resolves.
+/// Serve as the radio router and telemetry sink until `shutdown` resolves;
+/// `gate` says who may connect and what each may do (`halo_link::auth`).
 pub async fn run(
     net: &NetArgs,
+    gate: &RadioGate,
     out: Option<&Path>,
     link_settings: LinkSettings,
     shutdown: impl Future<Output = ()>,
 ) -> Result<GroundReport, GroundError> {
     let keys = Keys::new(&net.mission)?;
-    let session = link::open("radio", Role::Router, &net.radio, net, Duration::ZERO).await?;
+    let mut cfg = link::config(Role::Router, &net.radio, net)?;
+    match gate {
+        RadioGate::Secured(dictionary) => {
+            let users = auth::secure_router(&mut cfg, &keys, dictionary)?;
+            let names: Vec<String> = users.iter().map(|(u, _)| u.to_string()).collect();
+            tracing::info!(logins = %names.join(" "), "radio secured: logins required, each limited to its role");
+        }
+        RadioGate::Insecure => {
+            tracing::warn!(
+                "radio INSECURE (--insecure): anyone who reaches {} may command every deputy",
+                net.radio
+            )
+        }
+    }
+    let session = zenoh::open(cfg).await.map_err(|e| LinkError::Open {
+        what: "radio",
+        endpoint: net.radio.clone(),
+        reason: e.to_string(),
+    })?;
     tracing::info!(endpoint = %net.radio, mission = %net.mission, "radio router up");
     let down_sub = session
         .declare_subscriber(keys.downlink_all())
@@ -117,7 +138,7 @@ pub async fn run(
         .await
         .map_err(|e| LinkError::zenoh("declare query queryable", e))?;
     let cmd_queryable = session
-        .declare_queryable(keys.ground_command())
+        .declare_queryable(keys.ground_command_all())
         .await
         .map_err(|e| LinkError::zenoh("declare command queryable", e))?;
     // Link health: a heartbeat to every deputy, theirs heard, liveliness both ways.
@@ -255,11 +276,16 @@ pub async fn run(
             q = cmd_queryable.recv_async() => {
                 let Ok(query) = q else { break };
                 let Some(req) = payload::<OperatorRequest>(&query, &malformed).await else { continue };
+                // Who asks is in the key: on a secured radio only that login may query it.
+                let Ok(Topic::GroundCommand(operator)) = keys.parse(query.key_expr().as_str()) else {
+                    let _ = query.reply_err(format!("`{}` is not an operator's command key (halo/<mission>/ground/command/<login>)", query.key_expr())).await;
+                    continue;
+                };
                 seq += 1;
                 let sent = Sent {
                     seq,
                     request: req.request,
-                    operator: req.operator.clone(),
+                    operator: operator.to_string(),
                     sent_unix_s: halo_proto::health::unix_now_s(),
                     deputy: req.deputy.0,
                     sent_at_t_s: fleet.get(&req.deputy).and_then(|d| d.last.as_ref()).map(|t| t.t_s),
@@ -269,7 +295,7 @@ pub async fn run(
                 let cmd = Command { seq, request: req.request, body: req.body };
                 if let Err(reason) = put_command(&session, &keys, req.deputy, &cmd).await {
                     let record = sent.record(Outcome::NoAnswer(NoAnswer::NotSent { reason }));
-                    reply_outcome(&query, &keys, &record).await;
+                    reply_outcome(&query, &record).await;
                     commands.push(record);
                     continue;
                 }
@@ -324,7 +350,7 @@ pub async fn run(
                 }
                 let record = p.sent.record(ack.outcome);
                 if let Some(q) = &p.query {
-                    reply_outcome(q, &keys, &record).await;
+                    reply_outcome(q, &record).await;
                 }
                 commands.push(record);
             }
@@ -341,7 +367,7 @@ pub async fn run(
                         tracing::warn!(deputy = %deputy, seq = s, sends = p.sent.sends, "operator command unanswered");
                         let record = p.sent.record(Outcome::NoAnswer(NoAnswer::Timeout { deputy, waited_ms: p.waited_ms }));
                         if let Some(q) = &p.query {
-                            reply_outcome(q, &keys, &record).await;
+                            reply_outcome(q, &record).await;
                         }
                         timed_out.insert(s, commands.len());
                         commands.push(record);
@@ -369,6 +395,13 @@ pub async fn run(
                         health.entry(d).or_default().heard(hb.seq, started.elapsed().as_secs_f64());
                         let dg = DeputyDigest::of(&mut fleet, d);
                         dg.hears = hb.hears;
+                        if hb.safe_mode != dg.safe_mode {
+                            match hb.safe_mode {
+                                true => tracing::warn!(deputy = %d, "deputy in safe mode: no sensor data, no thrust"),
+                                false => tracing::info!(deputy = %d, "deputy out of safe mode"),
+                            }
+                        }
+                        dg.safe_mode = hb.safe_mode;
                     }
                     _ => tracing::warn!(key, from = %hb.from, "heartbeat on another node's key; dropped"),
                 }
@@ -423,6 +456,7 @@ pub async fn run(
                     t_s: fleet.values().filter_map(|d| d.last.as_ref().map(|t| t.t_s)).fold(0.0, f64::max),
                     hears: health.iter().filter(|(_, h)| h.state != LinkState::Lost).map(|(d, _)| Node::Deputy(*d)).collect(),
                     acks: fleet.iter().filter_map(|(id, d)| d.records.ack(*id)).collect(),
+                    safe_mode: false,
                 };
                 hb_seq += 1;
                 if let Ok(b) = encode(&hb) {
@@ -453,7 +487,7 @@ pub async fn run(
         }
         let record = p.sent.record(Outcome::NoAnswer(NoAnswer::StationStopped));
         if let Some(q) = &p.query {
-            reply_outcome(q, &keys, &record).await;
+            reply_outcome(q, &record).await;
         }
         commands.push(record);
     }
@@ -511,7 +545,7 @@ async fn payload<M: halo_proto::Message>(query: &Query, malformed: &MalformedCou
 }
 
 /// Answer an operator's query with the outcome of its command.
-async fn reply_outcome(query: &Query, keys: &Keys, r: &CommandRecord) {
+async fn reply_outcome(query: &Query, r: &CommandRecord) {
     let outcome = CommandOutcome {
         deputy: DeputyId(r.deputy),
         seq: r.seq,
@@ -519,7 +553,7 @@ async fn reply_outcome(query: &Query, keys: &Keys, r: &CommandRecord) {
     };
     match encode(&outcome) {
         Ok(bytes) => {
-            if let Err(e) = query.reply(keys.ground_command(), bytes).await {
+            if let Err(e) = query.reply(query.key_expr().clone(), bytes).await {
                 tracing::warn!(seq = r.seq, error = %e, "could not answer the operator");
             }
         }

@@ -2,7 +2,7 @@
 //! pure functions shared by the command line and (later) a web interface.
 
 use halo_proto::command::{Answer, CommandOutcome, Outcome, RtaReport};
-use halo_proto::operator::{FleetStatus, HistoryRow, TimelineRow};
+use halo_proto::operator::{DeputyStatus, FleetStatus, HistoryRow, TimelineRow};
 use std::fmt::Write;
 
 fn opt(v: Option<f64>, digits: usize) -> String {
@@ -37,58 +37,77 @@ pub fn constraint_card(deputy: u32, c: &halo_proto::command::ConstraintReport) -
 }
 
 /// The fleet status as a table, one row per deputy.
+/// The columns of a fleet status row (`status`, `watch`).
+pub const STATUS_COLUMNS: [&str; 14] = [
+    "id",
+    "mode",
+    "policy",
+    "t [s]",
+    "range [m]",
+    "v [m/s]",
+    "Δv [m/s]",
+    "pts",
+    "fleet",
+    "RTA 60s",
+    "RTA",
+    "binding",
+    "ground",
+    "links",
+];
+
+/// One deputy's status row, a cell per [`STATUS_COLUMNS`].
+pub fn status_cells(d: &DeputyStatus) -> [String; 14] {
+    let dv = match (d.delta_v_used_mps, d.delta_v_budget_mps) {
+        (Some(u), Some(b)) => format!("{u:.2}/{b:.1}"),
+        (Some(u), None) => format!("{u:.2}"),
+        _ => "-".into(),
+    };
+    let links: Vec<String> = d
+        .links
+        .iter()
+        .map(|l| format!("{}:{}", l.peer, l.state))
+        .collect();
+    [
+        d.id.to_string(),
+        match &d.overriding {
+            Some(o) if d.mode == "override" => o.to_string(),
+            _ => d.mode.clone(),
+        },
+        d.policy.clone().unwrap_or_else(|| "-".to_string()),
+        opt(d.t_s, 0),
+        opt(d.range_m, 1),
+        opt(d.speed_mps, 3),
+        dv,
+        d.points_seen_own.map_or("-".to_string(), |p| p.to_string()),
+        d.coverage_fleet
+            .map_or("-".to_string(), |c| format!("{:.1}%", 100.0 * c)),
+        d.rta_stepped_in_last_60_s.to_string(),
+        d.rta_intervened_ticks
+            .map_or("-".to_string(), |n| n.to_string()),
+        if d.rta_binding.is_empty() {
+            "-".to_string()
+        } else {
+            d.rta_binding.join(",")
+        },
+        d.ground_link.to_string(),
+        links.join(" "),
+    ]
+}
+
 pub fn status_table(f: &FleetStatus) -> String {
     let mut s = String::new();
-    let _ = writeln!(
-        s,
-        "{:>3} {:<16} {:<11} {:>8} {:>9} {:>8} {:>12} {:>5} {:>6} {:>9} {:>7} {:<22} {:<8} links",
-        "id",
-        "mode",
-        "policy",
-        "t [s]",
-        "range [m]",
-        "v [m/s]",
-        "Δv [m/s]",
-        "pts",
-        "fleet",
-        "RTA 60s",
-        "RTA",
-        "binding",
-        "ground"
-    );
-    for d in &f.deputies {
-        let dv = match (d.delta_v_used_mps, d.delta_v_budget_mps) {
-            (Some(u), Some(b)) => format!("{u:.2}/{b:.1}"),
-            (Some(u), None) => format!("{u:.2}"),
-            _ => "-".into(),
-        };
-        let links: Vec<String> = d
-            .links
-            .iter()
-            .map(|l| format!("{}:{}", l.peer, l.state))
-            .collect();
-        let _ =
-            writeln!(
+    let row = |s: &mut String, c: &[&str]| {
+        let _ = writeln!(
             s,
             "{:>3} {:<16} {:<11} {:>8} {:>9} {:>8} {:>12} {:>5} {:>6} {:>9} {:>7} {:<22} {:<8} {}",
-            d.id,
-            match &d.overriding {
-                Some(o) if d.mode == "override" => o.to_string(),
-                _ => d.mode.clone(),
-            },
-            d.policy.clone().unwrap_or_else(|| "-".to_string()),
-            opt(d.t_s, 0),
-            opt(d.range_m, 1),
-            opt(d.speed_mps, 3),
-            dv,
-            d.points_seen_own.map_or("-".to_string(), |p| p.to_string()),
-            d.coverage_fleet.map_or("-".to_string(), |c| format!("{:.1}%", 100.0 * c)),
-            d.rta_stepped_in_last_60_s,
-            d.rta_intervened_ticks.map_or("-".to_string(), |n| n.to_string()),
-            if d.rta_binding.is_empty() { "-".to_string() } else { d.rta_binding.join(",") },
-            d.ground_link.to_string(),
-            links.join(" ")
+            c[0], c[1], c[2], c[3], c[4], c[5], c[6], c[7], c[8], c[9], c[10], c[11], c[12], c[13]
         );
+    };
+    row(&mut s, &STATUS_COLUMNS);
+    for d in &f.deputies {
+        let cells = status_cells(d);
+        let cells: Vec<&str> = cells.iter().map(String::as_str).collect();
+        row(&mut s, &cells);
     }
     if f.deputies.is_empty() {
         let _ = writeln!(s, "(the station has heard no deputy yet)");
@@ -97,36 +116,47 @@ pub fn status_table(f: &FleetStatus) -> String {
 }
 
 /// The RTA timeline as a table.
+/// The columns of an RTA timeline row (`timeline`, `watch`).
+pub const TIMELINE_COLUMNS: [&str; 6] = ["t [s]", "id", "", "|Δu| [N]", "fallback", "binding (h)"];
+
+/// One timeline row, a cell per [`TIMELINE_COLUMNS`].
+pub fn timeline_cells(r: &TimelineRow) -> [String; 6] {
+    let binding: Vec<String> = r
+        .binding
+        .iter()
+        .map(|b| format!("{} ({:.3})", b.name, b.h))
+        .collect();
+    [
+        format!("{:.1}", r.t_s),
+        r.deputy.to_string(),
+        if r.intervened { "stepped in" } else { "out" }.to_string(),
+        format!("{:.5}", r.correction_n),
+        r.fallback.clone().unwrap_or_else(|| "-".to_string()),
+        if binding.is_empty() {
+            "-".to_string()
+        } else {
+            binding.join(", ")
+        },
+    ]
+}
+
 pub fn timeline_table(rows: &[TimelineRow], left_off: u64) -> String {
     let mut s = String::new();
     if left_off > 0 {
         let _ = writeln!(s, "({left_off} earlier entries left off; use --since)");
     }
-    let _ = writeln!(
-        s,
-        "{:>9} {:>3} {:<9} {:>12} {:<10} binding (h)",
-        "t [s]", "id", "", "|Δu| [N]", "fallback"
-    );
-    for r in rows {
-        let binding: Vec<String> = r
-            .binding
-            .iter()
-            .map(|b| format!("{} ({:.3})", b.name, b.h))
-            .collect();
+    let row = |s: &mut String, c: &[&str]| {
         let _ = writeln!(
             s,
-            "{:>9.1} {:>3} {:<9} {:>12.5} {:<10} {}",
-            r.t_s,
-            r.deputy,
-            if r.intervened { "stepped in" } else { "out" },
-            r.correction_n,
-            r.fallback.as_deref().unwrap_or("-"),
-            if binding.is_empty() {
-                "-".to_string()
-            } else {
-                binding.join(", ")
-            }
+            "{:>9} {:>3} {:<9} {:>12} {:<10} {}",
+            c[0], c[1], c[2], c[3], c[4], c[5]
         );
+    };
+    row(&mut s, &TIMELINE_COLUMNS);
+    for r in rows {
+        let cells = timeline_cells(r);
+        let cells: Vec<&str> = cells.iter().map(String::as_str).collect();
+        row(&mut s, &cells);
     }
     if rows.is_empty() {
         let _ = writeln!(s, "(no RTA intervention recorded)");
@@ -226,6 +256,9 @@ pub fn rta_table(deputy: u32, r: &RtaReport) -> String {
 pub fn outcome_line(o: &CommandOutcome) -> String {
     let d = o.deputy;
     match &o.outcome {
+        Outcome::Applied(Some(Answer::OverrideFlown(f))) => {
+            format!("deputy {d}: applied (seq {}); {f}", o.seq)
+        }
         Outcome::Applied(_) => format!("deputy {d}: applied (seq {})", o.seq),
         Outcome::Refused(r) => format!("deputy {d}: refused: {r}"),
         Outcome::NoAnswer(n) => format!("deputy {d}: not applied: {n}"),
@@ -239,6 +272,9 @@ pub fn outcome_json(o: &CommandOutcome) -> serde_json::Value {
     let (refusal, no_answer, detail) = match &o.outcome {
         Outcome::Applied(Some(Answer::RtaConfig(r))) => (None, None, serde_json::to_value(r).ok()),
         Outcome::Applied(Some(Answer::Snapshot(s))) => (None, None, serde_json::to_value(s).ok()),
+        Outcome::Applied(Some(Answer::OverrideFlown(f))) => {
+            (None, None, serde_json::to_value(f).ok())
+        }
         Outcome::Applied(None) => (None, None, None),
         Outcome::Refused(r) => (serde_json::to_value(r).ok(), None, None),
         Outcome::NoAnswer(n) => (None, serde_json::to_value(n).ok(), None),

@@ -235,6 +235,53 @@ pub enum Answer {
     RtaConfig(RtaReport),
     /// The deputy's state (`Snapshot`).
     Snapshot(Box<Snapshot>),
+    /// An override, answered once the deputy has flown its first tick:
+    /// what the RTA did to it then.
+    OverrideFlown(OverrideFlown),
+}
+
+/// How the RTA treated an override's first tick.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct OverrideFlown {
+    pub tick: u64,
+    /// Mission time of that tick, s.
+    pub t_s: f64,
+    /// Whether the RTA changed the override's command (false with no RTA).
+    pub modified: bool,
+    /// ‖u_act − u_des‖, N.
+    pub correction_n: f64,
+    /// The constraints binding then, with their barrier value h.
+    pub binding: Vec<crate::telemetry::BindingConstraint>,
+    /// The backup that flew instead, if one did.
+    pub fallback: Option<String>,
+}
+
+impl fmt::Display for OverrideFlown {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        if !self.modified {
+            return write!(f, "flown unmodified by the RTA at t = {:.1} s", self.t_s);
+        }
+        let binding: Vec<String> = self
+            .binding
+            .iter()
+            .map(|b| format!("{} (h {:.3})", b.name, b.h))
+            .collect();
+        write!(
+            f,
+            "the RTA modified it at t = {:.1} s: |Δu| {:.4} N, binding {}",
+            self.t_s,
+            self.correction_n,
+            if binding.is_empty() {
+                "-".to_string()
+            } else {
+                binding.join(", ")
+            }
+        )?;
+        if let Some(b) = &self.fallback {
+            write!(f, ", backup {b} flew")?;
+        }
+        Ok(())
+    }
 }
 
 /// A deputy's state, as a station needs it to pick up a fleet: its latest
@@ -309,6 +356,18 @@ impl Answered {
             self.recent.pop_front();
         }
         self.recent.push_back((c.request, c.seq, o.clone()));
+    }
+
+    /// Replace the outcome remembered for `c` (recorded before), without
+    /// counting it again.
+    pub fn replace(&mut self, c: &Command, o: &Outcome) {
+        if let Some(e) = self
+            .recent
+            .iter_mut()
+            .find(|(r, s, _)| *r == c.request && *s == c.seq)
+        {
+            e.2 = o.clone();
+        }
     }
 
     pub fn last_seq(&self) -> Option<u64> {

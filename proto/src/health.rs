@@ -54,6 +54,9 @@ pub struct Heartbeat {
     /// The ground's only: the records it has of each deputy (store and
     /// forward, see `downlink`). Empty from a deputy.
     pub acks: Vec<Ack>,
+    /// A deputy's only: it is in safe mode, no sensor data for a while (its
+    /// dynamics server or its own sensors lost), so it commands no thrust.
+    pub safe_mode: bool,
 }
 
 /// The ground's acknowledgement, carried by its heartbeat: every record of
@@ -514,6 +517,7 @@ mod tests {
                 boot: 9,
                 through: 40,
             }],
+            safe_mode: true,
         };
         let bytes = crate::encode(&hb).unwrap();
         assert_eq!(crate::decode::<Heartbeat>(&bytes).unwrap(), hb);

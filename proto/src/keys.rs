@@ -14,7 +14,7 @@
 //! halo/<mission>/deputy/<id>/heartbeat  deputy → ground        (radio: ground link)
 //! halo/<mission>/ground/heartbeat       ground → deputies      (radio: ground links)
 //! halo/<mission>/ground/alive           ground liveliness      (radio: ground links)
-//! halo/<mission>/ground/command         operator → ground      (radio, query)
+//! halo/<mission>/ground/command/<user>  operator → ground      (radio, query; <user>: the operator's radio login)
 //! halo/<mission>/ground/query           operator → ground: fleet status, timeline, history (radio, query)
 //! halo/<mission>/fleet/<id>             deputy → other deputies (radio: crosslinks)
 //! halo/<mission>/fleet/<id>/heartbeat   deputy → other deputies (radio: crosslinks)
@@ -37,8 +37,67 @@ impl fmt::Display for DeputyId {
     }
 }
 
+/// A radio login (and the last chunk of an operator's command key): 1-64
+/// characters from A-Z a-z 0-9 _ -, so it is a plain key chunk.
+#[derive(Debug, Clone, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
+#[serde(try_from = "String", into = "String")]
+pub struct UserName(String);
+
+impl UserName {
+    pub fn new(s: &str) -> Result<Self, KeyError> {
+        if valid_mission(s) {
+            Ok(Self(s.to_string()))
+        } else {
+            Err(KeyError::BadUser(s.to_string()))
+        }
+    }
+    /// `s` with every character a key chunk may not hold replaced by `_`
+    /// (a login name such as `j.doe` becomes `j_doe`).
+    pub fn sanitized(s: &str) -> Self {
+        let mut t: String = s
+            .chars()
+            .map(|c| {
+                if c.is_ascii_alphanumeric() || c == '_' || c == '-' {
+                    c
+                } else {
+                    '_'
+                }
+            })
+            .take(64)
+            .collect();
+        if t.is_empty() {
+            t.push_str("operator");
+        }
+        Self(t)
+    }
+    pub fn as_str(&self) -> &str {
+        &self.0
+    }
+}
+
+impl fmt::Display for UserName {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
+impl TryFrom<String> for UserName {
+    type Error = KeyError;
+    fn try_from(s: String) -> Result<Self, KeyError> {
+        Self::new(&s)
+    }
+}
+
+impl From<UserName> for String {
+    fn from(u: UserName) -> String {
+        u.0
+    }
+}
+
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
 pub enum KeyError {
+    #[error("user name {0:?} is invalid: use 1-64 characters from A-Z a-z 0-9 _ -")]
+    BadUser(String),
     #[error("mission name {0:?} is invalid: use 1-64 characters from A-Z a-z 0-9 _ -")]
     BadMission(String),
     #[error("key {0:?} is not a halo key (expected halo/<mission>/...)")]
@@ -56,7 +115,7 @@ pub enum KeyError {
 }
 
 /// The topics of the scheme, as parsed from a key.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, PartialEq, Eq)]
 pub enum Topic {
     Sensors(DeputyId),
     Actuator(DeputyId),
@@ -68,7 +127,9 @@ pub enum Topic {
     Command(DeputyId),
     RadioAlive(DeputyId),
     Ack(DeputyId),
-    GroundCommand,
+    /// An operator's command request; the radio's access control lets
+    /// only the operator logged in as that user query this key.
+    GroundCommand(UserName),
     GroundQuery,
     Fleet(DeputyId),
     Heartbeat(DeputyId),
@@ -153,9 +214,18 @@ impl Keys {
     pub fn ack_all(&self) -> String {
         format!("{}/deputy/*/ack", self.prefix)
     }
-    /// The ground station's operator-command queryable.
-    pub fn ground_command(&self) -> String {
-        format!("{}/ground/command", self.prefix)
+    /// Where operator `user` asks the ground station to send a command.
+    pub fn ground_command(&self, user: &UserName) -> String {
+        format!("{}/ground/command/{user}", self.prefix)
+    }
+    /// The ground station's operator-command queryable (every operator).
+    pub fn ground_command_all(&self) -> String {
+        format!("{}/ground/command/*", self.prefix)
+    }
+    /// Every key of this mission (access-control rules that must cover
+    /// every declaration).
+    pub fn all(&self) -> String {
+        format!("{}/**", self.prefix)
     }
     /// The ground station's queryable for the operator's questions.
     pub fn ground_query(&self) -> String {
@@ -229,7 +299,9 @@ impl Keys {
             ["deputy", d, "command"] => Ok(Topic::Command(id(d)?)),
             ["deputy", d, "alive"] => Ok(Topic::RadioAlive(id(d)?)),
             ["deputy", d, "ack"] => Ok(Topic::Ack(id(d)?)),
-            ["ground", "command"] => Ok(Topic::GroundCommand),
+            ["ground", "command", u] => UserName::new(u)
+                .map(Topic::GroundCommand)
+                .map_err(|_| KeyError::UnknownTopic(key.to_string())),
             ["ground", "query"] => Ok(Topic::GroundQuery),
             ["fleet", d] => Ok(Topic::Fleet(id(d)?)),
             ["deputy", d, "heartbeat"] => Ok(Topic::Heartbeat(id(d)?)),
@@ -261,7 +333,12 @@ mod tests {
         assert_eq!(k.parse(&k.radio_alive(d)), Ok(Topic::RadioAlive(d)));
         assert_eq!(k.parse(&k.fleet(d)), Ok(Topic::Fleet(d)));
         assert_eq!(k.parse(&k.ack(d)), Ok(Topic::Ack(d)));
-        assert_eq!(k.parse(&k.ground_command()), Ok(Topic::GroundCommand));
+        let alice = UserName::new("operator-alice").unwrap();
+        assert_eq!(
+            k.parse(&k.ground_command(&alice)),
+            Ok(Topic::GroundCommand(alice.clone()))
+        );
+        assert!(k.parse("halo/m/ground/command/a$b").is_err());
         assert_eq!(k.parse(&k.ground_query()), Ok(Topic::GroundQuery));
         assert_eq!(k.parse(&k.heartbeat(d)), Ok(Topic::Heartbeat(d)));
         assert_eq!(k.parse(&k.ground_heartbeat()), Ok(Topic::GroundHeartbeat));

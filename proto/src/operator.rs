@@ -8,7 +8,10 @@
 //!   `ground/query`, answered from the station's own state
 //!   ([`StationAnswer`]); nothing goes to the deputies.
 //!
-//! This hop is where the operator's identity and authorisation live.
+//! This hop is where the operator's identity and authorisation live: an
+//! operator's command goes to `ground/command/<user>`, and on a secured
+//! radio only the operator logged in as `<user>` may query that key (the
+//! router's access control), so the station reads who asks from the key.
 
 use crate::command::CommandBody;
 #[cfg(doc)]
@@ -23,9 +26,6 @@ use serde::{Deserialize, Serialize};
 /// what it said.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct OperatorRequest {
-    /// Who asks (the operator's name: its login, until the radio
-    /// authenticates it), kept in the station's history.
-    pub operator: String,
     /// The operator's id for this command ([`new_request_id`]): the same
     /// when the operator asks again, so the deputy applies it once.
     pub request: u64,
@@ -99,7 +99,9 @@ pub struct DeputyStatus {
     pub id: u32,
     /// `autonomous` (its own primary flies), `override` (the operator's:
     /// `overriding` says which), `parked` (on the RTA's passively safe
-    /// orbit: an override, the fuel latch or the ground lost), or `unheard`.
+    /// orbit: an override, the fuel latch or the ground lost), `safe` (no
+    /// sensor data for a while: no thrust; its heartbeat says so), or
+    /// `unheard`.
     pub mode: String,
     pub overriding: Option<crate::OverrideCommand>,
     /// What flies: the policy set's name, or the controller's.
@@ -164,11 +166,13 @@ pub struct HistoryRow {
     pub late_status: Option<String>,
 }
 
-/// Who the operator is, until the radio authenticates it: the login name.
-pub fn operator_name() -> String {
-    std::env::var("USER")
+/// Who the operator says it is on an insecure radio (no login): the
+/// login name of the account, made a plain key chunk.
+pub fn operator_name() -> crate::keys::UserName {
+    let login = std::env::var("USER")
         .or_else(|_| std::env::var("LOGNAME"))
-        .unwrap_or_else(|_| "operator".to_string())
+        .unwrap_or_else(|_| "operator".to_string());
+    crate::keys::UserName::sanitized(&login)
 }
 
 /// A fresh request id: the wall clock in µs (44 bits) with the process id

@@ -101,8 +101,8 @@ prop_compose! {
     }
 }
 prop_compose! {
-    fn heartbeat()(from in node(), seq in any::<u64>(), t_s in f(), hears in prop::collection::vec(node(), 0..8)) -> Heartbeat {
-        Heartbeat { from, seq, t_s, hears, acks: Vec::new() }
+    fn heartbeat()(from in node(), seq in any::<u64>(), t_s in f(), hears in prop::collection::vec(node(), 0..8), safe_mode in any::<bool>()) -> Heartbeat {
+        Heartbeat { from, seq, t_s, hears, acks: Vec::new(), safe_mode }
     }
 }
 prop_compose! {
@@ -132,7 +132,7 @@ prop_compose! {
 }
 prop_compose! {
     fn request()(deputy in id(), c in command(), timeout_ms in any::<u32>()) -> OperatorRequest {
-        OperatorRequest { operator: format!("op{timeout_ms}"), request: c.request, deputy, body: c.body, timeout_ms }
+        OperatorRequest { request: c.request, deputy, body: c.body, timeout_ms }
     }
 }
 fn names() -> impl Strategy<Value = Vec<String>> {

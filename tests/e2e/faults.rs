@@ -288,9 +288,16 @@ fn a_fleet_message_on_another_deputys_key_is_dropped_and_counted() {
     let rt = runtime();
     rt.block_on(async {
         let keys = Keys::new(&net.mission).unwrap();
-        // A peer on the crosslinks, connected to every deputy.
+        // A peer on the crosslinks, connected to every deputy, holding the
+        // fleet's crosslink login (a fleet member gone rogue: without the
+        // login it cannot connect at all, tests/e2e/security.rs).
         let peers = crosslinks(&procs);
-        let cfg = link::crosslink_config("tcp/127.0.0.1:0", &peers, &net).unwrap();
+        let fleet = procs["auth"]
+            .as_str()
+            .map(|d| std::path::PathBuf::from(d).join("fleet"));
+        assert!(fleet.is_some(), "the run is secured by default: {procs}");
+        let cfg =
+            link::crosslink_config("tcp/127.0.0.1:0", &peers, fleet.as_deref(), &net).unwrap();
         let s = zenoh::open(cfg).await.unwrap();
         // Let the deputies' fleet subscriptions reach the spoofer.
         tokio::time::sleep(Duration::from_millis(300)).await;
@@ -379,13 +386,7 @@ fn deputies_stop_with_a_reason_when_the_dynamics_server_hangs() {
         "{}",
         stray.output()
     );
-    let server = procs["processes"]
-        .as_array()
-        .expect("processes")
-        .iter()
-        .find(|p| p["role"] == "dynamics")
-        .and_then(|p| p["pid"].as_i64())
-        .expect("the dynamics server's pid") as i32;
+    let server = pid_of(&procs, "dynamics");
     let stopped = std::time::Instant::now();
     // SAFETY: kill(2) on a pid our own launcher started.
     assert_eq!(unsafe { libc::kill(server, libc::SIGSTOP) }, 0);

@@ -224,6 +224,10 @@ pub fn net_of(procs: &Value) -> halo_link::NetArgs {
         plant: field("plant"),
         radio: field("radio"),
         lease_ms: 10_000,
+        // The run's operator login (a secured radio; none with --insecure).
+        radio_login: procs["auth"]
+            .as_str()
+            .map(|d| std::path::PathBuf::from(d).join("radio-operator")),
         zenoh_cfg: Vec::new(),
     }
 }
@@ -335,6 +339,19 @@ pub fn hand_started_agent(dir: &Path, procs: &Value, id: u32, keys: &Path, how: 
         "--out",
         dir.to_str().expect("utf8 path"),
     ];
+    // Its logins, where the run's logins hold one for it (`halo keys`).
+    let auth = procs["auth"].as_str().map(std::path::PathBuf::from);
+    let logins = auth.map(|a| {
+        (
+            a.join(format!("radio-deputy-{id}")).display().to_string(),
+            a.join("fleet").display().to_string(),
+        )
+    });
+    if let Some((l, f)) = &logins {
+        if Path::new(l).exists() {
+            args.extend(["--radio-login", l.as_str(), "--fleet-login", f.as_str()]);
+        }
+    }
     for p in &peers {
         args.extend(["--peer", p.as_str()]);
     }
@@ -362,6 +379,17 @@ pub fn hand_started_agent(dir: &Path, procs: &Value, id: u32, keys: &Path, how: 
         None,
         &dir.join(format!("agent{id}.out")),
     )
+}
+
+/// The pid of the (first) process with `role` in processes.json.
+pub fn pid_of(procs: &Value, role: &str) -> i32 {
+    procs["processes"]
+        .as_array()
+        .expect("processes")
+        .iter()
+        .find(|p| p["role"] == role)
+        .and_then(|p| p["pid"].as_i64())
+        .unwrap_or_else(|| panic!("no {role} pid in {procs}")) as i32
 }
 
 /// Every deputy's crosslink endpoint, from processes.json (deputy k at k−1).

@@ -13,3 +13,4 @@ mod links;
 mod mission;
 mod operator;
 mod safety;
+mod security;

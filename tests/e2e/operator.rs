@@ -23,7 +23,7 @@ fn rta(dir: &std::path::Path, n: usize, net: &[&str], args: &[&str]) -> (i32, Va
 }
 
 /// `halo ground ARGS…`: exit code and everything it printed.
-fn console(dir: &std::path::Path, name: &str, args: &[&str]) -> (i32, String) {
+pub(crate) fn console(dir: &std::path::Path, name: &str, args: &[&str]) -> (i32, String) {
     let mut all = vec!["ground"];
     all.extend_from_slice(args);
     let mut p = Proc::spawn(name, &all, None, &dir.join(format!("{name}.out")));
@@ -31,7 +31,7 @@ fn console(dir: &std::path::Path, name: &str, args: &[&str]) -> (i32, String) {
     (code, p.output())
 }
 
-fn json_line(out: &str) -> Value {
+pub(crate) fn json_line(out: &str) -> Value {
     let line = out
         .lines()
         .find(|l| l.starts_with('{'))
@@ -42,7 +42,7 @@ fn json_line(out: &str) -> Value {
 /// A two-deputy mission paced at 20× real time (still flying while we talk
 /// to it), once deputy 2 is on the radio: its folder, the launcher, and
 /// its processes.json.
-fn flying(name: &str) -> (std::path::PathBuf, Proc, Value) {
+pub(crate) fn flying(name: &str) -> (std::path::PathBuf, Proc, Value) {
     let dir = test_dir(name);
     let sc = scenario(
         &dir,
@@ -81,7 +81,15 @@ fn operator_retunes_a_flying_deputy_and_bad_commands_are_refused_with_reasons() 
         procs["mission"].as_str().unwrap().to_string(),
         procs["radio"].as_str().unwrap().to_string(),
     );
-    let net = ["--mission", mission.as_str(), "--radio", radio.as_str()];
+    let login = format!("{}/radio-operator", procs["auth"].as_str().unwrap());
+    let net = [
+        "--mission",
+        mission.as_str(),
+        "--radio",
+        radio.as_str(),
+        "--radio-login",
+        login.as_str(),
+    ];
 
     // A valid retune is applied.
     let (code, o) = rta(
@@ -210,10 +218,8 @@ fn operator_retunes_a_flying_deputy_and_bad_commands_are_refused_with_reasons() 
         "{h}"
     );
     assert!(
-        h["rows"][0]["operator"]
-            .as_str()
-            .is_some_and(|o| !o.is_empty() && o != "station"),
-        "{h}"
+        h["rows"][0]["operator"].as_str() == Some("operator"),
+        "the login the radio authenticated: {h}"
     );
     let (code, out) = console(
         &dir,
@@ -362,6 +368,11 @@ fn operator_switches_policy_overrides_releases_and_explains_in_flight() {
     assert_eq!(code, 0, "{o}");
     let (code, o) = cmd("hold", &["override", "--deputy", "2", "hold"]);
     assert_eq!(code, 0, "{o}");
+    // Answered after its first tick, with what the RTA did to it then.
+    assert!(
+        o["detail"]["modified"].is_boolean() && o["detail"]["tick"].is_u64(),
+        "{o}"
+    );
     let first = status_until(&dir, run, 2, |d| {
         d["mode"] == "override" && d["overriding"] == "hold"
     });
@@ -460,6 +471,27 @@ fn operator_switches_policy_overrides_releases_and_explains_in_flight() {
         ],
         "{seen:?}"
     );
+
+    // A 2 m/s burn at full thrust is more than the RTA lets through (the
+    // speed limit's or the sun keep-out's barrier, as the geometry has it):
+    // the answer says it modified it, by how much, and what bound.
+    let (code, o) = cmd(
+        "burn",
+        &["override", "--deputy", "1", "burn", "2", "0", "0"],
+    );
+    assert_eq!(code, 0, "{o}");
+    assert_eq!(o["detail"]["modified"], true, "{o}");
+    assert!(
+        o["detail"]["correction_n"]
+            .as_f64()
+            .is_some_and(|c| c > 0.0)
+            && o["detail"]["binding"]
+                .as_array()
+                .is_some_and(|b| !b.is_empty()),
+        "{o}"
+    );
+    let (code, o) = cmd("release-burn", &["release", "--deputy", "1"]);
+    assert_eq!(code, 0, "{o}");
 
     // SAFETY: kill(2) on our own child.
     assert_eq!(unsafe { libc::kill(p.pid() as i32, libc::SIGINT) }, 0);
@@ -604,6 +636,109 @@ fn lowering_the_keep_in_radius_makes_the_rta_bring_the_deputy_inside_it() {
             "range {range} m > keep-in {radius} m (started at {range0} m): {d}"
         );
     }
+    // SAFETY: kill(2) on our own child.
+    assert_eq!(unsafe { libc::kill(p.pid() as i32, libc::SIGINT) }, 0);
+    assert!(p.wait(LONG).success(), "{}", p.output());
+}
+
+/// A tmux server of its own (`-L`), killed on drop.
+struct Tmux(String);
+
+impl Tmux {
+    fn run(&self, args: &[&str]) -> String {
+        let o = std::process::Command::new("tmux")
+            .args(["-L", &self.0])
+            .args(args)
+            .output()
+            .expect("tmux runs (.ci/run installs it)");
+        String::from_utf8_lossy(&o.stdout).to_string()
+    }
+    /// The pane's text once `ok` holds (30 s at most).
+    fn pane_until(&self, what: &str, ok: impl Fn(&str) -> bool) -> String {
+        let deadline = std::time::Instant::now() + Duration::from_secs(30);
+        loop {
+            let pane = self.run(&["capture-pane", "-p", "-t", "watch"]);
+            if ok(&pane) {
+                return pane;
+            }
+            assert!(
+                std::time::Instant::now() < deadline,
+                "never {what}:\n{pane}"
+            );
+            std::thread::sleep(Duration::from_millis(200));
+        }
+    }
+}
+
+impl Drop for Tmux {
+    fn drop(&mut self) {
+        let _ = std::process::Command::new("tmux")
+            .args(["-L", &self.0, "kill-server"])
+            .output();
+    }
+}
+
+#[test]
+fn watch_draws_the_live_fleet_in_a_real_terminal_and_quits_on_q() {
+    let (dir, mut p, _procs) = flying("watch");
+    let run = dir.join("run");
+    let tmux = Tmux(format!("halo-watch-{}", std::process::id()));
+    let cmd = format!(
+        "{} ground watch --run {} --refresh-ms 300; echo watch-exit=$?; sleep 60",
+        env!("CARGO_BIN_EXE_halo"),
+        run.display()
+    );
+    tmux.run(&[
+        "new-session",
+        "-d",
+        "-s",
+        "watch",
+        "-x",
+        "160",
+        "-y",
+        "40",
+        &cmd,
+    ]);
+    let first = tmux.pane_until("drew the fleet", |p| {
+        p.contains("RTA timeline") && p.matches("autonomous").count() >= 2
+    });
+    assert!(
+        first.contains("range [m]") && first.contains("ground (station's view)"),
+        "{first}"
+    );
+    // It refreshes in place: the station's uptime moves on.
+    let up = |p: &str| {
+        p.split("station up ")
+            .nth(1)
+            .and_then(|r| r.split(' ').next())
+            .and_then(|n| n.parse::<f64>().ok())
+    };
+    let t0 = up(&first).expect("the header shows the station's uptime");
+    tmux.pane_until("refreshed", |p| up(p).is_some_and(|t| t >= t0 + 1.0));
+    tmux.run(&["send-keys", "-t", "watch", "q"]);
+    let last = tmux.pane_until("quit", |p| p.contains("watch-exit="));
+    assert!(last.contains("watch-exit=0"), "{last}");
+    // The terminal was restored: the alternate screen is gone.
+    assert!(!last.contains("RTA timeline"), "{last}");
+    // SAFETY: kill(2) on our own child.
+    assert_eq!(unsafe { libc::kill(p.pid() as i32, libc::SIGINT) }, 0);
+    assert!(p.wait(LONG).success(), "{}", p.output());
+}
+
+#[test]
+fn a_deputy_without_sensor_data_is_shown_in_safe_mode_and_back() {
+    let (dir, mut p, procs) = flying("safe-mode");
+    let run = dir.join("run");
+    let run = run.to_str().unwrap();
+    status_until(&dir, run, 1, |d| d["mode"] == "autonomous");
+    let server = pid_of(&procs, "dynamics");
+    // SAFETY: kill(2) on a pid our own launcher started.
+    assert_eq!(unsafe { libc::kill(server, libc::SIGSTOP) }, 0);
+    let safe = status_until(&dir, run, 1, |d| d["mode"] == "safe");
+    assert_eq!(safe["ground_link"], "nominal", "the radio is fine: {safe}");
+    // SAFETY: as above.
+    assert_eq!(unsafe { libc::kill(server, libc::SIGCONT) }, 0);
+    status_until(&dir, run, 1, |d| d["mode"] == "autonomous");
     // SAFETY: kill(2) on our own child.
     assert_eq!(unsafe { libc::kill(p.pid() as i32, libc::SIGINT) }, 0);
     assert!(p.wait(LONG).success(), "{}", p.output());

@@ -9,7 +9,7 @@ use crate::observation::{Observation, ObservationError};
 use crate::policy::planner::Nets;
 use crate::safety;
 use halo_proto::actuator::ActuatorCommand;
-use halo_proto::command::{Answer, CommandBody, OverrideCommand, Refusal};
+use halo_proto::command::{Answer, CommandBody, OverrideCommand, OverrideFlown, Refusal};
 use halo_proto::fleet::{FleetMessage, RtaAdvert};
 use halo_proto::sensors::Sensors;
 use halo_proto::telemetry::{BindingConstraint, RtaEvent};
@@ -197,6 +197,29 @@ impl FlightSoftware {
             overriding: None,
             last_r_hill_m: None,
         })
+    }
+
+    /// What the RTA did on the tick just flown (`tick`, at `t_s`), as an
+    /// override's answer: unmodified when no RTA flies.
+    pub fn override_flown(&self, tick: u64, t_s: f64) -> OverrideFlown {
+        let d = self.last_decision.as_ref().filter(|_| self.rta.is_some());
+        OverrideFlown {
+            tick,
+            t_s,
+            modified: d.is_some_and(|d| d.intervened),
+            correction_n: d.map_or(0.0, |d| d.deviation_n),
+            binding: d.map_or_else(Vec::new, |d| {
+                d.binding
+                    .iter()
+                    .map(|b| BindingConstraint {
+                        name: b.name.clone(),
+                        h: b.h,
+                        slack: b.slack,
+                    })
+                    .collect()
+            }),
+            fallback: d.and_then(|d| d.fallback.clone()),
+        }
     }
 
     /// What flies, in words: the policy set's name, or the controller's.

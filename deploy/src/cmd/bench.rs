@@ -205,6 +205,8 @@ pub fn run(args: BenchArgs) -> anyhow::Result<ExitCode> {
                     progress: false,
                     plant_secret: None,
                     relays: false,
+                    insecure: false,
+                    logins: None,
                 };
                 let s = super::runtime()?.block_on(launch_mission(&launch))?;
                 anyhow::ensure!(

@@ -19,7 +19,9 @@ use std::time::Duration;
 #[derive(Debug, Clone, Args)]
 pub struct Target {
     /// The mission's run folder (`halo up --out DIR`; by default
-    /// runs/<time>): its processes.json names the mission and the radio.
+    /// runs/<time>): its processes.json names the mission and the radio,
+    /// and its auth/radio-operator is the login used (unless --radio-login
+    /// is given, e.g. DIR/auth/radio-observer for read-only questions).
     /// Default: the newest mission still running under runs/, unless
     /// --mission is given (then --radio, or its default, is used).
     #[arg(long, value_name = "DIR", global = true)]
@@ -61,6 +63,12 @@ impl Target {
         net.mission = field("mission")?;
         net.radio = field("radio")?;
         net.plant = field("plant")?;
+        // The run's operator login, unless one was given.
+        if net.radio_login.is_none() {
+            net.radio_login = v["auth"]
+                .as_str()
+                .map(|d| PathBuf::from(d).join("radio-operator"));
+        }
         Ok(net)
     }
 }

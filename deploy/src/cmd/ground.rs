@@ -34,6 +34,8 @@ pub enum GroundCommand {
         #[command(flatten)]
         ask: Ask,
     },
+    /// A live dashboard of the fleet: the status rows, every link, the RTA timeline; refreshing in place.
+    Watch(super::watch::WatchArgs),
     /// When and why the RTA intervened: time, deputy, the binding
     /// constraints with their barrier value h, the size of the correction,
     /// the fallback.
@@ -59,9 +61,26 @@ pub enum GroundCommand {
         ask: Ask,
     },
     /// Serve as the radio router and telemetry sink until stopped.
+    #[command(
+        after_help = "Examples:\n  halo keys --out keys --agents 3          (logins for a mission by hand)\n  \
+        halo ground serve --radio-users keys/radio-users --mission demo --radio tcp/0.0.0.0:7451\n  \
+        halo ground serve --insecure ...         (no logins: anyone reaching the endpoint commands the fleet)\n\n\
+        With --radio-users the station admits only those logins, each limited to its role by the name: \
+        deputy-<k> (its own records and commands), operator[-name] (commands and questions), \
+        observer[-name] (questions only). `halo up` makes fresh logins per run in its run folder's auth/."
+    )]
     Serve {
         #[command(flatten)]
         net: NetArgs,
+        /// The radio's logins, a `user:password` file (zenoh's dictionary
+        /// format; `halo keys` writes `radio-users`). Every client must log
+        /// in, and may do only what its login's role allows.
+        #[arg(long, value_name = "FILE", conflicts_with = "insecure")]
+        radio_users: Option<PathBuf>,
+        /// Serve the radio without logins or access control: anyone who can
+        /// reach the endpoint may command every deputy. Logged as a warning.
+        #[arg(long)]
+        insecure: bool,
         /// Write telemetry.jsonl and ground.json here.
         #[arg(long, value_name = "DIR")]
         out: Option<PathBuf>,
@@ -105,7 +124,9 @@ pub enum GroundCommand {
         halo ground override --deputy 2 goto 0 120 30      (Hill's frame, m)\n  \
         halo ground override --deputy 2 burn 0.05 0 0      (Δv, Hill's frame, m/s)\n  \
         halo ground override --deputy 2 park\n  halo ground release --deputy 2\n\n\
-        The RTA filters an override like any primary: `halo ground timeline --deputy N` shows when it changed it.")]
+        The RTA filters an override like any primary. The answer comes after the override's first tick and says \
+        whether the RTA modified it then (by how much, which constraints bound); `halo ground timeline --deputy N` \
+        shows every later change.")]
     Override {
         #[command(flatten)]
         to: ToDeputy,
@@ -181,7 +202,20 @@ pub enum OverrideAction {
 
 pub fn run(args: GroundArgs) -> anyhow::Result<ExitCode> {
     match args.command {
-        GroundCommand::Serve { net, out, scenario } => {
+        GroundCommand::Serve {
+            net,
+            radio_users,
+            insecure,
+            out,
+            scenario,
+        } => {
+            let gate = match (radio_users, insecure) {
+                (Some(f), _) => halo_link::auth::RadioGate::Secured(f),
+                (None, true) => halo_link::auth::RadioGate::Insecure,
+                (None, false) => anyhow::bail!(
+                    "the radio would be open to anyone: give --radio-users FILE (`halo keys --out DIR` writes DIR/radio-users) or, knowingly, --insecure"
+                ),
+            };
             if let Some(dir) = &out {
                 std::fs::create_dir_all(dir)
                     .with_context(|| format!("cannot create {}", dir.display()))?;
@@ -189,6 +223,7 @@ pub fn run(args: GroundArgs) -> anyhow::Result<ExitCode> {
             let links = halo_world::scenario::Scenario::load_with(scenario.as_deref(), &[])?.links;
             let report = super::runtime()?.block_on(halo_ground::station::run(
                 &net,
+                &gate,
                 out.as_deref(),
                 links,
                 halo_link::shutdown_signal(),
@@ -228,6 +263,7 @@ pub fn run(args: GroundArgs) -> anyhow::Result<ExitCode> {
         GroundCommand::Release { to } => console::send(to, CommandBody::Release),
         GroundCommand::Script { to, file } => super::script::run(to, &file),
         GroundCommand::Status { ask } => console::question(&ask, StationQuery::Status),
+        GroundCommand::Watch(w) => super::watch::run(w),
         GroundCommand::Timeline { ask, deputy, since } => {
             if since.is_some_and(|s| !s.is_finite()) {
                 return console::refuse(anyhow::anyhow!(

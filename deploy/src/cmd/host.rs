@@ -24,6 +24,10 @@ id = 1                              # agent: its deputy id\n  \
 crosslink = \"tcp/10.77.0.11:7460\"   # agent: where its crosslinks listen\n  \
 peers = [\"tcp/10.77.0.10:7460\"]     # agent: neighbours it connects to\n  \
 plant_key_file = \"keys/plant-key-1\" # agent: from `halo keys`\n  \
+radio_login_file = \"keys/radio-deputy-1\"  # agent: its radio login, from `halo keys`\n  \
+fleet_login_file = \"keys/fleet\"     # agent: the crosslinks' login, from `halo keys`\n  \
+radio_users_file = \"keys/radio-users\"    # ground: the radio's logins, from `halo keys`\n  \
+insecure = false                    # ground: true serves the radio without logins (not with radio_users_file)\n  \
 plant_secret_file = \"keys/plant-secret\"  # dynamics: from `halo keys`\n\n\
 Examples: deploy/hosts/ (README → Deploying to several hosts)."
 )]
@@ -61,6 +65,11 @@ struct RoleFile {
     peers: Vec<String>,
     plant_key_file: Option<PathBuf>,
     plant_secret_file: Option<PathBuf>,
+    radio_login_file: Option<PathBuf>,
+    fleet_login_file: Option<PathBuf>,
+    radio_users_file: Option<PathBuf>,
+    #[serde(default)]
+    insecure: bool,
 }
 
 /// The `halo` arguments the role file stands for.
@@ -105,6 +114,12 @@ fn argv(file: &Path, r: &RoleFile) -> anyhow::Result<Vec<String>> {
             "agent",
         )?;
         only("plant_key_file", r.plant_key_file.is_some(), "agent")?;
+        only("radio_login_file", r.radio_login_file.is_some(), "agent")?;
+        only("fleet_login_file", r.fleet_login_file.is_some(), "agent")?;
+    }
+    if !matches!(r.role, Role::Ground) {
+        only("radio_users_file", r.radio_users_file.is_some(), "ground")?;
+        only("insecure", r.insecure, "ground")?;
     }
     if !matches!(r.role, Role::Dynamics) {
         only(
@@ -124,13 +139,26 @@ fn argv(file: &Path, r: &RoleFile) -> anyhow::Result<Vec<String>> {
             if let Some(k) = &r.plant_key_file {
                 a.extend(["--plant-key-file".into(), path(k)]);
             }
+            if let Some(k) = &r.radio_login_file {
+                a.extend(["--radio-login".into(), path(k)]);
+            }
+            if let Some(k) = &r.fleet_login_file {
+                a.extend(["--fleet-login".into(), path(k)]);
+            }
         }
         Role::Dynamics => {
             if let Some(k) = &r.plant_secret_file {
                 a.extend(["--plant-secret-file".into(), path(k)]);
             }
         }
-        Role::Ground => {}
+        Role::Ground => match (&r.radio_users_file, r.insecure) {
+            (Some(_), true) => anyhow::bail!(
+                "a ground role file has either `radio_users_file` or `insecure = true`, not both"
+            ),
+            (Some(f), false) => a.extend(["--radio-users".into(), path(f)]),
+            (None, true) => a.push("--insecure".into()),
+            (None, false) => {}
+        },
     }
     Ok(a)
 }
@@ -168,12 +196,14 @@ mod tests {
         let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("hosts");
         for (file, role, extra) in [
             ("dynamics.toml", "dynamics", "keys/plant-secret"),
-            ("ground.toml", "ground serve", "--radio tcp/10.77.0.2:7451"),
+            ("ground.toml", "ground serve", "keys/radio-users"),
             (
                 "deputy-2.toml",
                 "agent --id 2",
                 "--peer tcp/10.77.0.11:7460",
             ),
+            ("deputy-2.toml", "agent --id 2", "keys/radio-deputy-2"),
+            ("deputy-1.toml", "agent --id 1", "--fleet-login"),
         ] {
             let path = dir.join(file);
             let r = parse(&std::fs::read_to_string(&path).unwrap());

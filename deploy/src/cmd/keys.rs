@@ -9,23 +9,25 @@ pub use crate::launch::plant_keys::{load_key, load_secret};
 use anyhow::Context;
 use clap::Args;
 use halo_proto::DeputyId;
-use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 const ABOUT: &str =
-    "Write plant-bus credentials for a mission run by hand or over several hosts.\n\n\
+    "Write plant-bus credentials and radio logins for a mission run by hand or over several hosts.\n\n\
 Only deputy k's own process may command spacecraft k. The dynamics server holds the mission \
 secret (`plant-secret`, give it with `halo dynamics --plant-secret-file`); deputy k holds only \
 its key (`plant-key-<k>`, `halo agent --id k --plant-key-file`), which tags each actuator \
-command; the server refuses and counts every command whose tag does not verify. Copy each key \
-file to its deputy's host only. `halo up` needs none of this: it makes fresh credentials each \
-launch.";
+command; the server refuses and counts every command whose tag does not verify.\n\n\
+Radio logins (`user:password` files): `radio-users` is the ground station's list (`halo ground serve \
+--radio-users`); `radio-deputy-<k>` is deputy k's (`halo agent --radio-login`), `radio-operator` the \
+operator's and `radio-observer` a read-only one (`halo ground … --radio-login`); `fleet` is the \
+crosslinks' (`halo agent --fleet-login`). Copy each file to the host that needs it only. `halo up` \
+needs none of this: it makes fresh credentials each launch.";
 
 #[derive(Debug, Args)]
 #[command(about = ABOUT, long_about = ABOUT)]
 pub struct KeysArgs {
-    /// Folder to write plant-secret and plant-key-1 … plant-key-N into (files mode 0600).
+    /// Folder to write plant-secret, plant-key-1 … plant-key-N and the radio logins into (files mode 0600).
     #[arg(long, value_name = "DIR")]
     pub out: PathBuf,
     /// Number of deputies (ids 1..=N).
@@ -37,15 +39,7 @@ pub struct KeysArgs {
 }
 
 fn write_private(path: &Path, text: &str) -> anyhow::Result<()> {
-    use std::os::unix::fs::OpenOptionsExt;
-    let mut f = std::fs::OpenOptions::new()
-        .write(true)
-        .create(true)
-        .truncate(true)
-        .mode(0o600)
-        .open(path)
-        .with_context(|| format!("cannot write {}", path.display()))?;
-    writeln!(f, "{text}").with_context(|| format!("cannot write {}", path.display()))
+    Ok(halo_link::auth::write_private(path, &format!("{text}\n"))?)
 }
 
 pub fn run(args: KeysArgs) -> anyhow::Result<ExitCode> {
@@ -61,10 +55,19 @@ pub fn run(args: KeysArgs) -> anyhow::Result<ExitCode> {
         write_private(&p, &secret.key_for(DeputyId(k)).to_hex())?;
         keys.push(p);
     }
+    let radio = halo_link::auth::RunLogins::generate(&args.out, args.agents)?;
     if args.json {
         println!(
             "{}",
-            serde_json::json!({ "secret": secret_path, "keys": keys })
+            serde_json::json!({
+                "secret": secret_path,
+                "keys": keys,
+                "radio_users": radio.dictionary,
+                "radio_deputies": radio.deputies,
+                "radio_operator": radio.operator,
+                "radio_observer": radio.observer,
+                "fleet": radio.fleet,
+            })
         );
     } else {
         println!(
@@ -78,6 +81,29 @@ pub fn run(args: KeysArgs) -> anyhow::Result<ExitCode> {
                 p.display()
             );
         }
+        println!(
+            "radio logins (ground station only):   {}",
+            radio.dictionary.display()
+        );
+        for (k, p) in radio.deputies.iter().enumerate() {
+            println!(
+                "deputy {} radio login (its host only): {}",
+                k + 1,
+                p.display()
+            );
+        }
+        println!(
+            "operator radio login:                 {}",
+            radio.operator.display()
+        );
+        println!(
+            "observer radio login (read-only):     {}",
+            radio.observer.display()
+        );
+        println!(
+            "crosslink login (every deputy):       {}",
+            radio.fleet.display()
+        );
     }
     Ok(ExitCode::SUCCESS)
 }

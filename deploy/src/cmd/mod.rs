@@ -17,6 +17,7 @@ pub mod scenario;
 pub mod script;
 pub mod train;
 pub mod up;
+pub mod watch;
 
 use anyhow::Context;
 

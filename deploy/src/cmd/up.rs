@@ -14,7 +14,9 @@ halo up --controller baseline --model j2\n  \
 halo up --clock realtime:20 --max-time 3600   watch it fly (and command it: `halo ground rta ...`)\n  \
 halo up --set sensors.position_sigma_m=1 --set rta.params.speed_limit.v0_mps=0.3\n  \
 halo keys --out k --agents 4 && halo up --plant-keys k   a 4th deputy may join by hand:\n  \
-    halo agent --id 4 --plant-key-file k/plant-key-4 --mission … --plant … --radio … (see processes.json)\n\n\
+    halo agent --id 4 --plant-key-file k/plant-key-4 --radio-login k/radio-deputy-4 --mission … --plant … --radio … (see processes.json)\n\n\
+The radio is secured by default: every process, and the operator (`halo ground … --run DIR` finds\n\
+DIR/auth/radio-operator), logs in with its own fresh login from the run folder's auth/; --insecure opens it.\n\
 Writes runs/<UTC time>-<pid>/ (or --out DIR): summary.json, world.json, ground.json, telemetry, logs.\n\
 Exit status: 0 when every process stopped cleanly and no hard constraint (collision, crash radius,\n\
 Δv budget) was breached on the true state; 1 otherwise.")]
@@ -39,6 +41,12 @@ pub struct UpArgs {
     /// Route every radio link through a fault-injecting relay so `halo fault` can cut, stall or slow it (a fault plan with a link fault does this by itself).
     #[arg(long)]
     pub faults: bool,
+    /// Fly with an open radio: no logins, no access control, so anyone who
+    /// reaches the ground station's endpoint may command every deputy.
+    /// By default each process (and the operator) gets a fresh login of its
+    /// own in the run folder's auth/ (owner-only files).
+    #[arg(long)]
+    pub insecure: bool,
 }
 
 pub fn run(args: UpArgs) -> anyhow::Result<ExitCode> {
@@ -70,6 +78,11 @@ pub fn run(args: UpArgs) -> anyhow::Result<ExitCode> {
             Some(d) => super::keys::load_secret(Some(&d.join("plant-secret")))?,
             None => None,
         },
+        insecure: args.insecure,
+        logins: args
+            .plant_keys
+            .as_deref()
+            .and_then(halo_link::auth::RunLogins::find),
     };
     let summary = super::runtime()?.block_on(launch_mission(&launch))?;
     if args.json {

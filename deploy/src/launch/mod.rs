@@ -54,6 +54,13 @@ pub struct Launch {
     /// Put a fault-injecting relay on every radio link (so `halo fault`
     /// can cut one); implied by a fault plan with a link fault.
     pub relays: bool,
+    /// Run the radio without logins or access control (`halo up
+    /// --insecure`); by default each process gets a fresh login of its own
+    /// in `out/auth/`.
+    pub insecure: bool,
+    /// Logins written before (`halo keys`, with `halo up --plant-keys`), so
+    /// a deputy started by hand can log in too; `None` draws fresh ones.
+    pub logins: Option<halo_link::auth::RunLogins>,
 }
 
 #[derive(Debug, Serialize)]
@@ -148,6 +155,10 @@ struct ProcessesHead {
     /// Deputy k's crosslink endpoint at index k−1 (a deputy started by hand
     /// connects to these with `--peer`).
     crosslinks: Vec<String>,
+    /// The run's logins (`radio-operator`, `radio-observer`, …); absent
+    /// when the radio is insecure.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    auth: Option<String>,
 }
 
 fn rewrite_processes(
@@ -256,6 +267,7 @@ pub async fn launch_mission(l: &Launch) -> anyhow::Result<Summary> {
         plant: format!("tcp/127.0.0.1:{plant_port}"),
         radio: format!("tcp/127.0.0.1:{radio_port}"),
         lease_ms: l.lease_ms,
+        radio_login: None,
         zenoh_cfg: Vec::new(),
     };
     let sc_arg = vec![
@@ -287,8 +299,36 @@ pub async fn launch_mission(l: &Launch) -> anyhow::Result<Summary> {
     )?;
     wait_listening(&mut dynamics, plant_port, Duration::from_secs(20)).await?;
 
+    // Radio logins: fresh for this run, each process its own (0600 files).
+    let n = l.scenario.agents.count;
+    let logins = if l.insecure {
+        tracing::warn!("radio insecure (--insecure): no logins, no access control");
+        None
+    } else if let Some(g) = &l.logins {
+        anyhow::ensure!(
+            g.deputies.len() >= n as usize,
+            "{} holds radio logins for {} deputies, not {n}: `halo keys --agents {n}`",
+            g.dictionary.display(),
+            g.deputies.len()
+        );
+        Some(g.clone())
+    } else {
+        let dir = out.join("auth");
+        let logins = halo_link::auth::RunLogins::generate(&dir, n)?;
+        use std::os::unix::fs::PermissionsExt;
+        std::fs::set_permissions(&dir, std::fs::Permissions::from_mode(0o700))
+            .with_context(|| format!("cannot make {} private", dir.display()))?;
+        Some(logins)
+    };
     let mut ground_args = vec!["ground".to_string(), "serve".to_string()];
     ground_args.extend(net.to_args());
+    match &logins {
+        Some(g) => ground_args.extend([
+            "--radio-users".to_string(),
+            g.dictionary.display().to_string(),
+        ]),
+        None => ground_args.push("--insecure".to_string()),
+    }
     ground_args.extend(sc_arg.clone());
     ground_args.extend(["--out".to_string(), out.display().to_string()]);
     let mut ground = Child::spawn("ground", None, &ground_args, &[], &logs.join("ground.log"))?;
@@ -297,7 +337,6 @@ pub async fn launch_mission(l: &Launch) -> anyhow::Result<Summary> {
     let mut agents = Vec::new();
     // Crosslinks: deputy k listens on its own port and connects to deputies
     // 1…k−1, so every pair has exactly one connection of its own.
-    let n = l.scenario.agents.count;
     let crosslink_ports: Vec<u16> = (0..n).map(|_| free_port()).collect::<Result<_, _>>()?;
     let crosslinks: Vec<String> = crosslink_ports
         .iter()
@@ -315,6 +354,7 @@ pub async fn launch_mission(l: &Launch) -> anyhow::Result<Summary> {
         let mut a = vec!["agent".to_string(), "--id".to_string(), i.to_string()];
         a.extend(sc_arg.clone());
         let mut own = net.clone();
+        own.radio_login = logins.as_ref().map(|g| g.deputies[i as usize - 1].clone());
         let peers = match &relays {
             Some(r) => {
                 own.radio = r.radio_for(i).unwrap_or_else(|| net.radio.clone());
@@ -329,6 +369,9 @@ pub async fn launch_mission(l: &Launch) -> anyhow::Result<Summary> {
         ]);
         for p in peers {
             a.extend(["--peer".to_string(), p]);
+        }
+        if let Some(g) = &logins {
+            a.extend(["--fleet-login".to_string(), g.fleet.display().to_string()]);
         }
         a.extend(["--out".to_string(), out.display().to_string()]);
         agents.push(Child::spawn(
@@ -347,6 +390,12 @@ pub async fn launch_mission(l: &Launch) -> anyhow::Result<Summary> {
         plant: net.plant.clone(),
         radio: net.radio.clone(),
         crosslinks: crosslinks.clone(),
+        auth: logins
+            .as_ref()
+            .and_then(|g| g.operator.parent())
+            // Absolute: an operator may work from another folder.
+            .map(|d| std::fs::canonicalize(d).unwrap_or_else(|_| d.to_path_buf()))
+            .map(|d| d.display().to_string()),
     };
     rewrite_processes(out, &procs_head, &dynamics, &ground, &agents);
 
@@ -391,7 +440,10 @@ pub async fn launch_mission(l: &Launch) -> anyhow::Result<Summary> {
         n,
         (!lockstep).then(|| 1.0 / l.scenario.clock.factor),
     );
-    let mut plan = operator::OperatorPlan::new(&l.scenario.commands, net.clone());
+    // The scenario's operator plan logs in as the run's operator.
+    let mut operator_net = net.clone();
+    operator_net.radio_login = logins.as_ref().map(|g| g.operator.clone());
+    let mut plan = operator::OperatorPlan::new(&l.scenario.commands, operator_net);
     // `halo fault` talks to this launcher through a socket in the run folder.
     let control_path = out.join("control.sock");
     let _ = std::fs::remove_file(&control_path);

@@ -33,6 +33,7 @@
 //! * the lease is a flag: the default 10 s makes a hung peer take ~8.5 s to
 //!   notice; it must be set on every node to take effect.
 
+pub mod auth;
 pub mod proxy;
 
 use std::sync::atomic::{AtomicU64, Ordering};
@@ -67,6 +68,11 @@ pub struct NetArgs {
     /// Must be the same on every node.
     #[arg(long, default_value_t = 10_000, value_parser = clap::value_parser!(u64).range(100..=600_000))]
     pub lease_ms: u64,
+    /// This process's radio login, a `user:password` file (`halo up` writes
+    /// one per process into the run folder's `auth/`; `halo keys` for runs
+    /// by hand). A secured ground station refuses a client without one.
+    #[arg(long, env = "HALO_RADIO_LOGIN", value_name = "FILE", global = true)]
+    pub radio_login: Option<std::path::PathBuf>,
     /// Extra zenoh setting KEY=JSON5, applied last, e.g.
     /// --zenoh-cfg 'transport/link/tx/queue/congestion_control/drop/wait_before_drop=1000'.
     #[arg(long = "zenoh-cfg", value_name = "KEY=JSON5")]
@@ -86,6 +92,10 @@ impl NetArgs {
             "--lease-ms".to_string(),
             self.lease_ms.to_string(),
         ];
+        if let Some(l) = &self.radio_login {
+            v.push("--radio-login".to_string());
+            v.push(l.display().to_string());
+        }
         for c in &self.zenoh_cfg {
             v.push("--zenoh-cfg".to_string());
             v.push(c.clone());
@@ -104,6 +114,8 @@ pub enum LinkError {
         endpoint: String,
         reason: String,
     },
+    #[error("the ground station at {endpoint} refused this client: {reason}")]
+    Refused { endpoint: String, reason: String },
     #[error("zenoh {what} failed: {reason}")]
     Zenoh { what: &'static str, reason: String },
 }
@@ -140,6 +152,11 @@ pub struct CrosslinkArgs {
     /// Reconnected on its own after a cut.
     #[arg(long = "peer", value_name = "ENDPOINT", requires = "crosslink")]
     pub peers: Vec<String>,
+    /// The fleet's crosslink login, a `user:password` file: this deputy logs
+    /// in with it to its neighbours, and its listener refuses a neighbour
+    /// without it (`halo up` writes `auth/fleet`).
+    #[arg(long, value_name = "FILE", requires = "crosslink")]
+    pub fleet_login: Option<std::path::PathBuf>,
 }
 
 /// How soon a cut link is retried, then how often at most: a crosslink or
@@ -148,13 +165,19 @@ const RECONNECT_MS: (u32, u32) = (100, 1000);
 
 /// The zenoh configuration of a deputy's crosslink session: a peer,
 /// listening on `listen`, connecting to `peers`, retrying each in the
-/// background (never blocking the open on an absent neighbour).
+/// background (never blocking the open on an absent neighbour). With a
+/// fleet login, it logs in with it and admits only neighbours that do.
 pub fn crosslink_config(
     listen: &str,
     peers: &[String],
+    fleet_login: Option<&std::path::Path>,
     args: &NetArgs,
 ) -> Result<zenoh::Config, LinkError> {
     let mut cfg = config(Role::Client, listen, args)?;
+    if let Some(file) = fleet_login {
+        auth::log_in(&mut cfg, &auth::Login::load(file)?)?;
+        auth::require_login(&mut cfg, file)?;
+    }
     let json = |v: &[&str]| {
         serde_json::to_string(v).map_err(|e| LinkError::BadSetting {
             setting: v.join(","),
@@ -237,8 +260,7 @@ pub async fn open(
 ) -> Result<zenoh::Session, LinkError> {
     let deadline = tokio::time::Instant::now() + patience;
     loop {
-        let cfg = config(role, endpoint, args)?;
-        match zenoh::open(cfg).await {
+        match zenoh::open(config(role, endpoint, args)?).await {
             Ok(s) => return Ok(s),
             Err(e) => {
                 if role == Role::Router || tokio::time::Instant::now() >= deadline {
@@ -253,6 +275,75 @@ pub async fn open(
             }
         }
     }
+}
+
+/// The configuration of a radio client: [`config`] plus its login
+/// (`--radio-login`), if it has one.
+pub fn radio_client_config(args: &NetArgs) -> Result<zenoh::Config, LinkError> {
+    let mut cfg = config(Role::Client, &args.radio, args)?;
+    if let Some(file) = &args.radio_login {
+        auth::log_in(&mut cfg, &auth::Login::load(file)?)?;
+    }
+    Ok(cfg)
+}
+
+/// Open a radio client session (logged in with `--radio-login` if given),
+/// retrying until `patience` runs out. If the endpoint still accepts TCP
+/// connections then, the session was refused ([`LinkError::Refused`]): a
+/// secured station closes the handshake of a missing or unknown login.
+/// zenoh does not say why, so a relay with no station behind it looks the
+/// same; the error says both.
+pub async fn open_radio(args: &NetArgs, patience: Duration) -> Result<zenoh::Session, LinkError> {
+    let cfg = radio_client_config(args)?;
+    let deadline = tokio::time::Instant::now() + patience;
+    loop {
+        let e = match zenoh::open(cfg.clone()).await {
+            Ok(s) => return Ok(s),
+            Err(e) => e,
+        };
+        if tokio::time::Instant::now() < deadline {
+            tracing::debug!(endpoint = %args.radio, error = %e, "ground station not reachable yet; retrying");
+            tokio::time::sleep(Duration::from_millis(50)).await;
+            continue;
+        }
+        if !listens(&args.radio).await {
+            return Err(LinkError::Open {
+                what: "radio",
+                endpoint: args.radio.clone(),
+                reason: e.to_string(),
+            });
+        }
+        let why = match &args.radio_login {
+            None => {
+                "no --radio-login given, and a secured ground station refuses a client without one"
+                    .to_string()
+            }
+            Some(f) => format!(
+                "the login in {} is not one this secured ground station knows",
+                f.display()
+            ),
+        };
+        return Err(LinkError::Refused {
+            endpoint: args.radio.clone(),
+            reason: format!("{e}; {why} (or a relay there has no station behind it)"),
+        });
+    }
+}
+
+/// Whether a TCP endpoint (`tcp/HOST:PORT`) accepts connections.
+async fn listens(endpoint: &str) -> bool {
+    let Some(addr) = endpoint.strip_prefix("tcp/") else {
+        return false;
+    };
+    let addr = addr.split('#').next().unwrap_or(addr);
+    matches!(
+        tokio::time::timeout(
+            Duration::from_millis(300),
+            tokio::net::TcpStream::connect(addr)
+        )
+        .await,
+        Ok(Ok(_))
+    )
 }
 
 /// Counts malformed messages on one receiver and logs them without
