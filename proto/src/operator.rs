@@ -171,7 +171,10 @@ pub struct HistoryRow {
 pub fn operator_name() -> crate::keys::UserName {
     let login = std::env::var("USER")
         .or_else(|_| std::env::var("LOGNAME"))
-        .unwrap_or_else(|_| "operator".to_string());
+        .ok()
+        // `station` names the station's own requests in its history.
+        .filter(|l| l != "station")
+        .unwrap_or_else(|| "operator".to_string());
     crate::keys::UserName::sanitized(&login)
 }
 

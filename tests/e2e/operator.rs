@@ -743,3 +743,48 @@ fn a_deputy_without_sensor_data_is_shown_in_safe_mode_and_back() {
     assert_eq!(unsafe { libc::kill(p.pid() as i32, libc::SIGINT) }, 0);
     assert!(p.wait(LONG).success(), "{}", p.output());
 }
+
+#[test]
+fn switching_what_flies_changes_the_behaviour_not_only_the_name() {
+    // The same deputy, 100 s of mission time on its policy set, then 100 s
+    // on the adversarial controller (it rams): the RTA must step in far
+    // more often after the switch.
+    let (dir, mut p, _) = flying("policy-behaviour");
+    let run = dir.join("run");
+    let run = run.to_str().unwrap();
+    let ticks = |d: &Value| d["rta_intervened_ticks"].as_u64().unwrap_or(0);
+    let t = |d: &Value| d["t_s"].as_f64().unwrap_or(0.0);
+    let a = status_until(&dir, run, 1, |d| {
+        d["policy"] == "balanced" && d["t_s"].is_number()
+    });
+    let b = status_until(&dir, run, 1, |d| t(d) >= t(&a) + 100.0);
+    let (code, out) = console(
+        &dir,
+        "policy-adversarial",
+        &[
+            "policy",
+            "set",
+            "--run",
+            run,
+            "--deputy",
+            "1",
+            "adversarial",
+            "--json",
+        ],
+    );
+    assert_eq!(code, 0, "{out}");
+    let c = status_until(&dir, run, 1, |d| d["policy"] == "adversarial");
+    let e = status_until(&dir, run, 1, |d| t(d) >= t(&c) + 100.0);
+    let per_s = |x: &Value, y: &Value| (ticks(y) - ticks(x)) as f64 / (t(y) - t(x));
+    let (before, after) = (per_s(&a, &b), per_s(&c, &e));
+    eprintln!("RTA interventions per s: {before:.3} on balanced, {after:.3} on adversarial");
+    assert!(
+        after > 0.3 && after > 3.0 * before,
+        "RTA interventions per second of mission time: {before:.3} on balanced, {after:.3} on adversarial"
+    );
+    // SAFETY: kill(2) on our own child.
+    assert_eq!(unsafe { libc::kill(p.pid() as i32, libc::SIGINT) }, 0);
+    assert!(p.wait(LONG).success(), "{}", p.output());
+    let s = read_json(&dir.join("run/summary.json"));
+    assert_eq!(s["hard_violations"], 0, "{s}");
+}
