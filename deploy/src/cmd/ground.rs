@@ -27,8 +27,9 @@ pub enum GroundCommand {
     #[command(
         after_help = "Examples:\n  halo ground status                    the newest running mission under runs/\n  \
         halo ground status --run runs/20261218T101500Z-4242 --json\n  \
-        halo ground status --mission M --radio tcp/127.0.0.1:PORT\n\n\
-        Exit status: 0 answered, 2 no station answered (the mission is not running?) or bad input."
+        halo ground status --run DIR --radio-login DIR/auth/radio-observer   (a read-only login)\n  \
+        halo ground status --mission M --radio tcp/127.0.0.1:PORT --radio-login keys/radio-operator\n\n\
+        Exit status: 0 answered, 2 no station answered (the mission is not running? a login it refuses?) or bad input."
     )]
     Status {
         #[command(flatten)]
