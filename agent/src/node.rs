@@ -330,8 +330,8 @@ pub async fn run(
     let telemetry_every = ((sc.agents.telemetry_period_s / dt).round() as u64).max(1);
     let fleet_every = ((sc.agents.fleet_period_s / dt).round() as u64).max(1);
     let mut on_board = OnBoard::default();
-    // An applied override waiting for its first tick, and until when.
-    let mut override_answer: Option<(halo_proto::command::Command, tokio::time::Instant)> = None;
+    // An applied override waiting for its first tick to be answered.
+    let mut override_answer: Option<PendingOverride> = None;
     // The last tick answered and its command.
     let mut last_answer: Option<(u64, ActuatorCommand)> = None;
     // The latest tick's state (telemetry is built from it when it is due,
@@ -428,10 +428,12 @@ pub async fn run(
                     send_radio(RadioOut::Record(Record::Telemetry(t)), &mut radio_dropped);
                 }
                 latest = Some(sensed);
-                if let Some((c, _)) = override_answer.take() {
+                if let Some(p) = override_answer.take() {
                     let outcome = Outcome::Applied(Some(Answer::OverrideFlown(fsw.override_flown(obs.tick, obs.t_s))));
-                    on_board.complete(&c, &outcome);
-                    send_radio(RadioOut::Ack(CommandOutcome { deputy: id, seq: c.seq, outcome }), &mut radio_dropped);
+                    on_board.complete(&p.command, &outcome);
+                    for seq in p.seqs {
+                        send_radio(RadioOut::Ack(CommandOutcome { deputy: id, seq, outcome: outcome.clone() }), &mut radio_dropped);
+                    }
                 }
                 if crosslinks.is_some() && obs.tick.is_multiple_of(fleet_every)
                     && cross_tx.try_send(CrossOut::Fleet(fsw.fleet_message(obs.tick))).is_err() {
@@ -448,17 +450,25 @@ pub async fn run(
                 Some(RadioIn::PeerConnection(p, up)) => links.peer_connection(p, up),
                 Some(RadioIn::Command(c)) => {
                     let now = latest.as_ref().map(|s| telemetry(id, s, &fsw, &malformed, &links));
+                    let logged = on_board.log.len();
                     let outcome = on_board.handle(id, &c, last_t_s, &mut fsw, now.as_ref());
-                    // An applied override is answered after its first tick,
-                    // with what the RTA did to it; a repeat meanwhile waits too.
-                    if override_answer.as_ref().is_some_and(|(p, _)| p.seq == c.seq) {
+                    // An override applied now is answered after its first
+                    // tick, with what the RTA did to it; a repeat meanwhile
+                    // (a resend, or a retry under a new seq) waits for it too.
+                    if let Some(p) = override_answer.as_mut().filter(|p| p.command.request == c.request) {
+                        if !p.seqs.contains(&c.seq) {
+                            p.seqs.push(c.seq);
+                        }
                         continue;
                     }
-                    if matches!(c.body, CommandBody::Override(_)) && matches!(outcome, Outcome::Applied(None)) {
-                        if let Some((p, _)) = override_answer.take() {
-                            send_radio(RadioOut::Ack(CommandOutcome { deputy: id, seq: p.seq, outcome: Outcome::Applied(None) }), &mut radio_dropped);
+                    let fresh = on_board.log.len() > logged;
+                    if fresh && matches!(c.body, CommandBody::Override(_)) && matches!(outcome, Outcome::Applied(None)) {
+                        if let Some(p) = override_answer.take() {
+                            for seq in p.seqs {
+                                send_radio(RadioOut::Ack(CommandOutcome { deputy: id, seq, outcome: Outcome::Applied(None) }), &mut radio_dropped);
+                            }
                         }
-                        override_answer = Some((c, tokio::time::Instant::now() + OVERRIDE_ANSWER_WAIT));
+                        override_answer = Some(PendingOverride { seqs: vec![c.seq], command: c, by: tokio::time::Instant::now() + OVERRIDE_ANSWER_WAIT });
                         continue;
                     }
                     let outcome = CommandOutcome { deputy: id, seq: c.seq, outcome };
@@ -469,10 +479,12 @@ pub async fn run(
             _ = heartbeat.tick() => {
                 // No tick flew a pending override in time (the plant is
                 // silent): answer it without the RTA's verdict.
-                if override_answer.as_ref().is_some_and(|(_, by)| *by <= tokio::time::Instant::now()) {
-                    if let Some((c, _)) = override_answer.take() {
-                        tracing::debug!(deputy = %id, seq = c.seq, "no tick flew the override in time: answered without the RTA's verdict");
-                        send_radio(RadioOut::Ack(CommandOutcome { deputy: id, seq: c.seq, outcome: Outcome::Applied(None) }), &mut radio_dropped);
+                if override_answer.as_ref().is_some_and(|p| p.by <= tokio::time::Instant::now()) {
+                    if let Some(p) = override_answer.take() {
+                        tracing::debug!(deputy = %id, seq = p.command.seq, "no tick flew the override in time: answered without the RTA's verdict");
+                        for seq in p.seqs {
+                            send_radio(RadioOut::Ack(CommandOutcome { deputy: id, seq, outcome: Outcome::Applied(None) }), &mut radio_dropped);
+                        }
                     }
                 }
                 for (peer, t) in links.update(last_t_s) {
@@ -616,6 +628,15 @@ fn telemetry(
 /// Longest wait for an applied override's first tick before it is
 /// answered without the RTA's verdict.
 const OVERRIDE_ANSWER_WAIT: Duration = Duration::from_secs(1);
+
+/// An override applied and not yet answered: every sequence number it came
+/// under (a station's resend, a retry through a restarted station) gets the
+/// answer, after its first tick or by `by`.
+struct PendingOverride {
+    command: halo_proto::command::Command,
+    seqs: Vec<u64>,
+    by: tokio::time::Instant,
+}
 
 /// How long without sensor data before the deputy says it is in safe mode
 /// (its heartbeats carry it; `halo ground status` shows `safe`): 2 s, never
