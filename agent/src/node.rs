@@ -642,22 +642,28 @@ struct PendingOverride {
 /// (its heartbeats carry it; `halo ground status` shows `safe`): 2 s, never
 /// less than three ticks of a slowed real-time clock.
 fn safe_mode_after(sc: &Scenario) -> Duration {
-    let tick_s = match sc.clock.mode {
+    Duration::from_secs_f64(2.0f64.max(3.0 * wall_tick_s(sc)).min(1e7))
+}
+
+/// Wall seconds between ticks of a real-time clock (0 in lockstep, which
+/// has no pace of its own).
+fn wall_tick_s(sc: &Scenario) -> f64 {
+    match sc.clock.mode {
         ClockMode::Realtime => sc.mission.dt_s / sc.clock.factor,
         ClockMode::Lockstep => 0.0,
-    };
-    Duration::from_secs_f64(2.0f64.max(3.0 * tick_s).min(1e7))
+    }
 }
 
 /// How long without sensor data before the deputy stops:
 /// `agents.plant_lost_exit_s`, never less than three ticks of a slowed
 /// real-time clock (realtime:0.01 ticks every 100 s, which is not a loss).
 fn plant_lost_after(sc: &Scenario) -> Duration {
-    let tick_s = match sc.clock.mode {
-        ClockMode::Realtime => sc.mission.dt_s / sc.clock.factor,
-        ClockMode::Lockstep => 0.0,
-    };
-    Duration::from_secs_f64(sc.agents.plant_lost_exit_s.max(3.0 * tick_s).min(1e7))
+    Duration::from_secs_f64(
+        sc.agents
+            .plant_lost_exit_s
+            .max(3.0 * wall_tick_s(sc))
+            .min(1e7),
+    )
 }
 
 #[cfg(test)]

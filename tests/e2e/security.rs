@@ -240,8 +240,7 @@ fn rogue_clients_cannot_command_the_fleet_or_query_the_station_and_the_fleet_fli
     let ground = std::fs::read_to_string(run.join("logs/ground.log")).unwrap();
     assert!(ground.contains("radio secured"), "{ground}");
     // Deputy 1 acted on the station's commands only.
-    let record: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(run.join("agent-1.json")).unwrap()).unwrap();
+    let record = read_json(&run.join("agent-1.json"));
     let seqs: Vec<u64> = record["commands"]
         .as_array()
         .unwrap()
@@ -287,9 +286,7 @@ fn an_insecure_run_is_explicit_and_a_station_without_logins_refuses_to_start() {
         ],
     );
     assert!(p.wait(LONG).success(), "{}", p.output());
-    let procs: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(dir.join("run/processes.json")).unwrap())
-            .unwrap();
+    let procs = read_json(&dir.join("run/processes.json"));
     assert!(procs.get("auth").is_none(), "{procs}");
     assert!(!dir.join("run/auth").exists());
     let ground = std::fs::read_to_string(dir.join("run/logs/ground.log")).unwrap();
