@@ -326,6 +326,8 @@ pub async fn run(
     let mut ground_watch = GroundWatch::default();
 
     let mut fsw = FlightSoftware::new(id, opts.controller, &sc)?;
+    // Its state, serialised on request (`CommandBody::Journal`, `halo ground coa`).
+    fsw.keep_journal();
     let dt = sc.mission.dt_s;
     let telemetry_every = ((sc.agents.telemetry_period_s / dt).round() as u64).max(1);
     let fleet_every = ((sc.agents.fleet_period_s / dt).round() as u64).max(1);
@@ -441,7 +443,7 @@ pub async fn run(
                 }
             }
             m = in_rx.recv() => match m {
-                Some(RadioIn::Fleet(f)) => { fsw.knowledge.receive(f); }
+                Some(RadioIn::Fleet(f)) => { fsw.receive(f); }
                 Some(RadioIn::GroundHeartbeat(hb)) => links.ground_heartbeat(&hb),
                 Some(RadioIn::GroundConnection(up)) => links.ground.connection(up),
                 Some(RadioIn::PeerHeartbeat(hb)) => {
@@ -462,7 +464,7 @@ pub async fn run(
                         continue;
                     }
                     let fresh = on_board.log.len() > logged;
-                    if fresh && matches!(c.body, CommandBody::Override(_)) && matches!(outcome, Outcome::Applied(None)) {
+                    if fresh && matches!(c.body, CommandBody::Override(_) | CommandBody::FlyPlan { .. }) && matches!(outcome, Outcome::Applied(None)) {
                         if let Some(p) = override_answer.take() {
                             for seq in p.seqs {
                                 send_radio(RadioOut::Ack(CommandOutcome { deputy: id, seq, outcome: Outcome::Applied(None) }), &mut radio_dropped);
@@ -497,7 +499,7 @@ pub async fn run(
                     // now on (full barrier; it is still sensed on the plant
                     // bus) and its claimed viewpoint is free to re-plan.
                     if let (Node::Deputy(p), LinkState::Lost) = (peer, t.to) {
-                        fsw.knowledge.drop_peer(p);
+                        fsw.drop_peer(p);
                     }
                 }
                 let hears = links.hears();

@@ -245,7 +245,13 @@ pub(crate) async fn ground_link(
     };
     let declared = async {
         let downlink = session.declare_publisher(keys.downlink(id)).await?;
-        let ack = session.declare_publisher(keys.ack(id)).await?;
+        // Blocking, not dropping, when the link's queue is full: an outcome
+        // is small, but a journal (`coa`) is a whole flight's inputs, sent
+        // in fragments, and one dropped fragment would lose all of it.
+        let ack = session
+            .declare_publisher(keys.ack(id))
+            .congestion_control(zenoh::qos::CongestionControl::Block)
+            .await?;
         let cmd_sub = session.declare_subscriber(keys.command(id)).await?;
         let heartbeat = session.declare_publisher(keys.heartbeat(id)).await?;
         let ground_hb = session.declare_subscriber(keys.ground_heartbeat()).await?;

@@ -80,9 +80,11 @@ pub struct ScenarioArgs {
     /// Number of deputies (≥ 1).
     #[arg(long, value_name = "N")]
     pub agents: Option<u32>,
-    /// Clock: `lockstep` (deterministic) or `realtime[:FACTOR]` (wall clock × FACTOR).
+    /// Clock: `lockstep` (deterministic), `lockstep:PACE` (the same ticks,
+    /// no faster than PACE × the wall clock: slow enough to command) or
+    /// `realtime[:FACTOR]` (wall clock × FACTOR).
     #[arg(long, value_name = "MODE", value_parser = parse_clock)]
-    pub clock: Option<(ClockMode, f64)>,
+    pub clock: Option<(ClockMode, Option<f64>)>,
     /// Primary controller of every deputy.
     #[arg(long, value_parser = controllers())]
     pub controller: Option<ControllerKind>,
@@ -106,22 +108,26 @@ pub struct ScenarioArgs {
     pub rta: Option<String>,
 }
 
-pub fn parse_clock(s: &str) -> Result<(ClockMode, f64), String> {
-    match s.split_once(':') {
-        None if s == "lockstep" => Ok((ClockMode::Lockstep, 1.0)),
-        None if s == "realtime" => Ok((ClockMode::Realtime, 1.0)),
-        Some(("realtime", f)) => {
-            let factor: f64 = f
-                .parse()
-                .map_err(|_| format!("realtime factor {f:?} is not a number"))?;
-            if factor > 0.0 && factor.is_finite() {
-                Ok((ClockMode::Realtime, factor))
-            } else {
-                Err(format!("realtime factor must be > 0, got {factor}"))
-            }
+/// `lockstep`, `lockstep:PACE`, `realtime`, `realtime:FACTOR`: the mode
+/// and its number (a lockstep's pace, none: unpaced; a real-time factor).
+pub fn parse_clock(s: &str) -> Result<(ClockMode, Option<f64>), String> {
+    let number = |what: &str, f: &str| -> Result<f64, String> {
+        let v: f64 = f
+            .parse()
+            .map_err(|_| format!("{what} {f:?} is not a number"))?;
+        if v > 0.0 && v.is_finite() {
+            Ok(v)
+        } else {
+            Err(format!("{what} must be > 0, got {v}"))
         }
+    };
+    match s.split_once(':') {
+        None if s == "lockstep" => Ok((ClockMode::Lockstep, None)),
+        None if s == "realtime" => Ok((ClockMode::Realtime, Some(1.0))),
+        Some(("lockstep", f)) => Ok((ClockMode::Lockstep, Some(number("lockstep pace", f)?))),
+        Some(("realtime", f)) => Ok((ClockMode::Realtime, Some(number("realtime factor", f)?))),
         _ => Err(format!(
-            "unknown clock {s:?}; expected lockstep, realtime or realtime:FACTOR"
+            "unknown clock {s:?}; expected lockstep, lockstep:PACE, realtime or realtime:FACTOR"
         )),
     }
 }
@@ -137,9 +143,16 @@ impl ScenarioArgs {
             );
             sc.agents.count = n;
         }
-        if let Some((mode, factor)) = self.clock {
-            sc.clock.mode = mode;
-            sc.clock.factor = factor;
+        match self.clock {
+            Some((ClockMode::Lockstep, pace)) => {
+                sc.clock.mode = ClockMode::Lockstep;
+                sc.clock.lockstep_pace = pace;
+            }
+            Some((ClockMode::Realtime, factor)) => {
+                sc.clock.mode = ClockMode::Realtime;
+                sc.clock.factor = factor.unwrap_or(1.0);
+            }
+            None => {}
         }
         if let Some(c) = self.controller {
             sc.agents.controller = c;
@@ -164,5 +177,34 @@ impl ScenarioArgs {
         }
         sc.validate()?;
         Ok(sc)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn clocks_parse_with_their_pace_or_factor_and_bad_ones_say_why() {
+        assert_eq!(parse_clock("lockstep"), Ok((ClockMode::Lockstep, None)));
+        assert_eq!(
+            parse_clock("lockstep:50"),
+            Ok((ClockMode::Lockstep, Some(50.0)))
+        );
+        assert_eq!(
+            parse_clock("realtime"),
+            Ok((ClockMode::Realtime, Some(1.0)))
+        );
+        assert_eq!(
+            parse_clock("realtime:20"),
+            Ok((ClockMode::Realtime, Some(20.0)))
+        );
+        assert!(parse_clock("lockstep:0")
+            .unwrap_err()
+            .contains("lockstep pace must be > 0"));
+        assert!(parse_clock("realtime:x")
+            .unwrap_err()
+            .contains("not a number"));
+        assert!(parse_clock("fast").unwrap_err().contains("lockstep:PACE"));
     }
 }

@@ -6,6 +6,8 @@
 //!   that tick, or until `clock.lockstep_timeout_ms`; a silent deputy gets
 //!   zero thrust for the tick and is marked late. Same seed ⇒ same
 //!   trajectory, bit for bit.
+//!   **lockstep:PACE** (`clock.lockstep_pace`) is the same, no faster than
+//!   PACE × the wall clock: deterministic, and slow enough to command.
 //! * **realtime[:FACTOR]**: ticks follow the wall clock × factor; a deputy
 //!   that has not answered misses the tick.
 //!
@@ -200,7 +202,10 @@ pub struct WorldReport {
 
 fn clock_label(sc: &Scenario) -> String {
     match sc.clock.mode {
-        ClockMode::Lockstep => "lockstep".to_string(),
+        ClockMode::Lockstep => match sc.clock.lockstep_pace {
+            Some(p) => format!("lockstep:{p}"),
+            None => "lockstep".to_string(),
+        },
         ClockMode::Realtime => format!("realtime:{}", sc.clock.factor),
     }
 }
@@ -479,6 +484,7 @@ pub async fn run(
     let mut stale = 0u64;
     let mut commands: BTreeMap<DeputyId, Actuation> = BTreeMap::new();
     let loop_start = Instant::now();
+    let mut paced_ticks = 0u64;
 
     let end_reason = loop {
         if stopped {
@@ -604,6 +610,18 @@ pub async fn run(
         }
         let admitted = lock.close_tick(&live, |id| answered.contains(&id), &commands);
         log_admitted(&lock.world, admitted);
+        // A paced lockstep: the same ticks, no faster than the pace (an
+        // operator can keep up with it).
+        if let (true, Some(pace)) = (lockstep, sc.clock.lockstep_pace) {
+            paced_ticks += 1;
+            let due =
+                loop_start + Duration::from_secs_f64(paced_ticks as f64 * sc.mission.dt_s / pace);
+            tokio::select! {
+                biased;
+                _ = &mut shutdown => stopped = true,
+                _ = tokio::time::sleep_until(tokio::time::Instant::from_std(due)) => {}
+            }
+        }
     };
     let loop_wall = loop_start.elapsed().as_secs_f64();
     if let Some(e) = &lock.journal_error {

@@ -75,6 +75,9 @@ pub async fn send_request(
         let replies = match session
             .get(keys.ground_command(&user))
             .payload(bytes)
+            // The reply blocks rather than drops when congested (replies
+            // take the query's): a journal (`coa`) is large.
+            .congestion_control(zenoh::qos::CongestionControl::Block)
             .timeout(left + Duration::from_secs(2))
             .await
         {

@@ -348,9 +348,14 @@ pub async fn run(
                     }
                     continue;
                 }
-                let record = p.sent.record(ack.outcome);
+                let mut record = p.sent.record(ack.outcome);
                 if let Some(q) = &p.query {
                     reply_outcome(q, &record).await;
+                }
+                // A journal is the operator's to keep (it is a whole flight's
+                // inputs); the history keeps that it was given.
+                if matches!(record.outcome, Outcome::Applied(Some(Answer::Journal(_)))) {
+                    record.outcome = Outcome::Applied(None);
                 }
                 commands.push(record);
             }

@@ -275,6 +275,14 @@ pub fn outcome_json(o: &CommandOutcome) -> serde_json::Value {
         Outcome::Applied(Some(Answer::OverrideFlown(f))) => {
             (None, None, serde_json::to_value(f).ok())
         }
+        // Its length is what a script wants to see; `halo ground coa` reads the journal itself.
+        Outcome::Applied(Some(Answer::Journal(j))) => (
+            None,
+            None,
+            Some(
+                serde_json::json!({ "deputy": j.deputy.0, "inputs": j.inputs.len(), "last_tick": j.last_tick() }),
+            ),
+        ),
         Outcome::Applied(None) => (None, None, None),
         Outcome::Refused(r) => (serde_json::to_value(r).ok(), None, None),
         Outcome::NoAnswer(n) => (None, serde_json::to_value(n).ok(), None),

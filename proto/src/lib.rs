@@ -9,9 +9,10 @@
 //! | [`actuator`]  | one deputy → dynamics server       | plant bus   |
 //! | [`sim`]       | dynamics server → launcher/observers | plant bus (simulation harness) |
 //! | [`telemetry`] | deputy → ground                    | radio       |
-//! | [`command`]   | ground station ↔ deputy (commands, outcomes) | radio |
+//! | [`command`]   | ground station ↔ deputy (commands, outcomes; what a command asks is [`body`]) | radio |
 //! | [`operator`]  | operator CLI ↔ ground station      | radio       |
 //! | [`fleet`]     | deputy ↔ deputy                    | radio       |
+//! | [`journal`]   | deputy → ground (a flight-software journal, in a command's answer) | radio |
 //!
 //! [`keys`] builds and parses every zenoh key expression and [`wire`]
 //! frames each message with a magic, a protocol version and a kind byte.
@@ -26,10 +27,12 @@
 //! deputy off from its own sensors.
 
 pub mod actuator;
+pub mod body;
 pub mod command;
 pub mod downlink;
 pub mod fleet;
 pub mod health;
+pub mod journal;
 pub mod keys;
 pub mod operator;
 pub mod sensors;

@@ -7,7 +7,7 @@
 use serde::{de::DeserializeOwned, Serialize};
 
 /// Bumped whenever any message layout changes.
-pub const PROTOCOL_VERSION: u16 = 7;
+pub const PROTOCOL_VERSION: u16 = 8;
 
 const MAGIC: [u8; 2] = *b"HL";
 /// Magic (2) + version (2) + kind (1).
@@ -15,6 +15,9 @@ pub const HEADER_LEN: usize = 5;
 /// Upper bound on a body, so a forged length prefix cannot make the decoder
 /// allocate gigabytes.
 pub const MAX_BODY_BYTES: usize = 1 << 20;
+/// The bound for a message that may be large ([`Message::LARGE`]): a
+/// command's outcome, which may carry a flight-software journal.
+pub const MAX_LARGE_BODY_BYTES: usize = 64 << 20;
 
 /// A message type that can travel on a halo link.
 pub trait Message: Serialize + DeserializeOwned {
@@ -23,6 +26,8 @@ pub trait Message: Serialize + DeserializeOwned {
     const KIND: u8;
     /// Human name used in errors and logs.
     const NAME: &'static str;
+    /// Bounded by [`MAX_LARGE_BODY_BYTES`] instead of [`MAX_BODY_BYTES`].
+    const LARGE: bool = false;
 }
 
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
@@ -41,8 +46,8 @@ pub enum DecodeError {
         expected_kind: u8,
         found: u8,
     },
-    #[error("body of {len} bytes exceeds the {MAX_BODY_BYTES}-byte limit")]
-    TooLarge { len: usize },
+    #[error("body of {len} bytes exceeds the {limit}-byte limit")]
+    TooLarge { len: usize, limit: usize },
     #[error("malformed {kind} body: {reason}")]
     Body { kind: &'static str, reason: String },
     #[error("{kind} body has {extra} trailing bytes")]
@@ -58,6 +63,10 @@ pub struct EncodeError {
 
 fn config() -> impl bincode::config::Config {
     bincode::config::standard().with_limit::<MAX_BODY_BYTES>()
+}
+
+fn large_config() -> impl bincode::config::Config {
+    bincode::config::standard().with_limit::<MAX_LARGE_BODY_BYTES>()
 }
 
 /// Frame and encode one message.
@@ -97,14 +106,26 @@ pub fn decode<M: Message>(bytes: &[u8]) -> Result<M, DecodeError> {
         });
     }
     let body = &bytes[HEADER_LEN..];
-    if body.len() > MAX_BODY_BYTES {
-        return Err(DecodeError::TooLarge { len: body.len() });
+    let limit = if M::LARGE {
+        MAX_LARGE_BODY_BYTES
+    } else {
+        MAX_BODY_BYTES
+    };
+    if body.len() > limit {
+        return Err(DecodeError::TooLarge {
+            len: body.len(),
+            limit,
+        });
     }
-    let (msg, used): (M, usize) =
-        bincode::serde::decode_from_slice(body, config()).map_err(|e| DecodeError::Body {
-            kind: M::NAME,
-            reason: e.to_string(),
-        })?;
+    let decoded = if M::LARGE {
+        bincode::serde::decode_from_slice(body, large_config())
+    } else {
+        bincode::serde::decode_from_slice(body, config())
+    };
+    let (msg, used): (M, usize) = decoded.map_err(|e| DecodeError::Body {
+        kind: M::NAME,
+        reason: e.to_string(),
+    })?;
     if used != body.len() {
         return Err(DecodeError::Trailing {
             kind: M::NAME,

@@ -397,3 +397,42 @@ fn huge_length_prefix_is_refused_without_allocating() {
     bytes.extend_from_slice(&(1u64 << 60).to_le_bytes());
     assert!(decode::<FleetMessage>(&bytes).is_err());
 }
+
+/// A journal of a long flight is larger than any other message: the
+/// outcome carrying it has the larger bound, every other message the
+/// usual one.
+#[test]
+fn a_large_journal_travels_in_an_outcome_and_nothing_else_may_be_as_large() {
+    use halo_proto::journal::{FswInput, FswJournal};
+    let msg = FleetMessage {
+        from: DeputyId(2),
+        tick: 7,
+        intent: None,
+        seen_points: (0..100).collect(),
+        rta: None,
+    };
+    let journal = FswJournal {
+        deputy: DeputyId(1),
+        controller: ControllerKind::Baseline,
+        inputs: vec![FswInput::Fleet(msg.clone()); 20_000],
+    };
+    let o = CommandOutcome {
+        deputy: DeputyId(1),
+        seq: 3,
+        outcome: Outcome::Applied(Some(Answer::Journal(Box::new(journal)))),
+    };
+    let bytes = encode(&o).unwrap();
+    assert!(
+        bytes.len() > halo_proto::wire::MAX_BODY_BYTES,
+        "{} bytes",
+        bytes.len()
+    );
+    assert_eq!(decode::<CommandOutcome>(&bytes).unwrap(), o);
+    // The same size as a fleet message is refused before it is read.
+    let mut big = encode(&msg).unwrap();
+    big.resize(halo_proto::wire::MAX_BODY_BYTES + 100, 0);
+    assert!(matches!(
+        decode::<FleetMessage>(&big),
+        Err(DecodeError::TooLarge { limit, .. }) if limit == halo_proto::wire::MAX_BODY_BYTES
+    ));
+}

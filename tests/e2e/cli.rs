@@ -29,6 +29,12 @@ fn bad_scenarios_and_flags_are_rejected_with_the_field_named() {
     );
 
     refused(&dir, "bad-clock", &["up", "--clock", "fast"], "lockstep");
+    refused(
+        &dir,
+        "bad-pace",
+        &["up", "--clock", "lockstep:0"],
+        "lockstep pace must be > 0",
+    );
 
     refused(
         &dir,

@@ -6,6 +6,7 @@
 
 mod chaos;
 mod cli;
+mod coa;
 mod faults;
 mod harness;
 mod hosts;

@@ -295,3 +295,31 @@ fn adversarial_deputies_are_kept_safe_by_the_rta() {
         "{timeline:?}"
     );
 }
+
+/// A second mission flown into the same folder flies afresh: the earlier
+/// one's world journal is moved aside, not resumed.
+#[test]
+fn a_mission_flown_into_a_used_folder_starts_afresh() {
+    let dir = test_dir("same-out");
+    let sc = scenario(
+        &dir,
+        "[mission]\nmax_time_s = 120.0\nend_on_coverage = false\n",
+    );
+    for round in 0..2 {
+        let mut p = up(
+            "same-out",
+            &dir,
+            &["--scenario", sc.to_str().unwrap(), "--agents", "2"],
+        );
+        let st = p.wait(LONG);
+        assert!(st.success(), "round {round}: {}", p.output());
+        let s = read_json(&dir.join("run/summary.json"));
+        assert_eq!(s["steps"], 120, "round {round}");
+        let log = std::fs::read_to_string(dir.join("run/logs/dynamics.log")).unwrap_or_default();
+        assert!(
+            !log.contains("resumed the mission"),
+            "round {round} resumed: {log}"
+        );
+    }
+    assert!(dir.join("run/world.journal.old").exists());
+}

@@ -32,6 +32,10 @@ pub const ABORT_RANGE_M: f64 = 200.0;
 pub const GOTO_MAX_M: f64 = 10_000.0;
 /// Largest Δv one `burn` may ask for, m/s.
 pub const BURN_MAX_MPS: f64 = 5.0;
+/// Most waypoints one plan may hold.
+pub const PLAN_MAX_WAYPOINTS: usize = 64;
+/// A plan's waypoint is reached within its `arrive_m` and below this speed, m/s.
+pub const PLAN_ARRIVE_SPEED_MPS: f64 = 0.02;
 
 /// An override being flown.
 #[derive(Debug, Clone)]
@@ -41,6 +45,9 @@ pub struct Override {
     target_hill_m: Option<Vector3<f64>>,
     /// Δv still to deliver (burn), m/s.
     burn_left_mps: Vector3<f64>,
+    /// A plan's waypoints after the one flown to now, and how close counts as there, m.
+    plan: std::collections::VecDeque<[f64; 3]>,
+    arrive_m: f64,
 }
 
 impl Override {
@@ -85,7 +92,48 @@ impl Override {
             command: cmd,
             target_hill_m: target,
             burn_left_mps: burn,
+            plan: Default::default(),
+            arrive_m: 0.0,
         })
+    }
+
+    /// A manual plan: `goto` each waypoint in turn, the next once within
+    /// `arrive_m` of this one and slower than [`PLAN_ARRIVE_SPEED_MPS`];
+    /// the last is held. Every waypoint is checked as a `goto` is.
+    pub fn plan(
+        waypoints: &[[f64; 3]],
+        arrive_m: f64,
+        r_hill_m: &Vector3<f64>,
+    ) -> Result<Self, Refusal> {
+        let bad = |what: String| Refusal::BadOverride { reason: what };
+        if waypoints.is_empty() || waypoints.len() > PLAN_MAX_WAYPOINTS {
+            return Err(bad(format!(
+                "plan: 1 to {PLAN_MAX_WAYPOINTS} waypoints, not {}",
+                waypoints.len()
+            )));
+        }
+        if !(arrive_m.is_finite() && (0.1..=100.0).contains(&arrive_m)) {
+            return Err(bad(format!(
+                "plan: arrive_m = {arrive_m} must be in [0.1, 100] m"
+            )));
+        }
+        for w in waypoints {
+            Self::start(OverrideCommand::Goto { r_hill_m: *w }, r_hill_m)?;
+        }
+        let mut o = Self::start(
+            OverrideCommand::Goto {
+                r_hill_m: waypoints[0],
+            },
+            r_hill_m,
+        )?;
+        o.plan = waypoints[1..].iter().copied().collect();
+        o.arrive_m = arrive_m;
+        Ok(o)
+    }
+
+    /// Waypoints of a plan still ahead, after the one flown to now.
+    pub fn plan_left(&self) -> usize {
+        self.plan.len()
     }
 
     /// The point held, if any.
@@ -111,6 +159,14 @@ impl Override {
         dt_s: f64,
     ) -> Vector3<f64> {
         let clamp = |u: Vector3<f64>| u.map(|x| x.clamp(-thrust_max_n, thrust_max_n));
+        if let Some(p) = self.target_hill_m {
+            if (r - p).norm() < self.arrive_m && v.norm() < PLAN_ARRIVE_SPEED_MPS {
+                if let Some(next) = self.plan.pop_front() {
+                    self.command = OverrideCommand::Goto { r_hill_m: next };
+                    self.target_hill_m = Some(Vector3::from(next));
+                }
+            }
+        }
         if let Some(p) = self.target_hill_m {
             let e = r - p;
             let mut v_des = -e / POSITION_TAU_S;
@@ -173,6 +229,26 @@ mod tests {
             x.fixed_rows::<3>(3).into_owned(),
             dv,
         )
+    }
+
+    #[test]
+    fn a_plan_flies_each_waypoint_in_turn_and_holds_the_last() {
+        let r0 = Vector3::new(100.0, 0.0, 0.0);
+        let wps = [[100.0, 40.0, 0.0], [60.0, 60.0, 10.0]];
+        let mut o = Override::plan(&wps, 2.0, &r0).unwrap();
+        assert_eq!(o.target(), Some(Vector3::from(wps[0])));
+        assert_eq!(o.plan_left(), 1);
+        let (r, v, _) = fly(&mut o, r0, Vector3::zeros(), 6000);
+        assert_eq!(o.plan_left(), 0, "the first waypoint was reached");
+        assert_eq!(o.command, OverrideCommand::Goto { r_hill_m: wps[1] });
+        assert!(
+            (r - Vector3::from(wps[1])).norm() < 0.5 && v.norm() < 1e-3,
+            "{r:?} {v:?}"
+        );
+        // Checked as gotos are, and never empty.
+        assert!(Override::plan(&[], 2.0, &r0).is_err());
+        assert!(Override::plan(&[[f64::NAN, 0.0, 0.0]], 2.0, &r0).is_err());
+        assert!(Override::plan(&wps, 0.0, &r0).is_err());
     }
 
     #[test]

@@ -11,6 +11,7 @@ use crate::safety;
 use halo_proto::actuator::ActuatorCommand;
 use halo_proto::command::{Answer, CommandBody, OverrideCommand, OverrideFlown, Refusal};
 use halo_proto::fleet::{FleetMessage, RtaAdvert};
+use halo_proto::journal::FswInput;
 use halo_proto::sensors::Sensors;
 use halo_proto::telemetry::{BindingConstraint, RtaEvent};
 use halo_proto::{ControllerKind, DeputyId};
@@ -19,6 +20,9 @@ use halo_rta::{Hardness, Peer};
 use halo_world::scenario::Scenario;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
+
+mod journal;
+pub use journal::JOURNAL_MAX_INPUTS;
 
 /// What the RTA did over the run (written to `agent-<id>.json`).
 #[derive(Debug, Clone, Default, Serialize, Deserialize)]
@@ -72,6 +76,11 @@ pub struct FlightSoftware {
     pub overriding: Option<crate::overrides::Override>,
     /// The estimated position of the last tick (where an override starts).
     last_r_hill_m: Option<nalgebra::Vector3<f64>>,
+    /// The controller it was built with (a journal's first line).
+    started_with: ControllerKind,
+    /// Every input taken so far, when journalling ([`FlightSoftware::keep_journal`]).
+    journal: Option<Vec<FswInput>>,
+    journal_full: bool,
 }
 
 /// Result of one control step.
@@ -163,6 +172,7 @@ impl FlightSoftware {
         }
         Ok(Self {
             id,
+            started_with: controller.kind,
             controller,
             nets,
             knowledge: Knowledge::new(id, sc.inspection.points, sc.agents.fleet_delay_ticks),
@@ -196,6 +206,8 @@ impl FlightSoftware {
             ),
             overriding: None,
             last_r_hill_m: None,
+            journal: None,
+            journal_full: false,
         })
     }
 
@@ -236,6 +248,7 @@ impl FlightSoftware {
 
     /// One control tick.
     pub fn step(&mut self, msg: &Sensors) -> Result<StepOutput, ObservationError> {
+        self.journal_input(|| FswInput::Step(Box::new(msg.clone())));
         let mut obs = Observation::try_from(msg)?;
         // Act on estimates, not on raw measurements.
         let applied =
@@ -428,6 +441,12 @@ impl FlightSoftware {
     /// Park on the RTA's passively safe orbit (the ground has been out of
     /// reach too long); `false` without an RTA, which has no parking orbit.
     pub fn park(&mut self) -> bool {
+        self.journal_input(|| FswInput::Park);
+        self.rta_park()
+    }
+
+    /// [`FlightSoftware::park`] as a part of a command (journalled as the command).
+    fn rta_park(&mut self) -> bool {
         match self.rta.as_mut() {
             Some(r) => {
                 r.park();
@@ -440,6 +459,11 @@ impl FlightSoftware {
     /// Leave a parking [`FlightSoftware::park`] asked for; `false` if there
     /// was none (or the fuel limit latched it).
     pub fn unpark(&mut self) -> bool {
+        self.journal_input(|| FswInput::Unpark);
+        self.rta_unpark()
+    }
+
+    fn rta_unpark(&mut self) -> bool {
         self.rta.as_mut().is_some_and(|r| r.unpark())
     }
 
@@ -447,6 +471,9 @@ impl FlightSoftware {
     /// configuration for `RtaShow`); `Err` the reason it was refused
     /// (nothing changed).
     pub fn apply(&mut self, body: &CommandBody) -> Result<Option<Answer>, Refusal> {
+        if !body.is_query() {
+            self.journal_input(|| FswInput::Apply(body.clone()));
+        }
         match body {
             CommandBody::SetController(kind) => {
                 tracing::info!(deputy = %self.id, from = %self.controller.kind, to = %kind, "controller switched by ground");
@@ -503,23 +530,33 @@ impl FlightSoftware {
                 Ok(None)
             }
             CommandBody::Override(o) => {
-                let Some(r) = self.last_r_hill_m else {
-                    return Err(Refusal::BadOverride {
-                        reason: "the deputy has not flown a tick yet: no state to start from"
-                            .into(),
-                    });
-                };
+                let r = self.override_start()?;
                 let started = crate::overrides::Override::start(*o, &r)?;
                 // A park is the RTA's orbit: without an RTA there is none.
-                if *o == OverrideCommand::Park && !self.park() {
+                if *o == OverrideCommand::Park && !self.rta_park() {
                     return Err(Refusal::RtaOff);
                 }
                 if let Some(prev) = self.overriding.take() {
                     if prev.command == OverrideCommand::Park && *o != OverrideCommand::Park {
-                        self.unpark();
+                        self.rta_unpark();
                     }
                 }
                 tracing::info!(deputy = %self.id, command = %o, "operator override");
+                self.overriding = Some(started);
+                Ok(None)
+            }
+            CommandBody::FlyPlan {
+                waypoints,
+                arrive_m,
+            } => {
+                let r = self.override_start()?;
+                let started = crate::overrides::Override::plan(waypoints, *arrive_m, &r)?;
+                if let Some(prev) = self.overriding.take() {
+                    if prev.command == OverrideCommand::Park {
+                        self.rta_unpark();
+                    }
+                }
+                tracing::info!(deputy = %self.id, waypoints = waypoints.len(), "operator plan");
                 self.overriding = Some(started);
                 Ok(None)
             }
@@ -528,7 +565,7 @@ impl FlightSoftware {
                     return Err(Refusal::NothingToRelease);
                 };
                 if prev.command == OverrideCommand::Park {
-                    self.unpark();
+                    self.rta_unpark();
                 }
                 // The deputy's own primary, planning afresh from here.
                 self.controller =
@@ -545,7 +582,24 @@ impl FlightSoftware {
                 reason: "a snapshot is answered by the deputy process, not its flight software"
                     .into(),
             }),
+            CommandBody::Journal => match self.journal() {
+                Some(j) => Ok(Some(Answer::Journal(Box::new(j)))),
+                None => Err(Refusal::Unsupported {
+                    reason: if self.journal_full {
+                        format!("its journal filled up ({JOURNAL_MAX_INPUTS} inputs); it keeps one again once restarted")
+                    } else {
+                        "this flight software keeps no journal".into()
+                    },
+                }),
+            },
         }
+    }
+
+    /// Where an override starts: the last tick's estimated position.
+    fn override_start(&self) -> Result<nalgebra::Vector3<f64>, Refusal> {
+        self.last_r_hill_m.ok_or_else(|| Refusal::BadOverride {
+            reason: "the deputy has not flown a tick yet: no state to start from".into(),
+        })
     }
 
     fn rta_mut(&mut self) -> Result<&mut Rta, Refusal> {

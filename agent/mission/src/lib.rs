@@ -22,6 +22,7 @@
 //! server, which cannot wait for late commands in lockstep, drops them
 //! instead.
 
+pub mod coa;
 mod faults;
 pub mod montecarlo;
 
@@ -183,6 +184,30 @@ impl<'a> Mission<'a> {
         Ok(m)
     }
 
+    /// Fly on from a world and crew of one tick boundary (a course of
+    /// action's seed, [`coa`]): the world has closed the tick before and
+    /// each flight software has stepped it. A deputy the hook starts anew
+    /// gets fresh flight software flying `sc.agents.controller`.
+    pub fn resume(
+        sc: &Scenario,
+        lock: Lockstep,
+        crew: BTreeMap<DeputyId, FlightSoftware>,
+    ) -> Mission<'static> {
+        let sc2 = sc.clone();
+        Mission {
+            fleet_every: ((sc.agents.fleet_period_s / sc.mission.dt_s).round() as u64).max(1),
+            sc: sc.clone(),
+            lock,
+            crew,
+            make: Box::new(move |id| FlightSoftware::new(id, sc2.agents.controller, &sc2)),
+            hook: Box::new(()),
+            held: BTreeMap::new(),
+            time_to_95_s: None,
+            end: None,
+            stale_commands: 0,
+        }
+    }
+
     /// Every deputy flies `sc.agents.controller`, sharing `nets` (the
     /// `nncs` controller's networks, if any).
     pub fn with_nets(sc: &'a Scenario, nets: Option<&'a Nets>) -> Result<Self, SetupError> {
@@ -272,11 +297,11 @@ impl<'a> Mission<'a> {
         // Messages held back from earlier ticks arrive first.
         for (to, m) in radio.drain(..) {
             if let Some(fsw) = self.crew.get_mut(&to) {
-                fsw.knowledge.receive(m);
+                fsw.receive(m);
             }
         }
         for id in &live {
-            if let Some(msg) = self.lock.world.sensors(*id) {
+            if let Some(msg) = self.lock.sense(*id) {
                 let fate = self.hook.sensors(tick, msg);
                 if let Some(m) = self.route(fate, |m| Held::Sensors(Box::new(m))) {
                     sensors.push(m);
@@ -318,7 +343,7 @@ impl<'a> Mission<'a> {
                 let fate = self.hook.fleet(tick, id, m.clone());
                 if let Some(m) = self.route(fate, |m| Held::Fleet(id, m)) {
                     if let Some(fsw) = self.crew.get_mut(&id) {
-                        fsw.knowledge.receive(m);
+                        fsw.receive(m);
                     }
                 }
             }

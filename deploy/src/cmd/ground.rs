@@ -139,6 +139,25 @@ pub enum GroundCommand {
         #[command(flatten)]
         to: ToDeputy,
     },
+    /// Operator: courses of action for a deputy, each flown ahead from the fleet's state with the
+    /// same world, flight software and RTA; select one; check a prediction against the flight.
+    #[command(
+        after_help = "Examples:\n  halo ground coa --deputy 2                       every course, 300 s ahead, least Δv first\n  \
+        halo ground coa --deputy 2 --prefer time --horizon 600 --plan low-pass.toml\n  \
+        halo ground coa --deputy 2 --json                (every predicted point)\n  \
+        halo ground coa --deputy 2 select 5              fly course 5; its prediction is saved in RUN/coa/\n  \
+        halo ground coa check runs/RUN/coa/deputy-2-tick-412.json\n\n\
+        Courses: each policy set installed here, the classical controllers (baseline, nmt, none), park, abort, \
+        and --plan FILE, a manual plan:\n\n  \
+        name = \"low pass\"\n  arrive_m = 2.0                 # within this of a waypoint (and nearly stopped): the next\n  \
+        [[waypoint]]\n  r_hill_m = [0.0, 120.0, 30.0]  # Hill's frame, m\n  [[waypoint]]\n  r_hill_m = [-80.0, 0.0, 0.0]\n\n\
+        The seed is each deputy's flight-software journal (its inputs since it started: replayed, the very state it \
+        has) and the dynamics server's world journal (RUN/world.journal: this needs the run folder). The prediction \
+        does not know the sensor noise to come. In lockstep without noise the selected course's prediction is the \
+        flight to the bit; `coa check` says how far it is otherwise.\n\n\
+        Exit status: 0 done; 1 the deputy refused the course; 2 no answer, no run folder, or bad input."
+    )]
+    Coa(super::coa::CoaArgs),
     /// Operator: run a list of commands to one deputy (TOML), each after the previous one's outcome.
     #[command(
         after_help = "A script (every line is checked before anything is sent; a bad one is named by its line):\n\n  \
@@ -263,6 +282,7 @@ pub fn run(args: GroundArgs) -> anyhow::Result<ExitCode> {
         }
         GroundCommand::Release { to } => console::send(to, CommandBody::Release),
         GroundCommand::Script { to, file } => super::script::run(to, &file),
+        GroundCommand::Coa(a) => super::coa::run(a),
         GroundCommand::Status { ask } => console::question(&ask, StationQuery::Status),
         GroundCommand::Watch(w) => super::watch::run(w),
         GroundCommand::Timeline { ask, deputy, since } => {

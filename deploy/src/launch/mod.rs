@@ -278,7 +278,19 @@ pub async fn launch_mission(l: &Launch) -> anyhow::Result<Summary> {
     dyn_args.extend(sc_arg.clone());
     dyn_args.extend(net.to_args());
     // A restarted server (a fault plan's `dynamics restart`) resumes the
-    // world from its journal in the run folder; the first start finds none.
+    // world from its journal in the run folder; the first start must find
+    // none, or it would resume an earlier mission flown into the same --out.
+    let journal = out.join("world.journal");
+    if journal.exists() {
+        let old = out.join("world.journal.old");
+        std::fs::rename(&journal, &old).with_context(|| {
+            format!(
+                "cannot move the earlier mission's {} aside",
+                journal.display()
+            )
+        })?;
+        tracing::warn!(folder = %out.display(), "this folder held an earlier mission: its world journal is now world.journal.old, and this mission starts afresh");
+    }
     dyn_args.extend([
         "--out".to_string(),
         out.display().to_string(),

@@ -228,11 +228,37 @@ impl Lockstep {
     /// Rebuild the world of scenario `sc` from a journal's `bytes`: every
     /// input up to the last whole tick.
     pub fn replay(sc: &Scenario, bytes: &[u8]) -> Result<Replayed, JournalError> {
+        Self::replay_to(sc, bytes, u64::MAX)
+    }
+
+    /// As [`Lockstep::replay`], stopping when the world reaches tick
+    /// `tick` (its start, before any sensing for it): the world of that
+    /// moment, or of the last tick journalled if that is earlier.
+    pub fn replay_to(sc: &Scenario, bytes: &[u8], tick: u64) -> Result<Replayed, JournalError> {
+        Self::replay_with(sc, bytes, tick, |_| {})
+    }
+
+    /// As [`Lockstep::replay_to`], calling `each` with the world after every
+    /// tick it closes (the flown truth, tick by tick: `halo ground coa check`).
+    pub fn replay_with(
+        sc: &Scenario,
+        bytes: &[u8],
+        tick: u64,
+        mut each: impl FnMut(&World),
+    ) -> Result<Replayed, JournalError> {
         let (inputs, valid_len) = journal::read(sc, bytes)?;
         let mut lock = Lockstep::new(sc.clone());
-        let n = inputs.len() as u64;
+        let mut n = 0u64;
         for i in inputs {
+            if lock.world.tick >= tick {
+                break;
+            }
+            let closes = matches!(i, Input::Close { .. });
             lock.apply(i);
+            n += 1;
+            if closes {
+                each(&lock.world);
+            }
         }
         Ok(Replayed {
             lock,

@@ -139,6 +139,10 @@ pub struct Clock {
     /// Ticks a deputy's last command is held when no new one arrives for a
     /// tick; after that it flies zero thrust and torque.
     pub hold_ticks: u64,
+    /// Lockstep only: at most this many mission seconds per wall second
+    /// (none: as fast as every deputy answers). The ticks are the same.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub lockstep_pace: Option<f64>,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -336,6 +340,7 @@ impl Default for Clock {
             factor: 1.0,
             lockstep_timeout_ms: 2000,
             hold_ticks: 1,
+            lockstep_pace: None,
             join_timeout_s: 30.0,
         }
     }

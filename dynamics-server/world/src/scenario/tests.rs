@@ -97,6 +97,7 @@ fn out_of_range_values_name_the_field() {
             "initial.radius_max_m",
         ),
         ("[clock]\nfactor = 0.0\n", "clock.factor"),
+        ("[clock]\nlockstep_pace = -2.0\n", "clock.lockstep_pace"),
         ("[inspection]\nfov_deg = 200.0\n", "inspection.fov_deg"),
         (
             "[deputy]\nthrust_latency_ticks = 11\n",

@@ -55,6 +55,14 @@ impl Scenario {
             c.factor > 0.0 && c.factor <= 1e6,
             "must be in (0, 1e6]",
         )?;
+        if let Some(p) = c.lockstep_pace {
+            check(
+                "clock.lockstep_pace",
+                p,
+                p > 0.0 && p <= 1e6,
+                "must be in (0, 1e6] mission s per wall s",
+            )?;
+        }
         check(
             "clock.lockstep_timeout_ms",
             c.lockstep_timeout_ms as f64,

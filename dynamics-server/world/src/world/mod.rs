@@ -297,6 +297,18 @@ impl World {
     pub fn deputy(&self, id: DeputyId) -> Option<&Deputy> {
         self.deputies.get(&id)
     }
+
+    /// Give every deputy's sensor noise a fresh stream, from `salt`: a
+    /// prediction from this world (`halo ground coa`) cannot know the
+    /// noise the flight will draw. Without sensor noise it changes nothing.
+    pub fn reseed_noise(&mut self, salt: u64) {
+        for d in self.deputies.values_mut() {
+            d.noise = ChaCha8Rng::seed_from_u64(stream_seed(
+                self.sc.mission.seed ^ salt,
+                d.id.0 as u64 + 1,
+            ));
+        }
+    }
     pub fn deputies(&self) -> impl Iterator<Item = &Deputy> {
         self.deputies.values()
     }
