@@ -53,6 +53,8 @@ pub enum Command {
     Train(cmd::train::TrainArgs),
     /// Evaluate a policy set or a classical controller over seeded episodes, in process (no zenoh).
     Eval(cmd::eval::EvalArgs),
+    /// Compare two evaluations on the same seeds (`halo eval --per-episode` files), seed by seed, with the sign test.
+    Compare(cmd::compare::CompareArgs),
     /// Safety Monte Carlo off the nominal model (adversaries, J2, noise, latency, mixed cooperation, thruster failures, then loss of all thrust), judged on the true state.
     Montecarlo(cmd::montecarlo::MonteCarloArgs),
     /// Write plant-bus credentials (mission secret, one key per deputy) for a mission run over several hosts.

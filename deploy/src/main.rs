@@ -48,6 +48,7 @@ fn main() -> std::process::ExitCode {
         | Command::Bench(_)
         | Command::Train(_)
         | Command::Eval(_)
+        | Command::Compare(_)
         | Command::Montecarlo(_)
         | Command::Policies(_)
         | Command::Fault(_)
@@ -96,6 +97,7 @@ fn main() -> std::process::ExitCode {
         Command::Rta(a) => cmd::rta::run(a),
         Command::Train(a) => cmd::train::run(a),
         Command::Eval(a) => cmd::eval::run(a),
+        Command::Compare(a) => cmd::compare::run(a),
         Command::Policies(a) => cmd::policies::run(a),
         Command::Keys(a) => cmd::keys::run(a),
         Command::Montecarlo(a) => cmd::montecarlo::run(a),

@@ -5,6 +5,7 @@
 
 use crate::env::InspectionConfig;
 use crate::error::{ensure, LearnError};
+use crate::metrics::{Milestones, Until, COVERAGE_AT_S};
 use crate::mlp::Workspace;
 use crate::objective::Objective;
 use crate::ppo::greedy_action;
@@ -45,6 +46,8 @@ pub struct EvalRequest {
     pub write_metrics: bool,
     /// Also write every episode's outcome here, one JSON line each, in seed order.
     pub per_episode: Option<PathBuf>,
+    /// End each episode at the coverage target, or fly it to the time limit.
+    pub until: Until,
 }
 
 /// An evaluation's result: the JSON `halo eval --json` prints, and one
@@ -208,13 +211,18 @@ impl Task {
 }
 
 /// Per-episode outcome.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct EpisodeOutcome {
     pub seed: u64,
     pub success: bool,
     pub coverage: f64,
     pub delta_v_mps: f64,
-    pub time_to_95_s: Option<f64>,
+    /// Times and Δv to 95 % and 99 %, coverage at fixed times.
+    #[serde(flatten)]
+    pub milestones: Milestones,
+    /// Each deputy's Δv, m/s, by id.
+    #[serde(default)]
+    pub delta_v_per_deputy_mps: Vec<f64>,
     pub crashes: u32,
     /// Hard-constraint breaches on the true state (collisions, crash
     /// radius, Δv budget), counted by the world.
@@ -228,8 +236,12 @@ pub struct EpisodeOutcome {
 /// Fly one evaluation episode.
 pub fn episode(sc: &Scenario, nets: Option<&Nets>) -> Result<EpisodeOutcome, SetupError> {
     let mut m = Mission::with_nets(sc, nets)?;
+    let mut milestones = Milestones::new();
     while !m.done() {
         m.step()?;
+        let w = m.world();
+        let dv: f64 = w.deputies().map(|d| d.delta_v_mps).sum();
+        milestones.observe(w.t_s, sc.mission.dt_s, w.coverage_fraction(), dv);
     }
     let rta_violations: u64 = m.crew.values().map(|f| f.hard_violations()).sum();
     let run = m.finish();
@@ -240,7 +252,8 @@ pub fn episode(sc: &Scenario, nets: Option<&Nets>) -> Result<EpisodeOutcome, Set
         success: run.coverage_fraction >= sc.mission.coverage_target && violations == 0,
         coverage: run.coverage_fraction,
         delta_v_mps: run.agents.iter().map(|a| a.delta_v_mps).sum(),
-        time_to_95_s: run.time_to_95_s,
+        milestones,
+        delta_v_per_deputy_mps: run.agents.iter().map(|a| a.delta_v_mps).collect(),
         // A crash: a collision, or entering the 15 m inspection crash radius.
         crashes: run.collisions + run.agents.iter().map(|a| a.keep_out_entries).sum::<u32>(),
         violations,
@@ -265,8 +278,22 @@ pub struct EvalSummary {
     /// Total Δv of the fleet per episode, m/s.
     pub delta_v_mean_mps: f64,
     pub delta_v_p90_mps: f64,
+    /// `coverage`: each episode ended at the coverage target (then every
+    /// controller that reaches it scores it); `time`: at the time limit.
+    pub until: Until,
     /// Median over episodes that reached 95 % (null if none did).
     pub time_to_95_s: Option<f64>,
+    /// Median over episodes that reached 99 %.
+    pub time_to_99_s: Option<f64>,
+    /// The fleet's Δv on reaching 95 % and 99 %, median over the episodes
+    /// that did, m/s.
+    pub delta_v_to_95_mps: Option<f64>,
+    pub delta_v_to_99_mps: Option<f64>,
+    /// Median coverage at each of `metrics::COVERAGE_AT_S` over the
+    /// episodes still flying then: (time, coverage, episodes).
+    pub coverage_at: Vec<(f64, Option<f64>, usize)>,
+    /// Mean Δv per deputy, m/s.
+    pub delta_v_per_deputy_mean_mps: f64,
     pub crashes: u32,
     /// Hard-constraint breaches on the true state, summed over episodes.
     pub violations: u64,
@@ -310,8 +337,37 @@ pub fn summarize(
     let n = outs.len().max(1) as f64;
     let cov: Vec<f64> = outs.iter().map(|o| o.coverage).collect();
     let dv: Vec<f64> = outs.iter().map(|o| o.delta_v_mps).collect();
-    let t95: Vec<f64> = outs.iter().filter_map(|o| o.time_to_95_s).collect();
+    let median_of = |f: &dyn Fn(&EpisodeOutcome) -> Option<f64>| {
+        let v: Vec<f64> = outs.iter().filter_map(f).collect();
+        (!v.is_empty()).then(|| percentile(&v, 50.0))
+    };
+    let coverage_at = COVERAGE_AT_S
+        .iter()
+        .enumerate()
+        .map(|(i, &t)| {
+            let v: Vec<f64> = outs
+                .iter()
+                .filter_map(|o| o.milestones.coverage_at.get(i).copied().flatten())
+                .collect();
+            (t, (!v.is_empty()).then(|| percentile(&v, 50.0)), v.len())
+        })
+        .collect();
+    let per_deputy: Vec<f64> = outs
+        .iter()
+        .flat_map(|o| o.delta_v_per_deputy_mps.iter().copied())
+        .collect();
     EvalSummary {
+        until: if sc.mission.end_on_coverage {
+            Until::Coverage
+        } else {
+            Until::Time
+        },
+        time_to_99_s: median_of(&|o| o.milestones.time_to_99_s),
+        delta_v_to_95_mps: median_of(&|o| o.milestones.delta_v_to_95_mps),
+        delta_v_to_99_mps: median_of(&|o| o.milestones.delta_v_to_99_mps),
+        coverage_at,
+        delta_v_per_deputy_mean_mps: per_deputy.iter().sum::<f64>()
+            / per_deputy.len().max(1) as f64,
         task: task.as_str().into(),
         controller: sc.agents.controller.as_str().into(),
         policy,
@@ -323,7 +379,7 @@ pub fn summarize(
         coverage_iqm: iqm(&cov),
         delta_v_mean_mps: dv.iter().sum::<f64>() / n,
         delta_v_p90_mps: percentile(&dv, 90.0),
-        time_to_95_s: (!t95.is_empty()).then(|| percentile(&t95, 50.0)),
+        time_to_95_s: median_of(&|o| o.milestones.time_to_95_s),
         crashes: outs.iter().map(|o| o.crashes).sum(),
         violations: outs.iter().map(|o| o.violations).sum(),
         rta_violations: outs.iter().map(|o| o.rta_violations).sum(),
@@ -604,6 +660,9 @@ pub fn evaluate(a: &EvalRequest, progress: &dyn Progress) -> Result<EvalReport, 
     if let Some(set) = &a.rta {
         base.rta.set = set.clone();
     }
+    if a.until == Until::Time {
+        base.mission.end_on_coverage = false;
+    }
     let (kind, pol) = match (given, a.controller) {
         (Some(_), Some(c)) if c != ControllerKind::Nncs => {
             return Err(LearnError::Invalid(format!(
@@ -654,24 +713,58 @@ pub fn evaluate(a: &EvalRequest, progress: &dyn Progress) -> Result<EvalReport, 
             pol.ok_or_else(|| LearnError::Invalid("--write-metrics needs --policy".into()))?;
         pol.set_metric(a.task.as_str(), v.clone())?;
     }
-    let human = format!(
-            "{} × {} episodes of {} ({} deputies, chief {}): success {:.1} %, coverage mean {:.2} % (IQM {:.2} %), \
-fleet Δv mean {:.3} m/s (p90 {:.3}), time to 95 % {}, crashes {}, hard violations (true state) {}, RTA interventions {:.0}/deputy",
-            nets.as_ref().map(|n| format!("policy {}", n.name)).unwrap_or_else(|| format!("controller {kind}")),
-            summary.episodes,
-            summary.task,
-            summary.agents,
-            summary.tumble,
-            100.0 * summary.success_rate,
+    let secs = |t: Option<f64>| {
+        t.map(|t| format!("{t:.0} s"))
+            .unwrap_or_else(|| "never".into())
+    };
+    let mps = |d: Option<f64>| {
+        d.map(|d| format!("{d:.3} m/s"))
+            .unwrap_or_else(|| "–".into())
+    };
+    let at: Vec<String> = summary
+        .coverage_at
+        .iter()
+        .map(|(t, c, n)| match c {
+            Some(c) => format!("{:.0} % at {t:.0} s ({n})", 100.0 * c),
+            None => format!("– at {t:.0} s"),
+        })
+        .collect();
+    // Stopping at the target, every controller that reaches it scores the
+    // target: the coverage is then not a figure of merit, and says so.
+    let coverage = match summary.until {
+        Until::Coverage => format!(
+            "coverage mean {:.2} % (each episode stops at the {:.0} % target)",
             100.0 * summary.coverage_mean,
-            100.0 * summary.coverage_iqm,
-            summary.delta_v_mean_mps,
-            summary.delta_v_p90_mps,
-            summary.time_to_95_s.map(|t| format!("{t:.0} s")).unwrap_or_else(|| "never".into()),
-            summary.crashes,
-            summary.violations,
-            summary.rta_interventions_mean,
-        );
+            100.0 * scs[0].mission.coverage_target
+        ),
+        Until::Time => format!(
+            "coverage at the end mean {:.2} % (IQM {:.2} %)",
+            100.0 * summary.coverage_mean,
+            100.0 * summary.coverage_iqm
+        ),
+    };
+    let human = format!(
+        "{} × {} episodes of {} ({} deputies, chief {}): success {:.1} %, {coverage}, \
+fleet Δv mean {:.3} m/s (p90 {:.3}; {:.3} per deputy), time to 95 % {} (Δv {}), to 99 % {} (Δv {}), coverage {}, \
+crashes {}, hard violations (true state) {}, RTA interventions {:.0}/deputy",
+        nets.as_ref().map(|n| format!("policy {}", n.name)).unwrap_or_else(|| format!("controller {kind}")),
+        summary.episodes,
+        summary.task,
+        summary.agents,
+        summary.tumble,
+        100.0 * summary.success_rate,
+        summary.delta_v_mean_mps,
+        summary.delta_v_p90_mps,
+        summary.delta_v_per_deputy_mean_mps,
+        secs(summary.time_to_95_s),
+        mps(summary.delta_v_to_95_mps),
+        secs(summary.time_to_99_s),
+        mps(summary.delta_v_to_99_mps),
+        at.join(", "),
+        summary.crashes,
+        summary.violations,
+        summary.rta_interventions_mean,
+    );
     Ok(EvalReport { value: v, human })
 }
 

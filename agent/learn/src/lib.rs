@@ -27,7 +27,8 @@
 //!   checkpoints, CSV log, manifest); [`planner`]: the planner's DQN on full
 //!   missions;
 //! * [`eval`]: seeded evaluation episodes and the metrics `halo eval`
-//!   prints;
+//!   prints; [`metrics`]: the milestones that separate controllers and the
+//!   paired sign test;
 //! * [`store`], [`checkpoint`]: policy directories and training
 //!   checkpoints; [`progress`]: progress reporting; [`error`]: what can fail.
 //!
@@ -42,6 +43,7 @@ pub mod env6;
 pub mod error;
 pub mod eval;
 pub mod flat;
+pub mod metrics;
 pub mod mlp;
 pub mod objective;
 pub mod planner;

@@ -97,3 +97,33 @@ fn a_policy_with_another_observation_spec_is_refused_with_the_field_named() {
     assert!(e.to_string().contains("no policy"), "{e}");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// A mission flown to its time limit (`halo eval --until time`) records
+/// its milestones in order (`halo_learn::metrics`).
+#[test]
+fn an_episode_flown_to_the_time_limit_records_its_milestones_in_order() {
+    let mut sc = Scenario::default();
+    sc.agents.count = 3;
+    sc.agents.controller = ControllerKind::Baseline;
+    sc.mission.max_time_s = 5000.0;
+    sc.mission.end_on_coverage = false;
+    let o = episode(&sc, None).unwrap();
+    let m = &o.milestones;
+    assert_eq!(o.sim_time_s, 5000.0, "flown to the limit");
+    let (t95, t99) = (m.time_to_95_s.unwrap(), m.time_to_99_s.unwrap());
+    assert!(t95 <= t99 && t99 <= 5000.0, "{m:?}");
+    let (d95, d99) = (m.delta_v_to_95_mps.unwrap(), m.delta_v_to_99_mps.unwrap());
+    assert!(
+        0.0 < d95 && d95 <= d99 && d99 <= o.delta_v_mps,
+        "{m:?} {}",
+        o.delta_v_mps
+    );
+    let c = &m.coverage_at;
+    assert!(
+        c[0].unwrap() <= c[1].unwrap() && c[1].unwrap() <= c[2].unwrap(),
+        "{c:?}"
+    );
+    assert_eq!(c[3], None, "the mission ended before 6000 s");
+    let per: f64 = o.delta_v_per_deputy_mps.iter().sum();
+    assert!((per - o.delta_v_mps).abs() < 1e-12);
+}

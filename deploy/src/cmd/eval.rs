@@ -25,7 +25,9 @@ halo eval --policy balanced --task inspection-multi --episodes 100 --seed 1000 -
 halo eval --controller baseline --task inspection-multi --episodes 100 --seed 1000\n  \
 halo eval --controller nmt --task inspection --tumble chaotic\n  \
 halo eval --policy docking --task docking --episodes 100\n  \
-halo eval --policy balanced --task waypoint      # the NNCS alone vs a hand-written CW law\n\n\
+halo eval --policy balanced --task waypoint      # the NNCS alone vs a hand-written CW law\n  \
+halo eval --policy balanced --until time --per-episode b.jsonl; halo eval --controller nmt --until time --per-episode n.jsonl; \
+halo compare b.jsonl n.jsonl\n\n\
 Exit status: 1 when a hard constraint was breached on the true state in any episode (`ok`: false:\n\
 a collision, the crash radius, the Δv budget; for docking a crash or a speed-limit violation)."
 )]
@@ -62,11 +64,21 @@ pub struct EvalArgs {
     #[arg(long)]
     pub write_metrics: bool,
     /// Also write every episode's outcome to FILE, one JSON object per line
-    /// in seed order (for paired comparisons between policies on the same seeds).
+    /// in seed order (for paired comparisons on the same seeds: `halo compare`).
     #[arg(long, value_name = "FILE")]
     pub per_episode: Option<PathBuf>,
+    /// End each episode at the coverage target (`coverage`), or fly every one
+    /// to the time limit (`time`: then coverage separates controllers).
+    #[arg(long, value_enum, default_value_t = UntilArg::Coverage)]
+    pub until: UntilArg,
     #[arg(long)]
     pub json: bool,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum UntilArg {
+    Coverage,
+    Time,
 }
 
 pub fn run(a: EvalArgs) -> anyhow::Result<ExitCode> {
@@ -84,6 +96,10 @@ pub fn run(a: EvalArgs) -> anyhow::Result<ExitCode> {
             .transpose()?,
         write_metrics: a.write_metrics,
         per_episode: a.per_episode,
+        until: match a.until {
+            UntilArg::Coverage => halo_learn::metrics::Until::Coverage,
+            UntilArg::Time => halo_learn::metrics::Until::Time,
+        },
     };
     let report = if a.json {
         halo_learn::evaluate(&req, &halo_learn::Quiet)?

@@ -4,6 +4,7 @@ pub mod agent;
 pub mod bench;
 pub mod chaos;
 pub mod coa;
+pub mod compare;
 pub mod console;
 pub mod dynamics;
 pub mod eval;
