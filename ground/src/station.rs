@@ -327,7 +327,7 @@ pub async fn run(
                     match timed_out.get(&ack.seq).and_then(|&i| commands.get_mut(i)) {
                         Some(r) if r.deputy == ack.deputy.0 && r.late.is_none() => {
                             tracing::info!(deputy = %ack.deputy, seq = ack.seq, outcome = ack.outcome.status(), "late outcome of a timed-out command");
-                            r.late = Some(ack.outcome);
+                            r.late = Some(kept(ack.outcome));
                         }
                         _ => tracing::debug!(deputy = %ack.deputy, seq = ack.seq, "acknowledgement for no pending command"),
                     }
@@ -352,11 +352,7 @@ pub async fn run(
                 if let Some(q) = &p.query {
                     reply_outcome(q, &record).await;
                 }
-                // A journal is the operator's to keep (it is a whole flight's
-                // inputs); the history keeps that it was given.
-                if matches!(record.outcome, Outcome::Applied(Some(Answer::Journal(_)))) {
-                    record.outcome = Outcome::Applied(None);
-                }
+                record.outcome = kept(record.outcome);
                 commands.push(record);
             }
             _ = sweep.tick() => {
@@ -549,6 +545,16 @@ async fn payload<M: halo_proto::Message>(query: &Query, malformed: &MalformedCou
     None
 }
 
+/// An outcome as the history keeps it: a journal is the operator's to keep
+/// (it is a whole flight's inputs), so the history keeps only that it was
+/// given, on time or late.
+fn kept(outcome: Outcome) -> Outcome {
+    match outcome {
+        Outcome::Applied(Some(Answer::Journal(_))) => Outcome::Applied(None),
+        o => o,
+    }
+}
+
 /// Answer an operator's query with the outcome of its command.
 async fn reply_outcome(query: &Query, r: &CommandRecord) {
     let outcome = CommandOutcome {
@@ -563,5 +569,26 @@ async fn reply_outcome(query: &Query, r: &CommandRecord) {
             }
         }
         Err(e) => tracing::warn!(seq = r.seq, error = %e, "could not encode the outcome"),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use halo_proto::command::Refusal;
+    use halo_proto::journal::FswJournal;
+
+    #[test]
+    fn the_history_keeps_that_a_journal_was_given_not_the_journal() {
+        let j = FswJournal {
+            deputy: DeputyId(1),
+            controller: halo_proto::ControllerKind::Baseline,
+            inputs: Vec::new(),
+        };
+        let given = Outcome::Applied(Some(Answer::Journal(Box::new(j))));
+        assert_eq!(kept(given), Outcome::Applied(None));
+        // Every other outcome is kept whole.
+        let refused = Outcome::Refused(Refusal::RtaOff);
+        assert_eq!(kept(refused.clone()), refused);
     }
 }
