@@ -118,7 +118,7 @@ fn run_dir(to: &ToDeputy) -> anyhow::Result<PathBuf> {
     let t = &to.target;
     match &t.run {
         Some(r) => Ok(r.clone()),
-        None if t.net.mission != "default" || std::env::var_os("HALO_MISSION").is_some() => {
+        None if t.names_a_mission() => {
             anyhow::bail!("coa reads the mission's scenario and world journal from its run folder: give --run DIR")
         }
         None => super::newest_live_run(),

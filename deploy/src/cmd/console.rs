@@ -31,12 +31,16 @@ pub struct Target {
 }
 
 impl Target {
+    /// Was a mission named (`--mission` or `HALO_MISSION`) rather than left to be found?
+    pub fn names_a_mission(&self) -> bool {
+        self.net.mission != "default" || std::env::var_os("HALO_MISSION").is_some()
+    }
+
     /// The mission and endpoints to talk to.
     pub fn resolve(&self) -> anyhow::Result<NetArgs> {
-        let explicit = self.net.mission != "default" || std::env::var_os("HALO_MISSION").is_some();
         let run = match &self.run {
             Some(r) => r.clone(),
-            None if explicit => return Ok(self.net.clone()),
+            None if self.names_a_mission() => return Ok(self.net.clone()),
             None => super::newest_live_run()?,
         };
         let path = run.join("processes.json");
