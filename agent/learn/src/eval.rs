@@ -42,8 +42,9 @@ pub struct EvalRequest {
     pub rta: Option<String>,
     /// The scenario to start from (default: the built-in reference one).
     pub scenario: Option<Scenario>,
-    /// Store the result in the policy's manifest (`metrics.<task>`).
-    pub write_metrics: bool,
+    /// Store the result in the policy's manifest (`metrics.<task>`), with
+    /// the revision and command that evaluated it.
+    pub write_metrics: Option<crate::store::Provenance>,
     /// Also write every episode's outcome here, one JSON line each, in seed order.
     pub per_episode: Option<PathBuf>,
     /// End each episode at the coverage target, or fly it to the time limit.
@@ -507,8 +508,8 @@ fn eval_flat(a: &EvalRequest, mut pol: Policy) -> Result<EvalReport, LearnError>
         "rta_interventions_mean": outs.iter().map(|o| o.interventions as f64).sum::<f64>() / n,
         "wall_s": t0.elapsed().as_secs_f64(),
     });
-    if a.write_metrics {
-        pol.set_metric(a.task.as_str(), v.clone())?;
+    if let Some(prov) = &a.write_metrics {
+        pol.set_metric(a.task.as_str(), crate::store::stamped(&v, prov))?;
     }
     let human = format!(
             "flat policy {} × {} episodes of {} (chief {:?}, RTA {}): success {:.1} %, coverage mean {:.2} % (IQM {:.2} %), \
@@ -584,9 +585,9 @@ fn eval_docking(a: &EvalRequest) -> Result<EvalReport, LearnError> {
         "coverage_mean": null, "coverage_iqm": null, "time_to_95_s": null,
         "wall_s": t0.elapsed().as_secs_f64(),
     });
-    if a.write_metrics {
+    if let Some(prov) = &a.write_metrics {
         let mut pol = pol;
-        pol.set_metric("docking", v.clone())?;
+        pol.set_metric("docking", crate::store::stamped(&v, prov))?;
     }
     let human = format!(
             "policy {} × {} docking episodes: success {:.1} %, crashes {}, Δv mean {:.3} m/s (p90 {:.3}), time to dock (median) {}, speed-limit violations {}",
@@ -624,8 +625,8 @@ fn eval_waypoint_task(a: &EvalRequest) -> Result<EvalReport, LearnError> {
     let hand = eval_waypoint(&obj.nncs, episodes, quantised_cw)?;
     let v = json!({"task": "waypoint", "policy": pol.manifest.name, "episodes": episodes,
         "learned": learned, "quantised_cw": hand});
-    if a.write_metrics {
-        pol.set_metric("waypoint", v.clone())?;
+    if let Some(prov) = &a.write_metrics {
+        pol.set_metric("waypoint", crate::store::stamped(&v, prov))?;
     }
     let human = serde_json::to_string_pretty(&v)?;
     Ok(EvalReport { value: v, human })
@@ -708,10 +709,10 @@ pub fn evaluate(a: &EvalRequest, progress: &dyn Progress) -> Result<EvalReport, 
         o.insert("seed".into(), json!(a.seed));
         o.insert("wall_s".into(), json!(t0.elapsed().as_secs_f64()));
     }
-    if a.write_metrics {
+    if let Some(prov) = &a.write_metrics {
         let mut pol =
             pol.ok_or_else(|| LearnError::Invalid("--write-metrics needs --policy".into()))?;
-        pol.set_metric(a.task.as_str(), v.clone())?;
+        pol.set_metric(a.task.as_str(), crate::store::stamped(&v, prov))?;
     }
     let secs = |t: Option<f64>| {
         t.map(|t| format!("{t:.0} s"))

@@ -97,7 +97,13 @@ pub fn store_network(
     m.networks.insert(net.name.into(), net.entry);
     nets.insert(net.name.into(), net.mlp.clone());
     if let Some(t) = m.training.as_object_mut() {
-        t.insert(net.name.into(), net.training);
+        // A network shared from another set keeps the revision it was trained at.
+        let training = if net.training.get("git_rev").is_some() {
+            net.training
+        } else {
+            stamped(&net.training, prov)
+        };
+        t.insert(net.name.into(), training);
     }
     m.git_rev = prov.git_rev.clone();
     m.seed = net.seed;
@@ -105,6 +111,17 @@ pub fn store_network(
         m.planner_hop_times_s = net.hop_times_s;
     }
     Ok(Policy::save(dir, m, &nets)?)
+}
+
+/// `v` (an object) with the revision and command that made it, so a
+/// manifest says which revision trained each network and which evaluated it.
+pub fn stamped(v: &serde_json::Value, prov: &Provenance) -> serde_json::Value {
+    let mut v = v.clone();
+    if let Some(o) = v.as_object_mut() {
+        o.insert("git_rev".into(), json!(prov.git_rev));
+        o.insert("command".into(), json!(prov.command));
+    }
+    v
 }
 
 /// The training log at `path`: continued when `resumed` (the run picks up

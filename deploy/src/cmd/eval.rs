@@ -94,7 +94,7 @@ pub fn run(a: EvalArgs) -> anyhow::Result<ExitCode> {
         scenario: (a.scenario.is_some() || !a.set.is_empty())
             .then(|| Scenario::load_with(a.scenario.as_deref(), &a.set))
             .transpose()?,
-        write_metrics: a.write_metrics,
+        write_metrics: a.write_metrics.then(super::provenance),
         per_episode: a.per_episode,
         until: match a.until {
             UntilArg::Coverage => halo_learn::metrics::Until::Coverage,

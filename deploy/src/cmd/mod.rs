@@ -64,3 +64,40 @@ pub fn emit(value: &serde_json::Value, json_out: bool) {
         );
     }
 }
+
+/// This run's provenance for a manifest: the revision this binary was built
+/// from and the command line, exactly.
+pub fn provenance() -> halo_learn::Provenance {
+    halo_learn::Provenance {
+        git_rev: git_rev(),
+        command: std::env::args().collect::<Vec<_>>().join(" "),
+    }
+}
+
+/// The git revision of the checkout this binary was built from (not the
+/// working directory's), with `+dirty` when it has uncommitted changes;
+/// `unknown` without git or the checkout.
+fn git_rev() -> String {
+    let src = env!("CARGO_MANIFEST_DIR");
+    let git = |args: &[&str]| {
+        std::process::Command::new("git")
+            .arg("-C")
+            .arg(src)
+            .args(args)
+            .output()
+            .ok()
+    };
+    let Some(rev) = git(&["rev-parse", "--short=12", "HEAD"])
+        .filter(|o| o.status.success())
+        .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string())
+    else {
+        return "unknown".into();
+    };
+    let dirty = git(&["status", "--porcelain", "--untracked-files=no"])
+        .is_some_and(|o| o.status.success() && !o.stdout.is_empty());
+    if dirty {
+        format!("{rev}+dirty")
+    } else {
+        rev
+    }
+}

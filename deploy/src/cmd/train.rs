@@ -3,7 +3,7 @@
 
 use crate::args::{train_algos, train_tasks, tumble_modes};
 use clap::Args;
-use halo_learn::{Provenance, TrainAlgo, TrainRequest, TrainTask};
+use halo_learn::{TrainAlgo, TrainRequest, TrainTask};
 use halo_physics::chief::TumbleMode;
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -105,39 +105,11 @@ pub fn run(a: TrainArgs) -> anyhow::Result<ExitCode> {
         rta: a.rta,
         rta_weight: a.rta_weight,
     };
-    let prov = Provenance {
-        git_rev: git_rev(),
-        command: std::env::args().collect::<Vec<_>>().join(" "),
-    };
-    let line = halo_learn::train(&req, &prov, &crate::progress::Bars::default())?;
+    let line = halo_learn::train(
+        &req,
+        &super::provenance(),
+        &crate::progress::Bars::default(),
+    )?;
     eprintln!("{line}");
     Ok(ExitCode::SUCCESS)
-}
-
-/// The git revision of the checkout this binary was built from (not the
-/// working directory's), with `+dirty` when it has uncommitted changes;
-/// `unknown` without git or the checkout.
-fn git_rev() -> String {
-    let src = env!("CARGO_MANIFEST_DIR");
-    let git = |args: &[&str]| {
-        std::process::Command::new("git")
-            .arg("-C")
-            .arg(src)
-            .args(args)
-            .output()
-            .ok()
-    };
-    let Some(rev) = git(&["rev-parse", "--short=12", "HEAD"])
-        .filter(|o| o.status.success())
-        .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string())
-    else {
-        return "unknown".into();
-    };
-    let dirty = git(&["status", "--porcelain", "--untracked-files=no"])
-        .is_some_and(|o| o.status.success() && !o.stdout.is_empty());
-    if dirty {
-        format!("{rev}+dirty")
-    } else {
-        rev
-    }
 }
