@@ -9,7 +9,7 @@ use crate::pointing::{PointFromObservation, Pointing};
 use crate::policy::planner::Nets;
 use halo_proto::fleet::Intent;
 use halo_proto::ControllerKind;
-use halo_world::scenario::{AdversarialTarget, Scenario};
+use halo_world::scenario::{AdversarialTarget, NncsPrecision, Scenario};
 use nalgebra::Vector3;
 
 #[derive(Debug, Clone)]
@@ -95,9 +95,15 @@ impl Controller {
                 Primary::Guided(Box::new(Guidance::new(
                     sc,
                     Planner::Learned(Box::new(planner)),
-                    Flyer::Nncs {
-                        net: nets.nncs.clone(),
-                        ws: Default::default(),
+                    match sc.guidance.nncs_precision {
+                        NncsPrecision::F32 => Flyer::Nncs {
+                            net: nets.nncs_f32.clone(),
+                            ws: Default::default(),
+                        },
+                        NncsPrecision::F64 => Flyer::NncsF64 {
+                            net: nets.nncs.clone(),
+                            ws: Default::default(),
+                        },
                     },
                 )))
             }

@@ -23,7 +23,7 @@
 use crate::knowledge::Knowledge;
 use crate::observation::Observation;
 use crate::policy::actions::greedy_action;
-use crate::policy::mlp::{Mlp, Workspace};
+use crate::policy::mlp::{Mlp, MlpF32, Workspace, Workspace32};
 use crate::policy::nncs::{in_sun_cone, nncs_obs, nncs_thrust, NNCS_HEADS};
 pub use crate::policy::planner::Candidate;
 use crate::policy::planner::{candidate_features, PlannerDecision, PLANNER_FEAT_LEN};
@@ -127,8 +127,11 @@ impl LearnedPlanner {
 pub enum Flyer {
     /// Closed-loop CW two-impulse targeting (the classical baseline).
     Cw,
-    /// The neural-network control system (argmax per thrust axis).
-    Nncs { net: Arc<Mlp>, ws: Workspace },
+    /// The neural-network control system (argmax per thrust axis), in f32
+    /// (`guidance.nncs_precision = "f32"`, the default).
+    Nncs { net: Arc<MlpF32>, ws: Workspace32 },
+    /// The same in f64: the trained network exactly.
+    NncsF64 { net: Arc<Mlp>, ws: Workspace },
 }
 
 #[derive(Debug, Clone)]
@@ -464,16 +467,25 @@ impl Guidance {
             return Vector3::zeros();
         };
         let t_go = target.arrival_t_s - obs.t_s;
-        if let Flyer::Nncs { net, ws } = &mut self.flyer {
-            let o = nncs_obs(
+        let nncs_obs = || {
+            nncs_obs(
                 self.n,
                 &obs.r_hill_m,
                 &obs.v_hill_mps,
                 &target.r_hill_m,
                 t_go,
-            );
-            let a = greedy_action(net.forward(&o, ws), &NNCS_HEADS);
-            return nncs_thrust(a, self.thrust_max_n);
+            )
+        };
+        match &mut self.flyer {
+            Flyer::Nncs { net, ws } => {
+                let a = greedy_action(net.forward(&nncs_obs(), ws), &NNCS_HEADS);
+                return nncs_thrust(a, self.thrust_max_n);
+            }
+            Flyer::NncsF64 { net, ws } => {
+                let a = greedy_action(net.forward(&nncs_obs(), ws), &NNCS_HEADS);
+                return nncs_thrust(a, self.thrust_max_n);
+            }
+            Flyer::Cw => {}
         }
         // Close to arrival the CW inverse grows like 1/t_go: coast the last part.
         if t_go < (0.05 * self.hop_time_s).max(5.0 * dt) {

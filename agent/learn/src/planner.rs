@@ -22,7 +22,6 @@ use halo_proto::{ControllerKind, DeputyId};
 use halo_world::scenario::Scenario;
 use serde_json::json;
 use std::io::Write;
-use std::sync::Arc;
 use std::time::Instant;
 
 /// Fly one mission with the learned planner exploring ε-greedily; returns
@@ -148,12 +147,7 @@ pub fn planner_episode(
 
 /// Nets of a policy being trained.
 pub fn training_nets(name: &str, planner: &Mlp, nncs: &Mlp, hop_times_s: &[f64]) -> Nets {
-    Nets {
-        name: name.into(),
-        planner: Arc::new(planner.clone()),
-        nncs: Arc::new(nncs.clone()),
-        hop_times_s: hop_times_s.to_vec(),
-    }
+    Nets::new(name, planner, nncs, hop_times_s)
 }
 
 /// Missions flown (in parallel) between DQN updates.

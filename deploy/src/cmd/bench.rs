@@ -5,11 +5,11 @@ use super::emit;
 use crate::args::tumble_modes;
 use crate::launch::{launch_mission, Launch};
 use clap::{Args, Subcommand};
+use halo_flight::policy::mlp::{MlpF32, Workspace, Workspace32};
 use halo_flight::policy::nncs::{nncs_obs, NNCS_HEADS};
 use halo_flight::policy::planner::Nets;
 use halo_flight::policy::Policy;
 use halo_learn::env::{Action, InspectionConfig, VecEnv};
-use halo_learn::mlp::Workspace;
 use halo_learn::ppo::greedy_action;
 use halo_physics::chief::TumbleMode;
 use halo_physics::constants::MEAN_MOTION_RADPS;
@@ -276,17 +276,24 @@ fn env_bench(steps: u64, copies: usize, tumble: TumbleMode) -> serde_json::Value
     })
 }
 
-/// Time the NNCS forward pass (and count heap allocations per call).
+/// Time the NNCS's forward pass and greedy action, as flown (f32,
+/// [`MlpF32`]) and in f64 (`Mlp`), on the same observations; count heap
+/// allocations per call and the calls whose actions differ.
 fn bench_nncs(policy_name: &str, calls: u64, json_out: bool) -> anyhow::Result<ExitCode> {
     anyhow::ensure!(calls >= 1000, "--calls must be ≥ 1000");
     let nets = Nets::from_policy(&Policy::open(policy_name)?)?;
     let net = nets.nncs.clone();
-    let mut ws = Workspace::default();
+    let net32 = MlpF32::new(&net);
+    let (mut ws, mut ws32) = (Workspace::default(), Workspace32::default());
     let n = MEAN_MOTION_RADPS;
-    let mut times = Vec::with_capacity(calls as usize);
-    let mut sink = 0usize;
-    // Warm-up sizes the workspace once.
+    let (mut t64, mut t32) = (
+        Vec::with_capacity(calls as usize),
+        Vec::with_capacity(calls as usize),
+    );
+    let (mut sink, mut differ) = (0usize, 0u64);
+    // Warm-up sizes the workspaces once.
     let _ = net.forward(&[0.0; 14], &mut ws);
+    let _ = net32.forward(&[0.0; 14], &mut ws32);
     let allocs_before = crate::alloc_count();
     for k in 0..calls {
         let phase = k as f64 * 1e-3;
@@ -295,18 +302,29 @@ fn bench_nncs(policy_name: &str, calls: u64, json_out: bool) -> anyhow::Result<E
         let wp = nalgebra::Vector3::new(0.0, 60.0, 0.0);
         let obs = nncs_obs(n, &r, &v, &wp, 600.0 - (k % 500) as f64);
         let t = Instant::now();
-        let a = greedy_action(net.forward(&obs, &mut ws), &NNCS_HEADS);
-        times.push(t.elapsed().as_secs_f64() * 1e6);
-        sink = sink.wrapping_add(a);
+        let a32 = greedy_action(net32.forward(&obs, &mut ws32), &NNCS_HEADS);
+        t32.push(t.elapsed().as_secs_f64() * 1e6);
+        let t = Instant::now();
+        let a64 = greedy_action(net.forward(&obs, &mut ws), &NNCS_HEADS);
+        t64.push(t.elapsed().as_secs_f64() * 1e6);
+        sink = sink.wrapping_add(a32);
+        differ += u64::from(a32 != a64);
     }
     let allocs = crate::alloc_count() - allocs_before;
-    // `times` was reserved up front, so the loop itself allocates nothing.
-    times.sort_by(f64::total_cmp);
-    let q = |p: f64| times[((p * times.len() as f64) as usize).min(times.len() - 1)];
+    // The timings were reserved up front, so the loop itself allocates nothing.
+    let stats = |times: &mut Vec<f64>| {
+        times.sort_by(f64::total_cmp);
+        let q = |p: f64| times[((p * times.len() as f64) as usize).min(times.len() - 1)];
+        (q(0.5), q(0.99), times[times.len() - 1])
+    };
+    let ((m32, p32, x32), (m64, p64, x64)) = (stats(&mut t32), stats(&mut t64));
     let v = json!({
         "policy": nets.name, "sizes": net.sizes(), "calls": calls,
-        "median_us": q(0.5), "p99_us": q(0.99), "max_us": times[times.len() - 1],
-        "allocations_per_call": allocs as f64 / calls as f64,
+        "median_us": m32, "p99_us": p32, "max_us": x32,
+        "f64": {"median_us": m64, "p99_us": p64, "max_us": x64},
+        "speedup_median": m64 / m32,
+        "actions_differing": differ,
+        "allocations_per_call": allocs as f64 / (2 * calls) as f64,
         "release_build": !cfg!(debug_assertions), "checksum": sink,
     });
     emit(&v, json_out);

@@ -27,7 +27,7 @@
 
 use crate::knowledge::Knowledge;
 use crate::observation::Observation;
-use crate::policy::mlp::Mlp;
+use crate::policy::mlp::{Mlp, MlpF32};
 use crate::policy::nncs::{COAST_S, NNCS_HEADS, NNCS_OBS_LEN, NNCS_STEP_S};
 use crate::policy::{NetworkSpec, Policy, PolicyError};
 use nalgebra::Vector3;
@@ -122,6 +122,8 @@ pub struct Nets {
     pub name: String,
     pub planner: Arc<Mlp>,
     pub nncs: Arc<Mlp>,
+    /// The NNCS in f32, as flown ([`MlpF32`]).
+    pub nncs_f32: Arc<MlpF32>,
     /// Hop durations the planner chooses among, s.
     pub hop_times_s: Vec<f64>,
 }
@@ -158,11 +160,22 @@ impl Nets {
             path: p.dir.join(crate::policy::MANIFEST_FILE),
             msg: format!("planner_hop_times_s: {msg}"),
         })?;
-        Ok(Nets {
-            name: p.manifest.name.clone(),
-            planner: Arc::new(p.network("planner", &planner_spec())?.clone()),
-            nncs: Arc::new(p.network("nncs", &nncs_spec())?.clone()),
-            hop_times_s,
-        })
+        Ok(Self::new(
+            &p.manifest.name,
+            p.network("planner", &planner_spec())?,
+            p.network("nncs", &nncs_spec())?,
+            &hop_times_s,
+        ))
+    }
+
+    /// The set `name` of these networks (the NNCS also in f32).
+    pub fn new(name: &str, planner: &Mlp, nncs: &Mlp, hop_times_s: &[f64]) -> Nets {
+        Nets {
+            name: name.into(),
+            planner: Arc::new(planner.clone()),
+            nncs: Arc::new(nncs.clone()),
+            nncs_f32: Arc::new(MlpF32::new(nncs)),
+            hop_times_s: hop_times_s.to_vec(),
+        }
     }
 }

@@ -268,6 +268,19 @@ pub struct Guidance {
     pub deadband_mps: f64,
     pub pointing_gain_per_s: f64,
     pub rate_gain_per_s: f64,
+    /// Arithmetic of the NNCS's forward pass in flight.
+    pub nncs_precision: NncsPrecision,
+}
+
+/// How the flight software evaluates the NNCS.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum NncsPrecision {
+    /// Vectorised f32 (`halo_flight::policy::mlp::MlpF32`), ~8× faster.
+    #[default]
+    F32,
+    /// The trained f64 network exactly, for comparison.
+    F64,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -449,6 +462,7 @@ impl Default for Guidance {
             deadband_mps: 1e-4,
             pointing_gain_per_s: 0.1,
             rate_gain_per_s: 0.5,
+            nncs_precision: NncsPrecision::F32,
         }
     }
 }
