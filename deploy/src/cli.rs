@@ -55,6 +55,8 @@ pub enum Command {
     Eval(cmd::eval::EvalArgs),
     /// Compare two evaluations on the same seeds (`halo eval --per-episode` files), seed by seed, with the sign test.
     Compare(cmd::compare::CompareArgs),
+    /// Controllers on the plane of fleet Δv against time to 95 % (per-episode files): the Pareto front per fleet size, and a PNG.
+    Pareto(cmd::pareto::ParetoArgs),
     /// Safety Monte Carlo off the nominal model (adversaries, J2, noise, latency, mixed cooperation, thruster failures, then loss of all thrust), judged on the true state.
     Montecarlo(cmd::montecarlo::MonteCarloArgs),
     /// Write plant-bus credentials (mission secret, one key per deputy) for a mission run over several hosts.

@@ -49,6 +49,7 @@ fn main() -> std::process::ExitCode {
         | Command::Train(_)
         | Command::Eval(_)
         | Command::Compare(_)
+        | Command::Pareto(_)
         | Command::Montecarlo(_)
         | Command::Policies(_)
         | Command::Fault(_)
@@ -98,6 +99,7 @@ fn main() -> std::process::ExitCode {
         Command::Train(a) => cmd::train::run(a),
         Command::Eval(a) => cmd::eval::run(a),
         Command::Compare(a) => cmd::compare::run(a),
+        Command::Pareto(a) => cmd::pareto::run(a),
         Command::Policies(a) => cmd::policies::run(a),
         Command::Keys(a) => cmd::keys::run(a),
         Command::Montecarlo(a) => cmd::montecarlo::run(a),

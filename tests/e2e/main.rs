@@ -13,5 +13,6 @@ mod hosts;
 mod links;
 mod mission;
 mod operator;
+mod reproduce;
 mod safety;
 mod security;

@@ -248,7 +248,8 @@ pub(crate) fn train_planner(
     // command trains the same weights on any machine.
     let threads = PLANNER_MISSIONS_PER_BATCH;
     let mut batch = 0u64;
-    while decisions < a.steps {
+    // A replay stops after its rows; ε still follows the whole training's schedule.
+    while decisions < a.steps && a.replay_rows.is_none_or(|k| batch < k) {
         let frac = (decisions as f64 / (0.6 * a.steps as f64)).min(1.0);
         let eps = 1.0 + (0.05 - 1.0) * frac;
         let snapshot = training_nets("training", &dqn.q, &nncs, &hop_times);
@@ -315,6 +316,11 @@ pub(crate) fn train_planner(
         }
     }
     progress.finish();
+    if a.replay_rows.is_some() {
+        return Ok(format!(
+            "planner replayed: {batch} batches, {decisions} decisions"
+        ));
+    }
     dqn_checkpoint(&ckpt, &dqn, decisions, episodes)?;
     let training = json!({
         "task": "inspection-multi", "algo": "dqn", "decisions": decisions, "episodes": episodes,

@@ -133,6 +133,11 @@ pub struct TrainRequest {
     pub rta: Option<String>,
     /// Docking: weight of the RTA-intervention penalty.
     pub rta_weight: Option<f64>,
+    /// Stop after this many rows of the training log (PPO updates, DQN
+    /// mission batches), with every schedule as for the whole training, and
+    /// store nothing: the replay that checks a shipped log
+    /// (`halo policies --verify`).
+    pub replay_rows: Option<u64>,
 }
 
 impl TrainRequest {

@@ -142,17 +142,21 @@ impl Run<'_> {
             "steps,episodes,mean_return,wall_s",
             resumed,
         )?;
-        progress.start(&format!("train {net} (PPO)"), a.steps);
-        progress.set_position(ppo.steps_done.min(a.steps));
+        // PPO has no schedule on the total, so a replay is a shorter run.
+        let total = a
+            .replay_rows
+            .map_or(a.steps, |k| a.steps.min(k * ppo.cfg.n_steps as u64));
+        progress.start(&format!("train {net} (PPO)"), total);
+        progress.set_position(ppo.steps_done.min(total));
         let mut updates = 0u64;
         let mut err = None;
         let mut last_ret = f64::NAN;
-        ppo.train(&mut env, a.steps, |p, prog| {
+        ppo.train(&mut env, total, |p, prog| {
             updates += 1;
             if let Some(r) = prog.mean_return {
                 last_ret = r;
             }
-            progress.set_position(prog.steps.min(a.steps));
+            progress.set_position(prog.steps.min(total));
             progress.message(format!("return {last_ret:.3}"));
             let _ = writeln!(
                 log,
@@ -171,6 +175,9 @@ impl Run<'_> {
         progress.finish();
         if let Some(e) = err {
             return Err(e);
+        }
+        if a.replay_rows.is_some() {
+            return Ok(ppo);
         }
         ppo_checkpoint(&ckpt, &ppo)?;
         if let Some(t) = training.as_object_mut() {

@@ -25,7 +25,8 @@ pub struct CompareArgs {
     pub json: bool,
 }
 
-fn read(path: &Path) -> anyhow::Result<BTreeMap<u64, EpisodeOutcome>> {
+/// The outcomes in a `halo eval --per-episode` file, by seed.
+pub fn read(path: &Path) -> anyhow::Result<BTreeMap<u64, EpisodeOutcome>> {
     let text =
         std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
     let mut out = BTreeMap::new();

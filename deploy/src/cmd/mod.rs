@@ -13,12 +13,14 @@ pub mod ground;
 pub mod host;
 pub mod keys;
 pub mod montecarlo;
+pub mod pareto;
 pub mod policies;
 pub mod rta;
 pub mod scenario;
 pub mod script;
 pub mod train;
 pub mod up;
+pub mod verify;
 pub mod watch;
 
 use anyhow::Context;

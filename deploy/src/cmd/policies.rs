@@ -16,9 +16,26 @@ A policy is named by its folder (balanced, fuel-saver, fast, docking, ...) or gi
 pub struct PoliciesArgs {
     #[arg(long)]
     pub json: bool,
+    /// Check that this build reproduces the shipped training logs: rerun the
+    /// first --rows rows of each network's recorded training command (in a
+    /// scratch folder; nothing is stored) and compare them with the policy's
+    /// train-<network>.csv, value for value (the wall-clock column aside).
+    /// Exits 1 on the first difference, naming the row.
+    #[arg(long)]
+    pub verify: bool,
+    /// --verify: log rows to replay per network (PPO: 2048 steps each; DQN:
+    /// a batch of 2 missions each).
+    #[arg(long, default_value_t = 3, requires = "verify")]
+    pub rows: u64,
+    /// --verify: only these policy sets (default: every one found).
+    #[arg(requires = "verify", value_name = "NAME")]
+    pub names: Vec<String>,
 }
 
 pub fn run(a: PoliciesArgs) -> anyhow::Result<ExitCode> {
+    if a.verify {
+        return super::verify::run(&a.names, a.rows, a.json);
+    }
     let json_out = a.json;
     let list = policy::list();
     if list.is_empty() {

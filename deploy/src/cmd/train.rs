@@ -86,25 +86,34 @@ pub struct TrainArgs {
     pub rta_weight: Option<f64>,
 }
 
+impl TrainArgs {
+    /// The learning crate's request for these arguments.
+    pub fn request(self) -> TrainRequest {
+        let a = self;
+        TrainRequest {
+            task: a.task,
+            algo: a.algo,
+            steps: a.steps,
+            seed: a.seed,
+            out: a.out,
+            objective: a.objective,
+            resume: a.resume,
+            continuous: a.continuous,
+            checkpoint_every: a.checkpoint_every,
+            grad_steps_per_decision: a.grad_steps_per_decision,
+            nncs_from: a.nncs_from,
+            hop_times: a.hop_times,
+            agents: a.agents,
+            tumble: a.tumble,
+            rta: a.rta,
+            rta_weight: a.rta_weight,
+            replay_rows: None,
+        }
+    }
+}
+
 pub fn run(a: TrainArgs) -> anyhow::Result<ExitCode> {
-    let req = TrainRequest {
-        task: a.task,
-        algo: a.algo,
-        steps: a.steps,
-        seed: a.seed,
-        out: a.out,
-        objective: a.objective,
-        resume: a.resume,
-        continuous: a.continuous,
-        checkpoint_every: a.checkpoint_every,
-        grad_steps_per_decision: a.grad_steps_per_decision,
-        nncs_from: a.nncs_from,
-        hop_times: a.hop_times,
-        agents: a.agents,
-        tumble: a.tumble,
-        rta: a.rta,
-        rta_weight: a.rta_weight,
-    };
+    let req = a.request();
     let line = halo_learn::train(
         &req,
         &super::provenance(),
