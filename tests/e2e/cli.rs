@@ -473,9 +473,25 @@ fn flat_policies_train_on_the_reference_environments_and_evaluate_there() {
     assert_eq!(v["rta_interventions_mean"], 0.0);
     assert_eval_metrics(&v);
     assert!(v.get("rate_limit_exceedances").is_some(), "{v}");
-    let (ok, out) = eval("eval-rta", &["--rta", "inspection-1v1"]);
+    let (ok, out) = eval("eval-rta", &["--rta", "inspection-1v1", "--write-metrics"]);
     assert_eq!(Some(ok), last_json(&out)["ok"].as_bool(), "{out}");
     assert_eq!(last_json(&out)["rta"], "inspection-1v1");
+    // The manifest says which revision and command trained the network and
+    // which measured the stored metrics, separately.
+    let m = read_json(&out_dir.join("manifest.json"));
+    let (t, e) = (
+        &m["training"]["inspection-6dof"],
+        &m["metrics"]["inspection-6dof"],
+    );
+    assert!(t["command"].as_str().unwrap().contains(" train "), "{t}");
+    assert!(e["command"].as_str().unwrap().contains(" eval "), "{e}");
+    assert!(
+        e["command"].as_str().unwrap().contains("--write-metrics"),
+        "{e}"
+    );
+    for rev in [&t["git_rev"], &e["git_rev"]] {
+        assert!(!rev.as_str().unwrap().is_empty(), "{m}");
+    }
     // Wrong uses are explained, not crashed on.
     let (ok, out) = eval("eval-agents", &["--agents", "2"]);
     assert!(!ok && out.contains("flies one deputy"), "{out}");

@@ -77,7 +77,7 @@ pub fn provenance() -> halo_learn::Provenance {
 }
 
 /// The git revision of the checkout this binary was built from (not the
-/// working directory's), with `+dirty` when it has uncommitted changes;
+/// working directory's), with `+dirty` when its source (anything outside `models/`) has uncommitted changes;
 /// `unknown` without git or the checkout.
 fn git_rev() -> String {
     let src = env!("CARGO_MANIFEST_DIR");
@@ -95,8 +95,17 @@ fn git_rev() -> String {
     else {
         return "unknown".into();
     };
-    let dirty = git(&["status", "--porcelain", "--untracked-files=no"])
-        .is_some_and(|o| o.status.success() && !o.stdout.is_empty());
+    // The policies under models/ are data, not source: an evaluation that
+    // writes its metrics into a manifest does not make the next one dirty.
+    let dirty = git(&[
+        "status",
+        "--porcelain",
+        "--untracked-files=no",
+        "--",
+        ":/",
+        ":(top,exclude)models",
+    ])
+    .is_some_and(|o| o.status.success() && !o.stdout.is_empty());
     if dirty {
         format!("{rev}+dirty")
     } else {

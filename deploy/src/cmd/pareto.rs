@@ -200,21 +200,29 @@ fn draw(points: &[Point], png: &Path, font: Option<&Path>) -> anyhow::Result<()>
         for (panel, &k) in panels.iter().zip(&sizes) {
             let pts: Vec<&Point> = points.iter().filter(|p| p.deputies == k).collect();
             let (x0, x1) = bounds(pts.iter().map(|p| p.time_to_95_median_s));
-            let (y0, y1) = bounds(pts.iter().map(|p| p.delta_v_median_mps));
+            // Δv spans a decade or two across hop times: a log axis.
+            let (y0, y1) = log_bounds(pts.iter().map(|p| p.delta_v_median_mps));
             let mut chart = ChartBuilder::on(panel)
                 .caption(
-                    format!("{k} deputies (medians over the seeds)"),
+                    format!(
+                        "{k} {} (medians over the seeds; red: learned)",
+                        if k == 1 { "deputy" } else { "deputies" }
+                    ),
                     ("sans-serif", 18),
                 )
                 .margin(12)
                 .x_label_area_size(40)
                 .y_label_area_size(52)
-                .build_cartesian_2d(x0..x1, y0..y1)?;
+                .build_cartesian_2d(x0..x1, (y0..y1).log_scale())?;
             chart
                 .configure_mesh()
                 .x_desc("time to 95 % coverage, s")
                 .y_desc("fleet Δv, m/s")
                 .label_style(("sans-serif", 13))
+                .light_line_style(WHITE)
+                .y_labels(12)
+                .y_label_formatter(&|v| format!("{v:.2}"))
+                .x_label_formatter(&|v| format!("{v:.0}"))
                 .draw()?;
             let mut front: Vec<&Point> = pts
                 .iter()
@@ -231,13 +239,17 @@ fn draw(points: &[Point], png: &Path, font: Option<&Path>) -> anyhow::Result<()>
             for p in &pts {
                 let learned = !(p.label.starts_with("baseline") || p.label.starts_with("nmt"));
                 let colour = if learned { RED } else { BLUE };
+                let text = if p.never_95 > 0 {
+                    format!("{} ({}/{} never 95 %)", p.label, p.never_95, p.episodes)
+                } else {
+                    p.label.clone()
+                };
                 let at = (p.time_to_95_median_s, p.delta_v_median_mps);
-                chart.draw_series(std::iter::once(Circle::new(at, 5, colour.filled())))?;
-                chart.draw_series(std::iter::once(Text::new(
-                    p.label.clone(),
-                    at,
-                    ("sans-serif", 13).into_font().color(&colour),
-                )))?;
+                chart.draw_series(std::iter::once(
+                    EmptyElement::at(at)
+                        + Circle::new((0, 0), 5, colour.filled())
+                        + Text::new(text, (8, -7), ("sans-serif", 13).into_font().color(&colour)),
+                ))?;
             }
         }
         root.present()?;
@@ -253,6 +265,19 @@ fn bounds(v: impl Iterator<Item = f64>) -> (f64, f64) {
     });
     let pad = ((hi - lo) * 0.12).max(hi.abs() * 0.05).max(1e-3);
     (lo - pad, hi + pad)
+}
+
+/// A log axis range over positive `v`, a quarter decade beyond each end.
+fn log_bounds(v: impl Iterator<Item = f64>) -> (f64, f64) {
+    let (lo, hi) = v
+        .filter(|x| *x > 0.0)
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| {
+            (a.min(x), b.max(x))
+        });
+    if !lo.is_finite() {
+        return (0.01, 10.0);
+    }
+    (lo / 10f64.powf(0.25), hi * 10f64.powf(0.25))
 }
 
 #[cfg(test)]

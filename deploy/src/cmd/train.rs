@@ -12,7 +12,7 @@ use std::process::ExitCode;
 /// its NNCS first, then its planner, which flies every hop with that NNCS:
 ///
 ///   halo train --task waypoint --algo ppo --steps 1000000 --objective balanced --out models/balanced
-///   halo train --task inspection-multi --algo dqn --steps 15000 --agents 1,2,3 --out models/balanced
+///   halo train --task inspection-multi --algo dqn --steps 7000 --agents 1,2,3 --out models/balanced
 ///
 /// Each writes a checkpoint every few updates (`--resume` continues from it
 /// and its CSV log; a fresh run starts the log afresh), writes a CSV log
@@ -22,9 +22,10 @@ use std::process::ExitCode;
     verbatim_doc_comment,
     after_help = "Examples (a policy set is a directory; train its NNCS first, then its planner):\n  \
 halo train --task waypoint --algo ppo --steps 1000000 --objective balanced --out models/balanced\n  \
-halo train --task inspection-multi --algo dqn --steps 15000 --objective balanced --agents 1,2,3 --out models/balanced\n  \
-halo train --task inspection-multi --algo dqn --steps 12000 --objective fuel-saver --hop-times 1200,2400 \\\n      \
---agents 1,2,3 --nncs-from models/balanced --out models/fuel-saver\n  \
+halo train --task inspection-multi --algo dqn --steps 7000 --objective balanced --agents 1,2,3 \\\n      \
+--hop-times 300,600,1200,2400 --out models/balanced\n  \
+halo train --task inspection-multi --algo dqn --steps 7000 --objective fuel-saver --agents 1,2,3 \\\n      \
+--hop-times 300,600,1200,2400 --nncs-from models/balanced --out models/fuel-saver\n  \
 halo train --task docking --algo ppo --steps 3000000 --out models/docking\n\n\
 Flat comparisons (one network from observation to action, the reference task and reward):\n  \
 halo train --task inspection --algo ppo --steps 5000000 --out models/ppo-inspection\n  \
