@@ -8,11 +8,12 @@ use crate::harness::*;
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 
-/// Every shipped set and the networks it trains itself.
+/// Every shipped set and the networks it trains itself (fuel-saver flies
+/// balanced's NNCS, verified under balanced).
 const SHIPPED: [(&str, &[&str]); 6] = [
     ("balanced", &["nncs", "planner"]),
     ("fast", &["nncs", "planner"]),
-    ("fuel-saver", &["nncs", "planner"]),
+    ("fuel-saver", &["planner"]),
     ("docking", &["docking"]),
     ("ppo-inspection", &["inspection"]),
     ("ppo-inspection-6dof", &["inspection-6dof"]),
@@ -56,6 +57,8 @@ fn every_shipped_training_replays_its_committed_log() {
             assert_eq!(row["rows"], 3, "{set}/{net}: {row}");
         }
     }
+    let replayed = v["networks"].as_array().unwrap().len();
+    assert_eq!(replayed, 8, "every network, once: {out}");
     assert!(ok && v["ok"] == true, "{out}");
 }
 

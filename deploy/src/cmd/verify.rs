@@ -4,13 +4,24 @@
 //! alters training (an environment, a reward, a learner) is caught the day
 //! it lands, in seconds rather than the training's minutes.
 
-use crate::cli::{Cli, Command};
 use anyhow::{bail, Context};
 use clap::Parser;
 use halo_flight::policy;
 use serde_json::json;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
+
+/// A recorded `halo train …` line (the manifests' `training.<net>.command`).
+#[derive(Debug, Parser)]
+struct Recorded {
+    #[command(subcommand)]
+    command: RecordedCommand,
+}
+
+#[derive(Debug, clap::Subcommand)]
+enum RecordedCommand {
+    Train(super::train::TrainArgs),
+}
 
 /// One network's replay: the rows compared and the first that differs.
 struct Replay {
@@ -116,11 +127,11 @@ fn verify_set(dir: &Path, rows: u64) -> anyhow::Result<Vec<Replay>> {
 /// NNCS).
 fn replay(dir: &Path, command: &str, scratch: &Path, rows: u64) -> anyhow::Result<()> {
     let words: Vec<&str> = command.split_whitespace().collect();
-    let cli = Cli::try_parse_from(&words)
-        .with_context(|| format!("the recorded command `{command}` does not parse"))?;
-    let Command::Train(args) = cli.command else {
-        bail!("the recorded command `{command}` is not `halo train`");
-    };
+    let RecordedCommand::Train(args) = Recorded::try_parse_from(&words)
+        .with_context(|| {
+            format!("the recorded command `{command}` is not a `halo train` that parses")
+        })?
+        .command;
     std::fs::create_dir_all(scratch)
         .with_context(|| format!("cannot create {}", scratch.display()))?;
     for f in [policy::MANIFEST_FILE, policy::WEIGHTS_FILE] {
@@ -136,6 +147,10 @@ fn replay(dir: &Path, command: &str, scratch: &Path, rows: u64) -> anyhow::Resul
     req.out = scratch.to_path_buf();
     req.resume = false;
     req.replay_rows = Some(rows);
+    // A planner that flew another set's NNCS (`--nncs-from`) replays with
+    // the copy in its own set: the network it trained with, wherever the
+    // source is now (a relative path was the trainer's working directory's).
+    req.nncs_from = None;
     halo_learn::train(&req, &super::provenance(), &halo_learn::Quiet)?;
     Ok(())
 }

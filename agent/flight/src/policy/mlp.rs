@@ -128,7 +128,7 @@ fn tanh_f32(x: f32) -> f32 {
     let x = x.clamp(-7.905_311, 7.905_311);
     let x2 = x * x;
     // Plain multiply-adds: `mul_add` is a libm call without the FMA target feature.
-    let p = x2 * -2.760_768_5e-16 + 2.000_187_9e-13;
+    let p = x2 * -2.760_768_5e-16 + 2.000_188e-13;
     let p = x2 * p + -8.604_672e-11;
     let p = x2 * p + 5.122_297e-8;
     let p = x2 * p + 1.485_722_4e-5;
@@ -150,12 +150,13 @@ impl MlpF32 {
             let blocks = n_out.div_ceil(BLOCK);
             let mut wb = vec![0f32; blocks * n_in * BLOCK];
             let mut bias = vec![0f32; blocks * BLOCK];
-            for o in 0..n_out {
+            let biases = &net.params[off + n_in * n_out..off + n_in * n_out + n_out];
+            for (o, (b, &b64)) in bias.iter_mut().zip(biases).enumerate() {
                 let (blk, lane) = (o / BLOCK, o % BLOCK);
                 for i in 0..n_in {
                     wb[(blk * n_in + i) * BLOCK + lane] = net.params[off + o * n_in + i] as f32;
                 }
-                bias[o] = net.params[off + n_in * n_out + o] as f32;
+                *b = b64 as f32;
             }
             off += n_in * n_out + n_out;
             layers.push((wb, bias));
