@@ -467,7 +467,7 @@ impl Guidance {
             return Vector3::zeros();
         };
         let t_go = target.arrival_t_s - obs.t_s;
-        let nncs_obs = || {
+        let obs_now = || {
             nncs_obs(
                 self.n,
                 &obs.r_hill_m,
@@ -478,11 +478,11 @@ impl Guidance {
         };
         match &mut self.flyer {
             Flyer::Nncs { net, ws } => {
-                let a = greedy_action(net.forward(&nncs_obs(), ws), &NNCS_HEADS);
+                let a = greedy_action(net.forward(&obs_now(), ws), &NNCS_HEADS);
                 return nncs_thrust(a, self.thrust_max_n);
             }
             Flyer::NncsF64 { net, ws } => {
-                let a = greedy_action(net.forward(&nncs_obs(), ws), &NNCS_HEADS);
+                let a = greedy_action(net.forward(&obs_now(), ws), &NNCS_HEADS);
                 return nncs_thrust(a, self.thrust_max_n);
             }
             Flyer::Cw => {}
