@@ -99,6 +99,17 @@ pub struct Paired {
     pub sign_test_p: f64,
 }
 
+/// The median of `v` (the mean of the middle two for an even count; NaN
+/// when empty).
+pub fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(f64::total_cmp);
+    match v.len() {
+        0 => f64::NAN,
+        n if n % 2 == 1 => v[n / 2],
+        n => 0.5 * (v[n / 2 - 1] + v[n / 2]),
+    }
+}
+
 /// Compare `a` and `b` (one value per seed, `None` where the episode has
 /// none) where lower is better.
 pub fn paired(metric: &str, a: &[Option<f64>], b: &[Option<f64>]) -> Paired {
@@ -113,12 +124,7 @@ pub fn paired(metric: &str, a: &[Option<f64>], b: &[Option<f64>]) -> Paired {
             std::cmp::Ordering::Equal => ties += 1,
         }
     }
-    diffs.sort_by(f64::total_cmp);
-    let median = match diffs.len() {
-        0 => f64::NAN,
-        n if n % 2 == 1 => diffs[n / 2],
-        n => 0.5 * (diffs[n / 2 - 1] + diffs[n / 2]),
-    };
+    let median = median(diffs.clone());
     Paired {
         metric: metric.into(),
         pairs: diffs.len() as u64,

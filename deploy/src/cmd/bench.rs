@@ -5,7 +5,7 @@ use super::emit;
 use crate::args::tumble_modes;
 use crate::launch::{launch_mission, Launch};
 use clap::{Args, Subcommand};
-use halo_flight::policy::mlp::{MlpF32, Workspace, Workspace32};
+use halo_flight::policy::mlp::{Workspace, Workspace32};
 use halo_flight::policy::nncs::{nncs_obs, NNCS_HEADS};
 use halo_flight::policy::planner::Nets;
 use halo_flight::policy::Policy;
@@ -277,13 +277,12 @@ fn env_bench(steps: u64, copies: usize, tumble: TumbleMode) -> serde_json::Value
 }
 
 /// Time the NNCS's forward pass and greedy action, as flown (f32,
-/// [`MlpF32`]) and in f64 (`Mlp`), on the same observations; count heap
+/// `MlpF32`) and in f64 (`Mlp`), on the same observations; count heap
 /// allocations per call and the calls whose actions differ.
 fn bench_nncs(policy_name: &str, calls: u64, json_out: bool) -> anyhow::Result<ExitCode> {
     anyhow::ensure!(calls >= 1000, "--calls must be ≥ 1000");
     let nets = Nets::from_policy(&Policy::open(policy_name)?)?;
-    let net = nets.nncs.clone();
-    let net32 = MlpF32::new(&net);
+    let (net, net32) = (nets.nncs.clone(), nets.nncs_f32.clone());
     let (mut ws, mut ws32) = (Workspace::default(), Workspace32::default());
     let n = MEAN_MOTION_RADPS;
     let (mut t64, mut t32) = (

@@ -6,6 +6,7 @@
 
 use anyhow::{bail, Context};
 use clap::Args;
+use halo_learn::metrics::median;
 use plotters::prelude::*;
 use serde::Serialize;
 use std::path::{Path, PathBuf};
@@ -48,16 +49,6 @@ pub struct Point {
     pub never_95: usize,
     /// Labels of the points of the same panel that dominate this one.
     pub dominated_by: Vec<String>,
-}
-
-fn median(mut v: Vec<f64>) -> f64 {
-    v.sort_by(f64::total_cmp);
-    let n = v.len();
-    if n % 2 == 1 {
-        v[n / 2]
-    } else {
-        0.5 * (v[n / 2 - 1] + v[n / 2])
-    }
 }
 
 fn label(path: &Path, deputies: usize) -> String {
@@ -106,18 +97,19 @@ fn point(path: &Path) -> anyhow::Result<Point> {
 /// Fill in `dominated_by` within each fleet size.
 pub fn mark_dominated(points: &mut [Point]) {
     let snapshot = points.to_vec();
-    for p in points.iter_mut() {
+    for (i, p) in points.iter_mut().enumerate() {
         p.dominated_by = snapshot
             .iter()
-            .filter(|q| {
-                q.deputies == p.deputies
-                    && q.label != p.label
+            .enumerate()
+            .filter(|&(j, q)| {
+                j != i
+                    && q.deputies == p.deputies
                     && q.delta_v_median_mps <= p.delta_v_median_mps
                     && q.time_to_95_median_s <= p.time_to_95_median_s
                     && (q.delta_v_median_mps < p.delta_v_median_mps
                         || q.time_to_95_median_s < p.time_to_95_median_s)
             })
-            .map(|q| q.label.clone())
+            .map(|(_, q)| q.label.clone())
             .collect();
     }
 }

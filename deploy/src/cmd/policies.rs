@@ -20,7 +20,7 @@ pub struct PoliciesArgs {
     /// first --rows rows of each network's recorded training command (in a
     /// scratch folder; nothing is stored) and compare them with the policy's
     /// train-<network>.csv, value for value (the wall-clock column aside).
-    /// Exits 1 on the first difference, naming the row.
+    /// Exits 1 when any network differs, naming its first differing row.
     #[arg(long)]
     pub verify: bool,
     /// --verify: log rows to replay per network (PPO: 2048 steps each; DQN:

@@ -151,7 +151,8 @@ fn replay(dir: &Path, command: &str, scratch: &Path, rows: u64) -> anyhow::Resul
     // the copy in its own set: the network it trained with, wherever the
     // source is now (a relative path was the trainer's working directory's).
     req.nncs_from = None;
-    halo_learn::train(&req, &super::provenance(), &halo_learn::Quiet)?;
+    // A replay stores nothing, so it records no provenance.
+    halo_learn::train(&req, &halo_learn::Provenance::default(), &halo_learn::Quiet)?;
     Ok(())
 }
 
