@@ -5,7 +5,7 @@
 use clap::Args;
 use halo_physics::chief::TumbleMode;
 use halo_proto::ControllerKind;
-use halo_world::scenario::{ClockMode, Scenario, TranslationModel};
+use halo_world::scenario::{ClockMode, Scenario, Task, TranslationModel};
 use std::path::PathBuf;
 
 /// A clap value parser over an enum of a compute crate (which must not
@@ -41,6 +41,10 @@ pub fn tumble_modes() -> impl clap::builder::TypedValueParser<Value = TumbleMode
     choice(&TumbleMode::ALL, TumbleMode::as_str, TumbleMode::help)
 }
 
+pub fn mission_tasks() -> impl clap::builder::TypedValueParser<Value = Task> {
+    choice(&Task::ALL, Task::as_str, Task::help)
+}
+
 pub fn models() -> impl clap::builder::TypedValueParser<Value = TranslationModel> {
     choice(
         &TranslationModel::ALL,
@@ -70,6 +74,12 @@ pub struct ScenarioArgs {
     /// Scenario TOML file (default: the built-in reference scenario; see `halo scenario default`).
     #[arg(long, value_name = "FILE")]
     pub scenario: Option<PathBuf>,
+    /// Start from the task's built-in scenario instead of a file:
+    /// `inspection` (the default scenario) or `docking` (scenarios/docking.toml:
+    /// one deputy, policy `docking`, RTA `docking`). A scenario file sets
+    /// `mission.task` itself.
+    #[arg(long, value_parser = mission_tasks(), conflicts_with = "scenario")]
+    pub task: Option<Task>,
     /// Set any scenario field, e.g. `--set sensors.position_sigma_m=1`,
     /// `--set rta.params.speed_limit.v0_mps=0.3` or
     /// `--set 'initial.deputy=[{id=1, state=[60,0,0,0,0,0]}]'` (the value is
@@ -103,7 +113,7 @@ pub struct ScenarioArgs {
     /// Translational model: `cwh` (exact linear STM) or `j2` (two-body + J2 in ECI).
     #[arg(long, value_parser = models())]
     pub model: Option<TranslationModel>,
-    /// RTA constraint set on every deputy: `multi`, `inspection-1v1`, or `off` (no safety filter).
+    /// RTA constraint set on every deputy: `multi`, `inspection-1v1`, `docking` (the docking task), or `off` (no safety filter).
     #[arg(long, value_name = "SET")]
     pub rta: Option<String>,
 }
@@ -135,7 +145,10 @@ pub fn parse_clock(s: &str) -> Result<(ClockMode, Option<f64>), String> {
 impl ScenarioArgs {
     /// Load the scenario, apply `--set` and then the flags, validate.
     pub fn resolve(&self) -> anyhow::Result<Scenario> {
-        let mut sc = Scenario::load_with(self.scenario.as_deref(), &self.set)?;
+        let mut sc = match self.task {
+            Some(t) => t.preset(&self.set)?,
+            None => Scenario::load_with(self.scenario.as_deref(), &self.set)?,
+        };
         if let Some(n) = self.agents {
             anyhow::ensure!(
                 n >= 1,

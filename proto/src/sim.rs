@@ -48,6 +48,9 @@ pub enum EndReason {
     MaxTime,
     Stopped,
     NoDeputies,
+    /// Docking (`mission.task = "docking"`): every deputy's approach is
+    /// over (docked, crashed at the port, or out of bounds).
+    DockingOver,
 }
 
 impl EndReason {
@@ -57,6 +60,7 @@ impl EndReason {
             EndReason::MaxTime => "max-time",
             EndReason::Stopped => "stopped",
             EndReason::NoDeputies => "no-deputies",
+            EndReason::DockingOver => "docking-over",
         }
     }
 }

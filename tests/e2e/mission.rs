@@ -323,3 +323,50 @@ fn a_mission_flown_into_a_used_folder_starts_afresh() {
     }
     assert!(dir.join("run/world.journal.old").exists());
 }
+
+#[test]
+fn a_docking_mission_on_processes_equals_the_in_process_run_bit_for_bit() {
+    let dir = test_dir("docking");
+    let mut p = up("docking", &dir, &["--task", "docking", "--seed", "3"]);
+    assert!(p.wait(LONG).success(), "{}", p.output());
+    let s = read_json(&dir.join("run/summary.json"));
+    assert_eq!(s["task"], "docking");
+    assert_eq!(s["controller"], "nncs (policy docking)");
+    assert_eq!(s["rta_set"], "docking");
+    assert_eq!(s["end_reason"], "docking-over");
+    assert_eq!(s["hard_violations"], 0);
+    assert_eq!(s["violations"]["speed_limit"], 0);
+    let a = agent(&s, 1);
+    assert_eq!(a["approach"]["outcome"], "docked", "{a}");
+    let r0 = vec6(state(&a["initial_state"]));
+    let range = r0.fixed_rows::<3>(0).norm();
+    assert!((100.0..=150.0).contains(&range), "start {range} m out");
+    assert!(a["approach"]["arrival_speed_mps"].as_f64().unwrap() <= 0.2);
+    // The zenoh run equals the same mission flown in one process, bit for bit.
+    let mut sc = halo_world::scenario::Task::Docking.preset(&[]).unwrap();
+    sc.mission.seed = 3;
+    let inproc = halo_mission::fly(&sc).unwrap();
+    assert_eq!(s["steps"], inproc.steps);
+    assert_eq!(s["agents"], serde_json::to_value(&inproc.agents).unwrap());
+    // The human summary says how the approach ended.
+    let out = dir.join("human");
+    let mission = format!("t-docking-human-{}", std::process::id());
+    let args = [
+        "up",
+        "--task",
+        "docking",
+        "--seed",
+        "3",
+        "--out",
+        out.to_str().unwrap(),
+        "--mission",
+        &mission,
+    ];
+    let mut p = Proc::spawn("docking-human", &args, Some(&out), &dir.join("human.out"));
+    assert!(p.wait(LONG).success(), "{}", p.output());
+    let text = p.output();
+    assert!(
+        text.contains("docked") && text.contains("crashes at the port 0"),
+        "{text}"
+    );
+}

@@ -6,10 +6,12 @@ use crate::guidance::{Flyer, Guidance, LearnedPlanner, Planner};
 use crate::knowledge::Knowledge;
 use crate::observation::Observation;
 use crate::pointing::{PointFromObservation, Pointing};
+use crate::policy::docking::DockingPilot;
 use crate::policy::planner::Nets;
+use crate::policy::PolicySet;
 use halo_proto::fleet::Intent;
 use halo_proto::ControllerKind;
-use halo_world::scenario::{AdversarialTarget, NncsPrecision, Scenario};
+use halo_world::scenario::{AdversarialTarget, NncsPrecision, Scenario, Task};
 use nalgebra::Vector3;
 
 #[derive(Debug, Clone)]
@@ -20,6 +22,8 @@ pub enum Primary {
     /// Passive natural-motion circumnavigation: trim onto the closed,
     /// drift-free relative orbit through the current position and coast.
     Nmt,
+    /// A docking policy (`mission.task = "docking"`).
+    Docking(Box<DockingPilot>),
     None,
     /// Deliberately unsafe; `held` is the first command of `HoldFirst`.
     Adversarial {
@@ -38,6 +42,12 @@ const NMT_DEADBAND_MPS: f64 = 0.002;
 pub enum ControllerError {
     #[error("controller nncs needs a policy (agents.policy / --policy); none is loaded")]
     NoPolicy,
+    #[error("{what} cannot fly mission.task = {task:?}: {why}")]
+    NotForTask {
+        what: String,
+        task: &'static str,
+        why: &'static str,
+    },
 }
 
 /// A primary translational controller plus camera pointing.
@@ -58,20 +68,41 @@ pub struct Command {
 }
 
 impl Controller {
-    /// Any controller but `nncs` (which needs its networks: [`Self::with_nets`]).
+    /// Any controller but `nncs` (which needs its networks: [`Self::with_policy`]).
     pub fn new(kind: ControllerKind, sc: &Scenario) -> Result<Self, ControllerError> {
-        Self::with_nets(kind, sc, None)
+        Self::with_policy(kind, sc, None)
     }
 
-    pub fn with_nets(
+    /// Controller `kind` for the scenario's task; `nncs` flies `policy`
+    /// (an inspection set or a docking policy, matching the task).
+    pub fn with_policy(
         kind: ControllerKind,
         sc: &Scenario,
-        nets: Option<&Nets>,
+        policy: Option<&PolicySet>,
     ) -> Result<Self, ControllerError> {
-        Self::with_planner(kind, sc, nets, 0.0, 0, false)
+        match (kind, policy) {
+            (ControllerKind::Nncs, Some(PolicySet::Docking(d))) => {
+                if sc.mission.task != Task::Docking {
+                    return Err(ControllerError::NotForTask {
+                        what: format!("docking policy {:?}", d.name),
+                        task: sc.mission.task.as_str(),
+                        why: "it only docks; fly an inspection set (balanced, fuel-saver, fast)",
+                    });
+                }
+                let f64_precision = sc.guidance.nncs_precision == NncsPrecision::F64;
+                Ok(Self::around(
+                    kind,
+                    sc,
+                    Primary::Docking(Box::new(DockingPilot::new(d, f64_precision))),
+                ))
+            }
+            (_, p) => {
+                Self::with_planner(kind, sc, p.and_then(PolicySet::inspection), 0.0, 0, false)
+            }
+        }
     }
 
-    /// As [`Self::with_nets`], with the learned planner exploring
+    /// As [`Self::with_policy`] for inspection, with the learned planner exploring
     /// ε-greedily and logging its decisions (training).
     pub fn with_planner(
         kind: ControllerKind,
@@ -81,6 +112,24 @@ impl Controller {
         seed: u64,
         record: bool,
     ) -> Result<Self, ControllerError> {
+        if sc.mission.task == Task::Docking
+            && matches!(
+                kind,
+                ControllerKind::Baseline | ControllerKind::Nmt | ControllerKind::Nncs
+            )
+        {
+            return Err(ControllerError::NotForTask {
+                what: match nets {
+                    Some(n) if kind == ControllerKind::Nncs => {
+                        format!("inspection set {:?}", n.name)
+                    }
+                    _ => format!("controller {kind}"),
+                },
+                task: sc.mission.task.as_str(),
+                why:
+                    "docking flies a docking policy (nncs with policy docking), none or adversarial",
+            });
+        }
         let primary = match kind {
             ControllerKind::Baseline => Primary::Guided(Box::new(Guidance::baseline(sc))),
             ControllerKind::Nncs => {
@@ -114,8 +163,13 @@ impl Controller {
                 held: None,
             },
         };
+        Ok(Self::around(kind, sc, primary))
+    }
+
+    /// `primary` with the scenario's camera pointing and limits.
+    fn around(kind: ControllerKind, sc: &Scenario, primary: Primary) -> Self {
         let d = &sc.deputy;
-        Ok(Self {
+        Self {
             kind,
             primary,
             pointing: Pointing {
@@ -130,7 +184,7 @@ impl Controller {
             thrust_max_n: d.thrust_max_n,
             n: sc.dynamics.mean_motion_radps,
             mass_kg: d.mass_kg,
-        })
+        }
     }
 
     /// The guidance, if this controller is viewpoint guidance.
@@ -187,6 +241,7 @@ impl Controller {
                     }
                 }
             }
+            Primary::Docking(p) => p.thrust(&obs.r_hill_m, &obs.v_hill_mps, self.thrust_max_n),
             Primary::None => Vector3::zeros(),
             Primary::Adversarial { target, held } => {
                 let full = |a: Vector3<f64>| {

@@ -6,7 +6,7 @@ use crate::controller::Controller;
 use crate::knowledge::Knowledge;
 use crate::navigation::{Navigation, ThrusterMonitor};
 use crate::observation::{Observation, ObservationError};
-use crate::policy::planner::Nets;
+use crate::policy::PolicySet;
 use crate::safety;
 use halo_proto::actuator::ActuatorCommand;
 use halo_proto::command::{Answer, CommandBody, OverrideCommand, OverrideFlown, Refusal};
@@ -55,7 +55,7 @@ pub struct FlightSoftware {
     pub knowledge: Knowledge,
     rta: Option<Rta>,
     sc: Scenario,
-    nets: Option<Nets>,
+    nets: Option<PolicySet>,
     pub stats: RtaStats,
     /// Binding names of the last step, to emit events on change only.
     last_binding: Option<Vec<String>>,
@@ -104,6 +104,13 @@ pub enum SetupError {
     Policy(#[from] crate::policy::PolicyError),
     #[error(transparent)]
     Controller(#[from] crate::controller::ControllerError),
+    #[error("policy {policy:?} is a {policy_task} policy, but the mission's task (mission.task) is {task}; `halo policies` lists each set's task{hint}")]
+    WrongTask {
+        policy: String,
+        policy_task: &'static str,
+        task: &'static str,
+        hint: &'static str,
+    },
     #[error("policy {policy:?} flies at a {policy_step_s} s control step but the mission's step (mission.dt_s) is {mission_step_s} s")]
     StepMismatch {
         policy: String,
@@ -113,20 +120,35 @@ pub enum SetupError {
 }
 
 /// Load the policy set a scenario names when its controller needs one.
-pub fn load_nets(kind: ControllerKind, sc: &Scenario) -> Result<Option<Nets>, SetupError> {
+pub fn load_nets(kind: ControllerKind, sc: &Scenario) -> Result<Option<PolicySet>, SetupError> {
     if kind != ControllerKind::Nncs {
         return Ok(None);
     }
-    let nets = Nets::load(&sc.agents.policy)?;
-    check_step(&nets, sc)?;
-    Ok(Some(nets))
+    let set = PolicySet::load(&sc.agents.policy)?;
+    check_step(&set, sc)?;
+    Ok(Some(set))
 }
 
-fn check_step(nets: &Nets, sc: &Scenario) -> Result<(), SetupError> {
-    let step = crate::policy::planner::nncs_spec().step_s;
+/// A set flies only its own task, at its own control step.
+fn check_step(set: &PolicySet, sc: &Scenario) -> Result<(), SetupError> {
+    let task = sc.mission.task;
+    if set.task() != task {
+        return Err(SetupError::WrongTask {
+            policy: set.name().to_string(),
+            policy_task: set.task().as_str(),
+            task: task.as_str(),
+            hint: match task {
+                halo_world::scenario::Task::Docking => {
+                    " (`halo up --task docking` flies `docking`)"
+                }
+                halo_world::scenario::Task::Inspection => "",
+            },
+        });
+    }
+    let step = set.step_s();
     if (sc.mission.dt_s - step).abs() > 1e-12 {
         return Err(SetupError::StepMismatch {
-            policy: nets.name.clone(),
+            policy: set.name().to_string(),
             policy_step_s: step,
             mission_step_s: sc.mission.dt_s,
         });
@@ -145,7 +167,7 @@ impl FlightSoftware {
         let nets = load_nets(controller, sc)?;
         Self::with_controller(
             id,
-            Controller::with_nets(controller, sc, nets.as_ref())?,
+            Controller::with_policy(controller, sc, nets.as_ref())?,
             nets,
             sc,
         )
@@ -156,7 +178,7 @@ impl FlightSoftware {
     pub fn with_controller(
         id: DeputyId,
         controller: Controller,
-        nets: Option<Nets>,
+        nets: Option<PolicySet>,
         sc: &Scenario,
     ) -> Result<Self, SetupError> {
         if let Some(n) = &nets {
@@ -237,7 +259,7 @@ impl FlightSoftware {
     /// What flies, in words: the policy set's name, or the controller's.
     pub fn policy(&self) -> String {
         match (&self.controller.kind, &self.nets) {
-            (ControllerKind::Nncs, Some(n)) => n.name.clone(),
+            (ControllerKind::Nncs, Some(n)) => n.name().to_string(),
             (k, _) => k.to_string(),
         }
     }
@@ -484,7 +506,7 @@ impl FlightSoftware {
                 if *kind == ControllerKind::Nncs && self.nets.is_none() {
                     self.nets = load_nets(*kind, &self.sc).map_err(|e| unavailable(&e))?;
                 }
-                self.controller = Controller::with_nets(*kind, &self.sc, self.nets.as_ref())
+                self.controller = Controller::with_policy(*kind, &self.sc, self.nets.as_ref())
                     .map_err(|e| unavailable(&e))?;
                 Ok(None)
             }
@@ -519,11 +541,12 @@ impl FlightSoftware {
                     name: name.clone(),
                     reason: e.to_string(),
                 };
-                let nets = Nets::load(name).map_err(|e| unavailable(&e))?;
+                let nets = PolicySet::load(name).map_err(|e| unavailable(&e))?;
                 check_step(&nets, &self.sc).map_err(|e| unavailable(&e))?;
-                let controller = Controller::with_nets(ControllerKind::Nncs, &self.sc, Some(&nets))
-                    .map_err(|e| unavailable(&e))?;
-                tracing::info!(deputy = %self.id, from = %self.policy(), to = %nets.name, "policy switched by ground");
+                let controller =
+                    Controller::with_policy(ControllerKind::Nncs, &self.sc, Some(&nets))
+                        .map_err(|e| unavailable(&e))?;
+                tracing::info!(deputy = %self.id, from = %self.policy(), to = %nets.name(), "policy switched by ground");
                 self.sc.agents.policy = name.clone();
                 self.controller = controller;
                 self.nets = Some(nets);
@@ -569,7 +592,7 @@ impl FlightSoftware {
                 }
                 // The deputy's own primary, planning afresh from here.
                 self.controller =
-                    Controller::with_nets(self.controller.kind, &self.sc, self.nets.as_ref())
+                    Controller::with_policy(self.controller.kind, &self.sc, self.nets.as_ref())
                         .map_err(|e| Refusal::ControllerUnavailable {
                             controller: self.controller.kind,
                             reason: e.to_string(),

@@ -11,23 +11,32 @@
 //! `initial_excess_steps` (braking); every step above it after that is a
 //! violation.
 //!
-//! **Observation** ([`DOCKING_OBS_LEN`]): r (/100 m), v (/0.5 m/s), ‖r‖
-//! (/100 m), ‖v‖ (/0.5 m/s), the speed-limit margin (/0.2 m/s), the
-//! closing speed −v·r̂ (/0.5 m/s).
-//! **Action**: the NNCS action layout (5 thrust levels per axis).
+//! **Observation** and **action**: the docking policy's contract,
+//! [`halo_flight::policy::docking`] (the flight software observes through
+//! the same function). The task's port, limit and outcomes are
+//! [`halo_physics::docking`]'s, which the world judges a
+//! `mission.task = "docking"` run by.
 //! **Reward**: 2·(‖r‖ − ‖r′‖)/100 (progress; it sums to 2 for a full
 //! approach), −`dv_weight`·‖u‖₂Δt/m (reported Δv is the reference ‖u‖₁Δt/m), −0.1·(speed above the limit)/0.1 m/s per
 //! step, −0.001 per step, −`rta_weight`·‖u_act − u_des‖/u_max with the
-//! RTA (`docking` set) in the loop, +1 on success, −1 on a crash or out
-//! of bounds.
+//! RTA (`docking` set) in the loop, −`margin_weight`·(speed above the
+//! limit less [`TRAINING_MARGIN_MPS`])/0.1 m/s per step (a barrier that
+//! fires with the filter in the loop, which holds the deputy only 0.01 m/s
+//! inside the limit), +1 on success, −1 on a crash or out of bounds.
 
 use crate::mlp::{Mlp, Workspace};
 use crate::ppo::{greedy_action, DiscreteEnv};
 use crate::rta_in_loop::filter_in_loop;
+pub use halo_flight::policy::docking::{
+    docking_obs, docking_spec, DOCKING_OBS_LEN, DOCKING_STEP_S, RTA_SPEED_MARGIN_MPS,
+};
 use halo_flight::policy::nncs::{nncs_thrust, NNCS_ACTIONS, NNCS_HEADS};
-use halo_flight::policy::NetworkSpec;
 use halo_physics::constants::*;
 use halo_physics::cwh::{CwhStep, State6};
+pub use halo_physics::docking::{
+    speed_limit_mps, DockingOutcome, DOCKING_BOUNDS_M as BOUNDS_M, DOCK_RADIUS_M,
+    DOCK_V0_MPS as V0_MPS,
+};
 use halo_rta::Model;
 use halo_rta::Rta;
 use nalgebra::Vector3;
@@ -35,30 +44,11 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
-pub const DOCKING_OBS_LEN: usize = 10;
-pub const DOCKING_STEP_S: f64 = 1.0;
-pub const DOCKING_HORIZON: u32 = 2000;
-pub const DOCK_RADIUS_M: f64 = 0.5;
-pub const V0_MPS: f64 = 0.2;
-pub const BOUNDS_M: f64 = 1000.0;
-/// How far inside the speed limit the `docking` RTA set holds the deputy, m/s.
-pub const RTA_SPEED_MARGIN_MPS: f64 = 0.01;
-
-/// The docking speed limit at range `r_m`, m/s.
-// Reference docking constraint: v ≤ v0 + v1·(r − 0.5), v1 = 2n.
-pub fn speed_limit_mps(r_m: f64) -> f64 {
-    V0_MPS + 2.0 * MEAN_MOTION_RADPS * (r_m - DOCK_RADIUS_M)
-}
-
-pub fn docking_spec() -> NetworkSpec {
-    NetworkSpec {
-        obs: "docking-v1".into(),
-        obs_len: DOCKING_OBS_LEN,
-        action: "thrust-5-levels-per-axis".into(),
-        heads: NNCS_HEADS.to_vec(),
-        step_s: DOCKING_STEP_S,
-    }
-}
+/// How far inside the speed limit the margin penalty starts, m/s: more
+/// than one full-thrust step's change of speed on an axis (1 N·1 s/12 kg
+/// = 0.083 m/s) would need, less than the limit's 0.2 m/s at the port.
+pub const TRAINING_MARGIN_MPS: f64 = 0.05;
+pub const DOCKING_HORIZON: u32 = halo_physics::docking::DOCKING_HORIZON_S as u32;
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct DockingConfig {
@@ -66,6 +56,10 @@ pub struct DockingConfig {
     pub rta_weight: f64,
     /// RTA set in the loop (`None`: unfiltered).
     pub rta: Option<String>,
+    /// Weight of the penalty on speed above the limit less
+    /// [`TRAINING_MARGIN_MPS`] (0: none, as the first shipped policy).
+    #[serde(default)]
+    pub margin_weight: f64,
 }
 
 impl Default for DockingConfig {
@@ -74,18 +68,9 @@ impl Default for DockingConfig {
             dv_weight: 0.2,
             rta_weight: 0.1,
             rta: Some("docking".into()),
+            margin_weight: 0.0,
         }
     }
-}
-
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum DockingOutcome {
-    Running,
-    Docked,
-    Crash,
-    OutOfBounds,
-    Timeout,
 }
 
 #[derive(Debug)]
@@ -164,21 +149,7 @@ impl DockingEnv {
     fn observe(&self, obs: &mut [f64]) {
         let r = self.x.fixed_rows::<3>(0).into_owned();
         let v = self.x.fixed_rows::<3>(3).into_owned();
-        let d = r.norm();
-        let closing = if d > 0.0 { -v.dot(&r) / d } else { 0.0 };
-        let o = [
-            r.x / 100.0,
-            r.y / 100.0,
-            r.z / 100.0,
-            v.x / 0.5,
-            v.y / 0.5,
-            v.z / 0.5,
-            d / 100.0,
-            v.norm() / 0.5,
-            (speed_limit_mps(d) - v.norm()) / 0.2,
-            closing / 0.5,
-        ];
-        obs.copy_from_slice(&o);
+        obs.copy_from_slice(&docking_obs(&r, &v));
     }
 }
 
@@ -194,7 +165,11 @@ impl DiscreteEnv for DockingEnv {
     }
     fn reset(&mut self, seed: u64, obs: &mut [f64]) {
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
-        let x = crate::env::random_start(&mut rng, (100.0, 150.0), (0.0, 0.8));
+        let x = crate::env::random_start(
+            &mut rng,
+            halo_physics::docking::DOCKING_START_RANGE_M,
+            halo_physics::docking::DOCKING_START_SPEED_MPS,
+        );
         self.reset_to(x, obs);
     }
     fn step(&mut self, action: usize, obs: &mut [f64]) -> (f64, bool, bool) {
@@ -221,7 +196,12 @@ impl DiscreteEnv for DockingEnv {
         let r = self.x.fixed_rows::<3>(0).norm();
         let speed = self.x.fixed_rows::<3>(3).norm();
         reward += 2.0 * (r0 - r) / 100.0;
-        let over = speed - speed_limit_mps(r.max(DOCK_RADIUS_M));
+        let limit = speed_limit_mps(r.max(DOCK_RADIUS_M));
+        let near = speed - (limit - TRAINING_MARGIN_MPS);
+        if near > 0.0 && self.cfg.margin_weight > 0.0 {
+            reward -= self.cfg.margin_weight * near / 0.1;
+        }
+        let over = speed - limit;
         if over > 0.0 {
             if self.under_limit_once {
                 self.violations += 1;

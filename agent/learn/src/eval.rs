@@ -14,6 +14,7 @@ use crate::waypoint::{WaypointConfig, WaypointEnv};
 use halo_flight::policy::nncs::{nncs_thrust, NNCS_HEADS, NNCS_OBS_LEN};
 use halo_flight::policy::planner::{nncs_spec, Nets};
 use halo_flight::policy::Policy;
+use halo_flight::policy::PolicySet;
 use halo_flight::software::SetupError;
 use halo_mission::Mission;
 use halo_physics::chief::TumbleMode;
@@ -235,7 +236,7 @@ pub struct EpisodeOutcome {
 }
 
 /// Fly one evaluation episode.
-pub fn episode(sc: &Scenario, nets: Option<&Nets>) -> Result<EpisodeOutcome, SetupError> {
+pub fn episode(sc: &Scenario, nets: Option<&PolicySet>) -> Result<EpisodeOutcome, SetupError> {
     let mut m = Mission::with_nets(sc, nets)?;
     let mut milestones = Milestones::new();
     while !m.done() {
@@ -392,7 +393,7 @@ pub fn summarize(
 /// Run `episodes` seeded episodes on all cores; outcomes in seed order.
 pub fn run_episodes(
     scs: Vec<Scenario>,
-    nets: Option<&Nets>,
+    nets: Option<&PolicySet>,
     progress: &dyn Progress,
 ) -> Result<Vec<EpisodeOutcome>, LearnError> {
     let threads = std::thread::available_parallelism()
@@ -682,7 +683,11 @@ pub fn evaluate(a: &EvalRequest, progress: &dyn Progress) -> Result<EvalReport, 
             ))
         }
     };
-    let nets = pol.as_ref().map(Nets::from_policy).transpose()?;
+    let nets = pol
+        .as_ref()
+        .map(Nets::from_policy)
+        .transpose()?
+        .map(PolicySet::from);
     base.agents.controller = kind;
     let scs: Vec<Scenario> = (0..a.episodes as u64)
         .map(|k| {
@@ -701,7 +706,7 @@ pub fn evaluate(a: &EvalRequest, progress: &dyn Progress) -> Result<EvalReport, 
     let summary = summarize(
         a.task,
         &scs[0],
-        nets.as_ref().map(|n| n.name.clone()),
+        nets.as_ref().map(|n| n.name().to_string()),
         &outs,
     );
     let mut v = serde_json::to_value(&summary)?;
@@ -748,7 +753,7 @@ pub fn evaluate(a: &EvalRequest, progress: &dyn Progress) -> Result<EvalReport, 
         "{} × {} episodes of {} ({} deputies, chief {}): success {:.1} %, {coverage}, \
 fleet Δv mean {:.3} m/s (p90 {:.3}; {:.3} per deputy), time to 95 % {} (Δv {}), to 99 % {} (Δv {}), coverage {}, \
 crashes {}, hard violations (true state) {}, RTA interventions {:.0}/deputy",
-        nets.as_ref().map(|n| format!("policy {}", n.name)).unwrap_or_else(|| format!("controller {kind}")),
+        nets.as_ref().map(|n| format!("policy {}", n.name())).unwrap_or_else(|| format!("controller {kind}")),
         summary.episodes,
         summary.task,
         summary.agents,

@@ -41,7 +41,7 @@ pub fn planner_episode(
             sc.mission.seed.wrapping_mul(31).wrapping_add(id.0 as u64),
             true,
         )?;
-        FlightSoftware::with_controller(id, c, Some(nets.clone()), sc)
+        FlightSoftware::with_controller(id, c, Some(nets.clone().into()), sc)
     })?;
     let points = sc.inspection.points as f64;
     let snapshot = |m: &Mission, id: DeputyId, f: &FlightSoftware| -> (u32, f64, u64, u32) {

@@ -133,6 +133,8 @@ pub struct TrainRequest {
     pub rta: Option<String>,
     /// Docking: weight of the RTA-intervention penalty.
     pub rta_weight: Option<f64>,
+    /// Docking: weight of the penalty on speed within the training margin of the limit.
+    pub margin_weight: Option<f64>,
     /// Stop after this many rows of the training log (PPO updates, DQN
     /// mission batches), with every schedule as for the whole training, and
     /// store nothing: the replay that checks a shipped log
@@ -166,6 +168,14 @@ impl TrainRequest {
             })?;
             ensure(w.is_finite() && (0.0..=100.0).contains(&w), || {
                 format!("--rta-weight must be in [0, 100], got {w}")
+            })?;
+        }
+        if let Some(w) = a.margin_weight {
+            ensure(a.task == TrainTask::Docking, || {
+                "--margin-weight is for --task docking".into()
+            })?;
+            ensure(w.is_finite() && (0.0..=100.0).contains(&w), || {
+                format!("--margin-weight must be in [0, 100], got {w}")
             })?;
         }
         let kind = a.task.policy_kind();

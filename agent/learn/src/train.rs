@@ -61,6 +61,7 @@ pub fn train(
             let default = DockingConfig::default();
             let cfg = DockingConfig {
                 rta_weight: a.rta_weight.unwrap_or(default.rta_weight),
+                margin_weight: a.margin_weight.unwrap_or(default.margin_weight),
                 ..default
             };
             let env = DockingEnv::new(cfg.clone())?;

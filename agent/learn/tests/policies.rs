@@ -12,7 +12,9 @@ use halo_world::scenario::Scenario;
 #[test]
 fn shipped_inspection_policies_fly_short_missions_safely_to_full_coverage() {
     for name in ["balanced", "fuel-saver", "fast"] {
-        let nets = Nets::load(name).unwrap_or_else(|e| panic!("{name}: {e}"));
+        let nets: policy::PolicySet = Nets::load(name)
+            .unwrap_or_else(|e| panic!("{name}: {e}"))
+            .into();
         let mut base = Scenario::default();
         base.agents.controller = ControllerKind::Nncs;
         for seed in [101, 102] {
@@ -126,4 +128,54 @@ fn an_episode_flown_to_the_time_limit_records_its_milestones_in_order() {
     assert_eq!(c[3], None, "the mission ended before 6000 s");
     let per: f64 = o.delta_v_per_deputy_mps.iter().sum();
     assert!((per - o.delta_v_mps).abs() < 1e-12);
+}
+
+/// The docking policy flown as a mission (the world, the flight software
+/// and the `docking` RTA set of `halo up --task docking`, in f64) flies
+/// exactly the episode it flies in its training environment.
+#[test]
+fn a_docking_mission_flies_the_training_environments_episode_to_the_bit() {
+    use halo_flight::policy::PolicySet;
+    use halo_learn::docking::{DockingEnv, DOCKING_OBS_LEN};
+    use halo_learn::ppo::DiscreteEnv;
+    use halo_world::scenario::{InitialDeputy, NncsPrecision, Task as MissionTask};
+    let p = Policy::load(&policy::resolve("docking").unwrap()).unwrap();
+    let net = p.network("docking", &docking_spec()).unwrap();
+    let set = PolicySet::load("docking").unwrap();
+    for seed in 1000..1010 {
+        let r = docking_episode(net, seed, &DockingConfig::default()).unwrap();
+        let mut env = DockingEnv::new(DockingConfig::default()).unwrap();
+        let mut obs = [0.0; DOCKING_OBS_LEN];
+        env.reset(seed, &mut obs);
+        let x0 = env.state();
+        let mut sc = MissionTask::Docking.preset(&[]).unwrap();
+        sc.initial.deputy = vec![InitialDeputy {
+            id: 1,
+            state: [x0[0], x0[1], x0[2], x0[3], x0[4], x0[5]],
+        }];
+        sc.guidance.nncs_precision = NncsPrecision::F64;
+        let run = halo_mission::fly_with(&sc, Some(&set)).unwrap();
+        let a = &run.agents[0];
+        let ap = a.approach.expect("a docking mission reports the approach");
+        eprintln!(
+            "seed {seed}: env {:?} {} s {} m/s, mission {:?} {:?} s {} m/s",
+            r.outcome, r.t_s, r.delta_v_mps, ap.outcome, ap.ended_at_s, a.delta_v_mps
+        );
+        assert_eq!(ap.outcome, r.outcome, "seed {seed}");
+        assert_eq!(ap.ended_at_s, Some(r.t_s), "seed {seed}");
+        assert_eq!(a.delta_v_mps, r.delta_v_mps, "seed {seed}");
+        assert_eq!(a.breaches.speed_limit, r.violations as u64, "seed {seed}");
+        assert_eq!(
+            ap.initial_excess_ticks, r.initial_excess_steps as u64,
+            "seed {seed}"
+        );
+        assert_eq!(
+            run.rta[0].interventions, r.interventions as u64,
+            "seed {seed}"
+        );
+        assert_eq!(
+            run.end_reason,
+            Some(halo_proto::sim::EndReason::DockingOver)
+        );
+    }
 }

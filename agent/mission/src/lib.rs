@@ -28,7 +28,7 @@ pub mod montecarlo;
 
 pub use faults::Faults;
 
-use halo_flight::policy::planner::Nets;
+use halo_flight::policy::PolicySet;
 use halo_flight::software::{load_nets, RtaStats, SetupError};
 use halo_flight::{Controller, FlightSoftware};
 use halo_proto::actuator::ActuatorCommand;
@@ -210,10 +210,10 @@ impl<'a> Mission<'a> {
 
     /// Every deputy flies `sc.agents.controller`, sharing `nets` (the
     /// `nncs` controller's networks, if any).
-    pub fn with_nets(sc: &'a Scenario, nets: Option<&'a Nets>) -> Result<Self, SetupError> {
+    pub fn with_nets(sc: &'a Scenario, nets: Option<&'a PolicySet>) -> Result<Self, SetupError> {
         let kind = sc.agents.controller;
         Self::new(sc, move |id| {
-            let c = Controller::with_nets(kind, sc, nets)?;
+            let c = Controller::with_policy(kind, sc, nets)?;
             FlightSoftware::with_controller(id, c, nets.cloned(), sc)
         })
     }
@@ -412,6 +412,6 @@ pub fn fly(sc: &Scenario) -> Result<InProcessRun, SetupError> {
 }
 
 /// As [`fly`], with the `nncs` controller's networks given.
-pub fn fly_with(sc: &Scenario, nets: Option<&Nets>) -> Result<InProcessRun, SetupError> {
+pub fn fly_with(sc: &Scenario, nets: Option<&PolicySet>) -> Result<InProcessRun, SetupError> {
     Mission::with_nets(sc, nets)?.run()
 }

@@ -24,7 +24,7 @@
 //! its RTA off is reported apart too.
 
 use crate::Mission;
-use halo_flight::policy::planner::Nets;
+use halo_flight::policy::PolicySet;
 use halo_flight::software::SetupError;
 use halo_flight::{Controller, FlightSoftware};
 use halo_physics::random::stream_seed;
@@ -216,7 +216,7 @@ impl EpisodeResult {
 pub fn run_episode(
     base: &Scenario,
     f: &Factors,
-    nets: Option<&Nets>,
+    nets: Option<&PolicySet>,
     active_s: f64,
     coast_s: f64,
 ) -> Result<EpisodeResult, SetupError> {
@@ -233,7 +233,7 @@ pub fn run_episode(
         } else {
             None
         };
-        let c = Controller::with_nets(kind, own, nets)?;
+        let c = Controller::with_policy(kind, own, nets)?;
         FlightSoftware::with_controller(id, c, nets.cloned(), own)
     })?
     .with_hook(hook);
@@ -324,6 +324,7 @@ fn minus(a: &Breaches, b: &Breaches) -> Breaches {
         deputy_collision: a.deputy_collision - b.deputy_collision,
         keep_out: a.keep_out - b.keep_out,
         fuel_budget: a.fuel_budget - b.fuel_budget,
+        docking_crash: a.docking_crash - b.docking_crash,
         speed_limit: a.speed_limit - b.speed_limit,
         body_rate: a.body_rate - b.body_rate,
     }
@@ -347,7 +348,7 @@ pub struct Plan {
 pub fn run(
     base: &Scenario,
     plan: &Plan,
-    nets: Option<&Nets>,
+    nets: Option<&PolicySet>,
     done: &(dyn Fn(&EpisodeResult) + Sync),
 ) -> Result<Vec<EpisodeResult>, SetupError> {
     use std::sync::atomic::{AtomicU64, Ordering};

@@ -1,8 +1,8 @@
-//! `halo scenario`: print the commented default scenario, check a file,
-//! or print what happens on a loss (`loss`).
+//! `halo scenario`: print the commented default scenario or the docking
+//! preset, check a file, or print what happens on a loss (`loss`).
 
 use clap::{Args, Subcommand};
-use halo_world::scenario::{Scenario, DEFAULT_SCENARIO_TOML};
+use halo_world::scenario::{Scenario, DEFAULT_SCENARIO_TOML, DOCKING_SCENARIO_TOML};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -16,6 +16,9 @@ pub struct ScenarioArgs {
 pub enum ScenarioCommand {
     /// Print the commented default scenario (every field, unit and default).
     Default,
+    /// Print the docking preset (`halo up --task docking`): what differs
+    /// from the default for the reference docking task.
+    Docking,
     /// Check a scenario file (its RTA parameters too) and print it fully resolved.
     Check {
         file: PathBuf,
@@ -43,6 +46,9 @@ pub fn run(args: ScenarioArgs) -> anyhow::Result<ExitCode> {
     match args.command {
         ScenarioCommand::Default => {
             print!("{DEFAULT_SCENARIO_TOML}");
+        }
+        ScenarioCommand::Docking => {
+            print!("{DOCKING_SCENARIO_TOML}");
         }
         ScenarioCommand::Check { file, set } => {
             let sc = Scenario::load_with(Some(&file), &set)?;

@@ -85,6 +85,12 @@ pub struct TrainArgs {
     /// the speed limit itself instead of leaning on the filter.
     #[arg(long, value_name = "W")]
     pub rta_weight: Option<f64>,
+    /// Docking: weight of a penalty, per step, on speed above the limit less
+    /// 0.05 m/s, per 0.1 m/s (default 0). It fires with the RTA in the loop
+    /// (which holds the deputy only 0.01 m/s inside the limit), so the
+    /// policy learns to keep the limit without the filter.
+    #[arg(long, value_name = "W")]
+    pub margin_weight: Option<f64>,
 }
 
 impl TrainArgs {
@@ -108,6 +114,7 @@ impl TrainArgs {
             tumble: a.tumble,
             rta: a.rta,
             rta_weight: a.rta_weight,
+            margin_weight: a.margin_weight,
             replay_rows: None,
         }
     }

@@ -11,6 +11,7 @@ use std::process::ExitCode;
 halo up                                   the default mission: 3 deputies, shipped policy `balanced`, lockstep\n  \
 halo up --agents 5 --tumble chaotic --seed 7\n  \
 halo up --controller baseline --model j2\n  \
+halo up --task docking                    one deputy docks with the chief (policy `docking`, RTA `docking`)\n  \
 halo up --clock realtime:20 --max-time 3600   watch it fly (and command it: `halo ground rta ...`)\n  \
 halo up --set sensors.position_sigma_m=1 --set rta.params.speed_limit.v0_mps=0.3\n  \
 halo keys --out k --agents 4 && halo up --plant-keys k   a 4th deputy may join by hand:\n  \
@@ -106,16 +107,24 @@ fn print_human(s: &Summary, out: &Path) {
         s.wall_time_s,
         s.clock
     );
-    println!(
-        "coverage {:.1} %   collisions {}",
-        100.0 * s.coverage_fraction,
-        s.collisions
-    );
     let v = &s.violations;
-    println!(
-        "safety (true state): {} hard breaches — chief collisions {}, deputy collisions {}, crash-radius entries {}, over Δv budget {}; soft: speed-limit ticks {}, body-rate ticks {}",
-        s.hard_violations, v.chief_collision, v.deputy_collision, v.keep_out, v.fuel_budget, v.speed_limit, v.body_rate
-    );
+    let docking = s.task == "docking";
+    if docking {
+        println!(
+            "safety (true state): {} hard breaches — crashes at the port {}, deputy collisions {}, over Δv budget {}; soft: speed-limit ticks {}, body-rate ticks {}",
+            s.hard_violations, v.docking_crash, v.deputy_collision, v.fuel_budget, v.speed_limit, v.body_rate
+        );
+    } else {
+        println!(
+            "coverage {:.1} %   collisions {}",
+            100.0 * s.coverage_fraction,
+            s.collisions
+        );
+        println!(
+            "safety (true state): {} hard breaches — chief collisions {}, deputy collisions {}, crash-radius entries {}, over Δv budget {}; soft: speed-limit ticks {}, body-rate ticks {}",
+            s.hard_violations, v.chief_collision, v.deputy_collision, v.keep_out, v.fuel_budget, v.speed_limit, v.body_rate
+        );
+    }
     if s.plant_bus.refused_commands > 0 {
         println!(
             "plant bus: refused {} actuator commands that did not come from the commanded deputy's own process {:?}",
@@ -128,23 +137,10 @@ fn print_human(s: &Summary, out: &Path) {
             s.rta_missing
         );
     }
-    println!(
-        "{:>6}  {:>6}  {:>9}  {:>6}  {:>13}  {:>14}",
-        "deputy", "status", "Δv [m/s]", "points", "min chief [m]", "min deputy [m]"
-    );
-    for a in &s.agents {
-        let status = serde_json::to_value(a.status)
-            .ok()
-            .and_then(|v| v.as_str().map(str::to_string))
-            .unwrap_or_default();
-        let md = a
-            .min_deputy_distance_m
-            .map(|d| format!("{d:.1}"))
-            .unwrap_or_else(|| "-".into());
-        println!(
-            "{:>6}  {:>6}  {:>9.3}  {:>6}  {:>13.1}  {:>14}",
-            a.id, status, a.delta_v_mps, a.points_inspected, a.min_chief_distance_m, md
-        );
+    if docking {
+        print_approaches(s);
+    } else {
+        print_inspectors(s);
     }
     for p in s.processes.iter().filter(|p| p.outcome.failed()) {
         println!(
@@ -156,4 +152,55 @@ fn print_human(s: &Summary, out: &Path) {
         );
     }
     println!("summary: {}", out.join("summary.json").display());
+}
+
+fn status(a: &halo_world::world::DeputyReport) -> String {
+    serde_json::to_value(a.status)
+        .ok()
+        .and_then(|v| v.as_str().map(str::to_string))
+        .unwrap_or_default()
+}
+
+/// Each deputy's docking approach: how and when it ended, at what speed.
+fn print_approaches(s: &Summary) {
+    println!(
+        "{:>6}  {:>6}  {:>13}  {:>9}  {:>9}  {:>15}  {:>13}",
+        "deputy", "status", "approach", "at [s]", "Δv [m/s]", "arrival [m/s]", "braking ticks"
+    );
+    for a in &s.agents {
+        let Some(ap) = &a.approach else { continue };
+        let opt = |x: Option<f64>, p: usize| x.map_or("-".into(), |x| format!("{x:.p$}"));
+        println!(
+            "{:>6}  {:>6}  {:>13}  {:>9}  {:>9.3}  {:>15}  {:>13}",
+            a.id,
+            status(a),
+            ap.outcome.as_str(),
+            opt(ap.ended_at_s, 0),
+            a.delta_v_mps,
+            opt(ap.arrival_speed_mps, 3),
+            ap.initial_excess_ticks
+        );
+    }
+}
+
+fn print_inspectors(s: &Summary) {
+    println!(
+        "{:>6}  {:>6}  {:>9}  {:>6}  {:>13}  {:>14}",
+        "deputy", "status", "Δv [m/s]", "points", "min chief [m]", "min deputy [m]"
+    );
+    for a in &s.agents {
+        let md = a
+            .min_deputy_distance_m
+            .map(|d| format!("{d:.1}"))
+            .unwrap_or_else(|| "-".into());
+        println!(
+            "{:>6}  {:>6}  {:>9.3}  {:>6}  {:>13.1}  {:>14}",
+            a.id,
+            status(a),
+            a.delta_v_mps,
+            a.points_inspected,
+            a.min_chief_distance_m,
+            md
+        );
+    }
 }

@@ -78,6 +78,8 @@ pub struct ProcessRecord {
 
 #[derive(Debug, Serialize)]
 pub struct Summary {
+    /// `inspection` or `docking` (`mission.task`).
+    pub task: String,
     pub seed: u64,
     pub clock: String,
     pub model: String,
@@ -610,6 +612,7 @@ pub async fn launch_mission(l: &Launch) -> anyhow::Result<Summary> {
         clock: world.clock,
         model: world.model,
         tumble: world.tumble,
+        task: l.scenario.mission.task.as_str().to_string(),
         controller: match l.scenario.agents.controller {
             halo_proto::ControllerKind::Nncs => {
                 format!("nncs (policy {})", l.scenario.agents.policy)

@@ -9,6 +9,7 @@
 //! | module | what it models |
 //! |---|---|
 //! | [`constants`] | the reference constants (orbit, deputy, chief, inspection, safety) |
+//! | [`docking`] | the docking task: the port, the speed limit, how an approach ends |
 //! | [`cwh`] | Clohessy–Wiltshire relative translation, exact discrete STM, CW targeting |
 //! | [`orbit`] | two-body + J2 in ECI, Hill-frame resolution |
 //! | [`attitude`] | quaternion kinematics, Euler's equations, reaction wheels |
@@ -22,6 +23,7 @@ pub mod attitude;
 pub mod chief;
 pub mod constants;
 pub mod cwh;
+pub mod docking;
 pub mod inspection;
 pub mod orbit;
 pub mod random;

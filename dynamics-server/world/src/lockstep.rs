@@ -6,8 +6,9 @@
 //!   initial states and event order never depend on which process
 //!   connected first. One that leaves before it was admitted never flew.
 //! * Before each tick the mission may end: the time is up, the coverage
-//!   target is reached (when the scenario ends on coverage), or every
-//!   deputy that ever flew is gone.
+//!   target is reached (inspection, when the scenario ends on coverage),
+//!   every deputy's approach is over (docking), or every deputy that ever
+//!   flew is gone.
 //! * Each tick every live deputy is served its sensors once; the tick is
 //!   closed with the commands that answered it, then the world steps. A
 //!   deputy that did not answer is marked late and keeps its last command
@@ -18,7 +19,7 @@
 //!   replays it and has the same world, to the bit.
 
 use crate::journal::{self, Input, JournalError};
-use crate::scenario::Scenario;
+use crate::scenario::{Scenario, Task};
 use crate::world::{Actuation, World, WorldError};
 use halo_proto::sim::EndReason;
 use halo_proto::DeputyId;
@@ -153,8 +154,18 @@ impl Lockstep {
             return Err(EndReason::MaxTime);
         }
         let sc = w.scenario();
-        if sc.mission.end_on_coverage && w.coverage_fraction() >= sc.mission.coverage_target {
-            return Err(EndReason::CoverageReached);
+        match sc.mission.task {
+            Task::Inspection => {
+                if sc.mission.end_on_coverage && w.coverage_fraction() >= sc.mission.coverage_target
+                {
+                    return Err(EndReason::CoverageReached);
+                }
+            }
+            Task::Docking => {
+                if w.docking_over() {
+                    return Err(EndReason::DockingOver);
+                }
+            }
         }
         let live = w.live_ids();
         self.ever_flown |= !live.is_empty();

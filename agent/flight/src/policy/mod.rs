@@ -4,8 +4,9 @@
 //! * [`actions`]: multi-discrete action layout (per-head argmax);
 //! * [`nncs`]: the low-level NNCS contract (observation, thrust levels);
 //! * [`planner`]: the high-level planner contract (candidate features,
-//!   decision log, the loaded policy set [`planner::Nets`]);
-//! * this module: policy files.
+//!   decision log, the loaded inspection set [`planner::Nets`]);
+//! * [`docking`]: the docking policy contract ([`docking::DockingNet`]);
+//! * this module: policy files, and [`PolicySet`], a set as flown.
 //!
 //! Policy files: a directory holding `weights.safetensors` (every network's
 //! layers as F64 tensors `NET.L.weight` [out, in] and `NET.L.bias` [out],
@@ -19,6 +20,7 @@
 //! naming the field, never a silently wrong controller.
 
 pub mod actions;
+pub mod docking;
 pub mod mlp;
 pub mod nncs;
 pub mod planner;
@@ -65,6 +67,65 @@ pub enum PolicyError {
         expected: String,
         found: String,
     },
+}
+
+/// A loaded policy set, as the flight software flies it: an inspection
+/// set (planner + NNCS) or a docking policy, by its manifest's task.
+#[derive(Debug, Clone)]
+pub enum PolicySet {
+    Inspection(planner::Nets),
+    Docking(docking::DockingNet),
+}
+
+impl PolicySet {
+    /// Load set `name` (a name under a models directory, or a path): a
+    /// manifest with task `docking` is a docking policy, any other an
+    /// inspection set; each network is checked against this build's spec.
+    pub fn load(name: &str) -> Result<PolicySet, PolicyError> {
+        let p = Policy::open(name)?;
+        Ok(if p.manifest.task == "docking" {
+            PolicySet::Docking(docking::DockingNet::from_policy(&p)?)
+        } else {
+            PolicySet::Inspection(planner::Nets::from_policy(&p)?)
+        })
+    }
+
+    pub fn name(&self) -> &str {
+        match self {
+            PolicySet::Inspection(n) => &n.name,
+            PolicySet::Docking(d) => &d.name,
+        }
+    }
+
+    /// The mission task this set flies (`mission.task`).
+    pub fn task(&self) -> halo_world::scenario::Task {
+        match self {
+            PolicySet::Inspection(_) => halo_world::scenario::Task::Inspection,
+            PolicySet::Docking(_) => halo_world::scenario::Task::Docking,
+        }
+    }
+
+    /// The inspection networks, if this is an inspection set.
+    pub fn inspection(&self) -> Option<&planner::Nets> {
+        match self {
+            PolicySet::Inspection(n) => Some(n),
+            PolicySet::Docking(_) => None,
+        }
+    }
+
+    /// The control step its low-level network flies at, s.
+    pub fn step_s(&self) -> f64 {
+        match self {
+            PolicySet::Inspection(_) => planner::nncs_spec().step_s,
+            PolicySet::Docking(_) => docking::DOCKING_STEP_S,
+        }
+    }
+}
+
+impl From<planner::Nets> for PolicySet {
+    fn from(n: planner::Nets) -> Self {
+        PolicySet::Inspection(n)
+    }
 }
 
 /// What a network consumes and produces. Two specs must be equal for a

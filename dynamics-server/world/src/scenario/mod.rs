@@ -19,6 +19,9 @@ mod validate;
 
 /// The commented default scenario, shipped with the binary.
 pub const DEFAULT_SCENARIO_TOML: &str = include_str!("../../../../scenarios/default.toml");
+/// The docking preset (`halo up --task docking`): the defaults with what
+/// differs for the reference docking task, shipped with the binary.
+pub const DOCKING_SCENARIO_TOML: &str = include_str!("../../../../scenarios/docking.toml");
 
 #[derive(Debug, thiserror::Error)]
 pub enum ScenarioError {
@@ -118,9 +121,55 @@ impl AdversarialTarget {
     }
 }
 
+/// What the deputies are there to do.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Task {
+    /// Inspect the chief's points (the reference multi-agent inspection task).
+    #[default]
+    Inspection,
+    /// Dock with the chief: reach 0.5 m under the docking speed limit
+    /// (reference §5, [`halo_physics::docking`]).
+    Docking,
+}
+
+impl Task {
+    pub const ALL: [Task; 2] = [Task::Inspection, Task::Docking];
+
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Task::Inspection => "inspection",
+            Task::Docking => "docking",
+        }
+    }
+
+    /// One line on the task (for command-line help).
+    pub fn help(self) -> &'static str {
+        match self {
+            Task::Inspection => "inspect the chief's points (scenarios/default.toml)",
+            Task::Docking => {
+                "dock one deputy with the chief under the docking speed limit (scenarios/docking.toml)"
+            }
+        }
+    }
+
+    /// The task's built-in scenario (the defaults, or the docking preset)
+    /// with every `SECTION.KEY=VALUE` of `sets` applied, then validated.
+    pub fn preset(self, sets: &[String]) -> Result<Scenario, ScenarioError> {
+        match self {
+            Task::Inspection => Scenario::load_with(None, sets),
+            Task::Docking => {
+                Scenario::text_with(DOCKING_SCENARIO_TOML, "scenarios/docking.toml".into(), sets)
+            }
+        }
+    }
+}
+
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct Mission {
+    /// What the deputies do; it decides how the mission ends and what is judged.
+    pub task: Task,
     pub seed: u64,
     pub max_time_s: f64,
     pub dt_s: f64,
@@ -286,7 +335,8 @@ pub enum NncsPrecision {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct RtaConfig {
-    /// Constraint set: "multi", "inspection-1v1" or "off".
+    /// Constraint set: "multi", "inspection-1v1", "docking" (the docking
+    /// task only) or "off".
     pub set: String,
     pub fuel_budget_mps: f64,
     /// Constraint parameters, `[rta.params.<constraint>] <param> = value`
@@ -337,6 +387,7 @@ pub struct Scenario {
 impl Default for Mission {
     fn default() -> Self {
         Self {
+            task: Task::Inspection,
             seed: 1,
             max_time_s: 2.0 * ORBIT_PERIOD_S.round(),
             dt_s: 1.0,
@@ -529,7 +580,7 @@ impl Scenario {
     /// VALUE is TOML (`1.5`, `true`, `[1, 2]`, `{ id = 1 }`, `"text"`); a
     /// bare word that is not TOML is taken as a string (`--set rta.set=off`).
     pub fn load_with(path: Option<&Path>, sets: &[String]) -> Result<Self, ScenarioError> {
-        let (text, mut origin) = match path {
+        let (text, origin) = match path {
             Some(p) => (
                 std::fs::read_to_string(p).map_err(|source| ScenarioError::Read {
                     path: p.display().to_string(),
@@ -540,14 +591,19 @@ impl Scenario {
             None if sets.is_empty() => return Ok(Self::default()),
             None => (String::new(), "the built-in defaults".to_string()),
         };
+        Self::text_with(&text, origin, sets)
+    }
+
+    /// Scenario TOML `text` (from `origin`, for errors) with `sets` applied, validated.
+    fn text_with(text: &str, mut origin: String, sets: &[String]) -> Result<Self, ScenarioError> {
         if sets.is_empty() {
-            return Self::from_toml(&text, &origin);
+            return Self::from_toml(text, &origin);
         }
         let parse = |origin: &str, e: &dyn std::fmt::Display| ScenarioError::Parse {
             path: origin.to_string(),
             message: e.to_string(),
         };
-        let mut table: toml::Table = toml::from_str(&text).map_err(|e| parse(&origin, &e))?;
+        let mut table: toml::Table = toml::from_str(text).map_err(|e| parse(&origin, &e))?;
         for set in sets {
             apply_set(&mut table, set)?;
         }

@@ -159,3 +159,50 @@ fn a_fault_plan_parses_and_a_bad_fault_names_its_entry() {
     .to_string();
     assert!(e.contains("unknown fault target"), "{e}");
 }
+
+#[test]
+fn the_docking_preset_flies_one_deputy_under_the_docking_set_and_refuses_what_cannot_dock() {
+    let s = Task::Docking.preset(&[]).unwrap();
+    assert_eq!(s.mission.task, Task::Docking);
+    assert_eq!(
+        (s.agents.count, s.agents.policy.as_str(), s.rta.set.as_str()),
+        (1, "docking", "docking")
+    );
+    assert_eq!(s.mission.max_time_s, 2000.0);
+    assert_eq!(
+        (
+            s.initial.radius_min_m,
+            s.initial.radius_max_m,
+            s.initial.speed_max_mps
+        ),
+        (100.0, 150.0, 0.8)
+    );
+    // Everything else is the default scenario's.
+    let mut d = Scenario::default();
+    d.mission.task = Task::Docking;
+    let differ = s.differences(&d);
+    assert_eq!(differ.len(), 8, "{differ:?}");
+    // `--set` applies over the preset; the inspection preset is the default.
+    let seven = Task::Docking
+        .preset(&["mission.seed=7".to_string()])
+        .unwrap();
+    assert_eq!(seven.mission.seed, 7);
+    assert_eq!(Task::Inspection.preset(&[]).unwrap(), Scenario::default());
+    let refused = |sets: &[&str], field: &str, says: &str| {
+        let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
+        let e = Task::Docking.preset(&sets).unwrap_err().to_string();
+        assert!(e.contains(field) && e.contains(says), "{e}");
+    };
+    refused(&["rta.set=multi"], "rta.set", "crash radius");
+    refused(&["agents.count=2"], "agents.count", "one port");
+    refused(
+        &["agents.controller=baseline"],
+        "agents.controller",
+        "inspection controllers",
+    );
+    // The docking set never flies an inspection (it has no chief barrier).
+    let e = Scenario::load_with(None, &["rta.set=docking".to_string()])
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("no chief barrier"), "{e}");
+}

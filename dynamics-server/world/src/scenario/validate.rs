@@ -1,6 +1,7 @@
 //! Every scenario field's range, checked with the field's name.
 
-use super::{Scenario, ScenarioError};
+use super::{Scenario, ScenarioError, Task};
+use halo_proto::ControllerKind;
 
 fn check(field: &'static str, value: f64, ok: bool, rule: &str) -> Result<(), ScenarioError> {
     if ok && value.is_finite() {
@@ -26,6 +27,54 @@ macro_rules! non_negative {
 }
 
 impl Scenario {
+    /// What the task allows: docking flies one deputy, under the docking
+    /// set or none, with a controller that can dock; inspection never
+    /// flies the docking set (it has no barrier at the chief).
+    fn validate_task(&self) -> Result<(), ScenarioError> {
+        let bad = |field: &'static str, value: String, rule: &str| {
+            Err(ScenarioError::Range {
+                field,
+                value,
+                rule: rule.to_string(),
+            })
+        };
+        match self.mission.task {
+            Task::Inspection if self.rta.set == "docking" => bad(
+                "rta.set",
+                "\"docking\"".into(),
+                "the docking set has no chief barrier; it flies only with mission.task = \"docking\"",
+            ),
+            Task::Inspection => Ok(()),
+            Task::Docking => {
+                if !["docking", "off"].contains(&self.rta.set.as_str()) {
+                    return bad(
+                        "rta.set",
+                        format!("{:?}", self.rta.set),
+                        "mission.task = \"docking\" flies the \"docking\" set or \"off\": the inspection sets keep the deputy out of the chief's crash radius",
+                    );
+                }
+                if self.agents.count > 1 {
+                    return bad(
+                        "agents.count",
+                        self.agents.count.to_string(),
+                        "mission.task = \"docking\" flies one deputy: the chief has one port",
+                    );
+                }
+                if matches!(
+                    self.agents.controller,
+                    ControllerKind::Baseline | ControllerKind::Nmt
+                ) {
+                    return bad(
+                        "agents.controller",
+                        self.agents.controller.to_string(),
+                        "mission.task = \"docking\" flies nncs (a docking policy), none or adversarial; baseline and nmt are inspection controllers",
+                    );
+                }
+                Ok(())
+            }
+        }
+    }
+
     /// Reject values outside their physical or useful range.
     pub fn validate(&self) -> Result<(), ScenarioError> {
         let m = &self.mission;
@@ -340,13 +389,15 @@ impl Scenario {
         )?;
         non_negative!("thermal_power.panel_peak_w", tp.panel_peak_w);
         non_negative!("thermal_power.load_w", tp.load_w);
-        if !["multi", "inspection-1v1", "off"].contains(&self.rta.set.as_str()) {
+        if !["multi", "inspection-1v1", "docking", "off"].contains(&self.rta.set.as_str()) {
             return Err(ScenarioError::Range {
                 field: "rta.set",
                 value: format!("{:?}", self.rta.set),
-                rule: "must be one of \"multi\", \"inspection-1v1\", \"off\"".to_string(),
+                rule: "must be one of \"multi\", \"inspection-1v1\", \"docking\", \"off\""
+                    .to_string(),
             });
         }
+        self.validate_task()?;
         check(
             "rta.fuel_budget_mps",
             self.rta.fuel_budget_mps,

@@ -3,7 +3,7 @@
 //! plant-bus server (`halo-dynamics`) and the in-process mission drive it
 //! through [`crate::lockstep`], and the benchmarks drive it directly.
 
-use crate::scenario::{Scenario, TranslationModel};
+use crate::scenario::{Scenario, Task, TranslationModel};
 use halo_physics::attitude::{RigidBody, WheelLimits, Wheels};
 use halo_physics::chief::initial_body;
 use halo_physics::constants::{G0_MPS2, SPEED_LIMIT_V0_MPS, SPEED_LIMIT_V1_PER_N};
@@ -22,11 +22,14 @@ use std::collections::{BTreeMap, BTreeSet};
 
 mod actuation;
 mod breaches;
+mod docking;
 mod sensors;
 #[cfg(test)]
 mod tests;
 
+use breaches::segment_min_norm;
 pub use breaches::Breaches;
+pub use docking::Approach;
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
@@ -39,6 +42,12 @@ pub enum EventKind {
     KeepOutEntry,
     /// The deputy's Δv passed `rta.fuel_budget_mps` (truth accounting).
     FuelBudgetExceeded,
+    /// Docking: reached the port under its speed limit.
+    Docked,
+    /// Docking: reached the port faster than its speed limit (hard).
+    DockingCrash,
+    /// Docking: drifted beyond the task's bounds.
+    OutOfBounds,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -95,12 +104,19 @@ pub struct Deputy {
     in_keep_out: bool,
     noise: ChaCha8Rng,
     pub breaches: Breaches,
+    /// The docking approach (`mission.task = "docking"` only).
+    pub approach: Option<Approach>,
     /// Thrust commands on their way to the thrusters
     /// (`deputy.thrust_latency_ticks`), oldest first.
     thrust_in_flight: std::collections::VecDeque<Vector3<f64>>,
 }
 
 impl Deputy {
+    /// Docked or crashed at the docking port: it flies no more.
+    pub fn at_port(&self) -> bool {
+        self.approach.is_some_and(|a| a.at_port())
+    }
+
     /// Propulsion bookkeeping for one tick of thrust `u` (N, held for `dt`).
     fn account(&mut self, u: &Vector3<f64>, mass: f64, dt: f64, isp_g0: f64) {
         let impulse = u.abs().sum() * dt;
@@ -150,6 +166,9 @@ pub struct DeputyReport {
     pub min_battery_fraction: f64,
     /// Safety breaches on this deputy's true state.
     pub breaches: Breaches,
+    /// How its docking approach went (docking missions only).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub approach: Option<Approach>,
 }
 
 #[derive(Debug, thiserror::Error)]
@@ -189,19 +208,6 @@ pub struct World {
 
 fn to_arr6(x: &State6) -> [f64; 6] {
     [x[0], x[1], x[2], x[3], x[4], x[5]]
-}
-
-/// Minimum of ‖a + (b − a)s‖ for s ∈ [0, 1]: closest approach of a relative
-/// position moving linearly over one step.
-fn segment_min_norm(a: &Vector3<f64>, b: &Vector3<f64>) -> f64 {
-    let d = b - a;
-    let dd = d.norm_squared();
-    let s = if dd > 0.0 {
-        (-a.dot(&d) / dd).clamp(0.0, 1.0)
-    } else {
-        0.0
-    };
-    (a + d * s).norm()
 }
 
 impl World {
@@ -437,6 +443,8 @@ impl World {
             thrust_in_flight: std::collections::VecDeque::new(),
             in_chief_collision: false,
             in_keep_out: r.norm() < self.sc.safety.keep_out_m,
+            approach: (self.sc.mission.task == Task::Docking)
+                .then(|| Approach::start(self.n, r.norm(), x.fixed_rows::<3>(3).norm())),
             noise: ChaCha8Rng::seed_from_u64(stream_seed(
                 self.sc.mission.seed ^ 0xA5A5,
                 id.0 as u64 + 1,
@@ -510,7 +518,7 @@ impl World {
         // Translation.
         match (self.chief_eci, self.frame) {
             (None, _) => {
-                for d in self.deputies.values_mut() {
+                for d in self.deputies.values_mut().filter(|d| !d.at_port()) {
                     let a = act.get(&d.id).copied().unwrap_or_default();
                     d.x_hill = self.cwh.step(&d.x_hill, &a.thrust_hill_n);
                     d.account(&a.thrust_hill_n, mass, dt, isp_g0);
@@ -522,6 +530,7 @@ impl World {
                 let mut deps: Vec<(DeputyId, EciState, Vector3<f64>)> = self
                     .deputies
                     .values()
+                    .filter(|d| !d.at_port())
                     .filter_map(|d| {
                         d.eci.map(|e| {
                             (
@@ -547,6 +556,10 @@ impl World {
                         d.x_hill = f.to_hill(&chief, &e);
                         d.account(&u, mass, dt, isp_g0);
                     }
+                }
+                // A deputy at the docking port stays there, at rest in Hill's frame.
+                for d in self.deputies.values_mut().filter(|d| d.at_port()) {
+                    d.eci = Some(f.from_hill(&chief, &d.x_hill));
                 }
                 self.chief_eci = Some(chief);
                 self.frame = Some(f);
@@ -574,7 +587,10 @@ impl World {
         };
         self.check_rates();
         self.update_thermal_power();
-        self.check_chief_distances();
+        match self.sc.mission.task {
+            Task::Inspection => self.check_chief_distances(),
+            Task::Docking => self.check_docking(),
+        }
         self.update_pair_distances();
         self.check_speed_and_budget();
         self.inspect();
@@ -763,6 +779,7 @@ impl World {
                 max_temperature_k: d.max_temperature_k,
                 min_battery_fraction: d.min_battery_j / self.sc.thermal_power.battery_capacity_j,
                 breaches: d.breaches,
+                approach: d.approach,
             })
             .collect()
     }

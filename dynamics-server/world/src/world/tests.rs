@@ -211,3 +211,72 @@ fn thrust_acts_thrust_latency_ticks_late_and_nothing_is_lost() {
     assert!((a.delta_v_mps - 1.0 / 12.0).abs() < 1e-15);
     assert_eq!(a.x_hill, b.x_hill);
 }
+
+fn docking_world(x: [f64; 6]) -> World {
+    let mut sc = crate::scenario::Task::Docking.preset(&[]).unwrap();
+    sc.initial.deputy = vec![crate::scenario::InitialDeputy { id: 1, state: x }];
+    let mut w = World::new(sc);
+    w.join(DeputyId(1)).unwrap();
+    w
+}
+
+#[test]
+fn a_docking_approach_ends_at_the_port_docked_or_crashed_and_then_stays_put() {
+    use halo_physics::docking::DockingOutcome;
+    // 0.6 m out on y, closing at 0.15 m/s: at the port within the step, under 0.2 m/s.
+    let mut w = docking_world([0.0, 0.6, 0.0, 0.0, -0.15, 0.0]);
+    assert!(!w.docking_over());
+    w.step(&BTreeMap::new());
+    let d = w.deputy(DeputyId(1)).unwrap();
+    let a = d.approach.unwrap();
+    assert_eq!(a.outcome, DockingOutcome::Docked);
+    assert_eq!(a.ended_at_s, Some(1.0));
+    assert!(a.arrival_speed_mps.unwrap() < 0.2);
+    assert_eq!(w.breaches.hard(), 0);
+    assert!(w.docking_over());
+    assert!(w.events.iter().any(|e| e.kind == EventKind::Docked));
+    // Docked: at rest where it touched, and its thrusters fire no more.
+    let at = d.x_hill;
+    assert_eq!(at.fixed_rows::<3>(3).norm(), 0.0);
+    let push = w.saturate(DeputyId(1), [1.0, 1.0, 1.0], [0.0; 3]);
+    w.step(&[(DeputyId(1), push)].into());
+    let d = w.deputy(DeputyId(1)).unwrap();
+    assert_eq!((d.x_hill, d.delta_v_mps), (at, 0.0));
+    // Closing at 0.3 m/s: a crash, a hard breach (and not a chief collision).
+    let mut w = docking_world([0.0, 0.6, 0.0, 0.0, -0.3, 0.0]);
+    w.step(&BTreeMap::new());
+    let a = w.deputy(DeputyId(1)).unwrap().approach.unwrap();
+    assert_eq!(a.outcome, DockingOutcome::Crash);
+    assert_eq!(
+        (w.breaches.docking_crash, w.breaches.chief_collision),
+        (1, 0)
+    );
+    assert_eq!(w.breaches.hard(), 1);
+    // It started above the limit and never got under it: braking, not breaches.
+    assert_eq!((a.initial_excess_ticks, w.breaches.speed_limit), (1, 0));
+    // A pass through the port between two samples is caught by the sweep.
+    let mut w = docking_world([0.0, 0.15, 5.0, 0.0, 0.0, -10.0]);
+    w.step(&BTreeMap::new());
+    let a = w.deputy(DeputyId(1)).unwrap().approach.unwrap();
+    assert_eq!(a.outcome, DockingOutcome::Crash);
+}
+
+#[test]
+fn the_docking_speed_limit_counts_breaches_only_once_the_deputy_was_under_it() {
+    // 120 m out along y, at rest: under the limit from the start.
+    let mut w = docking_world([0.0, 120.0, 0.0, 0.0, 0.0, 0.0]);
+    let limit = halo_physics::docking::speed_limit_mps(120.0);
+    // Full thrust toward the chief until well above the limit.
+    let push = w.saturate(DeputyId(1), [0.0, -1.0, 0.0], [0.0; 3]);
+    let ticks = (limit / (1.0 / 12.0)).ceil() as u64 + 2;
+    for _ in 0..ticks {
+        w.step(&[(DeputyId(1), push)].into());
+    }
+    let d = w.deputy(DeputyId(1)).unwrap();
+    let a = d.approach.unwrap();
+    assert_eq!(a.initial_excess_ticks, 0);
+    assert!(d.breaches.speed_limit >= 2, "{:?}", d.breaches);
+    assert!(a.max_excess_mps > 0.0);
+    // Inspection's crash radius is not a docking breach.
+    assert_eq!(w.breaches.keep_out, 0);
+}
