@@ -33,6 +33,7 @@ ev nmt-time --controller nmt --task inspection-multi --episodes 20 --seed 1000 -
 ev balanced-6dof --policy balanced --task inspection-6dof --episodes 100 --seed 1000
 ev docking --policy docking --task docking --episodes 100 --seed 1000 --per-episode "$OUT/docking.jsonl"
 ev docking-rta-off --policy docking --task docking --episodes 100 --seed 1000 --rta off || true
+$H up --task docking --out "$OUT/up-docking" --json > "$OUT/up-docking.json"
 for f in ppo-inspection:inspection ppo-inspection-6dof:inspection-6dof; do
   p=${f%%:*}; t=${f#*:}
   ev $p --policy $p --task $t --episodes 100 --seed 1000 || true
