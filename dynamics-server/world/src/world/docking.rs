@@ -95,7 +95,9 @@ impl World {
             } else {
                 a.under_limit_once = true;
             }
-            let outcome = DockingOutcome::judge(n, m.min(r1.norm()), speed);
+            // At the port if the step came within 0.5 m; out of bounds at the sample.
+            let outcome =
+                DockingOutcome::judge(n, if m <= DOCK_RADIUS_M { m } else { r1.norm() }, speed);
             if outcome == DockingOutcome::Running {
                 continue;
             }

@@ -280,3 +280,18 @@ fn the_docking_speed_limit_counts_breaches_only_once_the_deputy_was_under_it() {
     // Inspection's crash radius is not a docking breach.
     assert_eq!(w.breaches.keep_out, 0);
 }
+
+#[test]
+fn a_docking_approach_that_leaves_the_bounds_ends_at_the_first_sample_beyond_them() {
+    use halo_physics::docking::DockingOutcome;
+    // 999.5 m out along y, leaving at 1 m/s: beyond 1000 m after one step.
+    let mut w = docking_world([0.0, 999.5, 0.0, 0.0, 1.0, 0.0]);
+    w.step(&BTreeMap::new());
+    let a = w.deputy(DeputyId(1)).unwrap().approach.unwrap();
+    assert_eq!(
+        (a.outcome, a.ended_at_s),
+        (DockingOutcome::OutOfBounds, Some(1.0))
+    );
+    assert_eq!(w.breaches.hard(), 0);
+    assert!(w.docking_over());
+}
