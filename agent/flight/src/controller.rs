@@ -112,12 +112,10 @@ impl Controller {
         seed: u64,
         record: bool,
     ) -> Result<Self, ControllerError> {
-        if sc.mission.task == Task::Docking
-            && matches!(
-                kind,
-                ControllerKind::Baseline | ControllerKind::Nmt | ControllerKind::Nncs
-            )
-        {
+        // (nncs without a policy is `NoPolicy`, below.)
+        let inspection_only = matches!(kind, ControllerKind::Baseline | ControllerKind::Nmt)
+            || (kind == ControllerKind::Nncs && nets.is_some());
+        if sc.mission.task == Task::Docking && inspection_only {
             return Err(ControllerError::NotForTask {
                 what: match nets {
                     Some(n) if kind == ControllerKind::Nncs => {

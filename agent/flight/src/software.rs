@@ -645,6 +645,41 @@ mod tests {
     use super::*;
 
     #[test]
+    fn a_docking_deputy_flies_its_docking_policy_and_refuses_what_cannot_dock() {
+        let sc = halo_world::scenario::Task::Docking.preset(&[]).unwrap();
+        let mut fsw = FlightSoftware::new(DeputyId(1), ControllerKind::Nncs, &sc).unwrap();
+        assert_eq!(fsw.policy(), "docking");
+        assert_eq!(fsw.rta().map(|r| r.set_name()), Some("docking"));
+        let e = fsw
+            .apply(&CommandBody::SetController(ControllerKind::Baseline))
+            .unwrap_err();
+        assert!(e.to_string().contains("cannot fly mission.task"), "{e}");
+        let e = fsw
+            .apply(&CommandBody::SetPolicy {
+                name: "balanced".into(),
+            })
+            .unwrap_err();
+        assert!(e.to_string().contains("mission.task"), "{e}");
+        assert_eq!(fsw.policy(), "docking", "a refusal changes nothing");
+        fsw.apply(&CommandBody::SetController(ControllerKind::None))
+            .unwrap();
+        // And the docking policy is refused on an inspection, with the reason.
+        let mut sc = Scenario::default();
+        sc.agents.policy = "docking".into();
+        let e = FlightSoftware::new(DeputyId(1), ControllerKind::Nncs, &sc).unwrap_err();
+        assert!(
+            matches!(
+                &e,
+                SetupError::WrongTask {
+                    task: "inspection",
+                    ..
+                }
+            ),
+            "{e}"
+        );
+    }
+
+    #[test]
     fn ground_commands_retune_the_rta_in_flight_and_bad_ones_are_refused_with_a_reason() {
         let sc = Scenario::default();
         let mut fsw = FlightSoftware::new(DeputyId(1), ControllerKind::Baseline, &sc).unwrap();
