@@ -33,10 +33,7 @@ pub use halo_flight::policy::docking::{
 use halo_flight::policy::nncs::{nncs_thrust, NNCS_ACTIONS, NNCS_HEADS};
 use halo_physics::constants::*;
 use halo_physics::cwh::{CwhStep, State6};
-pub use halo_physics::docking::{
-    speed_limit_mps, DockingOutcome, DOCKING_BOUNDS_M as BOUNDS_M, DOCK_RADIUS_M,
-    DOCK_V0_MPS as V0_MPS,
-};
+pub use halo_physics::docking::{speed_limit_mps, DockingOutcome, DOCK_RADIUS_M, DOCK_V0_MPS};
 use halo_rta::Model;
 use halo_rta::Rta;
 use nalgebra::Vector3;
@@ -100,7 +97,7 @@ impl DockingEnv {
                     // the shipped policy was trained: a margin for sensing
                     // and model error (here the RTA's model is exact, and
                     // its sampled-data guard keeps the barrier at every step).
-                    rta.set_param("speed_limit", "v0_mps", V0_MPS - RTA_SPEED_MARGIN_MPS)?;
+                    rta.set_param("speed_limit", "v0_mps", DOCK_V0_MPS - RTA_SPEED_MARGIN_MPS)?;
                 }
                 Some(rta)
             }
@@ -214,17 +211,16 @@ impl DiscreteEnv for DockingEnv {
             self.under_limit_once = true;
         }
         self.observe(obs);
-        if r <= DOCK_RADIUS_M {
-            if speed <= speed_limit_mps(DOCK_RADIUS_M) {
-                self.outcome = DockingOutcome::Docked;
-                return (reward + 1.0, true, false);
-            }
-            self.outcome = DockingOutcome::Crash;
-            return (reward - 1.0, true, false);
-        }
-        if r > BOUNDS_M {
-            self.outcome = DockingOutcome::OutOfBounds;
-            return (reward - 1.0, true, false);
+        // The task's own judgement, the one the world flies by (at the sample here).
+        let outcome = DockingOutcome::judge(MEAN_MOTION_RADPS, r, speed);
+        if outcome != DockingOutcome::Running {
+            self.outcome = outcome;
+            let end = if outcome == DockingOutcome::Docked {
+                1.0
+            } else {
+                -1.0
+            };
+            return (reward + end, true, false);
         }
         if self.steps >= DOCKING_HORIZON {
             self.outcome = DockingOutcome::Timeout;

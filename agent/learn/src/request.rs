@@ -162,20 +162,21 @@ impl TrainRequest {
             a.agents.is_empty() || a.task == TrainTask::InspectionMulti,
             || "--agents is for --task inspection-multi (the planner's missions)".into(),
         )?;
-        if let Some(w) = a.rta_weight {
+        // The docking reward's weights.
+        for (flag, weight, hint) in [
+            (
+                "--rta-weight",
+                a.rta_weight,
+                "; the NNCS and the planner take theirs from --objective",
+            ),
+            ("--margin-weight", a.margin_weight, ""),
+        ] {
+            let Some(w) = weight else { continue };
             ensure(a.task == TrainTask::Docking, || {
-                "--rta-weight is for --task docking; the NNCS and the planner take theirs from --objective".into()
+                format!("{flag} is for --task docking{hint}")
             })?;
             ensure(w.is_finite() && (0.0..=100.0).contains(&w), || {
-                format!("--rta-weight must be in [0, 100], got {w}")
-            })?;
-        }
-        if let Some(w) = a.margin_weight {
-            ensure(a.task == TrainTask::Docking, || {
-                "--margin-weight is for --task docking".into()
-            })?;
-            ensure(w.is_finite() && (0.0..=100.0).contains(&w), || {
-                format!("--margin-weight must be in [0, 100], got {w}")
+                format!("{flag} must be in [0, 100], got {w}")
             })?;
         }
         let kind = a.task.policy_kind();
