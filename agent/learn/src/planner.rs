@@ -13,9 +13,9 @@ use crate::request::TrainRequest;
 use crate::store::{csv_log, existing, store_network, Provenance, Stored};
 use halo_flight::controller::Controller;
 use halo_flight::policy::planner::{
-    planner_spec, validate_hop_times, Nets, PlannerDecision, HOP_TIMES_S, PLANNER_FEAT_LEN,
+    planner_spec, Nets, PlannerDecision, HOP_TIMES_S, PLANNER_FEAT_LEN,
 };
-use halo_flight::policy::{self, NetworkEntry};
+use halo_flight::policy::{self, Manifest, NetworkEntry};
 use halo_flight::software::{FlightSoftware, SetupError};
 use halo_mission::{InProcessRun, Mission};
 use halo_proto::{ControllerKind, DeputyId};
@@ -161,6 +161,27 @@ fn agents_of_mission(agents: &[u32], mission: u64) -> Option<u32> {
     (!agents.is_empty()).then(|| agents[(mission % agents.len() as u64) as usize])
 }
 
+/// Refuse a planner hop time longer than every hop its NNCS trained on
+/// (recorded in `training.nncs.objective.nncs.hop_times_s`; a record
+/// without it trained on [`HOP_TIMES_S`]): flown beyond its training, the
+/// NNCS leaves the transfer and can cut through the crash radius.
+fn check_nncs_covers(m: &Manifest, hop_times: &[f64]) -> Result<(), LearnError> {
+    let trained: Vec<f64> = m
+        .training
+        .get("nncs")
+        .and_then(|t| t.pointer("/objective/nncs/hop_times_s"))
+        .and_then(|h| serde_json::from_value(h.clone()).ok())
+        .unwrap_or_else(|| HOP_TIMES_S.to_vec());
+    let longest = trained.iter().copied().fold(0.0, f64::max);
+    match hop_times.iter().find(|&&h| h > longest) {
+        Some(h) => Err(LearnError::Invalid(format!(
+            "--hop-times: {h} s is longer than any hop the policy's NNCS trained on ({}); train the NNCS on it first (`halo train --task waypoint --hop-times …`)",
+            trained.iter().map(|t| format!("{t} s")).collect::<Vec<_>>().join(", ")
+        ))),
+        None => Ok(()),
+    }
+}
+
 pub(crate) fn train_planner(
     a: &TrainRequest,
     obj: &Objective,
@@ -198,8 +219,8 @@ pub(crate) fn train_planner(
             prov,
         )?;
     }
+    // Checked by `TrainRequest::check`.
     let hop_times = a.hop_times.clone().unwrap_or_else(|| HOP_TIMES_S.to_vec());
-    validate_hop_times(&hop_times).map_err(|e| LearnError::Invalid(format!("--hop-times: {e}")))?;
     if let Some(k) = a
         .agents
         .iter()
@@ -209,7 +230,7 @@ pub(crate) fn train_planner(
             "--agents: {k} deputies per mission is outside 1..={MAX_TRAIN_AGENTS}"
         )));
     }
-    let Some((_, nets)) = existing(&a.out)? else {
+    let Some((manifest, nets)) = existing(&a.out)? else {
         return Err(LearnError::Invalid(format!(
             "{} has no policy yet: train its NNCS first (`halo train --task waypoint --algo ppo --out {}`)",
             a.out.display(),
@@ -224,6 +245,7 @@ pub(crate) fn train_planner(
             )
         })?
         .clone();
+    check_nncs_covers(&manifest, &hop_times)?;
     let ckpt = a.out.join("planner.checkpoint.safetensors");
     let mut dqn = new_planner(a.seed);
     let (mut decisions, mut episodes) = (0u64, 0u64);

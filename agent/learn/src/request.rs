@@ -4,6 +4,7 @@
 use crate::error::{ensure, LearnError};
 use crate::objective::{Objective, OBJECTIVES};
 use crate::store::existing;
+use halo_flight::policy::planner::validate_hop_times;
 use halo_physics::chief::TumbleMode;
 use std::path::PathBuf;
 
@@ -123,7 +124,8 @@ pub struct TrainRequest {
     pub grad_steps_per_decision: u64,
     /// DQN: fly this policy set's NNCS (copied into `out`).
     pub nncs_from: Option<PathBuf>,
-    /// DQN: hop durations the planner chooses among, s.
+    /// DQN: hop durations the planner chooses among, s. Waypoint: the hop
+    /// durations the NNCS trains on.
     pub hop_times: Option<Vec<f64>>,
     /// DQN: deputies per mission, cycled mission by mission.
     pub agents: Vec<u32>,
@@ -146,7 +148,7 @@ impl TrainRequest {
     /// The objective, once every option has been checked against the task.
     pub(crate) fn check(&self) -> Result<Objective, LearnError> {
         let a = self;
-        let obj = Objective::preset(&a.objective).ok_or_else(|| {
+        let mut obj = Objective::preset(&a.objective).ok_or_else(|| {
             LearnError::Invalid(format!(
                 "unknown objective {:?}; expected one of {}",
                 a.objective,
@@ -158,6 +160,18 @@ impl TrainRequest {
         ensure(a.rta.is_none() || flat, || {
             "--rta is for the flat tasks (inspection, inspection-6dof); waypoint trains with inspection-1v1 and docking with docking in the loop".into()
         })?;
+        if let Some(h) = &a.hop_times {
+            ensure(
+                matches!(a.task, TrainTask::Waypoint | TrainTask::InspectionMulti),
+                || {
+                    "--hop-times is for --task waypoint (the hop times the NNCS trains on) and --task inspection-multi (those the planner chooses among)".into()
+                },
+            )?;
+            validate_hop_times(h).map_err(|e| LearnError::Invalid(format!("--hop-times: {e}")))?;
+            if a.task == TrainTask::Waypoint {
+                obj.nncs.hop_times_s = h.clone();
+            }
+        }
         ensure(
             a.agents.is_empty() || a.task == TrainTask::InspectionMulti,
             || "--agents is for --task inspection-multi (the planner's missions)".into(),

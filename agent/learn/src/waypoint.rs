@@ -4,7 +4,9 @@
 //!
 //! **Task** (`waypoint`): start at r ~ U[50, 100] m, speed ~ U[0, 0.3]
 //! m/s; fly `hops` hops to random dodecahedron viewpoints (radius
-//! U[50, 80] m) with hop times drawn from {300, 600, 1200} s. Reward per
+//! U[50, 80] m) with hop times drawn from `hop_times_s` (default {300,
+//! 600, 1200} s; train on every hop time the planner will command, `halo
+//! train --task waypoint --hop-times`). Reward per
 //! step: `shape_weight`·(‖Δv_req(s)‖ − ‖Δv_req(s′)‖) before the coast
 //! window (the correction a step paid off; it sums to the correction
 //! left at coast entry, so it cannot be gamed by waiting),
@@ -42,6 +44,18 @@ pub struct WaypointConfig {
     /// RTA set in the training loop (`None`: no filter).
     pub rta: Option<String>,
     pub hops: u32,
+    /// Hop times the waypoints are drawn from, s. A planner should command
+    /// none longer than its NNCS trained on: beyond it the NNCS flies out
+    /// of its training distribution (the 1200 s-trained NNCS under 2400 s
+    /// hops cut through the crash radius with the RTA off).
+    #[serde(default = "default_hop_times")]
+    pub hop_times_s: Vec<f64>,
+}
+
+/// The hop times of a record that names none: those every NNCS before the
+/// field existed trained on.
+fn default_hop_times() -> Vec<f64> {
+    HOP_TIMES_S.to_vec()
 }
 
 impl Default for WaypointConfig {
@@ -54,6 +68,7 @@ impl Default for WaypointConfig {
             rta_weight: 0.1,
             rta: Some("inspection-1v1".into()),
             hops: 3,
+            hop_times_s: default_hop_times(),
         }
     }
 }
@@ -120,7 +135,12 @@ impl WaypointEnv {
     /// (the planner does not choose those either).
     fn new_target(&mut self) {
         let here = if self.hop == 0 { self.r() } else { self.r_wp };
-        let h = HOP_TIMES_S[self.rng.random_range(0..HOP_TIMES_S.len())];
+        // An empty list (a hand-made record) draws from the defaults.
+        let times: &[f64] = match self.cfg.hop_times_s.as_slice() {
+            [] => &HOP_TIMES_S,
+            t => t,
+        };
+        let h = times[self.rng.random_range(0..times.len())];
         let sun = sun_hill(self.sun_theta0, MEAN_MOTION_RADPS, self.t_s + h);
         let near: Vec<Vector3<f64>> = self
             .viewpoints

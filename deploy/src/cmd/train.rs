@@ -21,7 +21,8 @@ use std::process::ExitCode;
 #[command(
     verbatim_doc_comment,
     after_help = "Examples (a policy set is a directory; train its NNCS first, then its planner):\n  \
-halo train --task waypoint --algo ppo --steps 1000000 --objective balanced --out models/balanced\n  \
+halo train --task waypoint --algo ppo --steps 1000000 --objective balanced \\\n      \
+--hop-times 300,600,1200,2400 --out models/balanced\n  \
 halo train --task inspection-multi --algo dqn --steps 7000 --objective balanced --agents 1,2,3 \\\n      \
 --hop-times 300,600,1200,2400 --out models/balanced\n  \
 halo train --task inspection-multi --algo dqn --steps 7000 --objective fuel-saver --agents 1,2,3 \\\n      \
@@ -65,6 +66,8 @@ pub struct TrainArgs {
     #[arg(long, value_name = "DIR")]
     pub nncs_from: Option<PathBuf>,
     /// DQN: hop durations the planner chooses among, s (default 300,600,1200).
+    /// Waypoint: the hop durations the NNCS trains on (same default). A
+    /// planner may command no hop longer than its NNCS trained on.
     #[arg(long, value_delimiter = ',', value_name = "S,S,…")]
     pub hop_times: Option<Vec<f64>>,
     /// DQN: deputies per training mission (default 3). A list (e.g. 1,2,3)
