@@ -574,6 +574,24 @@ fn flat_policies_train_on_the_reference_environments_and_evaluate_there() {
     );
     refused(
         &dir,
+        "train-hop-times-docking",
+        &[
+            "train",
+            "--task",
+            "docking",
+            "--algo",
+            "ppo",
+            "--steps",
+            "10",
+            "--hop-times",
+            "300",
+            "--out",
+            p,
+        ],
+        "--hop-times is for --task waypoint",
+    );
+    refused(
+        &dir,
         "train-rta-weight-nan",
         &[
             "train",

@@ -374,3 +374,41 @@ pub(crate) fn train_planner(
         a.out.display()
     ))
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn manifest(nncs_training: serde_json::Value) -> Manifest {
+        Manifest {
+            format: "halo-policy/1".into(),
+            name: "t".into(),
+            task: "inspection-multi".into(),
+            description: String::new(),
+            networks: Default::default(),
+            training: json!({ "nncs": nncs_training }),
+            seed: 1,
+            git_rev: String::new(),
+            metrics: json!({}),
+            weights_sha256: String::new(),
+            planner_hop_times_s: None,
+        }
+    }
+
+    #[test]
+    fn a_planner_may_not_command_hops_longer_than_its_nncs_trained_on() {
+        // An NNCS record without hop times trained on the defaults (≤ 1200 s).
+        let old = manifest(json!({"objective": {"nncs": {"dv_weight": 0.5}}}));
+        assert!(check_nncs_covers(&old, &[300.0, 600.0, 1200.0]).is_ok());
+        let e = check_nncs_covers(&old, &[300.0, 2400.0])
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("2400 s is longer than any hop") && e.contains("300 s, 600 s, 1200 s"),
+            "{e}"
+        );
+        let new = manifest(json!({"objective": {"nncs": {"hop_times_s": [300.0, 2400.0]}}}));
+        assert!(check_nncs_covers(&new, &[300.0, 600.0, 1200.0, 2400.0]).is_ok());
+        assert!(check_nncs_covers(&new, &[3000.0]).is_err());
+    }
+}

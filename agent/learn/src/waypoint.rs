@@ -345,6 +345,37 @@ mod tests {
     }
 
     #[test]
+    fn hops_are_drawn_from_the_configured_hop_times_and_old_records_keep_the_old_ones() {
+        let mut obs = [0.0; NNCS_OBS_LEN];
+        let mut seen = std::collections::BTreeSet::new();
+        for (times, expect) in [
+            (vec![2400.0], vec![2400]),
+            (vec![300.0, 2400.0], vec![300, 2400]),
+            (HOP_TIMES_S.to_vec(), vec![300, 600, 1200]),
+        ] {
+            let mut env = WaypointEnv::new(WaypointConfig {
+                rta: None,
+                hop_times_s: times,
+                ..WaypointConfig::default()
+            })
+            .unwrap();
+            seen.clear();
+            for seed in 0..40 {
+                env.reset(seed, &mut obs);
+                seen.insert(env.t_arrive_s as u32);
+            }
+            assert_eq!(seen.iter().copied().collect::<Vec<_>>(), expect);
+        }
+        // A record from before the field (every shipped NNCS until it) reads
+        // back with the hop times it trained on.
+        let mut old = serde_json::to_value(WaypointConfig::default()).unwrap();
+        old.as_object_mut().unwrap().remove("hop_times_s");
+        let back: WaypointConfig = serde_json::from_value(old).unwrap();
+        assert_eq!(back.hop_times_s, HOP_TIMES_S.to_vec());
+        assert_eq!(back, WaypointConfig::default());
+    }
+
+    #[test]
     fn thrusting_costs_its_delta_v_and_the_rta_penalty_applies_when_it_intervenes() {
         let cfg = WaypointConfig {
             track_weight: 0.0,
