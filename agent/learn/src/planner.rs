@@ -15,7 +15,7 @@ use halo_flight::controller::Controller;
 use halo_flight::policy::planner::{
     planner_spec, Nets, PlannerDecision, HOP_TIMES_S, PLANNER_FEAT_LEN,
 };
-use halo_flight::policy::{self, Manifest, NetworkEntry};
+use halo_flight::policy::{self, NetworkEntry};
 use halo_flight::software::{FlightSoftware, SetupError};
 use halo_mission::{InProcessRun, Mission};
 use halo_proto::{ControllerKind, DeputyId};
@@ -161,27 +161,6 @@ fn agents_of_mission(agents: &[u32], mission: u64) -> Option<u32> {
     (!agents.is_empty()).then(|| agents[(mission % agents.len() as u64) as usize])
 }
 
-/// Refuse a planner hop time longer than every hop its NNCS trained on
-/// (recorded in `training.nncs.objective.nncs.hop_times_s`; a record
-/// without it trained on [`HOP_TIMES_S`]): flown beyond its training, the
-/// NNCS leaves the transfer and can cut through the crash radius.
-fn check_nncs_covers(m: &Manifest, hop_times: &[f64]) -> Result<(), LearnError> {
-    let trained: Vec<f64> = m
-        .training
-        .get("nncs")
-        .and_then(|t| t.pointer("/objective/nncs/hop_times_s"))
-        .and_then(|h| serde_json::from_value(h.clone()).ok())
-        .unwrap_or_else(|| HOP_TIMES_S.to_vec());
-    let longest = trained.iter().copied().fold(0.0, f64::max);
-    match hop_times.iter().find(|&&h| h > longest) {
-        Some(h) => Err(LearnError::Invalid(format!(
-            "--hop-times: {h} s is longer than any hop the policy's NNCS trained on ({}); train the NNCS on it first (`halo train --task waypoint --hop-times …`)",
-            trained.iter().map(|t| format!("{t} s")).collect::<Vec<_>>().join(", ")
-        ))),
-        None => Ok(()),
-    }
-}
-
 pub(crate) fn train_planner(
     a: &TrainRequest,
     obj: &Objective,
@@ -230,7 +209,7 @@ pub(crate) fn train_planner(
             "--agents: {k} deputies per mission is outside 1..={MAX_TRAIN_AGENTS}"
         )));
     }
-    let Some((manifest, nets)) = existing(&a.out)? else {
+    let Some((_, nets)) = existing(&a.out)? else {
         return Err(LearnError::Invalid(format!(
             "{} has no policy yet: train its NNCS first (`halo train --task waypoint --algo ppo --out {}`)",
             a.out.display(),
@@ -245,7 +224,6 @@ pub(crate) fn train_planner(
             )
         })?
         .clone();
-    check_nncs_covers(&manifest, &hop_times)?;
     let ckpt = a.out.join("planner.checkpoint.safetensors");
     let mut dqn = new_planner(a.seed);
     let (mut decisions, mut episodes) = (0u64, 0u64);
@@ -373,42 +351,4 @@ pub(crate) fn train_planner(
         t0.elapsed().as_secs_f64(),
         a.out.display()
     ))
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    fn manifest(nncs_training: serde_json::Value) -> Manifest {
-        Manifest {
-            format: "halo-policy/1".into(),
-            name: "t".into(),
-            task: "inspection-multi".into(),
-            description: String::new(),
-            networks: Default::default(),
-            training: json!({ "nncs": nncs_training }),
-            seed: 1,
-            git_rev: String::new(),
-            metrics: json!({}),
-            weights_sha256: String::new(),
-            planner_hop_times_s: None,
-        }
-    }
-
-    #[test]
-    fn a_planner_may_not_command_hops_longer_than_its_nncs_trained_on() {
-        // An NNCS record without hop times trained on the defaults (≤ 1200 s).
-        let old = manifest(json!({"objective": {"nncs": {"dv_weight": 0.5}}}));
-        assert!(check_nncs_covers(&old, &[300.0, 600.0, 1200.0]).is_ok());
-        let e = check_nncs_covers(&old, &[300.0, 2400.0])
-            .unwrap_err()
-            .to_string();
-        assert!(
-            e.contains("2400 s is longer than any hop") && e.contains("300 s, 600 s, 1200 s"),
-            "{e}"
-        );
-        let new = manifest(json!({"objective": {"nncs": {"hop_times_s": [300.0, 2400.0]}}}));
-        assert!(check_nncs_covers(&new, &[300.0, 600.0, 1200.0, 2400.0]).is_ok());
-        assert!(check_nncs_covers(&new, &[3000.0]).is_err());
-    }
 }

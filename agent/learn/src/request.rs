@@ -137,6 +137,8 @@ pub struct TrainRequest {
     pub rta_weight: Option<f64>,
     /// Docking: weight of the penalty on speed within the training margin of the limit.
     pub margin_weight: Option<f64>,
+    /// Waypoint: weight of the penalty on a free drift into the crash radius.
+    pub drift_weight: Option<f64>,
     /// Stop after this many rows of the training log (PPO updates, DQN
     /// mission batches), with every schedule as for the whole training, and
     /// store nothing: the replay that checks a shipped log
@@ -192,6 +194,15 @@ impl TrainRequest {
             ensure(w.is_finite() && (0.0..=100.0).contains(&w), || {
                 format!("{flag} must be in [0, 100], got {w}")
             })?;
+        }
+        if let Some(w) = a.drift_weight {
+            ensure(a.task == TrainTask::Waypoint, || {
+                "--drift-weight is for --task waypoint (the NNCS)".into()
+            })?;
+            ensure(w.is_finite() && (0.0..=100.0).contains(&w), || {
+                format!("--drift-weight must be in [0, 100], got {w}")
+            })?;
+            obj.nncs.drift_weight = w;
         }
         let kind = a.task.policy_kind();
         if let Some((m, _)) = existing(&a.out)? {

@@ -14,7 +14,11 @@
 //! correction still owed), −`dv_weight`·‖u‖₂Δt/m (reported Δv is the reference ‖u‖₁Δt/m), −`rta_weight`·‖u_act −
 //! u_des‖/u_max when the RTA is in the loop (Hamilton et al. 2023: the
 //! filter helps training only if intervening is penalised), and at each
-//! arrival −`miss_weight`·min(‖r − r_wp‖/10 m, 3). A crash (‖r‖ < 15 m)
+//! arrival −`miss_weight`·min(‖r − r_wp‖/10 m, 3), and −`drift_weight`
+//! per step whose free drift would enter the 15 m crash radius before the
+//! arrival time (or within [`DRIFT_HORIZON_S`]): it fires with the RTA in
+//! the loop, which guards only the 10 m contact sphere, as soon as the
+//! deputy stops short of its departure burn. A crash (‖r‖ < 15 m)
 //! terminates with −1.
 
 use crate::ppo::DiscreteEnv;
@@ -24,7 +28,7 @@ use halo_flight::policy::nncs::{
     NNCS_ACTIONS, NNCS_HEADS, NNCS_OBS_LEN, NNCS_STEP_S,
 };
 use halo_physics::constants::*;
-use halo_physics::cwh::{CwhStep, State6};
+use halo_physics::cwh::{free_drift, CwhStep, State6};
 use halo_physics::sun::sun_hill;
 use halo_rta::Model;
 use halo_rta::Rta;
@@ -44,12 +48,29 @@ pub struct WaypointConfig {
     /// RTA set in the training loop (`None`: no filter).
     pub rta: Option<String>,
     pub hops: u32,
-    /// Hop times the waypoints are drawn from, s. A planner should command
-    /// none longer than its NNCS trained on: beyond it the NNCS flies out
-    /// of its training distribution (the 1200 s-trained NNCS under 2400 s
-    /// hops cut through the crash radius with the RTA off).
+    /// Hop times the waypoints are drawn from, s (`halo train --task
+    /// waypoint --hop-times`).
     #[serde(default = "default_hop_times")]
     pub hop_times_s: Vec<f64>,
+    /// Weight of the per-step penalty on a free drift into the crash radius
+    /// (0: none, as every NNCS before the field).
+    #[serde(default)]
+    pub drift_weight: f64,
+}
+
+/// Longest look-ahead of the drift penalty, s.
+pub const DRIFT_HORIZON_S: f64 = 600.0;
+
+/// Does the free drift from `x` enter `radius_m` of the chief within
+/// `horizon_s`? (30 samples of the closed-form CWH solution.)
+fn drifts_within(x: &State6, horizon_s: f64, radius_m: f64) -> bool {
+    (1..=30).any(|k| {
+        let t = horizon_s * k as f64 / 30.0;
+        free_drift(MEAN_MOTION_RADPS, x, t)
+            .fixed_rows::<3>(0)
+            .norm()
+            < radius_m
+    })
 }
 
 /// The hop times of a record that names none: those every NNCS before the
@@ -69,6 +90,7 @@ impl Default for WaypointConfig {
             rta: Some("inspection-1v1".into()),
             hops: 3,
             hop_times_s: default_hop_times(),
+            drift_weight: 0.0,
         }
     }
 }
@@ -283,6 +305,12 @@ impl WaypointEnv {
             .norm();
             reward += cfg.shape_weight * (before - after).clamp(-1.0, 1.0);
         }
+        if cfg.drift_weight > 0.0 {
+            let horizon = (self.t_arrive_s - self.t_s).min(DRIFT_HORIZON_S);
+            if horizon > 0.0 && drifts_within(&self.x, horizon, CRASH_RADIUS_M) {
+                reward -= cfg.drift_weight;
+            }
+        }
         if self.r().norm() < CRASH_RADIUS_M {
             self.done = true;
             self.observe(obs);
@@ -369,10 +397,47 @@ mod tests {
         // A record from before the field (every shipped NNCS until it) reads
         // back with the hop times it trained on.
         let mut old = serde_json::to_value(WaypointConfig::default()).unwrap();
-        old.as_object_mut().unwrap().remove("hop_times_s");
+        for new_field in ["hop_times_s", "drift_weight"] {
+            old.as_object_mut().unwrap().remove(new_field);
+        }
         let back: WaypointConfig = serde_json::from_value(old).unwrap();
         assert_eq!(back.hop_times_s, HOP_TIMES_S.to_vec());
         assert_eq!(back, WaypointConfig::default());
+    }
+
+    #[test]
+    fn the_drift_penalty_fires_while_coasting_would_enter_the_crash_radius() {
+        let only_drift = |w: f64| WaypointConfig {
+            rta: None,
+            dv_weight: 0.0,
+            shape_weight: 0.0,
+            track_weight: 0.0,
+            miss_weight: 0.0,
+            drift_weight: w,
+            ..WaypointConfig::default()
+        };
+        let mut obs = [0.0; NNCS_OBS_LEN];
+        for (w, x, expect) in [
+            // 40 m out on y closing at 0.2 m/s: inside 15 m in about 125 s.
+            (0.3, State6::new(0.0, 40.0, 0.0, 0.0, -0.2, 0.0), -0.3),
+            (0.0, State6::new(0.0, 40.0, 0.0, 0.0, -0.2, 0.0), 0.0),
+            // At rest 80 m out on z: the drift swings in to 65 m in 600 s.
+            (0.3, State6::new(0.0, 0.0, 80.0, 0.0, 0.0, 0.0), 0.0),
+        ] {
+            let mut env = WaypointEnv::new(only_drift(w)).unwrap();
+            env.reset(1, &mut obs);
+            env.x = x;
+            let (rew, term, _) = env.step(NNCS_COAST, &mut obs);
+            assert!(!term);
+            assert!((rew - expect).abs() < 1e-12, "w {w}: {rew}");
+        }
+        // A drift that would enter only after the arrival time is not penalised.
+        let mut env = WaypointEnv::new(only_drift(0.3)).unwrap();
+        env.reset(1, &mut obs);
+        env.x = State6::new(0.0, 40.0, 0.0, 0.0, -0.2, 0.0);
+        env.t_arrive_s = env.t_s + 60.0;
+        let (rew, _, _) = env.step(NNCS_COAST, &mut obs);
+        assert_eq!(rew, 0.0);
     }
 
     #[test]

@@ -21,8 +21,7 @@ use std::process::ExitCode;
 #[command(
     verbatim_doc_comment,
     after_help = "Examples (a policy set is a directory; train its NNCS first, then its planner):\n  \
-halo train --task waypoint --algo ppo --steps 1000000 --objective balanced \\\n      \
---hop-times 300,600,1200,2400 --out models/balanced\n  \
+halo train --task waypoint --algo ppo --steps 1000000 --objective balanced --out models/balanced\n  \
 halo train --task inspection-multi --algo dqn --steps 7000 --objective balanced --agents 1,2,3 \\\n      \
 --hop-times 300,600,1200,2400 --out models/balanced\n  \
 halo train --task inspection-multi --algo dqn --steps 7000 --objective fuel-saver --agents 1,2,3 \\\n      \
@@ -66,8 +65,7 @@ pub struct TrainArgs {
     #[arg(long, value_name = "DIR")]
     pub nncs_from: Option<PathBuf>,
     /// DQN: hop durations the planner chooses among, s (default 300,600,1200).
-    /// Waypoint: the hop durations the NNCS trains on (same default). A
-    /// planner may command no hop longer than its NNCS trained on.
+    /// Waypoint: the hop durations the NNCS trains on (same default).
     #[arg(long, value_delimiter = ',', value_name = "S,S,…")]
     pub hop_times: Option<Vec<f64>>,
     /// DQN: deputies per training mission (default 3). A list (e.g. 1,2,3)
@@ -94,6 +92,12 @@ pub struct TrainArgs {
     /// policy learns to keep the limit without the filter.
     #[arg(long, value_name = "W")]
     pub margin_weight: Option<f64>,
+    /// Waypoint: weight of a penalty, per step, while the deputy's free
+    /// drift would enter the 15 m crash radius before its arrival time
+    /// (within 600 s) (default 0). It fires with the RTA in the loop, which
+    /// guards only the 10 m contact sphere.
+    #[arg(long, value_name = "W")]
+    pub drift_weight: Option<f64>,
 }
 
 impl TrainArgs {
@@ -118,6 +122,7 @@ impl TrainArgs {
             rta: a.rta,
             rta_weight: a.rta_weight,
             margin_weight: a.margin_weight,
+            drift_weight: a.drift_weight,
             replay_rows: None,
         }
     }
