@@ -178,30 +178,31 @@ impl TrainRequest {
             a.agents.is_empty() || a.task == TrainTask::InspectionMulti,
             || "--agents is for --task inspection-multi (the planner's missions)".into(),
         )?;
-        // The docking reward's weights.
-        for (flag, weight, hint) in [
+        // The reward weights a task takes from its own flags.
+        for (flag, weight, task, hint) in [
             (
                 "--rta-weight",
                 a.rta_weight,
+                TrainTask::Docking,
                 "; the NNCS and the planner take theirs from --objective",
             ),
-            ("--margin-weight", a.margin_weight, ""),
+            ("--margin-weight", a.margin_weight, TrainTask::Docking, ""),
+            (
+                "--drift-weight",
+                a.drift_weight,
+                TrainTask::Waypoint,
+                " (the NNCS)",
+            ),
         ] {
             let Some(w) = weight else { continue };
-            ensure(a.task == TrainTask::Docking, || {
-                format!("{flag} is for --task docking{hint}")
+            ensure(a.task == task, || {
+                format!("{flag} is for --task {}{hint}", task.as_str())
             })?;
             ensure(w.is_finite() && (0.0..=100.0).contains(&w), || {
                 format!("{flag} must be in [0, 100], got {w}")
             })?;
         }
         if let Some(w) = a.drift_weight {
-            ensure(a.task == TrainTask::Waypoint, || {
-                "--drift-weight is for --task waypoint (the NNCS)".into()
-            })?;
-            ensure(w.is_finite() && (0.0..=100.0).contains(&w), || {
-                format!("--drift-weight must be in [0, 100], got {w}")
-            })?;
             obj.nncs.drift_weight = w;
         }
         let kind = a.task.policy_kind();
