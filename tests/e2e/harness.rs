@@ -320,13 +320,9 @@ pub fn hand_started_agent(dir: &Path, procs: &Value, id: u32, keys: &Path, how: 
     let id_s = id.to_string();
     let key = keys.join(format!("plant-key-{id}"));
     let scenario = scenario.map_or_else(|| dir.join("run/scenario.toml"), Path::to_path_buf);
-    // Its own crosslink, connected to every deputy the launcher started.
-    let listener = std::net::TcpListener::bind("127.0.0.1:0").expect("a free port");
-    let crosslink = format!(
-        "tcp/127.0.0.1:{}",
-        listener.local_addr().expect("port").port()
-    );
-    drop(listener);
+    // Its own crosslink, connected to every deputy the launcher started
+    // (none connects to it, so any free port will do).
+    let crosslink = "tcp/127.0.0.1:0".to_string();
     let peers: Vec<String> = match peers {
         Some(p) => p.to_vec(),
         None => crosslinks(procs),

@@ -200,12 +200,6 @@ impl Child {
     }
 }
 
-/// A loopback TCP port that was free a moment ago.
-pub fn free_port() -> anyhow::Result<u16> {
-    let l = std::net::TcpListener::bind("127.0.0.1:0").context("cannot bind a loopback port")?;
-    Ok(l.local_addr()?.port())
-}
-
 /// Wait until something listens on 127.0.0.1:`port`, or the child exits.
 pub async fn wait_listening(
     child: &mut Child,

@@ -26,9 +26,10 @@ pub mod children;
 pub mod faults;
 pub mod operator;
 pub mod plant_keys;
+pub mod ports;
 
 use anyhow::Context;
-use children::{free_port, wait_listening, Child, Outcome};
+use children::{wait_listening, Child, Outcome};
 use halo_dynamics::server::WorldReport;
 use halo_flight::software::RtaStats;
 use halo_link::{self as link, NetArgs, Role};
@@ -263,7 +264,9 @@ pub async fn launch_mission(l: &Launch) -> anyhow::Result<Summary> {
     let scenario_path = out.join("scenario.toml");
     std::fs::write(&scenario_path, l.scenario.to_toml())
         .with_context(|| format!("cannot write {}", scenario_path.display()))?;
-    let (plant_port, radio_port) = (free_port()?, free_port()?);
+    // Held until the mission ends (a restarted server comes back on the same plant port).
+    let (plant_claim, radio_claim) = (ports::claim()?, ports::claim()?);
+    let (plant_port, radio_port) = (plant_claim.port(), radio_claim.port());
     let net = NetArgs {
         mission: l.mission.clone(),
         plant: format!("tcp/127.0.0.1:{plant_port}"),
@@ -351,7 +354,12 @@ pub async fn launch_mission(l: &Launch) -> anyhow::Result<Summary> {
     let mut agents = Vec::new();
     // Crosslinks: deputy k listens on its own port and connects to deputies
     // 1…k−1, so every pair has exactly one connection of its own.
-    let crosslink_ports: Vec<u16> = (0..n).map(|_| free_port()).collect::<Result<_, _>>()?;
+    let crosslink_claims: Vec<ports::PortClaim> =
+        (0..n).map(|_| ports::claim()).collect::<Result<_, _>>()?;
+    let crosslink_ports: Vec<u16> = crosslink_claims
+        .iter()
+        .map(ports::PortClaim::port)
+        .collect();
     let crosslinks: Vec<String> = crosslink_ports
         .iter()
         .map(|p| format!("tcp/127.0.0.1:{p}"))
