@@ -139,6 +139,8 @@ pub struct TrainRequest {
     pub margin_weight: Option<f64>,
     /// Waypoint: weight of the penalty on a free drift into the crash radius.
     pub drift_weight: Option<f64>,
+    /// Waypoint: draw only hops whose free-drift transfer clears the chief by this, m.
+    pub min_pass: Option<f64>,
     /// Stop after this many rows of the training log (PPO updates, DQN
     /// mission batches), with every schedule as for the whole training, and
     /// store nothing: the replay that checks a shipped log
@@ -178,7 +180,8 @@ impl TrainRequest {
             a.agents.is_empty() || a.task == TrainTask::InspectionMulti,
             || "--agents is for --task inspection-multi (the planner's missions)".into(),
         )?;
-        // The reward weights a task takes from its own flags.
+        // The reward weights (and the waypoint clearance, m) a task takes
+        // from its own flags.
         for (flag, weight, task, hint) in [
             (
                 "--rta-weight",
@@ -193,6 +196,7 @@ impl TrainRequest {
                 TrainTask::Waypoint,
                 " (the NNCS)",
             ),
+            ("--min-pass", a.min_pass, TrainTask::Waypoint, " (the NNCS)"),
         ] {
             let Some(w) = weight else { continue };
             ensure(a.task == task, || {
@@ -204,6 +208,9 @@ impl TrainRequest {
         }
         if let Some(w) = a.drift_weight {
             obj.nncs.drift_weight = w;
+        }
+        if let Some(m) = a.min_pass {
+            obj.nncs.min_pass_m = m;
         }
         let kind = a.task.policy_kind();
         if let Some((m, _)) = existing(&a.out)? {

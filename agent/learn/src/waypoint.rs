@@ -28,7 +28,7 @@ use halo_flight::policy::nncs::{
     NNCS_ACTIONS, NNCS_HEADS, NNCS_OBS_LEN, NNCS_STEP_S,
 };
 use halo_physics::constants::*;
-use halo_physics::cwh::{free_drift, CwhStep, State6};
+use halo_physics::cwh::{free_drift, state6, transfer_velocity, CwhStep, State6};
 use halo_physics::sun::sun_hill;
 use halo_rta::Model;
 use halo_rta::Rta;
@@ -56,6 +56,12 @@ pub struct WaypointConfig {
     /// (0: none, as every NNCS before the field).
     #[serde(default)]
     pub drift_weight: f64,
+    /// Draw only waypoints whose free-drift transfer from the deputy passes
+    /// no closer than this to the chief, m, as the planner's
+    /// `guidance.min_pass_distance_m` does (0: any, as every NNCS before
+    /// the field; `halo train --task waypoint --min-pass`).
+    #[serde(default)]
+    pub min_pass_m: f64,
 }
 
 /// Longest look-ahead of the drift penalty, s.
@@ -91,6 +97,7 @@ impl Default for WaypointConfig {
             hops: 3,
             hop_times_s: default_hop_times(),
             drift_weight: 0.0,
+            min_pass_m: 0.0,
         }
     }
 }
@@ -164,7 +171,7 @@ impl WaypointEnv {
         };
         let h = times[self.rng.random_range(0..times.len())];
         let sun = sun_hill(self.sun_theta0, MEAN_MOTION_RADPS, self.t_s + h);
-        let near: Vec<Vector3<f64>> = self
+        let mut near: Vec<Vector3<f64>> = self
             .viewpoints
             .iter()
             .filter(|p| {
@@ -174,6 +181,24 @@ impl WaypointEnv {
             .copied()
             .collect();
         let radius: f64 = self.rng.random_range(50.0..80.0);
+        if self.cfg.min_pass_m > 0.0 {
+            // The planner's clearance rule (Guidance::candidates): from
+            // where the deputy is, the transfer must stay min_pass_m out.
+            let r = self.r();
+            let clear: Vec<Vector3<f64>> = near
+                .iter()
+                .filter(|p| {
+                    transfer_velocity(MEAN_MOTION_RADPS, &r, &(*p * radius), h)
+                        .is_some_and(|v| !drifts_within(&state6(&r, &v), h, self.cfg.min_pass_m))
+                })
+                .copied()
+                .collect();
+            // None clear (rare): the planner would widen its search; train
+            // on the unfiltered hops rather than stop.
+            if !clear.is_empty() {
+                near = clear;
+            }
+        }
         self.r_wp = if near.is_empty() {
             here.normalize() * radius
         } else {
@@ -397,7 +422,7 @@ mod tests {
         // A record from before the field (every shipped NNCS until it) reads
         // back with the hop times it trained on.
         let mut old = serde_json::to_value(WaypointConfig::default()).unwrap();
-        for new_field in ["hop_times_s", "drift_weight"] {
+        for new_field in ["hop_times_s", "drift_weight", "min_pass_m"] {
             old.as_object_mut().unwrap().remove(new_field);
         }
         let back: WaypointConfig = serde_json::from_value(old).unwrap();
@@ -438,6 +463,47 @@ mod tests {
         env.t_arrive_s = env.t_s + 60.0;
         let (rew, _, _) = env.step(NNCS_COAST, &mut obs);
         assert_eq!(rew, 0.0);
+    }
+
+    #[test]
+    fn with_a_min_pass_every_drawn_hop_clears_the_chief_and_without_one_some_do_not() {
+        // The closest approach of each drawn hop's free-drift transfer, m.
+        let closest = |min_pass_m: f64| -> Vec<f64> {
+            let cfg = WaypointConfig {
+                hop_times_s: vec![2400.0],
+                min_pass_m,
+                ..WaypointConfig::default()
+            };
+            let mut env = WaypointEnv::new(cfg).unwrap();
+            let mut obs = [0.0; NNCS_OBS_LEN];
+            (0..300u64)
+                .map(|seed| {
+                    env.reset(seed, &mut obs);
+                    let r = env.r();
+                    let v = transfer_velocity(MEAN_MOTION_RADPS, &r, &env.r_wp, 2400.0).unwrap();
+                    (1..=300)
+                        .map(|k| {
+                            free_drift(MEAN_MOTION_RADPS, &state6(&r, &v), 8.0 * k as f64)
+                                .fixed_rows::<3>(0)
+                                .norm()
+                        })
+                        .fold(f64::INFINITY, f64::min)
+                })
+                .collect()
+        };
+        let any = closest(0.0);
+        assert!(any.iter().any(|&d| d < 25.0), "no close hop to filter");
+        let clear = closest(25.0);
+        // 30 samples in the filter, 300 here: a pass may dip a little
+        // between the filter's samples.
+        let worst = clear.iter().copied().fold(f64::INFINITY, f64::min);
+        assert!(worst > 22.0, "closest pass {worst} m");
+        let inside = clear.iter().filter(|&&d| d < 25.0).count();
+        assert!(
+            inside * 20 < clear.len(),
+            "{inside} of {} inside 25 m",
+            clear.len()
+        );
     }
 
     #[test]

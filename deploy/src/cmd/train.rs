@@ -98,6 +98,11 @@ pub struct TrainArgs {
     /// guards only the 10 m contact sphere.
     #[arg(long, value_name = "W")]
     pub drift_weight: Option<f64>,
+    /// Waypoint: train only on hops whose free-drift transfer from the
+    /// deputy passes at least M metres from the chief, the rule the planner
+    /// flies by (guidance.min_pass_distance_m, 25 m) (default 0: any hop).
+    #[arg(long, value_name = "M")]
+    pub min_pass: Option<f64>,
 }
 
 impl TrainArgs {
@@ -123,6 +128,7 @@ impl TrainArgs {
             rta_weight: a.rta_weight,
             margin_weight: a.margin_weight,
             drift_weight: a.drift_weight,
+            min_pass: a.min_pass,
             replay_rows: None,
         }
     }
