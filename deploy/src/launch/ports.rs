@@ -64,7 +64,7 @@ fn pool((lo, hi): (u16, u16)) -> std::ops::Range<u16> {
         lo.saturating_sub(POOL_SIZE).max(POOL_FLOOR)..lo
     } else {
         let start = hi.saturating_add(1);
-        start..start.saturating_add(POOL_SIZE).min(u16::MAX)
+        start..start.saturating_add(POOL_SIZE)
     }
 }
 
