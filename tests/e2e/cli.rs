@@ -304,6 +304,8 @@ fn assert_eval_metrics(v: &serde_json::Value) {
         "delta_v_p90_mps",
         "time_to_95_s",
         "crashes",
+        "crash_radius_entries",
+        "collisions",
         "violations",
         "rta_interventions_mean",
     ] {

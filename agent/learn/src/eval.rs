@@ -5,7 +5,7 @@
 
 use crate::env::InspectionConfig;
 use crate::error::{ensure, LearnError};
-use crate::metrics::{Milestones, Until, COVERAGE_AT_S};
+use crate::metrics::{iqm, percentile, Milestones, Until, COVERAGE_AT_S};
 use crate::mlp::Workspace;
 use crate::objective::Objective;
 use crate::ppo::greedy_action;
@@ -225,7 +225,13 @@ pub struct EpisodeOutcome {
     /// Each deputy's Δv, m/s, by id.
     #[serde(default)]
     pub delta_v_per_deputy_mps: Vec<f64>,
+    /// Crash-radius entries plus collisions (each also apart, below).
     pub crashes: u32,
+    #[serde(default)]
+    pub crash_radius_entries: u32,
+    /// Chief contacts and deputy–deputy collisions.
+    #[serde(default)]
+    pub collisions: u32,
     /// Hard-constraint breaches on the true state (collisions, crash
     /// radius, Δv budget), counted by the world.
     pub violations: u64,
@@ -249,6 +255,7 @@ pub fn episode(sc: &Scenario, nets: Option<&PolicySet>) -> Result<EpisodeOutcome
     let run = m.finish();
     let k = run.agents.len().max(1) as f64;
     let violations = run.breaches.hard();
+    let entries = run.agents.iter().map(|a| a.keep_out_entries).sum::<u32>();
     Ok(EpisodeOutcome {
         seed: sc.mission.seed,
         success: run.coverage_fraction >= sc.mission.coverage_target && violations == 0,
@@ -257,7 +264,9 @@ pub fn episode(sc: &Scenario, nets: Option<&PolicySet>) -> Result<EpisodeOutcome
         milestones,
         delta_v_per_deputy_mps: run.agents.iter().map(|a| a.delta_v_mps).collect(),
         // A crash: a collision, or entering the 15 m inspection crash radius.
-        crashes: run.collisions + run.agents.iter().map(|a| a.keep_out_entries).sum::<u32>(),
+        crashes: run.collisions + entries,
+        crash_radius_entries: entries,
+        collisions: run.collisions,
         violations,
         rta_violations,
         rta_interventions: run.rta.iter().map(|r| r.interventions as f64).sum::<f64>() / k,
@@ -296,7 +305,10 @@ pub struct EvalSummary {
     pub coverage_at: Vec<(f64, Option<f64>, usize)>,
     /// Mean Δv per deputy, m/s.
     pub delta_v_per_deputy_mean_mps: f64,
+    /// Summed over episodes: all, then crash-radius entries and collisions.
     pub crashes: u32,
+    pub crash_radius_entries: u32,
+    pub collisions: u32,
     /// Hard-constraint breaches on the true state, summed over episodes.
     pub violations: u64,
     /// Hard-constraint violations the deputies' RTAs saw, summed over episodes.
@@ -304,30 +316,6 @@ pub struct EvalSummary {
     pub rta_interventions_mean: f64,
     /// False when any hard constraint was breached on the true state.
     pub ok: bool,
-}
-
-/// Interquartile mean: the mean of the middle 50 % (Agarwal et al. 2021).
-pub fn iqm(xs: &[f64]) -> f64 {
-    let mut v = xs.to_vec();
-    v.sort_by(f64::total_cmp);
-    let n = v.len();
-    if n == 0 {
-        return f64::NAN;
-    }
-    let (lo, hi) = (n / 4, n - n / 4);
-    let mid = &v[lo..hi.max(lo + 1)];
-    mid.iter().sum::<f64>() / mid.len() as f64
-}
-
-/// Nearest-rank percentile, p in [0, 100].
-pub fn percentile(xs: &[f64], p: f64) -> f64 {
-    let mut v = xs.to_vec();
-    v.sort_by(f64::total_cmp);
-    if v.is_empty() {
-        return f64::NAN;
-    }
-    let k = ((p / 100.0) * v.len() as f64).ceil() as usize;
-    v[k.clamp(1, v.len()) - 1]
 }
 
 pub fn summarize(
@@ -383,6 +371,8 @@ pub fn summarize(
         delta_v_p90_mps: percentile(&dv, 90.0),
         time_to_95_s: median_of(&|o| o.milestones.time_to_95_s),
         crashes: outs.iter().map(|o| o.crashes).sum(),
+        crash_radius_entries: outs.iter().map(|o| o.crash_radius_entries).sum(),
+        collisions: outs.iter().map(|o| o.collisions).sum(),
         violations: outs.iter().map(|o| o.violations).sum(),
         rta_violations: outs.iter().map(|o| o.rta_violations).sum(),
         rta_interventions_mean: outs.iter().map(|o| o.rta_interventions).sum::<f64>() / n,
@@ -504,7 +494,8 @@ fn eval_flat(a: &EvalRequest, mut pol: Policy) -> Result<EvalReport, LearnError>
         "delta_v_mean_mps": dv.iter().sum::<f64>() / n,
         "delta_v_p90_mps": percentile(&dv, 90.0),
         "time_to_95_s": (!t95.is_empty()).then(|| percentile(&t95, 50.0)),
-        "crashes": crashes, "out_of_bounds": oob, "violations": crashes + oob, "ok": crashes + oob == 0,
+        "crashes": crashes, "crash_radius_entries": crashes, "collisions": 0, // one deputy; a crash is ‖r‖ < 15 m
+        "out_of_bounds": oob, "violations": crashes + oob, "ok": crashes + oob == 0,
         "rate_limit_exceedances": outs.iter().map(|o| o.rate_exceedances as u64).sum::<u64>(),
         "rta_interventions_mean": outs.iter().map(|o| o.interventions as f64).sum::<f64>() / n,
         "wall_s": t0.elapsed().as_secs_f64(),
@@ -752,7 +743,7 @@ pub fn evaluate(a: &EvalRequest, progress: &dyn Progress) -> Result<EvalReport, 
     let human = format!(
         "{} × {} episodes of {} ({} deputies, chief {}): success {:.1} %, {coverage}, \
 fleet Δv mean {:.3} m/s (p90 {:.3}; {:.3} per deputy), time to 95 % {} (Δv {}), to 99 % {} (Δv {}), coverage {}, \
-crashes {}, hard violations (true state) {}, RTA interventions {:.0}/deputy",
+crashes {} ({} crash-radius entries, {} collisions), hard violations (true state) {}, RTA interventions {:.0}/deputy",
         nets.as_ref().map(|n| format!("policy {}", n.name())).unwrap_or_else(|| format!("controller {kind}")),
         summary.episodes,
         summary.task,
@@ -768,23 +759,10 @@ crashes {}, hard violations (true state) {}, RTA interventions {:.0}/deputy",
         mps(summary.delta_v_to_99_mps),
         at.join(", "),
         summary.crashes,
+        summary.crash_radius_entries,
+        summary.collisions,
         summary.violations,
         summary.rta_interventions_mean,
     );
     Ok(EvalReport { value: v, human })
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn iqm_and_percentile_match_hand_computed_values() {
-        let xs = [0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 100.0];
-        // Middle 50 %: 2, 3, 4, 5.
-        assert_eq!(iqm(&xs), 3.5);
-        assert_eq!(percentile(&xs, 90.0), 100.0);
-        assert_eq!(percentile(&xs, 50.0), 3.0);
-        assert_eq!(iqm(&[0.7]), 0.7);
-    }
 }

@@ -1,7 +1,8 @@
 //! Metrics that tell controllers apart: the milestones of a mission
 //! (time and fleet Δv to 95 % and 99 % coverage, coverage at fixed
 //! times, Δv per deputy), and paired comparisons of two evaluations on
-//! the same seeds (the sign test).
+//! the same seeds (the sign test); and the summary statistics (median,
+//! interquartile mean, percentile).
 
 use serde::{Deserialize, Serialize};
 
@@ -99,6 +100,30 @@ pub struct Paired {
     pub sign_test_p: f64,
 }
 
+/// Interquartile mean: the mean of the middle 50 % (Agarwal et al. 2021).
+pub fn iqm(xs: &[f64]) -> f64 {
+    let mut v = xs.to_vec();
+    v.sort_by(f64::total_cmp);
+    let n = v.len();
+    if n == 0 {
+        return f64::NAN;
+    }
+    let (lo, hi) = (n / 4, n - n / 4);
+    let mid = &v[lo..hi.max(lo + 1)];
+    mid.iter().sum::<f64>() / mid.len() as f64
+}
+
+/// Nearest-rank percentile, p in [0, 100].
+pub fn percentile(xs: &[f64], p: f64) -> f64 {
+    let mut v = xs.to_vec();
+    v.sort_by(f64::total_cmp);
+    if v.is_empty() {
+        return f64::NAN;
+    }
+    let k = ((p / 100.0) * v.len() as f64).ceil() as usize;
+    v[k.clamp(1, v.len()) - 1]
+}
+
 /// The median of `v` (the mean of the middle two for an even count; NaN
 /// when empty).
 pub fn median(mut v: Vec<f64>) -> f64 {
@@ -139,6 +164,16 @@ pub fn paired(metric: &str, a: &[Option<f64>], b: &[Option<f64>]) -> Paired {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn iqm_and_percentile_match_hand_computed_values() {
+        let xs = [0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 100.0];
+        // Middle 50 %: 2, 3, 4, 5.
+        assert_eq!(iqm(&xs), 3.5);
+        assert_eq!(percentile(&xs, 90.0), 100.0);
+        assert_eq!(percentile(&xs, 50.0), 3.0);
+        assert_eq!(iqm(&[0.7]), 0.7);
+    }
 
     #[test]
     fn the_sign_test_matches_the_binomial_by_hand() {

@@ -145,6 +145,8 @@ mod tests {
             },
             delta_v_per_deputy_mps: vec![dv],
             crashes: 0,
+            crash_radius_entries: 0,
+            collisions: 0,
             violations: 0,
             rta_violations: 0,
             rta_interventions: 0.0,
