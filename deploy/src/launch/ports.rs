@@ -17,7 +17,6 @@
 //! respects (released by the kernel when the launcher exits, however it
 //! exits). A port something else already listens on is skipped.
 
-use anyhow::Context;
 use std::fs::{File, OpenOptions};
 use std::path::PathBuf;
 
@@ -74,11 +73,11 @@ fn lock_dir() -> PathBuf {
 
 /// Claim a free loopback port for a child to listen on.
 pub fn claim() -> anyhow::Result<PortClaim> {
-    let range = pool(ephemeral_range());
+    let ephemeral = ephemeral_range();
+    let range = pool(ephemeral);
     anyhow::ensure!(
         !range.is_empty(),
-        "no room for a port pool outside the ephemeral range {:?}",
-        ephemeral_range()
+        "no room for a port pool outside the ephemeral range {ephemeral:?}"
     );
     let dir = lock_dir();
     let locks = match std::fs::create_dir_all(&dir) {
@@ -125,8 +124,7 @@ fn try_lock(dir: &std::path::Path, port: u16) -> Option<File> {
         .truncate(false)
         .write(true)
         .open(&path)
-        .with_context(|| format!("cannot open {}", path.display()))
-        .map_err(|e| tracing::debug!(error = %e, "port lock"))
+        .map_err(|e| tracing::debug!(path = %path.display(), error = %e, "cannot open a port lock"))
         .ok()?;
     f.try_lock().ok().map(|()| f)
 }
