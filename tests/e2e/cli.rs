@@ -423,6 +423,8 @@ fn flat_policies_train_on_the_reference_environments_and_evaluate_there() {
         "2048",
         "--rta",
         "inspection-1v1",
+        "--ppo",
+        "hidden=16x16,lr-schedule=linear",
         "--out",
         p,
     ];
@@ -437,13 +439,26 @@ fn flat_policies_train_on_the_reference_environments_and_evaluate_there() {
     assert_eq!(m["task"], "inspection-6dof");
     assert_eq!(
         m["networks"]["inspection-6dof"]["spec"]["obs"],
-        "inspection6-v1"
+        "inspection6-v2"
     );
     assert_eq!(
         m["networks"]["inspection-6dof"]["spec"]["heads"],
         serde_json::json!([3, 3, 3, 3, 3, 3])
     );
     assert_eq!(m["training"]["inspection-6dof"]["rta"], "inspection-1v1");
+    // `--ppo` set the learner: the network's widths, and it is in the
+    // recorded command that `halo policies --verify` replays.
+    assert_eq!(
+        m["networks"]["inspection-6dof"]["sizes"],
+        serde_json::json!([22, 16, 16, 18])
+    );
+    let cmd = m["training"]["inspection-6dof"]["command"]
+        .as_str()
+        .unwrap();
+    assert!(
+        cmd.contains("--ppo hidden=16x16,lr-schedule=linear"),
+        "{cmd}"
+    );
     let eval = |name: &str, extra: &[&str]| {
         run(
             &dir,
@@ -609,6 +624,33 @@ fn flat_policies_train_on_the_reference_environments_and_evaluate_there() {
             p,
         ],
         "--rta-weight must be in [0, 100]",
+    );
+    refused(
+        &dir,
+        "train-ppo-unknown-key",
+        &[
+            "train", "--task", "docking", "--algo", "ppo", "--steps", "10", "--ppo", "warp=9",
+            "--out", p,
+        ],
+        "--ppo warp=9: unknown key; expected one of hidden,",
+    );
+    refused(
+        &dir,
+        "train-ppo-dqn",
+        &[
+            "train",
+            "--task",
+            "inspection-multi",
+            "--algo",
+            "dqn",
+            "--steps",
+            "10",
+            "--ppo",
+            "lr=1e-4",
+            "--out",
+            dir.join("multi").to_str().unwrap(),
+        ],
+        "--ppo sets the learner of the PPO tasks",
     );
     refused(
         &dir,

@@ -57,7 +57,7 @@ pub fn task_name(six_dof: bool) -> &'static str {
 pub fn spec(six_dof: bool, step_s: f64) -> NetworkSpec {
     if six_dof {
         NetworkSpec {
-            obs: "inspection6-v1".into(),
+            obs: "inspection6-v2".into(),
             obs_len: OBS6_LEN,
             action: "thrust-3-levels-torque-3-levels-per-axis".into(),
             heads: HEADS6.to_vec(),
@@ -65,7 +65,7 @@ pub fn spec(six_dof: bool, step_s: f64) -> NetworkSpec {
         }
     } else {
         NetworkSpec {
-            obs: "inspection-v1".into(),
+            obs: "inspection-v2".into(),
             obs_len: OBS_LEN,
             action: "thrust-3-levels-per-axis".into(),
             heads: THRUST_HEADS.to_vec(),

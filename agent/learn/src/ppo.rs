@@ -63,6 +63,33 @@ pub struct PpoConfig {
     pub vf_coef: f64,
     pub max_grad_norm: f64,
     pub seed: u64,
+    /// Over what the advantages are standardised before each gradient step.
+    pub adv_norm: AdvNorm,
+    /// Linear learning-rate decay to 0 over this many environment steps
+    /// (None: constant).
+    pub lr_decay_steps: Option<u64>,
+}
+
+/// Where PPO's advantage standardisation takes its mean and spread.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum AdvNorm {
+    /// Each minibatch's own (Stable-Baselines3, CleanRL).
+    #[default]
+    Minibatch,
+    /// The whole rollout's, once per update (RLlib's `standardize_fields`).
+    Batch,
+}
+
+impl PpoConfig {
+    /// The learning rate for the update that starts after `steps`
+    /// environment steps: `lr`, or decayed linearly to 0 at
+    /// `lr_decay_steps` (Schulman et al. 2017's Atari schedule).
+    pub fn lr_at(&self, steps: u64) -> f64 {
+        match self.lr_decay_steps {
+            Some(total) if total > 0 => self.lr * (1.0 - (steps as f64 / total as f64).min(1.0)),
+            _ => self.lr,
+        }
+    }
 }
 
 impl Default for PpoConfig {
@@ -80,6 +107,8 @@ impl Default for PpoConfig {
             vf_coef: 0.5,
             max_grad_norm: 0.5,
             seed: 0,
+            adv_norm: AdvNorm::Minibatch,
+            lr_decay_steps: None,
         }
     }
 }
@@ -503,13 +532,19 @@ impl Ppo {
                     env.reset(eps.seed, &mut obs);
                 }
             }
+            let lr = cfg.lr_at(steps);
+            (self.pi_opt.lr, self.v_opt.lr) = (lr, lr);
             steps += n as u64;
             let last_v = self.value.forward(&obs, &mut ws)[0];
             let (adv, ret) = gae(&rew, &val, &done, last_v, cfg.gamma, cfg.gae_lambda);
+            let batch = minibatch_stats(&idx, &adv);
             for _ in 0..cfg.epochs {
                 idx.shuffle(&mut rng);
                 for mb in idx.chunks(cfg.minibatch.max(1)) {
-                    let (mean, sd) = minibatch_stats(mb, &adv);
+                    let (mean, sd) = match cfg.adv_norm {
+                        AdvNorm::Minibatch => minibatch_stats(mb, &adv),
+                        AdvNorm::Batch => batch,
+                    };
                     pi_grad.iter_mut().for_each(|g| *g = 0.0);
                     v_grad.iter_mut().for_each(|g| *g = 0.0);
                     let w = 1.0 / mb.len() as f64;

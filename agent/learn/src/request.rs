@@ -141,6 +141,9 @@ pub struct TrainRequest {
     pub drift_weight: Option<f64>,
     /// Waypoint: draw only hops whose free-drift transfer clears the chief by this, m.
     pub min_pass: Option<f64>,
+    /// PPO: learner settings over the task's preset, `KEY=VALUE` each
+    /// (see [`crate::objective::PPO_KEYS`]).
+    pub ppo: Vec<String>,
     /// Stop after this many rows of the training log (PPO updates, DQN
     /// mission batches), with every schedule as for the whole training, and
     /// store nothing: the replay that checks a shipped log
@@ -176,6 +179,14 @@ impl TrainRequest {
                 obj.nncs.hop_times_s = h.clone();
             }
         }
+        ensure(
+            a.ppo.is_empty() || (a.algo == TrainAlgo::Ppo && !a.continuous),
+            || {
+                "--ppo sets the learner of the PPO tasks (waypoint, docking, inspection, inspection-6dof), not of --algo dqn or --continuous".into()
+            },
+        )?;
+        // Refused here, before anything is created or trained.
+        crate::objective::apply_ppo_overrides(&mut Default::default(), &a.ppo, a.steps)?;
         ensure(
             a.agents.is_empty() || a.task == TrainTask::InspectionMulti,
             || "--agents is for --task inspection-multi (the planner's missions)".into(),

@@ -15,7 +15,7 @@ use crate::error::LearnError;
 use crate::eval::{eval_waypoint, flat_config};
 use crate::flat;
 use crate::mlp::Workspace;
-use crate::objective::{flat_ppo_config, new_nncs, nncs_ppo_config, Objective};
+use crate::objective::{apply_ppo_overrides, flat_ppo_config, nncs_ppo_config, Objective};
 use crate::ppo::{DiscreteEnv, GaussianPpo, Ppo};
 use crate::progress::Progress;
 use crate::request::{TrainAlgo, TrainRequest, TrainTask};
@@ -35,6 +35,10 @@ pub fn train(
     progress: &dyn Progress,
 ) -> Result<String, LearnError> {
     let obj = a.check()?;
+    // The task's PPO preset with the request's `--ppo` overrides.
+    let ppo_config = |mut cfg: crate::ppo::PpoConfig| {
+        apply_ppo_overrides(&mut cfg, &a.ppo, a.steps).map(|()| cfg)
+    };
     std::fs::create_dir_all(&a.out).map_err(|e| LearnError::io(&a.out, e))?;
     let t0 = Instant::now();
     let run = Run {
@@ -49,7 +53,8 @@ pub fn train(
         (TrainTask::Waypoint, TrainAlgo::Ppo) => {
             let env = WaypointEnv::new(obj.nncs.clone())?;
             let training = json!({"task": "waypoint", "objective": obj});
-            let ppo = run.ppo(env, new_nncs(a.seed), ("nncs", "inspection-multi"), nncs_spec(), training)?;
+            let ppo = Ppo::new(NNCS_OBS_LEN, &NNCS_HEADS, ppo_config(nncs_ppo_config(a.seed))?);
+            let ppo = run.ppo(env, ppo, ("nncs", "inspection-multi"), nncs_spec(), training)?;
             Ok(format!(
                 "nncs trained: {} steps in {:.0} s → {}",
                 ppo.steps_done,
@@ -65,7 +70,7 @@ pub fn train(
                 ..default
             };
             let env = DockingEnv::new(cfg.clone())?;
-            let ppo = Ppo::new(DOCKING_OBS_LEN, &NNCS_HEADS, nncs_ppo_config(a.seed));
+            let ppo = Ppo::new(DOCKING_OBS_LEN, &NNCS_HEADS, ppo_config(nncs_ppo_config(a.seed))?);
             let training = json!({"task": "docking", "docking": cfg});
             let ppo = run.ppo(env, ppo, ("docking", "docking"), docking_spec(), training)?;
             Ok(format!(
@@ -85,7 +90,7 @@ pub fn train(
             let rta = a.rta.as_deref().filter(|s| *s != "off");
             let env = flat::make_env(six, &cfg, rta)?;
             let spec = flat::spec(six, cfg.step_s);
-            let ppo = Ppo::new(spec.obs_len, &spec.heads, flat_ppo_config(a.seed));
+            let ppo = Ppo::new(spec.obs_len, &spec.heads, ppo_config(flat_ppo_config(a.seed))?);
             let training = json!({"task": name, "reward": "reference (physics-and-safety.md §5), adaptive Δv scale", "dv_adaptive": cfg.dv_adaptive, "tumble": cfg.tumble,
                 "rta": rta, "rta_weight": rta.map(|_| flat::RTA_WEIGHT)});
             let ppo = run.ppo(env, ppo, (name, name), spec, training)?;

@@ -103,6 +103,14 @@ pub struct TrainArgs {
     /// flies by (guidance.min_pass_distance_m, 25 m) (default 0: any hop).
     #[arg(long, value_name = "M")]
     pub min_pass: Option<f64>,
+    /// PPO tasks: learner settings over the task's preset, as
+    /// KEY=VALUE[,KEY=VALUE…] (repeatable). Keys: hidden (widths, e.g.
+    /// 256x256), n-steps, epochs, minibatch, gamma, lambda, clip, lr,
+    /// lr-schedule (constant|linear, to 0 at --steps), ent, vf,
+    /// max-grad-norm, adv-norm (minibatch|batch). Recorded in the
+    /// manifest's training command, so `halo policies --verify` replays it.
+    #[arg(long, value_delimiter = ',', value_name = "KEY=VALUE,…")]
+    pub ppo: Vec<String>,
 }
 
 impl TrainArgs {
@@ -129,6 +137,7 @@ impl TrainArgs {
             margin_weight: a.margin_weight,
             drift_weight: a.drift_weight,
             min_pass: a.min_pass,
+            ppo: a.ppo,
             replay_rows: None,
         }
     }

@@ -19,6 +19,7 @@
 //! seen point, +1 on success, −1 on a crash or leaving the bounds, and
 //! −`dv_weight`·Δv (m/s) for the step's thrust.
 
+mod cluster;
 mod multi;
 #[cfg(test)]
 mod tests;
@@ -41,8 +42,9 @@ use rand_chacha::ChaCha8Rng;
 pub use vec::VecEnv;
 
 /// Observation length: r/100 m (3), v/0.5 m/s (3), sun unit vector x, y
-/// (2), fraction of points seen (1), unit direction from the deputy to the
-/// centroid of the lit points not yet seen (3, zeros if none), ‖r‖/100 (1).
+/// (2), fraction of points seen (1), unit vector from the chief's centre to
+/// the nearest cluster of lit points not yet seen (3, zeros if none; the
+/// reference's k-means feature, [`cluster`]), ‖r‖/100 (1).
 pub const OBS_LEN: usize = 13;
 
 /// Thrust command.
@@ -339,30 +341,24 @@ impl InspectionEnv {
             .inspect(&mut self.seen, &self.camera, &r, &boresight, &sun, |_| {})
     }
 
+    /// The points not yet seen that are lit now, in Hill's frame.
+    pub fn lit_unseen(&self) -> Vec<Vector3<f64>> {
+        let sun = self.sun();
+        self.points
+            .hill()
+            .iter()
+            .zip(self.seen.flags())
+            .filter(|(p, s)| !**s && p.dot(&sun) > 0.0)
+            .map(|(p, _)| *p)
+            .collect()
+    }
+
     /// The observation (see [`OBS_LEN`]).
     pub fn observe(&self) -> [f64; OBS_LEN] {
         let r = self.x.fixed_rows::<3>(0).into_owned();
         let v = self.x.fixed_rows::<3>(3).into_owned();
         let sun = self.sun();
-        let mut centroid = Vector3::zeros();
-        let mut k = 0;
-        for (p, s) in self.points.hill().iter().zip(self.seen.flags()) {
-            if !*s && p.dot(&sun) > 0.0 {
-                centroid += p;
-                k += 1;
-            }
-        }
-        let to_unseen = if k > 0 {
-            let d = centroid / k as f64 - r;
-            let n = d.norm();
-            if n > 0.0 {
-                d / n
-            } else {
-                Vector3::zeros()
-            }
-        } else {
-            Vector3::zeros()
-        };
+        let to_unseen = cluster::nearest_cluster_direction(&self.lit_unseen(), &r);
         [
             r.x / 100.0,
             r.y / 100.0,

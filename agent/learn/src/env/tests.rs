@@ -93,6 +93,29 @@ fn reward_counts_new_points_thrust_and_a_crash() {
 }
 
 #[test]
+fn the_unseen_cluster_is_reported_where_it_is_on_the_chief_not_from_the_deputy() {
+    let mut env = InspectionEnv::new(InspectionConfig::default());
+    // Deputy on +x at 60 m, sun along +y (θ₀ = −π/2): the lit points it
+    // sees are the +x, +y quarter; the lit ones left are round +y and −x.
+    let obs = env.reset_to(
+        State6::new(60.0, 0.0, 0.0, 0.0, 0.0, 0.0),
+        -std::f64::consts::FRAC_PI_2,
+    );
+    let to_cluster = Vector3::new(obs[9], obs[10], obs[11]);
+    assert!((to_cluster.norm() - 1.0).abs() < 1e-12, "{to_cluster}");
+    // A direction from the chief's centre to its lit, unseen side, which
+    // says where to fly; from the deputy it would point at the chief
+    // (x ≈ −1) whatever was left.
+    assert!(to_cluster.y > 0.5 && to_cluster.x > -0.5, "{to_cluster}");
+    // The lit unseen points, clustered by k-means, give the same vector.
+    let lit_unseen = env.lit_unseen();
+    assert!(lit_unseen.iter().all(|p| p.y > -1e-9), "lit means on the +y side");
+    assert!(!lit_unseen.is_empty());
+    let r = Vector3::new(60.0, 0.0, 0.0);
+    assert!((cluster::nearest_cluster_direction(&lit_unseen, &r) - to_cluster).norm() < 1e-9);
+}
+
+#[test]
 fn reaching_the_point_target_succeeds_with_the_bonus() {
     // A closed natural-motion ellipse of 60 m (reference §8: x = (ρ/2) sin nt,
     // y = ρ cos nt, z = (√3/2)ρ sin nt) costs nothing and sees the lit
