@@ -4,6 +4,7 @@
 //! small enough to train on 2 cores (e.g. 2×64). Every gradient is tested
 //! against finite differences.
 
+use nalgebra::DMatrix;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use std::ops::{Deref, DerefMut};
@@ -101,6 +102,117 @@ impl Backprop for Mlp {
             for (nx, a) in ws.next.iter_mut().zip(&ws.fwd.layer_outputs()[l]) {
                 *nx *= 1.0 - a * a;
             }
+            std::mem::swap(&mut ws.delta, &mut ws.next);
+        }
+    }
+}
+
+/// A minibatch's activations, one column per sample, for
+/// [`Batched::forward_batch`] and [`Batched::backward_batch`].
+#[derive(Debug, Clone, Default)]
+pub struct BatchWorkspace {
+    acts: Vec<DMatrix<f64>>,
+    delta: DMatrix<f64>,
+    next: DMatrix<f64>,
+}
+
+/// Weight matrix of the layer at `off` (out × in, row-major in
+/// `params`), copied into a contiguous matrix: nalgebra's small-size gemm
+/// fallback must not see strided views.
+fn layer_weights(params: &[f64], off: usize, n_in: usize, n_out: usize) -> DMatrix<f64> {
+    DMatrix::from_row_slice(n_out, n_in, &params[off..off + n_in * n_out])
+}
+
+/// Parameter offset of each layer's weights.
+fn layer_offsets(sizes: &[usize]) -> Vec<usize> {
+    let mut off = 0;
+    sizes
+        .windows(2)
+        .map(|w| {
+            let here = off;
+            off += w[0] * w[1] + w[1];
+            here
+        })
+        .collect()
+}
+
+/// The forward and backward passes of a whole minibatch as matrix
+/// products (nalgebra's gemm, matrixmultiply's kernels): the same
+/// gradient as [`Backprop::backward`] summed over the samples, to
+/// rounding, several times faster on wide layers. The sums run in
+/// another order, so training with it is deterministic but not
+/// bit-identical to per-sample training.
+pub trait Batched {
+    /// Outputs (outputs × B) of the samples in the columns of `x`
+    /// (inputs × B).
+    fn forward_batch<'w>(&self, x: &DMatrix<f64>, ws: &'w mut BatchWorkspace) -> &'w DMatrix<f64>;
+    /// Accumulate into `grad` the gradient summed over the batch of the
+    /// last `forward_batch` on `ws`, given ∂L/∂output per sample
+    /// (outputs × B).
+    fn backward_batch(&self, d_out: &DMatrix<f64>, ws: &mut BatchWorkspace, grad: &mut [f64]);
+}
+
+impl Batched for Mlp {
+    fn forward_batch<'w>(&self, x: &DMatrix<f64>, ws: &'w mut BatchWorkspace) -> &'w DMatrix<f64> {
+        let sizes = self.sizes();
+        let layers = sizes.len() - 1;
+        let b = x.ncols();
+        ws.acts.resize(layers + 1, DMatrix::zeros(0, 0));
+        ws.acts[0].clone_from(x);
+        for (l, off) in layer_offsets(sizes).into_iter().enumerate() {
+            let (n_in, n_out) = (sizes[l], sizes[l + 1]);
+            let w = layer_weights(&self.params, off, n_in, n_out);
+            let bias = &self.params[off + n_in * n_out..off + n_in * n_out + n_out];
+            let (before, after) = ws.acts.split_at_mut(l + 1);
+            let out = &mut after[0];
+            if out.shape() != (n_out, b) {
+                *out = DMatrix::zeros(n_out, b);
+            }
+            // Z = W·A + b 1ᵀ, then tanh on the hidden layers.
+            out.gemm(1.0, &w, &before[l], 0.0);
+            let hidden = l + 1 < layers;
+            for mut col in out.column_iter_mut() {
+                for (z, bo) in col.iter_mut().zip(bias) {
+                    *z += bo;
+                    if hidden {
+                        *z = z.tanh();
+                    }
+                }
+            }
+        }
+        &ws.acts[layers]
+    }
+
+    fn backward_batch(&self, d_out: &DMatrix<f64>, ws: &mut BatchWorkspace, grad: &mut [f64]) {
+        let sizes = self.sizes();
+        let layers = sizes.len() - 1;
+        let offsets = layer_offsets(sizes);
+        ws.delta.clone_from(d_out);
+        for l in (0..layers).rev() {
+            let (n_in, n_out, off) = (sizes[l], sizes[l + 1], offsets[l]);
+            let input = &ws.acts[l];
+            // dL/dW += Δ·Aᵀ (row-major out × in in `grad`), dL/db += Δ·1.
+            let g_w = &ws.delta * input.transpose();
+            let (grad_w, grad_b) = grad[off..off + n_in * n_out + n_out].split_at_mut(n_in * n_out);
+            for (o, row) in grad_w.chunks_exact_mut(n_in).enumerate() {
+                for (g, v) in row.iter_mut().zip(g_w.row(o).iter()) {
+                    *g += v;
+                }
+            }
+            for (g, row) in grad_b.iter_mut().zip(ws.delta.row_iter()) {
+                *g += row.sum();
+            }
+            if l == 0 {
+                break;
+            }
+            // Δ_prev = (Wᵀ·Δ) ⊙ tanh'(z) with tanh' = 1 − a².
+            let w_t =
+                DMatrix::from_column_slice(n_in, n_out, &self.params[off..off + n_in * n_out]);
+            if ws.next.shape() != (n_in, ws.delta.ncols()) {
+                ws.next = DMatrix::zeros(n_in, ws.delta.ncols());
+            }
+            ws.next.gemm(1.0, &w_t, &ws.delta, 0.0);
+            ws.next.zip_apply(input, |d, a| *d *= 1.0 - a * a);
             std::mem::swap(&mut ws.delta, &mut ws.next);
         }
     }
@@ -205,6 +317,59 @@ mod tests {
                 (fd - g).abs() < 1e-7 * (1.0 + fd.abs()),
                 "param {i}: {g} vs {fd}"
             );
+        }
+    }
+
+    #[test]
+    fn a_batched_pass_is_the_per_sample_passes_summed() {
+        let mut net = init(&[13, 40, 24, 9], 5, 1.0);
+        for (i, p) in net.params.iter_mut().enumerate() {
+            *p += 0.01 * ((i % 5) as f64 - 2.0);
+        }
+        let b = 37;
+        let x = DMatrix::from_fn(13, b, |i, j| ((i * 7 + j * 3) as f64 * 0.37).sin());
+        let d = DMatrix::from_fn(9, b, |i, j| ((i + 2 * j) as f64 * 0.11).cos());
+        let mut bws = BatchWorkspace::default();
+        let out = net.forward_batch(&x, &mut bws).clone();
+        let mut g_batch = vec![0.0; net.params.len()];
+        net.backward_batch(&d, &mut bws, &mut g_batch);
+        let mut ws = Workspace::default();
+        let mut g_sample = vec![0.0; net.params.len()];
+        for j in 0..b {
+            let xj: Vec<f64> = x.column(j).iter().copied().collect();
+            let o = net.forward(&xj, &mut ws).to_vec();
+            for (k, v) in o.iter().enumerate() {
+                assert!((v - out[(k, j)]).abs() < 1e-12, "output {k} of sample {j}");
+            }
+            let dj: Vec<f64> = d.column(j).iter().copied().collect();
+            net.backward(&dj, &mut ws, &mut g_sample);
+        }
+        for (i, (a, s)) in g_batch.iter().zip(&g_sample).enumerate() {
+            assert!(
+                (a - s).abs() < 1e-10 * (1.0 + s.abs()),
+                "param {i}: {a} vs {s}"
+            );
+        }
+        // A second pass accumulates, and the workspace resizes to a new batch.
+        net.backward_batch(&d, &mut bws, &mut g_batch);
+        assert!((g_batch[3] - 2.0 * g_sample[3]).abs() < 1e-10 * (1.0 + g_sample[3].abs()));
+        let x2 = x.columns(0, 5).into_owned();
+        assert_eq!(net.forward_batch(&x2, &mut bws).shape(), (9, 5));
+        // A value network (one output) on a batch of 3: nalgebra's small
+        // gemm path, the same numbers.
+        let v = init(&[13, 8, 1], 2, 1.0);
+        let x3 = x.columns(0, 3).into_owned();
+        let out = v.forward_batch(&x3, &mut bws).clone();
+        let mut g_batch = vec![0.0; v.params.len()];
+        v.backward_batch(&DMatrix::from_element(1, 3, 0.5), &mut bws, &mut g_batch);
+        let mut g_sample = vec![0.0; v.params.len()];
+        for j in 0..3 {
+            let xj: Vec<f64> = x3.column(j).iter().copied().collect();
+            assert!((v.forward(&xj, &mut ws)[0] - out[(0, j)]).abs() < 1e-12);
+            v.backward(&[0.5], &mut ws, &mut g_sample);
+        }
+        for (a, s) in g_batch.iter().zip(&g_sample) {
+            assert!((a - s).abs() < 1e-12 * (1.0 + s.abs()), "{a} vs {s}");
         }
     }
 

@@ -83,7 +83,7 @@ pub fn flat_ppo_config(seed: u64) -> PpoConfig {
 }
 
 /// The keys `halo train --ppo KEY=VALUE,…` sets, with what each takes.
-pub const PPO_KEYS: [(&str, &str); 13] = [
+pub const PPO_KEYS: [(&str, &str); 14] = [
     ("hidden", "hidden layer widths, e.g. 256x256"),
     ("n-steps", "environment steps per update"),
     ("epochs", "passes over each rollout"),
@@ -99,6 +99,10 @@ pub const PPO_KEYS: [(&str, &str); 13] = [
     (
         "adv-norm",
         "minibatch or batch: what advantages are standardised over",
+    ),
+    (
+        "batched",
+        "on or off: minibatch gradients as matrix products (faster on wide layers, not bit-identical)",
     ),
 ];
 
@@ -174,6 +178,13 @@ pub fn apply_ppo_overrides(
                     _ => return Err(bad("expected minibatch or batch".into())),
                 }
             }
+            "batched" => {
+                cfg.batched = match value {
+                    "on" => true,
+                    "off" => false,
+                    _ => return Err(bad("expected on or off".into())),
+                }
+            }
             _ => return Err(bad(format!("unknown key; expected one of {}", keys()))),
         }
     }
@@ -217,6 +228,7 @@ mod tests {
             "max-grad-norm=10",
             "adv-norm=batch",
             "gamma=0.99",
+            "batched=on",
         ]
         .map(String::from)
         .to_vec();
@@ -229,6 +241,7 @@ mod tests {
             (0.0, 1.0, 10.0)
         );
         assert_eq!(cfg.adv_norm, AdvNorm::Batch);
+        assert!(cfg.batched);
         assert_eq!(cfg.lr_decay_steps, Some(5_000_000));
         // The linear schedule: full at the start, half way at half, 0 at the end.
         assert_eq!(cfg.lr_at(0), 5e-5);

@@ -7,8 +7,9 @@
 //! Hamilton et al. 2024) has one softmax head per component; the joint
 //! log-probability is the sum over heads, and so is the entropy.
 
-use crate::mlp::{init, Adam, Backprop, Mlp, Workspace};
+use crate::mlp::{init, Adam, Backprop, BatchWorkspace, Batched, Mlp, Workspace};
 pub use halo_flight::policy::actions::{greedy_action, join_action, split_action};
+use nalgebra::DMatrix;
 use rand::seq::SliceRandom;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -68,6 +69,10 @@ pub struct PpoConfig {
     /// Linear learning-rate decay to 0 over this many environment steps
     /// (None: constant).
     pub lr_decay_steps: Option<u64>,
+    /// Minibatch gradients as matrix products ([`crate::mlp::Batched`]):
+    /// several times faster on wide layers, the same gradient to rounding,
+    /// but not bit-identical to the per-sample passes.
+    pub batched: bool,
 }
 
 /// Where PPO's advantage standardisation takes its mean and spread.
@@ -109,6 +114,7 @@ impl Default for PpoConfig {
             seed: 0,
             adv_norm: AdvNorm::Minibatch,
             lr_decay_steps: None,
+            batched: false,
         }
     }
 }
@@ -395,6 +401,46 @@ impl GaussianPpo {
     }
 }
 
+/// ∂L/∂logits of one sample, × `w` (its share of the minibatch), into
+/// `d`: the clipped surrogate's gradient through each head's softmax,
+/// less the entropy bonus's. `old` is the action taken and its log π at
+/// the rollout; `a_hat` its normalised advantage.
+#[allow(clippy::too_many_arguments)]
+fn logit_grad(
+    logits: &[f64],
+    heads: &[usize],
+    (action, logp_old): (usize, f64),
+    a_hat: f64,
+    w: f64,
+    cfg: &PpoConfig,
+    (p, parts): (&mut Vec<f64>, &mut Vec<usize>),
+    d: &mut [f64],
+) {
+    softmax_heads(logits, heads, p);
+    split_action(action, heads, parts);
+    let mut lp = 0.0;
+    let mut off = 0;
+    for (k, &h) in heads.iter().enumerate() {
+        lp += p[off + parts[k]].max(1e-300).ln();
+        off += h;
+    }
+    let ratio = (lp - logp_old).exp();
+    let d_lp = surrogate_grad(ratio, a_hat, cfg.clip);
+    // Per head: H = −Σ p log p; ∂H/∂zₖ = −pₖ(log pₖ + H);
+    // ∂log pₐ/∂zₖ = 1[k = a] − pₖ.
+    let mut off = 0;
+    for (k, &hn) in heads.iter().enumerate() {
+        let seg = &p[off..off + hn];
+        let h: f64 = -seg.iter().map(|&q| q * q.max(1e-300).ln()).sum::<f64>();
+        for (j, &pj) in seg.iter().enumerate() {
+            let onehot = if j == parts[k] { 1.0 } else { 0.0 };
+            let dh = -pj * (pj.max(1e-300).ln() + h);
+            d[off + j] = w * (d_lp * (onehot - pj) - cfg.ent_coef * dh);
+        }
+        off += hn;
+    }
+}
+
 /// Per-head softmax of `logits` into `p` (same layout as the logits).
 fn softmax_heads(logits: &[f64], heads: &[usize], p: &mut Vec<f64>) {
     p.clear();
@@ -499,6 +545,7 @@ impl Ppo {
         let mut pi_grad = vec![0.0; self.policy.params.len()];
         let mut v_grad = vec![0.0; self.value.params.len()];
         let mut idx: Vec<usize> = (0..n).collect();
+        let mut bws = BatchWorkspace::default();
         while steps < total_steps {
             for t in 0..n {
                 obs_buf[t * ol..(t + 1) * ol].copy_from_slice(&obs);
@@ -549,39 +596,48 @@ impl Ppo {
                     v_grad.iter_mut().for_each(|g| *g = 0.0);
                     let w = 1.0 / mb.len() as f64;
                     let mut d_logits = vec![0.0; na];
-                    for &i in mb {
-                        let o = &obs_buf[i * ol..(i + 1) * ol];
+                    let sample = |logits: &[f64],
+                                  i: usize,
+                                  p: &mut Vec<f64>,
+                                  parts: &mut Vec<usize>,
+                                  d: &mut [f64]| {
                         let a_hat = (adv[i] - mean) / sd;
-                        softmax_heads(self.policy.forward(o, &mut ws), &heads, &mut p);
-                        split_action(act[i], &heads, &mut parts);
-                        let mut lp = 0.0;
-                        let mut off = 0;
-                        for (k, &h) in heads.iter().enumerate() {
-                            lp += p[off + parts[k]].max(1e-300).ln();
-                            off += h;
+                        let old = (act[i], logp[i]);
+                        logit_grad(logits, &heads, old, a_hat, w, &cfg, (p, parts), d);
+                    };
+                    if cfg.batched {
+                        let x = DMatrix::from_fn(ol, mb.len(), |r, c| obs_buf[mb[c] * ol + r]);
+                        let logits = self.policy.forward_batch(&x, &mut bws).clone();
+                        let mut d = DMatrix::zeros(na, mb.len());
+                        for (c, &i) in mb.iter().enumerate() {
+                            let col = c * na..(c + 1) * na;
+                            sample(
+                                &logits.as_slice()[col.clone()],
+                                i,
+                                &mut p,
+                                &mut parts,
+                                &mut d.as_mut_slice()[col],
+                            );
                         }
-                        let ratio = (lp - logp[i]).exp();
-                        let d_lp = surrogate_grad(ratio, a_hat, cfg.clip);
-                        // Per head: H = −Σ p log p; ∂H/∂zₖ = −pₖ(log pₖ + H);
-                        // ∂log pₐ/∂zₖ = 1[k = a] − pₖ.
-                        let mut off = 0;
-                        for (k, &hn) in heads.iter().enumerate() {
-                            let seg = &p[off..off + hn];
-                            let h: f64 = -seg.iter().map(|&q| q * q.max(1e-300).ln()).sum::<f64>();
-                            for (j, &pj) in seg.iter().enumerate() {
-                                let onehot = if j == parts[k] { 1.0 } else { 0.0 };
-                                let dh = -pj * (pj.max(1e-300).ln() + h);
-                                d_logits[off + j] = w * (d_lp * (onehot - pj) - cfg.ent_coef * dh);
-                            }
-                            off += hn;
+                        self.policy.backward_batch(&d, &mut bws, &mut pi_grad);
+                        let v = self.value.forward_batch(&x, &mut bws);
+                        let d_v = DMatrix::from_fn(1, mb.len(), |_, c| {
+                            w * cfg.vf_coef * (v[(0, c)] - ret[mb[c]])
+                        });
+                        self.value.backward_batch(&d_v, &mut bws, &mut v_grad);
+                    } else {
+                        for &i in mb {
+                            let o = &obs_buf[i * ol..(i + 1) * ol];
+                            let logits = self.policy.forward(o, &mut ws);
+                            sample(logits, i, &mut p, &mut parts, &mut d_logits);
+                            self.policy.backward(&d_logits, &mut ws, &mut pi_grad);
+                            let v = self.value.forward(o, &mut ws)[0];
+                            self.value.backward(
+                                &[w * cfg.vf_coef * (v - ret[i])],
+                                &mut ws,
+                                &mut v_grad,
+                            );
                         }
-                        self.policy.backward(&d_logits, &mut ws, &mut pi_grad);
-                        let v = self.value.forward(o, &mut ws)[0];
-                        self.value.backward(
-                            &[w * cfg.vf_coef * (v - ret[i])],
-                            &mut ws,
-                            &mut v_grad,
-                        );
                     }
                     self.pi_opt.step(&mut self.policy.params, &pi_grad);
                     self.v_opt.step(&mut self.value.params, &v_grad);
@@ -725,34 +781,49 @@ mod tests {
 
     #[test]
     fn ppo_learns_to_stabilise_a_double_integrator() {
-        let cfg = PpoConfig {
-            hidden: vec![32, 32],
-            n_steps: 512,
-            lr: 3e-3,
-            seed: 4,
-            ..PpoConfig::default()
-        };
-        let mut ppo = Ppo::new(2, &[3], cfg);
-        let mut env = DoubleIntegrator {
-            x: 0.0,
-            v: 0.0,
-            t: 0,
-        };
-        let mut last = None;
-        ppo.train(&mut env, 60_000, |_, p| {
-            if p.mean_return.is_some() {
-                last = p.mean_return;
-            }
-        });
-        let coast = evaluate(|_| 1);
-        let mut ws = Workspace::default();
-        let learned = evaluate(|o| ppo.greedy(o, &mut ws));
-        eprintln!("coast {coast:.3}, learned {learned:.3}, last training return {last:?}");
-        // Coasting keeps the initial offset: ≈ −E[x²]·10 s = −3.3.
-        assert!(coast < -2.5, "{coast}");
-        assert!(
-            learned > 0.5 * coast,
-            "learned {learned} vs coast {coast} (training return {last:?})"
-        );
+        // Per-sample and batched (matrix-product) gradients both learn it.
+        let mut nets = Vec::new();
+        for batched in [false, true] {
+            let cfg = PpoConfig {
+                hidden: vec![32, 32],
+                n_steps: 512,
+                lr: 3e-3,
+                seed: 4,
+                batched,
+                ..PpoConfig::default()
+            };
+            let mut ppo = Ppo::new(2, &[3], cfg);
+            let mut env = DoubleIntegrator {
+                x: 0.0,
+                v: 0.0,
+                t: 0,
+            };
+            let mut last = None;
+            ppo.train(&mut env, 60_000, |_, p| {
+                if p.mean_return.is_some() {
+                    last = p.mean_return;
+                }
+            });
+            let coast = evaluate(|_| 1);
+            let mut ws = Workspace::default();
+            let learned = evaluate(|o| ppo.greedy(o, &mut ws));
+            eprintln!("batched {batched}: coast {coast:.3}, learned {learned:.3}, last training return {last:?}");
+            // Coasting keeps the initial offset: ≈ −E[x²]·10 s = −3.3.
+            assert!(coast < -2.5, "{coast}");
+            assert!(
+                learned > 0.5 * coast,
+                "batched {batched}: learned {learned} vs coast {coast} (training return {last:?})"
+            );
+            nets.push(ppo.policy);
+        }
+        // The batched sums run in another order, so from one seed the two
+        // train different (each deterministic) networks.
+        let gap = nets[0]
+            .params
+            .iter()
+            .zip(&nets[1].params)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max);
+        assert!(gap > 0.0, "the batched sums run in another order");
     }
 }

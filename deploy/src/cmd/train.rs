@@ -107,7 +107,9 @@ pub struct TrainArgs {
     /// KEY=VALUE[,KEY=VALUE…] (repeatable). Keys: hidden (widths, e.g.
     /// 256x256), n-steps, epochs, minibatch, gamma, lambda, clip, lr,
     /// lr-schedule (constant|linear, to 0 at --steps), ent, vf,
-    /// max-grad-norm, adv-norm (minibatch|batch). Recorded in the
+    /// max-grad-norm, adv-norm (minibatch|batch), batched (on|off: minibatch
+    /// gradients as matrix products, faster on wide layers but not
+    /// bit-identical to off). Recorded in the
     /// manifest's training command, so `halo policies --verify` replays it.
     #[arg(long, value_delimiter = ',', value_name = "KEY=VALUE,…")]
     pub ppo: Vec<String>,

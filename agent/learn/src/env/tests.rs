@@ -109,7 +109,10 @@ fn the_unseen_cluster_is_reported_where_it_is_on_the_chief_not_from_the_deputy()
     assert!(to_cluster.y > 0.5 && to_cluster.x > -0.5, "{to_cluster}");
     // The lit unseen points, clustered by k-means, give the same vector.
     let lit_unseen = env.lit_unseen();
-    assert!(lit_unseen.iter().all(|p| p.y > -1e-9), "lit means on the +y side");
+    assert!(
+        lit_unseen.iter().all(|p| p.y > -1e-9),
+        "lit means on the +y side"
+    );
     assert!(!lit_unseen.is_empty());
     let r = Vector3::new(60.0, 0.0, 0.0);
     assert!((cluster::nearest_cluster_direction(&lit_unseen, &r) - to_cluster).norm() < 1e-9);
