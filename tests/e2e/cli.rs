@@ -544,6 +544,70 @@ fn flat_policies_train_on_the_reference_environments_and_evaluate_there() {
         ],
         "nope",
     );
+    // The reference's continuous thrust: a Gaussian policy whose mean the
+    // evaluation flies, on the same task.
+    let cont = dir.join("fc");
+    let c = cont.to_str().unwrap();
+    let (ok, out) = run(
+        &dir,
+        "train-continuous",
+        &[
+            "train",
+            "--task",
+            "inspection",
+            "--algo",
+            "ppo",
+            "--continuous",
+            "--steps",
+            "2048",
+            "--out",
+            c,
+        ],
+    );
+    assert!(ok, "{out}");
+    let m = read_json(&cont.join("manifest.json"));
+    assert_eq!(
+        m["networks"]["inspection"]["spec"]["action"],
+        "thrust-continuous-per-axis"
+    );
+    assert_eq!(m["training"]["inspection"]["actions"], "continuous");
+    let (ok, out) = run(
+        &dir,
+        "eval-continuous",
+        &[
+            "eval",
+            "--policy",
+            c,
+            "--task",
+            "inspection",
+            "--episodes",
+            "2",
+            "--json",
+        ],
+    );
+    let v = last_json(&out);
+    assert_eq!(Some(ok), v["ok"].as_bool(), "{out}");
+    assert_eq!(
+        (v["controller"].as_str(), v["episodes"].as_u64()),
+        (Some("flat"), Some(2))
+    );
+    refused(
+        &dir,
+        "train-continuous-docking",
+        &[
+            "train",
+            "--task",
+            "docking",
+            "--algo",
+            "ppo",
+            "--continuous",
+            "--steps",
+            "10",
+            "--out",
+            c,
+        ],
+        "--continuous is for --task waypoint",
+    );
     // A flat network does not go into another kind of policy's directory.
     refused(
         &dir,

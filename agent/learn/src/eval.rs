@@ -468,16 +468,28 @@ fn eval_flat(a: &EvalRequest, mut pol: Policy) -> Result<EvalReport, LearnError>
     })?;
     let rta = a.rta.as_deref().filter(|s| *s != "off");
     let cfg = flat_config(a.tumble);
-    let net = pol
-        .network(flat::task_name(six), &flat::spec(six, cfg.step_s))?
-        .clone();
+    let name = flat::task_name(six);
+    // A continuous network (`halo train --continuous`) flies its mean thrust.
+    let continuous = pol
+        .manifest
+        .networks
+        .get(name)
+        .is_some_and(|e| e.spec.action == flat::CONTINUOUS_ACTION);
+    let spec = if continuous {
+        flat::spec_continuous(cfg.step_s)
+    } else {
+        flat::spec(six, cfg.step_s)
+    };
+    let net = pol.network(name, &spec)?.clone();
     let t0 = Instant::now();
     let seeds: Vec<u64> = (0..a.episodes as u64)
         .map(|k| a.seed.wrapping_add(k))
         .collect();
-    let outs = par_seeds(&seeds, |sd| flat_episode(&net, six, &cfg, rta, sd))?
-        .into_iter()
-        .collect::<Result<Vec<_>, _>>()?;
+    let outs = par_seeds(&seeds, |sd| {
+        flat_episode(&net, (six, continuous), &cfg, rta, sd)
+    })?
+    .into_iter()
+    .collect::<Result<Vec<_>, _>>()?;
     write_per_episode(a.per_episode.as_deref(), &outs)?;
     let n = outs.len() as f64;
     let cov: Vec<f64> = outs.iter().map(|o| o.coverage).collect();

@@ -22,7 +22,7 @@
 use crate::env::{Action, InspectionConfig, InspectionEnv, Outcome, OBS_LEN};
 use crate::env6::{Action6, Inspection6Env, OBS6_LEN};
 use crate::mlp::{Mlp, Workspace};
-use crate::ppo::{greedy_action, split_action, DiscreteEnv};
+use crate::ppo::{greedy_action, split_action, ContinuousEnv, DiscreteEnv};
 use halo_flight::policy::NetworkSpec;
 use halo_rta::RtaError;
 use serde::Serialize;
@@ -42,6 +42,22 @@ pub const DV_ADAPTIVE: (f64, f64) = (0.001, 0.1);
 pub const RTA_WEIGHT: f64 = 0.1;
 /// Points seen for the 95 % coverage time (of the reference 100).
 const POINTS_95: u32 = 95;
+
+/// Action layout of a continuous flat policy: the network's 3 outputs are
+/// the thrust per axis in [−1, 1] × u_max (the mean of its Gaussian in
+/// training, clamped), the reference's own action space (van Wijk et al.
+/// 2023; safe-autonomy-sims' `RateController` thrust).
+pub const CONTINUOUS_ACTION: &str = "thrust-continuous-per-axis";
+
+/// Spec of a continuous translational flat network (`--continuous`): one
+/// "head" of 3 means.
+pub fn spec_continuous(step_s: f64) -> NetworkSpec {
+    NetworkSpec {
+        action: CONTINUOUS_ACTION.into(),
+        heads: vec![3],
+        ..spec(false, step_s)
+    }
+}
 
 /// Network (and task) name of a flat policy.
 pub fn task_name(six_dof: bool) -> &'static str {
@@ -107,6 +123,24 @@ impl DiscreteEnv for InspectionEnv {
     }
 }
 
+impl ContinuousEnv for InspectionEnv {
+    fn obs_len(&self) -> usize {
+        OBS_LEN
+    }
+    fn act_dim(&self) -> usize {
+        3
+    }
+    fn reset(&mut self, seed: u64, obs: &mut [f64]) {
+        obs.copy_from_slice(&InspectionEnv::reset(self, seed));
+    }
+    fn step(&mut self, action: &[f64], obs: &mut [f64]) -> (f64, bool, bool) {
+        let a = [0, 1, 2].map(|k| action.get(k).copied().unwrap_or(0.0));
+        let (o, info) = InspectionEnv::step(self, Action::Continuous(a));
+        obs.copy_from_slice(&o);
+        (info.reward, info.terminated, info.truncated)
+    }
+}
+
 impl DiscreteEnv for Inspection6Env {
     fn obs_len(&self) -> usize {
         OBS6_LEN
@@ -149,6 +183,11 @@ pub struct FlatOutcome {
 /// evaluation reads off after each step.
 pub trait FlatEnv: DiscreteEnv + Send {
     fn translational(&self) -> &InspectionEnv;
+    /// The environment a continuous policy steps (the translational task
+    /// only; None for 6-DOF).
+    fn continuous_mut(&mut self) -> Option<&mut InspectionEnv> {
+        None
+    }
     fn rate_exceedances(&self) -> u32 {
         0
     }
@@ -157,6 +196,9 @@ pub trait FlatEnv: DiscreteEnv + Send {
 impl FlatEnv for InspectionEnv {
     fn translational(&self) -> &InspectionEnv {
         self
+    }
+    fn continuous_mut(&mut self) -> Option<&mut InspectionEnv> {
+        Some(self)
     }
 }
 
@@ -169,15 +211,27 @@ impl FlatEnv for Inspection6Env {
     }
 }
 
-fn fly(env: &mut dyn FlatEnv, net: &Mlp, seed: u64) -> FlatOutcome {
+fn fly(env: &mut dyn FlatEnv, net: &Mlp, continuous: bool, seed: u64) -> FlatOutcome {
     let heads = env.heads();
     let mut ws = Workspace::default();
     let mut obs = vec![0.0; env.obs_len()];
-    env.reset(seed, &mut obs);
+    DiscreteEnv::reset(env, seed, &mut obs);
     let mut t95 = None;
     loop {
-        let a = greedy_action(net.forward(&obs, &mut ws), &heads);
-        let (_, term, trunc) = env.step(a, &mut obs);
+        let out = net.forward(&obs, &mut ws);
+        let (_, term, trunc) = if continuous {
+            // The Gaussian's mean (the environment clamps it to [−1, 1]).
+            let a = [out[0], out[1], out[2]];
+            let t = env
+                .continuous_mut()
+                .expect("flat_episode flies continuous policies on the translational task only");
+            let (o, info) = t.step(Action::Continuous(a));
+            obs.copy_from_slice(&o);
+            (info.reward, info.terminated, info.truncated)
+        } else {
+            let a = greedy_action(out, &heads);
+            DiscreteEnv::step(env, a, &mut obs)
+        };
         let t = env.translational();
         if t95.is_none() && t.points_seen() >= POINTS_95 {
             t95 = Some(t.t_s());
@@ -217,15 +271,25 @@ pub fn make_env(
 }
 
 /// Fly episode `seed` greedily with `net` on the translational task
-/// (`six_dof` false) or the 6-DOF one, RTA set `rta` in the loop if given.
+/// (`six_dof` false) or the 6-DOF one, RTA set `rta` in the loop if given;
+/// a `continuous` network (translational only) flies its mean thrust.
 pub fn flat_episode(
     net: &Mlp,
-    six_dof: bool,
+    (six_dof, continuous): (bool, bool),
     cfg: &InspectionConfig,
     rta: Option<&str>,
     seed: u64,
 ) -> Result<FlatOutcome, RtaError> {
-    Ok(fly(make_env(six_dof, cfg, rta)?.as_mut(), net, seed))
+    assert!(
+        !(six_dof && continuous),
+        "continuous flat policies are translational"
+    );
+    Ok(fly(
+        make_env(six_dof, cfg, rta)?.as_mut(),
+        net,
+        continuous,
+        seed,
+    ))
 }
 
 #[cfg(test)]
@@ -280,8 +344,8 @@ mod tests {
     fn flat_episodes_repeat_and_report_what_the_environment_saw() {
         let net = crate::mlp::init(&[OBS_LEN, 16, 27], 7, 0.01);
         let cfg = InspectionConfig::default();
-        let a = flat_episode(&net, false, &cfg, None, 11).unwrap();
-        let b = flat_episode(&net, false, &cfg, None, 11).unwrap();
+        let a = flat_episode(&net, (false, false), &cfg, None, 11).unwrap();
+        let b = flat_episode(&net, (false, false), &cfg, None, 11).unwrap();
         assert_eq!(format!("{a:?}"), format!("{b:?}"));
         // Replay the greedy actions by hand: same end time, Δv and points.
         let mut env = InspectionEnv::new(cfg.clone());
@@ -303,8 +367,8 @@ mod tests {
         assert_eq!(a.coverage, env.points_seen() as f64 / 100.0);
         assert_eq!(a.time_to_95_s.is_some(), env.points_seen() >= 95);
         let six = crate::mlp::init(&[OBS6_LEN, 16, 18], 7, 0.01);
-        let c = flat_episode(&six, true, &cfg, None, 11).unwrap();
-        let d = flat_episode(&six, true, &cfg, None, 11).unwrap();
+        let c = flat_episode(&six, (true, false), &cfg, None, 11).unwrap();
+        let d = flat_episode(&six, (true, false), &cfg, None, 11).unwrap();
         assert_eq!(format!("{c:?}"), format!("{d:?}"));
     }
 }

@@ -179,14 +179,33 @@ impl TrainRequest {
                 obj.nncs.hop_times_s = h.clone();
             }
         }
+        ensure(a.ppo.is_empty() || a.algo == TrainAlgo::Ppo, || {
+            "--ppo sets the learner of the PPO tasks (waypoint, docking, inspection, inspection-6dof), not of --algo dqn".into()
+        })?;
         ensure(
-            a.ppo.is_empty() || (a.algo == TrainAlgo::Ppo && !a.continuous),
+            !a.continuous || matches!(a.task, TrainTask::Waypoint | TrainTask::Inspection),
             || {
-                "--ppo sets the learner of the PPO tasks (waypoint, docking, inspection, inspection-6dof), not of --algo dqn or --continuous".into()
+                "--continuous is for --task waypoint (a comparison NNCS) and --task inspection (the reference's continuous thrust)".into()
             },
         )?;
+        ensure(!(a.continuous && a.resume), || {
+            "--continuous training has no checkpoint to --resume from".into()
+        })?;
+        ensure(!(a.continuous && a.rta.is_some()), || {
+            "--continuous trains without an RTA in the loop".into()
+        })?;
         // Refused here, before anything is created or trained.
-        crate::objective::apply_ppo_overrides(&mut Default::default(), &a.ppo, a.steps)?;
+        let mut cfg = crate::ppo::PpoConfig::default();
+        crate::objective::apply_ppo_overrides(&mut cfg, &a.ppo, a.steps)?;
+        ensure(
+            !a.continuous
+                || (cfg.adv_norm == crate::ppo::AdvNorm::Minibatch
+                    && cfg.lr_decay_steps.is_none()
+                    && !cfg.batched),
+            || {
+                "--continuous (Gaussian PPO) takes --ppo's widths, rollout, epochs, minibatch, gamma, lambda, clip, lr, ent, vf and max-grad-norm, not adv-norm, lr-schedule or batched".into()
+            },
+        )?;
         ensure(
             a.agents.is_empty() || a.task == TrainTask::InspectionMulti,
             || "--agents is for --task inspection-multi (the planner's missions)".into(),

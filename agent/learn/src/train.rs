@@ -49,7 +49,9 @@ pub fn train(
         progress,
     };
     match (a.task, a.algo) {
-        (TrainTask::Waypoint, TrainAlgo::Ppo) if a.continuous => train_continuous(&run),
+        (TrainTask::Waypoint, TrainAlgo::Ppo) if a.continuous => {
+            train_continuous(&run, ppo_config(nncs_ppo_config(a.seed))?)
+        }
         (TrainTask::Waypoint, TrainAlgo::Ppo) => {
             let env = WaypointEnv::new(obj.nncs.clone())?;
             let training = json!({"task": "waypoint", "objective": obj});
@@ -79,6 +81,9 @@ pub fn train(
                 t0.elapsed().as_secs_f64(),
                 a.out.display()
             ))
+        }
+        (TrainTask::Inspection, TrainAlgo::Ppo) if a.continuous => {
+            train_flat_continuous(&run, ppo_config(flat_ppo_config(a.seed))?)
         }
         (task @ (TrainTask::Inspection | TrainTask::Inspection6dof), TrainAlgo::Ppo) => {
             let six = task == TrainTask::Inspection6dof;
@@ -218,10 +223,10 @@ impl Run<'_> {
 
 /// `--continuous`: Gaussian PPO on the same waypoint task, for comparison
 /// with the multi-discrete NNCS (the flight software flies the discrete one).
-fn train_continuous(run: &Run<'_>) -> Result<String, LearnError> {
+fn train_continuous(run: &Run<'_>, cfg: crate::ppo::PpoConfig) -> Result<String, LearnError> {
     let (a, obj, t0, progress) = (run.a, run.obj, run.t0, run.progress);
     let mut env = WaypointEnv::new(obj.nncs.clone())?;
-    let mut ppo = GaussianPpo::new(NNCS_OBS_LEN, 3, nncs_ppo_config(a.seed));
+    let mut ppo = GaussianPpo::new(NNCS_OBS_LEN, 3, cfg);
     progress.start("train nncs-continuous (Gaussian PPO)", a.steps);
     let mut log = csv_log(
         &a.out.join("train-nncs-continuous.csv"),
@@ -252,5 +257,74 @@ fn train_continuous(run: &Run<'_>) -> Result<String, LearnError> {
     Ok(format!(
         "continuous NNCS, 100 held-out waypoint episodes: {learned:?} (not a flyable network; see {})",
         path.display()
+    ))
+}
+
+/// `--task inspection --continuous`: the flat translational policy with
+/// the reference's continuous thrust (a diagonal Gaussian; it flies the
+/// mean), stored as a network evaluation flies (`flat::spec_continuous`).
+fn train_flat_continuous(run: &Run<'_>, cfg: crate::ppo::PpoConfig) -> Result<String, LearnError> {
+    let (a, t0, progress) = (run.a, run.t0, run.progress);
+    let env_cfg = crate::env::InspectionConfig {
+        dv_adaptive: Some(flat::DV_ADAPTIVE),
+        ..flat_config(a.tumble)
+    };
+    let mut env = crate::env::InspectionEnv::new(env_cfg.clone());
+    let spec = flat::spec_continuous(env_cfg.step_s);
+    let mut ppo = GaussianPpo::new(spec.obs_len, 3, cfg);
+    let total = a
+        .replay_rows
+        .map_or(a.steps, |k| a.steps.min(k * ppo.cfg.n_steps as u64));
+    let mut log = csv_log(
+        &a.out.join("train-inspection.csv"),
+        "steps,episodes,mean_return,wall_s",
+        false,
+    )?;
+    progress.start("train inspection (Gaussian PPO, continuous thrust)", total);
+    let mut episodes = 0u64;
+    ppo.train(&mut env, total, |p| {
+        episodes += p.episodes;
+        progress.set_position(p.steps.min(total));
+        let _ = writeln!(
+            log,
+            "{},{},{},{:.1}",
+            p.steps,
+            episodes,
+            p.mean_return.map(|r| r.to_string()).unwrap_or_default(),
+            t0.elapsed().as_secs_f64()
+        );
+    });
+    progress.finish();
+    if a.replay_rows.is_some() {
+        return Ok(String::new());
+    }
+    let training = json!({"task": "inspection", "actions": "continuous", "algo": "ppo-gaussian",
+        "reward": "reference (physics-and-safety.md §5), adaptive Δv scale", "dv_adaptive": env_cfg.dv_adaptive,
+        "tumble": env_cfg.tumble, "rta": null, "steps": ppo.steps_done, "seed": a.seed,
+        "ppo": format!("{:?}", ppo.cfg), "log_std": ppo.log_std, "wall_s": t0.elapsed().as_secs_f64(),
+        "command": run.prov.command});
+    let entry = NetworkEntry {
+        spec,
+        sizes: ppo.policy.sizes().to_vec(),
+    };
+    store_network(
+        &a.out,
+        run.obj,
+        Stored {
+            task: "inspection",
+            name: "inspection",
+            entry,
+            mlp: &ppo.policy,
+            training,
+            seed: a.seed,
+            hop_times_s: None,
+        },
+        run.prov,
+    )?;
+    Ok(format!(
+        "flat inspection policy (continuous thrust) trained: {} steps in {:.0} s → {}",
+        ppo.steps_done,
+        t0.elapsed().as_secs_f64(),
+        a.out.display()
     ))
 }

@@ -51,8 +51,11 @@ pub struct TrainArgs {
     /// Continue from the checkpoint in --out, if there is one.
     #[arg(long)]
     pub resume: bool,
-    /// Waypoint task only: train a continuous-action (Gaussian) PPO policy for
-    /// comparison and write its held-out evaluation to continuous-eval.json.
+    /// Continuous-action (Gaussian) PPO. Waypoint: a comparison NNCS, whose
+    /// held-out evaluation goes to continuous-eval.json (the flight software
+    /// flies the discrete one). Inspection: the flat policy with the
+    /// reference's continuous thrust, evaluated by `halo eval --task
+    /// inspection` (it flies the mean).
     #[arg(long)]
     pub continuous: bool,
     /// Checkpoint every this many updates (PPO) or mission batches (DQN).
