@@ -8,6 +8,7 @@ mod chaos;
 mod cli;
 mod coa;
 mod faults;
+mod flat;
 mod harness;
 mod hosts;
 mod links;
