@@ -88,10 +88,7 @@ pub fn train(
         (task @ (TrainTask::Inspection | TrainTask::Inspection6dof), TrainAlgo::Ppo) => {
             let six = task == TrainTask::Inspection6dof;
             let name = flat::task_name(six);
-            let cfg = crate::env::InspectionConfig {
-                dv_adaptive: Some(flat::DV_ADAPTIVE),
-                ..flat_config(a.tumble)
-            };
+            let cfg = flat_training_config(a);
             let rta = a.rta.as_deref().filter(|s| *s != "off");
             let env = flat::make_env(six, &cfg, rta)?;
             let spec = flat::spec(six, cfg.step_s);
@@ -127,6 +124,32 @@ struct Run<'a> {
 }
 
 impl Run<'_> {
+    /// Store `mlp` as network `net` of a policy of kind `task` in `--out`,
+    /// with how it was trained.
+    fn store(
+        &self,
+        (task, net): (&str, &str),
+        spec: NetworkSpec,
+        mlp: &crate::mlp::Mlp,
+        training: serde_json::Value,
+    ) -> Result<(), LearnError> {
+        let entry = NetworkEntry {
+            spec,
+            sizes: mlp.sizes().to_vec(),
+        };
+        let stored = Stored {
+            task,
+            name: net,
+            entry,
+            mlp,
+            training,
+            seed: self.a.seed,
+            hop_times_s: None,
+        };
+        store_network(&self.a.out, self.obj, stored, self.prov)?;
+        Ok(())
+    }
+
     /// Train (or resume) a PPO policy on `env` and store it as network
     /// `net` of a policy of kind `task`.
     fn ppo<E: DiscreteEnv>(
@@ -199,24 +222,7 @@ impl Run<'_> {
             t.insert("wall_s".into(), json!(t0.elapsed().as_secs_f64()));
             t.insert("command".into(), json!(self.prov.command));
         }
-        let entry = NetworkEntry {
-            spec,
-            sizes: ppo.policy.sizes().to_vec(),
-        };
-        store_network(
-            &a.out,
-            self.obj,
-            Stored {
-                task,
-                name: net,
-                entry,
-                mlp: &ppo.policy,
-                training,
-                seed: a.seed,
-                hop_times_s: None,
-            },
-            self.prov,
-        )?;
+        self.store((task, net), spec, &ppo.policy, training)?;
         Ok(ppo)
     }
 }
@@ -265,10 +271,7 @@ fn train_continuous(run: &Run<'_>, cfg: crate::ppo::PpoConfig) -> Result<String,
 /// mean), stored as a network evaluation flies (`flat::spec_continuous`).
 fn train_flat_continuous(run: &Run<'_>, cfg: crate::ppo::PpoConfig) -> Result<String, LearnError> {
     let (a, t0, progress) = (run.a, run.t0, run.progress);
-    let env_cfg = crate::env::InspectionConfig {
-        dv_adaptive: Some(flat::DV_ADAPTIVE),
-        ..flat_config(a.tumble)
-    };
+    let env_cfg = flat_training_config(a);
     let mut env = crate::env::InspectionEnv::new(env_cfg.clone());
     let spec = flat::spec_continuous(env_cfg.step_s);
     let mut ppo = GaussianPpo::new(spec.obs_len, 3, cfg);
@@ -303,28 +306,20 @@ fn train_flat_continuous(run: &Run<'_>, cfg: crate::ppo::PpoConfig) -> Result<St
         "tumble": env_cfg.tumble, "rta": null, "steps": ppo.steps_done, "seed": a.seed,
         "ppo": format!("{:?}", ppo.cfg), "log_std": ppo.log_std, "wall_s": t0.elapsed().as_secs_f64(),
         "command": run.prov.command});
-    let entry = NetworkEntry {
-        spec,
-        sizes: ppo.policy.sizes().to_vec(),
-    };
-    store_network(
-        &a.out,
-        run.obj,
-        Stored {
-            task: "inspection",
-            name: "inspection",
-            entry,
-            mlp: &ppo.policy,
-            training,
-            seed: a.seed,
-            hop_times_s: None,
-        },
-        run.prov,
-    )?;
+    run.store(("inspection", "inspection"), spec, &ppo.policy, training)?;
     Ok(format!(
         "flat inspection policy (continuous thrust) trained: {} steps in {:.0} s → {}",
         ppo.steps_done,
         t0.elapsed().as_secs_f64(),
         a.out.display()
     ))
+}
+
+/// The flat tasks' training environment: the reference task with the
+/// adaptive Δv scale ([`flat::DV_ADAPTIVE`]).
+fn flat_training_config(a: &TrainRequest) -> crate::env::InspectionConfig {
+    crate::env::InspectionConfig {
+        dv_adaptive: Some(flat::DV_ADAPTIVE),
+        ..flat_config(a.tumble)
+    }
 }

@@ -584,14 +584,12 @@ impl Ppo {
             steps += n as u64;
             let last_v = self.value.forward(&obs, &mut ws)[0];
             let (adv, ret) = gae(&rew, &val, &done, last_v, cfg.gamma, cfg.gae_lambda);
-            let batch = minibatch_stats(&idx, &adv);
+            // The rollout's own mean and spread, only when they are used.
+            let batch = (cfg.adv_norm == AdvNorm::Batch).then(|| minibatch_stats(&idx, &adv));
             for _ in 0..cfg.epochs {
                 idx.shuffle(&mut rng);
                 for mb in idx.chunks(cfg.minibatch.max(1)) {
-                    let (mean, sd) = match cfg.adv_norm {
-                        AdvNorm::Minibatch => minibatch_stats(mb, &adv),
-                        AdvNorm::Batch => batch,
-                    };
+                    let (mean, sd) = batch.unwrap_or_else(|| minibatch_stats(mb, &adv));
                     pi_grad.iter_mut().for_each(|g| *g = 0.0);
                     v_grad.iter_mut().for_each(|g| *g = 0.0);
                     let w = 1.0 / mb.len() as f64;
