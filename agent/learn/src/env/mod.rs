@@ -316,6 +316,32 @@ impl InspectionEnv {
         self.observe()
     }
 
+    /// Move the chief's attitude on to the current time, after a step.
+    /// The two static modes have closed forms: fixed in Hill's frame, the
+    /// body turns at n about the orbit normal (its major axis, an exact
+    /// torque-free spin: body = Hill = Rz(n·t) from inertial); fixed
+    /// inertially, it does not turn. The tumbles are integrated torque-free
+    /// in 1 s sub-steps.
+    fn advance_chief(&mut self) {
+        match self.cfg.tumble {
+            TumbleMode::StaticInertial => {}
+            TumbleMode::StaticHill => {
+                self.chief.q_body_to_inertial = UnitQuaternion::from_axis_angle(
+                    &Vector3::z_axis(),
+                    MEAN_MOTION_RADPS * self.t_s(),
+                );
+            }
+            TumbleMode::Spin | TumbleMode::Stable | TumbleMode::Chaotic => {
+                let mut no_wheels = Wheels::default();
+                let sub = self.cfg.step_s.ceil().max(1.0) as usize;
+                let h = self.cfg.step_s / sub as f64;
+                for _ in 0..sub {
+                    self.chief.step(&mut no_wheels, &Vector3::zeros(), h);
+                }
+            }
+        }
+    }
+
     /// Chief body → Hill at the current time; Hill turns at n about ẑ.
     fn update_points(&mut self) {
         let q_inertial_to_hill =
@@ -419,18 +445,8 @@ impl InspectionEnv {
             u.abs().sum() / DEPUTY_MASS_KG * self.cfg.step_s
         };
         self.delta_v_mps += dv;
-        // Chief attitude: torque-free, 1 s sub-steps.
-        let mut no_wheels = Wheels::default();
-        let sub = self.cfg.step_s.ceil().max(1.0) as usize;
-        let h = self.cfg.step_s / sub as f64;
-        if self.cfg.tumble != TumbleMode::StaticHill
-            && self.cfg.tumble != TumbleMode::StaticInertial
-        {
-            for _ in 0..sub {
-                self.chief.step(&mut no_wheels, &Vector3::zeros(), h);
-            }
-        }
         self.steps += 1;
+        self.advance_chief();
         self.update_points();
         let new = self.inspect();
         let d = self.x.fixed_rows::<3>(0).norm();

@@ -363,3 +363,46 @@ fn deputies_closer_than_10_m_end_the_episode_with_a_penalty() {
     let (_, infos) = env.step(&[Action::Discrete(13), Action::Discrete(13)]);
     assert!(infos.iter().all(|f| !f.terminated));
 }
+
+/// Points ever lit over the two-orbit horizon, flying no thrust.
+fn lit_over_the_horizon(tumble: TumbleMode) -> (usize, f64) {
+    let mut env = InspectionEnv::new(InspectionConfig {
+        tumble,
+        ..InspectionConfig::default()
+    });
+    env.reset(7);
+    let hill0 = env.points.hill().to_vec();
+    let mut lit = vec![false; hill0.len()];
+    let mut drift = 0.0_f64;
+    while !env.done {
+        let sun = env.sun();
+        for (l, p) in lit.iter_mut().zip(env.points.hill()) {
+            *l |= p.dot(&sun) > 0.0;
+        }
+        for (p, p0) in env.points.hill().iter().zip(&hill0) {
+            drift = drift.max((p - p0).norm());
+        }
+        env.step(Action::Discrete(13));
+    }
+    (lit.iter().filter(|l| **l).count(), drift)
+}
+
+#[test]
+fn a_chief_fixed_in_hill_stays_put_and_the_sun_lights_every_point_in_two_orbits() {
+    // Fixed in Hill's frame (body = Hill = Rz(n·t) from inertial), the
+    // points do not move in Hill's frame while the sun turns at −n there
+    // (reference §4), so every point is lit at some time of the horizon.
+    // Before this was mended the static-hill chief was left inertially
+    // fixed: it turned at −n with the sun, and only 51 points were ever lit.
+    let (lit, drift_m) = lit_over_the_horizon(TumbleMode::StaticHill);
+    assert!(drift_m < 1e-9, "points moved {drift_m} m in Hill's frame");
+    assert_eq!(lit, INSPECTION_POINTS, "points ever lit");
+    // Fixed inertially, the chief turns with the (inertially fixed) sun:
+    // the same hemisphere stays lit, about half the points.
+    let (lit, drift_m) = lit_over_the_horizon(TumbleMode::StaticInertial);
+    assert!(
+        drift_m > 1.0,
+        "an inertially fixed chief turns in Hill's frame"
+    );
+    assert!((45..=55).contains(&lit), "{lit} points ever lit");
+}
