@@ -15,9 +15,11 @@
 //!   scaled to reach 1°/s in one step.
 //!
 //! Training uses the reference reward with the Δv scale adapting from
-//! 0.001 to 0.1 as episodes succeed ([`DV_ADAPTIVE`]): with the full 0.1
-//! from the start, PPO learned to coast (no thrust, no fuel cost) and drift
-//! out of bounds — 0 % success after 5 M steps.
+//! 0.001 to 0.1 as episodes succeed ([`DV_ADAPTIVE`]), as the reference's
+//! does (it steps its scale by the fraction inspected). With the full 0.1
+//! from the start, PPO once learned to coast out of bounds, but that was
+//! on the environment before 774bd98, whose static-hill chief let only 51
+//! points ever be lit, so no episode could succeed; it is not re-measured.
 
 use crate::env::{Action, InspectionConfig, InspectionEnv, Outcome, OBS_LEN};
 use crate::env6::{Action6, Inspection6Env, OBS6_LEN};
