@@ -26,20 +26,20 @@ done
 wait
 $H eval --policy ppo-inspection --task inspection --episodes 100 --seed 1000 \
   --per-episode "$OUT/seed1.jsonl" --json > "$OUT/seed1.json" || true
-# One line per seed, then the median and the IQM (25 % trimmed mean, as
-# rliable's) of the per-seed mean coverage, then the pooled episodes'.
+# One line per seed; then the per-seed mean coverage, and the coverage of
+# every episode of every seed pooled: mean, median, IQM (25 % trimmed
+# mean, as rliable's) and worst.
 field() { sed -n "s/.*\"$1\":\([^,}]*\).*/\1/p" "$2"; }
+stats() {
+  sort -g | awk -v what="$1" '{v[NR] = $1; t += $1} END {
+    m = (NR % 2) ? v[(NR + 1) / 2] : (v[NR / 2] + v[NR / 2 + 1]) / 2
+    k = int(NR / 4); q = 0; for (i = k + 1; i <= NR - k; i++) q += v[i]
+    printf "%s %d: coverage mean %.4f, median %.4f, IQM %.4f, worst %.4f\n", what, NR, t / NR, m, q / (NR - 2 * k), v[1]
+  }'
+}
 for s in 1 $SEEDS; do
   echo "seed $s coverage_mean $(field coverage_mean "$OUT/seed$s.json") success_rate $(field success_rate "$OUT/seed$s.json")"
 done | tee "$OUT/summary.txt"
-awk '{print $4}' "$OUT/summary.txt" | sort -g | awk '{v[NR] = $1} END {
-  m = (NR % 2) ? v[(NR + 1) / 2] : (v[NR / 2] + v[NR / 2 + 1]) / 2
-  k = int(NR / 4); t = 0; for (i = k + 1; i <= NR - k; i++) t += v[i]
-  printf "seeds %d: coverage mean, median over seeds %.4f, IQM over seeds %.4f, worst %.4f\n", NR, m, t / (NR - 2 * k), v[1]
-}' | tee -a "$OUT/summary.txt"
-# Pooled over every episode of every seed: mean and IQM of the coverage.
-for s in 1 $SEEDS; do cat "$OUT/seed$s.jsonl"; done | field coverage /dev/stdin | sort -g | awk '{v[NR] = $1; t += $1} END {
-  k = int(NR / 4); q = 0; for (i = k + 1; i <= NR - k; i++) q += v[i]
-  printf "episodes %d: coverage mean %.4f, IQM %.4f\n", NR, t / NR, q / (NR - 2 * k)
-}' | tee -a "$OUT/summary.txt"
+awk '{print $4}' "$OUT/summary.txt" | stats seeds | tee -a "$OUT/summary.txt"
+for s in 1 $SEEDS; do cat "$OUT/seed$s.jsonl"; done | field coverage /dev/stdin | stats episodes | tee -a "$OUT/summary.txt"
 echo "done: $OUT"

@@ -182,6 +182,12 @@ fn rta_substeps(step_s: f64) -> usize {
     step_s.round().max(1.0) as usize
 }
 
+/// Hill's frame at `t_s` from the inertial frame it matched at t = 0: it
+/// turns at the mean motion n about ẑ, the orbit normal (reference §1–2).
+fn q_hill_to_inertial(t_s: f64) -> UnitQuaternion<f64> {
+    UnitQuaternion::from_axis_angle(&Vector3::z_axis(), MEAN_MOTION_RADPS * t_s)
+}
+
 /// A start state at distance ~ U[r0, r1] m and speed ~ U[v0, v1] m/s, both
 /// in uniformly random directions (the reference start distributions).
 pub fn random_start(rng: &mut ChaCha8Rng, (r0, r1): (f64, f64), (v0, v1): (f64, f64)) -> State6 {
@@ -326,10 +332,7 @@ impl InspectionEnv {
         match self.cfg.tumble {
             TumbleMode::StaticInertial => {}
             TumbleMode::StaticHill => {
-                self.chief.q_body_to_inertial = UnitQuaternion::from_axis_angle(
-                    &Vector3::z_axis(),
-                    MEAN_MOTION_RADPS * self.t_s(),
-                );
+                self.chief.q_body_to_inertial = q_hill_to_inertial(self.t_s());
             }
             TumbleMode::Spin | TumbleMode::Stable | TumbleMode::Chaotic => {
                 let mut no_wheels = Wheels::default();
@@ -342,10 +345,9 @@ impl InspectionEnv {
         }
     }
 
-    /// Chief body → Hill at the current time; Hill turns at n about ẑ.
+    /// Chief body → Hill at the current time.
     fn update_points(&mut self) {
-        let q_inertial_to_hill =
-            UnitQuaternion::from_axis_angle(&Vector3::z_axis(), -MEAN_MOTION_RADPS * self.t_s());
+        let q_inertial_to_hill = q_hill_to_inertial(self.t_s()).inverse();
         self.points
             .orient(&(q_inertial_to_hill * self.chief.q_body_to_inertial));
     }
