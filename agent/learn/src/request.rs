@@ -141,6 +141,8 @@ pub struct TrainRequest {
     pub drift_weight: Option<f64>,
     /// Waypoint: draw only hops whose free-drift transfer clears the chief by this, m.
     pub min_pass: Option<f64>,
+    /// Waypoint: radius the drift penalty guards, m (default the crash radius).
+    pub drift_radius: Option<f64>,
     /// PPO: learner settings over the task's preset, `KEY=VALUE` each
     /// (see [`crate::objective::PPO_KEYS`]).
     pub ppo: Vec<String>,
@@ -241,6 +243,16 @@ impl TrainRequest {
         }
         if let Some(m) = a.min_pass {
             obj.nncs.min_pass_m = m;
+        }
+        if let Some(r) = a.drift_radius {
+            ensure(a.task == TrainTask::Waypoint, || {
+                "--drift-radius is for --task waypoint (the NNCS)".into()
+            })?;
+            ensure(
+                r.is_finite() && (halo_physics::constants::CRASH_RADIUS_M..=100.0).contains(&r),
+                || format!("--drift-radius must be in [15, 100] m (the crash radius up), got {r}"),
+            )?;
+            obj.nncs.drift_radius_m = r;
         }
         let kind = a.task.policy_kind();
         if let Some((m, _)) = existing(&a.out)? {

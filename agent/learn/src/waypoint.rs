@@ -15,7 +15,8 @@
 //! u_des‖/u_max when the RTA is in the loop (Hamilton et al. 2023: the
 //! filter helps training only if intervening is penalised), and at each
 //! arrival −`miss_weight`·min(‖r − r_wp‖/10 m, 3), and −`drift_weight`
-//! per step whose free drift would enter the 15 m crash radius before the
+//! per step whose free drift would enter `drift_radius_m` (default the 15 m
+//! crash radius) before the
 //! arrival time (or within [`DRIFT_HORIZON_S`]): it fires with the RTA in
 //! the loop, which guards only the 10 m contact sphere, as soon as the
 //! deputy stops short of its departure burn. A crash (‖r‖ < 15 m)
@@ -62,6 +63,12 @@ pub struct WaypointConfig {
     /// the field; `halo train --task waypoint --min-pass`).
     #[serde(default)]
     pub min_pass_m: f64,
+    /// Radius the drift penalty guards, m (the 15 m crash radius in every
+    /// record before the field; `halo train --task waypoint --drift-radius`).
+    /// Wider, it fires on the near misses that precede a crash, which are
+    /// far more frequent than crashes in training.
+    #[serde(default = "default_drift_radius")]
+    pub drift_radius_m: f64,
 }
 
 /// Longest look-ahead of the drift penalty, s.
@@ -77,6 +84,11 @@ fn drifts_within(x: &State6, horizon_s: f64, radius_m: f64) -> bool {
             .norm()
             < radius_m
     })
+}
+
+/// The drift penalty's radius in a record that names none: the crash radius.
+fn default_drift_radius() -> f64 {
+    CRASH_RADIUS_M
 }
 
 /// The hop times of a record that names none: those every NNCS before the
@@ -98,6 +110,7 @@ impl Default for WaypointConfig {
             hop_times_s: default_hop_times(),
             drift_weight: 0.0,
             min_pass_m: 0.0,
+            drift_radius_m: default_drift_radius(),
         }
     }
 }
@@ -332,7 +345,7 @@ impl WaypointEnv {
         }
         if cfg.drift_weight > 0.0 {
             let horizon = (self.t_arrive_s - self.t_s).min(DRIFT_HORIZON_S);
-            if horizon > 0.0 && drifts_within(&self.x, horizon, CRASH_RADIUS_M) {
+            if horizon > 0.0 && drifts_within(&self.x, horizon, cfg.drift_radius_m) {
                 reward -= cfg.drift_weight;
             }
         }
@@ -422,7 +435,12 @@ mod tests {
         // A record from before the field (every shipped NNCS until it) reads
         // back with the hop times it trained on.
         let mut old = serde_json::to_value(WaypointConfig::default()).unwrap();
-        for new_field in ["hop_times_s", "drift_weight", "min_pass_m"] {
+        for new_field in [
+            "hop_times_s",
+            "drift_weight",
+            "min_pass_m",
+            "drift_radius_m",
+        ] {
             old.as_object_mut().unwrap().remove(new_field);
         }
         let back: WaypointConfig = serde_json::from_value(old).unwrap();
@@ -431,33 +449,54 @@ mod tests {
     }
 
     #[test]
-    fn the_drift_penalty_fires_while_coasting_would_enter_the_crash_radius() {
-        let only_drift = |w: f64| WaypointConfig {
+    fn the_drift_penalty_fires_while_coasting_would_enter_its_radius() {
+        let only_drift = |w: f64, radius: f64| WaypointConfig {
             rta: None,
             dv_weight: 0.0,
             shape_weight: 0.0,
             track_weight: 0.0,
             miss_weight: 0.0,
             drift_weight: w,
+            drift_radius_m: radius,
             ..WaypointConfig::default()
         };
         let mut obs = [0.0; NNCS_OBS_LEN];
-        for (w, x, expect) in [
+        let z0 = State6::new(0.0, 0.0, 80.0, 0.0, 0.0, 0.0);
+        // At rest 80 m out on z the drift is z(t) = 80·cos(n·t) (CWH
+        // out-of-plane, Curtis eq. 7.53): after 600 s, 80·cos(0.6n).
+        let z600 = 80.0 * (MEAN_MOTION_RADPS * 600.0).cos();
+        assert!((65.0..66.0).contains(&z600), "{z600}");
+        for (w, radius, x, expect) in [
             // 40 m out on y closing at 0.2 m/s: inside 15 m in about 125 s.
-            (0.3, State6::new(0.0, 40.0, 0.0, 0.0, -0.2, 0.0), -0.3),
-            (0.0, State6::new(0.0, 40.0, 0.0, 0.0, -0.2, 0.0), 0.0),
-            // At rest 80 m out on z: the drift swings in to 65 m in 600 s.
-            (0.3, State6::new(0.0, 0.0, 80.0, 0.0, 0.0, 0.0), 0.0),
+            (
+                0.3,
+                CRASH_RADIUS_M,
+                State6::new(0.0, 40.0, 0.0, 0.0, -0.2, 0.0),
+                -0.3,
+            ),
+            (
+                0.0,
+                CRASH_RADIUS_M,
+                State6::new(0.0, 40.0, 0.0, 0.0, -0.2, 0.0),
+                0.0,
+            ),
+            // The z drift never nears 15 m, but it enters a radius just
+            // outside its 600 s point, and not one just inside it.
+            (0.3, CRASH_RADIUS_M, z0, 0.0),
+            (0.3, z600 + 0.5, z0, -0.3),
+            (0.3, z600 - 0.5, z0, 0.0),
         ] {
-            let mut env = WaypointEnv::new(only_drift(w)).unwrap();
+            let mut env = WaypointEnv::new(only_drift(w, radius)).unwrap();
             env.reset(1, &mut obs);
             env.x = x;
+            // The full 600 s look-ahead.
+            env.t_arrive_s = env.t_s + 1200.0;
             let (rew, term, _) = env.step(NNCS_COAST, &mut obs);
             assert!(!term);
             assert!((rew - expect).abs() < 1e-12, "w {w}: {rew}");
         }
         // A drift that would enter only after the arrival time is not penalised.
-        let mut env = WaypointEnv::new(only_drift(0.3)).unwrap();
+        let mut env = WaypointEnv::new(only_drift(0.3, CRASH_RADIUS_M)).unwrap();
         env.reset(1, &mut obs);
         env.x = State6::new(0.0, 40.0, 0.0, 0.0, -0.2, 0.0);
         env.t_arrive_s = env.t_s + 60.0;

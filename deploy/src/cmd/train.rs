@@ -96,11 +96,17 @@ pub struct TrainArgs {
     #[arg(long, value_name = "W")]
     pub margin_weight: Option<f64>,
     /// Waypoint: weight of a penalty, per step, while the deputy's free
-    /// drift would enter the 15 m crash radius before its arrival time
-    /// (within 600 s) (default 0). It fires with the RTA in the loop, which
-    /// guards only the 10 m contact sphere.
+    /// drift would enter --drift-radius (default the 15 m crash radius)
+    /// before its arrival time (within 600 s) (default 0). It fires with the
+    /// RTA in the loop, which guards only the 10 m contact sphere.
     #[arg(long, value_name = "W")]
     pub drift_weight: Option<f64>,
+    /// Waypoint: the radius the drift penalty guards, M metres from the
+    /// chief, in [15, 100] (default 15, the crash radius). Wider, it fires
+    /// on the near misses that come before a crash, which training sees
+    /// far more often than crashes.
+    #[arg(long, value_name = "M")]
+    pub drift_radius: Option<f64>,
     /// Waypoint: train only on hops whose free-drift transfer from the
     /// deputy passes at least M metres from the chief, the rule the planner
     /// flies by (guidance.min_pass_distance_m, 25 m) (default 0: any hop).
@@ -142,6 +148,7 @@ impl TrainArgs {
             margin_weight: a.margin_weight,
             drift_weight: a.drift_weight,
             min_pass: a.min_pass,
+            drift_radius: a.drift_radius,
             ppo: a.ppo,
             replay_rows: None,
         }
