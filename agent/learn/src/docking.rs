@@ -57,6 +57,20 @@ pub struct DockingConfig {
     /// [`TRAINING_MARGIN_MPS`] (0: none, as the first shipped policy).
     #[serde(default)]
     pub margin_weight: f64,
+    /// How far inside the task's limit the `docking` filter in the training
+    /// loop holds the deputy, m/s ([`RTA_SPEED_MARGIN_MPS`], the flight
+    /// software's margin, in every record before the field; `halo train
+    /// --task docking --rta-margin`). Wider than the flight margin, a policy
+    /// that leans on the filter learns to stay that far inside the limit, so
+    /// without the filter its overshoot has room before the limit itself.
+    /// Evaluation flies the flight margin.
+    #[serde(default = "default_rta_margin")]
+    pub rta_margin_mps: f64,
+}
+
+/// The training filter's margin in a record that names none: the flight software's.
+fn default_rta_margin() -> f64 {
+    RTA_SPEED_MARGIN_MPS
 }
 
 impl Default for DockingConfig {
@@ -66,6 +80,7 @@ impl Default for DockingConfig {
             rta_weight: 0.1,
             rta: Some("docking".into()),
             margin_weight: 0.0,
+            rta_margin_mps: default_rta_margin(),
         }
     }
 }
@@ -93,11 +108,12 @@ impl DockingEnv {
             Some(set) => {
                 let mut rta = Rta::new(set, Model::reference(DOCKING_STEP_S), 1e9)?;
                 if set == "docking" {
-                    // Fly the filter 0.01 m/s inside the task's limit, as
-                    // the shipped policy was trained: a margin for sensing
-                    // and model error (here the RTA's model is exact, and
-                    // its sampled-data guard keeps the barrier at every step).
-                    rta.set_param("speed_limit", "v0_mps", DOCK_V0_MPS - RTA_SPEED_MARGIN_MPS)?;
+                    // Fly the filter `rta_margin_mps` inside the task's
+                    // limit (by default the flight software's 0.01 m/s, a
+                    // margin for sensing and model error; here the RTA's
+                    // model is exact, and its sampled-data guard keeps the
+                    // barrier at every step).
+                    rta.set_param("speed_limit", "v0_mps", DOCK_V0_MPS - cfg.rta_margin_mps)?;
                 }
                 Some(rta)
             }
@@ -354,5 +370,43 @@ mod tests {
             (0, 0.0),
             "speed-limit violations"
         );
+    }
+
+    #[test]
+    fn the_training_filter_holds_the_deputy_its_margin_inside_the_limit() {
+        // Full thrust toward the chief from 100 m: the closest the speed
+        // comes to the limit is the filter's margin.
+        let closest_to_limit = |rta_margin_mps: f64| {
+            let cfg = DockingConfig {
+                rta_margin_mps,
+                ..DockingConfig::default()
+            };
+            let mut env = DockingEnv::new(cfg).unwrap();
+            let mut obs = [0.0; DOCKING_OBS_LEN];
+            env.reset_to(State6::new(0.0, 100.0, 0.0, 0.0, 0.0, 0.0), &mut obs);
+            let mut worst = f64::NEG_INFINITY;
+            for _ in 0..600 {
+                let (_, term, _) = env.step(2 * 25 + 2, &mut obs);
+                let x = env.state();
+                let (r, v) = (x.fixed_rows::<3>(0).norm(), x.fixed_rows::<3>(3).norm());
+                worst = worst.max(v - speed_limit_mps(r.max(DOCK_RADIUS_M)));
+                if term {
+                    break;
+                }
+            }
+            worst
+        };
+        for m in [RTA_SPEED_MARGIN_MPS, 0.03, 0.05] {
+            let worst = closest_to_limit(m);
+            assert!(
+                (-m - 2e-3..=-m + 1e-6).contains(&worst),
+                "margin {m}: {worst}"
+            );
+        }
+        // Records from before the field train with the flight margin.
+        let mut old = serde_json::to_value(DockingConfig::default()).unwrap();
+        old.as_object_mut().unwrap().remove("rta_margin_mps");
+        let back: DockingConfig = serde_json::from_value(old).unwrap();
+        assert_eq!(back.rta_margin_mps, RTA_SPEED_MARGIN_MPS);
     }
 }

@@ -137,6 +137,8 @@ pub struct TrainRequest {
     pub rta_weight: Option<f64>,
     /// Docking: weight of the penalty on speed within the training margin of the limit.
     pub margin_weight: Option<f64>,
+    /// Docking: how far inside the limit the training loop's filter holds the deputy, m/s.
+    pub rta_margin: Option<f64>,
     /// Waypoint: weight of the penalty on a free drift into the crash radius.
     pub drift_weight: Option<f64>,
     /// Waypoint: draw only hops whose free-drift transfer clears the chief by this, m.
@@ -243,6 +245,15 @@ impl TrainRequest {
         }
         if let Some(m) = a.min_pass {
             obj.nncs.min_pass_m = m;
+        }
+        if let Some(m) = a.rta_margin {
+            ensure(a.task == TrainTask::Docking, || {
+                "--rta-margin is for --task docking (the filter in its training loop)".into()
+            })?;
+            // Below the 0.2 m/s the limit allows at the port.
+            ensure(m.is_finite() && (0.0..=0.15).contains(&m), || {
+                format!("--rta-margin must be in [0, 0.15] m/s, got {m}")
+            })?;
         }
         if let Some(r) = a.drift_radius {
             ensure(a.task == TrainTask::Waypoint, || {

@@ -69,6 +69,7 @@ pub fn train(
             let cfg = DockingConfig {
                 rta_weight: a.rta_weight.unwrap_or(default.rta_weight),
                 margin_weight: a.margin_weight.unwrap_or(default.margin_weight),
+                rta_margin_mps: a.rta_margin.unwrap_or(default.rta_margin_mps),
                 ..default
             };
             let env = DockingEnv::new(cfg.clone())?;

@@ -95,6 +95,12 @@ pub struct TrainArgs {
     /// policy learns to keep the limit without the filter.
     #[arg(long, value_name = "W")]
     pub margin_weight: Option<f64>,
+    /// Docking: how far inside the speed limit the filter in the training
+    /// loop holds the deputy, M m/s, in [0, 0.15] (default 0.01, the flight
+    /// software's margin). Wider, a policy that leans on the filter learns
+    /// to stay that far inside the limit; evaluation and flight keep 0.01.
+    #[arg(long, value_name = "M")]
+    pub rta_margin: Option<f64>,
     /// Waypoint: weight of a penalty, per step, while the deputy's free
     /// drift would enter --drift-radius (default the 15 m crash radius)
     /// before its arrival time (within 600 s) (default 0). It fires with the
@@ -146,6 +152,7 @@ impl TrainArgs {
             rta: a.rta,
             rta_weight: a.rta_weight,
             margin_weight: a.margin_weight,
+            rta_margin: a.rta_margin,
             drift_weight: a.drift_weight,
             min_pass: a.min_pass,
             drift_radius: a.drift_radius,
