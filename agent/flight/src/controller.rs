@@ -276,10 +276,13 @@ impl Controller {
     /// Where the guidance is going, for telemetry and the fleet channel.
     pub fn intent(&self) -> Option<Intent> {
         match &self.primary {
-            Primary::Guided(b) => b.target.as_ref().map(|t| Intent {
-                viewpoint: t.viewpoint,
-                r_target_hill_m: [t.r_hill_m[0], t.r_hill_m[1], t.r_hill_m[2]],
-                arrival_t_s: t.arrival_t_s,
+            // Holding before any viewpoint was its own, it claims none.
+            Primary::Guided(b) => b.target.as_ref().and_then(|t| {
+                Some(Intent {
+                    viewpoint: t.viewpoint?,
+                    r_target_hill_m: [t.r_hill_m[0], t.r_hill_m[1], t.r_hill_m[2]],
+                    arrival_t_s: t.arrival_t_s,
+                })
             }),
             _ => None,
         }

@@ -80,7 +80,9 @@ pub enum SunCheck {
 
 #[derive(Debug, Clone)]
 pub struct Target {
-    pub viewpoint: u16,
+    /// The viewpoint flown to; `None` while holding where it is, before
+    /// any viewpoint was this deputy's (it then claims none).
+    pub viewpoint: Option<u16>,
     pub r_hill_m: Vector3<f64>,
     pub arrival_t_s: f64,
 }
@@ -264,7 +266,7 @@ impl Guidance {
     ) -> Vec<Candidate> {
         let r = obs.r_hill_m;
         let dir = r.normalize();
-        let current = self.target.as_ref().map(|t| t.viewpoint);
+        let current = self.target.as_ref().and_then(|t| t.viewpoint);
         let mut out = Vec::new();
         for widen in [false, true] {
             for (i, vp) in self.viewpoints.iter().enumerate() {
@@ -348,7 +350,7 @@ impl Guidance {
                 _ => Some((s, c)),
             })
             .map(|(_, c)| Target {
-                viewpoint: c.viewpoint,
+                viewpoint: Some(c.viewpoint),
                 r_hill_m: c.r_hill_m,
                 arrival_t_s: t_arr,
             })
@@ -391,7 +393,7 @@ impl Guidance {
         }
         let c = &cands[chosen];
         Some(Target {
-            viewpoint: c.viewpoint,
+            viewpoint: Some(c.viewpoint),
             r_hill_m: c.r_hill_m,
             arrival_t_s: obs.t_s + c.hop_s,
         })
@@ -430,17 +432,18 @@ impl Guidance {
     /// sides see the same two intents, so exactly one yields. (A deputy
     /// holding where it is, see [`Self::thrust`], claims nothing to yield.)
     fn yields(&self, obs: &Observation, know: &Knowledge, me: DeputyId) -> bool {
-        let Some(t) = self.target.as_ref() else {
+        let Some((t, viewpoint)) = self.target.as_ref().and_then(|t| Some((t, t.viewpoint?)))
+        else {
             return false;
         };
         let heading_there = self
             .viewpoints
-            .get(usize::from(t.viewpoint))
+            .get(usize::from(viewpoint))
             .is_some_and(|vp| *vp == t.r_hill_m);
         heading_there
             && know.peers().any(|(id, p)| {
                 let (theirs, mine) = (p.intent.arrival_t_s, t.arrival_t_s);
-                p.intent.viewpoint == t.viewpoint
+                p.intent.viewpoint == viewpoint
                     && theirs > obs.t_s
                     && (theirs < mine - 0.5 * obs.dt_s
                         || ((theirs - mine).abs() <= 0.5 * obs.dt_s && *id < me))
@@ -461,6 +464,17 @@ impl Guidance {
                 // Nowhere better to go: hold this viewpoint for another hop.
                 t.arrival_t_s = obs.t_s + self.hop_time_s;
                 t.r_hill_m = obs.r_hill_m.normalize() * t.r_hill_m.norm();
+            } else {
+                // No viewpoint is this deputy's yet (each is nearer a
+                // neighbour, see Self::candidates): hold where it is for a
+                // hop. Left coasting, it drifted on at its start velocity,
+                // was never nearest to a viewpoint, and flew in from
+                // kilometres out, too fast to stop.
+                self.target = Some(Target {
+                    viewpoint: None,
+                    r_hill_m: obs.r_hill_m,
+                    arrival_t_s: obs.t_s + self.hop_time_s,
+                });
             }
         }
         let Some(target) = self.target.as_ref() else {
@@ -548,13 +562,46 @@ mod tests {
     }
 
     #[test]
+    fn a_deputy_nearest_to_no_viewpoint_holds_where_it_is_and_claims_none() {
+        let sc = Scenario::default();
+        let mut g = Guidance::baseline(&sc);
+        // Out beyond viewpoint 0, drifting away at 0.2 m/s, with a
+        // neighbour parked on every viewpoint: none is this deputy's.
+        let out = g.viewpoints[0].normalize();
+        let r = 2.0 * g.viewpoints[0];
+        let mut obs = crate::observation::test_observation(1, r, 0.2 * out);
+        obs.neighbors = g
+            .viewpoints
+            .iter()
+            .enumerate()
+            .map(|(k, vp)| crate::observation::Neighbor {
+                id: DeputyId(10 + k as u32),
+                r_hill_m: *vp,
+                v_hill_mps: Vector3::zeros(),
+            })
+            .collect();
+        let know = Knowledge::new(DeputyId(1), sc.inspection.points, 0);
+        assert!(g
+            .candidates(&obs, &know, DeputyId(1), &[g.hop_time_s], SunCheck::Off)
+            .is_empty());
+        let u = g.thrust(&obs, &know, DeputyId(1));
+        let t = g.target.as_ref().expect("a hold, not a drift");
+        assert_eq!(t.viewpoint, None);
+        assert_eq!(t.r_hill_m, r);
+        assert_eq!(t.arrival_t_s, obs.t_s + g.hop_time_s);
+        // It brakes the outward drift, and yields to no claim.
+        assert!(u.dot(&out) < 0.0, "{u:?}");
+        assert!(!g.yields(&obs, &know, DeputyId(1)));
+    }
+
+    #[test]
     fn of_two_claims_on_one_viewpoint_the_later_one_yields() {
         let sc = Scenario::default();
         let mut g = Guidance::baseline(&sc);
         let vp = 12u16;
         let heading = |g: &mut Guidance, arrival_t_s: f64| {
             g.target = Some(Target {
-                viewpoint: vp,
+                viewpoint: Some(vp),
                 r_hill_m: g.viewpoints[usize::from(vp)],
                 arrival_t_s,
             });
@@ -585,13 +632,13 @@ mod tests {
         let k = know(2, 1, 600.0);
         let _ = g.thrust(&obs, &k, DeputyId(2));
         let t = g.target.as_ref().expect("a target");
-        assert!(t.viewpoint != vp || t.r_hill_m != g.viewpoints[usize::from(vp)]);
+        assert!(t.viewpoint != Some(vp) || t.r_hill_m != g.viewpoints[usize::from(vp)]);
         assert!(!g.yields(&obs, &k, DeputyId(2)));
         // Not yielding, it keeps its target.
         heading(&mut g, 600.0);
         let k = know(1, 2, 600.0);
         let _ = g.thrust(&obs, &k, DeputyId(1));
-        assert_eq!(g.target.as_ref().map(|t| t.viewpoint), Some(vp));
+        assert_eq!(g.target.as_ref().and_then(|t| t.viewpoint), Some(vp));
     }
 
     #[test]

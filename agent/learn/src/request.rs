@@ -145,6 +145,8 @@ pub struct TrainRequest {
     pub min_pass: Option<f64>,
     /// Waypoint: radius the drift penalty guards, m (default the crash radius).
     pub drift_radius: Option<f64>,
+    /// Waypoint: the drift penalty's longest look-ahead, s (default 600).
+    pub drift_horizon: Option<f64>,
     /// PPO: learner settings over the task's preset, `KEY=VALUE` each
     /// (see [`crate::objective::PPO_KEYS`]).
     pub ppo: Vec<String>,
@@ -264,6 +266,15 @@ impl TrainRequest {
                 || format!("--drift-radius must be in [15, 100] m (the crash radius up), got {r}"),
             )?;
             obj.nncs.drift_radius_m = r;
+        }
+        if let Some(h) = a.drift_horizon {
+            ensure(a.task == TrainTask::Waypoint, || {
+                "--drift-horizon is for --task waypoint (the NNCS)".into()
+            })?;
+            ensure(h.is_finite() && (1.0..=10_000.0).contains(&h), || {
+                format!("--drift-horizon must be in [1, 10000] s, got {h}")
+            })?;
+            obj.nncs.drift_horizon_s = h;
         }
         let kind = a.task.policy_kind();
         if let Some((m, _)) = existing(&a.out)? {

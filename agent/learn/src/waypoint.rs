@@ -17,7 +17,7 @@
 //! arrival −`miss_weight`·min(‖r − r_wp‖/10 m, 3), and −`drift_weight`
 //! per step whose free drift would enter `drift_radius_m` (default the 15 m
 //! crash radius) before the
-//! arrival time (or within [`DRIFT_HORIZON_S`]): it fires with the RTA in
+//! arrival time (and within `drift_horizon_s`, default [`DRIFT_HORIZON_S`]): it fires with the RTA in
 //! the loop, which guards only the 10 m contact sphere, as soon as the
 //! deputy stops short of its departure burn. A crash (‖r‖ < 15 m)
 //! terminates with −1.
@@ -69,9 +69,15 @@ pub struct WaypointConfig {
     /// far more frequent than crashes in training.
     #[serde(default = "default_drift_radius")]
     pub drift_radius_m: f64,
+    /// Longest look-ahead of the drift penalty, s ([`DRIFT_HORIZON_S`] in
+    /// every record before the field; `halo train --task waypoint
+    /// --drift-horizon`). As long as the hop, it fires from the hop's first
+    /// step until the departure burn is flown.
+    #[serde(default = "default_drift_horizon")]
+    pub drift_horizon_s: f64,
 }
 
-/// Longest look-ahead of the drift penalty, s.
+/// Longest look-ahead of the drift penalty by default, s.
 pub const DRIFT_HORIZON_S: f64 = 600.0;
 
 /// Does the free drift from `x` enter `radius_m` of the chief within
@@ -89,6 +95,11 @@ fn drifts_within(x: &State6, horizon_s: f64, radius_m: f64) -> bool {
 /// The drift penalty's radius in a record that names none: the crash radius.
 fn default_drift_radius() -> f64 {
     CRASH_RADIUS_M
+}
+
+/// The drift penalty's look-ahead in a record that names none.
+fn default_drift_horizon() -> f64 {
+    DRIFT_HORIZON_S
 }
 
 /// The hop times of a record that names none: those every NNCS before the
@@ -111,6 +122,7 @@ impl Default for WaypointConfig {
             drift_weight: 0.0,
             min_pass_m: 0.0,
             drift_radius_m: default_drift_radius(),
+            drift_horizon_s: default_drift_horizon(),
         }
     }
 }
@@ -344,7 +356,7 @@ impl WaypointEnv {
             reward += cfg.shape_weight * (before - after).clamp(-1.0, 1.0);
         }
         if cfg.drift_weight > 0.0 {
-            let horizon = (self.t_arrive_s - self.t_s).min(DRIFT_HORIZON_S);
+            let horizon = (self.t_arrive_s - self.t_s).min(cfg.drift_horizon_s);
             if horizon > 0.0 && drifts_within(&self.x, horizon, cfg.drift_radius_m) {
                 reward -= cfg.drift_weight;
             }
@@ -440,6 +452,7 @@ mod tests {
             "drift_weight",
             "min_pass_m",
             "drift_radius_m",
+            "drift_horizon_s",
         ] {
             old.as_object_mut().unwrap().remove(new_field);
         }
@@ -494,6 +507,21 @@ mod tests {
             let (rew, term, _) = env.step(NNCS_COAST, &mut obs);
             assert!(!term);
             assert!((rew - expect).abs() < 1e-12, "w {w}: {rew}");
+        }
+        // A longer look-ahead sees further along the same drift: a radius
+        // between the 600 s and the 1100 s points.
+        let z1100 = 80.0 * (MEAN_MOTION_RADPS * 1100.0).cos();
+        for (horizon, expect) in [(DRIFT_HORIZON_S, 0.0), (1100.0, -0.3)] {
+            let mut env = WaypointEnv::new(WaypointConfig {
+                drift_horizon_s: horizon,
+                ..only_drift(0.3, 0.5 * (z600 + z1100))
+            })
+            .unwrap();
+            env.reset(1, &mut obs);
+            env.x = z0;
+            env.t_arrive_s = env.t_s + 1200.0;
+            let (rew, _, _) = env.step(NNCS_COAST, &mut obs);
+            assert!((rew - expect).abs() < 1e-12, "horizon {horizon}: {rew}");
         }
         // A drift that would enter only after the arrival time is not penalised.
         let mut env = WaypointEnv::new(only_drift(0.3, CRASH_RADIUS_M)).unwrap();

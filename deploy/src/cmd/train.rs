@@ -113,6 +113,12 @@ pub struct TrainArgs {
     /// far more often than crashes.
     #[arg(long, value_name = "M")]
     pub drift_radius: Option<f64>,
+    /// Waypoint: how far ahead the drift penalty looks, at most S seconds,
+    /// in [1, 10000] (default 600; never past the arrival time). Set to the
+    /// longest hop, it fires from a hop's first step until its departure
+    /// burn is flown, not only once the chief is near.
+    #[arg(long, value_name = "S")]
+    pub drift_horizon: Option<f64>,
     /// Waypoint: train only on hops whose free-drift transfer from the
     /// deputy passes at least M metres from the chief, the rule the planner
     /// flies by (guidance.min_pass_distance_m, 25 m) (default 0: any hop).
@@ -156,6 +162,7 @@ impl TrainArgs {
             drift_weight: a.drift_weight,
             min_pass: a.min_pass,
             drift_radius: a.drift_radius,
+            drift_horizon: a.drift_horizon,
             ppo: a.ppo,
             replay_rows: None,
         }
