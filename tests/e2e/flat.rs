@@ -285,6 +285,54 @@ fn flat_policies_train_on_the_reference_environments_and_evaluate_there() {
         ],
         "--rta-weight must be in [0, 100]",
     );
+    // The NNCS's and the docking policy's own settings: their task only,
+    // each in its range.
+    for (name, flag, value, task, expect) in [
+        (
+            "train-drift-radius-inside-crash",
+            "--drift-radius",
+            "10",
+            "waypoint",
+            "--drift-radius must be in [15, 100] m, got 10",
+        ),
+        (
+            "train-drift-horizon-zero",
+            "--drift-horizon",
+            "0",
+            "waypoint",
+            "--drift-horizon must be in [1, 10000] s, got 0",
+        ),
+        (
+            "train-drift-radius-docking",
+            "--drift-radius",
+            "25",
+            "docking",
+            "--drift-radius is for --task waypoint",
+        ),
+        (
+            "train-rta-margin-waypoint",
+            "--rta-margin",
+            "0.03",
+            "waypoint",
+            "--rta-margin is for --task docking",
+        ),
+        (
+            "train-rta-margin-too-wide",
+            "--rta-margin",
+            "0.2",
+            "docking",
+            "--rta-margin must be in [0, 0.15] m/s, got 0.2",
+        ),
+    ] {
+        refused(
+            &dir,
+            name,
+            &[
+                "train", "--task", task, "--algo", "ppo", "--steps", "10", flag, value, "--out", p,
+            ],
+            expect,
+        );
+    }
     refused(
         &dir,
         "train-ppo-unknown-key",

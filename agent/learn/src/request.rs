@@ -216,65 +216,87 @@ impl TrainRequest {
             a.agents.is_empty() || a.task == TrainTask::InspectionMulti,
             || "--agents is for --task inspection-multi (the planner's missions)".into(),
         )?;
-        // The reward weights (and the waypoint clearance, m) a task takes
-        // from its own flags.
-        for (flag, weight, task, hint) in [
+        // The reward settings a task takes from its own flags, each with its
+        // range and unit.
+        let nncs = " (the NNCS)";
+        let crash = halo_physics::constants::CRASH_RADIUS_M;
+        for (flag, value, task, hint, (lo, hi), unit) in [
             (
                 "--rta-weight",
                 a.rta_weight,
                 TrainTask::Docking,
                 "; the NNCS and the planner take theirs from --objective",
+                (0.0, 100.0),
+                "",
             ),
-            ("--margin-weight", a.margin_weight, TrainTask::Docking, ""),
+            (
+                "--margin-weight",
+                a.margin_weight,
+                TrainTask::Docking,
+                "",
+                (0.0, 100.0),
+                "",
+            ),
+            // Below the 0.2 m/s the limit allows at the port.
+            (
+                "--rta-margin",
+                a.rta_margin,
+                TrainTask::Docking,
+                " (the filter in its training loop)",
+                (0.0, 0.15),
+                " m/s",
+            ),
             (
                 "--drift-weight",
                 a.drift_weight,
                 TrainTask::Waypoint,
-                " (the NNCS)",
+                nncs,
+                (0.0, 100.0),
+                "",
             ),
-            ("--min-pass", a.min_pass, TrainTask::Waypoint, " (the NNCS)"),
+            (
+                "--min-pass",
+                a.min_pass,
+                TrainTask::Waypoint,
+                nncs,
+                (0.0, 100.0),
+                "",
+            ),
+            (
+                "--drift-radius",
+                a.drift_radius,
+                TrainTask::Waypoint,
+                nncs,
+                (crash, 100.0),
+                " m",
+            ),
+            (
+                "--drift-horizon",
+                a.drift_horizon,
+                TrainTask::Waypoint,
+                nncs,
+                (1.0, 10_000.0),
+                " s",
+            ),
         ] {
-            let Some(w) = weight else { continue };
+            let Some(w) = value else { continue };
             ensure(a.task == task, || {
                 format!("{flag} is for --task {}{hint}", task.as_str())
             })?;
-            ensure(w.is_finite() && (0.0..=100.0).contains(&w), || {
-                format!("{flag} must be in [0, 100], got {w}")
+            ensure(w.is_finite() && (lo..=hi).contains(&w), || {
+                format!("{flag} must be in [{lo}, {hi}]{unit}, got {w}")
             })?;
         }
-        if let Some(w) = a.drift_weight {
-            obj.nncs.drift_weight = w;
-        }
-        if let Some(m) = a.min_pass {
-            obj.nncs.min_pass_m = m;
-        }
-        if let Some(m) = a.rta_margin {
-            ensure(a.task == TrainTask::Docking, || {
-                "--rta-margin is for --task docking (the filter in its training loop)".into()
-            })?;
-            // Below the 0.2 m/s the limit allows at the port.
-            ensure(m.is_finite() && (0.0..=0.15).contains(&m), || {
-                format!("--rta-margin must be in [0, 0.15] m/s, got {m}")
-            })?;
-        }
-        if let Some(r) = a.drift_radius {
-            ensure(a.task == TrainTask::Waypoint, || {
-                "--drift-radius is for --task waypoint (the NNCS)".into()
-            })?;
-            ensure(
-                r.is_finite() && (halo_physics::constants::CRASH_RADIUS_M..=100.0).contains(&r),
-                || format!("--drift-radius must be in [15, 100] m (the crash radius up), got {r}"),
-            )?;
-            obj.nncs.drift_radius_m = r;
-        }
-        if let Some(h) = a.drift_horizon {
-            ensure(a.task == TrainTask::Waypoint, || {
-                "--drift-horizon is for --task waypoint (the NNCS)".into()
-            })?;
-            ensure(h.is_finite() && (1.0..=10_000.0).contains(&h), || {
-                format!("--drift-horizon must be in [1, 10000] s, got {h}")
-            })?;
-            obj.nncs.drift_horizon_s = h;
+        let nncs_cfg = &mut obj.nncs;
+        for (value, field) in [
+            (a.drift_weight, &mut nncs_cfg.drift_weight),
+            (a.min_pass, &mut nncs_cfg.min_pass_m),
+            (a.drift_radius, &mut nncs_cfg.drift_radius_m),
+            (a.drift_horizon, &mut nncs_cfg.drift_horizon_s),
+        ] {
+            if let Some(v) = value {
+                *field = v;
+            }
         }
         let kind = a.task.policy_kind();
         if let Some((m, _)) = existing(&a.out)? {
