@@ -467,9 +467,9 @@ impl Guidance {
             } else {
                 // No viewpoint is this deputy's yet (each is nearer a
                 // neighbour, see Self::candidates): hold where it is for a
-                // hop. Left coasting, it drifted on at its start velocity,
-                // was never nearest to a viewpoint, and flew in from
-                // kilometres out, too fast to stop.
+                // hop. Left coasting, one drifted on at its start velocity,
+                // was never nearest to a viewpoint, and flew back in from a
+                // kilometre out, too fast to stop.
                 self.target = Some(Target {
                     viewpoint: None,
                     r_hill_m: obs.r_hill_m,
