@@ -60,10 +60,10 @@ pub struct DockingConfig {
     /// How far inside the task's limit the `docking` filter in the training
     /// loop holds the deputy, m/s ([`RTA_SPEED_MARGIN_MPS`], the flight
     /// software's margin, in every record before the field; `halo train
-    /// --task docking --rta-margin`). Wider than the flight margin, a policy
-    /// that leans on the filter learns to stay that far inside the limit, so
-    /// without the filter its overshoot has room before the limit itself.
-    /// Evaluation flies the flight margin.
+    /// --task docking --rta-margin`). Evaluation flies the flight margin.
+    /// Wider, a policy that leans on the filter would overshoot into the
+    /// margin, not past the limit, without it; at 0.03 m/s it overshot
+    /// more (BENCHMARKS.md), so the shipped policy trains with the default.
     #[serde(default = "default_rta_margin")]
     pub rta_margin_mps: f64,
 }

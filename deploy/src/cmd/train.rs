@@ -97,13 +97,15 @@ pub struct TrainArgs {
     pub margin_weight: Option<f64>,
     /// Docking: how far inside the speed limit the filter in the training
     /// loop holds the deputy, M m/s, in [0, 0.15] (default 0.01, the flight
-    /// software's margin). Wider, a policy that leans on the filter learns
-    /// to stay that far inside the limit; evaluation and flight keep 0.01.
+    /// software's margin); evaluation and flight keep 0.01. The idea: a
+    /// policy that leans on a wider training filter overshoots less than the
+    /// margin without it. Measured at 0.03 it overshot more (BENCHMARKS.md,
+    /// without the RTA), so the shipped policy trains with the default.
     #[arg(long, value_name = "M")]
     pub rta_margin: Option<f64>,
     /// Waypoint: weight of a penalty, per step, while the deputy's free
     /// drift would enter --drift-radius (default the 15 m crash radius)
-    /// before its arrival time (within 600 s) (default 0). It fires with the
+    /// before its arrival time (within --drift-horizon) (default 0). It fires with the
     /// RTA in the loop, which guards only the 10 m contact sphere.
     #[arg(long, value_name = "W")]
     pub drift_weight: Option<f64>,
