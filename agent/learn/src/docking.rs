@@ -352,31 +352,11 @@ mod tests {
     }
 
     #[test]
-    fn the_docking_rta_keeps_the_speed_limit_under_full_thrust_inward() {
-        let mut env = DockingEnv::new(DockingConfig::default()).unwrap();
-        let mut obs = [0.0; DOCKING_OBS_LEN];
-        env.reset_to(State6::new(0.0, 100.0, 0.0, 0.0, 0.0, 0.0), &mut obs);
-        // Full thrust toward the chief (−y) every step.
-        let a = 2 * 25 + 2;
-        for _ in 0..600 {
-            let (_, term, _) = env.step(a, &mut obs);
-            if term {
-                break;
-            }
-        }
-        assert!(env.interventions > 0);
-        assert_eq!(
-            (env.violations, env.max_violation_mps),
-            (0, 0.0),
-            "speed-limit violations"
-        );
-    }
-
-    #[test]
-    fn the_training_filter_holds_the_deputy_its_margin_inside_the_limit() {
-        // Full thrust toward the chief from 100 m: the closest the speed
-        // comes to the limit is the filter's margin.
-        let closest_to_limit = |rta_margin_mps: f64| {
+    fn the_docking_rta_keeps_the_speed_limit_under_full_thrust_inward_its_margin_inside() {
+        // Full thrust toward the chief (−y) from 100 m, every step: the
+        // environment after the run, and the closest the speed came to the
+        // limit, which is the training filter's margin.
+        let full_thrust_inward = |rta_margin_mps: f64| {
             let cfg = DockingConfig {
                 rta_margin_mps,
                 ..DockingConfig::default()
@@ -394,10 +374,19 @@ mod tests {
                     break;
                 }
             }
-            worst
+            (env, worst)
         };
+        // The default, the flight software's margin: it intervenes, and the
+        // limit holds at every step.
+        let (env, _) = full_thrust_inward(RTA_SPEED_MARGIN_MPS);
+        assert!(env.interventions > 0);
+        assert_eq!(
+            (env.violations, env.max_violation_mps),
+            (0, 0.0),
+            "speed-limit violations"
+        );
         for m in [RTA_SPEED_MARGIN_MPS, 0.03, 0.05] {
-            let worst = closest_to_limit(m);
+            let (_, worst) = full_thrust_inward(m);
             assert!(
                 (-m - 2e-3..=-m + 1e-6).contains(&worst),
                 "margin {m}: {worst}"

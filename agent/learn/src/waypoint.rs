@@ -473,7 +473,17 @@ mod tests {
             drift_radius_m: radius,
             ..WaypointConfig::default()
         };
-        let mut obs = [0.0; NNCS_OBS_LEN];
+        // One coasting step from `x`, `t_go_s` before the arrival: (reward, terminated).
+        let coast = |cfg: WaypointConfig, x: State6, t_go_s: f64| {
+            let mut obs = [0.0; NNCS_OBS_LEN];
+            let mut env = WaypointEnv::new(cfg).unwrap();
+            env.reset(1, &mut obs);
+            env.x = x;
+            env.t_arrive_s = env.t_s + t_go_s;
+            let (rew, term, _) = env.step(NNCS_COAST, &mut obs);
+            (rew, term)
+        };
+        let closing = State6::new(0.0, 40.0, 0.0, 0.0, -0.2, 0.0);
         let z0 = State6::new(0.0, 0.0, 80.0, 0.0, 0.0, 0.0);
         // At rest 80 m out on z the drift is z(t) = 80·cos(n·t) (CWH
         // out-of-plane, Curtis eq. 7.53): after 600 s, 80·cos(0.6n).
@@ -481,30 +491,16 @@ mod tests {
         assert!((65.0..66.0).contains(&z600), "{z600}");
         for (w, radius, x, expect) in [
             // 40 m out on y closing at 0.2 m/s: inside 15 m in about 125 s.
-            (
-                0.3,
-                CRASH_RADIUS_M,
-                State6::new(0.0, 40.0, 0.0, 0.0, -0.2, 0.0),
-                -0.3,
-            ),
-            (
-                0.0,
-                CRASH_RADIUS_M,
-                State6::new(0.0, 40.0, 0.0, 0.0, -0.2, 0.0),
-                0.0,
-            ),
+            (0.3, CRASH_RADIUS_M, closing, -0.3),
+            (0.0, CRASH_RADIUS_M, closing, 0.0),
             // The z drift never nears 15 m, but it enters a radius just
             // outside its 600 s point, and not one just inside it.
             (0.3, CRASH_RADIUS_M, z0, 0.0),
             (0.3, z600 + 0.5, z0, -0.3),
             (0.3, z600 - 0.5, z0, 0.0),
         ] {
-            let mut env = WaypointEnv::new(only_drift(w, radius)).unwrap();
-            env.reset(1, &mut obs);
-            env.x = x;
-            // The full 600 s look-ahead.
-            env.t_arrive_s = env.t_s + 1200.0;
-            let (rew, term, _) = env.step(NNCS_COAST, &mut obs);
+            // 1200 s to go: the full 600 s look-ahead.
+            let (rew, term) = coast(only_drift(w, radius), x, 1200.0);
             assert!(!term);
             assert!((rew - expect).abs() < 1e-12, "w {w}: {rew}");
         }
@@ -512,23 +508,15 @@ mod tests {
         // between the 600 s and the 1100 s points.
         let z1100 = 80.0 * (MEAN_MOTION_RADPS * 1100.0).cos();
         for (horizon, expect) in [(DRIFT_HORIZON_S, 0.0), (1100.0, -0.3)] {
-            let mut env = WaypointEnv::new(WaypointConfig {
+            let cfg = WaypointConfig {
                 drift_horizon_s: horizon,
                 ..only_drift(0.3, 0.5 * (z600 + z1100))
-            })
-            .unwrap();
-            env.reset(1, &mut obs);
-            env.x = z0;
-            env.t_arrive_s = env.t_s + 1200.0;
-            let (rew, _, _) = env.step(NNCS_COAST, &mut obs);
+            };
+            let (rew, _) = coast(cfg, z0, 1200.0);
             assert!((rew - expect).abs() < 1e-12, "horizon {horizon}: {rew}");
         }
         // A drift that would enter only after the arrival time is not penalised.
-        let mut env = WaypointEnv::new(only_drift(0.3, CRASH_RADIUS_M)).unwrap();
-        env.reset(1, &mut obs);
-        env.x = State6::new(0.0, 40.0, 0.0, 0.0, -0.2, 0.0);
-        env.t_arrive_s = env.t_s + 60.0;
-        let (rew, _, _) = env.step(NNCS_COAST, &mut obs);
+        let (rew, _) = coast(only_drift(0.3, CRASH_RADIUS_M), closing, 60.0);
         assert_eq!(rew, 0.0);
     }
 
