@@ -16,18 +16,20 @@
 //! claimed by a peer (fleet channel), closer to this deputy than to any
 //! sensed neighbour (plant sensors: works without radio), whose free-drift
 //! transfer stays clear of the chief, of every neighbour's coasting path
-//! and of the sun keep-out cone as it turns. It then flies a
+//! (and announced transfer, where its intent is heard) and of the sun
+//! keep-out cone as it turns (both planners fall back to hops that cross
+//! the cone only when none is clear of it). It then flies a
 //! CW two-impulse transfer of fixed duration, re-targeting every tick
 //! (closed loop), with the arrival burn merged into the next departure.
 
 use crate::knowledge::Knowledge;
-use crate::observation::Observation;
+use crate::observation::{Neighbor, Observation};
 use crate::policy::actions::greedy_action;
 use crate::policy::mlp::{Mlp, MlpF32, Workspace, Workspace32};
 use crate::policy::nncs::{in_sun_cone, nncs_obs, nncs_thrust, NNCS_HEADS};
 pub use crate::policy::planner::Candidate;
 use crate::policy::planner::{candidate_features, PlannerDecision, PLANNER_FEAT_LEN};
-use halo_physics::cwh::{free_drift, state6, transfer_velocity};
+use halo_physics::cwh::{free_drift, state6, transfer_velocity, State6};
 use halo_physics::inspection::{Camera, Points};
 use halo_proto::DeputyId;
 use halo_world::scenario::Scenario;
@@ -233,20 +235,78 @@ impl Guidance {
         })
     }
 
-    /// Does the transfer stay `keep_clear_m` from every sensed neighbour,
-    /// assuming they coast (they do between their own burns)?
-    fn clear_of_neighbors(&self, obs: &Observation, v_req: &Vector3<f64>, hop_s: f64) -> bool {
-        let r = obs.r_hill_m;
-        let me = state6(&r, v_req);
+    /// Do two free-drift paths from `a` and `b` stay `keep_clear_m` apart
+    /// over `horizon_s` (30 samples)?
+    fn paths_clear(&self, a: &State6, b: &State6, horizon_s: f64) -> bool {
+        (1..=30).all(|k| {
+            let t = horizon_s * k as f64 / 30.0;
+            (free_drift(self.n, a, t) - free_drift(self.n, b, t))
+                .fixed_rows::<3>(0)
+                .norm()
+                >= self.keep_clear_m
+        })
+    }
+
+    /// A sensed neighbour's announced transfer (its intent on the fleet
+    /// channel), flown from its sensed state now: the initial state of the
+    /// free-drift transfer and its time to go. `None` when no intent is
+    /// heard, it is about to arrive, or it cannot be solved.
+    fn announced_transfer(
+        &self,
+        obs: &Observation,
+        know: &Knowledge,
+        nb: &Neighbor,
+    ) -> Option<(State6, f64)> {
+        let p = know.peer(nb.id)?;
+        let t_go = p.intent.arrival_t_s - obs.t_s;
+        if t_go < 5.0 * obs.dt_s {
+            return None;
+        }
+        let r_target = Vector3::from(p.intent.r_target_hill_m);
+        let v = transfer_velocity(self.n, &nb.r_hill_m, &r_target, t_go)?;
+        Some((state6(&nb.r_hill_m, &v), t_go))
+    }
+
+    /// Does the transfer stay `keep_clear_m` from every sensed neighbour's
+    /// coasting path (plant sensors: what it does between its own burns,
+    /// and all that is known without radio) and, where its intent is heard,
+    /// from its announced transfer up to its arrival?
+    fn clear_of_neighbors(
+        &self,
+        obs: &Observation,
+        know: &Knowledge,
+        v_req: &Vector3<f64>,
+        hop_s: f64,
+    ) -> bool {
+        let me = state6(&obs.r_hill_m, v_req);
         obs.neighbors.iter().all(|nb| {
-            let x = state6(&nb.r_hill_m, &nb.v_hill_mps);
-            (1..=30).all(|k| {
-                let t = hop_s * k as f64 / 30.0;
-                (free_drift(self.n, &me, t) - free_drift(self.n, &x, t))
-                    .fixed_rows::<3>(0)
-                    .norm()
-                    >= self.keep_clear_m
-            })
+            self.paths_clear(&me, &state6(&nb.r_hill_m, &nb.v_hill_mps), hop_s)
+                && self
+                    .announced_transfer(obs, know, nb)
+                    .is_none_or(|(x, t_go)| self.paths_clear(&me, &x, hop_s.min(t_go)))
+        })
+    }
+
+    /// Does the transfer still to fly pass within `keep_clear_m` of the
+    /// announced transfer of a sensed neighbour with a lower id? Two
+    /// deputies planning on the same tick each check the other's old
+    /// path; once both hear the new intents, the higher id re-plans (both
+    /// see the same two intents, so exactly one yields).
+    fn crosses_announced(&self, obs: &Observation, know: &Knowledge, me: DeputyId) -> bool {
+        let Some(t) = self.target.as_ref().filter(|t| t.viewpoint.is_some()) else {
+            return false;
+        };
+        let t_go = t.arrival_t_s - obs.t_s;
+        if t_go < 5.0 * obs.dt_s {
+            return false;
+        }
+        let Some(v) = transfer_velocity(self.n, &obs.r_hill_m, &t.r_hill_m, t_go) else {
+            return false;
+        };
+        let mine = state6(&obs.r_hill_m, &v);
+        obs.neighbors.iter().filter(|nb| nb.id < me).any(|nb| {
+            self.announced_transfer(obs, know, nb)
+                .is_some_and(|(x, t_nb)| !self.paths_clear(&mine, &x, t_go.min(t_nb)))
         })
     }
 
@@ -300,7 +360,7 @@ impl Guidance {
                         continue;
                     };
                     if !self.clear_path(obs, &v_req, hop_s, sun)
-                        || !self.clear_of_neighbors(obs, &v_req, hop_s)
+                        || !self.clear_of_neighbors(obs, know, &v_req, hop_s)
                     {
                         continue;
                     }
@@ -328,18 +388,30 @@ impl Guidance {
         out
     }
 
+    /// The first non-empty candidate set of `checks`, tried in order.
+    fn first_candidates(
+        &self,
+        obs: &Observation,
+        know: &Knowledge,
+        me: DeputyId,
+        hop_times: &[f64],
+        checks: &[SunCheck],
+    ) -> Vec<Candidate> {
+        checks
+            .iter()
+            .map(|&sun| self.candidates(obs, know, me, hop_times, sun))
+            .find(|c| !c.is_empty())
+            .unwrap_or_default()
+    }
+
     /// The baseline's choice: best greedy score at the configured hop time,
     /// among hops clear of the sun cone all the way if there are any.
     fn choose_greedy(&self, obs: &Observation, know: &Knowledge, me: DeputyId) -> Option<Target> {
         let t_arr = obs.t_s + self.hop_time_s;
         let hop = [self.hop_time_s];
-        let mut cands = self.candidates(obs, know, me, &hop, SunCheck::Path);
-        if cands.is_empty() {
-            // Better a hop the RTA bends than none: with no target the
-            // deputy would drift, maybe toward the chief.
-            cands = self.candidates(obs, know, me, &hop, SunCheck::Off);
-        }
-        cands
+        // Better a hop the RTA bends than none: with no target the deputy
+        // would drift, maybe toward the chief.
+        self.first_candidates(obs, know, me, &hop, &[SunCheck::Path, SunCheck::Off])
             .into_iter()
             .map(|c| {
                 let score = c.lit + UNLIT_WEIGHT * c.unlit - DV_PENALTY_POINTS_PER_MPS * c.dv_mps;
@@ -405,7 +477,12 @@ impl Guidance {
             Planner::Greedy => self.choose_greedy(obs, know, me),
             Planner::Learned(lp) => {
                 let hops = lp.hop_times_s.clone();
-                let cands = self.candidates(obs, know, me, &hops, SunCheck::Arrival);
+                // Hops clear of the sun cone all the way if there are
+                // any (each one through it is bent by the RTA's sun
+                // keep-out, most of its interventions); else out of it on
+                // arrival; else the hold (Self::thrust).
+                let sun = [SunCheck::Path, SunCheck::Arrival];
+                let cands = self.first_candidates(obs, know, me, &hops, &sun);
                 let max_time = self.max_time_s;
                 match &mut self.planner {
                     Planner::Learned(lp) => Self::choose_learned(lp, cands, obs, know, max_time),
@@ -457,7 +534,7 @@ impl Guidance {
             .target
             .as_ref()
             .is_none_or(|t| obs.t_s >= t.arrival_t_s - 0.5 * dt);
-        if arrived || self.yields(obs, know, me) {
+        if arrived || self.yields(obs, know, me) || self.crosses_announced(obs, know, me) {
             if let Some(t) = self.plan(obs, know, me) {
                 self.target = Some(t);
             } else if let Some(t) = self.target.as_mut() {
@@ -548,17 +625,86 @@ mod tests {
     }
 
     fn claim(from: u32, viewpoint: u16, arrival_t_s: f64) -> halo_proto::fleet::FleetMessage {
+        announce(from, viewpoint, Vector3::zeros(), arrival_t_s)
+    }
+
+    fn announce(
+        from: u32,
+        viewpoint: u16,
+        r_target_hill_m: Vector3<f64>,
+        arrival_t_s: f64,
+    ) -> halo_proto::fleet::FleetMessage {
         halo_proto::fleet::FleetMessage {
             from: DeputyId(from),
             tick: 0,
             intent: Some(halo_proto::fleet::Intent {
                 viewpoint,
-                r_target_hill_m: [0.0; 3],
+                r_target_hill_m: r_target_hill_m.into(),
                 arrival_t_s,
             }),
             seen_points: vec![],
             rta: None,
         }
+    }
+
+    #[test]
+    fn a_transfer_crossing_a_neighbours_announced_one_is_refused_and_the_higher_id_replans() {
+        let sc = Scenario::default();
+        let mut g = Guidance::baseline(&sc);
+        let hop_s = g.hop_time_s;
+        let start = g.viewpoints[18];
+        let alone = crate::observation::test_observation(10, start, Vector3::zeros());
+        let nobody = Knowledge::new(DeputyId(2), sc.inspection.points, 0);
+        let c = g.candidates(&alone, &nobody, DeputyId(2), &[hop_s], SunCheck::Off)[0].clone();
+        let v_req = transfer_velocity(g.n, &start, &c.r_hill_m, hop_s).expect("a transfer");
+        // A neighbour 30 m off, at rest, that announced a transfer to 3 m
+        // beside this deputy's viewpoint, arriving at the same time.
+        let mut obs = alone.clone();
+        let side = start.cross(&c.r_hill_m).normalize();
+        obs.neighbors = vec![Neighbor {
+            id: DeputyId(1),
+            r_hill_m: start + 30.0 * side,
+            v_hill_mps: Vector3::zeros(),
+        }];
+        let beside = c.r_hill_m + 3.0 * side;
+        let heard = |me: u32, from: u32| {
+            let mut k = Knowledge::new(DeputyId(me), sc.inspection.points, 0);
+            assert!(k.receive(announce(from, 7, beside, obs.t_s + hop_s)));
+            k.advance(obs.tick);
+            k
+        };
+        // Its coasting path is clear of the transfer (all that plant
+        // sensors tell); its announced transfer is not.
+        assert!(g.clear_of_neighbors(&obs, &nobody, &v_req, hop_s));
+        assert!(!g.clear_of_neighbors(&obs, &heard(2, 1), &v_req, hop_s));
+        // Already flying that transfer: the higher id re-plans, the lower
+        // keeps its path.
+        g.target = Some(Target {
+            viewpoint: Some(c.viewpoint),
+            r_hill_m: c.r_hill_m,
+            arrival_t_s: obs.t_s + hop_s,
+        });
+        let mut nb2 = obs.clone();
+        nb2.neighbors[0].id = DeputyId(3);
+        assert!(g.crosses_announced(&obs, &heard(2, 1), DeputyId(2)));
+        assert!(!g.crosses_announced(&nb2, &heard(2, 3), DeputyId(2)));
+        let k = heard(2, 1);
+        let _ = g.thrust(&obs, &k, DeputyId(2));
+        assert!(!g.crosses_announced(&obs, &k, DeputyId(2)));
+        let t = g.target.as_ref().expect("a target");
+        assert!(t.r_hill_m != c.r_hill_m || t.viewpoint != Some(c.viewpoint));
+    }
+
+    #[test]
+    fn an_intent_that_is_not_finite_is_rejected() {
+        let sc = Scenario::default();
+        let mut k = Knowledge::new(DeputyId(2), sc.inspection.points, 0);
+        let r = Vector3::new(f64::NAN, 0.0, 0.0);
+        assert!(!k.receive(announce(1, 3, r, 600.0)));
+        assert!(!k.receive(announce(1, 3, Vector3::zeros(), f64::INFINITY)));
+        assert_eq!(k.rejected_messages, 2);
+        k.advance(1);
+        assert!(k.peer(DeputyId(1)).is_none());
     }
 
     #[test]
@@ -642,11 +788,11 @@ mod tests {
     }
 
     #[test]
-    fn the_baseline_keeps_the_whole_transfer_out_of_the_sun_cone() {
+    fn the_planners_keep_the_whole_transfer_out_of_the_sun_cone_when_they_can() {
         // A hop whose viewpoint is clear of the cone on arrival can still
-        // cross it on the way; the RTA would then bend it every tick. The
-        // baseline's candidates (SunCheck::Path) drop those; the learned
-        // planner's set (SunCheck::Arrival) keeps them.
+        // cross it on the way; the RTA would then bend it every tick. Both
+        // planners' first candidate set (SunCheck::Path) drops those; the
+        // learned planner's fallback (SunCheck::Arrival) keeps them.
         let sc = Scenario::default();
         let g = Guidance::baseline(&sc);
         let know = Knowledge::new(DeputyId(1), sc.inspection.points, 0);
@@ -665,6 +811,13 @@ mod tests {
                     r.angle(&-g.predict(&obs, t).1) < 0.9 * SUN_CONE_MARGIN_DEG.to_radians()
                 })
             };
+            let learned = [SunCheck::Path, SunCheck::Arrival];
+            let first = g.first_candidates(&obs, &know, DeputyId(1), &hop, &learned);
+            let ids = |cs: &[Candidate]| cs.iter().map(|c| c.viewpoint).collect::<Vec<_>>();
+            assert_eq!(
+                ids(&first),
+                ids(if path.is_empty() { &arrival } else { &path })
+            );
             for c in &path {
                 assert!(arrival.iter().any(|a| a.viewpoint == c.viewpoint));
                 assert!(!crosses(c), "viewpoint {} crosses the cone", c.viewpoint);

@@ -79,6 +79,10 @@ impl Knowledge {
     pub fn peers(&self) -> impl Iterator<Item = (&DeputyId, &PeerIntent)> {
         self.peers.iter()
     }
+    /// What `peer` last said it is doing, if heard.
+    pub fn peer(&self, peer: DeputyId) -> Option<&PeerIntent> {
+        self.peers.get(&peer)
+    }
 
     fn mark(&mut self, i: u16) -> Result<(), PointIndexError> {
         let idx = i as usize;
@@ -103,7 +107,11 @@ impl Knowledge {
 
     /// A fleet message from the radio. Returns false if it was rejected.
     pub fn receive(&mut self, msg: FleetMessage) -> bool {
+        let bad_intent = msg.intent.as_ref().is_some_and(|i| {
+            !(i.arrival_t_s.is_finite() && i.r_target_hill_m.iter().all(|x| x.is_finite()))
+        });
         if msg.from == self.me
+            || bad_intent
             || msg
                 .seen_points
                 .iter()
