@@ -80,6 +80,14 @@ pub enum SunCheck {
     Path,
 }
 
+/// A sensed neighbour's coasting state, and its announced transfer
+/// (initial state, time to go) where heard ([`Guidance::neighbor_paths`]).
+#[derive(Debug, Clone, Copy)]
+struct NeighborPaths {
+    coast: State6,
+    announced: Option<(State6, f64)>,
+}
+
 #[derive(Debug, Clone)]
 pub struct Target {
     /// The viewpoint flown to; `None` while holding where it is, before
@@ -267,22 +275,35 @@ impl Guidance {
         Some((state6(&nb.r_hill_m, &v), t_go))
     }
 
-    /// Does the transfer stay `keep_clear_m` from every sensed neighbour's
-    /// coasting path (plant sensors: what it does between its own burns,
-    /// and all that is known without radio) and, where its intent is heard,
-    /// from its announced transfer up to its arrival?
+    /// Each sensed neighbour's predicted paths: its coasting state (plant
+    /// sensors: what it does between its own burns, and all that is known
+    /// without radio) and, where its intent is heard, its announced
+    /// transfer with the time to go. Computed once per planning, not per
+    /// candidate.
+    fn neighbor_paths(&self, obs: &Observation, know: &Knowledge) -> Vec<NeighborPaths> {
+        obs.neighbors
+            .iter()
+            .map(|nb| NeighborPaths {
+                coast: state6(&nb.r_hill_m, &nb.v_hill_mps),
+                announced: self.announced_transfer(obs, know, nb),
+            })
+            .collect()
+    }
+
+    /// Does the transfer stay `keep_clear_m` from every neighbour's
+    /// coasting path and, where heard, from its announced transfer up to
+    /// its arrival?
     fn clear_of_neighbors(
         &self,
         obs: &Observation,
-        know: &Knowledge,
+        paths: &[NeighborPaths],
         v_req: &Vector3<f64>,
         hop_s: f64,
     ) -> bool {
         let me = state6(&obs.r_hill_m, v_req);
-        obs.neighbors.iter().all(|nb| {
-            self.paths_clear(&me, &state6(&nb.r_hill_m, &nb.v_hill_mps), hop_s)
-                && self
-                    .announced_transfer(obs, know, nb)
+        paths.iter().all(|p| {
+            self.paths_clear(&me, &p.coast, hop_s)
+                && p.announced
                     .is_none_or(|(x, t_go)| self.paths_clear(&me, &x, hop_s.min(t_go)))
         })
     }
@@ -300,14 +321,23 @@ impl Guidance {
         if t_go < 5.0 * obs.dt_s {
             return false;
         }
+        // Every tick: solve the own transfer only if a lower id announced one.
+        let theirs: Vec<(State6, f64)> = obs
+            .neighbors
+            .iter()
+            .filter(|nb| nb.id < me)
+            .filter_map(|nb| self.announced_transfer(obs, know, nb))
+            .collect();
+        if theirs.is_empty() {
+            return false;
+        }
         let Some(v) = transfer_velocity(self.n, &obs.r_hill_m, &t.r_hill_m, t_go) else {
             return false;
         };
         let mine = state6(&obs.r_hill_m, &v);
-        obs.neighbors.iter().filter(|nb| nb.id < me).any(|nb| {
-            self.announced_transfer(obs, know, nb)
-                .is_some_and(|(x, t_nb)| !self.paths_clear(&mine, &x, t_go.min(t_nb)))
-        })
+        theirs
+            .iter()
+            .any(|(x, t_nb)| !self.paths_clear(&mine, x, t_go.min(*t_nb)))
     }
 
     /// Feasible next hops for each of `hop_times`: not the current
@@ -327,6 +357,7 @@ impl Guidance {
         let r = obs.r_hill_m;
         let dir = r.normalize();
         let current = self.target.as_ref().and_then(|t| t.viewpoint);
+        let paths = self.neighbor_paths(obs, know);
         let mut out = Vec::new();
         for widen in [false, true] {
             for (i, vp) in self.viewpoints.iter().enumerate() {
@@ -360,7 +391,7 @@ impl Guidance {
                         continue;
                     };
                     if !self.clear_path(obs, &v_req, hop_s, sun)
-                        || !self.clear_of_neighbors(obs, know, &v_req, hop_s)
+                        || !self.clear_of_neighbors(obs, &paths, &v_req, hop_s)
                     {
                         continue;
                     }

@@ -68,8 +68,9 @@ fn a_transfer_crossing_a_neighbours_announced_one_is_refused_and_the_higher_id_r
     };
     // Its coasting path is clear of the transfer (all that plant
     // sensors tell); its announced transfer is not.
-    assert!(g.clear_of_neighbors(&obs, &nobody, &v_req, hop_s));
-    assert!(!g.clear_of_neighbors(&obs, &heard(2, 1), &v_req, hop_s));
+    assert!(g.clear_of_neighbors(&obs, &g.neighbor_paths(&obs, &nobody), &v_req, hop_s));
+    let paths = g.neighbor_paths(&obs, &heard(2, 1));
+    assert!(!g.clear_of_neighbors(&obs, &paths, &v_req, hop_s));
     // Already flying that transfer: the higher id re-plans, the lower
     // keeps its path.
     g.target = Some(Target {
